@@ -1,0 +1,44 @@
+// Material files: protobuf text format, parsed by protobuf itself, and checked field by field.
+#ifndef GONIO_PROTO_MATERIAL_IO_H_
+#define GONIO_PROTO_MATERIAL_IO_H_
+
+#include <string>
+#include <string_view>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "gonio/material.pb.h"
+
+namespace gonio::proto {
+
+// Parses a text-format Material. On a syntax error the status message reads
+// "SOURCE:LINE:COLUMN: what", SOURCE being `source_name` (a file name or a preset name).
+// The result is also validated (ValidateMaterial), prefixed with SOURCE.
+absl::StatusOr<Material> ParseMaterialText(std::string_view text, std::string_view source_name);
+
+// Reads and parses a file; NOT_FOUND names the path when it cannot be read.
+absl::StatusOr<Material> LoadMaterialFile(const std::string& path);
+
+// Text format of a material, as stored in the BRDF database.
+std::string MaterialToText(const Material& material);
+
+// Checks every field. INVALID_ARGUMENT whose message starts with the field's path, e.g.
+// "layers[1].thickness_um: must be positive, got -1".
+absl::Status ValidateMaterial(const Material& material);
+
+// Physical thickness of a layer in micrometres (optical_thickness_nm / (1000 n) when given so).
+double LayerThicknessUm(const Layer& layer);
+
+// Defaults of the optional fields.
+inline constexpr double kDefaultTileWidthUm = 2000.0;
+double AmbientIndex(const Material& m);
+double BackingIndex(const Material& m);
+double TileWidthUm(const Material& m);
+
+// Limits that protect the coordinator.
+inline constexpr int kMaxLayers = 64;
+inline constexpr int kMaxSpectrumSamples = 4096;
+
+}  // namespace gonio::proto
+
+#endif  // GONIO_PROTO_MATERIAL_IO_H_

@@ -1,0 +1,55 @@
+// Sampling plans: defaults, validation, incident directions, wavelength bins, task seeds.
+#ifndef GONIO_PROTO_PLAN_H_
+#define GONIO_PROTO_PLAN_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "gonio/capture.pb.h"
+#include "gonio/sampling.pb.h"
+
+namespace gonio::proto {
+
+inline constexpr uint64_t kDefaultRays = 10000;
+inline constexpr uint32_t kDefaultWavelengths = 20;
+inline constexpr double kDefaultMinNm = 380.0;
+inline constexpr double kDefaultMaxNm = 780.0;
+inline constexpr uint64_t kDefaultSeed = 19940724;  // SIGGRAPH '94; any fixed value would do
+inline constexpr double kDefaultPowerThreshold = 1e-9;
+inline constexpr uint32_t kDefaultMaxDepth = 64;
+
+// Limits that protect the coordinator.
+inline constexpr uint64_t kMaxRays = 100'000'000;
+inline constexpr int kMaxDirections = 4096;
+inline constexpr uint32_t kMaxWavelengths = 400;
+inline constexpr uint32_t kMaxLevelCap = 20;
+
+// Fills unset or zero fields with defaults (an explicit `rays: 0` stays 0 and fails validation).
+SamplingPlan WithDefaults(const SamplingPlan& plan);
+
+// Checks a plan after WithDefaults. INVALID_ARGUMENT naming the field, e.g.
+// "plan.rays: must be at least 1, got 0".
+absl::Status ValidatePlan(const SamplingPlan& plan);
+
+// Incident directions of a plan, theta-major then phi: task i traces IncidentDirections(p)[i].
+std::vector<Direction> IncidentDirections(const SamplingPlan& plan);
+
+// Spectral bins (DESIGN.md): N equal bins in wavelength spanning [min, max] nm, reported at their
+// centres. A bin's value is the average over the bin taken uniformly in wavenumber 1/lambda.
+struct WavelengthBin {
+  double lo_nm, hi_nm, center_nm;
+  // Wavenumber centre and width in 1/nm: sigma in [1/hi, 1/lo].
+  double sigma_center() const { return 0.5 * (1.0 / lo_nm + 1.0 / hi_nm); }
+  double sigma_width() const { return 1.0 / lo_nm - 1.0 / hi_nm; }
+};
+std::vector<WavelengthBin> WavelengthBins(const SamplingPlan& plan);
+
+// The random stream of a task is a pure function of (job seed, task index); of a ray, of
+// (task seed, ray index). SplitMix64 finalisers.
+uint64_t TaskSeed(uint64_t job_seed, uint32_t task_index);
+uint64_t RaySeed(uint64_t task_seed, uint64_t ray_index);
+
+}  // namespace gonio::proto
+
+#endif  // GONIO_PROTO_PLAN_H_

@@ -1,0 +1,117 @@
+#include "gonio/proto/plan.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+
+namespace gonio::proto {
+namespace {
+absl::Status Invalid(const std::string& field, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat("plan.", field, ": ", what));
+}
+uint64_t Mix(uint64_t z) {  // SplitMix64 finaliser (Steele, Lea and Flood 2014)
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+}  // namespace
+
+SamplingPlan WithDefaults(const SamplingPlan& in) {
+  SamplingPlan p = in;
+  if (p.theta_deg_size() == 0) p.add_theta_deg(0.0);
+  if (p.phi_deg_size() == 0) p.add_phi_deg(0.0);
+  if (!p.has_rays()) p.set_rays(kDefaultRays);
+  if (!p.has_wavelengths()) p.set_wavelengths(kDefaultWavelengths);
+  if (!p.has_min_nm()) p.set_min_nm(kDefaultMinNm);
+  if (!p.has_max_nm()) p.set_max_nm(kDefaultMaxNm);
+  if (p.seed() == 0) p.set_seed(kDefaultSeed);
+  if (p.power_threshold() == 0) p.set_power_threshold(kDefaultPowerThreshold);
+  if (p.max_depth() == 0) p.set_max_depth(kDefaultMaxDepth);
+  return p;
+}
+
+absl::Status ValidatePlan(const SamplingPlan& p) {
+  if (p.theta_deg_size() * std::max(1, p.phi_deg_size()) > kMaxDirections) {
+    return Invalid("theta_deg", absl::StrCat("at most ", kMaxDirections, " incident directions"));
+  }
+  for (int i = 0; i < p.theta_deg_size(); ++i) {
+    const double t = p.theta_deg(i);
+    if (!std::isfinite(t) || t < 0 || t >= 90) {
+      return Invalid(absl::StrCat("theta_deg[", i, "]"),
+                     absl::StrCat("incident theta must be in [0, 90) degrees, got ", t));
+    }
+    for (int j = 0; j < i; ++j) {
+      if (p.theta_deg(j) == t) {
+        return Invalid(absl::StrCat("theta_deg[", i, "]"), absl::StrCat("duplicate ", t));
+      }
+    }
+  }
+  for (int i = 0; i < p.phi_deg_size(); ++i) {
+    const double f = p.phi_deg(i);
+    if (!std::isfinite(f) || f < -360 || f > 360) {
+      return Invalid(absl::StrCat("phi_deg[", i, "]"),
+                     absl::StrCat("must be in [-360, 360] degrees, got ", f));
+    }
+    for (int j = 0; j < i; ++j) {
+      if (p.phi_deg(j) == f) {
+        return Invalid(absl::StrCat("phi_deg[", i, "]"), absl::StrCat("duplicate ", f));
+      }
+    }
+  }
+  if (p.rays() < 1 || p.rays() > kMaxRays) {
+    return Invalid("rays", absl::StrCat("must be in [1, ", kMaxRays, "], got ", p.rays()));
+  }
+  if (p.wavelengths() < 1 || p.wavelengths() > kMaxWavelengths) {
+    return Invalid("wavelengths",
+                   absl::StrCat("must be in [1, ", kMaxWavelengths, "], got ", p.wavelengths()));
+  }
+  if (!(p.min_nm() > 0 && p.max_nm() > p.min_nm() && p.max_nm() < 1e5)) {
+    return Invalid("min_nm", absl::StrCat("need 0 < min_nm < max_nm, got [", p.min_nm(), ", ",
+                                          p.max_nm(), "]"));
+  }
+  if (!(p.subdivision_tolerance() >= 0 && std::isfinite(p.subdivision_tolerance()))) {
+    return Invalid("subdivision_tolerance", "must be >= 0");
+  }
+  if (p.max_level() > kMaxLevelCap) {
+    return Invalid("max_level", absl::StrCat("at most ", kMaxLevelCap, ", got ", p.max_level()));
+  }
+  if (!(p.power_threshold() > 0 && p.power_threshold() < 1)) {
+    return Invalid("power_threshold", absl::StrCat("must be in (0, 1), got ", p.power_threshold()));
+  }
+  if (p.max_depth() > 10000) return Invalid("max_depth", "at most 10000");
+  return absl::OkStatus();
+}
+
+std::vector<Direction> IncidentDirections(const SamplingPlan& p) {
+  std::vector<Direction> out;
+  const int nphi = std::max(1, p.phi_deg_size());
+  for (double t : p.theta_deg()) {
+    for (int j = 0; j < nphi; ++j) {
+      Direction d;
+      d.set_theta_deg(t);
+      d.set_phi_deg(p.phi_deg_size() ? p.phi_deg(j) : 0.0);
+      out.push_back(d);
+    }
+  }
+  return out;
+}
+
+std::vector<WavelengthBin> WavelengthBins(const SamplingPlan& p) {
+  std::vector<WavelengthBin> bins(p.wavelengths());
+  const double w = (p.max_nm() - p.min_nm()) / p.wavelengths();
+  for (uint32_t i = 0; i < p.wavelengths(); ++i) {
+    bins[i].lo_nm = p.min_nm() + i * w;
+    bins[i].hi_nm = p.min_nm() + (i + 1) * w;
+    bins[i].center_nm = p.min_nm() + (i + 0.5) * w;
+  }
+  return bins;
+}
+
+uint64_t TaskSeed(uint64_t job_seed, uint32_t task_index) {
+  return Mix(Mix(job_seed) ^ (0x9e3779b97f4a7c15ULL * (uint64_t(task_index) + 1)));
+}
+uint64_t RaySeed(uint64_t task_seed, uint64_t ray_index) {
+  return Mix(task_seed ^ Mix(ray_index + 0x632be59bd9b4e019ULL));
+}
+
+}  // namespace gonio::proto

@@ -1,0 +1,40 @@
+// The coordinator: job store, planning, leases, merging, and the three gRPC services.
+#ifndef GONIO_SERVER_COORDINATOR_H_
+#define GONIO_SERVER_COORDINATOR_H_
+
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "grpcpp/channel.h"
+
+namespace gonio::server {
+
+struct CoordinatorOptions {
+  std::string data_dir;             // jobs.sqlite and one BRDF database per finished job
+  std::string listen_address;       // e.g. "127.0.0.1:50051"; empty: in-process channels only
+  double lease_seconds = 30.0;      // a task lease expires this long after the last heartbeat
+  int max_task_attempts = 3;        // failures (or expiries) before the job fails
+  size_t max_message_bytes = 64 << 20;
+};
+
+// A running coordinator. Thread-safe. Destruction shuts the server down.
+class CoordinatorServer {
+ public:
+  // Opens (or creates) the job store in data_dir, resumes unfinished jobs, starts serving.
+  static absl::StatusOr<std::unique_ptr<CoordinatorServer>> Start(const CoordinatorOptions& options);
+  virtual ~CoordinatorServer() = default;
+
+  // The port actually bound (useful with port 0), or 0 when not listening.
+  virtual int port() const = 0;
+  // A channel to this server that does not touch the network.
+  virtual std::shared_ptr<grpc::Channel> InProcessChannel() = 0;
+  // Stops accepting calls and waits for running ones.
+  virtual void Shutdown() = 0;
+  // Blocks until Shutdown.
+  virtual void Wait() = 0;
+};
+
+}  // namespace gonio::server
+
+#endif  // GONIO_SERVER_COORDINATOR_H_

@@ -1,0 +1,60 @@
+// The geodesic capture sphere of the paper's section 3.1: the 8 faces of an octahedron are the
+// roots of 8 quadtrees; a child triangle's vertices are the normalised edge midpoints of its
+// parent. Cells are spherical triangles bounded by great-circle arcs, so the four children of a
+// cell tile it exactly.
+#ifndef GONIO_STORAGE_SPHERE_H_
+#define GONIO_STORAGE_SPHERE_H_
+
+#include <array>
+#include <cstdint>
+
+#include "gonio/storage/vec3.h"
+
+namespace gonio::storage {
+
+// A cell key packs root and child path in 64 bits:
+//   bits 63..61 root face (0..7), bits 60..56 level (0..kMaxLevel), bits 2l-1..2l-2 of the low 56
+//   bits the child index (0..3) taken at level l (level 1 in the lowest two bits).
+using CellKey = uint64_t;
+inline constexpr int kMaxLevel = 28;
+
+// Root r is the octant with x < 0 iff bit 0, y < 0 iff bit 1, z < 0 iff bit 2 (a -0.0 or +0.0
+// coordinate counts as non-negative). Roots 0..3 are the upper hemisphere.
+CellKey RootKey(int root);
+int KeyRoot(CellKey key);
+int KeyLevel(CellKey key);
+CellKey ChildKey(CellKey key, int child);  // child in 0..3; key's level < kMaxLevel
+CellKey ParentKey(CellKey key);            // key's level > 0
+int KeyChildIndex(CellKey key);            // the last child index of the path; level > 0
+
+// Vertices of a cell, counter-clockwise seen from outside the sphere. Children of (a, b, c) with
+// ab, bc, ca the normalised midpoints: 0 = (a, ab, ca), 1 = (ab, b, bc), 2 = (ca, bc, c),
+// 3 = (bc, ca, ab).
+struct Triangle {
+  Vec3 a, b, c;
+};
+Triangle CellTriangle(CellKey key);
+std::array<Triangle, 4> Subdivide(const Triangle& t);
+
+// Exact solid angle of a spherical triangle with unit vertices (Van Oosterom and Strackee 1983).
+double SolidAngle(const Triangle& t);
+double CellSolidAngle(CellKey key);
+
+// Which child of `t` holds direction d (unit, inside t). Every direction falls in exactly one
+// child: children 0, 1, 2 are tested in order with strict inequalities, 3 takes the rest.
+int ChildContaining(const Triangle& t, const Vec3& d);
+
+// The cell at `level` that holds direction d (any non-zero vector). Total: every direction,
+// octahedron vertices and edges included, lands in exactly one cell of every level.
+CellKey LocateCell(const Vec3& d, int level);
+int RootOf(const Vec3& d);
+
+// Whether cell `key` contains the direction (consistent with LocateCell).
+bool CellContains(CellKey key, const Vec3& d);
+
+// Normalised centroid of a cell's vertices.
+Vec3 CellCenter(CellKey key);
+
+}  // namespace gonio::storage
+
+#endif  // GONIO_STORAGE_SPHERE_H_

@@ -1,0 +1,1 @@
+# worker: targets are added here.

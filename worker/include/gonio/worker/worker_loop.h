@@ -1,0 +1,28 @@
+// The worker process's loop: register with a coordinator, lease tasks, heartbeat, trace, and
+// complete (or fail) them. Used by gonio-worker and by the embedded `gonio run`.
+#ifndef GONIO_WORKER_WORKER_LOOP_H_
+#define GONIO_WORKER_WORKER_LOOP_H_
+
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include "absl/status/status.h"
+#include "grpcpp/channel.h"
+
+namespace gonio::worker {
+
+struct WorkerOptions {
+  std::string name;  // default: hostname-pid
+  int threads = 0;   // 0: all hardware threads
+};
+
+// Runs until `stop` becomes true (checked at least every half second). Unreachable coordinators
+// are retried with backoff; a task that fails to trace is reported with Fail and the loop goes
+// on. Returns OK when stopped.
+absl::Status RunWorker(std::shared_ptr<grpc::Channel> channel, const WorkerOptions& options,
+                       const std::atomic<bool>& stop);
+
+}  // namespace gonio::worker
+
+#endif  // GONIO_WORKER_WORKER_LOOP_H_
