@@ -28,6 +28,7 @@ add_library(gonio::warnings ALIAS gonio_warnings)
 
 add_compile_definitions(GONIO_VERSION="${PROJECT_VERSION}")
 
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 include(CTest)
 add_subdirectory(proto)
 add_subdirectory(storage)

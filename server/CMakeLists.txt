@@ -1,1 +1,12 @@
-# server: targets are added here.
+add_library(gonio_server
+  job_store.cpp
+  coordinator.cpp)
+add_library(gonio::server ALIAS gonio_server)
+target_include_directories(gonio_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                        PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(gonio_server
+  PUBLIC gonio::storage gonio::proto gRPC::grpc++
+  PRIVATE gRPC::grpc++_reflection SQLite::SQLite3 spdlog::spdlog gonio::warnings)
+
+add_executable(gonio-coordinator main.cpp)
+target_link_libraries(gonio-coordinator PRIVATE gonio::server CLI11::CLI11 spdlog::spdlog gonio::warnings)

@@ -1,1 +1,10 @@
-# storage: targets are added here.
+add_library(gonio_storage
+  sphere.cpp
+  capture_tree.cpp
+  brdf.cpp
+  database.cpp)
+add_library(gonio::storage ALIAS gonio_storage)
+target_include_directories(gonio_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(gonio_storage
+  PUBLIC gonio::proto absl::status absl::statusor
+  PRIVATE SQLite::SQLite3 OpenSSL::Crypto gonio::warnings)

@@ -1,1 +1,14 @@
-# worker: targets are added here.
+add_library(gonio_worker
+  optics.cpp
+  geometry.cpp
+  tracer.cpp
+  worker_loop.cpp)
+add_library(gonio::worker ALIAS gonio_worker)
+target_include_directories(gonio_worker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                        PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(gonio_worker
+  PUBLIC gonio::storage gonio::proto gRPC::grpc++
+  PRIVATE embree TBB::tbb spdlog::spdlog gonio::warnings)
+
+add_executable(gonio-worker main.cpp)
+target_link_libraries(gonio-worker PRIVATE gonio::worker CLI11::CLI11 spdlog::spdlog gonio::warnings)
