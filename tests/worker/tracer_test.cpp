@@ -1,0 +1,124 @@
+// TraceTask's contract: deterministic whatever the thread count, bad input refused by status,
+// cancellation through the progress callback.
+#include "gonio/worker/tracer.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "gonio/proto/plan.h"
+
+namespace gonio::worker {
+namespace {
+
+// A clear layer over a Lambertian reflector: every ray scatters into its own random directions,
+// so the tree depends on every draw of every ray's random stream.
+proto::Material ClearCoatOverLambertian() {
+  proto::Material m;
+  proto::Layer* l = m.add_layers();
+  l->set_index(1.5);
+  l->set_thickness_um(30);
+  m.mutable_backing()->set_kind(proto::Backing::LAMBERTIAN);
+  proto::Spectrum* s = m.mutable_backing()->mutable_reflectance();
+  s->add_wavelength_nm(380);
+  s->add_value(0.3);
+  s->add_wavelength_nm(780);
+  s->add_value(0.8);
+  return m;
+}
+
+proto::SamplingPlan Plan(uint64_t rays, uint64_t seed = 0) {
+  proto::SamplingPlan p;
+  p.add_theta_deg(30);
+  p.set_rays(rays);
+  p.set_seed(seed);
+  return proto::WithDefaults(p);
+}
+
+proto::Direction Incident(double theta) {
+  proto::Direction d;
+  d.set_theta_deg(theta);
+  d.set_phi_deg(0);
+  return d;
+}
+
+std::string Bytes(proto::CaptureTree t) {
+  t.set_trace_seconds(0);  // wall time, the only field allowed to differ
+  return t.SerializeAsString();
+}
+
+TEST(TracerTest, OneAndTwoThreadsGiveByteIdenticalTrees) {
+  const proto::Material m = ClearCoatOverLambertian();
+  const proto::SamplingPlan plan = Plan(5000);  // several chunks of rays
+  TraceOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  absl::StatusOr<proto::CaptureTree> a = TraceTask(m, plan, 3, Incident(30), one);
+  absl::StatusOr<proto::CaptureTree> b = TraceTask(m, plan, 3, Incident(30), two);
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok()) << b.status();
+  EXPECT_GT(a->records_size(), 4);
+  EXPECT_EQ(a->rays(), 5000u);
+  EXPECT_EQ(a->task_index(), 3u);
+  EXPECT_EQ(Bytes(*a), Bytes(*b));
+
+  // The stream really matters: another task index (another seed) gives another tree.
+  absl::StatusOr<proto::CaptureTree> c = TraceTask(m, plan, 4, Incident(30), two);
+  ASSERT_TRUE(c.ok());
+  EXPECT_NE(Bytes(*a), Bytes(*c));
+}
+
+TEST(TracerTest, NegativeThicknessIsInvalidArgumentNamingTheField) {
+  proto::Material m;
+  m.add_layers()->set_index(1.5);
+  m.mutable_layers(0)->set_thickness_um(-1);
+  absl::StatusOr<proto::CaptureTree> t = TraceTask(m, Plan(10), 0, Incident(0));
+  ASSERT_FALSE(t.ok());
+  EXPECT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(std::string(t.status().message()).rfind("layers[0].thickness_um", 0), 0u) << t.status();
+}
+
+TEST(TracerTest, BadPlanAndIncidentAreInvalidArgument) {
+  proto::Material m;
+  proto::SamplingPlan zero = Plan(10);
+  zero.set_rays(0);
+  absl::StatusOr<proto::CaptureTree> t = TraceTask(m, zero, 0, Incident(0));
+  ASSERT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(std::string(t.status().message()).rfind("plan.rays", 0), 0u) << t.status();
+
+  t = TraceTask(m, Plan(10), 0, Incident(90));
+  ASSERT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(std::string(t.status().message()).rfind("incident.theta_deg", 0), 0u) << t.status();
+
+  proto::Material rough;
+  rough.add_layers()->set_index(1.5);
+  rough.mutable_layers(0)->set_thickness_um(1);
+  rough.mutable_layers(0)->mutable_top()->mutable_gaussian()->set_rms_height_um(1);
+  t = TraceTask(rough, Plan(10), 0, Incident(0));
+  ASSERT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(std::string(t.status().message()).rfind("layers[0].top.gaussian", 0), 0u);
+}
+
+TEST(TracerTest, ProgressReportsAndCancels) {
+  const proto::Material m = ClearCoatOverLambertian();
+  TraceOptions opts;
+  opts.threads = 1;
+  double last = 0.0;
+  int calls = 0;
+  opts.progress = [&](double f) {
+    EXPECT_GE(f, last);
+    last = f;
+    ++calls;
+    return true;
+  };
+  ASSERT_TRUE(TraceTask(m, Plan(9000), 0, Incident(30), opts).ok());
+  EXPECT_GE(calls, 2);
+  EXPECT_DOUBLE_EQ(last, 1.0);
+
+  opts.progress = [](double) { return false; };
+  absl::StatusOr<proto::CaptureTree> t = TraceTask(m, Plan(9000), 0, Incident(30), opts);
+  EXPECT_EQ(t.status().code(), absl::StatusCode::kCancelled);
+}
+
+}  // namespace
+}  // namespace gonio::worker
