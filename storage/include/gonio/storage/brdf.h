@@ -29,7 +29,10 @@ absl::StatusOr<Albedo> ComputeAlbedo(const proto::BrdfSphere& sphere, double the
                                      double phi_deg);
 
 // BRDF (theta_out < 90) or BTDF (theta_out > 90) in 1/sr, eq. 9: ratio / (dw_k |cos theta_k|)
-// of the record whose cell holds the outgoing direction; zero where no record is.
+// of the record whose cell holds the outgoing direction; zero where no record is. dw_k cos
+// theta_k is the cell's exact projected solid angle (CellProjectedSolidAngle), so the value is
+// the cell-average BRDF. `in` must be a sampled direction (FindIncident); INVALID_ARGUMENT for
+// out.theta_deg outside [0, 180].
 absl::StatusOr<std::vector<double>> EvaluateBrdf(const proto::BrdfSphere& sphere,
                                                  const proto::Direction& in,
                                                  const proto::Direction& out);

@@ -25,13 +25,16 @@ struct ExitSamples {
 
   size_t size() const { return direction.size(); }
   void Add(const Vec3& dir, bool is_transmitted, uint64_t source_ray, const double* spectrum);
-  void Append(const ExitSamples& other);  // keeps order: deterministic concatenation
+  // Keeps order (deterministic concatenation). Both must have the same `bins`; an empty
+  // ExitSamples with bins == 0 takes other's.
+  void Append(const ExitSamples& other);
 };
 
 // Subdivision (3.2). A cell with rays splits when the mean over wavelength of the RMSD of its
-// four children's spectral flux densities (ratio / solid angle), relative to the parent's mean
-// flux density, exceeds `tolerance` -- and only while it holds at least `min_rays` exits and is
-// above `max_level`, so Monte Carlo noise in sparse cells does not drive splitting.
+// four children's spectral flux densities (ratio / solid angle) about its own, divided by its
+// own flux density averaged over wavelength, exceeds `tolerance` -- and only while it holds at
+// least `min_rays` exits and is above `max_level`, so Monte Carlo noise in sparse cells does not
+// drive splitting. A cell with no power never splits.
 struct SubdivisionOptions {
   double tolerance = 0.1;
   uint32_t min_rays = 64;
@@ -42,7 +45,9 @@ inline constexpr SubdivisionOptions kDefaultSubdivision{};
 // Builds the records of one incident direction: one record per non-empty leaf, reflected and
 // transmitted exits in separate trees over the same key space; records sorted by
 // (transmitted, key). Deterministic: depends only on the samples and their order.
-// `incident_rays` is the number of rays cast (the denominator of eq. 8).
+// `incident_rays` is the number of rays cast (the denominator of eq. 8); zero gives no records.
+// ratio[b] = (sum of power) / incident_rays; variance[b] estimates Var(ratio) with the incident
+// rays as independent trials (consecutive exits of one source ray are added first).
 std::vector<proto::CellRecord> BuildCaptureRecords(const ExitSamples& samples,
                                                    uint64_t incident_rays,
                                                    const SubdivisionOptions& options);

@@ -40,12 +40,21 @@ std::array<Triangle, 4> Subdivide(const Triangle& t);
 double SolidAngle(const Triangle& t);
 double CellSolidAngle(CellKey key);
 
+// Projected solid angle, the integral of |cos theta| = |z| over the triangle: the exact form of
+// the dw_k cos(theta_k) of eq. 9 (a Lambertian BRDF evaluates to rho/pi in a cell of any size).
+// Lambert's polygon formula, |1/2 sum_i Theta_i (z . Gamma_i)|; exact for triangles that do not
+// cross z = 0, which holds for every cell (each root is one octant). Its relative rounding
+// error grows like 1e-16 / (angular size): about 1e-10 for a level-20 cell.
+double ProjectedSolidAngle(const Triangle& t);
+double CellProjectedSolidAngle(CellKey key);
+
 // Which child of `t` holds direction d (unit, inside t). Every direction falls in exactly one
 // child: children 0, 1, 2 are tested in order with strict inequalities, 3 takes the rest.
 int ChildContaining(const Triangle& t, const Vec3& d);
 
-// The cell at `level` that holds direction d (any non-zero vector). Total: every direction,
-// octahedron vertices and edges included, lands in exactly one cell of every level.
+// The cell at `level` (clamped to 0..kMaxLevel) that holds direction d (any non-zero vector,
+// not necessarily unit). Total: every direction, octahedron vertices and edges included, lands
+// in exactly one cell of every level, and the cell at level l + 1 is a child of the one at l.
 CellKey LocateCell(const Vec3& d, int level);
 int RootOf(const Vec3& d);
 

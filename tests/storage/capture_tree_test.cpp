@@ -1,0 +1,355 @@
+// Per-angle capture trees (paper 3.2): conservation of the captured power, the subdivision
+// criterion and its guards, the variance estimate, determinism and speed.
+#include "gonio/storage/capture_tree.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <random>
+#include <set>
+
+#include "gonio/storage/sphere.h"
+
+namespace gonio::storage {
+namespace {
+
+std::vector<double> SumRatios(const std::vector<proto::CellRecord>& recs, int bins,
+                              bool transmitted) {
+  std::vector<double> sum(bins, 0.0);
+  for (const auto& r : recs) {
+    if (r.transmitted() != transmitted) continue;
+    for (int b = 0; b < bins; ++b) sum[b] += r.ratio(b);
+  }
+  return sum;
+}
+
+bool SortedByFlagThenKey(const std::vector<proto::CellRecord>& recs) {
+  for (size_t i = 1; i < recs.size(); ++i) {
+    const auto& a = recs[i - 1];
+    const auto& b = recs[i];
+    if (std::make_pair(a.transmitted(), a.key()) >= std::make_pair(b.transmitted(), b.key())) {
+      return false;
+    }
+  }
+  return true;
+}
+
+std::string Serialize(const std::vector<proto::CellRecord>& recs) {
+  proto::CaptureTree t;
+  for (const auto& r : recs) *t.add_records() = r;
+  return t.SerializeAsString();
+}
+
+// Isotropic (cosine = false) or cosine-weighted exits over the upper hemisphere, one per ray,
+// with a spectrum that varies over the bins.
+ExitSamples Diffuse(int rays, int bins, bool cosine, uint64_t seed) {
+  ExitSamples s;
+  s.bins = bins;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> spec(bins);
+  for (int i = 0; i < rays; ++i) {
+    const double z = cosine ? std::sqrt(u(rng)) : u(rng);
+    const double phi = 2 * kPi * u(rng);
+    const double r = std::sqrt(std::max(0.0, 1 - z * z));
+    for (int b = 0; b < bins; ++b) spec[b] = 0.5 + 0.4 * u(rng) * (b + 1) / bins;
+    s.Add({r * std::cos(phi), r * std::sin(phi), z}, false, uint64_t(i), spec.data());
+  }
+  return s;
+}
+
+TEST(CaptureTree, DeltaGoesToOneCellAtMaxLevelWithAllThePower) {
+  constexpr int kBins = 5, kRays = 1000;
+  for (const Vec3 dir : {DirectionFromAngles(30, 180), Vec3(0, 0, 1), Vec3(0, 0, -1)}) {
+    const bool transmitted = dir.z < 0;
+    ExitSamples s;
+    s.bins = kBins;
+    double spec[kBins];
+    for (int b = 0; b < kBins; ++b) spec[b] = 0.04 + 0.001 * b;
+    for (int i = 0; i < kRays; ++i) s.Add(dir, transmitted, i, spec);
+    SubdivisionOptions opt;
+    opt.max_level = 10;
+    const auto recs = BuildCaptureRecords(s, kRays, opt);
+    ASSERT_EQ(recs.size(), 1u);
+    const auto& r = recs[0];
+    EXPECT_EQ(r.transmitted(), transmitted);
+    EXPECT_EQ(KeyLevel(r.key()), 10);
+    EXPECT_EQ(r.key(), LocateCell(dir, 10));
+    EXPECT_EQ(r.ray_count(), uint64_t(kRays));
+    for (int b = 0; b < kBins; ++b) {
+      EXPECT_NEAR(r.ratio(b), spec[b], 1e-15);
+      EXPECT_LE(r.variance(b), 1e-18);  // every ray sent the same power: no Monte Carlo noise
+      EXPECT_GE(r.variance(b), 0.0);
+    }
+  }
+}
+
+TEST(CaptureTree, UniformDistributionsStopAtTheRayGuardNotTheLevelCap) {
+  constexpr int kBins = 20, kRays = 200000;
+  for (bool cosine : {false, true}) {
+    const ExitSamples s = Diffuse(kRays, kBins, cosine, 42);
+    SubdivisionOptions opt;
+    opt.tolerance = 0.1;
+    opt.min_rays = 64;
+    opt.max_level = 10;
+    const auto recs = BuildCaptureRecords(s, kRays, opt);
+    ASSERT_TRUE(SortedByFlagThenKey(recs));
+    int deepest = 0;
+    uint64_t exits = 0;
+    std::map<CellKey, uint64_t> under;  // exits in each cell, from its leaves
+    for (const auto& r : recs) {
+      deepest = std::max(deepest, KeyLevel(r.key()));
+      exits += r.ray_count();
+      ASSERT_GT(r.ray_count(), 0u);
+      ASSERT_FALSE(r.transmitted());
+      for (CellKey k = r.key(); KeyLevel(k) > 0;) {
+        k = ParentKey(k);
+        under[k] += r.ray_count();
+      }
+    }
+    EXPECT_EQ(exits, uint64_t(kRays));
+    // A cell only split if it held at least min_rays exits.
+    for (const auto& [k, n] : under) ASSERT_GE(n, opt.min_rays) << k;
+    EXPECT_LT(deepest, int(opt.max_level));
+    EXPECT_LT(recs.size(), size_t(kRays) / opt.min_rays * 4);
+    // Conservation: the ratios sum to the captured power over the incident rays.
+    std::vector<double> total(kBins, 0.0);
+    for (size_t i = 0; i < s.size(); ++i) {
+      for (int b = 0; b < kBins; ++b) total[b] += s.power[i * kBins + b];
+    }
+    const auto sum = SumRatios(recs, kBins, false);
+    for (int b = 0; b < kBins; ++b) EXPECT_NEAR(sum[b], total[b] / kRays, 1e-12);
+    std::printf("%s: %zu records, deepest level %d\n", cosine ? "cosine" : "isotropic",
+                recs.size(), deepest);
+  }
+}
+
+TEST(CaptureTree, ToleranceAndLevelCapControlSplitting) {
+  const ExitSamples s = Diffuse(20000, 3, true, 5);
+  SubdivisionOptions never{1e9, 1, 10};
+  auto recs = BuildCaptureRecords(s, 20000, never);
+  EXPECT_EQ(recs.size(), 4u);  // the four upper roots
+  for (const auto& r : recs) EXPECT_EQ(KeyLevel(r.key()), 0);
+  SubdivisionOptions always{0.0, 1, 3};
+  recs = BuildCaptureRecords(s, 20000, always);
+  EXPECT_EQ(recs.size(), 4u * 64);  // every upper cell of level 3 holds rays
+  for (const auto& r : recs) EXPECT_EQ(KeyLevel(r.key()), 3);
+}
+
+// The criterion in closed form: one exit at the centre of each child of root 0, with powers
+// giving flux densities g in the three corner children (equal by symmetry) and f3 in the middle.
+TEST(CaptureTree, SplitsExactlyWhenRelativeRmsdExceedsTolerance) {
+  const CellKey root = RootKey(0);
+  const double omega = CellSolidAngle(root);
+  double child_omega[4];
+  for (int c = 0; c < 4; ++c) child_omega[c] = CellSolidAngle(ChildKey(root, c));
+  ASSERT_NEAR(child_omega[0], child_omega[1], 1e-15);
+  constexpr uint64_t kRays = 100;
+  const double g = 0.3, f3 = 0.9;
+  const double flux[4] = {g, g, g, f3};
+  ExitSamples s;
+  s.bins = 1;
+  double parent_sum = 0;
+  for (int c = 0; c < 4; ++c) {
+    const double p = flux[c] * child_omega[c] * kRays;
+    parent_sum += p;
+    s.Add(CellCenter(ChildKey(root, c)), false, c, &p);
+  }
+  const double parent = parent_sum / kRays / omega;
+  const double rmsd = std::sqrt((3 * (g - parent) * (g - parent) + (f3 - parent) * (f3 - parent)) / 4);
+  const double criterion = rmsd / parent;
+  for (double factor : {0.999999, 1.000001}) {
+    const auto recs = BuildCaptureRecords(s, kRays, {criterion * factor, 1, 1});
+    EXPECT_EQ(recs.size(), factor < 1 ? 4u : 1u) << "criterion " << criterion;
+  }
+  // The ray guard: the same cell with min_rays above its 4 exits stays whole.
+  EXPECT_EQ(BuildCaptureRecords(s, kRays, {0.0, 5, 1}).size(), 1u);
+}
+
+TEST(CaptureTree, VarianceIsTheBinomialEstimateAndSourcesAddFirst) {
+  constexpr uint64_t kRays = 1000;
+  constexpr int kHits = 100;
+  const Vec3 dir = DirectionFromAngles(40, 10);
+  ExitSamples one, split;
+  one.bins = split.bins = 1;
+  const double half = 0.5, quarter = 0.25;
+  for (int i = 0; i < kHits; ++i) {
+    one.Add(dir, false, i, &half);
+    split.Add(dir, false, i, &quarter);  // two exits of the same ray into the same cell
+    split.Add(dir, false, i, &quarter);
+  }
+  const double ratio = kHits * 0.5 / kRays;
+  const double var = (kHits * 0.25 / kRays - ratio * ratio) / (kRays - 1);
+  for (const ExitSamples* s : {&one, &split}) {
+    const auto recs = BuildCaptureRecords(*s, kRays, {0.1, 64, 4});
+    ASSERT_EQ(recs.size(), 1u);
+    EXPECT_NEAR(recs[0].ratio(0), ratio, 1e-16);
+    EXPECT_NEAR(recs[0].variance(0), var, 1e-18);
+  }
+  // A single incident ray has no variance estimate.
+  EXPECT_EQ(BuildCaptureRecords(one, 1, {})[0].variance(0), 0.0);
+  EXPECT_TRUE(BuildCaptureRecords(one, 0, {}).empty());
+}
+
+TEST(CaptureTree, ReflectedAndTransmittedAreSeparateTreesOverOneKeySpace) {
+  ExitSamples s;
+  s.bins = 2;
+  const double p[2] = {0.1, 0.2};
+  // A transmitted exit flagged as such, and a "reflected" one that leaves downwards (the key
+  // space is the whole sphere for either flag).
+  for (int i = 0; i < 10; ++i) s.Add({0.1, 0.2, -1}, true, i, p);
+  for (int i = 0; i < 10; ++i) s.Add({0.1, 0.2, -1}, false, i, p);
+  const auto recs = BuildCaptureRecords(s, 10, {0.1, 64, 5});
+  ASSERT_EQ(recs.size(), 2u);
+  EXPECT_FALSE(recs[0].transmitted());
+  EXPECT_TRUE(recs[1].transmitted());
+  EXPECT_EQ(recs[0].key(), recs[1].key());
+  EXPECT_EQ(KeyRoot(recs[0].key()), 4);
+}
+
+TEST(CaptureTree, DeterministicAndAppendKeepsOrder) {
+  ExitSamples s = Diffuse(30000, 4, true, 9);
+  const ExitSamples lobe = [] {
+    ExitSamples l;
+    l.bins = 4;
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> g(0, 0.05);
+    const double p[4] = {0.01, 0.02, 0.03, 0.04};
+    for (int i = 0; i < 30000; ++i) {
+      l.Add(Normalize(DirectionFromAngles(45, 180) + Vec3(g(rng), g(rng), g(rng))), false,
+            30000 + i, p);
+    }
+    return l;
+  }();
+  ExitSamples all = s;
+  all.Append(lobe);
+  const std::string a = Serialize(BuildCaptureRecords(all, 60000, {}));
+  ExitSamples again;
+  again.Append(s);
+  again.Append(lobe);
+  EXPECT_EQ(Serialize(BuildCaptureRecords(again, 60000, {})), a);
+  EXPECT_EQ(Serialize(BuildCaptureRecords(all, 60000, {})), a);
+}
+
+// The Must-show claim on a real adaptive tree: its leaves (the records and the empty cells
+// beside them) tile the sphere, so every direction, octahedron vertices and edges included,
+// lies in exactly one leaf.
+TEST(CaptureTree, EveryDirectionFallsInExactlyOneLeaf) {
+  ExitSamples s;
+  s.bins = 1;
+  std::mt19937_64 rng(21);
+  std::normal_distribution<double> g(0, 0.15);
+  const double p = 1;
+  for (int i = 0; i < 50000; ++i) {  // a lobe straddling the +x+y+z vertex region and z = 0
+    const Vec3 d = Normalize(Vec3(1, 1, 0.2) + Vec3(g(rng), g(rng), g(rng)));
+    s.Add(d, d.z < 0, i, &p);
+  }
+  for (bool transmitted : {false, true}) {
+    std::set<CellKey> records, inner;
+    for (const auto& r : BuildCaptureRecords(s, 50000, {0.05, 32, 9})) {
+      if (r.transmitted() != transmitted) continue;
+      records.insert(r.key());
+      for (CellKey k = r.key(); KeyLevel(k) > 0;) inner.insert(k = ParentKey(k));
+    }
+    std::vector<CellKey> leaves(records.begin(), records.end());
+    for (int r = 0; r < 8; ++r) {
+      if (!inner.count(RootKey(r)) && !records.count(RootKey(r))) leaves.push_back(RootKey(r));
+    }
+    for (CellKey k : inner) {
+      for (int c = 0; c < 4; ++c) {
+        const CellKey child = ChildKey(k, c);
+        if (!inner.count(child) && !records.count(child)) leaves.push_back(child);
+      }
+    }
+    int deepest = 0;
+    for (CellKey k : leaves) deepest = std::max(deepest, KeyLevel(k));
+    ASSERT_GT(deepest, 4);
+    std::vector<Vec3> dirs;
+    for (double a : {1.0, -1.0}) {
+      for (double z0 : {0.0, -0.0}) {
+        for (double z1 : {0.0, -0.0}) {
+          dirs.push_back({a, z0, z1});
+          dirs.push_back({z0, a, z1});
+          dirs.push_back({z0, z1, a});
+          for (double b : {1.0, -1.0}) {  // the 12 edges, and their midpoints
+            for (double t : {0.5, 0.25, 0.125, 1e-9}) {
+              dirs.push_back({a * std::cos(t), b * std::sin(t), z0});
+              dirs.push_back({z0, a * std::cos(t), b * std::sin(t)});
+              dirs.push_back({b * std::sin(t), z0, a * std::cos(t)});
+            }
+            dirs.push_back(Normalize({a, b, z0}));
+            dirs.push_back(Normalize({z0, a, b}));
+            dirs.push_back(Normalize({b, z0, a}));
+          }
+        }
+      }
+    }
+    for (CellKey k : leaves) {  // every leaf's vertices and edge midpoints
+      const Triangle t = CellTriangle(k);
+      for (const Vec3& v : {t.a, t.b, t.c, Normalize(t.a + t.b), Normalize(t.b + t.c)}) {
+        dirs.push_back(v);
+      }
+    }
+    std::normal_distribution<double> n01;
+    for (int i = 0; i < 2000; ++i) dirs.push_back(Normalize(Vec3(n01(rng), n01(rng), n01(rng))));
+    for (size_t i = 0; i < dirs.size(); ++i) {
+      const Vec3& d = dirs[i];
+      // The cell holding d at every level, from one descent (LocateCell is consistent with
+      // CellContains, checked in sphere_test); CellContains itself on a sample.
+      std::vector<CellKey> located(deepest + 1);
+      located[deepest] = LocateCell(d, deepest);
+      for (int l = deepest; l > 0; --l) located[l - 1] = ParentKey(located[l]);
+      int holders = 0, contains = 0;
+      for (CellKey k : leaves) holders += located[KeyLevel(k)] == k;
+      if (i % 16 == 0) {
+        for (CellKey k : leaves) contains += CellContains(k, d);
+        ASSERT_EQ(contains, 1) << d.x << " " << d.y << " " << d.z;
+      }
+      ASSERT_EQ(holders, 1) << d.x << " " << d.y << " " << d.z;
+    }
+    std::printf("%s tree: %zu leaves (%zu with records), deepest level %d, %zu directions\n",
+                transmitted ? "transmitted" : "reflected", leaves.size(), records.size(),
+                deepest, dirs.size());
+  }
+}
+
+TEST(CaptureTree, MillionExitsTwentyBinsIsFast) {
+  constexpr int kBins = 20, kExits = 1000000;
+  ExitSamples s;
+  s.bins = kBins;
+  s.direction.reserve(kExits);
+  s.power.reserve(size_t(kExits) * kBins);
+  std::mt19937_64 rng(77);
+  std::normal_distribution<double> g(0, 0.1);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> spec(kBins);
+  for (int i = 0; i < kExits; ++i) {
+    // Half a glossy lobe about the mirror of 30 degrees, half diffuse.
+    Vec3 d;
+    if (i % 2) {
+      d = Normalize(DirectionFromAngles(30, 180) + Vec3(g(rng), g(rng), g(rng)));
+      if (d.z < 0) d.z = -d.z;
+    } else {
+      const double z = std::sqrt(u(rng)), phi = 2 * kPi * u(rng), r = std::sqrt(1 - z * z);
+      d = {r * std::cos(phi), r * std::sin(phi), z};
+    }
+    for (int b = 0; b < kBins; ++b) spec[b] = 0.5 + 0.02 * b;
+    s.Add(d, false, uint64_t(i / 2), spec.data());
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto recs = BuildCaptureRecords(s, kExits / 2, {});
+  const double secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  int deepest = 0;
+  for (const auto& r : recs) deepest = std::max(deepest, KeyLevel(r.key()));
+  std::printf("10^6 exits x 20 bins: %zu records, deepest level %d, %.3f s\n", recs.size(),
+              deepest, secs);
+  const auto sum = SumRatios(recs, kBins, false);
+  for (int b = 0; b < kBins; ++b) EXPECT_NEAR(sum[b], 2 * (0.5 + 0.02 * b), 1e-10);
+  EXPECT_LT(secs, 10.0);  // about 0.5 s on one core; generous for a loaded CI machine
+}
+
+}  // namespace
+}  // namespace gonio::storage
