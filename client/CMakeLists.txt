@@ -1,6 +1,21 @@
+# The presets in presets/*.textproto are compiled into the client as string literals.
+file(GLOB GONIO_PRESET_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/presets/*.textproto)
+set(GONIO_PRESETS_CPP ${CMAKE_CURRENT_BINARY_DIR}/embedded_presets.cpp)
+add_custom_command(
+  OUTPUT ${GONIO_PRESETS_CPP}
+  COMMAND ${CMAKE_COMMAND} -DPRESET_DIR=${CMAKE_CURRENT_SOURCE_DIR}/presets
+          -DOUT=${GONIO_PRESETS_CPP} -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_presets.cmake
+  DEPENDS ${GONIO_PRESET_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_presets.cmake
+  COMMENT "Embedding client presets")
+
 add_library(gonio_client
   presets.cpp
+  ${GONIO_PRESETS_CPP}
   embedded.cpp
+  remote.cpp
+  json_writer.cpp
+  progress.cpp
+  sampling_flags.cpp
   commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -10,4 +25,4 @@ target_link_libraries(gonio_client
   PRIVATE gonio::server gonio::worker CLI11::CLI11 spdlog::spdlog gonio::warnings)
 
 add_executable(gonio main.cpp)
-target_link_libraries(gonio PRIVATE gonio::client CLI11::CLI11 gonio::warnings)
+target_link_libraries(gonio PRIVATE gonio::client gonio::warnings)

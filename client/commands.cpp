@@ -1,1 +1,570 @@
-// (being written)
+#include "gonio/client/commands.h"
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "CLI/CLI.hpp"
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "gonio/client/embedded.h"
+#include "gonio/client/presets.h"
+#include "gonio/client/remote.h"
+#include "gonio/proto/material_io.h"
+#include "gonio/proto/plan.h"
+#include "gonio/storage/brdf.h"
+#include "gonio/storage/database.h"
+#include "google/protobuf/util/json_util.h"
+#include "json_writer.h"
+#include "progress.h"
+#include "sampling_flags.h"
+#include "spdlog/sinks/stdout_color_sinks.h"
+#include "spdlog/spdlog.h"
+
+namespace gonio::client {
+namespace {
+
+using internal::JsonNumbers;
+using internal::JsonObject;
+using internal::SamplingFlags;
+
+// ---------------------------------------------------------------------------------------------
+// Output
+
+// Proto messages (job status, job and worker lists) are printed with protobuf's own JSON mapping,
+// field names as in service.proto, so `--json` shows what grpcurl would show for the same call.
+// Spectra go through json_writer.h instead (see there why).
+absl::StatusOr<std::string> ProtoJson(const google::protobuf::Message& message) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.preserve_proto_field_names = true;
+  options.always_print_primitive_fields = true;
+  std::string out;
+  const auto status = google::protobuf::util::MessageToJsonString(message, &out, options);
+  if (!status.ok()) return absl::InternalError(status.ToString());
+  return out;
+}
+
+absl::Status PrintProtoJson(const google::protobuf::Message& message) {
+  absl::StatusOr<std::string> json = ProtoJson(message);
+  if (!json.ok()) return json.status();
+  std::printf("%s\n", json->c_str());
+  return absl::OkStatus();
+}
+
+std::string Age(int64_t unix_ms) {
+  if (unix_ms <= 0) return "-";
+  const int64_t now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count();
+  return absl::StrCat(std::max<int64_t>(0, (now_ms - unix_ms) / 1000), "s ago");
+}
+
+void PrintStatus(const proto::JobStatus& s) {
+  std::printf("job       %s\n", s.job_id().c_str());
+  std::printf("state     %s\n", proto::JobState_Name(s.state()).c_str());
+  std::printf("material  %s\n", s.material_name().c_str());
+  std::printf("tasks     %u/%u done, %u running\n", s.tasks_done(), s.tasks_total(),
+              s.tasks_running());
+  if (s.state() == proto::RUNNING && s.eta_seconds() >= 0) {
+    std::printf("eta       %.0f s\n", s.eta_seconds());
+  }
+  if (s.database_bytes() > 0) {
+    std::printf("database  %llu bytes\n", static_cast<unsigned long long>(s.database_bytes()));
+  }
+  if (!s.error().empty()) std::printf("error     %s\n", s.error().c_str());
+  std::printf("updated   %s\n", Age(s.updated_unix_ms()).c_str());
+}
+
+void PrintSpectrumTable(const std::vector<double>& nm, const std::vector<double>& a,
+                        const std::vector<double>& b, const char* a_name, const char* b_name) {
+  std::printf("%10s  %14s", "lambda_nm", a_name);
+  if (b_name) std::printf("  %14s", b_name);
+  std::printf("\n");
+  for (size_t i = 0; i < nm.size(); ++i) {
+    std::printf("%10.1f  %14.6f", nm[i], i < a.size() ? a[i] : 0.0);
+    if (b_name) std::printf("  %14.6f", i < b.size() ? b[i] : 0.0);
+    std::printf("\n");
+  }
+}
+
+// A file name from a material name: what the shell and other tools take without quoting.
+std::string DefaultDatabasePath(const proto::Material& material, const std::string& arg) {
+  std::string name = material.name();
+  if (name.empty()) name = std::filesystem::path(arg).stem().string();
+  if (name.empty()) name = "material";
+  for (char& c : name) {
+    if (!(absl::ascii_isalnum(c) || c == '.' || c == '-' || c == '_')) c = '_';
+  }
+  return name + ".db";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Commands
+
+struct Options {
+  // shared
+  std::string coordinator = DefaultCoordinator();
+  bool json = false;
+  // run, submit
+  std::string material;
+  // One set per command: each holds the CLI11 options that tell whether a flag was given.
+  SamplingFlags run_sampling, submit_sampling;
+  std::string out;
+  int threads = 0;
+  bool quiet = false;
+  // status, watch, cancel, download
+  std::string job;
+  // info, albedo, eval
+  std::string db;
+  double theta = 0, phi = 0;
+  std::string in_dir, out_dir;
+};
+
+// A unary call's outcome. An unreachable coordinator is named by its address; any other error
+// keeps the server's message (which starts with the field for INVALID_ARGUMENT) after `what`.
+absl::Status RpcStatus(const grpc::Status& s, const Options& o, const std::string& what) {
+  if (s.error_code() == grpc::StatusCode::UNAVAILABLE) {
+    return absl::UnavailableError(
+        absl::StrCat("coordinator at ", o.coordinator, " unavailable: ", s.error_message()));
+  }
+  return FromGrpc(s, what);
+}
+
+absl::Status CmdRun(const Options& o) {
+  absl::StatusOr<proto::Material> material = ResolveMaterial(o.material);
+  if (!material.ok()) return material.status();
+  absl::StatusOr<proto::SamplingPlan> plan = internal::BuildPlan(o.run_sampling);
+  if (!plan.ok()) return plan.status();
+  const std::string out = o.out.empty() ? DefaultDatabasePath(*material, o.material) : o.out;
+
+  internal::ProgressBar bar(stderr);
+  absl::StatusOr<EmbeddedResult> result =
+      RunEmbedded(*material, *plan, out, o.threads, [&](const proto::JobStatus& s) {
+        if (!o.quiet) bar.Update(s);
+      });
+  bar.Finish();
+  if (!result.ok()) return result.status();
+
+  // The spectrum a person wants first: normal incidence when sampled, else the first direction.
+  absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(out);
+  if (!db.ok()) return db.status();
+  if (db->sphere.incident_size() == 0) return absl::InternalError(out + ": no incident directions");
+  const proto::IncidentSample* sample = &db->sphere.incident(0);
+  if (absl::StatusOr<int> i = storage::FindIncident(db->sphere, 0, 0); i.ok()) {
+    sample = &db->sphere.incident(*i);
+  }
+  absl::StatusOr<storage::Albedo> albedo = storage::ComputeAlbedo(
+      db->sphere, sample->incident().theta_deg(), sample->incident().phi_deg());
+  if (!albedo.ok()) return albedo.status();
+  std::printf("%s: reflectance at theta %g, phi %g degrees (%llu rays)\n",
+              db->material.name().c_str(), sample->incident().theta_deg(),
+              sample->incident().phi_deg(), static_cast<unsigned long long>(sample->rays()));
+  PrintSpectrumTable(albedo->wavelength_nm, albedo->reflectance, albedo->transmittance,
+                     "reflectance", "transmittance");
+  std::printf("wrote %s (%llu bytes)\n", out.c_str(),
+              static_cast<unsigned long long>(result->bytes));
+  return absl::OkStatus();
+}
+
+absl::Status CmdSubmit(const Options& o) {
+  absl::StatusOr<proto::Material> material = ResolveMaterial(o.material);
+  if (!material.ok()) return material.status();
+  absl::StatusOr<proto::SamplingPlan> plan = internal::BuildPlan(o.submit_sampling);
+  if (!plan.ok()) return plan.status();
+  auto jobs = proto::JobService::NewStub(MakeChannel(o.coordinator));
+  proto::SubmitRequest request;
+  *request.mutable_material() = *material;
+  *request.mutable_plan() = *plan;
+  proto::SubmitResponse response;
+  grpc::ClientContext context;
+  SetDeadline(context, kCallSeconds);
+  if (absl::Status s = RpcStatus(jobs->Submit(&context, request, &response), o, ""); !s.ok()) {
+    return s;
+  }
+  if (o.json) {
+    std::printf("%s\n", JsonObject().String("job_id", response.job_id()).str().c_str());
+  } else {
+    std::printf("%s\n", response.job_id().c_str());
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<proto::JobStatus> GetJob(const Options& o) {
+  auto jobs = proto::JobService::NewStub(MakeChannel(o.coordinator));
+  proto::GetJobRequest request;
+  request.set_job_id(o.job);
+  proto::JobStatus status;
+  grpc::ClientContext context;
+  SetDeadline(context, kCallSeconds);
+  if (absl::Status s = RpcStatus(jobs->Get(&context, request, &status), o, "job " + o.job);
+      !s.ok()) {
+    return s;
+  }
+  return status;
+}
+
+absl::Status CmdStatus(const Options& o) {
+  absl::StatusOr<proto::JobStatus> status = GetJob(o);
+  if (!status.ok()) return status.status();
+  if (o.json) return PrintProtoJson(*status);
+  PrintStatus(*status);
+  return absl::OkStatus();
+}
+
+absl::Status CmdList(const Options& o) {
+  auto jobs = proto::JobService::NewStub(MakeChannel(o.coordinator));
+  proto::ListJobsResponse response;
+  grpc::ClientContext context;
+  SetDeadline(context, kCallSeconds);
+  if (absl::Status s =
+          RpcStatus(jobs->List(&context, proto::ListJobsRequest(), &response), o, "list");
+      !s.ok()) {
+    return s;
+  }
+  if (o.json) return PrintProtoJson(response);
+  std::printf("%-36s  %-9s  %9s  %-24s  %s\n", "JOB", "STATE", "TASKS", "MATERIAL", "ERROR");
+  for (const proto::JobStatus& j : response.jobs()) {
+    std::printf("%-36s  %-9s  %9s  %-24s  %s\n", j.job_id().c_str(),
+                proto::JobState_Name(j.state()).c_str(),
+                absl::StrCat(j.tasks_done(), "/", j.tasks_total()).c_str(),
+                j.material_name().c_str(), j.error().c_str());
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CmdWorkers(const Options& o) {
+  auto jobs = proto::JobService::NewStub(MakeChannel(o.coordinator));
+  proto::ListWorkersResponse response;
+  grpc::ClientContext context;
+  SetDeadline(context, kCallSeconds);
+  if (absl::Status s = RpcStatus(
+          jobs->ListWorkers(&context, proto::ListWorkersRequest(), &response), o, "workers");
+      !s.ok()) {
+    return s;
+  }
+  if (o.json) return PrintProtoJson(response);
+  std::printf("%-36s  %-20s  %7s  %-5s  %-40s  %6s  %s\n", "WORKER", "NAME", "THREADS", "BUSY",
+              "TASK", "DONE", "SEEN");
+  for (const proto::WorkerInfo& w : response.workers()) {
+    const std::string task =
+        w.busy() ? absl::StrCat(w.current_job_id(), "/", w.current_task_index()) : "-";
+    std::printf("%-36s  %-20s  %7u  %-5s  %-40s  %6llu  %s\n", w.worker_id().c_str(),
+                w.name().c_str(), w.threads(), w.busy() ? "yes" : "no", task.c_str(),
+                static_cast<unsigned long long>(w.tasks_completed()),
+                Age(w.last_seen_unix_ms()).c_str());
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CmdWatch(const Options& o) {
+  auto jobs = proto::JobService::NewStub(MakeChannel(o.coordinator));
+  internal::ProgressBar bar(stderr);
+  absl::StatusOr<proto::JobStatus> status =
+      WatchJob(*jobs, o.job, [&](const proto::JobStatus& s) { bar.Update(s); });
+  bar.Finish();
+  if (!status.ok()) return status.status();
+  if (status->state() != proto::SUCCEEDED) {
+    return absl::AbortedError(absl::StrCat("job ", o.job, " ",
+                                           proto::JobState_Name(status->state()),
+                                           status->error().empty() ? "" : ": ", status->error()));
+  }
+  std::printf("job %s SUCCEEDED: %u/%u tasks, %llu bytes\n", o.job.c_str(), status->tasks_done(),
+              status->tasks_total(), static_cast<unsigned long long>(status->database_bytes()));
+  return absl::OkStatus();
+}
+
+absl::Status CmdCancel(const Options& o) {
+  auto jobs = proto::JobService::NewStub(MakeChannel(o.coordinator));
+  proto::CancelJobRequest request;
+  request.set_job_id(o.job);
+  proto::JobStatus status;
+  grpc::ClientContext context;
+  SetDeadline(context, kCallSeconds);
+  if (absl::Status s = RpcStatus(jobs->Cancel(&context, request, &status), o, "cancel " + o.job);
+      !s.ok()) {
+    return s;
+  }
+  if (o.json) return PrintProtoJson(status);
+  std::printf("job %s %s\n", status.job_id().c_str(), proto::JobState_Name(status.state()).c_str());
+  return absl::OkStatus();
+}
+
+absl::Status CmdDownload(const Options& o) {
+  const std::string out = o.out.empty() ? o.job + ".db" : o.out;
+  auto brdf = proto::BrdfService::NewStub(MakeChannel(o.coordinator));
+  absl::StatusOr<DownloadResult> result = DownloadDatabase(*brdf, o.job, out);
+  if (!result.ok()) return result.status();
+  std::printf("wrote %s (%llu bytes, sha256 %s)\n", out.c_str(),
+              static_cast<unsigned long long>(result->bytes), result->sha256.c_str());
+  return absl::OkStatus();
+}
+
+absl::Status CmdInfo(const Options& o) {
+  absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(o.db);
+  if (!db.ok()) return db.status();
+  absl::StatusOr<storage::DatabaseInfo> info = storage::InspectBrdfDatabase(o.db);
+  if (!info.ok()) return info.status();
+  absl::StatusOr<std::string> sha256 = storage::FileSha256(o.db);
+  if (!sha256.ok()) return sha256.status();
+  const proto::BrdfSphere& sphere = db->sphere;
+  const std::vector<double> nm(sphere.wavelength_nm().begin(), sphere.wavelength_nm().end());
+  if (o.json) {
+    std::vector<std::string> incident;
+    for (const proto::IncidentSample& s : sphere.incident()) {
+      incident.push_back(JsonObject()
+                             .Number("theta_deg", s.incident().theta_deg())
+                             .Number("phi_deg", s.incident().phi_deg())
+                             .Integer("rays", static_cast<int64_t>(s.rays()))
+                             .Integer("records", s.records_size())
+                             .str());
+    }
+    std::printf("%s\n", JsonObject()
+                            .String("path", o.db)
+                            .Integer("bytes", static_cast<int64_t>(info->file_bytes))
+                            .String("sha256", *sha256)
+                            .Integer("format_version", info->format_version)
+                            .String("material", db->material.name())
+                            .String("description", db->material.description())
+                            .Numbers("wavelengths_nm", nm)
+                            .Number("min_nm", sphere.min_nm())
+                            .Number("max_nm", sphere.max_nm())
+                            .Raw("incident", internal::JsonArray(incident))
+                            .Integer("records", static_cast<int64_t>(info->records))
+                            .Integer("cells", static_cast<int64_t>(info->cells))
+                            .Raw("cells_per_level", internal::JsonIntegers(info->cells_per_level))
+                            .str()
+                            .c_str());
+    return absl::OkStatus();
+  }
+  std::printf("file         %s (%llu bytes, format %d)\n", o.db.c_str(),
+              static_cast<unsigned long long>(info->file_bytes), info->format_version);
+  std::printf("sha256       %s\n", sha256->c_str());
+  std::printf("material     %s%s%s\n", db->material.name().c_str(),
+              db->material.description().empty() ? "" : ": ", db->material.description().c_str());
+  std::printf("wavelengths  %zu bins over %g-%g nm, centres %s nm\n", nm.size(), sphere.min_nm(),
+              sphere.max_nm(), absl::StrJoin(nm, " ").c_str());
+  std::printf("incident     %d directions (theta, phi in degrees; rays):\n",
+              sphere.incident_size());
+  for (const proto::IncidentSample& s : sphere.incident()) {
+    std::printf("             (%g, %g)  %llu rays, %d records\n", s.incident().theta_deg(),
+                s.incident().phi_deg(), static_cast<unsigned long long>(s.rays()),
+                s.records_size());
+  }
+  std::printf("records      %llu in %llu cells\n", static_cast<unsigned long long>(info->records),
+              static_cast<unsigned long long>(info->cells));
+  std::vector<std::string> levels;
+  for (size_t l = 0; l < info->cells_per_level.size(); ++l) {
+    if (info->cells_per_level[l]) levels.push_back(absl::StrCat(l, ":", info->cells_per_level[l]));
+  }
+  std::printf("cells/level  %s\n", absl::StrJoin(levels, " ").c_str());
+  return absl::OkStatus();
+}
+
+absl::Status CmdAlbedo(const Options& o) {
+  absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(o.db);
+  if (!db.ok()) return db.status();
+  absl::StatusOr<storage::Albedo> a = storage::ComputeAlbedo(db->sphere, o.theta, o.phi);
+  if (!a.ok()) return a.status();
+  if (o.json) {
+    std::printf("%s\n", JsonObject()
+                            .Numbers("wavelengths_nm", a->wavelength_nm)
+                            .Numbers("reflectance", a->reflectance)
+                            .Numbers("transmittance", a->transmittance)
+                            .str()
+                            .c_str());
+    return absl::OkStatus();
+  }
+  std::printf("%s: directional-hemispherical albedo at theta %g, phi %g degrees\n",
+              db->material.name().c_str(), o.theta, o.phi);
+  PrintSpectrumTable(a->wavelength_nm, a->reflectance, a->transmittance, "reflectance",
+                     "transmittance");
+  return absl::OkStatus();
+}
+
+absl::Status CmdEval(const Options& o) {
+  absl::StatusOr<proto::Direction> in = internal::ParseDirection("--in", o.in_dir);
+  if (!in.ok()) return in.status();
+  absl::StatusOr<proto::Direction> out = internal::ParseDirection("--out", o.out_dir);
+  if (!out.ok()) return out.status();
+  absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(o.db);
+  if (!db.ok()) return db.status();
+  absl::StatusOr<std::vector<double>> value = storage::EvaluateBrdf(db->sphere, *in, *out);
+  if (!value.ok()) return value.status();
+  const std::vector<double> nm(db->sphere.wavelength_nm().begin(),
+                               db->sphere.wavelength_nm().end());
+  if (o.json) {
+    std::printf("%s\n",
+                JsonObject().Numbers("wavelengths_nm", nm).Numbers("value", *value).str().c_str());
+    return absl::OkStatus();
+  }
+  const bool btdf = out->theta_deg() > 90;
+  std::printf("%s: %s (1/sr) from (%g, %g) to (%g, %g) degrees\n", db->material.name().c_str(),
+              btdf ? "BTDF" : "BRDF", in->theta_deg(), in->phi_deg(), out->theta_deg(),
+              out->phi_deg());
+  PrintSpectrumTable(nm, *value, {}, btdf ? "btdf" : "brdf", nullptr);
+  return absl::OkStatus();
+}
+
+absl::Status CmdPresets(const Options& o) {
+  std::vector<std::string> entries;
+  for (const std::string& name : ListPresets()) {
+    absl::StatusOr<proto::Material> m = LoadPreset(name);
+    if (!m.ok()) return m.status();  // a broken shipped preset is a bug worth seeing
+    if (o.json) {
+      entries.push_back(
+          JsonObject().String("name", name).String("description", m->description()).str());
+    } else {
+      std::printf("%-18s  %s\n", name.c_str(), m->description().c_str());
+    }
+  }
+  if (o.json) std::printf("%s\n", internal::JsonArray(entries).c_str());
+  return absl::OkStatus();
+}
+
+// ---------------------------------------------------------------------------------------------
+
+int ExitCode(const absl::Status& s) {
+  switch (s.code()) {
+    case absl::StatusCode::kOk:
+      return 0;
+    case absl::StatusCode::kInvalidArgument:
+    case absl::StatusCode::kNotFound:
+    case absl::StatusCode::kOutOfRange:
+    case absl::StatusCode::kAlreadyExists:
+      return 2;
+    default:
+      return 1;
+  }
+}
+
+// The client is a command-line tool: its stdout carries results (tables, JSON), so the embedded
+// coordinator's and worker's logs go to stderr, and only warnings unless asked.
+void ConfigureLogging(bool verbose) {
+  auto logger = spdlog::stderr_color_mt("gonio");
+  spdlog::set_default_logger(logger);
+  spdlog::set_level(verbose ? spdlog::level::info : spdlog::level::warn);
+}
+
+}  // namespace
+
+int RunCommandLine(int argc, char** argv) {
+  CLI::App app{
+      "gonio: a virtual goniospectrophotometer. Computes spectral BRDFs and BTDFs of layered\n"
+      "materials by tracing polarized, phase-tracking rays (Gondek, Meyer and Newman 1994),\n"
+      "embedded (`gonio run`) or on a coordinator and its workers.",
+      "gonio"};
+  app.set_version_flag("--version", std::string("gonio ") + GONIO_VERSION);
+  app.require_subcommand(1);
+  app.fallthrough();  // global flags (-v) may follow the subcommand
+  bool verbose = false;
+  app.add_flag("-v,--verbose", verbose, "log the embedded coordinator and worker (to stderr)");
+
+  Options o;
+  std::function<absl::Status(const Options&)> command;
+  const std::string material_help =
+      "a protobuf text-format material file, or a preset name (gonio presets)";
+  auto add_coordinator = [&](CLI::App* cmd) {
+    cmd->add_option("--coordinator", o.coordinator,
+                    "coordinator address (default: $GONIO_COORDINATOR, then localhost:50051)")
+        ->type_name("ADDR");
+  };
+  auto add_json = [&](CLI::App* cmd) { cmd->add_flag("--json", o.json, "print JSON"); };
+  auto add = [&](const char* name, const char* help, auto fn) {
+    CLI::App* cmd = app.add_subcommand(name, help);
+    cmd->callback([&command, fn] { command = fn; });
+    return cmd;
+  };
+
+  CLI::App* run = add("run", "compute a material's BRDF here, no coordinator needed", CmdRun);
+  run->add_option("MATERIAL", o.material, material_help)->required();
+  internal::AddSamplingFlags(run, &o.run_sampling);
+  run->add_option("-o,--out", o.out, "database to write (default: MATERIAL-NAME.db)");
+  run->add_option("--threads", o.threads, "tracing threads (default: all)")->type_name("N");
+  run->add_flag("-q,--quiet", o.quiet, "no progress bar");
+
+  CLI::App* submit = add("submit", "submit a job to a coordinator; prints its id", CmdSubmit);
+  submit->add_option("MATERIAL", o.material, material_help)->required();
+  internal::AddSamplingFlags(submit, &o.submit_sampling);
+  add_coordinator(submit);
+  add_json(submit);
+
+  CLI::App* status = add("status", "a job's state and progress", CmdStatus);
+  status->add_option("JOB", o.job, "job id")->required();
+  add_coordinator(status);
+  add_json(status);
+
+  CLI::App* list = add("list", "all jobs", CmdList);
+  add_coordinator(list);
+  add_json(list);
+
+  CLI::App* workers = add("workers", "the workers the coordinator knows", CmdWorkers);
+  add_coordinator(workers);
+  add_json(workers);
+
+  CLI::App* watch =
+      add("watch", "follow a job until it ends; exit 0 only if it succeeded", CmdWatch);
+  watch->add_option("JOB", o.job, "job id")->required();
+  add_coordinator(watch);
+
+  CLI::App* cancel = add("cancel", "cancel a job", CmdCancel);
+  cancel->add_option("JOB", o.job, "job id")->required();
+  add_coordinator(cancel);
+  add_json(cancel);
+
+  CLI::App* download =
+      add("download", "fetch a finished job's BRDF database (checksum verified)", CmdDownload);
+  download->add_option("JOB", o.job, "job id")->required();
+  download->add_option("-o,--out", o.out, "file to write (default: JOB.db)");
+  add_coordinator(download);
+
+  CLI::App* info = add("info", "what a BRDF database holds", CmdInfo);
+  info->add_option("DB", o.db, "BRDF database file")->required();
+  add_json(info);
+
+  CLI::App* albedo =
+      add("albedo", "directional-hemispherical reflectance and transmittance", CmdAlbedo);
+  albedo->add_option("DB", o.db, "BRDF database file")->required();
+  albedo->add_option("--theta", o.theta, "incident theta, degrees (a sampled one)")
+      ->type_name("T")
+      ->required();
+  albedo->add_option("--phi", o.phi, "incident phi, degrees (default 0)")->type_name("P");
+  add_json(albedo);
+
+  CLI::App* eval = add("eval", "BRDF/BTDF spectrum (1/sr) for a pair of directions", CmdEval);
+  eval->add_option("DB", o.db, "BRDF database file")->required();
+  eval->add_option("--in", o.in_dir, "incident direction THETA,PHI in degrees")
+      ->type_name("T,P")
+      ->required();
+  eval->add_option("--out", o.out_dir, "outgoing direction THETA,PHI (theta > 90: BTDF)")
+      ->type_name("T,P")
+      ->required();
+  add_json(eval);
+
+  CLI::App* presets = add("presets", "the shipped material presets", CmdPresets);
+  add_json(presets);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
+    std::fprintf(stderr, "gonio: %s\nRun 'gonio --help' for usage.\n", e.what());
+    return 2;
+  }
+  ConfigureLogging(verbose);
+  const absl::Status s = command(o);
+  if (!s.ok()) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "gonio: %s\n", std::string(s.message()).c_str());
+  }
+  return ExitCode(s);
+}
+
+}  // namespace gonio::client

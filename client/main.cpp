@@ -1,1 +1,4 @@
-int main() { return 1; }
+// gonio: the client CLI (client/commands.cpp).
+#include "gonio/client/commands.h"
+
+int main(int argc, char** argv) { return gonio::client::RunCommandLine(argc, argv); }

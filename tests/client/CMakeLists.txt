@@ -1,1 +1,25 @@
-# tests for client/
+# tests for client/: they drive the real binaries (gonio, gonio-coordinator, gonio-worker) from
+# GONIO_BIN_DIR, each in its own temporary directory.
+add_library(gonio_client_test_util STATIC test_util.cpp)
+target_include_directories(gonio_client_test_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(gonio_client_test_util PRIVATE GONIO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+target_link_libraries(gonio_client_test_util PRIVATE gonio::warnings)
+
+gonio_test(client_cli_test LABEL unit SOURCES cli_test.cpp
+           LIBS gonio_client_test_util gonio::client gonio::proto)
+add_dependencies(client_cli_test gonio)
+
+gonio_test(client_figure10_test LABEL physics SOURCES figure10_test.cpp
+           LIBS gonio_client_test_util)
+add_dependencies(client_figure10_test gonio)
+
+gonio_test(client_end_to_end_test LABEL integration SOURCES end_to_end_test.cpp
+           LIBS gonio_client_test_util)
+add_dependencies(client_end_to_end_test gonio gonio-coordinator gonio-worker)
+
+gonio_test(client_bad_input_test LABEL fault SOURCES bad_input_test.cpp
+           LIBS gonio_client_test_util gonio::proto gRPC::grpc++)
+add_dependencies(client_bad_input_test gonio gonio-coordinator)
+
+gonio_test(client_download_test LABEL fault SOURCES download_test.cpp
+           LIBS gonio_client_test_util gonio::client gonio::storage gRPC::grpc++)

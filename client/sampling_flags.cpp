@@ -1,0 +1,108 @@
+#include "sampling_flags.h"
+
+#include <algorithm>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "gonio/proto/plan.h"
+
+namespace gonio::client::internal {
+
+absl::StatusOr<double> ParseNumber(const std::string& flag, absl::string_view text) {
+  const std::string t(absl::StripAsciiWhitespace(text));
+  double v = 0;
+  if (t.empty() || !absl::SimpleAtod(t, &v)) {
+    return absl::InvalidArgumentError(absl::StrCat(flag, ": '", t, "' is not a number"));
+  }
+  return v;
+}
+
+absl::StatusOr<uint64_t> ParseCount(const std::string& flag, const std::string& text) {
+  const std::string t(absl::StripAsciiWhitespace(text));
+  uint64_t v = 0;
+  if (t.empty() || t[0] == '-' || t[0] == '+' || !absl::SimpleAtoi(t, &v)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(flag, ": '", t, "' is not a non-negative integer"));
+  }
+  return v;
+}
+
+absl::StatusOr<std::vector<double>> ParseList(const std::string& flag, const std::string& text) {
+  std::vector<double> out;
+  for (absl::string_view part : absl::StrSplit(text, ',')) {
+    absl::StatusOr<double> v = ParseNumber(flag, part);
+    if (!v.ok()) return v.status();
+    out.push_back(*v);
+  }
+  return out;
+}
+
+absl::StatusOr<proto::Direction> ParseDirection(const std::string& flag, const std::string& text) {
+  absl::StatusOr<std::vector<double>> v = ParseList(flag, text);
+  if (!v.ok()) return v.status();
+  if (v->size() != 2) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(flag, ": expected THETA,PHI in degrees, got '", text, "'"));
+  }
+  proto::Direction d;
+  d.set_theta_deg((*v)[0]);
+  d.set_phi_deg((*v)[1]);
+  return d;
+}
+
+void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
+  f->theta_opt = cmd->add_option("--theta", f->theta,
+                                 "incident polar angles, degrees, comma separated (default 0)")
+                     ->type_name("LIST");
+  f->phi_opt =
+      cmd->add_option("--phi", f->phi, "incident azimuths, degrees, comma separated (default 0)")
+          ->type_name("LIST");
+  f->rays_opt = cmd->add_option("--rays", f->rays,
+                                absl::StrCat("rays per incident direction (default ",
+                                             proto::kDefaultRays, ")"))
+                    ->type_name("N");
+  f->wavelengths_opt = cmd->add_option("--wavelengths", f->wavelengths,
+                                       absl::StrCat("equal spectral bins over 380-780 nm (default ",
+                                                    proto::kDefaultWavelengths, ")"))
+                           ->type_name("N");
+  f->seed_opt =
+      cmd->add_option("--seed", f->seed, "random seed (default: a fixed seed, so two runs agree)")
+          ->type_name("S");
+}
+
+absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
+  proto::SamplingPlan plan;
+  if (f.theta_opt->count()) {
+    absl::StatusOr<std::vector<double>> v = ParseList("--theta", f.theta);
+    if (!v.ok()) return v.status();
+    for (double t : *v) plan.add_theta_deg(t);
+  }
+  if (f.phi_opt->count()) {
+    absl::StatusOr<std::vector<double>> v = ParseList("--phi", f.phi);
+    if (!v.ok()) return v.status();
+    for (double p : *v) plan.add_phi_deg(p);
+  }
+  if (f.rays_opt->count()) {
+    absl::StatusOr<uint64_t> v = ParseCount("--rays", f.rays);
+    if (!v.ok()) return v.status();
+    plan.set_rays(*v);
+  }
+  if (f.wavelengths_opt->count()) {
+    absl::StatusOr<uint64_t> v = ParseCount("--wavelengths", f.wavelengths);
+    if (!v.ok()) return v.status();
+    // Larger than any valid count, so ValidatePlan names plan.wavelengths instead of wrapping.
+    plan.set_wavelengths(static_cast<uint32_t>(std::min<uint64_t>(*v, UINT32_MAX)));
+  }
+  if (f.seed_opt->count()) {
+    absl::StatusOr<uint64_t> v = ParseCount("--seed", f.seed);
+    if (!v.ok()) return v.status();
+    plan.set_seed(*v);
+  }
+  // The coordinator checks again; this spares a round trip and names the flag's field.
+  if (absl::Status s = proto::ValidatePlan(proto::WithDefaults(plan)); !s.ok()) return s;
+  return plan;
+}
+
+}  // namespace gonio::client::internal

@@ -1,0 +1,174 @@
+// Unit tests of the client: CLI smoke (--help, --version, usage errors) and preset resolution.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "gonio/client/presets.h"
+#include "gonio/proto/material_io.h"
+#include "test_util.h"
+
+namespace gonio {
+namespace {
+
+using testing::Gonio;
+using ::testing::HasSubstr;
+using testing::ParseJson;
+using ::testing::StartsWith;
+using testing::TempDir;
+
+TEST(CliSmoke, HelpExitsZeroAndListsCommands) {
+  TempDir dir;
+  const testing::CommandResult r = Gonio({"--help"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  for (const char* cmd : {"run", "submit", "status", "list", "workers", "watch", "cancel",
+                          "download", "info", "albedo", "eval"}) {
+    EXPECT_THAT(r.out, HasSubstr(cmd)) << cmd;
+  }
+  const testing::CommandResult sub = Gonio({"run", "--help"}, dir.path());
+  ASSERT_EQ(sub.exit_code, 0) << sub.Describe();
+  for (const char* flag : {"--theta", "--phi", "--rays", "--wavelengths", "--seed", "--out"}) {
+    EXPECT_THAT(sub.out, HasSubstr(flag)) << flag;
+  }
+}
+
+TEST(CliSmoke, VersionExitsZero) {
+  TempDir dir;
+  const testing::CommandResult r = Gonio({"--version"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  EXPECT_THAT(r.out, StartsWith(std::string("gonio ") + GONIO_VERSION));
+}
+
+TEST(CliSmoke, UsageErrorsExitTwoWithMessage) {
+  TempDir dir;
+  for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
+           {}, {"run"}, {"frobnicate"}, {"run", "glass-pane", "--rays", "many"}}) {
+    const testing::CommandResult r = Gonio(args, dir.path());
+    EXPECT_EQ(r.exit_code, 2) << r.Describe();
+    EXPECT_THAT(r.err, StartsWith("gonio: ")) << r.Describe();
+  }
+  const testing::CommandResult r = Gonio({"run", "glass-pane", "--theta", "0,x"}, dir.path());
+  EXPECT_EQ(r.exit_code, 2) << r.Describe();
+  EXPECT_THAT(r.err, HasSubstr("--theta: 'x' is not a number"));
+}
+
+TEST(CliSmoke, PresetsJsonListsEveryPreset) {
+  TempDir dir;
+  const testing::CommandResult r = Gonio({"presets", "--json"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  const testing::Json j = ParseJson(r.out);
+  ASSERT_EQ(j.type, testing::Json::kArray);
+  ASSERT_EQ(j.array.size(), client::ListPresets().size());
+  for (size_t i = 0; i < j.array.size(); ++i) {
+    EXPECT_EQ(j.array[i]["name"].string, client::ListPresets()[i]);
+    EXPECT_FALSE(j.array[i]["description"].string.empty());
+  }
+}
+
+TEST(CliSmoke, RunWritesMaterialNameDbByDefault) {
+  TempDir dir;
+  const testing::CommandResult r =
+      Gonio({"run", "thin-film-218.5", "--rays", "16", "--wavelengths", "4"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  EXPECT_TRUE(std::filesystem::exists(dir.File("thin-film-218.5.db")));
+  EXPECT_THAT(r.out, HasSubstr("wrote thin-film-218.5.db ("));
+  EXPECT_THAT(r.out, HasSubstr("reflectance at theta 0, phi 0"));
+  const testing::CommandResult info = Gonio({"info", "thin-film-218.5.db", "--json"}, dir.path());
+  ASSERT_EQ(info.exit_code, 0) << info.Describe();
+  const testing::Json j = ParseJson(info.out);
+  EXPECT_EQ(j["wavelengths_nm"].Numbers(), (std::vector<double>{430, 530, 630, 730}));
+  EXPECT_EQ(j["incident"].array.at(0)["rays"].number, 16.0);
+  EXPECT_EQ(j["bytes"].number,
+            static_cast<double>(std::filesystem::file_size(dir.File("thin-film-218.5.db"))));
+}
+
+const std::vector<double> kFigure9OpticalThicknessNm = {218.5, 264.5, 310.5, 345.0,
+                                                        448.5, 517.5, 586.5, 667.0};
+const std::vector<std::string> kFigure9Names = {
+    "thin-film-218.5", "thin-film-264.5", "thin-film-310.5", "thin-film-345.0",
+    "thin-film-448.5", "thin-film-517.5", "thin-film-586.5", "thin-film-667.0"};
+
+TEST(Presets, NamesAreTheEightFilmsAndTheGlassPane) {
+  std::vector<std::string> expected = {"glass-pane"};
+  expected.insert(expected.end(), kFigure9Names.begin(), kFigure9Names.end());
+  EXPECT_EQ(client::ListPresets(), expected);
+}
+
+TEST(Presets, EveryPresetParsesAndCarriesItsOwnName) {
+  for (const std::string& name : client::ListPresets()) {
+    absl::StatusOr<proto::Material> m = client::LoadPreset(name);
+    ASSERT_TRUE(m.ok()) << name << ": " << m.status();
+    EXPECT_EQ(m->name(), name);
+    EXPECT_TRUE(proto::ValidateMaterial(*m).ok());
+  }
+}
+
+TEST(Presets, ThinFilmsAreThoseOfFigure9) {
+  for (size_t i = 0; i < kFigure9Names.size(); ++i) {
+    absl::StatusOr<proto::Material> m = client::ResolveMaterial(kFigure9Names[i]);
+    ASSERT_TRUE(m.ok()) << m.status();
+    EXPECT_EQ(proto::AmbientIndex(*m), 1.0);
+    ASSERT_EQ(m->layers_size(), 1);
+    EXPECT_EQ(m->layers(0).index(), 2.3);
+    EXPECT_EQ(m->layers(0).optical_thickness_nm(), kFigure9OpticalThicknessNm[i]);
+    EXPECT_NEAR(proto::LayerThicknessUm(m->layers(0)), kFigure9OpticalThicknessNm[i] / 2300.0,
+                1e-15);
+    EXPECT_EQ(m->backing().kind(), proto::Backing::BLACK);
+    EXPECT_EQ(proto::BackingIndex(*m), 1.0);
+  }
+}
+
+TEST(Presets, GlassPaneIsThreeMillimetresOfClearGlass) {
+  absl::StatusOr<proto::Material> m = client::ResolveMaterial("glass-pane");
+  ASSERT_TRUE(m.ok()) << m.status();
+  ASSERT_EQ(m->layers_size(), 1);
+  EXPECT_EQ(m->layers(0).index(), 1.5);
+  EXPECT_EQ(proto::LayerThicknessUm(m->layers(0)), 3000.0);
+  EXPECT_EQ(m->layers(0).absorption().value_size(), 0);
+  EXPECT_EQ(m->backing().kind(), proto::Backing::TRANSPARENT);
+  EXPECT_EQ(proto::BackingIndex(*m), 1.0);
+}
+
+TEST(Presets, PresetTextIsTheShippedFile) {
+  absl::StatusOr<std::string> text = client::PresetText("thin-film-310.5");
+  ASSERT_TRUE(text.ok());
+  EXPECT_THAT(*text, HasSubstr("optical_thickness_nm: 310.5"));
+  EXPECT_THAT(*text, HasSubstr("# "));  // comments survive: presets document the format
+}
+
+TEST(Presets, UnknownNameIsNotFoundAndListsKnownNames) {
+  absl::StatusOr<proto::Material> m = client::ResolveMaterial("thin-film-345");
+  ASSERT_EQ(m.status().code(), absl::StatusCode::kNotFound);
+  const std::string msg(m.status().message());
+  EXPECT_THAT(msg, HasSubstr("unknown material 'thin-film-345'"));
+  EXPECT_THAT(msg, HasSubstr("not a file, and not a preset"));
+  for (const std::string& name : client::ListPresets()) EXPECT_THAT(msg, HasSubstr(name));
+}
+
+TEST(Presets, AFileIsParsedAndWinsOverAPresetName) {
+  TempDir dir;
+  dir.Write("glass-pane", R"(name: "my-own" layers { index: 1.7 thickness_um: 2 })");
+  const std::filesystem::path cwd = std::filesystem::current_path();
+  std::filesystem::current_path(dir.path());
+  absl::StatusOr<proto::Material> m = client::ResolveMaterial("glass-pane");
+  std::filesystem::current_path(cwd);
+  ASSERT_TRUE(m.ok()) << m.status();
+  EXPECT_EQ(m->name(), "my-own");
+  EXPECT_EQ(m->layers(0).index(), 1.7);
+}
+
+TEST(Presets, FileErrorsNameFileAndLineOrField) {
+  TempDir dir;
+  const std::string bad =
+      dir.Write("bad.textproto", "name: \"x\"\nlayers { index: 1.5 thickness_um: }\n");
+  absl::StatusOr<proto::Material> m = client::ResolveMaterial(bad);
+  ASSERT_FALSE(m.ok());
+  EXPECT_THAT(std::string(m.status().message()), StartsWith(bad + ":2:"));
+  const std::string neg = dir.Write("neg.textproto", "layers { index: 1.5 thickness_um: -1 }\n");
+  m = client::ResolveMaterial(neg);
+  ASSERT_EQ(m.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(m.status().message()), HasSubstr("layers[0].thickness_um"));
+}
+
+}  // namespace
+}  // namespace gonio
