@@ -1,5 +1,7 @@
 add_library(gonio_server
+  sqlite_db.cpp
   job_store.cpp
+  job_finish.cpp
   coordinator.cpp)
 add_library(gonio::server ALIAS gonio_server)
 target_include_directories(gonio_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

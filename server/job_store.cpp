@@ -1,1 +1,665 @@
-// (being written)
+#include "job_store.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <system_error>
+
+#include "absl/strings/str_cat.h"
+#include "gonio/proto/material_io.h"
+#include "gonio/proto/plan.h"
+#include "spdlog/spdlog.h"
+#include "sqlite_db.h"
+#include "status_macros.h"
+
+namespace gonio::server {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The schema. States are stored as their names so the file reads well in the sqlite3 shell.
+// jobs.plan is the plan after proto::WithDefaults, so a task's trace never depends on the
+// defaults of the binary that runs it. tasks.result is a serialized proto::CaptureTree.
+constexpr char kSchema[] = R"sql(
+CREATE TABLE IF NOT EXISTS jobs (
+  id TEXT PRIMARY KEY,
+  state TEXT NOT NULL,
+  material BLOB NOT NULL,
+  plan BLOB NOT NULL,
+  material_name TEXT NOT NULL,
+  error TEXT NOT NULL DEFAULT '',
+  created_ms INTEGER NOT NULL,
+  updated_ms INTEGER NOT NULL,
+  database_path TEXT,
+  sha256 TEXT,
+  database_bytes INTEGER NOT NULL DEFAULT 0,
+  records INTEGER NOT NULL DEFAULT 0
+);
+CREATE TABLE IF NOT EXISTS tasks (
+  job_id TEXT NOT NULL REFERENCES jobs(id),
+  idx INTEGER NOT NULL,
+  theta_deg REAL NOT NULL,
+  phi_deg REAL NOT NULL,
+  state TEXT NOT NULL,
+  attempts INTEGER NOT NULL DEFAULT 0,
+  expirations INTEGER NOT NULL DEFAULT 0,
+  lease_id TEXT,
+  worker_id TEXT,
+  lease_expiry_ms INTEGER,
+  leased_ms INTEGER,
+  done_ms INTEGER,
+  result BLOB,
+  last_error TEXT NOT NULL DEFAULT '',
+  PRIMARY KEY (job_id, idx)
+);
+CREATE INDEX IF NOT EXISTS tasks_by_lease ON tasks(lease_id);
+CREATE INDEX IF NOT EXISTS tasks_by_state ON tasks(state, lease_expiry_ms);
+CREATE TABLE IF NOT EXISTS workers (
+  id TEXT PRIMARY KEY,
+  name TEXT NOT NULL,
+  threads INTEGER NOT NULL,
+  registered_ms INTEGER NOT NULL,
+  last_seen_ms INTEGER NOT NULL,
+  tasks_completed INTEGER NOT NULL DEFAULT 0
+);
+PRAGMA user_version = 1;
+)sql";
+
+constexpr size_t kMaxWorkerName = 256;
+constexpr size_t kMaxReason = 4096;
+
+int64_t SystemNowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string StateName(proto::JobState s) { return proto::JobState_Name(s); }
+proto::JobState ParseState(const std::string& name) {
+  proto::JobState s = proto::JOB_STATE_UNSPECIFIED;
+  proto::JobState_Parse(name, &s);
+  return s;
+}
+bool IsFinal(proto::JobState s) {
+  return s == proto::SUCCEEDED || s == proto::FAILED || s == proto::CANCELLED;
+}
+
+}  // namespace
+
+JobStore::JobStore(const JobStoreOptions& options, std::unique_ptr<Database> db)
+    : options_(options), db_(std::move(db)), rng_(std::random_device{}()) {
+  if (!options_.now_ms) options_.now_ms = SystemNowMs;
+}
+
+JobStore::~JobStore() {
+  db_.reset();
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the flock
+}
+
+absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const JobStoreOptions& options_in) {
+  JobStoreOptions options = options_in;
+  if (options.data_dir.empty()) return absl::InvalidArgumentError("data_dir: must be set");
+  if (!(options.lease_seconds > 0)) {
+    return absl::InvalidArgumentError("lease_seconds: must be positive");
+  }
+  if (options.max_task_attempts < 1) {
+    return absl::InvalidArgumentError("max_task_attempts: must be at least 1");
+  }
+  std::error_code ec;
+  fs::create_directories(fs::path(options.data_dir) / "jobs", ec);
+  if (ec) {
+    return absl::UnavailableError(
+        absl::StrCat(options.data_dir, ": cannot create data directory: ", ec.message()));
+  }
+  options.data_dir = fs::absolute(options.data_dir).lexically_normal().string();
+  // Two coordinators on one store would hand out the same tasks twice.
+  const std::string lock_path = (fs::path(options.data_dir) / "lock").string();
+  const int lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock_fd < 0) {
+    return absl::UnavailableError(absl::StrCat(lock_path, ": ", std::strerror(errno)));
+  }
+  if (::flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
+    ::close(lock_fd);
+    return absl::FailedPreconditionError(
+        absl::StrCat(options.data_dir, ": in use by another coordinator"));
+  }
+  auto db = Database::Open((fs::path(options.data_dir) / "jobs.sqlite").string());
+  if (!db.ok()) {
+    ::close(lock_fd);
+    return db.status();
+  }
+  std::unique_ptr<JobStore> store(new JobStore(options, std::move(*db)));
+  store->lock_fd_ = lock_fd;
+  GONIO_RETURN_IF_ERROR(store->db_->Exec(kSchema));
+  GONIO_RETURN_IF_ERROR(store->ResumeUnfinished());
+  return store;
+}
+
+std::string JobStore::RandomId(const char* prefix, int hex_chars) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out = prefix;
+  std::uniform_int_distribution<int> digit(0, 15);
+  for (int i = 0; i < hex_chars; ++i) out += kHex[digit(rng_)];
+  return out;
+}
+
+void JobStore::Bump() {
+  {
+    std::lock_guard lock(change_mu_);
+    ++changes_;
+  }
+  change_cv_.notify_all();
+}
+
+uint64_t JobStore::ChangeCount() const {
+  std::lock_guard lock(change_mu_);
+  return changes_;
+}
+
+uint64_t JobStore::WaitForChange(uint64_t seen, double timeout_seconds) const {
+  std::unique_lock lock(change_mu_);
+  change_cv_.wait_for(lock, std::chrono::duration<double>(timeout_seconds),
+                      [&] { return changes_ != seen; });
+  return changes_;
+}
+
+absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
+                                                const proto::SamplingPlan& plan_in) {
+  if (absl::Status s = proto::ValidateMaterial(material); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("material.", std::string(s.message())));
+  }
+  const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
+  GONIO_RETURN_IF_ERROR(proto::ValidatePlan(plan));
+  const std::vector<proto::Direction> dirs = proto::IncidentDirections(plan);
+
+  std::string id;
+  {
+    std::lock_guard lock(mu_);
+    const int64_t now = Now();
+    id = RandomId("j-", 12);
+    GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+    GONIO_ASSIGN_OR_RETURN(
+        job,
+        db_->Prepare(
+            "INSERT INTO jobs (id, state, material, plan, material_name, created_ms, updated_ms) "
+            "VALUES (?, 'QUEUED', ?, ?, ?, ?, ?)"));
+    job.Bind(1, id)
+        .BindBlob(2, material.SerializeAsString())
+        .BindBlob(3, plan.SerializeAsString())
+        .Bind(4, material.name())
+        .Bind(5, now)
+        .Bind(6, now);
+    GONIO_RETURN_IF_ERROR(job.Run());
+    GONIO_ASSIGN_OR_RETURN(task, db_->Prepare("INSERT INTO tasks (job_id, idx, theta_deg, phi_deg, "
+                                              "state) VALUES (?, ?, ?, ?, 'QUEUED')"));
+    for (size_t i = 0; i < dirs.size(); ++i) {
+      task.Reset();
+      task.Bind(1, id).Bind(2, int64_t(i)).Bind(3, dirs[i].theta_deg()).Bind(4, dirs[i].phi_deg());
+      GONIO_RETURN_IF_ERROR(task.Run());
+    }
+    GONIO_RETURN_IF_ERROR(tx->Commit());
+  }
+  Bump();
+  spdlog::info("job {} submitted: material '{}', {} task(s), {} rays each", id, material.name(),
+               dirs.size(), plan.rays());
+  return id;
+}
+
+absl::StatusOr<proto::JobStatus> JobStore::StatusLocked(const std::string& job_id, int64_t now) {
+  proto::JobStatus st;
+  {
+    GONIO_ASSIGN_OR_RETURN(
+        q,
+        db_->Prepare("SELECT state, material_name, error, created_ms, updated_ms, database_bytes "
+                     "FROM jobs WHERE id = ?"));
+    q.Bind(1, job_id);
+    GONIO_ASSIGN_OR_RETURN(row, q.Step());
+    if (!row) return absl::NotFoundError(absl::StrCat("job_id: no job ", job_id));
+    st.set_job_id(job_id);
+    st.set_state(ParseState(q.Text(0)));
+    st.set_material_name(q.Text(1));
+    st.set_error(q.Text(2));
+    st.set_created_unix_ms(q.Int(3));
+    st.set_updated_unix_ms(q.Int(4));
+    st.set_database_bytes(static_cast<uint64_t>(q.Int(5)));
+  }
+  GONIO_ASSIGN_OR_RETURN(
+      c, db_->Prepare("SELECT COUNT(*), TOTAL(state = 'DONE'), TOTAL(state = 'LEASED'), "
+                      "AVG(CASE WHEN state = 'DONE' THEN done_ms - leased_ms END) FROM tasks WHERE "
+                      "job_id = ?"));
+  c.Bind(1, job_id);
+  GONIO_ASSIGN_OR_RETURN(row, c.Step());
+  (void)row;
+  const int64_t total = c.Int(0), done = c.Int(1);
+  const int64_t running = IsFinal(st.state()) ? 0 : c.Int(2);
+  st.set_tasks_total(static_cast<uint32_t>(total));
+  st.set_tasks_done(static_cast<uint32_t>(done));
+  st.set_tasks_running(static_cast<uint32_t>(running));
+  if (st.state() == proto::SUCCEEDED) {
+    st.set_eta_seconds(0);
+  } else if (IsFinal(st.state()) || done == 0 || c.IsNull(3)) {
+    st.set_eta_seconds(-1);
+  } else {
+    // Tasks in flight run in parallel, so the remaining ones drain `running` at a time.
+    const double mean_s = c.Double(3) / 1000.0;
+    st.set_eta_seconds(mean_s * double(total - done) / double(std::max<int64_t>(1, running)));
+  }
+  return st;
+}
+
+absl::StatusOr<proto::JobStatus> JobStore::GetJob(const std::string& job_id) {
+  std::lock_guard lock(mu_);
+  return StatusLocked(job_id, Now());
+}
+
+absl::StatusOr<std::vector<proto::JobStatus>> JobStore::ListJobs() {
+  std::lock_guard lock(mu_);
+  const int64_t now = Now();
+  std::vector<std::string> ids;
+  {
+    GONIO_ASSIGN_OR_RETURN(q, db_->Prepare("SELECT id FROM jobs ORDER BY created_ms, rowid"));
+    for (;;) {
+      GONIO_ASSIGN_OR_RETURN(row, q.Step());
+      if (!row) break;
+      ids.push_back(q.Text(0));
+    }
+  }
+  std::vector<proto::JobStatus> out;
+  for (const std::string& id : ids) {
+    GONIO_ASSIGN_OR_RETURN(st, StatusLocked(id, now));
+    out.push_back(std::move(st));
+  }
+  return out;
+}
+
+absl::StatusOr<proto::JobStatus> JobStore::CancelJob(const std::string& job_id) {
+  absl::StatusOr<proto::JobStatus> out;
+  {
+    std::lock_guard lock(mu_);
+    const int64_t now = Now();
+    GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+    GONIO_ASSIGN_OR_RETURN(st, StatusLocked(job_id, now));
+    if (st.state() == proto::CANCELLED) return st;
+    if (IsFinal(st.state())) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("job ", job_id, " already ", StateName(st.state())));
+    }
+    GONIO_ASSIGN_OR_RETURN(
+        u, db_->Prepare("UPDATE jobs SET state = 'CANCELLED', updated_ms = ? WHERE id = ?"));
+    u.Bind(1, now).Bind(2, job_id);
+    GONIO_RETURN_IF_ERROR(u.Run());
+    out = StatusLocked(job_id, now);
+    GONIO_RETURN_IF_ERROR(tx->Commit());
+  }
+  Bump();
+  spdlog::info("job {} cancelled", job_id);
+  return out;
+}
+
+absl::StatusOr<JobArtifact> JobStore::GetArtifact(const std::string& job_id) {
+  std::lock_guard lock(mu_);
+  GONIO_ASSIGN_OR_RETURN(
+      q,
+      db_->Prepare("SELECT state, material, plan, database_path, sha256, database_bytes, records "
+                   "FROM jobs WHERE id = ?"));
+  q.Bind(1, job_id);
+  GONIO_ASSIGN_OR_RETURN(row, q.Step());
+  if (!row) return absl::NotFoundError(absl::StrCat("job_id: no job ", job_id));
+  const proto::JobState state = ParseState(q.Text(0));
+  if (state != proto::SUCCEEDED) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("job ", job_id, " is ", StateName(state), ", not SUCCEEDED"));
+  }
+  JobArtifact a;
+  if (!a.material.ParseFromString(q.Blob(1)) || !a.plan.ParseFromString(q.Blob(2))) {
+    return absl::DataLossError(
+        absl::StrCat("job ", job_id, ": stored material or plan unreadable"));
+  }
+  a.path = (fs::path(options_.data_dir) / q.Text(3)).string();
+  a.sha256 = q.Text(4);
+  a.bytes = static_cast<uint64_t>(q.Int(5));
+  a.records = static_cast<uint64_t>(q.Int(6));
+  return a;
+}
+
+absl::StatusOr<std::string> JobStore::RegisterWorker(const std::string& name, uint32_t threads) {
+  std::string id;
+  {
+    std::lock_guard lock(mu_);
+    const int64_t now = Now();
+    id = RandomId("w-", 12);
+    GONIO_ASSIGN_OR_RETURN(
+        q, db_->Prepare("INSERT INTO workers (id, name, threads, registered_ms, last_seen_ms) "
+                        "VALUES (?, ?, ?, ?, ?)"));
+    q.Bind(1, id)
+        .Bind(2, name.substr(0, kMaxWorkerName))
+        .Bind(3, int64_t(threads))
+        .Bind(4, now)
+        .Bind(5, now);
+    GONIO_RETURN_IF_ERROR(q.Run());
+  }
+  Bump();
+  spdlog::info("worker {} registered: '{}', {} thread(s)", id, name, threads);
+  return id;
+}
+
+absl::StatusOr<bool> JobStore::TouchWorkerLocked(const std::string& worker_id, int64_t now) {
+  GONIO_ASSIGN_OR_RETURN(q, db_->Prepare("UPDATE workers SET last_seen_ms = ? WHERE id = ?"));
+  q.Bind(1, now).Bind(2, worker_id);
+  GONIO_RETURN_IF_ERROR(q.Run());
+  if (db_->Changes() == 0) {
+    return absl::NotFoundError(absl::StrCat("worker_id: worker ", worker_id, " is not registered"));
+  }
+  return true;
+}
+
+absl::Status JobStore::FailJobLocked(const std::string& job_id, const std::string& error,
+                                     int64_t now) {
+  GONIO_ASSIGN_OR_RETURN(q,
+                         db_->Prepare("UPDATE jobs SET state = 'FAILED', error = ?, updated_ms = ? "
+                                      "WHERE id = ? AND state IN ('QUEUED', 'RUNNING')"));
+  q.Bind(1, error).Bind(2, now).Bind(3, job_id);
+  GONIO_RETURN_IF_ERROR(q.Run());
+  if (db_->Changes() > 0) spdlog::warn("job {} FAILED: {}", job_id, error);
+  return absl::OkStatus();
+}
+
+absl::Status JobStore::FailAttemptLocked(const std::string& job_id, int idx,
+                                         const std::string& reason, int64_t now) {
+  GONIO_ASSIGN_OR_RETURN(
+      q,
+      db_->Prepare("SELECT attempts, theta_deg, phi_deg FROM tasks WHERE job_id = ? AND idx = ?"));
+  q.Bind(1, job_id).Bind(2, int64_t(idx));
+  GONIO_ASSIGN_OR_RETURN(row, q.Step());
+  if (!row) return absl::InternalError(absl::StrCat("task ", idx, " of ", job_id, " vanished"));
+  const int64_t attempts = q.Int(0);
+  const bool give_up = attempts >= options_.max_task_attempts;
+  GONIO_ASSIGN_OR_RETURN(
+      u, db_->Prepare(
+             "UPDATE tasks SET state = ?, last_error = ?, lease_id = NULL, lease_expiry_ms = NULL "
+             "WHERE job_id = ? AND idx = ?"));
+  u.Bind(1, give_up ? "FAILED" : "QUEUED").Bind(2, reason).Bind(3, job_id).Bind(4, int64_t(idx));
+  GONIO_RETURN_IF_ERROR(u.Run());
+  if (give_up) {
+    return FailJobLocked(
+        job_id,
+        absl::StrCat("task ", idx, " (theta ", q.Double(1), ", phi ", q.Double(2), "): ", reason),
+        now);
+  }
+  spdlog::info("job {} task {}: attempt {} of {} ended: {}", job_id, idx, attempts,
+               options_.max_task_attempts, reason);
+  return absl::OkStatus();
+}
+
+absl::StatusOr<int> JobStore::SweepLocked(int64_t now) {
+  struct Expired {
+    std::string job_id;
+    int idx;
+    int64_t expirations;
+  };
+  std::vector<Expired> expired;
+  {
+    GONIO_ASSIGN_OR_RETURN(
+        q, db_->Prepare(
+               "SELECT t.job_id, t.idx, t.expirations FROM tasks t JOIN jobs j ON j.id = t.job_id "
+               "WHERE t.state = 'LEASED' AND t.lease_expiry_ms <= ? AND j.state = 'RUNNING' "
+               "ORDER BY j.created_ms, j.rowid, t.idx"));
+    q.Bind(1, now);
+    for (;;) {
+      GONIO_ASSIGN_OR_RETURN(row, q.Step());
+      if (!row) break;
+      expired.push_back({q.Text(0), static_cast<int>(q.Int(1)), q.Int(2) + 1});
+    }
+  }
+  for (const Expired& e : expired) {
+    GONIO_ASSIGN_OR_RETURN(
+        u, db_->Prepare(
+               "UPDATE tasks SET expirations = expirations + 1 WHERE job_id = ? AND idx = ?"));
+    u.Bind(1, e.job_id).Bind(2, int64_t(e.idx));
+    GONIO_RETURN_IF_ERROR(u.Run());
+    GONIO_RETURN_IF_ERROR(FailAttemptLocked(
+        e.job_id, e.idx,
+        absl::StrCat("lease expired ", e.expirations, e.expirations == 1 ? " time" : " times"),
+        now));
+  }
+  return static_cast<int>(expired.size());
+}
+
+absl::StatusOr<int> JobStore::SweepExpiredLeases() {
+  int n = 0;
+  {
+    std::lock_guard lock(mu_);
+    GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+    GONIO_ASSIGN_OR_RETURN(swept, SweepLocked(Now()));
+    GONIO_RETURN_IF_ERROR(tx->Commit());
+    n = swept;
+  }
+  if (n > 0) Bump();
+  return n;
+}
+
+absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string& worker_id) {
+  std::optional<proto::Task> task;
+  {
+    std::lock_guard lock(mu_);
+    const int64_t now = Now();
+    GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+    GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
+    (void)known;
+    GONIO_ASSIGN_OR_RETURN(swept, SweepLocked(now));
+    GONIO_ASSIGN_OR_RETURN(
+        q, db_->Prepare("SELECT t.job_id, t.idx, t.theta_deg, t.phi_deg, j.material, j.plan "
+                        "FROM tasks t JOIN jobs j ON j.id = t.job_id "
+                        "WHERE t.state = 'QUEUED' AND j.state IN ('QUEUED', 'RUNNING') "
+                        "ORDER BY j.created_ms, j.rowid, t.idx LIMIT 1"));
+    GONIO_ASSIGN_OR_RETURN(row, q.Step());
+    if (!row) {
+      GONIO_RETURN_IF_ERROR(tx->Commit());
+      if (swept > 0) Bump();
+      return task;
+    }
+    proto::Task t;
+    t.set_job_id(q.Text(0));
+    t.set_task_index(static_cast<uint32_t>(q.Int(1)));
+    t.mutable_incident()->set_theta_deg(q.Double(2));
+    t.mutable_incident()->set_phi_deg(q.Double(3));
+    if (!t.mutable_material()->ParseFromString(q.Blob(4)) ||
+        !t.mutable_plan()->ParseFromString(q.Blob(5))) {
+      return absl::DataLossError(absl::StrCat("job ", t.job_id(), ": stored job unreadable"));
+    }
+    t.set_lease_id(RandomId("l-", 16));
+    GONIO_ASSIGN_OR_RETURN(
+        u, db_->Prepare(
+               "UPDATE tasks SET state = 'LEASED', attempts = attempts + 1, lease_id = ?, "
+               "worker_id = ?, lease_expiry_ms = ?, leased_ms = ? WHERE job_id = ? AND idx = ?"));
+    u.Bind(1, t.lease_id())
+        .Bind(2, worker_id)
+        .Bind(3, now + int64_t(std::llround(options_.lease_seconds * 1000)))
+        .Bind(4, now)
+        .Bind(5, t.job_id())
+        .Bind(6, int64_t(t.task_index()));
+    GONIO_RETURN_IF_ERROR(u.Run());
+    GONIO_ASSIGN_OR_RETURN(
+        j,
+        db_->Prepare(
+            "UPDATE jobs SET state = 'RUNNING', updated_ms = ? WHERE id = ? AND state = 'QUEUED'"));
+    j.Bind(1, now).Bind(2, t.job_id());
+    GONIO_RETURN_IF_ERROR(j.Run());
+    GONIO_RETURN_IF_ERROR(tx->Commit());
+    task = std::move(t);
+  }
+  Bump();
+  return task;
+}
+
+absl::StatusOr<bool> JobStore::Heartbeat(const std::string& worker_id,
+                                         const std::string& lease_id) {
+  bool alive = false;
+  int swept = 0;
+  {
+    std::lock_guard lock(mu_);
+    const int64_t now = Now();
+    GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+    GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
+    (void)known;
+    GONIO_ASSIGN_OR_RETURN(n, SweepLocked(now));
+    swept = n;
+    GONIO_ASSIGN_OR_RETURN(
+        u, db_->Prepare(
+               "UPDATE tasks SET lease_expiry_ms = ? WHERE lease_id = ? AND worker_id = ? AND "
+               "state = 'LEASED' AND job_id IN (SELECT id FROM jobs WHERE state = 'RUNNING')"));
+    u.Bind(1, now + int64_t(std::llround(options_.lease_seconds * 1000)))
+        .Bind(2, lease_id)
+        .Bind(3, worker_id);
+    GONIO_RETURN_IF_ERROR(u.Run());
+    alive = db_->Changes() > 0;
+    GONIO_RETURN_IF_ERROR(tx->Commit());
+  }
+  if (swept > 0) Bump();
+  return alive;
+}
+
+absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
+                                            const std::string& lease_id,
+                                            const proto::CaptureTree& tree) {
+  std::string job_id;
+  int64_t remaining = -1;
+  bool accepted = false;
+  {
+    std::lock_guard lock(mu_);
+    const int64_t now = Now();
+    GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+    GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
+    (void)known;
+    GONIO_ASSIGN_OR_RETURN(swept, SweepLocked(now));
+    GONIO_ASSIGN_OR_RETURN(
+        q,
+        db_->Prepare("SELECT t.job_id, t.idx, j.plan FROM tasks t JOIN jobs j ON j.id = t.job_id "
+                     "WHERE t.lease_id = ? AND t.worker_id = ? AND t.state = 'LEASED' AND j.state "
+                     "= 'RUNNING'"));
+    q.Bind(1, lease_id).Bind(2, worker_id);
+    GONIO_ASSIGN_OR_RETURN(row, q.Step());
+    if (!row) {
+      GONIO_RETURN_IF_ERROR(tx->Commit());
+      if (swept > 0) Bump();
+      spdlog::info("ignored a late or duplicate completion (lease {}, worker {})", lease_id,
+                   worker_id);
+      return false;
+    }
+    job_id = q.Text(0);
+    const int idx = static_cast<int>(q.Int(1));
+    proto::SamplingPlan plan;
+    plan.ParseFromString(q.Blob(2));
+    std::string bad;
+    if (tree.task_index() != static_cast<uint32_t>(idx)) {
+      bad = absl::StrCat("result is for task ", tree.task_index(), ", leased task ", idx);
+    } else if (tree.wavelength_nm_size() != 0 &&
+               tree.wavelength_nm_size() != static_cast<int>(plan.wavelengths())) {
+      bad = absl::StrCat("result has ", tree.wavelength_nm_size(), " wavelength bins, plan ",
+                         plan.wavelengths());
+    } else {
+      for (const proto::CellRecord& r : tree.records()) {
+        if (r.ratio_size() != static_cast<int>(plan.wavelengths())) {
+          bad = absl::StrCat("a record has ", r.ratio_size(), " ratios, plan ", plan.wavelengths());
+          break;
+        }
+      }
+    }
+    if (!bad.empty()) {
+      GONIO_RETURN_IF_ERROR(FailAttemptLocked(job_id, idx, "invalid result: " + bad, now));
+    } else {
+      GONIO_ASSIGN_OR_RETURN(
+          u, db_->Prepare(
+                 "UPDATE tasks SET state = 'DONE', result = ?, done_ms = ?, lease_expiry_ms = NULL "
+                 "WHERE job_id = ? AND idx = ?"));
+      u.BindBlob(1, tree.SerializeAsString()).Bind(2, now).Bind(3, job_id).Bind(4, int64_t(idx));
+      GONIO_RETURN_IF_ERROR(u.Run());
+      GONIO_ASSIGN_OR_RETURN(
+          w, db_->Prepare("UPDATE workers SET tasks_completed = tasks_completed + 1 WHERE id = ?"));
+      w.Bind(1, worker_id);
+      GONIO_RETURN_IF_ERROR(w.Run());
+      GONIO_ASSIGN_OR_RETURN(j, db_->Prepare("UPDATE jobs SET updated_ms = ? WHERE id = ?"));
+      j.Bind(1, now).Bind(2, job_id);
+      GONIO_RETURN_IF_ERROR(j.Run());
+      GONIO_ASSIGN_OR_RETURN(
+          c, db_->Prepare("SELECT COUNT(*) FROM tasks WHERE job_id = ? AND state != 'DONE'"));
+      c.Bind(1, job_id);
+      GONIO_ASSIGN_OR_RETURN(crow, c.Step());
+      (void)crow;
+      remaining = c.Int(0);
+      accepted = true;
+    }
+    GONIO_RETURN_IF_ERROR(tx->Commit());
+  }
+  Bump();
+  if (remaining == 0) FinalizeJob(job_id);
+  return accepted;
+}
+
+absl::Status JobStore::FailTask(const std::string& worker_id, const std::string& lease_id,
+                                const std::string& reason_in) {
+  const std::string reason =
+      reason_in.empty() ? std::string("failed without a reason") : reason_in.substr(0, kMaxReason);
+  {
+    std::lock_guard lock(mu_);
+    const int64_t now = Now();
+    GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+    GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
+    (void)known;
+    GONIO_RETURN_IF_ERROR(SweepLocked(now).status());
+    GONIO_ASSIGN_OR_RETURN(
+        q, db_->Prepare("SELECT t.job_id, t.idx FROM tasks t JOIN jobs j ON j.id = t.job_id "
+                        "WHERE t.lease_id = ? AND t.worker_id = ? AND t.state = 'LEASED' AND "
+                        "j.state = 'RUNNING'"));
+    q.Bind(1, lease_id).Bind(2, worker_id);
+    GONIO_ASSIGN_OR_RETURN(row, q.Step());
+    if (row) {
+      GONIO_RETURN_IF_ERROR(FailAttemptLocked(q.Text(0), static_cast<int>(q.Int(1)), reason, now));
+    }
+    GONIO_RETURN_IF_ERROR(tx->Commit());
+  }
+  Bump();
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<proto::WorkerInfo>> JobStore::ListWorkers() {
+  std::lock_guard lock(mu_);
+  const int64_t now = Now();
+  // Workers of earlier runs that went away linger in the table; show the ones seen lately.
+  const int64_t horizon_ms = std::max<int64_t>(60'000, std::llround(options_.lease_seconds * 2000));
+  GONIO_ASSIGN_OR_RETURN(
+      q, db_->Prepare(
+             "SELECT w.id, w.name, w.threads, w.last_seen_ms, w.tasks_completed, t.job_id, t.idx "
+             "FROM workers w LEFT JOIN tasks t ON t.worker_id = w.id AND t.state = 'LEASED' AND "
+             "t.job_id IN (SELECT id FROM jobs WHERE state = 'RUNNING') "
+             "WHERE w.last_seen_ms >= ? ORDER BY w.registered_ms, w.rowid, t.job_id, t.idx"));
+  q.Bind(1, now - horizon_ms);
+  std::vector<proto::WorkerInfo> out;
+  for (;;) {
+    GONIO_ASSIGN_OR_RETURN(row, q.Step());
+    if (!row) break;
+    if (!out.empty() && out.back().worker_id() == q.Text(0)) continue;  // one lease shown
+    proto::WorkerInfo w;
+    w.set_worker_id(q.Text(0));
+    w.set_name(q.Text(1));
+    w.set_threads(static_cast<uint32_t>(q.Int(2)));
+    w.set_last_seen_unix_ms(q.Int(3));
+    w.set_tasks_completed(static_cast<uint64_t>(q.Int(4)));
+    if (!q.IsNull(5)) {
+      w.set_busy(true);
+      w.set_current_job_id(q.Text(5));
+      w.set_current_task_index(static_cast<uint32_t>(q.Int(6)));
+    }
+    out.push_back(std::move(w));
+  }
+  return out;
+}
+
+}  // namespace gonio::server

@@ -1,1 +1,66 @@
-int main() { return 1; }
+// gonio-coordinator: the job store, the merge and the three gRPC services (DESIGN.md).
+#include <pthread.h>
+#include <signal.h>
+
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include "CLI/CLI.hpp"
+#include "gonio/server/coordinator.h"
+#include "spdlog/sinks/stdout_color_sinks.h"
+#include "spdlog/spdlog.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"gonio-coordinator: runs the gonio job coordinator"};
+  gonio::server::CoordinatorOptions options;
+  options.listen_address = "localhost:50051";
+  app.add_option("--listen", options.listen_address,
+                 "address to serve on, HOST:PORT (port 0 picks a free one)")
+      ->capture_default_str();
+  app.add_option("--data-dir", options.data_dir, "directory of the job store and databases")
+      ->required();
+  app.add_option("--lease-seconds", options.lease_seconds,
+                 "a task lease expires this long after the last heartbeat")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--max-attempts", options.max_task_attempts,
+                 "attempts (failures or expired leases) of a task before its job fails")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  app.set_version_flag("--version", std::string("gonio-coordinator ") + GONIO_VERSION);
+  CLI11_PARSE(app, argc, argv);
+
+  // Logs go to stderr; stdout carries the one machine-readable "listening on" line.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("coordinator"));
+
+  // Block the stop signals in every thread (gRPC's inherit the mask) and take them in main.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+
+  absl::StatusOr<std::unique_ptr<gonio::server::CoordinatorServer>> server =
+      gonio::server::CoordinatorServer::Start(options);
+  if (!server.ok()) {
+    spdlog::error("{}", server.status().ToString());
+    return 1;
+  }
+  if (!options.listen_address.empty()) {
+    const std::string& a = options.listen_address;
+    const size_t colon = a.rfind(':');
+    const std::string host = colon == std::string::npos ? a : a.substr(0, colon);
+    const std::string actual = host + ":" + std::to_string((*server)->port());
+    spdlog::info("gonio-coordinator {} serving, data in {}", GONIO_VERSION, options.data_dir);
+    std::cout << "listening on " << actual << std::endl;
+  }
+
+  int sig = 0;
+  sigwait(&stop_signals, &sig);
+  spdlog::info("signal {}: shutting down", sig);
+  (*server)->Shutdown();
+  server->reset();
+  spdlog::info("stopped");
+  return 0;
+}

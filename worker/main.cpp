@@ -1,1 +1,56 @@
-int main() { return 1; }
+// gonio-worker: leases tasks from a coordinator, traces them and returns their capture trees.
+#include <signal.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <string>
+
+#include "CLI/CLI.hpp"
+#include "gonio/worker/worker_loop.h"
+#include "grpcpp/grpcpp.h"
+#include "spdlog/sinks/stdout_color_sinks.h"
+#include "spdlog/spdlog.h"
+
+namespace {
+std::atomic<bool> g_stop{false};
+extern "C" void OnStopSignal(int) { g_stop.store(true); }  // lock-free: async-signal-safe
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"gonio-worker: traces tasks leased from a gonio coordinator"};
+  const char* env = std::getenv("GONIO_COORDINATOR");
+  std::string coordinator = env != nullptr && *env != '\0' ? env : "localhost:50051";
+  gonio::worker::WorkerOptions options;
+  app.add_option("--coordinator", coordinator,
+                 "coordinator address (default: $GONIO_COORDINATOR, then localhost:50051)")
+      ->capture_default_str();
+  app.add_option("--threads", options.threads, "tracing threads (0: all hardware threads)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 4096));
+  app.add_option("--name", options.name, "name shown by `gonio workers` (default: host-pid)");
+  app.set_version_flag("--version", std::string("gonio-worker ") + GONIO_VERSION);
+  CLI11_PARSE(app, argc, argv);
+
+  spdlog::set_default_logger(spdlog::stderr_color_mt("worker"));
+  struct sigaction sa = {};
+  sa.sa_handler = OnStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(64 << 20);
+  args.SetMaxSendMessageSize(64 << 20);
+  // Notice a restarted coordinator within seconds, not after gRPC's default two minutes.
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 500);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 5000);
+  std::shared_ptr<grpc::Channel> channel =
+      grpc::CreateCustomChannel(coordinator, grpc::InsecureChannelCredentials(), args);
+  spdlog::info("gonio-worker {} using coordinator {}", GONIO_VERSION, coordinator);
+  absl::Status s = gonio::worker::RunWorker(channel, options, g_stop);
+  if (!s.ok()) {
+    spdlog::error("{}", s.ToString());
+    return 1;
+  }
+  return 0;
+}

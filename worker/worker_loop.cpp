@@ -1,1 +1,296 @@
-// (being written)
+#include "gonio/worker/worker_loop.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "gonio/service.grpc.pb.h"
+#include "gonio/worker/tracer.h"
+#include "grpcpp/grpcpp.h"
+#include "spdlog/spdlog.h"
+
+namespace gonio::worker {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr double kCallSeconds = 10.0;
+constexpr double kCompleteSeconds = 120.0;  // a big tree over a slow link
+constexpr double kMinBackoff = 0.25, kMaxBackoff = 10.0;
+constexpr double kStopPollSeconds = 0.1;
+
+void SetDeadline(grpc::ClientContext& ctx, double seconds) {
+  ctx.set_deadline(std::chrono::system_clock::now() +
+                   std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000)));
+}
+
+// Sleeps up to `seconds`, waking early when stop is set. Returns false when stopped.
+bool SleepUnlessStopped(double seconds, const std::atomic<bool>& stop) {
+  const Clock::time_point end =
+      Clock::now() + std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000));
+  while (!stop.load()) {
+    const Clock::time_point now = Clock::now();
+    if (now >= end) return true;
+    std::this_thread::sleep_for(std::min<Clock::duration>(
+        end - now, std::chrono::milliseconds(int(kStopPollSeconds * 1000))));
+  }
+  return false;
+}
+
+bool Unreachable(const grpc::Status& s) {
+  return s.error_code() == grpc::StatusCode::UNAVAILABLE ||
+         s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED;
+}
+
+std::string DefaultName() {
+  char host[256] = {};
+  if (gethostname(host, sizeof(host) - 1) != 0) host[0] = '\0';
+  return absl::StrCat(host[0] ? host : "worker", "-", getpid());
+}
+
+// Keeps the lease of one task alive from its own thread until Stop; clears keep_going when the
+// coordinator says the lease is gone.
+class LeaseKeeper {
+ public:
+  LeaseKeeper(proto::WorkerService::Stub* stub, std::string worker_id, std::string lease_id,
+              double interval_seconds)
+      : stub_(stub),
+        worker_id_(std::move(worker_id)),
+        lease_id_(std::move(lease_id)),
+        interval_(std::max(0.05, interval_seconds)) {
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~LeaseKeeper() { Stop(); }
+  void Stop() {
+    {
+      std::lock_guard lock(mu_);
+      done_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+  bool keep_going() const { return keep_going_.load(); }
+
+ private:
+  void Run() {
+    std::unique_lock lock(mu_);
+    while (!done_) {
+      cv_.wait_for(lock, std::chrono::duration<double>(interval_), [this] { return done_; });
+      if (done_) break;
+      lock.unlock();
+      grpc::ClientContext ctx;
+      SetDeadline(ctx, std::min(kCallSeconds, interval_ * 2));
+      proto::HeartbeatRequest req;
+      req.set_worker_id(worker_id_);
+      req.set_lease_id(lease_id_);
+      proto::HeartbeatResponse resp;
+      const grpc::Status s = stub_->Heartbeat(&ctx, req, &resp);
+      if (s.ok() && !resp.keep_going()) {
+        spdlog::warn("lease {} is gone (expired or job ended); abandoning the task", lease_id_);
+        keep_going_ = false;
+      } else if (!s.ok() && !Unreachable(s)) {
+        spdlog::warn("heartbeat rejected: {}; abandoning the task", s.error_message());
+        keep_going_ = false;
+      }
+      // Unreachable: keep tracing; the coordinator may be back before the lease runs out.
+      lock.lock();
+      if (!keep_going_) break;
+    }
+  }
+
+  proto::WorkerService::Stub* stub_;
+  const std::string worker_id_, lease_id_;
+  const double interval_;
+  std::atomic<bool> keep_going_{true};
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool done_ = false;
+  std::thread thread_;
+};
+
+class Worker {
+ public:
+  Worker(std::shared_ptr<grpc::Channel> channel, const WorkerOptions& options,
+         const std::atomic<bool>& stop)
+      : stub_(proto::WorkerService::NewStub(channel)), options_(options), stop_(stop) {
+    if (options_.name.empty()) options_.name = DefaultName();
+    threads_ = options_.threads > 0 ? options_.threads
+                                    : std::max(1, int(std::thread::hardware_concurrency()));
+  }
+
+  absl::Status Run() {
+    while (!stop_.load()) {
+      if (worker_id_.empty() && !Register()) continue;
+      grpc::ClientContext ctx;
+      SetDeadline(ctx, kCallSeconds);
+      proto::LeaseRequest req;
+      req.set_worker_id(worker_id_);
+      proto::LeaseResponse resp;
+      const grpc::Status s = stub_->Lease(&ctx, req, &resp);
+      if (!s.ok()) {
+        if (s.error_code() == grpc::StatusCode::NOT_FOUND) {
+          Reachable();
+          spdlog::warn("coordinator does not know worker {}; registering again", worker_id_);
+          worker_id_.clear();
+        } else {
+          Backoff(s);
+        }
+        continue;
+      }
+      Reachable();
+      if (!resp.has_task()) {
+        SleepUnlessStopped(std::clamp(resp.retry_after_seconds(), 0.05, 30.0), stop_);
+        continue;
+      }
+      RunTask(resp.task());
+    }
+    spdlog::info("worker {} stopping", options_.name);
+    return absl::OkStatus();
+  }
+
+ private:
+  bool Register() {
+    grpc::ClientContext ctx;
+    SetDeadline(ctx, kCallSeconds);
+    proto::RegisterRequest req;
+    req.set_name(options_.name);
+    req.set_threads(static_cast<uint32_t>(threads_));
+    proto::RegisterResponse resp;
+    const grpc::Status s = stub_->Register(&ctx, req, &resp);
+    if (!s.ok()) {
+      Backoff(s);
+      return false;
+    }
+    Reachable();
+    worker_id_ = resp.worker_id();
+    heartbeat_seconds_ = resp.heartbeat_seconds() > 0 ? resp.heartbeat_seconds() : 10.0;
+    spdlog::info("registered as {} ('{}', {} threads)", worker_id_, options_.name, threads_);
+    return true;
+  }
+
+  // Logs once per outage, then waits with exponential backoff.
+  void Backoff(const grpc::Status& s) {
+    if (!in_outage_) {
+      spdlog::warn("coordinator unreachable or refusing ({}); retrying", s.error_message());
+      in_outage_ = true;
+      backoff_ = kMinBackoff;
+    }
+    SleepUnlessStopped(backoff_, stop_);
+    backoff_ = std::min(kMaxBackoff, backoff_ * 2);
+  }
+  void Reachable() {
+    if (in_outage_) spdlog::info("coordinator reachable again");
+    in_outage_ = false;
+  }
+
+  void RunTask(const proto::Task& task) {
+    spdlog::info("task {}/{} (theta {}, phi {}): {} rays", task.job_id(), task.task_index(),
+                 task.incident().theta_deg(), task.incident().phi_deg(), task.plan().rays());
+    absl::StatusOr<proto::CaptureTree> tree;
+    bool abandoned = false;
+    {
+      LeaseKeeper keeper(stub_.get(), worker_id_, task.lease_id(), heartbeat_seconds_);
+      TraceOptions trace;
+      trace.threads = threads_;
+      trace.progress = [&](double) {
+        if (!keeper.keep_going() || stop_.load()) {
+          abandoned = true;
+          return false;
+        }
+        return true;
+      };
+      tree = TraceTask(task.material(), task.plan(), task.task_index(), task.incident(), trace);
+      keeper.Stop();
+      abandoned = abandoned || !keeper.keep_going();
+    }
+    if (abandoned) {
+      // Lease gone: someone else has (or will have) the task. Stopping: the lease expires and the
+      // task is re-queued; a deterministic task loses nothing but time.
+      spdlog::info("task {}/{} abandoned", task.job_id(), task.task_index());
+      return;
+    }
+    if (tree.ok()) {
+      Complete(task, *tree);
+    } else {
+      spdlog::warn("task {}/{} failed: {}", task.job_id(), task.task_index(),
+                   tree.status().ToString());
+      Fail(task, std::string(tree.status().message()));
+    }
+  }
+
+  void Complete(const proto::Task& task, const proto::CaptureTree& tree) {
+    proto::CompleteRequest req;
+    req.set_worker_id(worker_id_);
+    req.set_lease_id(task.lease_id());
+    *req.mutable_tree() = tree;
+    // The result is worth retrying for: the lease may still be alive when the coordinator is back.
+    for (int attempt = 0; !stop_.load(); ++attempt) {
+      grpc::ClientContext ctx;
+      SetDeadline(ctx, kCompleteSeconds);
+      proto::CompleteResponse resp;
+      const grpc::Status s = stub_->Complete(&ctx, req, &resp);
+      if (s.ok()) {
+        Reachable();
+        if (resp.accepted()) {
+          spdlog::info("task {}/{} done: {} records, {:.2f} s", task.job_id(), task.task_index(),
+                       tree.records_size(), tree.trace_seconds());
+        } else {
+          spdlog::info("task {}/{}: completion not accepted (late or duplicate)", task.job_id(),
+                       task.task_index());
+        }
+        return;
+      }
+      if (!Unreachable(s) || attempt >= 8) {
+        spdlog::warn("task {}/{}: completion failed: {}", task.job_id(), task.task_index(),
+                     s.error_message());
+        if (s.error_code() == grpc::StatusCode::NOT_FOUND) worker_id_.clear();
+        return;
+      }
+      Backoff(s);
+    }
+  }
+
+  void Fail(const proto::Task& task, const std::string& reason) {
+    for (int attempt = 0; !stop_.load() && attempt < 5; ++attempt) {
+      grpc::ClientContext ctx;
+      SetDeadline(ctx, kCallSeconds);
+      proto::FailRequest req;
+      req.set_worker_id(worker_id_);
+      req.set_lease_id(task.lease_id());
+      req.set_reason(reason);
+      proto::FailResponse resp;
+      const grpc::Status s = stub_->Fail(&ctx, req, &resp);
+      if (s.ok() || !Unreachable(s)) {
+        if (s.error_code() == grpc::StatusCode::NOT_FOUND) worker_id_.clear();
+        return;
+      }
+      Backoff(s);
+    }
+  }
+
+  std::unique_ptr<proto::WorkerService::Stub> stub_;
+  WorkerOptions options_;
+  const std::atomic<bool>& stop_;
+  int threads_ = 1;
+  std::string worker_id_;
+  double heartbeat_seconds_ = 10.0;
+  bool in_outage_ = false;
+  double backoff_ = kMinBackoff;
+};
+
+}  // namespace
+
+absl::Status RunWorker(std::shared_ptr<grpc::Channel> channel, const WorkerOptions& options,
+                       const std::atomic<bool>& stop) {
+  if (channel == nullptr) return absl::InvalidArgumentError("channel: must be set");
+  Worker worker(std::move(channel), options, stop);
+  return worker.Run();
+}
+
+}  // namespace gonio::worker

@@ -1,1 +1,39 @@
 # tests for server/
+gonio_test(job_store_test LABEL unit
+  SOURCES job_store_test.cpp
+  LIBS gonio::server gonio::storage)
+# The job store is a private part of gonio_server; its unit test reaches into the folder.
+target_include_directories(job_store_test PRIVATE ${CMAKE_SOURCE_DIR}/server)
+
+# grpc.health.v1 for the tests' health checks (Debian's gRPC ships no .proto for it).
+set(HEALTH_PROTO ${CMAKE_CURRENT_SOURCE_DIR}/proto/grpc/health/v1/health.proto)
+set(HEALTH_GEN ${CMAKE_CURRENT_BINARY_DIR}/gen)
+file(MAKE_DIRECTORY ${HEALTH_GEN})
+set(HEALTH_SRCS ${HEALTH_GEN}/grpc/health/v1/health.pb.cc
+                ${HEALTH_GEN}/grpc/health/v1/health.grpc.pb.cc)
+add_custom_command(
+  OUTPUT ${HEALTH_SRCS}
+  COMMAND protobuf::protoc
+    --proto_path=${CMAKE_CURRENT_SOURCE_DIR}/proto
+    --cpp_out=${HEALTH_GEN}
+    --grpc_out=${HEALTH_GEN}
+    --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>
+    ${HEALTH_PROTO}
+  DEPENDS ${HEALTH_PROTO}
+  COMMENT "protoc: grpc.health.v1 (tests)")
+add_library(gonio_test_health STATIC ${HEALTH_SRCS})
+target_include_directories(gonio_test_health PUBLIC ${HEALTH_GEN})
+target_link_libraries(gonio_test_health PUBLIC protobuf::libprotobuf gRPC::grpc++)
+
+gonio_test(coordinator_test LABEL integration
+  SOURCES coordinator_test.cpp
+  LIBS gonio::server gonio::worker gonio::storage gonio_test_health)
+
+gonio_test(server_cli_test LABEL integration
+  SOURCES cli_test.cpp
+  LIBS gonio::storage gonio_test_health)
+add_dependencies(server_cli_test gonio-coordinator gonio-worker)
+
+gonio_test(worker_fault_test LABEL fault
+  SOURCES worker_fault_test.cpp
+  LIBS gonio::server gonio::worker gonio::storage)

@@ -19,6 +19,13 @@ struct CoordinatorOptions {
 };
 
 // A running coordinator. Thread-safe. Destruction shuts the server down.
+//
+// Serves gonio.proto.JobService, WorkerService and BrdfService (proto/gonio/service.proto), plus
+// grpc.health.v1 (SERVING for "" and each service) and server reflection. Store errors map to the
+// gRPC code of the same name with the same message (bad input: INVALID_ARGUMENT naming the
+// field). Download chunks default to 1 MiB and are clamped to [1 KiB, 4 MiB]; Evaluate takes at
+// most 65536 pairs per call. Unfinished jobs resume on Start; tasks leased before a restart keep
+// their lease until it expires (see server/job_store.h). One coordinator per data_dir (flock).
 class CoordinatorServer {
  public:
   // Opens (or creates) the job store in data_dir, resumes unfinished jobs, starts serving.

@@ -1,0 +1,130 @@
+// The end of a job's life in the store: merging its tasks' results into the BRDF database
+// (DATA_DIR/jobs/<id>.db) when the last one lands, and resuming jobs after a restart.
+#include <filesystem>
+#include <system_error>
+
+#include "absl/strings/str_cat.h"
+#include "gonio/storage/brdf.h"
+#include "gonio/storage/database.h"
+#include "job_store.h"
+#include "spdlog/spdlog.h"
+#include "sqlite_db.h"
+#include "status_macros.h"
+
+namespace gonio::server {
+
+namespace fs = std::filesystem;
+
+absl::Status JobStore::ResumeUnfinished() {
+  std::vector<std::string> to_merge;
+  int unfinished = 0;
+  {
+    std::lock_guard lock(mu_);
+    GONIO_ASSIGN_OR_RETURN(
+        q, db_->Prepare(
+               "SELECT id, state, NOT EXISTS (SELECT 1 FROM tasks t WHERE t.job_id = jobs.id AND "
+               "t.state != 'DONE') FROM jobs WHERE state IN ('QUEUED', 'RUNNING')"));
+    for (;;) {
+      GONIO_ASSIGN_OR_RETURN(row, q.Step());
+      if (!row) break;
+      ++unfinished;
+      if (q.Text(1) == "RUNNING" && q.Int(2) != 0) to_merge.push_back(q.Text(0));
+    }
+  }
+  if (unfinished > 0) spdlog::info("job store: resuming {} unfinished job(s)", unfinished);
+  // A crash between the last completion and the end of the merge leaves a job like this.
+  for (const std::string& id : to_merge) FinalizeJob(id);
+  return absl::OkStatus();
+}
+
+void JobStore::FinalizeJob(const std::string& job_id) {
+  {
+    std::lock_guard lock(mu_);
+    if (!finalizing_.insert(job_id).second) return;
+  }
+  absl::Status s = MergeAndWrite(job_id);
+  {
+    std::lock_guard lock(mu_);
+    if (!s.ok()) {
+      absl::Status f = [&]() -> absl::Status {
+        GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+        GONIO_RETURN_IF_ERROR(
+            FailJobLocked(job_id, absl::StrCat("merge: ", std::string(s.message())), Now()));
+        return tx->Commit();
+      }();
+      if (!f.ok()) spdlog::error("job {}: cannot record merge failure: {}", job_id, f.ToString());
+    }
+    finalizing_.erase(job_id);
+  }
+  Bump();
+}
+
+absl::Status JobStore::MergeAndWrite(const std::string& job_id) {
+  storage::BrdfDatabase db;
+  std::vector<std::string> blobs;
+  {
+    std::lock_guard lock(mu_);
+    GONIO_ASSIGN_OR_RETURN(q, db_->Prepare("SELECT state, material, plan FROM jobs WHERE id = ?"));
+    q.Bind(1, job_id);
+    GONIO_ASSIGN_OR_RETURN(row, q.Step());
+    if (!row || q.Text(0) != "RUNNING") return absl::OkStatus();  // cancelled meanwhile
+    if (!db.material.ParseFromString(q.Blob(1)) || !db.plan.ParseFromString(q.Blob(2))) {
+      return absl::DataLossError("stored material or plan unreadable");
+    }
+    GONIO_ASSIGN_OR_RETURN(
+        t, db_->Prepare("SELECT idx, state, result FROM tasks WHERE job_id = ? ORDER BY idx"));
+    t.Bind(1, job_id);
+    for (;;) {
+      GONIO_ASSIGN_OR_RETURN(trow, t.Step());
+      if (!trow) break;
+      if (t.Text(1) != "DONE") {
+        return absl::InternalError(absl::StrCat("task ", t.Int(0), " is ", t.Text(1)));
+      }
+      blobs.push_back(t.Blob(2));
+    }
+  }
+  // The merge and the write run without the lock: they can take a while on big jobs.
+  std::vector<proto::CaptureTree> trees(blobs.size());
+  for (size_t i = 0; i < blobs.size(); ++i) {
+    if (!trees[i].ParseFromString(blobs[i])) {
+      return absl::DataLossError(absl::StrCat("task ", i, ": stored result unreadable"));
+    }
+  }
+  blobs.clear();
+  GONIO_ASSIGN_OR_RETURN(sphere, storage::MergeCaptureTrees(db.plan, std::move(trees)));
+  db.sphere = std::move(sphere);
+  uint64_t records = 0;
+  for (const proto::IncidentSample& s : db.sphere.incident()) records += s.records_size();
+  const std::string rel = absl::StrCat("jobs/", job_id, ".db");
+  const std::string path = (fs::path(options_.data_dir) / rel).string();
+  GONIO_RETURN_IF_ERROR(storage::WriteBrdfDatabase(path, db));
+  GONIO_ASSIGN_OR_RETURN(sha, storage::FileSha256(path));
+  std::error_code ec;
+  const uint64_t bytes = fs::file_size(path, ec);
+  if (ec) return absl::InternalError(absl::StrCat(path, ": ", ec.message()));
+
+  std::lock_guard lock(mu_);
+  GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+  GONIO_ASSIGN_OR_RETURN(
+      u,
+      db_->Prepare(
+          "UPDATE jobs SET state = 'SUCCEEDED', database_path = ?, sha256 = ?, database_bytes = ?, "
+          "records = ?, updated_ms = ? WHERE id = ? AND state = 'RUNNING'"));
+  u.Bind(1, rel)
+      .Bind(2, sha)
+      .Bind(3, int64_t(bytes))
+      .Bind(4, int64_t(records))
+      .Bind(5, Now())
+      .Bind(6, job_id);
+  GONIO_RETURN_IF_ERROR(u.Run());
+  const bool succeeded = db_->Changes() > 0;
+  GONIO_RETURN_IF_ERROR(tx->Commit());
+  if (succeeded) {
+    spdlog::info("job {} SUCCEEDED: {} ({} bytes, {} records)", job_id, path, bytes, records);
+  } else {
+    fs::remove(path, ec);  // cancelled while merging
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace gonio::server

@@ -1,0 +1,149 @@
+// The coordinator's state: jobs, tasks, workers and leases in SQLite (DATA_DIR/jobs.sqlite, WAL),
+// and the merge of a finished job into its BRDF database (DATA_DIR/jobs/<id>.db). Plain C++, no
+// gRPC: the services in coordinator.cpp only translate to and from these calls.
+//
+// Life of a job: Submit makes one QUEUED task per incident direction (proto::IncidentDirections
+// of the plan after proto::WithDefaults). The job is QUEUED until its first lease, then RUNNING.
+// A lease lasts lease_seconds from the lease or the last heartbeat; each lease counts an attempt.
+// An expired lease re-queues its task; a failed task is re-queued too, until a task has used
+// max_task_attempts attempts, which fails the job with the task's reason. When the last task is
+// DONE the results are merged in task order, written, and the job SUCCEEDED. Late and duplicate
+// completions (lease expired, re-leased, job no longer running) are ignored.
+//
+// Restart: Open on an existing store resumes every unfinished job. LEASED tasks stay leased
+// until their (persisted, wall-clock) expiry, so a worker that outlived the coordinator can still
+// heartbeat and complete; a job whose tasks were all DONE but whose merge had not finished is
+// merged again during Open.
+//
+// Thread-safe: one connection behind a mutex; the merge of a finished job runs outside it.
+#ifndef GONIO_SERVER_JOB_STORE_H_
+#define GONIO_SERVER_JOB_STORE_H_
+
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "gonio/capture.pb.h"
+#include "gonio/material.pb.h"
+#include "gonio/sampling.pb.h"
+#include "gonio/service.pb.h"
+
+namespace gonio::server {
+
+class Database;
+
+struct JobStoreOptions {
+  std::string data_dir;  // created if missing
+  double lease_seconds = 30.0;
+  int max_task_attempts = 3;
+  double idle_retry_seconds = 0.5;  // told to workers when there is no task
+  // Wall clock in Unix milliseconds; tests inject a fake one. Default: std::chrono::system_clock.
+  std::function<int64_t()> now_ms;
+};
+
+// What Describe and Download need of a SUCCEEDED job.
+struct JobArtifact {
+  proto::Material material;
+  proto::SamplingPlan plan;
+  std::string path;  // absolute path of the BRDF database
+  std::string sha256;
+  uint64_t bytes = 0;
+  uint64_t records = 0;
+};
+
+class JobStore {
+ public:
+  // Opens or creates the store in options.data_dir and resumes unfinished jobs.
+  // FAILED_PRECONDITION when another store (another coordinator) has the directory open.
+  static absl::StatusOr<std::unique_ptr<JobStore>> Open(const JobStoreOptions& options);
+  ~JobStore();
+  JobStore(const JobStore&) = delete;
+  JobStore& operator=(const JobStore&) = delete;
+
+  // Validates (after proto::WithDefaults) and stores the job; returns its id ("j-" + 12 hex).
+  // INVALID_ARGUMENT whose message starts with "material." or "plan." and the field's path.
+  absl::StatusOr<std::string> SubmitJob(const proto::Material& material,
+                                        const proto::SamplingPlan& plan);
+  absl::StatusOr<proto::JobStatus> GetJob(const std::string& job_id);  // NOT_FOUND
+  absl::StatusOr<std::vector<proto::JobStatus>> ListJobs();            // oldest first
+  // QUEUED/RUNNING -> CANCELLED; cancelling a CANCELLED job is a no-op; a SUCCEEDED or FAILED
+  // job is FAILED_PRECONDITION.
+  absl::StatusOr<proto::JobStatus> CancelJob(const std::string& job_id);
+  // The database of a SUCCEEDED job; NOT_FOUND, or FAILED_PRECONDITION naming the state.
+  absl::StatusOr<JobArtifact> GetArtifact(const std::string& job_id);
+
+  // Returns the new worker's id ("w-" + 12 hex).
+  absl::StatusOr<std::string> RegisterWorker(const std::string& name, uint32_t threads);
+  // The next task (oldest job first, lowest index first), after re-queueing expired leases; an
+  // empty optional when there is none. NOT_FOUND when the worker is not registered.
+  absl::StatusOr<std::optional<proto::Task>> LeaseTask(const std::string& worker_id);
+  // Extends the lease. false when the lease is gone (expired, re-leased) or its job is no longer
+  // running. NOT_FOUND when the worker is not registered.
+  absl::StatusOr<bool> Heartbeat(const std::string& worker_id, const std::string& lease_id);
+  // Stores the task's result; true when accepted, false for a late or duplicate completion.
+  // A result for the wrong task or wavelength count counts as a failed attempt (false). The
+  // completion of a job's last task merges and writes the job's database before returning; a
+  // merge or write error fails the job, not the call.
+  absl::StatusOr<bool> CompleteTask(const std::string& worker_id, const std::string& lease_id,
+                                    const proto::CaptureTree& tree);
+  // Ends the attempt with `reason`: re-queued, or the job FAILED with
+  // "task I (theta T, phi P): reason" once the task has used max_task_attempts. A stale lease is
+  // ignored.
+  absl::Status FailTask(const std::string& worker_id, const std::string& lease_id,
+                        const std::string& reason);
+  // Re-queues expired leases (failing jobs whose tasks ran out of attempts); returns how many.
+  absl::StatusOr<int> SweepExpiredLeases();
+  absl::StatusOr<std::vector<proto::WorkerInfo>> ListWorkers();
+
+  // Change notification for Watch: a counter bumped by every mutation.
+  uint64_t ChangeCount() const;
+  // Waits until ChangeCount() != seen or the timeout passes; returns ChangeCount().
+  uint64_t WaitForChange(uint64_t seen, double timeout_seconds) const;
+
+  double lease_seconds() const { return options_.lease_seconds; }
+  double heartbeat_seconds() const { return options_.lease_seconds / 3.0; }
+  double idle_retry_seconds() const { return options_.idle_retry_seconds; }
+
+ private:
+  JobStore(const JobStoreOptions& options, std::unique_ptr<Database> db);
+  absl::Status CreateSchema();
+  absl::Status ResumeUnfinished();
+  std::string RandomId(const char* prefix, int hex_chars);
+  int64_t Now() const { return options_.now_ms(); }
+  void Bump();
+
+  // Callers hold mu_.
+  absl::StatusOr<int> SweepLocked(int64_t now);
+  absl::StatusOr<bool> TouchWorkerLocked(const std::string& worker_id, int64_t now);
+  absl::StatusOr<proto::JobStatus> StatusLocked(const std::string& job_id, int64_t now);
+  absl::Status FailAttemptLocked(const std::string& job_id, int idx, const std::string& reason,
+                                 int64_t now);
+  absl::Status FailJobLocked(const std::string& job_id, const std::string& error, int64_t now);
+
+  // Merges and writes a job whose tasks are all DONE; takes mu_ itself, not during the merge.
+  void FinalizeJob(const std::string& job_id);
+  absl::Status MergeAndWrite(const std::string& job_id);
+
+  JobStoreOptions options_;
+  int lock_fd_ = -1;       // flock on DATA_DIR/lock: one coordinator per data directory
+  mutable std::mutex mu_;  // guards db_, rng_, finalizing_
+  std::unique_ptr<Database> db_;
+  std::mt19937_64 rng_;
+  std::set<std::string> finalizing_;  // jobs being merged now
+  mutable std::mutex change_mu_;
+  mutable std::condition_variable change_cv_;
+  uint64_t changes_ = 0;  // guarded by change_mu_
+};
+
+}  // namespace gonio::server
+
+#endif  // GONIO_SERVER_JOB_STORE_H_

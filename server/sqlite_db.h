@@ -1,0 +1,89 @@
+// A thin RAII layer over the SQLite C API for the job store: one connection, prepared
+// statements with positional binding, errors as absl::Status. Not thread-safe; the owner locks.
+#ifndef GONIO_SERVER_SQLITE_DB_H_
+#define GONIO_SERVER_SQLITE_DB_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+
+struct sqlite3;
+struct sqlite3_stmt;
+
+namespace gonio::server {
+
+class Statement {
+ public:
+  Statement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
+  Statement(Statement&& other) noexcept : db_(other.db_), stmt_(other.stmt_) {
+    other.stmt_ = nullptr;
+  }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+  ~Statement();
+
+  // Binding, 1-based like SQLite. Blobs and text are copied (SQLITE_TRANSIENT).
+  Statement& Bind(int i, int64_t v);
+  Statement& Bind(int i, double v);
+  Statement& Bind(int i, std::string_view text);
+  Statement& Bind(int i, const char* text) { return Bind(i, std::string_view(text)); }
+  Statement& BindBlob(int i, std::string_view bytes);
+  Statement& BindNull(int i);
+
+  // Resets to run again; bindings are cleared.
+  void Reset();
+  // Steps once: true when a row is available, false when done; errors as INTERNAL.
+  absl::StatusOr<bool> Step();
+  // Steps to completion, for statements without rows.
+  absl::Status Run();
+
+  int64_t Int(int col) const;
+  double Double(int col) const;
+  std::string Text(int col) const;  // "" for NULL
+  std::string Blob(int col) const;
+  bool IsNull(int col) const;
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* stmt_;
+};
+
+class Database {
+ public:
+  // Opens or creates `path`, sets WAL mode, a busy timeout and foreign keys.
+  static absl::StatusOr<std::unique_ptr<Database>> Open(const std::string& path);
+  Database(const Database&) = delete;
+  Database& operator=(const Database&) = delete;
+  ~Database();
+
+  absl::Status Exec(const std::string& sql);  // one or more statements, no results
+  absl::StatusOr<Statement> Prepare(std::string_view sql);
+  int64_t Changes() const;  // rows changed by the last statement
+
+ private:
+  explicit Database(sqlite3* db) : db_(db) {}
+  sqlite3* db_;
+};
+
+// A write transaction (BEGIN IMMEDIATE); rolled back on destruction unless committed.
+class Transaction {
+ public:
+  static absl::StatusOr<std::unique_ptr<Transaction>> Begin(Database* db);
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+  ~Transaction();
+  absl::Status Commit();
+
+ private:
+  explicit Transaction(Database* db) : db_(db) {}
+  Database* db_;
+  bool done_ = false;
+};
+
+}  // namespace gonio::server
+
+#endif  // GONIO_SERVER_SQLITE_DB_H_

@@ -1,0 +1,320 @@
+// The job store's job/task/lease logic, driven without gRPC and with a fake clock.
+#include "job_store.h"
+
+#include <atomic>
+#include <filesystem>
+
+#include "gmock/gmock.h"
+#include "gonio/storage/database.h"
+#include "gtest/gtest.h"
+#include "test_util.h"
+
+namespace gonio::server {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::StartsWith;
+
+class JobStoreTest : public ::testing::Test {
+ protected:
+  std::unique_ptr<JobStore> Open(int max_attempts = 3) {
+    JobStoreOptions o;
+    o.data_dir = dir_.path();
+    o.lease_seconds = 10;
+    o.max_task_attempts = max_attempts;
+    o.now_ms = [this] { return now_ms_.load(); };
+    absl::StatusOr<std::unique_ptr<JobStore>> store = JobStore::Open(o);
+    EXPECT_TRUE(store.ok()) << store.status();
+    return store.ok() ? std::move(*store) : nullptr;
+  }
+  std::string Submit(JobStore& store) {
+    absl::StatusOr<std::string> id = store.SubmitJob(testing::FilmMaterial(), testing::SmallPlan());
+    EXPECT_TRUE(id.ok()) << id.status();
+    return id.value_or("");
+  }
+  std::string Register(JobStore& store, const std::string& name = "w") {
+    absl::StatusOr<std::string> id = store.RegisterWorker(name, 2);
+    EXPECT_TRUE(id.ok()) << id.status();
+    return id.value_or("");
+  }
+  proto::Task Lease(JobStore& store, const std::string& worker) {
+    absl::StatusOr<std::optional<proto::Task>> t = store.LeaseTask(worker);
+    EXPECT_TRUE(t.ok()) << t.status();
+    EXPECT_TRUE(t.ok() && t->has_value());
+    return t.ok() && t->has_value() ? **t : proto::Task();
+  }
+  proto::JobStatus Status(JobStore& store, const std::string& job) {
+    absl::StatusOr<proto::JobStatus> s = store.GetJob(job);
+    EXPECT_TRUE(s.ok()) << s.status();
+    return s.value_or(proto::JobStatus());
+  }
+  void Advance(double seconds) { now_ms_ += static_cast<int64_t>(seconds * 1000); }
+
+  testing::ScratchDir dir_;
+  std::atomic<int64_t> now_ms_{1'700'000'000'000};
+};
+
+TEST_F(JobStoreTest, SubmitMakesOneQueuedTaskPerIncidentDirection) {
+  auto store = Open();
+  const std::string id = Submit(*store);
+  EXPECT_THAT(id, StartsWith("j-"));
+  EXPECT_EQ(id.size(), 14u);
+  const proto::JobStatus st = Status(*store, id);
+  EXPECT_EQ(st.state(), proto::QUEUED);
+  EXPECT_EQ(st.tasks_total(), 3u);
+  EXPECT_EQ(st.tasks_done(), 0u);
+  EXPECT_EQ(st.material_name(), "test-film");
+  EXPECT_LT(st.eta_seconds(), 0);
+  EXPECT_EQ(store->GetJob("j-nope").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST_F(JobStoreTest, LeasesInJobThenTaskOrderWithDefaultsApplied) {
+  auto store = Open();
+  const std::string first = Submit(*store);
+  Advance(1);
+  const std::string second = Submit(*store);
+  const std::string w = Register(*store);
+  for (const std::string& job : {first, second}) {
+    for (uint32_t i = 0; i < 3; ++i) {
+      const proto::Task t = Lease(*store, w);
+      EXPECT_EQ(t.job_id(), job);
+      EXPECT_EQ(t.task_index(), i);
+      EXPECT_EQ(t.incident().theta_deg(), 30.0 * i);
+      EXPECT_THAT(t.lease_id(), StartsWith("l-"));
+      EXPECT_EQ(t.plan().seed(), proto::kDefaultSeed);  // stored after WithDefaults
+      EXPECT_EQ(t.material().name(), "test-film");
+    }
+  }
+  absl::StatusOr<std::optional<proto::Task>> none = store->LeaseTask(w);
+  ASSERT_TRUE(none.ok());
+  EXPECT_FALSE(none->has_value());
+  EXPECT_EQ(Status(*store, first).state(), proto::RUNNING);
+  EXPECT_EQ(Status(*store, first).tasks_running(), 3u);
+  EXPECT_EQ(store->LeaseTask("w-unknown").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST_F(JobStoreTest, CompletingEveryTaskWritesTheDatabase) {
+  auto store = Open();
+  const proto::SamplingPlan plan = testing::SmallPlan();
+  const std::string job = Submit(*store);
+  const std::string w = Register(*store);
+  std::vector<proto::Task> tasks;
+  for (int i = 0; i < 3; ++i) tasks.push_back(Lease(*store, w));
+  // Complete out of order: the merge must not care.
+  for (int i : {2, 0, 1}) {
+    Advance(2);
+    absl::StatusOr<bool> ok =
+        store->CompleteTask(w, tasks[i].lease_id(), testing::FakeTree(plan, i));
+    ASSERT_TRUE(ok.ok()) << ok.status();
+    EXPECT_TRUE(*ok);
+    const proto::JobStatus st = Status(*store, job);
+    if (i != 1) {
+      EXPECT_EQ(st.state(), proto::RUNNING);
+      EXPECT_GT(st.eta_seconds(), 0);
+    }
+  }
+  const proto::JobStatus st = Status(*store, job);
+  EXPECT_EQ(st.state(), proto::SUCCEEDED) << st.error();
+  EXPECT_EQ(st.tasks_done(), 3u);
+  EXPECT_EQ(st.eta_seconds(), 0);
+  absl::StatusOr<JobArtifact> a = store->GetArtifact(job);
+  ASSERT_TRUE(a.ok()) << a.status();
+  EXPECT_EQ(a->path, (std::filesystem::path(dir_.path()) / "jobs" / (job + ".db")).string());
+  EXPECT_EQ(a->bytes, std::filesystem::file_size(a->path));
+  EXPECT_EQ(st.database_bytes(), a->bytes);
+  EXPECT_EQ(a->records, 3u);
+  EXPECT_EQ(*storage::FileSha256(a->path), a->sha256);
+  absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(a->path);
+  ASSERT_TRUE(db.ok()) << db.status();
+  ASSERT_EQ(db->sphere.incident_size(), 3);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(db->sphere.incident(i).incident().theta_deg(), 30.0 * i);
+    EXPECT_DOUBLE_EQ(db->sphere.incident(i).records(0).ratio(0), 0.1 * (i + 1));
+  }
+  absl::StatusOr<std::vector<proto::WorkerInfo>> workers = store->ListWorkers();
+  ASSERT_TRUE(workers.ok());
+  ASSERT_EQ(workers->size(), 1u);
+  EXPECT_EQ((*workers)[0].tasks_completed(), 3u);
+  EXPECT_FALSE((*workers)[0].busy());
+}
+
+TEST_F(JobStoreTest, DuplicateAndLateCompletionsAreIgnored) {
+  auto store = Open();
+  const proto::SamplingPlan plan = testing::SmallPlan();
+  const std::string job = Submit(*store);
+  const std::string a = Register(*store, "a"), b = Register(*store, "b");
+  const proto::Task t0 = Lease(*store, a);
+  EXPECT_TRUE(*store->CompleteTask(a, t0.lease_id(), testing::FakeTree(plan, 0)));
+  EXPECT_FALSE(*store->CompleteTask(a, t0.lease_id(), testing::FakeTree(plan, 0)));  // duplicate
+  const proto::Task t1 = Lease(*store, a);
+  EXPECT_FALSE(*store->CompleteTask(b, t1.lease_id(), testing::FakeTree(plan, 1)));  // not b's
+  Advance(11);  // a's lease runs out; b gets the task again
+  const proto::Task again = Lease(*store, b);
+  EXPECT_EQ(again.task_index(), 1u);
+  EXPECT_NE(again.lease_id(), t1.lease_id());
+  EXPECT_FALSE(*store->CompleteTask(a, t1.lease_id(), testing::FakeTree(plan, 1)));  // late
+  EXPECT_FALSE(*store->Heartbeat(a, t1.lease_id()));
+  EXPECT_TRUE(*store->CompleteTask(b, again.lease_id(), testing::FakeTree(plan, 1)));
+  const proto::JobStatus st = Status(*store, job);
+  EXPECT_EQ(st.tasks_done(), 2u);
+  EXPECT_EQ(st.state(), proto::RUNNING);
+}
+
+TEST_F(JobStoreTest, HeartbeatsKeepALeaseAndExpiryRequeues) {
+  auto store = Open();
+  const std::string job = Submit(*store);
+  const std::string w = Register(*store);
+  const proto::Task t = Lease(*store, w);
+  for (int i = 0; i < 5; ++i) {  // 25 s of work on a 10 s lease, heartbeating every 5 s
+    Advance(5);
+    EXPECT_TRUE(*store->Heartbeat(w, t.lease_id()));
+  }
+  EXPECT_EQ(*store->SweepExpiredLeases(), 0);
+  Advance(10.5);
+  EXPECT_EQ(*store->SweepExpiredLeases(), 1);
+  EXPECT_FALSE(*store->Heartbeat(w, t.lease_id()));
+  EXPECT_EQ(Status(*store, job).tasks_running(), 0u);
+  const proto::Task next = Lease(*store, w);
+  EXPECT_EQ(next.task_index(), 0u);  // the re-queued task comes first again
+  EXPECT_EQ(store->Heartbeat("w-unknown", next.lease_id()).status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST_F(JobStoreTest, ExpiringTooOftenFailsTheJob) {
+  auto store = Open(/*max_attempts=*/2);
+  const std::string job = Submit(*store);
+  const std::string w = Register(*store);
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    EXPECT_EQ(Lease(*store, w).task_index(), 0u);
+    Advance(11);
+    EXPECT_EQ(*store->SweepExpiredLeases(), 1);
+  }
+  const proto::JobStatus st = Status(*store, job);
+  EXPECT_EQ(st.state(), proto::FAILED);
+  EXPECT_EQ(st.error(), "task 0 (theta 0, phi 0): lease expired 2 times");
+}
+
+TEST_F(JobStoreTest, FailingTooOftenFailsTheJobWithTheReason) {
+  auto store = Open(/*max_attempts=*/3);
+  const std::string job = Submit(*store);
+  const std::string w = Register(*store);
+  const proto::Task t0 = Lease(*store, w);
+  ASSERT_TRUE(
+      store->CompleteTask(w, t0.lease_id(), testing::FakeTree(testing::SmallPlan(), 0)).ok());
+  const proto::Task t1 = Lease(*store, w);
+  ASSERT_TRUE(
+      store->CompleteTask(w, t1.lease_id(), testing::FakeTree(testing::SmallPlan(), 1)).ok());
+  for (int attempt = 1; attempt <= 3; ++attempt) {
+    const proto::Task t = Lease(*store, w);
+    ASSERT_EQ(t.task_index(), 2u);
+    ASSERT_TRUE(store->FailTask(w, t.lease_id(), "embree: out of memory").ok());
+    EXPECT_EQ(Status(*store, job).state(), attempt < 3 ? proto::RUNNING : proto::FAILED);
+  }
+  const proto::JobStatus st = Status(*store, job);
+  EXPECT_EQ(st.error(), "task 2 (theta 60, phi 0): embree: out of memory");
+  absl::StatusOr<std::optional<proto::Task>> none = store->LeaseTask(w);
+  ASSERT_TRUE(none.ok());
+  EXPECT_FALSE(none->has_value());
+  EXPECT_EQ(store->GetArtifact(job).status().code(), absl::StatusCode::kFailedPrecondition);
+}
+
+TEST_F(JobStoreTest, AWrongResultCountsAsAFailedAttempt) {
+  auto store = Open(/*max_attempts=*/1);
+  const std::string job = Submit(*store);
+  const std::string w = Register(*store);
+  const proto::Task t = Lease(*store, w);
+  EXPECT_FALSE(*store->CompleteTask(w, t.lease_id(), testing::FakeTree(testing::SmallPlan(), 1)));
+  const proto::JobStatus st = Status(*store, job);
+  EXPECT_EQ(st.state(), proto::FAILED);
+  EXPECT_THAT(st.error(), HasSubstr("invalid result: result is for task 1"));
+}
+
+TEST_F(JobStoreTest, CancelStopsLeasesAndHeartbeats) {
+  auto store = Open();
+  const std::string job = Submit(*store);
+  const std::string w = Register(*store);
+  const proto::Task t = Lease(*store, w);
+  absl::StatusOr<proto::JobStatus> st = store->CancelJob(job);
+  ASSERT_TRUE(st.ok()) << st.status();
+  EXPECT_EQ(st->state(), proto::CANCELLED);
+  EXPECT_EQ(st->tasks_running(), 0u);
+  EXPECT_FALSE(*store->Heartbeat(w, t.lease_id()));
+  EXPECT_FALSE(*store->CompleteTask(w, t.lease_id(), testing::FakeTree(testing::SmallPlan(), 0)));
+  absl::StatusOr<std::optional<proto::Task>> none = store->LeaseTask(w);
+  ASSERT_TRUE(none.ok());
+  EXPECT_FALSE(none->has_value());
+  EXPECT_TRUE(store->CancelJob(job).ok());  // idempotent
+  EXPECT_EQ(store->CancelJob("j-000000000000").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST_F(JobStoreTest, RestartResumesUnfinishedJobs) {
+  std::string job, w, lease;
+  {
+    auto store = Open();
+    job = Submit(*store);
+    w = Register(*store);
+    const proto::Task t0 = Lease(*store, w);
+    ASSERT_TRUE(*store->CompleteTask(w, t0.lease_id(), testing::FakeTree(testing::SmallPlan(), 0)));
+    lease = Lease(*store, w).lease_id();  // task 1 leased when the coordinator goes down
+  }
+  auto store = Open();
+  const proto::JobStatus st = Status(*store, job);
+  EXPECT_EQ(st.state(), proto::RUNNING);
+  EXPECT_EQ(st.tasks_done(), 1u);
+  EXPECT_EQ(st.tasks_running(), 1u);
+  // The lease survived the restart: the same worker carries on with task 1.
+  EXPECT_TRUE(*store->Heartbeat(w, lease));
+  EXPECT_EQ(Lease(*store, w).task_index(), 2u);
+  EXPECT_TRUE(*store->CompleteTask(w, lease, testing::FakeTree(testing::SmallPlan(), 1)));
+  absl::StatusOr<std::vector<proto::JobStatus>> jobs = store->ListJobs();
+  ASSERT_TRUE(jobs.ok());
+  ASSERT_EQ(jobs->size(), 1u);
+  EXPECT_EQ((*jobs)[0].tasks_done(), 2u);
+}
+
+TEST_F(JobStoreTest, AMergeFailureFailsTheJobNotTheStore) {
+  auto store = Open();
+  const proto::SamplingPlan plan = testing::SmallPlan();
+  const std::string job = Submit(*store);
+  const std::string w = Register(*store);
+  for (uint32_t i = 0; i < 3; ++i) {
+    const proto::Task t = Lease(*store, w);
+    proto::CaptureTree tree = testing::FakeTree(plan, i);
+    if (i == 1) *tree.add_records() = tree.records(0);  // the same cell twice: unmergeable
+    EXPECT_TRUE(*store->CompleteTask(w, t.lease_id(), tree));
+  }
+  const proto::JobStatus st = Status(*store, job);
+  EXPECT_EQ(st.state(), proto::FAILED);
+  EXPECT_THAT(st.error(), StartsWith("merge: "));
+  EXPECT_THAT(st.error(), HasSubstr("twice"));
+  EXPECT_FALSE(std::filesystem::exists(dir_.path() + "/jobs/" + job + ".db"));
+  Submit(*store);  // still usable
+}
+
+TEST_F(JobStoreTest, OneStorePerDataDirectory) {
+  auto store = Open();
+  JobStoreOptions o;
+  o.data_dir = dir_.path();
+  EXPECT_EQ(JobStore::Open(o).status().code(), absl::StatusCode::kFailedPrecondition);
+  store.reset();
+  EXPECT_TRUE(JobStore::Open(o).ok());
+}
+
+TEST_F(JobStoreTest, BadInputIsInvalidArgumentNamingTheField) {
+  auto store = Open();
+  proto::SamplingPlan plan = testing::SmallPlan();
+  plan.set_rays(0);
+  absl::StatusOr<std::string> id = store->SubmitJob(testing::FilmMaterial(), plan);
+  EXPECT_EQ(id.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(id.status().message()), StartsWith("plan.rays: "));
+
+  proto::Material m = testing::FilmMaterial();
+  m.mutable_layers(0)->set_thickness_um(-1);
+  id = store->SubmitJob(m, testing::SmallPlan());
+  EXPECT_EQ(id.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(id.status().message()), StartsWith("material.layers[0].thickness_um: "));
+  EXPECT_TRUE(store->ListJobs()->empty());
+}
+
+}  // namespace
+}  // namespace gonio::server
