@@ -1,7 +1,10 @@
 add_library(gonio_storage
   sphere.cpp
+  transform.cpp
   capture_tree.cpp
+  interpolation.cpp
   brdf.cpp
+  incident_brdf.cpp
   database.cpp)
 add_library(gonio::storage ALIAS gonio_storage)
 target_include_directories(gonio_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -9,6 +9,8 @@
 #include "absl/strings/str_cat.h"
 #include "gonio/proto/plan.h"
 #include "gonio/storage/sphere.h"
+#include "gonio/storage/transform.h"
+#include "interpolation.h"
 
 namespace gonio::storage {
 namespace {
@@ -35,9 +37,16 @@ bool RecordLess(const proto::CellRecord& x, const proto::CellRecord& y) {
 // Puts a tree's records in canonical order and checks they are leaves of one partition: no cell
 // twice and none inside another of the same flag, so a direction finds at most one record.
 absl::Status CanonicalRecords(const std::string& field, size_t bins,
-                              google::protobuf::RepeatedPtrField<proto::CellRecord>* records) {
+                              google::protobuf::RepeatedPtrField<proto::CellRecord>* records,
+                              proto::CellFrame* frame) {
+  *frame = records->empty() ? proto::CELL_FRAME_SURFACE : records->Get(0).frame();
   for (int j = 0; j < records->size(); ++j) {
     const proto::CellRecord& r = records->Get(j);
+    if (r.frame() != *frame) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          field, "[", j, "].frame: ", proto::CellFrame_Name(r.frame()), ", but records[0] is ",
+          proto::CellFrame_Name(*frame), "; one tree has one frame"));
+    }
     if (size_t(r.ratio_size()) != bins) {
       return absl::InvalidArgumentError(absl::StrCat(field, "[", j, "].ratio: has ",
                                                      r.ratio_size(), " values, the plan has ",
@@ -53,6 +62,7 @@ absl::Status CanonicalRecords(const std::string& field, size_t bins,
           absl::StrCat(field, "[", j, "].key: level ", KeyLevel(r.key()), " is above ", kMaxLevel));
     }
   }
+  for (proto::CellRecord& r : *records) r.clear_frame();  // IncidentSample.frame holds it
   std::stable_sort(records->begin(), records->end(), RecordLess);
   std::array<std::unordered_set<CellKey>, 2> cells;
   for (const proto::CellRecord& r : *records) {
@@ -84,6 +94,7 @@ absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::SamplingPlan& p
   const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
 
   std::vector<int> slot(dirs.size(), -1);
+  std::vector<proto::CellFrame> frames(dirs.size(), proto::CELL_FRAME_SURFACE);
   for (size_t i = 0; i < trees.size(); ++i) {
     const proto::CaptureTree& t = trees[i];
     const std::string field = absl::StrCat("trees[", i, "]");
@@ -117,7 +128,7 @@ absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::SamplingPlan& p
       }
     }
     absl::Status s = CanonicalRecords(absl::StrCat(field, ".records"), bins.size(),
-                                      trees[i].mutable_records());
+                                      trees[i].mutable_records(), &frames[task]);
     if (!s.ok()) return s;
   }
   for (size_t task = 0; task < dirs.size(); ++task) {
@@ -138,7 +149,19 @@ absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::SamplingPlan& p
     inc->set_rays(t.rays());
     *inc->mutable_energy() = std::move(*t.mutable_energy());
     inc->mutable_records()->Swap(t.mutable_records());
+    inc->set_frame(frames[task]);
   }
+  return sphere;
+}
+
+absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::Material& material,
+                                                    const proto::SamplingPlan& plan,
+                                                    std::vector<proto::CaptureTree> trees) {
+  absl::StatusOr<proto::BrdfSphere> sphere = MergeCaptureTrees(plan, std::move(trees));
+  if (!sphere.ok()) return sphere;
+  const CaptureFrame f = CaptureFrameFor(material, proto::Direction());
+  sphere->set_ambient_index(f.n_ambient);
+  sphere->set_backing_index(f.n_backing);
   return sphere;
 }
 
@@ -161,28 +184,33 @@ absl::StatusOr<int> FindIncident(const proto::BrdfSphere& sphere, double theta_d
 
 absl::StatusOr<Albedo> ComputeAlbedo(const proto::BrdfSphere& sphere, double theta_deg,
                                      double phi_deg) {
-  absl::StatusOr<int> i = FindIncident(sphere, theta_deg, phi_deg);
-  if (!i.ok()) return i.status();
+  absl::StatusOr<internal::Bracket> q =
+      internal::BracketIncident(sphere, theta_deg, phi_deg, /*transforms=*/false);
+  if (!q.ok()) return q.status();
   const size_t bins = sphere.wavelength_nm_size();
   Albedo a;
   a.wavelength_nm.assign(sphere.wavelength_nm().begin(), sphere.wavelength_nm().end());
   a.reflectance.assign(bins, 0.0);
   a.transmittance.assign(bins, 0.0);
-  for (const proto::CellRecord& r : sphere.incident(*i).records()) {
-    std::vector<double>& sum = r.transmitted() ? a.transmittance : a.reflectance;
-    for (size_t b = 0; b < bins && b < size_t(r.ratio_size()); ++b) sum[b] += r.ratio(int(b));
+  std::vector<double> r(bins), t(bins);
+  for (int k = 0; k < q->count; ++k) {
+    std::fill(r.begin(), r.end(), 0.0);
+    std::fill(t.begin(), t.end(), 0.0);
+    for (const proto::CellRecord& rec : sphere.incident(q->incident[k]).records()) {
+      std::vector<double>& sum = rec.transmitted() ? t : r;
+      for (size_t b = 0; b < bins && b < size_t(rec.ratio_size()); ++b) sum[b] += rec.ratio(int(b));
+    }
+    for (size_t b = 0; b < bins; ++b) {
+      a.reflectance[b] += q->weight[k] * r[b];
+      a.transmittance[b] += q->weight[k] * t[b];
+    }
   }
   return a;
 }
 
-// Eq. 9 with dw_k cos(theta_k) taken exactly, as the projected solid angle of cell k: the
-// record's ratio spread uniformly in radiance over the cell. This is the cell-average BRDF; it
-// agrees with the cell-centre form to second order in the cell size.
 absl::StatusOr<std::vector<double>> EvaluateBrdf(const proto::BrdfSphere& sphere,
                                                  const proto::Direction& in,
                                                  const proto::Direction& out) {
-  absl::StatusOr<int> i = FindIncident(sphere, in.theta_deg(), in.phi_deg());
-  if (!i.ok()) return i.status();
   if (!(out.theta_deg() >= 0 && out.theta_deg() <= 180)) {
     return absl::InvalidArgumentError(
         absl::StrCat("out.theta_deg: must be in [0, 180], got ", out.theta_deg()));
@@ -191,33 +219,33 @@ absl::StatusOr<std::vector<double>> EvaluateBrdf(const proto::BrdfSphere& sphere
     return absl::InvalidArgumentError(
         absl::StrCat("out.phi_deg: must be finite, got ", out.phi_deg()));
   }
-  const Vec3 d = DirectionFromAngles(out.theta_deg(), out.phi_deg());
-  // Decided by the vector, so that the flag and the cell the direction falls in agree.
-  const bool transmitted = d.z < 0;
-  std::vector<double> value(sphere.wavelength_nm_size(), 0.0);
+  return EvaluateBrdf(sphere, in, DirectionFromAngles(out.theta_deg(), out.phi_deg()));
+}
 
-  // The cell holding d at every level down to the deepest record, from one descent; a record
-  // matches if its key is the one at its own level. The records of one flag do not overlap
-  // (checked by the merge), so the first match is the only one.
-  const auto& records = sphere.incident(*i).records();
-  int deepest = -1;
-  for (const proto::CellRecord& r : records) {
-    if (r.transmitted() == transmitted) deepest = std::max(deepest, KeyLevel(r.key()));
+absl::StatusOr<std::vector<double>> EvaluateBrdf(const proto::BrdfSphere& sphere,
+                                                 const proto::Direction& in, const Vec3& out) {
+  absl::StatusOr<internal::Bracket> q =
+      internal::BracketIncident(sphere, in.theta_deg(), in.phi_deg());
+  if (!q.ok()) return q.status();
+  if (!(Dot(out, out) > 0) || !std::isfinite(Dot(out, out))) {
+    return absl::InvalidArgumentError("out: not a direction");
   }
-  if (deepest < 0) return value;
-  deepest = std::min(deepest, kMaxLevel);
-  std::array<CellKey, kMaxLevel + 1> located;
-  located[deepest] = LocateCell(d, deepest);
-  for (int l = deepest; l > 0; --l) located[l - 1] = ParentKey(located[l]);
-  for (const proto::CellRecord& r : records) {
-    if (r.transmitted() != transmitted || KeyLevel(r.key()) > deepest) continue;
-    if (located[KeyLevel(r.key())] != r.key()) continue;
-    const double projected = CellProjectedSolidAngle(r.key());
-    if (!(projected > 0)) break;
-    for (size_t b = 0; b < value.size() && b < size_t(r.ratio_size()); ++b) {
-      value[b] = r.ratio(int(b)) / projected;
+  // Decided by the vector, so that the flag and the hemisphere the value is clipped to agree.
+  const bool transmitted = out.z < 0;
+  const Vec3 d = Normalize(out);
+  std::vector<double> value(sphere.wavelength_nm_size(), 0.0);
+  for (int k = 0; k < q->count; ++k) {
+    const Rotation& rot = q->Transform(sphere, k, transmitted);
+    const proto::CellRecord* r =
+        internal::RecordIndex(sphere.incident(q->incident[k]), transmitted)
+            .Find(ToCaptureFrame(rot, d));
+    if (!r) continue;
+    const double projected =
+        PolygonProjectedSolidAngle(internal::SurfaceCell(r->key(), rot, transmitted));
+    if (!(projected > 0)) continue;
+    for (size_t b = 0; b < value.size() && b < size_t(r->ratio_size()); ++b) {
+      value[b] += q->weight[k] * r->ratio(int(b)) / projected;  // exact when the weight is 1
     }
-    break;
   }
   return value;
 }

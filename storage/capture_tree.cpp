@@ -34,7 +34,7 @@ namespace {
 class TreeBuilder {
  public:
   TreeBuilder(const ExitSamples& s, uint64_t incident_rays, const SubdivisionOptions& options,
-              bool transmitted, std::vector<proto::CellRecord>* out)
+              const CaptureFrame& frame, bool transmitted, std::vector<proto::CellRecord>* out)
       : s_(s),
         bins_(s.bins),
         inv_rays_(1.0 / double(incident_rays)),
@@ -42,10 +42,27 @@ class TreeBuilder {
         max_level_(std::min<uint32_t>(options.max_level, kMaxLevel)),
         min_rays_(options.min_rays),
         tolerance_(options.tolerance),
+        raw_(options.significance >= 1),
+        chi2_threshold_(raw_ ? 0.0
+                        : options.significance > 0
+                            ? ChiSquareQuantile(3, options.significance)
+                            : ChiSquareQuantile(3, kDefaultSubdivision.significance)),
         transmitted_(transmitted),
+        cell_frame_(frame.cell_frame()),
         out_(out) {
+    const Rotation rot = frame.ExitTransform(transmitted);
     for (size_t i = 0; i < s.size(); ++i) {
       if ((s.transmitted[i] != 0) == transmitted) idx_.push_back(i);
+    }
+    // Rotated directions and wavelength-mean powers, indexed like idx_'s values (sample index).
+    dir_.resize(s.size());
+    mean_.resize(s.size());
+    for (size_t i : idx_) {
+      dir_[i] = ToCaptureFrame(rot, s.direction[i]);
+      const double* p = &s.power[i * size_t(bins_)];
+      double m = 0;
+      for (int b = 0; b < bins_; ++b) m += p[b];
+      mean_[i] = bins_ > 0 ? m / bins_ : 0.0;
     }
     scratch_.resize(idx_.size());
     child_of_.resize(idx_.size());
@@ -57,18 +74,21 @@ class TreeBuilder {
     std::vector<double> sums(8 * size_t(bins_), 0.0);
     std::array<size_t, 8> count{};
     for (size_t i = 0; i < idx_.size(); ++i) {
-      const int r = RootOf(s_.direction[idx_[i]]);
+      const int r = RootOf(dir_[idx_[i]]);
       child_of_[i] = uint8_t(r);
       ++count[r];
       Accumulate(idx_[i], &sums[r * size_t(bins_)]);
     }
+    double total = 0;
+    for (double v : sums) total += v;
+    g_ref_ = bins_ > 0 ? total / bins_ * inv_rays_ / (2 * kPi) : 0.0;
     std::array<size_t, 9> begin{};
     for (int r = 0; r < 8; ++r) begin[r + 1] = begin[r] + count[r];
     Partition(0, idx_.size(), begin.data(), 8);
     for (int r = 0; r < 8; ++r) {
       const CellKey key = RootKey(r);
       const Triangle t = CellTriangle(key);
-      Node(key, t, SolidAngle(t), begin[r], begin[r + 1], &sums[r * size_t(bins_)]);
+      Node(key, t, begin[r], begin[r + 1], &sums[r * size_t(bins_)]);
     }
   }
 
@@ -87,31 +107,48 @@ class TreeBuilder {
     std::copy(scratch_.begin() + lo, scratch_.begin() + hi, idx_.begin() + lo);
   }
 
+  // What the split test needs of a node's exits, gathered in one pass.
+  struct Split {
+    std::vector<double> sums;  // 4 x bins: power per child
+    std::vector<double> q;     // bins: sum of squared powers over the node
+    std::array<double, 4> mean_sum{};
+    double mean_q = 0;
+    std::array<size_t, 4> count{};
+  };
+
   // `sum` is the node's power summed over its exits, per bin.
-  void Node(CellKey key, const Triangle& t, double omega, size_t lo, size_t hi,
-            const double* sum) {
+  void Node(CellKey key, const Triangle& t, size_t lo, size_t hi, const double* sum) {
     const size_t n = hi - lo;
     if (n == 0) return;
     if (uint32_t(KeyLevel(key)) < max_level_ && n >= min_rays_ && bins_ > 0) {
       const std::array<Triangle, 4> child = Subdivide(t);
       const internal::ChildSplitter split(child);
-      std::vector<double> sums(4 * size_t(bins_), 0.0);
-      std::array<size_t, 4> count{};
+      Split sp;
+      sp.sums.assign(4 * size_t(bins_), 0.0);
+      sp.q.assign(bins_, 0.0);
       for (size_t i = lo; i < hi; ++i) {
-        const int c = split(s_.direction[idx_[i]]);
+        const size_t e = idx_[i];
+        const int c = split(dir_[e]);
         child_of_[i] = uint8_t(c);
-        ++count[c];
-        Accumulate(idx_[i], &sums[c * size_t(bins_)]);
+        ++sp.count[c];
+        const double* p = &s_.power[e * size_t(bins_)];
+        double* cs = &sp.sums[c * size_t(bins_)];
+        for (int b = 0; b < bins_; ++b) {
+          cs[b] += p[b];
+          sp.q[b] += p[b] * p[b];
+        }
+        sp.mean_sum[c] += mean_[e];
+        sp.mean_q += mean_[e] * mean_[e];
       }
       std::array<double, 4> child_omega;
       for (int c = 0; c < 4; ++c) child_omega[c] = SolidAngle(child[c]);
-      if (ShouldSplit(omega, sum, child_omega, sums)) {
+      if (ShouldSplit(sum, child_omega, sp)) {
         std::array<size_t, 5> bounds{lo};
-        for (int c = 0; c < 4; ++c) bounds[c + 1] = bounds[c] + count[c];
+        for (int c = 0; c < 4; ++c) bounds[c + 1] = bounds[c] + sp.count[c];
         Partition(lo, hi, bounds.data(), 4);
         for (int c = 0; c < 4; ++c) {
-          Node(ChildKey(key, c), child[c], child_omega[c], bounds[c], bounds[c + 1],
-               &sums[c * size_t(bins_)]);
+          Node(ChildKey(key, c), child[c], bounds[c], bounds[c + 1],
+               &sp.sums[c * size_t(bins_)]);
         }
         return;
       }
@@ -119,24 +156,43 @@ class TreeBuilder {
     Emit(key, lo, hi, sum);
   }
 
-  // Section 3.2: the RMSD over the four children of the flux density (ratio / solid angle) about
-  // the parent's, averaged over wavelength, relative to the parent's flux density averaged over
-  // wavelength. Normalising by the spectral mean keeps one dark bin from forcing a split.
-  bool ShouldSplit(double omega, const double* sum, const std::array<double, 4>& child_omega,
-                   const std::vector<double>& sums) const {
-    double rmsd_sum = 0, flux_sum = 0;
+  // The two tests of capture_tree.h: significance (weighted Pearson X^2 of the wavelength-mean
+  // powers against the solid-angle split) and relevance (noise-corrected RMSD of the spectral
+  // flux densities, averaged over wavelength, against tolerance * g_ref).
+  bool ShouldSplit(const double* sum, const std::array<double, 4>& child_omega,
+                   const Split& sp) const {
+    if (tolerance_ < 0) return true;
+    const double omega = child_omega[0] + child_omega[1] + child_omega[2] + child_omega[3];
+    std::array<double, 4> f;
+    for (int c = 0; c < 4; ++c) f[c] = child_omega[c] / omega;
+    if (!raw_) {
+      if (!(sp.mean_q > 0)) return false;
+      const double total = sp.mean_sum[0] + sp.mean_sum[1] + sp.mean_sum[2] + sp.mean_sum[3];
+      double x2 = 0;
+      for (int c = 0; c < 4; ++c) {
+        const double dev = sp.mean_sum[c] - f[c] * total;
+        x2 += dev * dev / (f[c] * sp.mean_q);
+      }
+      if (!(x2 > chi2_threshold_)) return false;
+    }
+
+    double noise_factor = 0;  // sum_c (1 - f_c) / f_c
+    for (int c = 0; c < 4; ++c) noise_factor += (1 - f[c]) / f[c];
+    const double norm = inv_rays_ / omega;  // ratio per sr of unit power over the cell
+    double excess = 0;  // sum over bins of (squared deviations - their expected noise part)
     for (int b = 0; b < bins_; ++b) {
-      const double parent = sum[b] * inv_rays_ / omega;
+      const double parent = sum[b] * norm;
       double sq = 0;
       for (int c = 0; c < 4; ++c) {
-        const double dev = sums[c * size_t(bins_) + b] * inv_rays_ / child_omega[c] - parent;
+        const double dev = sp.sums[c * size_t(bins_) + b] * inv_rays_ / child_omega[c] - parent;
         sq += dev * dev;
       }
-      rmsd_sum += std::sqrt(0.25 * sq);
-      flux_sum += parent;
+      excess += raw_ ? sq : sq - noise_factor * sp.q[b] * norm * norm;
     }
-    if (!(flux_sum > 0)) return false;
-    return rmsd_sum > tolerance_ * flux_sum;
+    // Clipped after the average over bins, not per bin: the positive part of each bin's noisy
+    // estimate would leave a bias that more bins do not average away.
+    const double rmsd = std::sqrt(std::max(0.0, excess / bins_) / 4);
+    return rmsd > tolerance_ * g_ref_;
   }
 
   // A leaf's record (eq. 8). The variance treats the incident rays as independent trials: X_j is
@@ -148,6 +204,7 @@ class TreeBuilder {
     rec.set_key(key);
     rec.set_transmitted(transmitted_);
     rec.set_ray_count(hi - lo);
+    rec.set_frame(cell_frame_);
     std::vector<double> sq(bins_, 0.0);
     size_t i = lo;
     while (i < hi) {
@@ -174,22 +231,89 @@ class TreeBuilder {
   const uint64_t rays_;
   const uint32_t max_level_, min_rays_;
   const double tolerance_;
+  const bool raw_;  // significance >= 1: the paper's criterion without noise handling
+  const double chi2_threshold_;
   const bool transmitted_;
+  const proto::CellFrame cell_frame_;
   std::vector<proto::CellRecord>* out_;
+  double g_ref_ = 0;
   std::vector<size_t> idx_, scratch_;
+  std::vector<Vec3> dir_;
+  std::vector<double> mean_;
   std::vector<uint8_t> child_of_;
   std::vector<double> run_;
 };
 
+// Regularised incomplete gamma functions (Numerical Recipes, 2nd ed., 6.2): the series for
+// x < a + 1, Lentz's continued fraction beyond.
+double GammaP_Series(double a, double x) {
+  double sum = 1.0 / a, term = sum;
+  for (int n = 1; n < 10000; ++n) {
+    term *= x / (a + n);
+    sum += term;
+    if (std::abs(term) < std::abs(sum) * 1e-16) break;
+  }
+  return sum * std::exp(-x + a * std::log(x) - std::lgamma(a));
+}
+
+double GammaQ_Fraction(double a, double x) {
+  constexpr double kTiny = 1e-300;
+  double b = x + 1 - a, c = 1 / kTiny, d = 1 / b, h = d;
+  for (int i = 1; i < 10000; ++i) {
+    const double an = -i * (i - a);
+    b += 2;
+    d = an * d + b;
+    if (std::abs(d) < kTiny) d = kTiny;
+    c = b + an / c;
+    if (std::abs(c) < kTiny) c = kTiny;
+    d = 1 / d;
+    const double del = d * c;
+    h *= del;
+    if (std::abs(del - 1) < 1e-16) break;
+  }
+  return std::exp(-x + a * std::log(x) - std::lgamma(a)) * h;
+}
+
 }  // namespace
+
+SubdivisionOptions SubdivisionFromPlan(const proto::SamplingPlan& plan,
+                                       const SubdivisionOptions& base) {
+  SubdivisionOptions o = base;
+  if (plan.subdivision_tolerance() > 0) o.tolerance = plan.subdivision_tolerance();
+  if (plan.min_rays_per_cell() > 0) o.min_rays = plan.min_rays_per_cell();
+  if (plan.max_level() > 0) o.max_level = plan.max_level();
+  if (plan.subdivision_significance() > 0 && std::isfinite(plan.subdivision_significance())) {
+    o.significance = plan.subdivision_significance();
+  }
+  return o;
+}
+
+double ChiSquareSurvival(int dof, double x) {
+  if (!(x > 0)) return 1.0;
+  const double a = 0.5 * dof, h = 0.5 * x;
+  if (h < a + 1) return 1.0 - GammaP_Series(a, h);
+  return GammaQ_Fraction(a, h);
+}
+
+double ChiSquareQuantile(int dof, double alpha) {
+  // Bisection on the monotone survival function: 200 halvings pin x to rounding.
+  double lo = 0, hi = dof + 10.0;
+  while (ChiSquareSurvival(dof, hi) > alpha) hi *= 2;
+  for (int i = 0; i < 200 && hi - lo > 1e-12 * hi; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (ChiSquareSurvival(dof, mid) > alpha ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
 
 std::vector<proto::CellRecord> BuildCaptureRecords(const ExitSamples& samples,
                                                    uint64_t incident_rays,
-                                                   const SubdivisionOptions& options) {
+                                                   const SubdivisionOptions& options,
+                                                   const CaptureFrame& frame) {
   std::vector<proto::CellRecord> records;
   if (incident_rays == 0 || samples.size() == 0) return records;
   for (bool transmitted : {false, true}) {
-    TreeBuilder(samples, incident_rays, options, transmitted, &records).Build();
+    TreeBuilder(samples, incident_rays, options, frame, transmitted, &records).Build();
   }
   std::sort(records.begin(), records.end(),
             [](const proto::CellRecord& x, const proto::CellRecord& y) {

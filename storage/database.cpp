@@ -1,36 +1,66 @@
-// The BRDF database file. Schema, format version 1:
+// The BRDF database file, format version 2: one self-contained SQLite file that a plain
+// `sqlite3` shell reads in full -- spectra are JSON arrays and two views unnest them -- so no
+// gonio code is needed to use it.
 //
-//   PRAGMA page_size = 4096; PRAGMA journal_mode = DELETE;   -- one self-contained file
-//   PRAGMA application_id = 0x474f4e49;                      -- "GONI"
+//   PRAGMA page_size = 4096; PRAGMA journal_mode = DELETE;
+//   PRAGMA application_id = 0x474f4e49;                          -- "GONI"
 //
 //   CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
-//     format_version  "1"
+//     format_version  "2" (a reader refuses a larger one)
 //     created_by      "gonio <GONIO_VERSION>"
 //     material_name   Material.name
-//     material_text   the Material in protobuf text format (proto::MaterialToText)
-//     plan_text       the SamplingPlan in protobuf text format
+//     material_text   the Material in protobuf text format (proto/gonio/material.proto)
+//     plan_text       the SamplingPlan in protobuf text format (proto/gonio/sampling.proto)
 //     min_nm, max_nm  the spectral range, "%.17g" (round-trips)
-//   CREATE TABLE wavelengths (idx INTEGER PRIMARY KEY, center_nm REAL NOT NULL,
-//                             lo_nm REAL NOT NULL, hi_nm REAL NOT NULL);
-//   CREATE TABLE incident (idx INTEGER PRIMARY KEY,            -- plan order, 0..n-1
-//                          theta_deg REAL NOT NULL, phi_deg REAL NOT NULL,
-//                          rays INTEGER NOT NULL,              -- incident rays traced
-//                          reflected BLOB, transmitted BLOB,   -- EnergyBalance, per bin
-//                          absorbed BLOB, cut_off BLOB, lost BLOB);
-//   CREATE TABLE records (id INTEGER PRIMARY KEY,              -- sphere order
-//                         incident_idx INTEGER NOT NULL REFERENCES incident(idx),
-//                         cell_key INTEGER NOT NULL,          -- sphere.h key, as the int64
-//                                                             -- with the same 64 bits
-//                         level INTEGER NOT NULL,             -- the key's level
-//                         transmitted INTEGER NOT NULL,       -- 0 reflected, 1 transmitted
-//                         ray_count INTEGER NOT NULL,         -- exits captured
-//                         ratio BLOB NOT NULL,                -- eq. 8, per bin
-//                         variance BLOB NOT NULL);            -- Var(ratio), per bin
+//     ambient_index   n_a and n_b of Tt below: the ambient medium's index and the backing's
+//     backing_index   (the ambient's again for an opaque backing), "%.17g"
+//   CREATE TABLE wavelengths (idx INTEGER PRIMARY KEY,           -- bin b of every spectrum
+//                             center_nm REAL, lo_nm REAL, hi_nm REAL);
+//   CREATE TABLE incident (idx INTEGER PRIMARY KEY,              -- plan order, 0..n-1
+//                          theta_deg REAL, phi_deg REAL,
+//                          rays INTEGER,                         -- incident rays traced
+//                          frame TEXT,                           -- 'specular' or 'surface'
+//                          reflected TEXT, transmitted TEXT,     -- EnergyBalance, per bin, as
+//                          absorbed TEXT, cut_off TEXT, lost TEXT);  -- fractions of D_i
+//   CREATE TABLE cells (cell_key INTEGER PRIMARY KEY,            -- storage/sphere.h key, the
+//                       level INTEGER, root INTEGER,             -- int64 with the same 64 bits
+//                       parent_key INTEGER,                      -- NULL at a root
+//                       solid_angle_sr REAL,                     -- exact
+//                       ax REAL, ay REAL, az REAL, bx REAL, by REAL, bz REAL,
+//                       cx REAL, cy REAL, cz REAL);  -- vertices, counter-clockwise from outside
+//     The nodes of the merged sphere that hold a record (paper 3.2): a node may be a leaf for one
+//     incident direction and hold the coarser record of another.
+//   CREATE TABLE records (id INTEGER PRIMARY KEY,   -- sphere order: incident, then
+//                         incident_idx INTEGER,     -- (transmitted, cell_key as unsigned)
+//                         cell_key INTEGER, level INTEGER,
+//                         transmitted INTEGER,      -- 0 reflected, 1 transmitted
+//                         ray_count INTEGER,        -- exits captured
+//                         ratio TEXT,               -- eq. 8, D_k / D_i, per bin
+//                         variance TEXT);           -- Var(ratio), Monte Carlo, per bin
 //   CREATE UNIQUE INDEX records_cell ON records (incident_idx, transmitted, cell_key);
+//   CREATE VIEW record_values  -- one row per record and bin: record_id, incident_idx, theta_deg,
+//     phi_deg, cell_key, level, transmitted, ray_count, bin, center_nm, ratio, variance
+//   CREATE VIEW albedo         -- one row per incident direction and bin: incident_idx,
+//     theta_deg, phi_deg, bin, center_nm, reflectance, transmittance (sums of the ratios)
 //
-// Every spectrum BLOB is the bins' values as little-endian IEEE float64, bin 0 first. No
-// timestamps or host names: the file's bytes depend only on its contents. The file is written
-// in one transaction beside the target (path + ".tmp") and renamed over it.
+// Spectra are JSON arrays of numbers, bin 0 first, each the shortest decimal that reads back as
+// the same double: `SELECT json_extract(ratio, '$[3]') FROM records` is bin 3.
+//
+// Frames (paper 3.3). The keys of a 'specular' incident direction index outgoing directions after
+// Tr (reflected records) or Tt (transmitted ones), which take the mirror and the ideal
+// transmission direction to +z; those of a 'surface' one index them as they are. With
+// b = phi + 180 degrees, t = theta and u = asin(min(1, n_a / n_b sin t)) they are the rotations
+//   Tr = ( cos t cos b,  cos t sin b, -sin t)     Tt = (-cos u cos b, -cos u sin b, -sin u)
+//        (-sin b,        cos b,        0    )          (-sin b,        cos b,        0    )
+//        ( sin t cos b,  sin t sin b,  cos t)          ( sin u cos b,  sin u sin b, -cos u)
+// so the transpose maps a cell's vertices back to the surface frame; there a record's BRDF
+// (eq. 9) is its ratio over the cell's projected solid angle on the record's side of the horizon.
+//
+// Format 1 (read, never written): no cells table and no frame column, every key in the surface
+// frame, and every spectrum a BLOB of little-endian IEEE float64s, bin 0 first.
+//
+// No timestamps or host names: the file's bytes depend only on its contents. It is written in
+// one transaction beside the target (path + ".tmp") and renamed over it.
 #include "gonio/storage/database.h"
 
 #include <fcntl.h>
@@ -38,8 +68,11 @@
 #include <sqlite3.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <bit>
 #include <cerrno>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -48,11 +81,13 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 
 #include "absl/strings/str_cat.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
 #include "gonio/storage/sphere.h"
+#include "gonio/storage/transform.h"
 #include "google/protobuf/text_format.h"
 
 namespace gonio::storage {
@@ -65,14 +100,31 @@ CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE wavelengths (idx INTEGER PRIMARY KEY, center_nm REAL NOT NULL,
                           lo_nm REAL NOT NULL, hi_nm REAL NOT NULL);
 CREATE TABLE incident (idx INTEGER PRIMARY KEY, theta_deg REAL NOT NULL, phi_deg REAL NOT NULL,
-                       rays INTEGER NOT NULL, reflected BLOB, transmitted BLOB, absorbed BLOB,
-                       cut_off BLOB, lost BLOB);
+                       rays INTEGER NOT NULL, frame TEXT NOT NULL, reflected TEXT NOT NULL,
+                       transmitted TEXT NOT NULL, absorbed TEXT NOT NULL, cut_off TEXT NOT NULL,
+                       lost TEXT NOT NULL);
+CREATE TABLE cells (cell_key INTEGER PRIMARY KEY, level INTEGER NOT NULL, root INTEGER NOT NULL,
+                    parent_key INTEGER, solid_angle_sr REAL NOT NULL,
+                    ax REAL NOT NULL, ay REAL NOT NULL, az REAL NOT NULL,
+                    bx REAL NOT NULL, by REAL NOT NULL, bz REAL NOT NULL,
+                    cx REAL NOT NULL, cy REAL NOT NULL, cz REAL NOT NULL);
 CREATE TABLE records (id INTEGER PRIMARY KEY,
                       incident_idx INTEGER NOT NULL REFERENCES incident(idx),
-                      cell_key INTEGER NOT NULL, level INTEGER NOT NULL,
-                      transmitted INTEGER NOT NULL, ray_count INTEGER NOT NULL,
-                      ratio BLOB NOT NULL, variance BLOB NOT NULL);
+                      cell_key INTEGER NOT NULL REFERENCES cells(cell_key),
+                      level INTEGER NOT NULL, transmitted INTEGER NOT NULL,
+                      ray_count INTEGER NOT NULL, ratio TEXT NOT NULL, variance TEXT NOT NULL);
 CREATE UNIQUE INDEX records_cell ON records (incident_idx, transmitted, cell_key);
+CREATE VIEW record_values AS
+  SELECT r.id AS record_id, r.incident_idx, i.theta_deg, i.phi_deg, r.cell_key, r.level,
+         r.transmitted, r.ray_count, w.idx AS bin, w.center_nm,
+         json_extract(r.ratio, '$[' || w.idx || ']') AS ratio,
+         json_extract(r.variance, '$[' || w.idx || ']') AS variance
+  FROM records r JOIN incident i ON i.idx = r.incident_idx CROSS JOIN wavelengths w;
+CREATE VIEW albedo AS
+  SELECT incident_idx, theta_deg, phi_deg, bin, center_nm,
+         total(CASE WHEN transmitted = 0 THEN ratio END) AS reflectance,
+         total(CASE WHEN transmitted = 1 THEN ratio END) AS transmittance
+  FROM record_values GROUP BY incident_idx, bin;
 )sql";
 
 // --- SQLite handles (move-only RAII) -------------------------------------------------------
@@ -106,21 +158,57 @@ absl::StatusOr<StmtPtr> Prepare(sqlite3* db, const char* sql, const std::string&
   return StmtPtr(s);
 }
 
-// --- Spectra as little-endian float64 BLOBs --------------------------------------------------
+// --- Spectra as JSON arrays (format 2) and float64 BLOBs (format 1) --------------------------
 
 template <typename Doubles>
-std::string EncodeSpectrum(const Doubles& values) {
-  std::string out;
-  out.reserve(values.size() * 8);
+std::string EncodeJson(const Doubles& values) {
+  std::string out = "[";
+  char buf[32];
   for (double v : values) {
-    const uint64_t bits = std::bit_cast<uint64_t>(v);
-    for (int i = 0; i < 8; ++i) out.push_back(char((bits >> (8 * i)) & 0xff));
+    if (out.size() > 1) out.push_back(',');
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);  // shortest round-trip form
+    out.append(buf, r.ptr);
   }
+  out.push_back(']');
   return out;
 }
 
-// False if the BLOB is not a whole number of float64s.
-bool DecodeSpectrum(sqlite3_stmt* s, int col, google::protobuf::RepeatedField<double>* out) {
+// False unless the text is a JSON array of numbers.
+bool DecodeJson(const char* text, int n, google::protobuf::RepeatedField<double>* out) {
+  out->Clear();
+  if (!text) return false;
+  const char* p = text;
+  const char* end = text + n;
+  auto skip = [&] {
+    while (p < end && (*p == ' ' || *p == '\n' || *p == '\t' || *p == '\r')) ++p;
+  };
+  skip();
+  if (p == end || *p++ != '[') return false;
+  skip();
+  if (p < end && *p == ']') return ++p, skip(), p == end;
+  for (;;) {
+    skip();
+    double v;
+    const auto r = std::from_chars(p, end, v);
+    if (r.ec != std::errc()) return false;
+    out->Add(v);
+    p = r.ptr;
+    skip();
+    if (p == end) return false;
+    if (*p == ']') break;
+    if (*p++ != ',') return false;
+  }
+  ++p;
+  skip();
+  return p == end;
+}
+
+bool DecodeColumn(sqlite3_stmt* s, int col, int version,
+                  google::protobuf::RepeatedField<double>* out) {
+  if (version >= 2) {
+    return DecodeJson(reinterpret_cast<const char*>(sqlite3_column_text(s, col)),
+                      sqlite3_column_bytes(s, col), out);
+  }
   const int n = sqlite3_column_bytes(s, col);
   const auto* p = static_cast<const unsigned char*>(sqlite3_column_blob(s, col));
   if (n % 8 != 0) return false;
@@ -134,9 +222,8 @@ bool DecodeSpectrum(sqlite3_stmt* s, int col, google::protobuf::RepeatedField<do
   return true;
 }
 
-void BindBlob(sqlite3_stmt* s, int col, const std::string& bytes) {
-  // A non-null pointer even when empty, so an empty spectrum is x'' rather than NULL.
-  sqlite3_bind_blob(s, col, bytes.data(), int(bytes.size()), SQLITE_TRANSIENT);
+void BindText(sqlite3_stmt* s, int col, const std::string& text) {
+  sqlite3_bind_text(s, col, text.data(), int(text.size()), SQLITE_TRANSIENT);
 }
 
 std::string RoundTrip(double v) {
@@ -145,31 +232,69 @@ std::string RoundTrip(double v) {
   return buf;
 }
 
+const char* FrameName(proto::CellFrame f) {
+  return f == proto::CELL_FRAME_SPECULAR ? "specular" : "surface";
+}
+
 // --- Writing ---------------------------------------------------------------------------------
 
-absl::Status CheckShape(const BrdfDatabase& db, size_t bins) {
+template <typename Doubles>
+bool AllFinite(const Doubles& v) {
+  return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+}
+
+absl::Status CheckShape(const BrdfDatabase& db, size_t bins, const CaptureFrame& indices) {
   const proto::BrdfSphere& s = db.sphere;
   if (size_t(s.wavelength_nm_size()) != bins) {
     return absl::InvalidArgumentError(absl::StrCat("sphere.wavelength_nm: has ",
                                                    s.wavelength_nm_size(),
                                                    " bins, the plan has ", bins));
   }
+  if ((s.ambient_index() != 0 && s.ambient_index() != indices.n_ambient) ||
+      (s.backing_index() != 0 && s.backing_index() != indices.n_backing)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "sphere.ambient_index: the sphere's Tt indices (", s.ambient_index(), ", ",
+        s.backing_index(), ") are not the material's (", indices.n_ambient, ", ",
+        indices.n_backing, ")"));
+  }
   for (int i = 0; i < s.incident_size(); ++i) {
+    const proto::EnergyBalance& e = s.incident(i).energy();
+    if (!AllFinite(e.reflected()) || !AllFinite(e.transmitted()) || !AllFinite(e.absorbed()) ||
+        !AllFinite(e.cut_off()) || !AllFinite(e.lost())) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("sphere.incident[", i, "].energy: not finite"));
+    }
     for (int j = 0; j < s.incident(i).records_size(); ++j) {
       const proto::CellRecord& r = s.incident(i).records(j);
+      const std::string field = absl::StrCat("sphere.incident[", i, "].records[", j, "]");
       if (size_t(r.ratio_size()) != bins || (r.variance_size() != 0 &&
                                              size_t(r.variance_size()) != bins)) {
         return absl::InvalidArgumentError(absl::StrCat(
-            "sphere.incident[", i, "].records[", j, "]: ratio/variance have ", r.ratio_size(),
-            "/", r.variance_size(), " values, the plan has ", bins, " bins"));
+            field, ": ratio/variance have ", r.ratio_size(), "/", r.variance_size(),
+            " values, the plan has ", bins, " bins"));
+      }
+      if (!AllFinite(r.ratio()) || !AllFinite(r.variance())) {
+        return absl::InvalidArgumentError(absl::StrCat(field, ": not finite"));
+      }
+      if (KeyLevel(r.key()) > kMaxLevel) {
+        return absl::InvalidArgumentError(absl::StrCat(field, ".key: level above ", kMaxLevel));
       }
     }
   }
   return absl::OkStatus();
 }
 
+absl::Status Step(sqlite3* sql, sqlite3_stmt* s, const std::string& what) {
+  if (sqlite3_step(s) != SQLITE_DONE) {
+    return absl::InternalError(absl::StrCat(what, ": ", SqliteError(sql)));
+  }
+  sqlite3_reset(s);
+  return absl::OkStatus();
+}
+
 absl::Status WriteContents(sqlite3* sql, const BrdfDatabase& db,
-                           const std::vector<proto::WavelengthBin>& bins) {
+                           const std::vector<proto::WavelengthBin>& bins,
+                           const CaptureFrame& indices) {
   const std::string pragmas =
       absl::StrCat("PRAGMA page_size = 4096; PRAGMA journal_mode = DELETE; ",
                    "PRAGMA application_id = ", kApplicationId, ";");
@@ -188,17 +313,16 @@ absl::Status WriteContents(sqlite3* sql, const BrdfDatabase& db,
       {"plan_text", plan_text},
       {"min_nm", RoundTrip(db.sphere.min_nm())},
       {"max_nm", RoundTrip(db.sphere.max_nm())},
+      {"ambient_index", RoundTrip(indices.n_ambient)},
+      {"backing_index", RoundTrip(indices.n_backing)},
   };
   {
     auto s = Prepare(sql, "INSERT INTO meta (key, value) VALUES (?, ?)", "meta");
     if (!s.ok()) return s.status();
     for (const auto& [k, v] : meta) {
       sqlite3_bind_text(s->get(), 1, k, -1, SQLITE_STATIC);
-      sqlite3_bind_text(s->get(), 2, v.data(), int(v.size()), SQLITE_TRANSIENT);
-      if (sqlite3_step(s->get()) != SQLITE_DONE) {
-        return absl::InternalError(absl::StrCat("meta: ", SqliteError(sql)));
-      }
-      sqlite3_reset(s->get());
+      BindText(s->get(), 2, v);
+      if (!(st = Step(sql, s->get(), "meta")).ok()) return st;
     }
   }
   {
@@ -209,13 +333,41 @@ absl::Status WriteContents(sqlite3* sql, const BrdfDatabase& db,
       sqlite3_bind_double(s->get(), 2, db.sphere.wavelength_nm(int(b)));
       sqlite3_bind_double(s->get(), 3, bins[b].lo_nm);
       sqlite3_bind_double(s->get(), 4, bins[b].hi_nm);
-      if (sqlite3_step(s->get()) != SQLITE_DONE) {
-        return absl::InternalError(absl::StrCat("wavelengths: ", SqliteError(sql)));
-      }
-      sqlite3_reset(s->get());
+      if (!(st = Step(sql, s->get(), "wavelengths")).ok()) return st;
     }
   }
-  auto inc = Prepare(sql, "INSERT INTO incident VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", "incident");
+  {
+    // The nodes holding records, in unsigned key order.
+    std::set<CellKey> keys;
+    for (const proto::IncidentSample& in : db.sphere.incident()) {
+      for (const proto::CellRecord& r : in.records()) keys.insert(r.key());
+    }
+    auto s = Prepare(sql, "INSERT INTO cells VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                     "cells");
+    if (!s.ok()) return s.status();
+    for (CellKey k : keys) {
+      sqlite3_stmt* c = s->get();
+      const Triangle t = CellTriangle(k);
+      sqlite3_bind_int64(c, 1, static_cast<int64_t>(k));
+      sqlite3_bind_int(c, 2, KeyLevel(k));
+      sqlite3_bind_int(c, 3, KeyRoot(k));
+      if (KeyLevel(k) > 0) {
+        sqlite3_bind_int64(c, 4, static_cast<int64_t>(ParentKey(k)));
+      } else {
+        sqlite3_bind_null(c, 4);
+      }
+      sqlite3_bind_double(c, 5, SolidAngle(t));
+      int col = 6;
+      for (const Vec3& v : {t.a, t.b, t.c}) {
+        sqlite3_bind_double(c, col++, v.x);
+        sqlite3_bind_double(c, col++, v.y);
+        sqlite3_bind_double(c, col++, v.z);
+      }
+      if (!(st = Step(sql, c, "cells")).ok()) return st;
+    }
+  }
+  auto inc = Prepare(sql, "INSERT INTO incident VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                     "incident");
   if (!inc.ok()) return inc.status();
   auto rec = Prepare(sql,
                      "INSERT INTO records (incident_idx, cell_key, level, transmitted, "
@@ -229,15 +381,13 @@ absl::Status WriteContents(sqlite3* sql, const BrdfDatabase& db,
     sqlite3_bind_double(s, 2, in.incident().theta_deg());
     sqlite3_bind_double(s, 3, in.incident().phi_deg());
     sqlite3_bind_int64(s, 4, int64_t(in.rays()));
-    BindBlob(s, 5, EncodeSpectrum(in.energy().reflected()));
-    BindBlob(s, 6, EncodeSpectrum(in.energy().transmitted()));
-    BindBlob(s, 7, EncodeSpectrum(in.energy().absorbed()));
-    BindBlob(s, 8, EncodeSpectrum(in.energy().cut_off()));
-    BindBlob(s, 9, EncodeSpectrum(in.energy().lost()));
-    if (sqlite3_step(s) != SQLITE_DONE) {
-      return absl::InternalError(absl::StrCat("incident[", i, "]: ", SqliteError(sql)));
-    }
-    sqlite3_reset(s);
+    sqlite3_bind_text(s, 5, FrameName(in.frame()), -1, SQLITE_STATIC);
+    BindText(s, 6, EncodeJson(in.energy().reflected()));
+    BindText(s, 7, EncodeJson(in.energy().transmitted()));
+    BindText(s, 8, EncodeJson(in.energy().absorbed()));
+    BindText(s, 9, EncodeJson(in.energy().cut_off()));
+    BindText(s, 10, EncodeJson(in.energy().lost()));
+    if (!(st = Step(sql, s, absl::StrCat("incident[", i, "]"))).ok()) return st;
     for (const proto::CellRecord& r : in.records()) {
       sqlite3_stmt* t = rec->get();
       sqlite3_bind_int64(t, 1, i);
@@ -245,13 +395,11 @@ absl::Status WriteContents(sqlite3* sql, const BrdfDatabase& db,
       sqlite3_bind_int(t, 3, KeyLevel(r.key()));
       sqlite3_bind_int(t, 4, r.transmitted() ? 1 : 0);
       sqlite3_bind_int64(t, 5, int64_t(r.ray_count()));
-      BindBlob(t, 6, EncodeSpectrum(r.ratio()));
-      BindBlob(t, 7, EncodeSpectrum(r.variance()));
-      if (sqlite3_step(t) != SQLITE_DONE) {
-        return absl::InternalError(
-            absl::StrCat("incident[", i, "] record ", r.key(), ": ", SqliteError(sql)));
+      BindText(t, 6, EncodeJson(r.ratio()));
+      BindText(t, 7, EncodeJson(r.variance()));
+      if (!(st = Step(sql, t, absl::StrCat("incident[", i, "] record ", r.key()))).ok()) {
+        return st;
       }
-      sqlite3_reset(t);
     }
   }
   return Exec(sql, "COMMIT", "commit");
@@ -298,9 +446,9 @@ absl::StatusOr<DbPtr> OpenForReading(const std::string& path, int* version) {
     return NotGonio(path, absl::StrCat("format_version '", text ? text : "", "'"));
   }
   if (v > kDatabaseFormatVersion) {
-    return absl::FailedPreconditionError(absl::StrCat(path, ": BRDF database format version ",
-                                                      v, ", this gonio reads up to ",
-                                                      kDatabaseFormatVersion));
+    return absl::FailedPreconditionError(
+        absl::StrCat(path, ": BRDF database format version ", v, ", this gonio reads up to ",
+                     kDatabaseFormatVersion, "; use a newer gonio"));
   }
   *version = int(v);
   return db;
@@ -310,12 +458,18 @@ absl::Status Corrupt(const std::string& path, const std::string& what) {
   return absl::DataLossError(absl::StrCat(path, ": corrupt BRDF database: ", what));
 }
 
+bool ParseDouble(const std::string& s, double* v) {
+  const auto r = std::from_chars(s.data(), s.data() + s.size(), *v);
+  return r.ec == std::errc() && r.ptr == s.data() + s.size();
+}
+
 }  // namespace
 
 absl::Status WriteBrdfDatabase(const std::string& path, const BrdfDatabase& db) {
   const std::vector<proto::WavelengthBin> bins =
       proto::WavelengthBins(proto::WithDefaults(db.plan));
-  absl::Status st = CheckShape(db, bins.size());
+  const CaptureFrame indices = CaptureFrameFor(db.material, proto::Direction());
+  absl::Status st = CheckShape(db, bins.size(), indices);
   if (!st.ok()) return st;
 
   const std::string tmp = path + ".tmp";
@@ -329,7 +483,7 @@ absl::Status WriteBrdfDatabase(const std::string& path, const BrdfDatabase& db) 
   if (rc != SQLITE_OK) {
     st = absl::InternalError(SqliteError(raw));
   } else {
-    st = WriteContents(sql.get(), db, bins);
+    st = WriteContents(sql.get(), db, bins, indices);
   }
   if (st.ok()) {
     rc = sqlite3_close(sql.release());
@@ -367,7 +521,12 @@ absl::StatusOr<BrdfDatabase> ReadBrdfDatabase(const std::string& path) {
       if (k) meta[k] = v ? v : "";
     }
   }
-  for (const char* k : {"material_text", "plan_text", "min_nm", "max_nm"}) {
+  std::vector<const char*> required = {"material_text", "plan_text", "min_nm", "max_nm"};
+  if (version >= 2) {
+    required.push_back("ambient_index");
+    required.push_back("backing_index");
+  }
+  for (const char* k : required) {
     if (!meta.count(k)) return Corrupt(path, absl::StrCat("meta has no ", k));
   }
   if (!google::protobuf::TextFormat::ParseFromString(meta["material_text"], &out.material)) {
@@ -379,6 +538,19 @@ absl::StatusOr<BrdfDatabase> ReadBrdfDatabase(const std::string& path) {
   proto::BrdfSphere& sphere = out.sphere;
   sphere.set_min_nm(std::strtod(meta["min_nm"].c_str(), nullptr));
   sphere.set_max_nm(std::strtod(meta["max_nm"].c_str(), nullptr));
+  if (version >= 2) {
+    double na = 0, nb = 0;
+    if (!ParseDouble(meta["ambient_index"], &na) || !ParseDouble(meta["backing_index"], &nb) ||
+        !(na > 0) || !(nb > 0)) {
+      return Corrupt(path, "meta.ambient_index/backing_index are not indices");
+    }
+    sphere.set_ambient_index(na);
+    sphere.set_backing_index(nb);
+  } else {
+    const CaptureFrame f = CaptureFrameFor(out.material, proto::Direction());
+    sphere.set_ambient_index(f.n_ambient);
+    sphere.set_backing_index(f.n_backing);
+  }
 
   {
     auto s = Prepare(sql, "SELECT idx, center_nm FROM wavelengths ORDER BY idx", "wavelengths");
@@ -393,8 +565,11 @@ absl::StatusOr<BrdfDatabase> ReadBrdfDatabase(const std::string& path) {
   const size_t bins = sphere.wavelength_nm_size();
   {
     auto s = Prepare(sql,
-                     "SELECT idx, theta_deg, phi_deg, rays, reflected, transmitted, absorbed, "
-                     "cut_off, lost FROM incident ORDER BY idx",
+                     version >= 2
+                         ? "SELECT idx, theta_deg, phi_deg, rays, reflected, transmitted, "
+                           "absorbed, cut_off, lost, frame FROM incident ORDER BY idx"
+                         : "SELECT idx, theta_deg, phi_deg, rays, reflected, transmitted, "
+                           "absorbed, cut_off, lost FROM incident ORDER BY idx",
                      "incident");
     if (!s.ok()) return Corrupt(path, std::string(s.status().message()));
     while (sqlite3_step(s->get()) == SQLITE_ROW) {
@@ -407,13 +582,23 @@ absl::StatusOr<BrdfDatabase> ReadBrdfDatabase(const std::string& path) {
       in->mutable_incident()->set_phi_deg(sqlite3_column_double(r, 2));
       in->set_rays(uint64_t(sqlite3_column_int64(r, 3)));
       proto::EnergyBalance* e = in->mutable_energy();
-      if (!DecodeSpectrum(r, 4, e->mutable_reflected()) ||
-          !DecodeSpectrum(r, 5, e->mutable_transmitted()) ||
-          !DecodeSpectrum(r, 6, e->mutable_absorbed()) ||
-          !DecodeSpectrum(r, 7, e->mutable_cut_off()) ||
-          !DecodeSpectrum(r, 8, e->mutable_lost())) {
+      if (!DecodeColumn(r, 4, version, e->mutable_reflected()) ||
+          !DecodeColumn(r, 5, version, e->mutable_transmitted()) ||
+          !DecodeColumn(r, 6, version, e->mutable_absorbed()) ||
+          !DecodeColumn(r, 7, version, e->mutable_cut_off()) ||
+          !DecodeColumn(r, 8, version, e->mutable_lost())) {
         return Corrupt(path, absl::StrCat("incident ", sphere.incident_size() - 1,
-                                          ": energy BLOB is not float64s"));
+                                          ": an energy spectrum does not decode"));
+      }
+      if (version >= 2) {
+        const auto* f = reinterpret_cast<const char*>(sqlite3_column_text(r, 9));
+        const std::string frame = f ? f : "";
+        if (frame == "specular") {
+          in->set_frame(proto::CELL_FRAME_SPECULAR);
+        } else if (frame != "surface") {
+          return Corrupt(path, absl::StrCat("incident ", sphere.incident_size() - 1,
+                                            ": frame '", frame, "'"));
+        }
       }
     }
   }
@@ -434,11 +619,11 @@ absl::StatusOr<BrdfDatabase> ReadBrdfDatabase(const std::string& path) {
       rec->set_key(static_cast<uint64_t>(sqlite3_column_int64(r, 1)));
       rec->set_transmitted(sqlite3_column_int(r, 2) != 0);
       rec->set_ray_count(uint64_t(sqlite3_column_int64(r, 3)));
-      if (!DecodeSpectrum(r, 4, rec->mutable_ratio()) ||
-          !DecodeSpectrum(r, 5, rec->mutable_variance()) ||
+      if (!DecodeColumn(r, 4, version, rec->mutable_ratio()) ||
+          !DecodeColumn(r, 5, version, rec->mutable_variance()) ||
           size_t(rec->ratio_size()) != bins) {
         return Corrupt(path, absl::StrCat("record of cell ", rec->key(), ": ratio is not ",
-                                          bins, " float64s"));
+                                          bins, " numbers"));
       }
     }
     if (rc != SQLITE_DONE) return Corrupt(path, SqliteError(sql));
@@ -453,28 +638,44 @@ absl::StatusOr<DatabaseInfo> InspectBrdfDatabase(const std::string& path) {
   sqlite3* sql = opened->get();
   std::error_code ec;
   info.file_bytes = std::filesystem::file_size(path, ec);
-  auto count = [&](const char* q) -> absl::StatusOr<uint64_t> {
+  // Rows of (level or flag, count) into a vector indexed by the first column.
+  auto histogram = [&](const char* q, std::vector<uint64_t>* out) -> absl::Status {
     auto s = Prepare(sql, q, "count");
     if (!s.ok()) return Corrupt(path, std::string(s.status().message()));
-    if (sqlite3_step(s->get()) != SQLITE_ROW) return Corrupt(path, SqliteError(sql));
-    return uint64_t(sqlite3_column_int64(s->get(), 0));
+    int rc;
+    while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+      const int64_t k = sqlite3_column_int64(s->get(), 0);
+      if (k < 0 || k > kMaxLevel) return Corrupt(path, "level out of range");
+      if (out->size() <= size_t(k)) out->resize(k + 1, 0);
+      (*out)[k] = uint64_t(sqlite3_column_int64(s->get(), 1));
+    }
+    if (rc != SQLITE_DONE) return Corrupt(path, SqliteError(sql));
+    return absl::OkStatus();
   };
-  absl::StatusOr<uint64_t> n = count("SELECT COUNT(*) FROM records");
-  if (!n.ok()) return n.status();
-  info.records = *n;
-  n = count("SELECT COUNT(DISTINCT cell_key) FROM records");
-  if (!n.ok()) return n.status();
-  info.cells = *n;
-  auto s = Prepare(sql,
-                   "SELECT level, COUNT(DISTINCT cell_key) FROM records GROUP BY level "
-                   "ORDER BY level",
-                   "levels");
-  if (!s.ok()) return Corrupt(path, std::string(s.status().message()));
-  while (sqlite3_step(s->get()) == SQLITE_ROW) {
-    const int64_t level = sqlite3_column_int64(s->get(), 0);
-    if (level < 0 || level > kMaxLevel) return Corrupt(path, "records.level out of range");
-    if (info.cells_per_level.size() <= size_t(level)) info.cells_per_level.resize(level + 1, 0);
-    info.cells_per_level[level] = uint64_t(sqlite3_column_int64(s->get(), 1));
+  std::vector<uint64_t> by_flag;
+  absl::Status st = histogram(
+      "SELECT transmitted != 0, COUNT(*) FROM records GROUP BY transmitted != 0", &by_flag);
+  if (!st.ok()) return st;
+  by_flag.resize(2, 0);
+  info.reflected_records = by_flag[0];
+  info.transmitted_records = by_flag[1];
+  info.records = by_flag[0] + by_flag[1];
+  st = histogram(info.format_version >= 2
+                     ? "SELECT level, COUNT(*) FROM cells GROUP BY level ORDER BY level"
+                     : "SELECT level, COUNT(DISTINCT cell_key) FROM records GROUP BY level",
+                 &info.cells_per_level);
+  if (!st.ok()) return st;
+  for (uint64_t n : info.cells_per_level) info.cells += n;
+  st = histogram("SELECT level, COUNT(*) FROM records GROUP BY level ORDER BY level",
+                 &info.records_per_level);
+  if (!st.ok()) return st;
+  info.frame = "surface";
+  if (info.format_version >= 2) {
+    std::vector<uint64_t> frames;
+    st = histogram("SELECT frame = 'specular', COUNT(*) FROM incident GROUP BY 1", &frames);
+    if (!st.ok()) return st;
+    frames.resize(2, 0);
+    info.frame = frames[0] && frames[1] ? "mixed" : frames[1] ? "specular" : "surface";
   }
   return info;
 }

@@ -146,4 +146,82 @@ Vec3 CellCenter(CellKey key) {
   return Normalize(t.a + t.b + t.c);
 }
 
+SphericalPolygon ClipToHemisphere(const Triangle& t, bool upper) {
+  const Vec3 v[3] = {t.a, t.b, t.c};
+  const double sign = upper ? 1.0 : -1.0;
+  SphericalPolygon out;
+  for (int i = 0; i < 3; ++i) {
+    const Vec3& p = v[i];
+    const Vec3& q = v[(i + 1) % 3];
+    const double pz = sign * p.z, qz = sign * q.z;
+    if (pz >= 0 && out.n < 4) out.v[out.n++] = p;
+    // Only a strict sign change cuts the edge: a vertex on z = 0 is kept as it is.
+    if ((pz > 0 && qz < 0) || (pz < 0 && qz > 0)) {
+      // |q.z| p + |p.z| q: the positive combination, so on the arc between p and q.
+      Vec3 r = p * std::abs(q.z) + q * std::abs(p.z);
+      r.z = 0.0;
+      if (out.n < 4) out.v[out.n++] = Normalize(r);
+    }
+  }
+  if (out.n < 3) out.n = 0;
+  return out;
+}
+
+double PolygonSolidAngle(const SphericalPolygon& p) {
+  double sum = 0;
+  for (int i = 1; i + 1 < p.n; ++i) sum += SolidAngle({p.v[0], p.v[i], p.v[i + 1]});
+  return sum;
+}
+
+double PolygonProjectedSolidAngle(const SphericalPolygon& p) {
+  double sum = 0;
+  for (int i = 1; i + 1 < p.n; ++i) sum += ProjectedSolidAngle({p.v[0], p.v[i], p.v[i + 1]});
+  return sum;
+}
+
+namespace {
+
+// The angle between unit vectors without acos's loss of digits near 0 and pi (pbrt-v4).
+double AngleBetween(const Vec3& a, const Vec3& b) {
+  if (Dot(a, b) < 0) return kPi - 2 * std::asin(std::min(1.0, Length(a + b) / 2));
+  return 2 * std::asin(std::min(1.0, Length(b - a) / 2));
+}
+
+// The part of v orthogonal to unit w, normalised.
+Vec3 GramSchmidt(const Vec3& v, const Vec3& w) { return Normalize(v - w * Dot(v, w)); }
+
+}  // namespace
+
+// Arvo (1995): choose the sub-triangle (a, b, c') of area u1 * area by placing c' on arc ac, then
+// a point on arc b c' at the height that splits it in proportion u2.
+Vec3 SampleSphericalTriangle(const Triangle& t, double u1, double u2) {
+  const Vec3 &a = t.a, &b = t.b, &c = t.c;
+  if (!(SolidAngle(t) > 1e-9)) {
+    const double su = std::sqrt(u1);
+    const double wa = 1 - su, wb = u2 * su;
+    return Normalize(a * wa + b * wb + c * (1 - wa - wb));
+  }
+  const Vec3 n_ab = Normalize(StableCross(a, b));
+  const Vec3 n_bc = Normalize(StableCross(b, c));
+  const Vec3 n_ca = Normalize(StableCross(c, a));
+  const double alpha = AngleBetween(n_ab, -n_ca);
+  const double beta = AngleBetween(n_bc, -n_ab);
+  const double gamma = AngleBetween(n_ca, -n_bc);
+  const double area_pi = alpha + beta + gamma;        // area + pi
+  const double ap_pi = kPi + u1 * (area_pi - kPi);  // sub-triangle's area + pi
+  const double cos_alpha = std::cos(alpha), sin_alpha = std::sin(alpha);
+  const double sin_phi = std::sin(ap_pi) * cos_alpha - std::cos(ap_pi) * sin_alpha;
+  const double cos_phi = std::cos(ap_pi) * cos_alpha + std::sin(ap_pi) * sin_alpha;
+  const double k1 = cos_phi + cos_alpha;
+  const double k2 = sin_phi - sin_alpha * Dot(a, b);
+  double cos_bp = (k2 + (k2 * cos_phi - k1 * sin_phi) * cos_alpha) /
+                  ((k2 * sin_phi + k1 * cos_phi) * sin_alpha);
+  cos_bp = std::clamp(cos_bp, -1.0, 1.0);
+  const double sin_bp = std::sqrt(std::max(0.0, 1 - cos_bp * cos_bp));
+  const Vec3 cp = a * cos_bp + GramSchmidt(c, a) * sin_bp;
+  const double cos_theta = 1 - u2 * (1 - Dot(cp, b));
+  const double sin_theta = std::sqrt(std::max(0.0, 1 - cos_theta * cos_theta));
+  return Normalize(b * cos_theta + GramSchmidt(cp, b) * sin_theta);
+}
+
 }  // namespace gonio::storage

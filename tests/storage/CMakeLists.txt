@@ -1,4 +1,15 @@
-# tests for storage/: the capture sphere, capture trees, merge, BRDF evaluation, the database.
+# tests for storage/: the capture sphere, capture trees, Tr/Tt, merge, interpolation, sampling,
+# the database. The physics tests trace real jobs with gonio::worker.
 gonio_test(storage_test LABEL unit
   SOURCES sphere_test.cpp capture_tree_test.cpp brdf_test.cpp database_test.cpp
   LIBS gonio::storage SQLite::SQLite3)
+gonio_test(storage_transform_test LABEL unit SOURCES transform_test.cpp LIBS gonio::storage)
+gonio_test(storage_physics_test LABEL physics SOURCES sphere_physics_test.cpp
+  LIBS gonio::storage gonio::worker)
+gonio_test(storage_interpolation_test LABEL physics SOURCES interpolation_test.cpp
+  LIBS gonio::storage gonio::worker)
+gonio_test(storage_sampling_test LABEL physics SOURCES sampling_test.cpp
+  LIBS gonio::storage gonio::worker)
+# The sphere through the real CLI (`gonio run`, `albedo`, `eval`, `info`) and a sqlite3 shell.
+gonio_test(storage_cli_test LABEL integration SOURCES cli_test.cpp LIBS gonio_client_test_util)
+add_dependencies(storage_cli_test gonio)

@@ -53,7 +53,9 @@ proto::CaptureTree TreeFor(const proto::SamplingPlan& plan, uint32_t task) {
   *t.mutable_incident() = in;
   t.set_rays(plan.rays());
   for (const auto& b : proto::WavelengthBins(plan)) t.add_wavelength_nm(b.center_nm);
-  for (auto& r : BuildCaptureRecords(s, plan.rays(), {})) *t.add_records() = std::move(r);
+  for (auto& r : BuildCaptureRecords(s, plan.rays(), {}, SurfaceFrame())) {
+    *t.add_records() = std::move(r);
+  }
   for (int b = 0; b < bins; ++b) {
     t.mutable_energy()->add_reflected(0.05 + 0.01 * b);
     t.mutable_energy()->add_transmitted(0.3);
@@ -213,7 +215,8 @@ TEST(Brdf, AlbedoIsTheSumOfTheRatios) {
   EXPECT_THAT(al->wavelength_nm, ::testing::ElementsAre(400, 500));
   EXPECT_THAT(al->reflectance, ::testing::ElementsAre(0.1875, 0.75));
   EXPECT_THAT(al->transmittance, ::testing::ElementsAre(0.75, 0.125));
-  EXPECT_EQ(ComputeAlbedo(s, 31, 0).status().code(), absl::StatusCode::kNotFound);
+  // One sampled direction: the range is that direction alone.
+  EXPECT_EQ(ComputeAlbedo(s, 31, 0).status().code(), absl::StatusCode::kOutOfRange);
 }
 
 TEST(Brdf, EvalOfOneRecordIsRatioOverProjectedSolidAngle) {
@@ -247,7 +250,7 @@ TEST(Brdf, EvalOfOneRecordIsRatioOverProjectedSolidAngle) {
   EXPECT_EQ((*EvaluateBrdf(s, Dir(20, 0), Dir(180 - theta, phi)))[0], 0.0);
   // Errors.
   EXPECT_EQ(EvaluateBrdf(s, Dir(21, 0), Dir(10, 0)).status().code(),
-            absl::StatusCode::kNotFound);
+            absl::StatusCode::kOutOfRange);
   absl::Status bad = EvaluateBrdf(s, Dir(20, 0), Dir(181, 0)).status();
   EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(bad.message()), HasSubstr("out.theta_deg"));

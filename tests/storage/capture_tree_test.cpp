@@ -71,7 +71,7 @@ TEST(CaptureTree, DeltaGoesToOneCellAtMaxLevelWithAllThePower) {
     for (int i = 0; i < kRays; ++i) s.Add(dir, transmitted, i, spec);
     SubdivisionOptions opt;
     opt.max_level = 10;
-    const auto recs = BuildCaptureRecords(s, kRays, opt);
+    const auto recs = BuildCaptureRecords(s, kRays, opt, SurfaceFrame());
     ASSERT_EQ(recs.size(), 1u);
     const auto& r = recs[0];
     EXPECT_EQ(r.transmitted(), transmitted);
@@ -86,86 +86,141 @@ TEST(CaptureTree, DeltaGoesToOneCellAtMaxLevelWithAllThePower) {
   }
 }
 
-TEST(CaptureTree, UniformDistributionsStopAtTheRayGuardNotTheLevelCap) {
-  constexpr int kBins = 20, kRays = 200000;
+// Monte Carlo noise must not drive splitting: an isotropic distribution has no structure and
+// stays at the root octants; a cosine one has real structure, resolved to the depth the
+// tolerance asks for, and ten times the rays do not make the tree deeper or larger.
+TEST(CaptureTree, NoiseDoesNotDeepenTheTree) {
+  constexpr int kBins = 20;
   for (bool cosine : {false, true}) {
-    const ExitSamples s = Diffuse(kRays, kBins, cosine, 42);
-    SubdivisionOptions opt;
-    opt.tolerance = 0.1;
-    opt.min_rays = 64;
-    opt.max_level = 10;
-    const auto recs = BuildCaptureRecords(s, kRays, opt);
-    ASSERT_TRUE(SortedByFlagThenKey(recs));
-    int deepest = 0;
-    uint64_t exits = 0;
-    std::map<CellKey, uint64_t> under;  // exits in each cell, from its leaves
-    for (const auto& r : recs) {
-      deepest = std::max(deepest, KeyLevel(r.key()));
-      exits += r.ray_count();
-      ASSERT_GT(r.ray_count(), 0u);
-      ASSERT_FALSE(r.transmitted());
-      for (CellKey k = r.key(); KeyLevel(k) > 0;) {
-        k = ParentKey(k);
-        under[k] += r.ray_count();
+    int deepest_at[2] = {0, 0};
+    size_t records_at[2] = {0, 0};
+    for (int k = 0; k < 2; ++k) {
+      const int rays = k ? 200000 : 20000;
+      const ExitSamples s = Diffuse(rays, kBins, cosine, 42);
+      SubdivisionOptions opt;
+      opt.max_level = 10;
+      const auto recs = BuildCaptureRecords(s, rays, opt, SurfaceFrame());
+      ASSERT_TRUE(SortedByFlagThenKey(recs));
+      int deepest = 0;
+      uint64_t exits = 0;
+      std::map<CellKey, uint64_t> under;  // exits in each cell, from its leaves
+      for (const auto& r : recs) {
+        deepest = std::max(deepest, KeyLevel(r.key()));
+        exits += r.ray_count();
+        ASSERT_GT(r.ray_count(), 0u);
+        ASSERT_FALSE(r.transmitted());
+        ASSERT_EQ(r.frame(), proto::CELL_FRAME_SURFACE);
+        for (CellKey key = r.key(); KeyLevel(key) > 0;) {
+          key = ParentKey(key);
+          under[key] += r.ray_count();
+        }
       }
+      EXPECT_EQ(exits, uint64_t(rays));
+      // A cell only split if it held at least min_rays exits.
+      for (const auto& [key, n] : under) ASSERT_GE(n, opt.min_rays) << key;
+      // Conservation: the ratios sum to the captured power over the incident rays.
+      std::vector<double> total(kBins, 0.0);
+      for (size_t i = 0; i < s.size(); ++i) {
+        for (int b = 0; b < kBins; ++b) total[b] += s.power[i * kBins + b];
+      }
+      const auto sum = SumRatios(recs, kBins, false);
+      for (int b = 0; b < kBins; ++b) EXPECT_NEAR(sum[b], total[b] / rays, 1e-12);
+      std::printf("%s, %d rays: %zu records, deepest level %d\n",
+                  cosine ? "cosine" : "isotropic", rays, recs.size(), deepest);
+      deepest_at[k] = deepest;
+      records_at[k] = recs.size();
     }
-    EXPECT_EQ(exits, uint64_t(kRays));
-    // A cell only split if it held at least min_rays exits.
-    for (const auto& [k, n] : under) ASSERT_GE(n, opt.min_rays) << k;
-    EXPECT_LT(deepest, int(opt.max_level));
-    EXPECT_LT(recs.size(), size_t(kRays) / opt.min_rays * 4);
-    // Conservation: the ratios sum to the captured power over the incident rays.
-    std::vector<double> total(kBins, 0.0);
-    for (size_t i = 0; i < s.size(); ++i) {
-      for (int b = 0; b < kBins; ++b) total[b] += s.power[i * kBins + b];
+    if (!cosine) {
+      EXPECT_EQ(records_at[0], 4u);  // the four upper octants, never split
+      EXPECT_EQ(records_at[1], 4u);
     }
-    const auto sum = SumRatios(recs, kBins, false);
-    for (int b = 0; b < kBins; ++b) EXPECT_NEAR(sum[b], total[b] / kRays, 1e-12);
-    std::printf("%s: %zu records, deepest level %d\n", cosine ? "cosine" : "isotropic",
-                recs.size(), deepest);
+    EXPECT_LE(deepest_at[1], deepest_at[0]);
+    EXPECT_LE(records_at[1], records_at[0]);
+    EXPECT_LT(deepest_at[1], 5);
   }
 }
 
 TEST(CaptureTree, ToleranceAndLevelCapControlSplitting) {
   const ExitSamples s = Diffuse(20000, 3, true, 5);
   SubdivisionOptions never{1e9, 1, 10};
-  auto recs = BuildCaptureRecords(s, 20000, never);
+  auto recs = BuildCaptureRecords(s, 20000, never, SurfaceFrame());
   EXPECT_EQ(recs.size(), 4u);  // the four upper roots
   for (const auto& r : recs) EXPECT_EQ(KeyLevel(r.key()), 0);
-  SubdivisionOptions always{0.0, 1, 3};
-  recs = BuildCaptureRecords(s, 20000, always);
+  SubdivisionOptions always{-1.0, 1, 3};  // tolerance < 0: the uniform subdivision
+  recs = BuildCaptureRecords(s, 20000, always, SurfaceFrame());
   EXPECT_EQ(recs.size(), 4u * 64);  // every upper cell of level 3 holds rays
   for (const auto& r : recs) EXPECT_EQ(KeyLevel(r.key()), 3);
 }
 
-// The criterion in closed form: one exit at the centre of each child of root 0, with powers
-// giving flux densities g in the three corner children (equal by symmetry) and f3 in the middle.
-TEST(CaptureTree, SplitsExactlyWhenRelativeRmsdExceedsTolerance) {
-  const CellKey root = RootKey(0);
-  const double omega = CellSolidAngle(root);
-  double child_omega[4];
-  for (int c = 0; c < 4; ++c) child_omega[c] = CellSolidAngle(ChildKey(root, c));
-  ASSERT_NEAR(child_omega[0], child_omega[1], 1e-15);
-  constexpr uint64_t kRays = 100;
-  const double g = 0.3, f3 = 0.9;
-  const double flux[4] = {g, g, g, f3};
+// The criterion in closed form: m exits at the centre of each child of root 0, with powers
+// giving flux densities g in the three corner children and f3 in the middle one.
+ExitSamples FourChildren(int per_child, uint64_t rays, const double (&flux)[4]) {
   ExitSamples s;
   s.bins = 1;
-  double parent_sum = 0;
+  uint64_t source = 0;
   for (int c = 0; c < 4; ++c) {
-    const double p = flux[c] * child_omega[c] * kRays;
-    parent_sum += p;
-    s.Add(CellCenter(ChildKey(root, c)), false, c, &p);
+    const CellKey child = ChildKey(RootKey(0), c);
+    const double p = flux[c] * CellSolidAngle(child) * rays / per_child;
+    for (int m = 0; m < per_child; ++m) s.Add(CellCenter(child), false, source++, &p);
   }
-  const double parent = parent_sum / kRays / omega;
-  const double rmsd = std::sqrt((3 * (g - parent) * (g - parent) + (f3 - parent) * (f3 - parent)) / 4);
-  const double criterion = rmsd / parent;
+  return s;
+}
+
+TEST(CaptureTree, SplitsExactlyWhenSignificantAndNoiseCorrectedRmsdExceedsTolerance) {
+  const CellKey root = RootKey(0);
+  double child_omega[4], omega = 0;
+  for (int c = 0; c < 4; ++c) omega += child_omega[c] = CellSolidAngle(ChildKey(root, c));
+  constexpr uint64_t kRays = 100;
+  constexpr int kPerChild = 1000;
+  const double flux[4] = {0.3, 0.3, 0.3, 0.9};
+  const ExitSamples s = FourChildren(kPerChild, kRays, flux);
+  // The statistics of capture_tree.h, from the powers.
+  double sum_c[4] = {0, 0, 0, 0}, total = 0, q = 0;
+  for (size_t i = 0; i < s.size(); ++i) {
+    sum_c[i / kPerChild] += s.power[i];
+    total += s.power[i];
+    q += s.power[i] * s.power[i];
+  }
+  double x2 = 0, sq = 0, noise_factor = 0;
+  const double parent = total / kRays / omega;
+  for (int c = 0; c < 4; ++c) {
+    const double f = child_omega[c] / omega;
+    x2 += (sum_c[c] - f * total) * (sum_c[c] - f * total) / (f * q);
+    sq += std::pow(sum_c[c] / kRays / child_omega[c] - parent, 2);
+    noise_factor += (1 - f) / f;
+  }
+  const double noise = noise_factor * q / std::pow(kRays * omega, 2);
+  const double rmsd = std::sqrt((sq - noise) / 4);
+  const double g_ref = total / kRays / (2 * kPi);
+  const double criterion = rmsd / g_ref;
+  ASSERT_GT(x2, ChiSquareQuantile(3, kDefaultSubdivision.significance));
+  ASSERT_GT(noise, 0.0);
   for (double factor : {0.999999, 1.000001}) {
-    const auto recs = BuildCaptureRecords(s, kRays, {criterion * factor, 1, 1});
+    const auto recs =
+        BuildCaptureRecords(s, kRays, {criterion * factor, 1, 1}, SurfaceFrame());
     EXPECT_EQ(recs.size(), factor < 1 ? 4u : 1u) << "criterion " << criterion;
   }
-  // The ray guard: the same cell with min_rays above its 4 exits stays whole.
-  EXPECT_EQ(BuildCaptureRecords(s, kRays, {0.0, 5, 1}).size(), 1u);
+  std::printf("X^2 = %.1f (threshold %.2f), noise-corrected RMSD / g_ref = %.4f\n", x2,
+              ChiSquareQuantile(3, kDefaultSubdivision.significance), criterion);
+  // The significance guard: the same flux in one exit per child is not distinguishable from a
+  // uniform cell (X^2 is kPerChild times smaller), so it stays whole even at tolerance 0.
+  const ExitSamples sparse = FourChildren(1, kRays, flux);
+  EXPECT_EQ(BuildCaptureRecords(sparse, kRays, {0.0, 1, 1}, SurfaceFrame()).size(), 1u);
+  // Nor does a lax significance split it: the noise correction leaves no RMSD.
+  EXPECT_EQ(BuildCaptureRecords(sparse, kRays, {0.0, 1, 1, 0.9}, SurfaceFrame()).size(), 1u);
+  // The ray guard: min_rays above the cell's exits keeps it whole.
+  EXPECT_EQ(BuildCaptureRecords(s, kRays, {0.0, 4 * kPerChild + 1, 1}, SurfaceFrame()).size(),
+            1u);
+}
+
+TEST(CaptureTree, ChiSquareQuantilesMatchTables) {
+  // Abramowitz and Stegun, table 26.8.
+  EXPECT_NEAR(ChiSquareQuantile(3, 0.05), 7.81473, 1e-4);
+  EXPECT_NEAR(ChiSquareQuantile(3, 0.001), 16.2662, 1e-4);
+  EXPECT_NEAR(ChiSquareQuantile(1, 0.01), 6.63490, 1e-4);
+  EXPECT_NEAR(ChiSquareQuantile(100, 0.01), 135.807, 1e-3);
+  EXPECT_NEAR(ChiSquareSurvival(3, 7.81473), 0.05, 1e-6);
+  EXPECT_NEAR(ChiSquareSurvival(1000, 1000), 0.4941, 1e-3);
 }
 
 TEST(CaptureTree, VarianceIsTheBinomialEstimateAndSourcesAddFirst) {
@@ -183,14 +238,14 @@ TEST(CaptureTree, VarianceIsTheBinomialEstimateAndSourcesAddFirst) {
   const double ratio = kHits * 0.5 / kRays;
   const double var = (kHits * 0.25 / kRays - ratio * ratio) / (kRays - 1);
   for (const ExitSamples* s : {&one, &split}) {
-    const auto recs = BuildCaptureRecords(*s, kRays, {0.1, 64, 4});
+    const auto recs = BuildCaptureRecords(*s, kRays, {0.1, 64, 4}, SurfaceFrame());
     ASSERT_EQ(recs.size(), 1u);
     EXPECT_NEAR(recs[0].ratio(0), ratio, 1e-16);
     EXPECT_NEAR(recs[0].variance(0), var, 1e-18);
   }
   // A single incident ray has no variance estimate.
-  EXPECT_EQ(BuildCaptureRecords(one, 1, {})[0].variance(0), 0.0);
-  EXPECT_TRUE(BuildCaptureRecords(one, 0, {}).empty());
+  EXPECT_EQ(BuildCaptureRecords(one, 1, {}, SurfaceFrame())[0].variance(0), 0.0);
+  EXPECT_TRUE(BuildCaptureRecords(one, 0, {}, SurfaceFrame()).empty());
 }
 
 TEST(CaptureTree, ReflectedAndTransmittedAreSeparateTreesOverOneKeySpace) {
@@ -201,7 +256,7 @@ TEST(CaptureTree, ReflectedAndTransmittedAreSeparateTreesOverOneKeySpace) {
   // space is the whole sphere for either flag).
   for (int i = 0; i < 10; ++i) s.Add({0.1, 0.2, -1}, true, i, p);
   for (int i = 0; i < 10; ++i) s.Add({0.1, 0.2, -1}, false, i, p);
-  const auto recs = BuildCaptureRecords(s, 10, {0.1, 64, 5});
+  const auto recs = BuildCaptureRecords(s, 10, {0.1, 64, 5}, SurfaceFrame());
   ASSERT_EQ(recs.size(), 2u);
   EXPECT_FALSE(recs[0].transmitted());
   EXPECT_TRUE(recs[1].transmitted());
@@ -225,12 +280,12 @@ TEST(CaptureTree, DeterministicAndAppendKeepsOrder) {
   }();
   ExitSamples all = s;
   all.Append(lobe);
-  const std::string a = Serialize(BuildCaptureRecords(all, 60000, {}));
+  const std::string a = Serialize(BuildCaptureRecords(all, 60000, {}, SurfaceFrame()));
   ExitSamples again;
   again.Append(s);
   again.Append(lobe);
-  EXPECT_EQ(Serialize(BuildCaptureRecords(again, 60000, {})), a);
-  EXPECT_EQ(Serialize(BuildCaptureRecords(all, 60000, {})), a);
+  EXPECT_EQ(Serialize(BuildCaptureRecords(again, 60000, {}, SurfaceFrame())), a);
+  EXPECT_EQ(Serialize(BuildCaptureRecords(all, 60000, {}, SurfaceFrame())), a);
 }
 
 // The Must-show claim on a real adaptive tree: its leaves (the records and the empty cells
@@ -248,7 +303,7 @@ TEST(CaptureTree, EveryDirectionFallsInExactlyOneLeaf) {
   }
   for (bool transmitted : {false, true}) {
     std::set<CellKey> records, inner;
-    for (const auto& r : BuildCaptureRecords(s, 50000, {0.05, 32, 9})) {
+    for (const auto& r : BuildCaptureRecords(s, 50000, {0.05, 32, 9}, SurfaceFrame())) {
       if (r.transmitted() != transmitted) continue;
       records.insert(r.key());
       for (CellKey k = r.key(); KeyLevel(k) > 0;) inner.insert(k = ParentKey(k));
@@ -339,7 +394,7 @@ TEST(CaptureTree, MillionExitsTwentyBinsIsFast) {
     s.Add(d, false, uint64_t(i / 2), spec.data());
   }
   const auto t0 = std::chrono::steady_clock::now();
-  const auto recs = BuildCaptureRecords(s, kExits / 2, {});
+  const auto recs = BuildCaptureRecords(s, kExits / 2, {}, SurfaceFrame());
   const double secs =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   int deepest = 0;

@@ -10,6 +10,10 @@
 #include <fstream>
 #include <map>
 #include <set>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
 
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
@@ -74,7 +78,7 @@ BrdfDatabase Sample() {
     t.set_task_index(i);
     *t.mutable_incident() = dirs[i];
     t.set_rays(500);
-    for (auto& r : BuildCaptureRecords(s, 500, {0.05, 16, 6})) *t.add_records() = r;
+    for (auto& r : BuildCaptureRecords(s, 500, {0.05, 16, 6}, SurfaceFrame())) *t.add_records() = r;
     for (int b = 0; b < 5; ++b) {
       t.mutable_energy()->add_reflected(0.1 * b);
       t.mutable_energy()->add_transmitted(0.2);
@@ -83,7 +87,7 @@ BrdfDatabase Sample() {
     }
     trees.push_back(t);
   }
-  absl::StatusOr<proto::BrdfSphere> sphere = MergeCaptureTrees(db.plan, trees);
+  absl::StatusOr<proto::BrdfSphere> sphere = MergeCaptureTrees(db.material, db.plan, trees);
   EXPECT_TRUE(sphere.ok()) << sphere.status();
   db.sphere = *sphere;
   return db;
@@ -162,14 +166,14 @@ TEST_F(Database, Sha256OfKnownBytes) {
 
 TEST_F(Database, RefusesANewerFormatVersionNamingBoth) {
   const fs::path dir = TestDir();
-  const std::string path = (dir / "v2.db").string();
+  const std::string path = (dir / "v3.db").string();
   ASSERT_TRUE(WriteBrdfDatabase(path, Sample()).ok());
-  SetMeta(path, "UPDATE meta SET value = '2' WHERE key = 'format_version'");
+  SetMeta(path, "UPDATE meta SET value = '3' WHERE key = 'format_version'");
   for (absl::Status s :
        {ReadBrdfDatabase(path).status(), InspectBrdfDatabase(path).status()}) {
     EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition);
-    EXPECT_THAT(std::string(s.message()), HasSubstr("format version 2"));
-    EXPECT_THAT(std::string(s.message()), HasSubstr("reads up to 1"));
+    EXPECT_THAT(std::string(s.message()), HasSubstr("format version 3"));
+    EXPECT_THAT(std::string(s.message()), HasSubstr("reads up to 2"));
     EXPECT_THAT(std::string(s.message()), HasSubstr(path));
   }
 }
@@ -214,7 +218,7 @@ TEST_F(Database, InspectCountsRecordsAndCells) {
       by_level[KeyLevel(r.key())].insert(r.key());
     }
   }
-  EXPECT_EQ(info->format_version, 1);
+  EXPECT_EQ(info->format_version, kDatabaseFormatVersion);
   EXPECT_EQ(info->file_bytes, fs::file_size(path));
   EXPECT_EQ(info->records, records);
   EXPECT_EQ(info->cells, keys.size());
@@ -238,6 +242,149 @@ TEST_F(Database, WriteFailuresLeaveNothingBehind) {
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(s.message()), HasSubstr("sphere.wavelength_nm"));
   EXPECT_TRUE(fs::is_empty(dir)) << "left files behind";
+}
+
+// Queries on the raw SQLite file, as a `sqlite3` shell runs them.
+class Sql {
+ public:
+  explicit Sql(const std::string& path) { EXPECT_EQ(sqlite3_open(path.c_str(), &db_), SQLITE_OK); }
+  ~Sql() { sqlite3_close(db_); }
+  // The rows of a query, each column as text.
+  std::vector<std::vector<std::string>> Rows(const std::string& q) {
+    std::vector<std::vector<std::string>> rows;
+    sqlite3_stmt* s = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db_, q.c_str(), -1, &s, nullptr), SQLITE_OK)
+        << q << ": " << sqlite3_errmsg(db_);
+    while (s && sqlite3_step(s) == SQLITE_ROW) {
+      std::vector<std::string>& row = rows.emplace_back();
+      for (int c = 0; c < sqlite3_column_count(s); ++c) {
+        const auto* t = reinterpret_cast<const char*>(sqlite3_column_text(s, c));
+        row.push_back(t ? t : "NULL");
+      }
+    }
+    sqlite3_finalize(s);
+    return rows;
+  }
+  // The first row's columns as doubles (SQLite's own REALs, not their 15-digit text).
+  std::vector<double> Numbers(const std::string& q) {
+    std::vector<double> out;
+    sqlite3_stmt* s = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db_, q.c_str(), -1, &s, nullptr), SQLITE_OK) << q;
+    if (s && sqlite3_step(s) == SQLITE_ROW) {
+      for (int c = 0; c < sqlite3_column_count(s); ++c) out.push_back(sqlite3_column_double(s, c));
+    }
+    sqlite3_finalize(s);
+    return out;
+  }
+  double Number(const std::string& q) { return Numbers(q).at(0); }
+  void Exec(const std::string& q) {
+    char* err = nullptr;
+    EXPECT_EQ(sqlite3_exec(db_, q.c_str(), nullptr, nullptr, &err), SQLITE_OK) << err;
+    sqlite3_free(err);
+  }
+
+ private:
+  sqlite3* db_ = nullptr;
+};
+
+// Everything in the file is readable without gonio: the format version, the material as text,
+// spectra as JSON arrays (json_extract), the views that unnest them, and the cells with their
+// geometry.
+TEST_F(Database, ReadableFromAPlainSqliteShell) {
+  const BrdfDatabase db = Sample();
+  const std::string path = (TestDir() / "shell.db").string();
+  ASSERT_TRUE(WriteBrdfDatabase(path, db).ok());
+  Sql sql(path);
+  EXPECT_EQ(sql.Rows("SELECT value FROM meta WHERE key = 'format_version'")[0][0], "2");
+  EXPECT_THAT(sql.Rows("SELECT value FROM meta WHERE key = 'material_text'")[0][0],
+              HasSubstr("optical_thickness_nm: 310.5"));
+  EXPECT_EQ(sql.Number("SELECT value FROM meta WHERE key = 'backing_index'"), 1.0);
+  EXPECT_EQ(sql.Rows("SELECT frame FROM incident WHERE idx = 0")[0][0], "surface");
+  // A record's spectrum, bin by bin, exactly (shortest round-trip decimals).
+  const proto::CellRecord& r = db.sphere.incident(1).records(2);
+  for (int b = 0; b < 5; ++b) {
+    const std::string q = absl::StrCat(
+        "SELECT json_extract(ratio, '$[", b, "]'), json_extract(variance, '$[", b,
+        "]') FROM records WHERE incident_idx = 1 AND cell_key = ", int64_t(r.key()),
+        " AND transmitted = ", r.transmitted() ? 1 : 0);
+    const std::vector<double> v = sql.Numbers(q);
+    ASSERT_EQ(v.size(), 2u);
+    // SQLite's decimal reader is within an ulp; gonio's own reader is exact.
+    EXPECT_NEAR(v[0], r.ratio(b), 4e-16 * r.ratio(b)) << b;
+    EXPECT_NEAR(v[1], r.variance(b), 4e-16 * r.variance(b)) << b;
+  }
+  // The views: one row per record and bin, and the albedo per direction and bin.
+  uint64_t records = 0;
+  for (const auto& in : db.sphere.incident()) records += in.records_size();
+  EXPECT_EQ(sql.Number("SELECT COUNT(*) FROM record_values"), double(records * 5));
+  for (int i = 0; i < 2; ++i) {
+    const Albedo a = *ComputeAlbedo(db.sphere, db.sphere.incident(i).incident().theta_deg(), 0);
+    for (int b = 0; b < 5; ++b) {
+      const std::vector<double> row = sql.Numbers(absl::StrCat(
+          "SELECT reflectance, transmittance, center_nm FROM albedo WHERE incident_idx = ", i,
+          " AND bin = ", b));
+      ASSERT_EQ(row.size(), 3u);
+      EXPECT_NEAR(row[0], a.reflectance[b], 1e-12);
+      EXPECT_NEAR(row[1], a.transmittance[b], 1e-12);
+      EXPECT_EQ(row[2], a.wavelength_nm[b]);
+    }
+  }
+  // Every record's cell is in the cells table, with its level, solid angle and vertices.
+  EXPECT_EQ(sql.Number("SELECT COUNT(*) FROM records WHERE cell_key NOT IN "
+                       "(SELECT cell_key FROM cells)"),
+            0.0);
+  for (const auto& row : sql.Rows("SELECT cell_key, level, solid_angle_sr, ax, ay, az, "
+                                  "parent_key FROM cells")) {
+    const CellKey k = CellKey(std::stoll(row[0]));
+    EXPECT_EQ(std::stoi(row[1]), KeyLevel(k));
+    EXPECT_NEAR(std::stod(row[2]), CellSolidAngle(k), 1e-15);
+    EXPECT_NEAR(std::stod(row[3]), CellTriangle(k).a.x, 1e-15);
+    if (KeyLevel(k) > 0) {
+      EXPECT_EQ(CellKey(std::stoll(row[6])), ParentKey(k));
+    }
+  }
+}
+
+// Format 1 (float64 BLOBs, no frames, no cells table) is still read, as the surface frame.
+TEST_F(Database, ReadsFormatVersionOne) {
+  const std::string path = (TestDir() / "v1.db").string();
+  {
+    Sql sql(path);
+    sql.Exec(R"sql(
+      CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+      CREATE TABLE wavelengths (idx INTEGER PRIMARY KEY, center_nm REAL NOT NULL,
+                                lo_nm REAL NOT NULL, hi_nm REAL NOT NULL);
+      CREATE TABLE incident (idx INTEGER PRIMARY KEY, theta_deg REAL NOT NULL,
+                             phi_deg REAL NOT NULL, rays INTEGER NOT NULL, reflected BLOB,
+                             transmitted BLOB, absorbed BLOB, cut_off BLOB, lost BLOB);
+      CREATE TABLE records (id INTEGER PRIMARY KEY, incident_idx INTEGER NOT NULL,
+                            cell_key INTEGER NOT NULL, level INTEGER NOT NULL,
+                            transmitted INTEGER NOT NULL, ray_count INTEGER NOT NULL,
+                            ratio BLOB NOT NULL, variance BLOB NOT NULL);
+      INSERT INTO meta VALUES ('format_version', '1'), ('min_nm', '380'), ('max_nm', '780'),
+                              ('material_text', 'name: "old"'), ('plan_text', 'rays: 10');
+      INSERT INTO wavelengths VALUES (0, 580, 380, 780);
+      -- 0.5 and 0.25 as little-endian float64
+      INSERT INTO incident VALUES (0, 30, 0, 10, x'000000000000E03F', x'', x'', x'', x'');
+      INSERT INTO records VALUES (1, 0, 2305843009213693952, 0, 0, 3, x'000000000000D03F',
+                                  x'0000000000000000');
+    )sql");
+  }
+  absl::StatusOr<BrdfDatabase> back = ReadBrdfDatabase(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->sphere.incident_size(), 1);
+  const proto::IncidentSample& in = back->sphere.incident(0);
+  EXPECT_EQ(in.frame(), proto::CELL_FRAME_SURFACE);
+  EXPECT_EQ(in.energy().reflected(0), 0.5);
+  ASSERT_EQ(in.records_size(), 1);
+  EXPECT_EQ(in.records(0).ratio(0), 0.25);
+  EXPECT_EQ(in.records(0).key(), RootKey(1));
+  EXPECT_EQ(back->material.name(), "old");
+  absl::StatusOr<DatabaseInfo> info = InspectBrdfDatabase(path);
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->format_version, 1);
+  EXPECT_EQ(info->cells, 1u);
+  EXPECT_EQ(info->frame, "surface");
 }
 
 }  // namespace

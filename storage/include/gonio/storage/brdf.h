@@ -6,36 +6,60 @@
 
 #include "absl/status/statusor.h"
 #include "gonio/capture.pb.h"
+#include "gonio/material.pb.h"
 #include "gonio/sampling.pb.h"
+#include "gonio/storage/vec3.h"
 
 namespace gonio::storage {
 
 // Unions the per-angle trees of a job into one sphere (3.2). `trees` may come in any order and
 // must hold exactly one tree per incident direction of `plan` (matched by task_index); the
-// result is in plan order, so the same job gives the same sphere whatever order results came in.
+// result is in plan order with each tree's records in (transmitted, key) order, so the same job
+// gives the same bytes whatever order results came in. The sphere is one tree over the cell keys:
+// a node exists where some direction has a record, and as directions arrive a cell that is a leaf
+// for one may be an interior node holding the coarser record of another (records of one
+// direction and flag never nest; INVALID_ARGUMENT if they do). Each tree's records must agree on
+// their frame, which moves to IncidentSample.frame. Without the material the sphere does not know
+// Tt's indices (ambient_index = backing_index = 0); the database writer fills them.
 absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::SamplingPlan& plan,
+                                                    std::vector<proto::CaptureTree> trees);
+absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::Material& material,
+                                                    const proto::SamplingPlan& plan,
                                                     std::vector<proto::CaptureTree> trees);
 
 // Index of the sampled incident direction equal to (theta, phi) within 1e-6 degrees (phi is
 // ignored at theta = 0); NOT_FOUND listing the sampled directions otherwise.
 absl::StatusOr<int> FindIncident(const proto::BrdfSphere& sphere, double theta_deg, double phi_deg);
 
-// Directional-hemispherical reflectance and transmittance spectra: the sums of the records'
-// ratios of that incident direction.
+// Interpolation over incident direction (3.4). A query (theta, phi) anywhere inside the sampled
+// range is bracketed by the sampled thetas and phis (one phi sampled: the sphere is isotropic
+// and any phi is accepted), weighted bilinearly; at a sampled direction the weight is 1 and the
+// result is that direction's, exactly. Outside the range: OUT_OF_RANGE naming it. A sphere
+// whose directions are not a theta x phi grid is FAILED_PRECONDITION, as is evaluating one with
+// specular-frame transmitted records whose Tt indices are unknown (merged without the material).
+
+// Directional-hemispherical reflectance and transmittance spectra: per sampled direction the
+// sums of its records' ratios, interpolated bilinearly.
 struct Albedo {
   std::vector<double> wavelength_nm, reflectance, transmittance;
 };
 absl::StatusOr<Albedo> ComputeAlbedo(const proto::BrdfSphere& sphere, double theta_deg,
                                      double phi_deg);
 
-// BRDF (theta_out < 90) or BTDF (theta_out > 90) in 1/sr, eq. 9: ratio / (dw_k |cos theta_k|)
-// of the record whose cell holds the outgoing direction; zero where no record is. dw_k cos
-// theta_k is the cell's exact projected solid angle (CellProjectedSolidAngle), so the value is
-// the cell-average BRDF. `in` must be a sampled direction (FindIncident); INVALID_ARGUMENT for
+// BRDF (out.z >= 0) or BTDF (out.z < 0) in 1/sr, eq. 9. The outgoing direction is transformed
+// by Tr (or Tt) of the query's own incident direction; each bracketing sample contributes its
+// record there, ratio / (dw_k |cos theta_k|), with dw_k |cos theta_k| the exact projected solid
+// angle of that record's cell taken back to the surface frame by the query's inverse transform
+// and clipped to the outgoing hemisphere (so the value is the cell-average BRDF, a Lambertian
+// reflector giving rho / pi in a cell of any size); the results are weighted bilinearly. Zero
+// where no record is. Equivalent to subdividing the bracketing samples' cells to a common group
+// (the finest of the four) and interpolating their ratios (IncidentBrdf). INVALID_ARGUMENT for
 // out.theta_deg outside [0, 180].
 absl::StatusOr<std::vector<double>> EvaluateBrdf(const proto::BrdfSphere& sphere,
                                                  const proto::Direction& in,
                                                  const proto::Direction& out);
+absl::StatusOr<std::vector<double>> EvaluateBrdf(const proto::BrdfSphere& sphere,
+                                                 const proto::Direction& in, const Vec3& out);
 
 }  // namespace gonio::storage
 

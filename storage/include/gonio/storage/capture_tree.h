@@ -7,6 +7,8 @@
 
 #include "absl/status/statusor.h"
 #include "gonio/capture.pb.h"
+#include "gonio/sampling.pb.h"
+#include "gonio/storage/transform.h"
 #include "gonio/storage/vec3.h"
 
 namespace gonio::storage {
@@ -30,27 +32,60 @@ struct ExitSamples {
   void Append(const ExitSamples& other);
 };
 
-// Subdivision (3.2). A cell with rays splits when the mean over wavelength of the RMSD of its
-// four children's spectral flux densities (ratio / solid angle) about its own, divided by its
-// own flux density averaged over wavelength, exceeds `tolerance` -- and only while it holds at
-// least `min_rays` exits and is above `max_level`, so Monte Carlo noise in sparse cells does not
-// drive splitting. A cell with no power never splits.
+// Subdivision (3.2). The root octants always split; below them a cell splits into its four
+// children when all of these hold:
+//  - it holds at least `min_rays` exits and lies above `max_level` (a level cap);
+//  - the split is statistically significant: with p_i the power of exit i averaged over
+//    wavelength, S_c the sum over child c, S over the cell, f_c = Omega_c / Omega the child's
+//    share of the solid angle and Q = sum p_i^2 over the cell, the weighted Pearson statistic
+//      X^2 = sum_c (S_c - f_c S)^2 / (f_c Q)
+//    exceeds the chi-square(3) quantile at 1 - `significance`. Under "the flux density is uniform
+//    over the cell" it is chi-square with 3 degrees of freedom (for unit powers it is Pearson's),
+//    so Monte Carlo noise splits a cell with probability `significance` only;
+//  - the structure is worth a split (the paper's RMSD criterion): with, per wavelength bin, the
+//    squared RMSD of the children's flux densities g_c = S_c / (N Omega_c) about the cell's
+//    g = S / (N Omega) less its expected Monte Carlo part (1/4) sum_c (1 - f_c) / f_c Q_b /
+//    (N Omega)^2 (Q_b = sum of squared powers in bin b), the root of its mean over the bins
+//    (clipped at 0) exceeds `tolerance` * g_ref; g_ref is the tree's wavelength-mean total ratio
+//    over 2 pi, the flux density of the same light spread evenly over a hemisphere. Without the
+//    noise part the estimate converges to the true RMSD as rays are added instead of shrinking
+//    towards it from above, so more rays do not make the tree deeper.
+// N is the incident ray count; reflected and transmitted exits are separate trees. Defaults (what a
+// plan's zero fields mean): tolerance 0.2, min_rays 64, max_level 10, significance 1e-3 (an X^2
+// threshold of 16.27). significance >= 1 turns the noise handling off: no X^2 test and the raw RMSD
+// (the paper's criterion as printed). tolerance < 0 (API only; plans cannot say it) skips both
+// tests: every cell holding at least min_rays exits splits down to max_level.
 struct SubdivisionOptions {
-  double tolerance = 0.1;
+  double tolerance = 0.2;
   uint32_t min_rays = 64;
   uint32_t max_level = 10;
+  double significance = 1e-3;
 };
 inline constexpr SubdivisionOptions kDefaultSubdivision{};
 
-// Builds the records of one incident direction: one record per non-empty leaf, reflected and
-// transmitted exits in separate trees over the same key space; records sorted by
-// (transmitted, key). Deterministic: depends only on the samples and their order.
-// `incident_rays` is the number of rays cast (the denominator of eq. 8); zero gives no records.
-// ratio[b] = (sum of power) / incident_rays; variance[b] estimates Var(ratio) with the incident
-// rays as independent trials (consecutive exits of one source ray are added first).
+// `base` with the plan's subdivision fields applied where they are set (non-zero):
+// subdivision_tolerance, min_rays_per_cell, max_level and subdivision_significance. A negative
+// or non-finite significance is ignored.
+SubdivisionOptions SubdivisionFromPlan(const proto::SamplingPlan& plan,
+                                       const SubdivisionOptions& base = kDefaultSubdivision);
+
+// Builds the records of one incident direction: exits rotated into `frame` (reflected ones by Tr,
+// transmitted ones by Tt, via ToCaptureFrame of transform.h), then one record per non-empty leaf,
+// reflected and transmitted exits in separate trees over the same key space, every record's `frame`
+// set; records sorted by (transmitted, key). Deterministic: depends only on the samples, their
+// order and the frame. `incident_rays` is the number of rays cast (the denominator of eq. 8); zero
+// gives no records. ratio[b] = (sum of power) / incident_rays; variance[b] estimates Var(ratio)
+// with the incident rays as independent trials (consecutive exits of one source ray are added
+// first).
 std::vector<proto::CellRecord> BuildCaptureRecords(const ExitSamples& samples,
                                                    uint64_t incident_rays,
-                                                   const SubdivisionOptions& options);
+                                                   const SubdivisionOptions& options,
+                                                   const CaptureFrame& frame);
+
+// The chi-square(k) quantile: x with P(X^2 > x) = alpha, for 0 < alpha < 1 (exposed for tests).
+double ChiSquareQuantile(int dof, double alpha);
+// P(X^2 > x) for X^2 chi-square with k degrees of freedom (regularised upper gamma Q(k/2, x/2)).
+double ChiSquareSurvival(int dof, double x);
 
 }  // namespace gonio::storage
 

@@ -64,6 +64,29 @@ bool CellContains(CellKey key, const Vec3& d);
 // Normalised centroid of a cell's vertices.
 Vec3 CellCenter(CellKey key);
 
+// A convex spherical polygon with great-circle edges, counter-clockwise seen from outside: what
+// is left of a (rotated) cell after clipping it to one hemisphere. n == 0: empty.
+struct SphericalPolygon {
+  std::array<Vec3, 4> v;
+  int n = 0;
+};
+
+// The part of triangle t with z >= 0 (upper) or z <= 0 (lower): Sutherland-Hodgman against the
+// great circle z = 0, the new vertices normalised points of the cut edges. A triangle clipped by
+// one half-space keeps at most four vertices.
+SphericalPolygon ClipToHemisphere(const Triangle& t, bool upper);
+
+// Solid angle and projected solid angle (the integral of |z|) of a convex polygon lying in one
+// hemisphere: fan triangles from v[0] with SolidAngle and ProjectedSolidAngle.
+double PolygonSolidAngle(const SphericalPolygon& p);
+double PolygonProjectedSolidAngle(const SphericalPolygon& p);
+
+// A direction uniformly distributed in solid angle over spherical triangle t, from two uniform
+// numbers in [0, 1): Arvo's inversion ("Stratified sampling of spherical triangles", SIGGRAPH
+// 1995) in the arrangement of pbrt-v4. Below 1e-9 sr, where the angle sums lose their digits,
+// the flat triangle is sampled and projected (non-uniform by about the solid angle itself).
+Vec3 SampleSphericalTriangle(const Triangle& t, double u1, double u2);
+
 }  // namespace gonio::storage
 
 #endif  // GONIO_STORAGE_SPHERE_H_
