@@ -16,6 +16,7 @@ add_library(gonio_client
   json_writer.cpp
   progress.cpp
   sampling_flags.cpp
+  colour.cpp
   commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -307,6 +307,25 @@ absl::Status CmdDownload(const Options& o) {
   return absl::OkStatus();
 }
 
+// Energy ledger of one incident direction (issue 4): per bin, and its mean over the bins.
+double BinMean(const google::protobuf::RepeatedField<double>& v) {
+  double sum = 0.0;
+  for (double x : v) sum += x;
+  return v.empty() ? 0.0 : sum / v.size();
+}
+std::string EnergyJson(const proto::EnergyBalance& e) {
+  auto vec = [](const google::protobuf::RepeatedField<double>& v) {
+    return std::vector<double>(v.begin(), v.end());
+  };
+  return JsonObject()
+      .Numbers("reflected", vec(e.reflected()))
+      .Numbers("transmitted", vec(e.transmitted()))
+      .Numbers("absorbed", vec(e.absorbed()))
+      .Numbers("cut_off", vec(e.cut_off()))
+      .Numbers("lost", vec(e.lost()))
+      .str();
+}
+
 absl::Status CmdInfo(const Options& o) {
   absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(o.db);
   if (!db.ok()) return db.status();
@@ -324,6 +343,7 @@ absl::Status CmdInfo(const Options& o) {
                              .Number("phi_deg", s.incident().phi_deg())
                              .Integer("rays", static_cast<int64_t>(s.rays()))
                              .Integer("records", s.records_size())
+                             .Raw("energy", EnergyJson(s.energy()))
                              .str());
     }
     std::printf("%s\n", JsonObject()
@@ -338,8 +358,15 @@ absl::Status CmdInfo(const Options& o) {
                             .Number("max_nm", sphere.max_nm())
                             .Raw("incident", internal::JsonArray(incident))
                             .Integer("records", static_cast<int64_t>(info->records))
+                            .Integer("reflected_records",
+                                     static_cast<int64_t>(info->reflected_records))
+                            .Integer("transmitted_records",
+                                     static_cast<int64_t>(info->transmitted_records))
                             .Integer("cells", static_cast<int64_t>(info->cells))
                             .Raw("cells_per_level", internal::JsonIntegers(info->cells_per_level))
+                            .Raw("records_per_level",
+                                 internal::JsonIntegers(info->records_per_level))
+                            .String("frame", info->frame)
                             .str()
                             .c_str());
     return absl::OkStatus();
@@ -357,14 +384,30 @@ absl::Status CmdInfo(const Options& o) {
     std::printf("             (%g, %g)  %llu rays, %d records\n", s.incident().theta_deg(),
                 s.incident().phi_deg(), static_cast<unsigned long long>(s.rays()),
                 s.records_size());
+    const proto::EnergyBalance& e = s.energy();
+    std::printf("               energy, mean over bins: reflected %.6g, transmitted %.6g, "
+                "absorbed %.6g, cut off %.3g, lost %.3g\n",
+                BinMean(e.reflected()), BinMean(e.transmitted()), BinMean(e.absorbed()),
+                BinMean(e.cut_off()), BinMean(e.lost()));
   }
-  std::printf("records      %llu in %llu cells\n", static_cast<unsigned long long>(info->records),
-              static_cast<unsigned long long>(info->cells));
+  std::printf("records      %llu (%llu reflected, %llu transmitted) in %llu cells, %s frame\n",
+              static_cast<unsigned long long>(info->records),
+              static_cast<unsigned long long>(info->reflected_records),
+              static_cast<unsigned long long>(info->transmitted_records),
+              static_cast<unsigned long long>(info->cells), info->frame.c_str());
   std::vector<std::string> levels;
   for (size_t l = 0; l < info->cells_per_level.size(); ++l) {
     if (info->cells_per_level[l]) levels.push_back(absl::StrCat(l, ":", info->cells_per_level[l]));
   }
   std::printf("cells/level  %s\n", absl::StrJoin(levels, " ").c_str());
+  std::vector<std::string> record_levels;
+  for (size_t l = 0; l < info->records_per_level.size(); ++l) {
+    if (info->records_per_level[l]) {
+      record_levels.push_back(absl::StrCat(l, ":", info->records_per_level[l]));
+    }
+  }
+  std::printf("records/lvl  %s\n", absl::StrJoin(record_levels, " ").c_str());
+  std::printf("size         %llu bytes\n", static_cast<unsigned long long>(info->file_bytes));
   return absl::OkStatus();
 }
 
@@ -382,8 +425,11 @@ absl::Status CmdAlbedo(const Options& o) {
                             .c_str());
     return absl::OkStatus();
   }
-  std::printf("%s: directional-hemispherical albedo at theta %g, phi %g degrees\n",
-              db->material.name().c_str(), o.theta, o.phi);
+  std::printf("%s: directional-hemispherical albedo at theta %g, phi %g degrees%s\n",
+              db->material.name().c_str(), o.theta, o.phi,
+              storage::FindIncident(db->sphere, o.theta, o.phi).ok()
+                  ? ""
+                  : " (interpolated between sampled directions)");
   PrintSpectrumTable(a->wavelength_nm, a->reflectance, a->transmittance, "reflectance",
                      "transmittance");
   return absl::OkStatus();
@@ -406,9 +452,12 @@ absl::Status CmdEval(const Options& o) {
     return absl::OkStatus();
   }
   const bool btdf = out->theta_deg() > 90;
-  std::printf("%s: %s (1/sr) from (%g, %g) to (%g, %g) degrees\n", db->material.name().c_str(),
-              btdf ? "BTDF" : "BRDF", in->theta_deg(), in->phi_deg(), out->theta_deg(),
-              out->phi_deg());
+  std::printf("%s: %s (1/sr) from (%g, %g) to (%g, %g) degrees%s\n",
+              db->material.name().c_str(), btdf ? "BTDF" : "BRDF", in->theta_deg(),
+              in->phi_deg(), out->theta_deg(), out->phi_deg(),
+              storage::FindIncident(db->sphere, in->theta_deg(), in->phi_deg()).ok()
+                  ? ""
+                  : " (interpolated between sampled directions)");
   PrintSpectrumTable(nm, *value, {}, btdf ? "btdf" : "brdf", nullptr);
   return absl::OkStatus();
 }
@@ -532,7 +581,8 @@ int RunCommandLine(int argc, char** argv) {
   CLI::App* albedo =
       add("albedo", "directional-hemispherical reflectance and transmittance", CmdAlbedo);
   albedo->add_option("DB", o.db, "BRDF database file")->required();
-  albedo->add_option("--theta", o.theta, "incident theta, degrees (a sampled one)")
+  albedo->add_option("--theta", o.theta,
+                     "incident theta, degrees (anywhere in the sampled range: interpolated)")
       ->type_name("T")
       ->required();
   albedo->add_option("--phi", o.phi, "incident phi, degrees (default 0)")->type_name("P");
@@ -540,7 +590,8 @@ int RunCommandLine(int argc, char** argv) {
 
   CLI::App* eval = add("eval", "BRDF/BTDF spectrum (1/sr) for a pair of directions", CmdEval);
   eval->add_option("DB", o.db, "BRDF database file")->required();
-  eval->add_option("--in", o.in_dir, "incident direction THETA,PHI in degrees")
+  eval->add_option("--in", o.in_dir,
+                   "incident direction THETA,PHI in degrees (anywhere in the sampled range)")
       ->type_name("T,P")
       ->required();
   eval->add_option("--out", o.out_dir, "outgoing direction THETA,PHI (theta > 90: BTDF)")

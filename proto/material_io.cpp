@@ -54,11 +54,175 @@ absl::Status ValidateSpectrum(const Spectrum& s, const std::string& field, doubl
   return absl::OkStatus();
 }
 
+constexpr double kPi = 3.14159265358979323846;
+
 absl::Status ValidateIndex(double n, const std::string& field) {
   if (!std::isfinite(n) || n < 1.0 || n > 10.0) {
     return Invalid(field, absl::StrCat("index of refraction must be in [1, 10], got ", n));
   }
   return absl::OkStatus();
+}
+
+// Inclusions per tile, periodic images included: keeps one task's geometry within memory.
+constexpr double kMaxInclusions = 2e6;
+// The rough height field's grid (spacing l / 8, a power of two) is capped at 2048 points a side.
+constexpr double kMaxTileOverCorrelation = 256.0;
+
+absl::Status Finite(double v, const std::string& field, double lo, double hi, bool open_lo) {
+  if (!std::isfinite(v) || v < lo || v > hi || (open_lo && v == lo)) {
+    return Invalid(field, absl::StrCat("must be in ", open_lo ? "(" : "[", lo, ", ", hi,
+                                       "], got ", v));
+  }
+  return absl::OkStatus();
+}
+
+double RmsHeight(const Interface& i) {
+  return i.shape_case() == Interface::kGaussian ? i.gaussian().rms_height_um() : 0.0;
+}
+
+absl::Status ValidateInterface(const Interface& i, const std::string& field, double tile) {
+  if (i.shape_case() != Interface::kGaussian) return absl::OkStatus();
+  const GaussianRough& g = i.gaussian();
+  const std::string f = field + ".gaussian";
+  if (absl::Status s = Finite(g.correlation_length_um(), f + ".correlation_length_um", 0.0, 1e5,
+                              true);
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = Finite(g.rms_height_um(), f + ".rms_height_um", 0.0, 1e4, false); !s.ok()) {
+    return s;
+  }
+  if (tile / g.correlation_length_um() > kMaxTileOverCorrelation) {
+    return Invalid(f + ".correlation_length_um",
+                   absl::StrCat("must be at least tile_width_um / ", kMaxTileOverCorrelation,
+                                " = ", tile / kMaxTileOverCorrelation, " um (the height field's ",
+                                "grid, spacing l/8, is capped at 2048 points a side), got ",
+                                g.correlation_length_um()));
+  }
+  if (g.rms_height_um() > g.correlation_length_um()) {
+    return Invalid(f + ".rms_height_um",
+                   absl::StrCat("must be at most correlation_length_um (Beckmann alpha = 2 rms / "
+                                "l <= 2), got ", g.rms_height_um()));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateSpheres(const PigmentSpheres& p, const std::string& f, double room,
+                             double tile) {
+  if (absl::Status s = Finite(p.diameter_um(), f + ".diameter_um", 0.0, 1e5, true); !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = Finite(p.diameter_spread(), f + ".diameter_spread", 0.0, 0.5, false);
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = ValidateIndex(p.index(), f + ".index"); !s.ok()) return s;
+  if (absl::Status s = ValidateSpectrum(p.absorption(), f + ".absorption", 0.0, 1e6); !s.ok()) {
+    return s;
+  }
+  // The largest diameter drawn is about d (1 + 3 spread).
+  const double d_max = p.diameter_um() * (1.0 + 3.0 * p.diameter_spread());
+  if (d_max >= room) {
+    return Invalid(f + ".diameter_um",
+                   absl::StrCat("spheres up to ", d_max, " um across do not fit in the ", room,
+                                " um of the layer clear of its rough interfaces"));
+  }
+  if (d_max >= tile) {
+    return Invalid(f + ".diameter_um", absl::StrCat("must be smaller than tile_width_um (", tile,
+                                                     " um), got spheres up to ", d_max, " um"));
+  }
+  const double volume = kPi / 6.0 * p.diameter_um() * p.diameter_um() * p.diameter_um();
+  switch (p.amount_case()) {
+    case PigmentSpheres::kCount:
+      if (p.count() < 1) return Invalid(f + ".count", "must be at least 1, got 0");
+      if (p.count() > kMaxInclusions / 4) {
+        return Invalid(f + ".count", absl::StrCat("at most ", kMaxInclusions / 4,
+                                                  " spheres per tile, got ", p.count()));
+      }
+      return absl::OkStatus();
+    case PigmentSpheres::kVolumeFraction: {
+      if (absl::Status s = Finite(p.volume_fraction(), f + ".volume_fraction", 0.0, 0.6, true);
+          !s.ok()) {
+        return s;
+      }
+      const double n = p.volume_fraction() * tile * tile * room / volume;
+      if (n > kMaxInclusions / 4) {
+        return Invalid(f + ".volume_fraction",
+                       absl::StrCat("gives ~", static_cast<int64_t>(n),
+                                    " spheres per tile, at most ", kMaxInclusions / 4,
+                                    " allowed (shrink the tile)"));
+      }
+      return absl::OkStatus();
+    }
+    default:
+      return Invalid(f + ".count", "pigment spheres need count or volume_fraction");
+  }
+}
+
+absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double room,
+                               double tile) {
+  if (absl::Status s = Finite(p.width_um(), f + ".width_um", 0.0, 1e5, true); !s.ok()) return s;
+  if (p.width_um() >= tile) {
+    return Invalid(f + ".width_um", absl::StrCat("must be smaller than tile_width_um (", tile,
+                                                  " um), got ", p.width_um()));
+  }
+  if (absl::Status s = Finite(p.coating_optical_thickness_nm(),
+                              f + ".coating_optical_thickness_nm", 0.0, 1e5, true);
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = ValidateIndex(p.coating_index(), f + ".coating_index"); !s.ok()) return s;
+  if (absl::Status s = ValidateIndex(p.mica_index(), f + ".mica_index"); !s.ok()) return s;
+  if (absl::Status s =
+          Finite(p.mica_min_thickness_nm(), f + ".mica_min_thickness_nm", 0.0, 1e5, false);
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = Finite(p.mica_max_thickness_nm(), f + ".mica_max_thickness_nm",
+                              p.mica_min_thickness_nm(), 1e5, false);
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = Finite(p.tilt_sigma_deg(), f + ".tilt_sigma_deg", 0.0, 30.0, false);
+      !s.ok()) {
+    return s;
+  }
+  const double thick_um =
+      (2.0 * p.coating_optical_thickness_nm() / p.coating_index() + p.mica_max_thickness_nm()) /
+      1000.0;
+  if (thick_um >= room) {
+    return Invalid(f + ".mica_max_thickness_nm",
+                   absl::StrCat("platelets up to ", thick_um, " um thick do not fit in the ", room,
+                                " um of the layer clear of its rough interfaces"));
+  }
+  switch (p.amount_case()) {
+    case Platelets::kCount:
+      if (p.count() < 1) return Invalid(f + ".count", "must be at least 1, got 0");
+      if (p.count() > kMaxInclusions / 4) {
+        return Invalid(f + ".count", absl::StrCat("at most ", kMaxInclusions / 4,
+                                                  " platelets per tile, got ", p.count()));
+      }
+      return absl::OkStatus();
+    case Platelets::kVolumeFraction: {
+      if (absl::Status s = Finite(p.volume_fraction(), f + ".volume_fraction", 0.0, 0.6, true);
+          !s.ok()) {
+        return s;
+      }
+      const double mean_um =
+          (2.0 * p.coating_optical_thickness_nm() / p.coating_index() +
+           0.5 * (p.mica_min_thickness_nm() + p.mica_max_thickness_nm())) / 1000.0;
+      const double n = p.volume_fraction() * tile * tile * room /
+                       (p.width_um() * p.width_um() * mean_um);
+      if (n > kMaxInclusions / 4) {
+        return Invalid(f + ".volume_fraction",
+                       absl::StrCat("gives ~", static_cast<int64_t>(n), " platelets per tile, at ",
+                                    "most ", kMaxInclusions / 4, " allowed (shrink the tile)"));
+      }
+      return absl::OkStatus();
+    }
+    default:
+      return Invalid(f + ".count", "platelets need count or volume_fraction");
+  }
 }
 
 }  // namespace
@@ -133,8 +297,37 @@ absl::Status ValidateMaterial(const Material& m) {
     if (absl::Status s = ValidateSpectrum(l.absorption(), f + ".absorption", 0.0, 1e6); !s.ok()) {
       return s;
     }
-    if (l.top().shape_case() == Interface::kGaussian) {
-      return Invalid(f + ".top.gaussian", "rough interfaces are not supported yet");
+    if (absl::Status s = ValidateInterface(l.top(), f + ".top", TileWidthUm(m)); !s.ok()) {
+      return s;
+    }
+  }
+  // Inclusions and roughness against the layers' thicknesses (the tracer checks the realised
+  // height fields again; 5 sigma bounds a Gaussian field's excursions on any practical tile).
+  for (int i = 0; i < m.layers_size(); ++i) {
+    const Layer& l = m.layers(i);
+    const std::string f = absl::StrCat("layers[", i, "]");
+    const std::string tf =
+        f + (l.has_optical_thickness_nm() ? ".optical_thickness_nm" : ".thickness_um");
+    const double rough = 5.0 * (RmsHeight(l.top()) +
+                                (i + 1 < m.layers_size() ? RmsHeight(m.layers(i + 1).top()) : 0.0));
+    const double thickness = LayerThicknessUm(l);
+    if (rough > 0.0 && thickness <= rough) {
+      return Invalid(tf, absl::StrCat("must exceed 5 x the RMS heights of the layer's rough "
+                                      "interfaces, ", rough, " um; got ", thickness, " um"));
+    }
+    const double room = thickness - rough;
+    if (l.has_spheres()) {
+      if (absl::Status s = ValidateSpheres(l.spheres(), f + ".spheres", room, TileWidthUm(m));
+          !s.ok()) {
+        return s;
+      }
+    }
+    if (l.has_platelets()) {
+      if (absl::Status s =
+              ValidatePlatelets(l.platelets(), f + ".platelets", room, TileWidthUm(m));
+          !s.ok()) {
+        return s;
+      }
     }
   }
   const Backing& b = m.backing();

@@ -1,7 +1,12 @@
 add_library(gonio_worker
   optics.cpp
+  height_field.cpp
+  inclusions.cpp
+  platelet_optics.cpp
   geometry.cpp
+  ray_tree.cpp
   tracer.cpp
+  throughput.cpp
   worker_loop.cpp)
 add_library(gonio::worker ALIAS gonio_worker)
 target_include_directories(gonio_worker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -1,4 +1,12 @@
 // The one file that sees Embree. Everything else uses SampleGeometry (geometry.h).
+//
+// Precision: Embree intersects in float, where a 2 mm tile resolves ~1e-4 um -- far too coarse
+// for a 50 nm film or for telling which side of a facet a ray starts on. So Embree only proposes
+// candidates: every candidate is re-intersected in double against its exact primitive (plane,
+// Moller-Trumbore triangle, sphere, platelet box) from the ray's double origin, and accepted only
+// if the surface bounds the ray's medium and the ray arrives from that medium's side. The float
+// ray starts a little behind the true origin (backup_), so a hit just ahead of the origin is
+// never lost to float rounding; the double test discards what lies behind.
 #include "geometry.h"
 
 #include <embree3/rtcore.h>
@@ -11,12 +19,14 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "fields.h"
 #include "gonio/proto/material_io.h"
 
 namespace gonio::worker {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr uint64_t kContextMagic = 0x676f6e696f717279ULL;  // "gonioqry"
 
 // Collects the first Embree error; the device callback may fire on any thread.
 class ErrorSink {
@@ -72,11 +82,216 @@ using Device = Owned<RTCDevice, rtcReleaseDevice>;
 using Scene = Owned<RTCScene, rtcReleaseScene>;
 using GeometryHandle = Owned<RTCGeometry, rtcReleaseGeometry>;
 
-// Exact intersection distance of a ray with a surface's primitive; +inf when there is none.
-double ExactDistance(const Surface& s, const Vec3& o, const Vec3& d) {
-  if (d.z == 0.0) return kInf;
-  const double t = (s.z_um - o.z) / d.z;
-  return t > 0.0 ? t : kInf;  // a ray starting on the plane (t == 0) does not hit it again
+// What an Embree geometry id stands for.
+struct GeomInfo {
+  enum class Kind { kNone, kFlat, kRough, kSpheres, kPlatelets };
+  Kind kind = Kind::kNone;
+  int index = 0;       // surface index (kFlat, kRough) or first sphere / platelet
+  int grid_cells = 0;  // kRough: cells per side of the Embree grid (n + 2, one overhang each way)
+};
+
+// The scene's description the Embree callbacks read (they cannot see SampleGeometry's privates).
+struct SceneData {
+  const std::vector<Surface>* surfaces = nullptr;
+  const std::vector<SphereSurface>* spheres = nullptr;
+  const std::vector<PlateletBody>* platelets = nullptr;
+  std::vector<GeomInfo> geoms;  // by Embree geometry id
+};
+
+// A candidate refined in double.
+struct Refined {
+  unsigned geom = RTC_INVALID_GEOMETRY_ID, prim = RTC_INVALID_GEOMETRY_ID;
+  double t = kInf;
+  Vec3 normal;
+  int index = -1;  // surface, sphere or platelet
+  int axis = 0, side = 0;
+};
+
+// The intersection context extended with the query (Embree passes our context pointer through
+// unchanged, so the cast back is the documented way to carry user data).
+struct QueryContext {
+  RTCIntersectContext base;
+  uint64_t magic = kContextMagic;
+  bool raw = false;  // CastRaw: accept everything, as plain Embree would
+  const SceneData* scene = nullptr;
+  Vec3 origin, dir;  // in double: the true origin (the float ray starts `backup` behind it)
+  double backup = 0.0;
+  int medium = 0;
+  Refined best;  // the last candidate accepted (Embree's closest so far)
+};
+
+unsigned MediumBit(int medium) { return medium < 0 ? 0u : 1u << (medium & 31); }
+
+// The medium test every surface applies: it must bound the ray's medium, and the ray must arrive
+// from that medium's side (normal points into `upper`).
+bool Crosses(int upper, int lower, const Vec3& normal, const Vec3& d, int medium) {
+  const double dn = Dot(d, normal);
+  if (medium == upper) return dn < 0.0;
+  if (medium == lower) return dn > 0.0;
+  return false;
+}
+
+// The exact triangles of one grid cell. `met` tells whether the ray meets either triangle at all
+// (whatever its side and distance), so a rejection can be told from a float misplacement.
+bool RefineRoughCell(const Surface& s, int i, int j, const QueryContext& q, double tolerance,
+                     Refined* r, bool* met) {
+  bool found = false;
+  for (int half = 0; half < 2; ++half) {
+    Vec3 a, b, c;
+    s.rough->Triangle(i, j, half, s.z_um, &a, &b, &c);
+    double t, b1, b2;
+    if (!RayTriangle(q.origin, q.dir, a, b, c, tolerance, &t, &b1, &b2)) continue;
+    *met = true;
+    if (!(t > 1e-12) || t >= r->t) continue;
+    const Vec3 n = Normalize(Cross(b - a, c - a));
+    if (!Crosses(s.upper, s.lower, n, q.dir, q.medium)) continue;
+    r->t = t;
+    r->normal = n;
+    found = true;
+  }
+  return found;
+}
+
+// Refines a triangle, grid or sphere candidate; false rejects it.
+bool Refine(const QueryContext& q, unsigned geom, unsigned prim, float u, float v, Refined* r) {
+  const SceneData& sd = *q.scene;
+  if (geom >= sd.geoms.size()) return false;
+  const GeomInfo& g = sd.geoms[geom];
+  r->geom = geom;
+  r->prim = prim;
+  r->t = kInf;
+  switch (g.kind) {
+    case GeomInfo::Kind::kFlat: {
+      const Surface& s = (*sd.surfaces)[g.index];
+      const Vec3 n(0.0, 0.0, 1.0);
+      if (q.dir.z == 0.0 || !Crosses(s.upper, s.lower, n, q.dir, q.medium)) return false;
+      const double t = (s.z_um - q.origin.z) / q.dir.z;
+      if (!(t > 0.0)) return false;  // a ray starting on the plane does not hit it again
+      r->t = t;
+      r->normal = n;
+      r->index = g.index;
+      return true;
+    }
+    case GeomInfo::Kind::kRough: {
+      const Surface& s = (*sd.surfaces)[g.index];
+      if (s.upper != q.medium && s.lower != q.medium) return false;
+      const int cells = g.grid_cells;
+      const int i = std::clamp(static_cast<int>(std::floor(u * cells)), 0, cells - 1) - 1;
+      const int j = std::clamp(static_cast<int>(std::floor(v * cells)), 0, cells - 1) - 1;
+      r->index = g.index;
+      bool met = false;
+      if (RefineRoughCell(s, i, j, q, 0.0, r, &met)) return true;
+      if (met) return false;  // the exact triangle is there and rejected (wrong side, behind)
+      // Float put the hit in the cell next to the exact one, or on a shared edge.
+      bool found = false;
+      for (int di = -1; di <= 1; ++di) {
+        for (int dj = -1; dj <= 1; ++dj) {
+          found |= RefineRoughCell(s, i + di, j + dj, q, 1e-9, r, &met);
+        }
+      }
+      return found;
+    }
+    case GeomInfo::Kind::kSpheres: {
+      const int index = g.index + static_cast<int>(prim);
+      const SphereSurface& sp = (*sd.spheres)[index];
+      if (q.medium != sp.outside) return false;
+      double t1, t2;
+      if (!SphereRoots(q.origin, q.dir, sp.shape.center, sp.shape.radius, &t1, &t2)) return false;
+      if (!(t1 > 1e-12)) return false;  // from outside only the entry counts
+      r->t = t1;
+      r->normal = (q.origin + q.dir * t1 - sp.shape.center) / sp.shape.radius;
+      r->index = index;
+      return true;
+    }
+    default:
+      return false;
+  }
+}
+
+void Filter(const RTCFilterFunctionNArguments* args) {
+  auto* q = reinterpret_cast<QueryContext*>(args->context);
+  if (q->magic != kContextMagic || q->raw) return;
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] == 0) continue;
+    Refined r;
+    if (!Refine(*q, RTCHitN_geomID(args->hit, args->N, i), RTCHitN_primID(args->hit, args->N, i),
+                RTCHitN_u(args->hit, args->N, i), RTCHitN_v(args->hit, args->N, i), &r)) {
+      args->valid[i] = 0;
+      continue;
+    }
+    q->best = r;
+  }
+}
+
+// Platelets are Embree user geometry: the box test itself runs in double (inclusions.h).
+void PlateletBounds(const RTCBoundsFunctionArguments* args) {
+  const auto* sd = static_cast<const SceneData*>(args->geometryUserPtr);
+  // One user geometry holds every platelet: primitive i is platelet i.
+  const PlateletInclusion& p = (*sd->platelets)[args->primID].shape;
+  Vec3 lo(kInf, kInf, kInf), hi(-kInf, -kInf, -kInf);
+  for (int c = 0; c < 8; ++c) {
+    const Vec3 l((c & 1) ? p.half_width : -p.half_width, (c & 2) ? p.half_width : -p.half_width,
+                 (c & 4) ? p.z[3] : p.z[0]);
+    const Vec3 w = p.center + ToWorld(p, l);
+    lo = {std::min(lo.x, w.x), std::min(lo.y, w.y), std::min(lo.z, w.z)};
+    hi = {std::max(hi.x, w.x), std::max(hi.y, w.y), std::max(hi.z, w.z)};
+  }
+  const double pad =
+      1e-3 + 1e-6 * (std::abs(p.center.x) + std::abs(p.center.y) + std::abs(p.center.z));
+  RTCBounds* b = args->bounds_o;
+  b->lower_x = static_cast<float>(lo.x - pad);
+  b->lower_y = static_cast<float>(lo.y - pad);
+  b->lower_z = static_cast<float>(lo.z - pad);
+  b->upper_x = static_cast<float>(hi.x + pad);
+  b->upper_y = static_cast<float>(hi.y + pad);
+  b->upper_z = static_cast<float>(hi.z + pad);
+}
+
+void PlateletIntersect(const RTCIntersectFunctionNArguments* args) {
+  auto* q = reinterpret_cast<QueryContext*>(args->context);
+  const auto* sd = static_cast<const SceneData*>(args->geometryUserPtr);
+  if (q->magic != kContextMagic) return;
+  const int index = static_cast<int>(args->primID);
+  const PlateletBody& body = (*sd->platelets)[index];
+  RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, args->N);
+  RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] == 0) continue;
+    Vec3 o = q->origin, d = q->dir;
+    double offset = q->backup;
+    if (q->raw) {
+      o = {RTCRayN_org_x(ray, args->N, i), RTCRayN_org_y(ray, args->N, i),
+           RTCRayN_org_z(ray, args->N, i)};
+      d = Normalize(Vec3(RTCRayN_dir_x(ray, args->N, i), RTCRayN_dir_y(ray, args->N, i),
+                         RTCRayN_dir_z(ray, args->N, i)));
+      offset = 0.0;
+    } else if (q->medium != body.matrix) {
+      continue;
+    }
+    double t;
+    int axis, side;
+    if (!PlateletEntry(body.shape, o, d, &t, &axis, &side)) continue;
+    const float te = static_cast<float>(t + offset);
+    if (te <= RTCRayN_tnear(ray, args->N, i) || te >= RTCRayN_tfar(ray, args->N, i)) continue;
+    RTCRayN_tfar(ray, args->N, i) = te;
+    const Vec3 n = axis == 0 ? body.shape.u : axis == 1 ? body.shape.v : body.shape.n;
+    RTCHitN_Ng_x(hit, args->N, i) = static_cast<float>(n.x * side);
+    RTCHitN_Ng_y(hit, args->N, i) = static_cast<float>(n.y * side);
+    RTCHitN_Ng_z(hit, args->N, i) = static_cast<float>(n.z * side);
+    RTCHitN_u(hit, args->N, i) = 0.0f;
+    RTCHitN_v(hit, args->N, i) = 0.0f;
+    RTCHitN_primID(hit, args->N, i) = args->primID;
+    RTCHitN_geomID(hit, args->N, i) = args->geomID;
+    RTCHitN_instID(hit, args->N, i, 0) = args->context->instID[0];
+    if (!q->raw) {
+      q->best.geom = args->geomID;
+      q->best.prim = args->primID;
+      q->best.t = t;
+      q->best.index = index;
+      q->best.axis = axis;
+      q->best.side = side;
+    }
+  }
 }
 
 }  // namespace
@@ -84,56 +299,38 @@ double ExactDistance(const Surface& s, const Vec3& o, const Vec3& d) {
 struct SampleGeometry::Embree {
   // Declared first so it outlives the device whose callback points at it.
   std::unique_ptr<ErrorSink> errors = std::make_unique<ErrorSink>();
+  SceneData data;
   Device device;
   Scene scene;
-  std::vector<int> surface_of_geometry;  // Embree geometry id -> surface index
 };
-
-namespace {
-
-// The intersection context extended with the query, for the filter (Embree passes our context
-// pointer through unchanged, so the cast back is the documented way to carry user data).
-struct QueryContext {
-  RTCIntersectContext base;
-  const std::vector<Surface>* surfaces;
-  const std::vector<int>* surface_of_geometry;
-  Vec3 origin, dir;  // in double: the filter decides with the exact primitive
-  int medium;
-};
-
-// Rejects hits on surfaces that do not bound the ray's medium and the zero-distance hit on the
-// surface the ray leaves from; float hit distances cannot tell a 0.1 um film from its own top.
-void Filter(const RTCFilterFunctionNArguments* args) {
-  const auto* q = reinterpret_cast<const QueryContext*>(args->context);
-  for (unsigned i = 0; i < args->N; ++i) {
-    if (args->valid[i] == 0) continue;
-    const unsigned geom = RTCHitN_geomID(args->hit, args->N, i);
-    if (geom >= q->surface_of_geometry->size()) {
-      args->valid[i] = 0;
-      continue;
-    }
-    const Surface& s = (*q->surfaces)[(*q->surface_of_geometry)[geom]];
-    if ((s.upper != q->medium && s.lower != q->medium) ||
-        ExactDistance(s, q->origin, q->dir) == kInf) {
-      args->valid[i] = 0;
-    }
-  }
-}
-
-}  // namespace
 
 SampleGeometry::~SampleGeometry() = default;
 
 absl::Status SampleGeometry::status() const { return embree_->errors->status(); }
 
-absl::StatusOr<std::unique_ptr<SampleGeometry>> SampleGeometry::FromLayers(
+absl::StatusOr<std::unique_ptr<SampleGeometry>> SampleGeometry::Build(
     const proto::Material& material) {
   std::unique_ptr<SampleGeometry> g(new SampleGeometry());
   const int layers = material.layers_size();
   const bool lambertian = material.backing().kind() == proto::Backing::LAMBERTIAN;
   g->tile_width_ = proto::TileWidthUm(material);
   g->periodic_ = material.sides() == proto::Material::TILE;
-  g->media_ = layers + (lambertian ? 1 : 2);
+  const double w = g->tile_width_;
+
+  // Media: ambient, layers, backing half-space, sphere interiors.
+  g->media_.push_back({proto::AmbientIndex(material), nullptr, false});
+  for (int k = 0; k < layers; ++k) {
+    const proto::Layer& l = material.layers(k);
+    g->media_.push_back(
+        {l.index(), l.absorption().value_size() > 0 ? &l.absorption() : nullptr, false});
+  }
+  if (!lambertian) {
+    g->backing_medium_ = static_cast<int>(g->media_.size());
+    g->media_.push_back({proto::BackingIndex(material), nullptr,
+                         material.backing().kind() == proto::Backing::BLACK});
+  }
+
+  // Layer boundaries, rough where the layer's top says so.
   double z = 0.0;
   for (int k = 0; k <= layers; ++k) {
     Surface s;
@@ -141,14 +338,84 @@ absl::StatusOr<std::unique_ptr<SampleGeometry>> SampleGeometry::FromLayers(
     s.upper = k;
     s.lower = (k == layers && lambertian) ? -1 : k + 1;
     s.kind = (k == layers && lambertian) ? Surface::Kind::kLambertian : Surface::Kind::kFresnel;
+    if (k < layers && material.layers(k).top().has_gaussian() &&
+        material.layers(k).top().gaussian().rms_height_um() > 0.0) {
+      const proto::GaussianRough& gr = material.layers(k).top().gaussian();
+      const uint64_t seed = gr.seed() != 0 ? gr.seed() : MixSeed(0x9e3779b97f4a7c15ULL, k);
+      g->fields_.push_back(std::make_unique<HeightField>(
+          HeightField::Gaussian(gr.rms_height_um(), gr.correlation_length_um(), w, seed)));
+      s.rough = g->fields_.back().get();
+    }
     g->surfaces_.push_back(s);
     if (k < layers) z -= proto::LayerThicknessUm(material.layers(k));
   }
-  g->top_z_ = g->surfaces_.front().z_um;
+  const Surface& top = g->surfaces_.front();
+  g->top_z_ = top.z_um + (top.rough ? top.rough->max() : 0.0);
   g->bottom_z_ = g->surfaces_.back().z_um;
+  g->backup_ = 1e-3 + 1e-6 * (w + std::abs(g->bottom_z_));
 
-  g->embree_ = std::make_unique<Embree>();
-  Embree& e = *g->embree_;
+  for (int k = 0; k < layers; ++k) {
+    const Surface &a = g->surfaces_[k], &b = g->surfaces_[k + 1];
+    LayerBounds bounds{a.z_um, b.z_um, a.rough, b.rough};
+    const double top_min = a.z_um + (a.rough ? a.rough->min() : 0.0);
+    const double bottom_max = b.z_um + (b.rough ? b.rough->max() : 0.0);
+    const proto::Layer& layer = material.layers(k);
+    const std::string f = absl::StrCat("layers[", k, "]");
+    if (top_min - bottom_max <= kInclusionGapUm) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          f, layer.has_optical_thickness_nm() ? ".optical_thickness_nm" : ".thickness_um",
+          ": the layer (", proto::LayerThicknessUm(layer),
+          " um) is thinner than the height range of its rough interfaces (", a.z_um - top_min,
+          " um below its top, ", bottom_max - b.z_um, " um above its bottom)"));
+    }
+    std::vector<SphereInclusion> spheres;
+    if (layer.has_spheres()) {
+      absl::StatusOr<std::vector<SphereInclusion>> placed =
+          PlaceSpheres(layer.spheres(), bounds, w, g->periodic_, f + ".spheres");
+      if (!placed.ok()) return placed.status();
+      spheres = *std::move(placed);
+      const int inside = static_cast<int>(g->media_.size());
+      const proto::Spectrum& alpha = layer.spheres().absorption();
+      g->media_.push_back(
+          {layer.spheres().index(), alpha.value_size() > 0 ? &alpha : nullptr, false});
+      for (const SphereInclusion& s : spheres) {
+        const Vec3 r(s.radius, s.radius, s.radius);
+        const std::vector<Vec3> offsets =
+            g->periodic_ ? PeriodicOffsets(s.center - r, s.center + r, w) : std::vector<Vec3>{{}};
+        for (const Vec3& off : offsets) {
+          g->spheres_.push_back({{s.center + off, s.radius}, k + 1, inside});
+        }
+      }
+    }
+    if (layer.has_platelets()) {
+      const proto::Platelets& spec = layer.platelets();
+      absl::StatusOr<std::vector<PlateletInclusion>> placed =
+          PlacePlatelets(spec, bounds, w, g->periodic_, spheres, f + ".platelets");
+      if (!placed.ok()) return placed.status();
+      const PlateletIndices indices{layer.index(), spec.coating_index(), spec.mica_index()};
+      for (const PlateletInclusion& p : *placed) {
+        const double reach = std::sqrt(2.0) * p.half_width + p.z[3];
+        const Vec3 r(reach, reach, reach);
+        const std::vector<Vec3> offsets =
+            g->periodic_ ? PeriodicOffsets(p.center - r, p.center + r, w) : std::vector<Vec3>{{}};
+        for (const Vec3& off : offsets) {
+          PlateletBody body{p, k + 1, indices};
+          body.shape.center += off;
+          g->platelets_.push_back(body);
+        }
+      }
+    }
+  }
+  if (absl::Status s = g->BuildScene(); !s.ok()) return s;
+  return g;
+}
+
+absl::Status SampleGeometry::BuildScene() {
+  embree_ = std::make_unique<Embree>();
+  Embree& e = *embree_;
+  e.data.surfaces = &surfaces_;
+  e.data.spheres = &spheres_;
+  e.data.platelets = &platelets_;
   e.device = Device(rtcNewDevice("verbose=0"));
   if (!e.device) {
     return absl::InternalError(absl::StrCat("embree: cannot create device (error ",
@@ -165,38 +432,144 @@ absl::StatusOr<std::unique_ptr<SampleGeometry>> SampleGeometry::FromLayers(
       e.scene.get(),
       static_cast<RTCSceneFlags>(RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION | RTC_SCENE_FLAG_ROBUST));
 
-  // Two triangles per flat interface. They overhang the tile by a margin so a hit right at a
-  // side wall is never missed in float; whether it counts is decided in double against the wall.
-  const double w = g->tile_width_, m = 0.01 * w;
-  for (size_t i = 0; i < g->surfaces_.size(); ++i) {
-    GeometryHandle geom(rtcNewGeometry(e.device.get(), RTC_GEOMETRY_TYPE_TRIANGLE));
-    if (!geom) break;
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom.get(), RTC_BUFFER_TYPE_VERTEX, 0,
-                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float), 4));
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        geom.get(), RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), 2));
-    if (!v || !idx) break;
-    const float zf = static_cast<float>(g->surfaces_[i].z_um);
-    const float lo = static_cast<float>(-m), hi = static_cast<float>(w + m);
-    const float verts[12] = {lo, lo, zf, hi, lo, zf, hi, hi, zf, lo, hi, zf};
-    std::copy(verts, verts + 12, v);
-    const unsigned tris[6] = {0, 1, 2, 0, 2, 3};
-    std::copy(tris, tris + 6, idx);
+  auto attach = [&](GeometryHandle geom, GeomInfo info, unsigned mask) -> bool {
+    rtcSetGeometryMask(geom.get(), mask);
     rtcCommitGeometry(geom.get());
     const unsigned id = rtcAttachGeometry(e.scene.get(), geom.get());
-    if (id == RTC_INVALID_GEOMETRY_ID) break;
-    if (e.surface_of_geometry.size() <= id) e.surface_of_geometry.resize(id + 1, 0);
-    e.surface_of_geometry[id] = static_cast<int>(i);
+    if (id == RTC_INVALID_GEOMETRY_ID) return false;
+    if (e.data.geoms.size() <= id) e.data.geoms.resize(id + 1);
+    e.data.geoms[id] = info;
+    return true;
+  };
+
+  const double w = tile_width_, m = 0.01 * w;
+  for (size_t i = 0; i < surfaces_.size(); ++i) {
+    const Surface& s = surfaces_[i];
+    const unsigned mask = MediumBit(s.upper) | MediumBit(s.lower);
+    if (!s.rough) {
+      // Two triangles, overhanging the tile by a margin so a hit right at a side wall is never
+      // missed in float; whether it counts is decided in double against the wall.
+      GeometryHandle geom(rtcNewGeometry(e.device.get(), RTC_GEOMETRY_TYPE_TRIANGLE));
+      if (!geom) break;
+      auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+          geom.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), 4));
+      auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+          geom.get(), RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), 2));
+      if (!v || !idx) break;
+      const float zf = static_cast<float>(s.z_um);
+      const float lo = static_cast<float>(-m), hi = static_cast<float>(w + m);
+      const float verts[12] = {lo, lo, zf, hi, lo, zf, hi, hi, zf, lo, hi, zf};
+      std::copy(verts, verts + 12, v);
+      const unsigned tris[6] = {0, 1, 2, 0, 2, 3};
+      std::copy(tris, tris + 6, idx);
+      if (!attach(std::move(geom), {GeomInfo::Kind::kFlat, static_cast<int>(i), 0}, mask)) break;
+      continue;
+    }
+    // A rough field as an Embree grid (a fifth of the memory of a triangle mesh, and the same
+    // triangulation as HeightField's), one overhang cell beyond each side wall.
+    const HeightField& f = *s.rough;
+    const int n = f.n(), side = n + 3;
+    GeometryHandle geom(rtcNewGeometry(e.device.get(), RTC_GEOMETRY_TYPE_GRID));
+    if (!geom) break;
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom.get(), RTC_BUFFER_TYPE_VERTEX, 0,
+                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                          static_cast<size_t>(side) * side));
+    auto* grid = static_cast<RTCGrid*>(rtcSetNewGeometryBuffer(
+        geom.get(), RTC_BUFFER_TYPE_GRID, 0, RTC_FORMAT_GRID, sizeof(RTCGrid), 1));
+    if (!v || !grid) break;
+    for (int b = 0; b < side; ++b) {
+      for (int a = 0; a < side; ++a) {
+        float* p = v + 3 * (static_cast<size_t>(b) * side + a);
+        p[0] = static_cast<float>((a - 1) * f.spacing());
+        p[1] = static_cast<float>((b - 1) * f.spacing());
+        p[2] = static_cast<float>(s.z_um + f.at(a - 1, b - 1));
+      }
+    }
+    grid->startVertexID = 0;
+    grid->stride = static_cast<unsigned>(side);
+    grid->width = static_cast<unsigned short>(side);
+    grid->height = static_cast<unsigned short>(side);
+    if (!attach(std::move(geom), {GeomInfo::Kind::kRough, static_cast<int>(i), side - 1}, mask)) {
+      break;
+    }
+  }
+
+  // Spheres: one native Embree point geometry per layer, radii padded a little so float never
+  // misses what double would hit.
+  for (size_t first = 0; first < spheres_.size();) {
+    size_t last = first;
+    while (last < spheres_.size() && spheres_[last].outside == spheres_[first].outside) ++last;
+    GeometryHandle geom(rtcNewGeometry(e.device.get(), RTC_GEOMETRY_TYPE_SPHERE_POINT));
+    if (!geom) break;
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+        geom.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 4 * sizeof(float), last - first));
+    if (!v) break;
+    for (size_t i = first; i < last; ++i) {
+      const SphereInclusion& s = spheres_[i].shape;
+      float* p = v + 4 * (i - first);
+      p[0] = static_cast<float>(s.center.x);
+      p[1] = static_cast<float>(s.center.y);
+      p[2] = static_cast<float>(s.center.z);
+      p[3] = static_cast<float>(s.radius * (1.0 + 1e-6) + 1e-3);
+    }
+    if (!attach(std::move(geom), {GeomInfo::Kind::kSpheres, static_cast<int>(first), 0},
+                MediumBit(spheres_[first].outside))) {
+      break;
+    }
+    first = last;
+  }
+
+  if (!platelets_.empty()) {
+    GeometryHandle geom(rtcNewGeometry(e.device.get(), RTC_GEOMETRY_TYPE_USER));
+    if (geom) {
+      rtcSetGeometryUserPrimitiveCount(geom.get(), static_cast<unsigned>(platelets_.size()));
+      rtcSetGeometryUserData(geom.get(), &e.data);
+      rtcSetGeometryBoundsFunction(geom.get(), &PlateletBounds, &e.data);
+      rtcSetGeometryIntersectFunction(geom.get(), &PlateletIntersect);
+      unsigned mask = 0;
+      for (const PlateletBody& p : platelets_) mask |= MediumBit(p.matrix);
+      attach(std::move(geom), {GeomInfo::Kind::kPlatelets, 0, 0}, mask);
+    }
   }
   rtcCommitScene(e.scene.get());
-  if (absl::Status s = e.errors->status(); !s.ok()) return s;
-  return g;
+  return e.errors->status();
 }
 
-Vec3 SampleGeometry::Normal(int surface, const Vec3& point) const { return {0.0, 0.0, 1.0}; }
-
-Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium) const {
+void SampleGeometry::Wrap(Vec3* p, Vec3* shift) const {
+  if (!periodic_) return;
   const double w = tile_width_;
+  const double fx = std::floor(p->x / w), fy = std::floor(p->y / w);
+  if (fx != 0.0) {
+    p->x -= fx * w;
+    shift->x += fx * w;
+  }
+  if (fy != 0.0) {
+    p->y -= fy * w;
+    shift->y += fy * w;
+  }
+  p->x = std::clamp(p->x, 0.0, w);
+  p->y = std::clamp(p->y, 0.0, w);
+}
+
+Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium, int instance) const {
+  Event ev;
+  const double w = tile_width_;
+  if (instance >= 0) {
+    // Inside a sphere only its own far side can come next (spheres never overlap), so no BVH
+    // query: the exit root in double, on the image the ray entered (it may lie beyond the tile).
+    // The point is not wrapped (see Event::point).
+    const SphereSurface& sp = spheres_[instance];
+    double t1, t2;
+    if (!SphereRoots(o, d, sp.shape.center, sp.shape.radius, &t1, &t2) || !(t2 > 0.0)) return ev;
+    ev.kind = Event::Kind::kSurface;
+    ev.distance = t2;
+    ev.point = o + d * t2;
+    ev.normal = (ev.point - sp.shape.center) / sp.shape.radius;
+    ev.upper = sp.outside;
+    ev.lower = sp.inside;
+    ev.lower_instance = instance;
+    return ev;  // unwrapped: a reflected ray stays inside this image (the tracer wraps exits)
+  }
   // Side walls, in double.
   double t_side = kInf;
   int side_axis = -1;
@@ -214,51 +587,80 @@ Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium) const {
   // Escape through the empty ambient above the top surface or the backing below the bottom.
   double t_escape = kInf;
   if (medium == 0 && d.z > 0.0) t_escape = std::max(0.0, (top_z_ - o.z) / d.z);
-  if (medium == surfaces_.back().lower && medium > 0 && d.z < 0.0) {
+  if (medium == backing_medium_ && medium > 0 && d.z < 0.0) {
     t_escape = std::max(0.0, (bottom_z_ - o.z) / d.z);
+  }
+  // A ray of an inner medium outside the sample (it slipped through a surface by rounding)
+  // would wrap around the tile for ever: it cannot be traced.
+  if ((medium != 0 && o.z > top_z_ + backup_ && d.z >= 0.0) ||
+      (medium != backing_medium_ && o.z < bottom_z_ - backup_ && d.z <= 0.0)) {
+    return ev;
   }
   const double t_limit = std::min(t_side, t_escape);
 
-  Event ev;
   if (t_limit > 0.0) {
     QueryContext ctx;
     rtcInitIntersectContext(&ctx.base);
     ctx.base.filter = &Filter;
-    ctx.surfaces = &surfaces_;
-    ctx.surface_of_geometry = &embree_->surface_of_geometry;
+    ctx.scene = &embree_->data;
     ctx.origin = o;
     ctx.dir = d;
     ctx.medium = medium;
+    ctx.backup = backup_;
     RTCRayHit rh;
-    rh.ray.org_x = static_cast<float>(o.x);
-    rh.ray.org_y = static_cast<float>(o.y);
-    rh.ray.org_z = static_cast<float>(o.z);
+    rh.ray.org_x = static_cast<float>(o.x - backup_ * d.x);
+    rh.ray.org_y = static_cast<float>(o.y - backup_ * d.y);
+    rh.ray.org_z = static_cast<float>(o.z - backup_ * d.z);
     rh.ray.dir_x = static_cast<float>(d.x);
     rh.ray.dir_y = static_cast<float>(d.y);
     rh.ray.dir_z = static_cast<float>(d.z);
     rh.ray.tnear = 0.0f;
     // Generous in float; the double comparison below decides.
     rh.ray.tfar = t_limit == kInf ? std::numeric_limits<float>::infinity()
-                                  : static_cast<float>(t_limit * (1.0 + 1e-5) + 1e-3);
+                                  : static_cast<float>((t_limit + backup_) * (1.0 + 1e-5) + 1e-3);
     rh.ray.time = 0.0f;
-    rh.ray.mask = 0xFFFFFFFFu;
+    rh.ray.mask = MediumBit(medium);
     rh.ray.id = 0;
     rh.ray.flags = 0;
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     rtcIntersect1(embree_->scene.get(), &ctx.base, &rh);
-    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID &&
-        rh.hit.geomID < embree_->surface_of_geometry.size()) {
-      const int s = embree_->surface_of_geometry[rh.hit.geomID];
-      const double t = ExactDistance(surfaces_[s], o, d);  // refine in double
-      if (t <= t_limit) {
-        ev.kind = Event::Kind::kSurface;
-        ev.surface = s;
-        ev.distance = t;
-        ev.point = o + t * d;
-        ev.point.z = surfaces_[s].z_um;  // exactly on the plane: the next query starts there
+    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+      Refined r = ctx.best;
+      const bool stale = r.geom != rh.hit.geomID || r.prim != rh.hit.primID;
+      if (stale && !Refine(ctx, rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v, &r)) {
+        r.t = kInf;
+      }
+      const GeomInfo::Kind kind = embree_->data.geoms[rh.hit.geomID].kind;
+      if (r.t <= t_limit) {
+        ev.distance = r.t;
+        ev.point = o + d * r.t;
         ev.point.x = std::clamp(ev.point.x, 0.0, w);
         ev.point.y = std::clamp(ev.point.y, 0.0, w);
+        if (kind == GeomInfo::Kind::kPlatelets) {
+          ev.kind = Event::Kind::kPlatelet;
+          ev.platelet = r.index;
+          ev.axis = r.axis;
+          ev.side = r.side;
+          ev.point = o + d * r.t;  // on the box; the platelet tracer snaps it to the face
+          return ev;
+        }
+        ev.kind = Event::Kind::kSurface;
+        ev.normal = r.normal;
+        if (kind == GeomInfo::Kind::kSpheres) {
+          const SphereSurface& sp = spheres_[r.index];
+          ev.upper = sp.outside;
+          ev.lower = sp.inside;
+          ev.lower_instance = r.index;
+          return ev;
+        }
+        const Surface& s = surfaces_[r.index];
+        ev.surface = r.index;
+        ev.upper = s.upper;
+        ev.lower = s.lower;
+        ev.lambertian = s.kind == Surface::Kind::kLambertian;
+        ev.planar = s.rough == nullptr;
+        if (ev.planar) ev.point.z = s.z_um;  // exactly on the plane: the next query starts there
         return ev;
       }
     }
@@ -266,13 +668,13 @@ Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium) const {
   if (t_escape <= t_side) {
     ev.kind = Event::Kind::kEscape;
     ev.distance = t_escape;
-    ev.point = o + t_escape * d;
+    ev.point = o + d * t_escape;
     return ev;
   }
   if (t_side == kInf) return ev;  // kMiss
   ev.kind = Event::Kind::kSide;
   ev.distance = t_side;
-  Vec3 p = o + t_side * d;
+  Vec3 p = o + d * t_side;
   double pc[2] = {p.x, p.y};
   double shift[2] = {0.0, 0.0};
   for (int a = 0; a < 2; ++a) {
@@ -292,6 +694,34 @@ Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium) const {
   ev.point = {pc[0], pc[1], p.z};
   ev.lattice_shift = {shift[0], shift[1], 0.0};
   return ev;
+}
+
+uint64_t SampleGeometry::CastRaw(const std::vector<float>& rays) const {
+  QueryContext ctx;
+  rtcInitIntersectContext(&ctx.base);
+  ctx.raw = true;
+  ctx.scene = &embree_->data;
+  uint64_t hits = 0;
+  for (size_t i = 0; i + 6 <= rays.size(); i += 6) {
+    RTCRayHit rh;
+    rh.ray.org_x = rays[i];
+    rh.ray.org_y = rays[i + 1];
+    rh.ray.org_z = rays[i + 2];
+    rh.ray.dir_x = rays[i + 3];
+    rh.ray.dir_y = rays[i + 4];
+    rh.ray.dir_z = rays[i + 5];
+    rh.ray.tnear = 0.0f;
+    rh.ray.tfar = std::numeric_limits<float>::infinity();
+    rh.ray.time = 0.0f;
+    rh.ray.mask = 0xFFFFFFFFu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(embree_->scene.get(), &ctx.base, &rh);
+    hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+  }
+  return hits;
 }
 
 }  // namespace gonio::worker

@@ -19,6 +19,19 @@ Fresnel FresnelCoefficients(double n1, double n2, double cos_i) {
     f.cos_t = Complex(0.0, std::sqrt(-cos2_t));
     f.total_internal_reflection = true;
   }
+  if (!f.total_internal_reflection) {
+    // Real coefficients (the common case): real arithmetic, no complex division.
+    const double ct = f.cos_t.real();
+    const double ds = n1 * ci + n2 * ct, dp = n2 * ci + n1 * ct;
+    f.rs = (n1 * ci - n2 * ct) / ds;
+    f.rp = (n2 * ci - n1 * ct) / dp;
+    f.ts = 2.0 * n1 * ci / ds;
+    f.tp = 2.0 * n1 * ci / dp;
+    const double scale = std::sqrt(n2 * ct / (n1 * ci));
+    f.ts_power = f.ts * scale;
+    f.tp_power = f.tp * scale;
+    return f;
+  }
   const Complex ct = f.cos_t;
   const Complex ds = n1 * ci + n2 * ct;
   const Complex dp = n2 * ci + n1 * ct;

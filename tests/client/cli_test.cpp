@@ -2,6 +2,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "gonio/client/presets.h"
@@ -88,9 +89,17 @@ const std::vector<std::string> kFigure9Names = {
     "thin-film-218.5", "thin-film-264.5", "thin-film-310.5", "thin-film-345.0",
     "thin-film-448.5", "thin-film-517.5", "thin-film-586.5", "thin-film-667.0"};
 
-TEST(Presets, NamesAreTheEightFilmsAndTheGlassPane) {
+TEST(Presets, NamesAreTheEightFilmsTheGlassPaneAndTheSection4Paints) {
   std::vector<std::string> expected = {"glass-pane"};
   expected.insert(expected.end(), kFigure9Names.begin(), kFigure9Names.end());
+  // Issue 4's presets (paper section 4); tests/paints checks what they contain.
+  for (const char* name :
+       {"iridescent-blue", "paint-particle-10", "paint-particle-20", "paint-particle-40",
+        "paint-particle-80", "paint-rough-0", "paint-rough-1.5", "paint-rough-3", "paint-rough-6",
+        "pearl", "rough-interface-1.5", "rough-interface-3", "rough-interface-6", "sunglasses"}) {
+    expected.push_back(name);
+  }
+  std::sort(expected.begin(), expected.end());
   EXPECT_EQ(client::ListPresets(), expected);
 }
 

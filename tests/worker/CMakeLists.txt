@@ -1,5 +1,13 @@
-# tests for worker/
+# tests for worker/. The white-box tests (geometry, placement, platelet optics) see the worker's
+# private headers.
 gonio_test(worker_optics_test LABEL unit SOURCES optics_test.cpp LIBS gonio::worker)
 gonio_test(worker_tracer_test LABEL unit SOURCES tracer_test.cpp LIBS gonio::worker)
 gonio_test(worker_tracer_physics_test LABEL physics SOURCES tracer_physics_test.cpp
            LIBS gonio::worker)
+gonio_test(worker_rough_surface_test LABEL unit SOURCES rough_surface_test.cpp
+           LIBS gonio::worker)
+target_include_directories(worker_rough_surface_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)
+gonio_test(worker_microstructure_test LABEL physics SOURCES microstructure_test.cpp
+           LIBS gonio::worker)
+gonio_test(worker_inclusions_test LABEL unit SOURCES inclusions_test.cpp LIBS gonio::worker)
+target_include_directories(worker_inclusions_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)

@@ -120,5 +120,70 @@ TEST(TracerTest, ProgressReportsAndCancels) {
   EXPECT_EQ(t.status().code(), absl::StatusCode::kCancelled);
 }
 
+
+// Bad microstructures (issue 4's fields) are refused with INVALID_ARGUMENT whose message starts
+// with the field's path, by validation or, for what only placement can tell, by the tracer.
+TEST(TracerTest, BadMicrostructureIsInvalidArgumentNamingTheField) {
+  auto base = [] {
+    proto::Material m;
+    m.set_tile_width_um(200);
+    proto::Layer* l = m.add_layers();
+    l->set_index(1.3);
+    l->set_thickness_um(100);
+    m.mutable_backing()->set_kind(proto::Backing::BLACK);
+    return m;
+  };
+  auto rough = [&](double rms, double ell) {
+    proto::Material m = base();
+    m.mutable_layers(0)->mutable_top()->mutable_gaussian()->set_rms_height_um(rms);
+    m.mutable_layers(0)->mutable_top()->mutable_gaussian()->set_correlation_length_um(ell);
+    return m;
+  };
+  auto spheres = [&](double d, double fraction) {
+    proto::Material m = base();
+    m.mutable_layers(0)->mutable_spheres()->set_diameter_um(d);
+    m.mutable_layers(0)->mutable_spheres()->set_index(2.0);
+    if (fraction > 0) m.mutable_layers(0)->mutable_spheres()->set_volume_fraction(fraction);
+    return m;
+  };
+  auto platelets = [&](double mica_min, double mica_max, double tilt) {
+    proto::Material m = base();
+    proto::Platelets* p = m.mutable_layers(0)->mutable_platelets();
+    p->set_width_um(20);
+    p->set_coating_optical_thickness_nm(310);
+    p->set_coating_index(2.3);
+    p->set_mica_index(1.58);
+    p->set_mica_min_thickness_nm(mica_min);
+    p->set_mica_max_thickness_nm(mica_max);
+    p->set_tilt_sigma_deg(tilt);
+    p->set_count(10);
+    return m;
+  };
+  proto::Material thin = rough(3, 20);
+  thin.mutable_layers(0)->set_thickness_um(12);
+  proto::Material fine = rough(0.1, 0.5);  // 200 um / 0.5 um: a grid of 3200 points a side
+  const struct {
+    proto::Material m;
+    const char* field;
+  } cases[] = {
+      {rough(1, 0), "layers[0].top.gaussian.correlation_length_um"},
+      {rough(30, 20), "layers[0].top.gaussian.rms_height_um"},
+      {fine, "layers[0].top.gaussian.correlation_length_um"},
+      {thin, "layers[0].thickness_um"},
+      {spheres(20, 0), "layers[0].spheres.count"},
+      {spheres(150, 0.1), "layers[0].spheres.diameter_um"},
+      {spheres(20, 0.7), "layers[0].spheres.volume_fraction"},
+      {spheres(20, 0.55), "layers[0].spheres: "},  // cannot be packed that densely
+      {platelets(100, 50, 5), "layers[0].platelets.mica_max_thickness_nm"},
+      {platelets(10, 300, 60), "layers[0].platelets.tilt_sigma_deg"},
+  };
+  for (const auto& c : cases) {
+    absl::StatusOr<proto::CaptureTree> t = TraceTask(c.m, Plan(10), 0, Incident(0));
+    ASSERT_FALSE(t.ok()) << c.field;
+    EXPECT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument) << t.status();
+    EXPECT_EQ(std::string(t.status().message()).rfind(c.field, 0), 0u) << t.status();
+  }
+}
+
 }  // namespace
 }  // namespace gonio::worker

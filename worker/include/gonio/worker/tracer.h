@@ -25,15 +25,31 @@ struct TraceOptions {
 // (plan.seed, task_index, r); rays are traced in fixed chunks whose results are combined in ray
 // order, so any thread count gives byte-identical trees (trace_seconds, wall time, aside).
 // Records come from storage::BuildCaptureRecords with the plan's subdivision settings (zero:
-// storage::kDefaultSubdivision). `energy` accounts for the incident power per bin: coherent
-// exits (reflected, transmitted), absorbed (layers, BLACK backing, Lambertian 1 - rho), cut_off
-// (ray-tree children below plan.power_threshold or at plan.max_depth) and lost (DISCARD sides).
+// storage::kDefaultSubdivision).
+//
+// The ray tree (section 2): at flat layer boundaries met by a ray whose history is all flat
+// (a "planar tree": thin films, glass), both children are traced down to
+// min(plan.power_threshold, 1e-15) and up to 16 x plan.max_depth, and coinciding waves merge, so
+// interference comes out complete. Everywhere else (rough facets, spheres, platelets, anything
+// after them) both children are traced while both carry plan.power_threshold and the incident
+// ray has splits left (8 at Fresnel events, 1 at platelets); otherwise Russian roulette picks
+// one child with probability proportional to its power and scales it to carry its parent's
+// power (for platelet beams, whose spectra differ, bin by bin with one random number), so no
+// power is created or lost by it. plan.max_depth bounds those branches.
+//
+// `energy` accounts for the incident power per bin, exactly ray by ray: coherent exits
+// (reflected, transmitted); absorbed (Bouguer in layers and spheres, BLACK backing, Lambertian
+// 1 - rho; for planar trees summed coherently like the exits, since parallel waves absorb
+// coherently); cut_off (branches at the depth bound or below the planar cut, and what a
+// platelet's truncated thin-film tree did not return -- its cut branches and the interference
+// they would have added, which can be slightly negative); lost (DISCARD sides, untraceable
+// rays).
 // A material, plan or incident direction the tracer cannot handle is INVALID_ARGUMENT naming
-// the field; options.progress returning false gives CANCELLED; never aborts the process.
+// the field (also when spheres or platelets cannot be placed, or rough interfaces would cross);
+// options.progress returning false gives CANCELLED; never aborts the process.
 // Thread-safe: concurrent calls share nothing.
 absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
-                                             const proto::SamplingPlan& plan,
-                                             uint32_t task_index,
+                                             const proto::SamplingPlan& plan, uint32_t task_index,
                                              const proto::Direction& incident,
                                              const TraceOptions& options = {});
 

@@ -1,0 +1,232 @@
+// CIE colorimetry of binned spectra (colour.h). The data tables are CIE 015:2018's: Table 1 (the
+// CIE 1931 standard colorimetric observer, 5 nm) and the CIE standard illuminant D65 (5 nm), over
+// 360-830 nm; identical to Debian colord-data's CIE1931-2deg-XYZ.cmf and CIE-D65.sp.
+#include "colour.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+
+namespace gonio::client {
+namespace {
+
+struct ColourRow {
+  int nm;
+  double x_bar, y_bar, z_bar, d65;
+};
+
+// clang-format off
+constexpr ColourRow kTable[] = {
+    {360, 0.0001299, 0.000003917, 0.0006061, 46.6383},
+    {365, 0.0002321, 0.000006965, 0.001086, 49.3637},
+    {370, 0.0004149, 0.00001239, 0.001946, 52.0891},
+    {375, 0.0007416, 0.00002202, 0.003486, 51.0323},
+    {380, 0.001368, 0.000039, 0.006450001, 49.9755},
+    {385, 0.002236, 0.000064, 0.01054999, 52.3118},
+    {390, 0.004243, 0.00012, 0.02005001, 54.6482},
+    {395, 0.00765, 0.000217, 0.03621, 68.7015},
+    {400, 0.01431, 0.000396, 0.06785001, 82.7549},
+    {405, 0.02319, 0.00064, 0.1102, 87.1204},
+    {410, 0.04351, 0.00121, 0.2074, 91.486},
+    {415, 0.07763, 0.00218, 0.3713, 92.4589},
+    {420, 0.13438, 0.004, 0.6456, 93.4318},
+    {425, 0.21477, 0.0073, 1.0390501, 90.057},
+    {430, 0.2839, 0.0116, 1.3856, 86.6823},
+    {435, 0.3285, 0.01684, 1.62296, 95.7736},
+    {440, 0.34828, 0.023, 1.74706, 104.865},
+    {445, 0.34806, 0.0298, 1.7826, 110.936},
+    {450, 0.3362, 0.038, 1.77211, 117.008},
+    {455, 0.3187, 0.048, 1.7441, 117.41},
+    {460, 0.2908, 0.06, 1.6692, 117.812},
+    {465, 0.2511, 0.0739, 1.5281, 116.336},
+    {470, 0.19536, 0.09098, 1.28764, 114.861},
+    {475, 0.1421, 0.1126, 1.0419, 115.392},
+    {480, 0.09564, 0.13902, 0.8129501, 115.923},
+    {485, 0.05795001, 0.1693, 0.6162, 112.367},
+    {490, 0.03201, 0.20802, 0.46518, 108.811},
+    {495, 0.0147, 0.2586, 0.3533, 109.082},
+    {500, 0.0049, 0.323, 0.272, 109.354},
+    {505, 0.0024, 0.4073, 0.2123, 108.578},
+    {510, 0.0093, 0.503, 0.1582, 107.802},
+    {515, 0.0291, 0.6082, 0.1117, 106.296},
+    {520, 0.06327, 0.71, 0.07824999, 104.79},
+    {525, 0.1096, 0.7932, 0.05725001, 106.239},
+    {530, 0.1655, 0.862, 0.04216, 107.689},
+    {535, 0.2257499, 0.9148501, 0.02984, 106.047},
+    {540, 0.2904, 0.954, 0.0203, 104.405},
+    {545, 0.3597, 0.9803, 0.0134, 104.225},
+    {550, 0.4334499, 0.9949501, 0.008749999, 104.046},
+    {555, 0.5120501, 1.0, 0.005749999, 102.023},
+    {560, 0.5945, 0.995, 0.0039, 100.0},
+    {565, 0.6784, 0.9786, 0.002749999, 98.1671},
+    {570, 0.7621, 0.952, 0.0021, 96.3342},
+    {575, 0.8425, 0.9154, 0.0018, 96.0611},
+    {580, 0.9163, 0.87, 0.001650001, 95.788},
+    {585, 0.9786, 0.8163, 0.0014, 92.2368},
+    {590, 1.0263, 0.757, 0.0011, 88.6856},
+    {595, 1.0567, 0.6949, 0.001, 89.3459},
+    {600, 1.0622, 0.631, 0.0008, 90.0062},
+    {605, 1.0456, 0.5668, 0.0006, 89.8026},
+    {610, 1.0026, 0.503, 0.00034, 89.5991},
+    {615, 0.9384, 0.4412, 0.00024, 88.6489},
+    {620, 0.8544499, 0.381, 0.00019, 87.6987},
+    {625, 0.7514, 0.321, 0.0001, 85.4936},
+    {630, 0.6424, 0.265, 0.00004999999, 83.2886},
+    {635, 0.5419, 0.217, 0.00003, 83.4939},
+    {640, 0.4479, 0.175, 0.00002, 83.6992},
+    {645, 0.3608, 0.1382, 0.00001, 81.863},
+    {650, 0.2835, 0.107, 0.0, 80.0268},
+    {655, 0.2187, 0.0816, 0.0, 80.1207},
+    {660, 0.1649, 0.061, 0.0, 80.2146},
+    {665, 0.1212, 0.04458, 0.0, 81.2462},
+    {670, 0.0874, 0.032, 0.0, 82.2778},
+    {675, 0.0636, 0.0232, 0.0, 80.281},
+    {680, 0.04677, 0.017, 0.0, 78.2842},
+    {685, 0.0329, 0.01192, 0.0, 74.0027},
+    {690, 0.0227, 0.00821, 0.0, 69.7213},
+    {695, 0.01584, 0.005723, 0.0, 70.6652},
+    {700, 0.01135916, 0.004102, 0.0, 71.6091},
+    {705, 0.008110916, 0.002929, 0.0, 72.979},
+    {710, 0.005790346, 0.002091, 0.0, 74.349},
+    {715, 0.004109457, 0.001484, 0.0, 67.9765},
+    {720, 0.002899327, 0.001047, 0.0, 61.604},
+    {725, 0.00204919, 0.00074, 0.0, 65.7448},
+    {730, 0.001439971, 0.00052, 0.0, 69.8856},
+    {735, 0.0009999493, 0.0003611, 0.0, 72.4863},
+    {740, 0.0006900786, 0.0002492, 0.0, 75.087},
+    {745, 0.0004760213, 0.0001719, 0.0, 69.3398},
+    {750, 0.0003323011, 0.00012, 0.0, 63.5927},
+    {755, 0.0002348261, 0.0000848, 0.0, 55.0054},
+    {760, 0.0001661505, 0.00006, 0.0, 46.4182},
+    {765, 0.000117413, 0.0000424, 0.0, 56.6118},
+    {770, 0.00008307527, 0.00003, 0.0, 66.8054},
+    {775, 0.00005870652, 0.0000212, 0.0, 65.0941},
+    {780, 0.00004150994, 0.00001499, 0.0, 63.3828},
+    {785, 0.00002935326, 0.0000106, 0.0, 63.8434},
+    {790, 0.00002067383, 0.0000074657, 0.0, 64.304},
+    {795, 0.00001455977, 0.0000052578, 0.0, 61.8779},
+    {800, 0.00001025398, 0.0000037029, 0.0, 59.4519},
+    {805, 0.000007221456, 0.0000026078, 0.0, 55.7054},
+    {810, 0.000005085868, 0.0000018366, 0.0, 51.959},
+    {815, 0.000003581652, 0.0000012934, 0.0, 54.6998},
+    {820, 0.000002522525, 0.00000091093, 0.0, 57.4406},
+    {825, 0.000001776509, 0.00000064153, 0.0, 58.8765},
+    {830, 0.000001251141, 0.00000045181, 0.0, 60.3125},
+};
+// clang-format on
+
+constexpr int kRows = sizeof(kTable) / sizeof(kTable[0]);
+constexpr double kFirstNm = 360.0, kStepNm = 5.0, kLastNm = kFirstNm + kStepNm * (kRows - 1);
+static_assert(kTable[0].nm == 360 && kTable[kRows - 1].nm == 830);
+
+// D65 times one colour-matching function, the weight of eq. 7.1 of CIE 015.
+struct Weights {
+  double x = 0, y = 0, z = 0;
+};
+
+Weights WeightsAt(double nm) {
+  const ColourMatch m = ColourMatchAt(nm);
+  return {m.d65 * m.x_bar, m.d65 * m.y_bar, m.d65 * m.z_bar};
+}
+
+// The integral of S * (x_bar, y_bar, z_bar) over [lo, hi]. Between two table nodes both factors
+// are linear, so their product is a quadratic and Simpson's rule on each piece is exact.
+Weights Integrate(double lo, double hi) {
+  Weights sum;
+  double a = lo;
+  while (a < hi) {
+    const double next_node = kFirstNm + kStepNm * (std::floor((a - kFirstNm) / kStepNm) + 1.0);
+    const double b = std::min(hi, next_node);
+    const Weights fa = WeightsAt(a), fm = WeightsAt(0.5 * (a + b)), fb = WeightsAt(b);
+    const double h = (b - a) / 6.0;
+    sum.x += h * (fa.x + 4.0 * fm.x + fb.x);
+    sum.y += h * (fa.y + 4.0 * fm.y + fb.y);
+    sum.z += h * (fa.z + 4.0 * fm.z + fb.z);
+    a = b;
+  }
+  return sum;
+}
+
+// CIE 015:2018 eq. 8.3: the cube root, with a linear segment near black.
+double LabF(double t) {
+  constexpr double kDelta = 6.0 / 29.0;
+  if (t > kDelta * kDelta * kDelta) return std::cbrt(t);
+  return t / (3.0 * kDelta * kDelta) + 4.0 / 29.0;
+}
+
+absl::Status Invalid(const std::string& what) { return absl::InvalidArgumentError(what); }
+
+}  // namespace
+
+double Lab::Chroma() const { return std::hypot(a, b); }
+
+ColourMatch ColourMatchAt(double nm) {
+  if (!(nm >= kFirstNm && nm <= kLastNm)) return {};
+  const double u = (nm - kFirstNm) / kStepNm;
+  const int i = std::min(static_cast<int>(u), kRows - 2);
+  const double f = u - i;
+  const ColourRow& p = kTable[i];
+  const ColourRow& q = kTable[i + 1];
+  auto mix = [f](double v0, double v1) { return v0 + f * (v1 - v0); };
+  return {mix(p.x_bar, q.x_bar), mix(p.y_bar, q.y_bar), mix(p.z_bar, q.z_bar), mix(p.d65, q.d65)};
+}
+
+absl::StatusOr<Xyz> ReflectanceToXyz(const std::vector<proto::WavelengthBin>& bins,
+                                     const std::vector<double>& reflectance) {
+  if (bins.empty()) return Invalid("bins: no wavelength bins");
+  if (bins.size() != reflectance.size()) {
+    return Invalid(absl::StrCat("reflectance: ", reflectance.size(), " values for ", bins.size(),
+                                " bins"));
+  }
+  Xyz xyz;
+  double white_y = 0.0;
+  for (size_t b = 0; b < bins.size(); ++b) {
+    const proto::WavelengthBin& bin = bins[b];
+    const std::string f = absl::StrCat("bins[", b, "]");
+    if (!(bin.lo_nm < bin.hi_nm)) {
+      return Invalid(absl::StrCat(f, ": empty bin [", bin.lo_nm, ", ", bin.hi_nm, "] nm"));
+    }
+    if (bin.lo_nm < kFirstNm || bin.hi_nm > kLastNm) {
+      return Invalid(absl::StrCat(f, ": [", bin.lo_nm, ", ", bin.hi_nm,
+                                  "] nm is outside the CIE tables (360-830 nm)"));
+    }
+    if (b > 0 && bin.lo_nm < bins[b - 1].hi_nm) {
+      return Invalid(absl::StrCat(f, ": overlaps the previous bin or is out of order"));
+    }
+    if (!std::isfinite(reflectance[b])) {
+      return Invalid(absl::StrCat("reflectance[", b, "]: not finite"));
+    }
+    const Weights w = Integrate(bin.lo_nm, bin.hi_nm);
+    xyz.x += reflectance[b] * w.x;
+    xyz.y += reflectance[b] * w.y;
+    xyz.z += reflectance[b] * w.z;
+    white_y += w.y;
+  }
+  if (!(white_y > 0.0)) return Invalid("bins: the observer sees nothing in these bins");
+  const double k = 100.0 / white_y;
+  return Xyz{k * xyz.x, k * xyz.y, k * xyz.z};
+}
+
+Lab XyzToLab(const Xyz& xyz, const Xyz& white) {
+  const double fx = LabF(xyz.x / white.x), fy = LabF(xyz.y / white.y),
+               fz = LabF(xyz.z / white.z);
+  return {116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)};
+}
+
+absl::StatusOr<Lab> ReflectanceToLab(const std::vector<proto::WavelengthBin>& bins,
+                                     const std::vector<double>& reflectance) {
+  absl::StatusOr<Xyz> xyz = ReflectanceToXyz(bins, reflectance);
+  if (!xyz.ok()) return xyz.status();
+  absl::StatusOr<Xyz> white = ReflectanceToXyz(bins, std::vector<double>(bins.size(), 1.0));
+  if (!white.ok()) return white.status();
+  return XyzToLab(*xyz, *white);
+}
+
+Chromaticity ChromaticityOf(const Xyz& xyz) {
+  const double sum = xyz.x + xyz.y + xyz.z;
+  return {xyz.x / sum, xyz.y / sum};
+}
+
+}  // namespace gonio::client

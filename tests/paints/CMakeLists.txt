@@ -1,0 +1,25 @@
+# tests for the paints of issue 4: client/colour, the section 4 presets, and the physics they
+# must show (roughness, particle size, pearl, energy, determinism). The physics tests trace the
+# shipped presets with the real tracer (worker::TraceTask).
+gonio_test(paints_colour_test LABEL unit SOURCES colour_test.cpp LIBS gonio::client)
+target_include_directories(paints_colour_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
+
+add_library(gonio_paints_test_util STATIC paint_util.cpp)
+target_include_directories(gonio_paints_test_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(gonio_paints_test_util
+  PUBLIC gonio::client gonio::worker gonio::storage gonio::proto PRIVATE gonio::warnings)
+
+gonio_test(paints_presets_test LABEL unit SOURCES presets_test.cpp
+           LIBS gonio_paints_test_util gonio::client)
+target_include_directories(paints_presets_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
+
+# Physics, each with the real tracer; ray counts keep every test under ~60 s on 2 cores.
+gonio_test(paints_roughness_test LABEL physics SOURCES roughness_test.cpp
+           LIBS gonio_paints_test_util)
+gonio_test(paints_particle_size_test LABEL physics SOURCES particle_size_test.cpp
+           LIBS gonio_paints_test_util)
+target_include_directories(paints_particle_size_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
+gonio_test(paints_pearl_test LABEL physics SOURCES pearl_test.cpp LIBS gonio_paints_test_util)
+gonio_test(paints_energy_test LABEL physics SOURCES energy_test.cpp LIBS gonio_paints_test_util)
+gonio_test(paints_determinism_test LABEL unit SOURCES determinism_test.cpp
+           LIBS gonio_paints_test_util)

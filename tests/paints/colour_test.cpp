@@ -1,0 +1,136 @@
+// Unit tests of client/colour: the CIE tables against published values, XYZ and CIELAB of known
+// spectra (perfect white, 18% grey, a dark grey on the linear branch, a narrow band).
+#include "colour.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "gonio/proto/plan.h"
+
+namespace gonio::client {
+namespace {
+
+std::vector<proto::WavelengthBin> Bins(int n, double lo, double hi) {
+  proto::SamplingPlan plan;
+  plan.set_wavelengths(n);
+  plan.set_min_nm(lo);
+  plan.set_max_nm(hi);
+  return proto::WavelengthBins(proto::WithDefaults(plan));
+}
+
+// The paper's 20 bins over 380-780 nm.
+std::vector<proto::WavelengthBin> PaperBins() { return Bins(20, 380.0, 780.0); }
+
+TEST(Colour, TablesHoldCie015Values) {
+  // Spot values of CIE 015:2018 Table 1 and the D65 table.
+  EXPECT_EQ(ColourMatchAt(555.0).y_bar, 1.0);
+  EXPECT_EQ(ColourMatchAt(600.0).x_bar, 1.0622);
+  EXPECT_EQ(ColourMatchAt(445.0).z_bar, 1.7826);
+  EXPECT_EQ(ColourMatchAt(560.0).d65, 100.0);
+  EXPECT_EQ(ColourMatchAt(460.0).d65, 117.812);
+  EXPECT_DOUBLE_EQ(ColourMatchAt(557.5).y_bar, 0.5 * (1.0 + 0.995));  // linear between nodes
+  EXPECT_EQ(ColourMatchAt(359.0).x_bar, 0.0);
+  EXPECT_EQ(ColourMatchAt(831.0).d65, 0.0);
+}
+
+TEST(Colour, D65WhitePointOverTheFullTables) {
+  // One bin spanning 360-830 nm: the tristimulus values of D65 itself. CIE 015:2018 Table 3 gives
+  // X = 95.04, Z = 108.88 and x = 0.31272, y = 0.32903 for the 5 nm tables.
+  const absl::StatusOr<Xyz> white = ReflectanceToXyz({{360.0, 830.0, 595.0}}, {1.0});
+  ASSERT_TRUE(white.ok()) << white.status();
+  EXPECT_NEAR(white->y, 100.0, 1e-12);
+  EXPECT_NEAR(white->x, 95.04, 0.02);
+  EXPECT_NEAR(white->z, 108.88, 0.03);
+  const Chromaticity c = ChromaticityOf(*white);
+  EXPECT_NEAR(c.x, 0.31272, 1e-4);
+  EXPECT_NEAR(c.y, 0.32903, 1e-4);
+}
+
+TEST(Colour, PerfectWhiteIsLStar100AndNeutral) {
+  for (const auto& bins : {PaperBins(), Bins(40, 380.0, 780.0), Bins(7, 400.0, 700.0)}) {
+    const absl::StatusOr<Xyz> xyz = ReflectanceToXyz(bins, std::vector<double>(bins.size(), 1.0));
+    ASSERT_TRUE(xyz.ok()) << xyz.status();
+    EXPECT_NEAR(xyz->y, 100.0, 1e-9);
+    const absl::StatusOr<Lab> lab = ReflectanceToLab(bins, std::vector<double>(bins.size(), 1.0));
+    ASSERT_TRUE(lab.ok()) << lab.status();
+    EXPECT_NEAR(lab->l, 100.0, 1e-6);
+    EXPECT_NEAR(lab->a, 0.0, 1e-6);
+    EXPECT_NEAR(lab->b, 0.0, 1e-6);
+  }
+  // The white of the paper's bins is D65's chromaticity (the 380-780 nm truncation is tiny).
+  const auto bins = PaperBins();
+  const Chromaticity c = ChromaticityOf(*ReflectanceToXyz(bins, std::vector<double>(20, 1.0)));
+  EXPECT_NEAR(c.x, 0.31272, 2e-4);
+  EXPECT_NEAR(c.y, 0.32903, 2e-4);
+}
+
+TEST(Colour, EighteenPercentGreyIsMidGrey) {
+  // L* = 116 * 0.18^(1/3) - 16 = 49.4961; a flat spectrum has no chroma.
+  const auto bins = PaperBins();
+  const absl::StatusOr<Lab> lab = ReflectanceToLab(bins, std::vector<double>(20, 0.18));
+  ASSERT_TRUE(lab.ok()) << lab.status();
+  EXPECT_NEAR(lab->l, 116.0 * std::cbrt(0.18) - 16.0, 1e-9);
+  EXPECT_NEAR(lab->l, 49.496, 1e-3);
+  EXPECT_NEAR(lab->Chroma(), 0.0, 1e-9);
+}
+
+TEST(Colour, DarkGreyUsesTheLinearBranch) {
+  // Y/Yn = 0.005 < (6/29)^3: L* = (29/3)^3 Y/Yn = 903.296 * 0.005.
+  const auto bins = PaperBins();
+  const absl::StatusOr<Lab> lab = ReflectanceToLab(bins, std::vector<double>(20, 0.005));
+  ASSERT_TRUE(lab.ok());
+  EXPECT_NEAR(lab->l, std::pow(29.0 / 3.0, 3) * 0.005, 1e-9);
+  EXPECT_NEAR(lab->Chroma(), 0.0, 1e-9);
+}
+
+TEST(Colour, NarrowBandLiesNearTheSpectrumLocus) {
+  // A reflector that returns only 520-530 nm (40 bins of 10 nm over 380-780): its chromaticity
+  // must lie next to the spectrum locus at 525 nm, which the CIE tables give as
+  // x_bar / (x_bar + y_bar + z_bar) = (0.1096, 0.7932, 0.0573) -> (0.1137, 0.8232).
+  const auto bins = Bins(40, 380.0, 780.0);
+  std::vector<double> r(40, 0.0);
+  r[14] = 1.0;
+  ASSERT_EQ(bins[14].lo_nm, 520.0);
+  const absl::StatusOr<Xyz> xyz = ReflectanceToXyz(bins, r);
+  ASSERT_TRUE(xyz.ok());
+  const Chromaticity c = ChromaticityOf(*xyz);
+  const ColourMatch m = ColourMatchAt(525.0);
+  const double sum = m.x_bar + m.y_bar + m.z_bar;
+  EXPECT_NEAR(c.x, m.x_bar / sum, 0.01);
+  EXPECT_NEAR(c.y, m.y_bar / sum, 0.01);
+  // A saturated green: large chroma, negative a* (green), positive b* (yellowish green).
+  const absl::StatusOr<Lab> lab = ReflectanceToLab(bins, r);
+  ASSERT_TRUE(lab.ok());
+  EXPECT_GT(lab->Chroma(), 100.0);
+  EXPECT_LT(lab->a, 0.0);
+  // And a band in the blue is blue: b* strongly negative.
+  std::vector<double> blue(40, 0.0);
+  blue[8] = blue[9] = 1.0;  // 460-480 nm
+  const absl::StatusOr<Lab> blue_lab = ReflectanceToLab(bins, blue);
+  ASSERT_TRUE(blue_lab.ok());
+  EXPECT_LT(blue_lab->b, -50.0);
+}
+
+TEST(Colour, BadInputIsInvalidArgument) {
+  const auto bins = PaperBins();
+  EXPECT_EQ(ReflectanceToXyz(bins, {1.0}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ReflectanceToXyz({}, {}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ReflectanceToXyz({{300.0, 400.0, 350.0}}, {1.0}).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ReflectanceToXyz({{500.0, 500.0, 500.0}}, {1.0}).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ReflectanceToXyz({{400.0, 500.0, 450.0}, {450.0, 550.0, 500.0}}, {1.0, 1.0})
+                .status()
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+  std::vector<double> r(20, 0.5);
+  r[3] = std::nan("");
+  const absl::Status s = ReflectanceToXyz(bins, r).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(std::string(s.message()).rfind("reflectance[3]", 0), 0u) << s;
+}
+
+}  // namespace
+}  // namespace gonio::client

@@ -1,0 +1,564 @@
+#include "ray_tree.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "gonio/proto/material_io.h"
+
+namespace gonio::worker {
+namespace {
+
+// Exiting rays of one incident ray interfere when their unit directions differ by less than
+// this (Euclidean distance); parallel exits of flat layers agree to ~1e-15.
+constexpr double kSameDirection = 1e-9;
+// A ray that wraps around the tile this often is travelling almost parallel to the layers; it is
+// counted as lost rather than traced for ever.
+constexpr uint32_t kMaxWraps = 100000;
+// Incident rays start this far above the highest point of the top surface (um).
+constexpr double kStartHeightUm = 1.0;
+// Two rays of a level are one wave (and merge) when medium, direction, unwrapped position and
+// optical path agree this well (um).
+constexpr double kSameWave = 1e-9;
+// Branches below this power (of an incident ray's 1) are cut in any case.
+constexpr double kNegligiblePower = 1e-200;
+
+inline double Sinc(double x) { return std::abs(x) < 1e-8 ? 1.0 - x * x / 6.0 : std::sin(x) / x; }
+
+}  // namespace
+
+Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
+              const proto::SamplingPlan& plan, uint32_t task_index,
+              const proto::Direction& incident) {
+  const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
+  Task task;
+  task.geometry = geometry;
+  task.bins = static_cast<int>(bins.size());
+  for (const proto::WavelengthBin& b : bins) {
+    task.sigma_center.push_back(b.sigma_center());
+    task.sigma_width.push_back(b.sigma_width());
+    task.sigma_bins.push_back({1.0 / b.hi_nm, 1.0 / b.lo_nm});
+  }
+  for (const MediumSpec& spec : geometry->media()) {
+    Medium m;
+    m.index = spec.index;
+    m.black = spec.black;
+    if (spec.absorption) {
+      for (const proto::WavelengthBin& b : bins) {
+        m.alpha.push_back(SpectrumAt(*spec.absorption, b.center_nm, 0.0));
+      }
+    }
+    task.media.push_back(std::move(m));
+  }
+  const proto::Backing& backing = material.backing();
+  if (backing.kind() == proto::Backing::LAMBERTIAN) {
+    for (const proto::WavelengthBin& b : bins) {
+      task.lambert_reflectance.push_back(SpectrumAt(backing.reflectance(), b.center_nm, 0.0));
+    }
+  }
+  task.power_threshold = plan.power_threshold();
+  task.coherent_cut = std::min(plan.power_threshold(), kCoherentCut);
+  task.platelet_cut = std::min(plan.power_threshold(), kPlateletCut);
+  task.max_depth = plan.max_depth();
+  task.task_seed = proto::TaskSeed(plan.seed(), task_index);
+  task.incident_dir = -DirectionFromAngles(incident.theta_deg(), incident.phi_deg());
+  return task;
+}
+
+void ChunkResult::Reset(int bins) {
+  samples = storage::ExitSamples();
+  samples.bins = bins;
+  for (auto* v : {&reflected, &transmitted, &absorbed, &cut_off, &lost}) v->assign(bins, 0.0);
+  segments = 0;
+}
+
+RayTreeTracer::RayTreeTracer(const Task& task, ChunkResult* out, std::vector<float>* segments)
+    : t_(task),
+      out_(out),
+      segments_(segments),
+      bins_(task.bins),
+      top_z_(task.geometry->top_z()),
+      platelets_(task.sigma_bins, task.platelet_cut) {}
+
+double RayTreeTracer::Power(const Ray& r, const double* amp) const {
+  const double s = FieldPower(r.e1, r.e2);
+  double power = 0.0;
+  for (int b = 0; b < bins_; ++b) power = std::max(power, amp[b] * amp[b] * s);
+  return power;
+}
+
+void RayTreeTracer::AddPower(std::vector<double>& sink, const Ray& r, const double* amp) const {
+  const double s = FieldPower(r.e1, r.e2);
+  for (int b = 0; b < bins_; ++b) sink[b] += amp[b] * amp[b] * s;
+}
+
+void RayTreeTracer::Spawn(const Ray& child, const double* amp, double cut_below) {
+  const uint32_t max_depth = child.scattered ? t_.max_depth : t_.max_depth * kCoherentDepthFactor;
+  const double power = Power(child, amp);
+  if (power == 0.0) return;  // e.g. the reflection off an index-matched backing
+  // Below kNegligiblePower a branch is cut whatever the event: it cannot matter, and its fields
+  // would run into denormals.
+  if (child.depth >= max_depth || power < std::max(cut_below, kNegligiblePower)) {
+    AddPower(out_->cut_off, child, amp);
+    return;
+  }
+  next_.push_back(child);
+  next_amp_.insert(next_amp_.end(), amp, amp + bins_);
+}
+
+// Bouguer's law: intensity falls as exp(-alpha s), the amplitude as exp(-alpha s / 2). A ray of a
+// planar tree leaves a sink (its parallel partners absorb coherently); any other ray's absorbed
+// power is booked at once.
+void RayTreeTracer::Absorb(const Ray& r, double* amp, double distance) {
+  const Medium& m = t_.media[r.medium];
+  if (m.alpha.empty() || distance <= 0.0) return;
+  const double s = FieldPower(r.e1, r.e2);
+  scratch2_.resize(bins_);
+  double* kept = scratch2_.data();  // amplitude factor per bin
+  for (int b = 0; b < bins_; ++b)
+    kept[b] = m.alpha[b] == 0.0 ? 1.0 : std::exp(-0.5 * m.alpha[b] * distance);
+  if (!r.scattered) {
+    scratch3_.resize(bins_);
+    for (int b = 0; b < bins_; ++b) scratch3_[b] = 1.0 - kept[b] * kept[b];
+    Sink(r, amp, scratch3_.data());
+  }
+  for (int b = 0; b < bins_; ++b) {
+    const double before = amp[b] * amp[b] * s;
+    amp[b] *= kept[b];
+    if (r.scattered) out_->absorbed[b] += before - amp[b] * amp[b] * s;
+  }
+}
+
+// `r` at the start of its segment (or where it enters a black backing), absorbing `fraction`.
+void RayTreeTracer::Sink(const Ray& r, const double* amp, const double* fraction) {
+  Exit e;
+  e.group = r.group;
+  e.medium = r.medium;
+  e.dir = r.dir;
+  e.path_ref = r.path - t_.media[r.medium].index * Dot(r.pos + r.shift, r.dir);
+  e.e1 = r.e1;
+  e.e2 = r.e2;
+  sinks_.push_back(e);
+  sink_amp_.insert(sink_amp_.end(), amp, amp + bins_);
+  sink_fraction_.insert(sink_fraction_.end(), fraction, fraction + bins_);
+}
+
+// An opaque diffuse reflector: cosine-distributed, depolarised, reflectance rho(lambda) of the
+// power and 1 - rho absorbed. It destroys coherence, so it starts a new coherence group.
+void RayTreeTracer::Lambertian(const Ray& r, const double* amp, Rng& rng) {
+  const double u1 = rng.Uniform(), u2 = rng.Uniform();
+  const double rr = std::sqrt(u1), phi = 2.0 * kPi * u2;
+  const Vec3 d = Normalize(Vec3(rr * std::cos(phi), rr * std::sin(phi), std::sqrt(1.0 - u1)));
+  Ray c = r;
+  c.dir = d;
+  c.depth = r.depth + 1;
+  c.group = ++next_group_;
+  c.wraps = 0;
+  c.scattered = true;
+  const double s = FieldPower(r.e1, r.e2);
+  Vec3 b1, b2;
+  TransverseBasis(d, &b1, &b2);
+  c.e1 = Scaled(b1, Complex(std::sqrt(s), 0.0));
+  c.e2 = Scaled(b2, Complex(std::sqrt(s), 0.0));
+  scratch_.assign(amp, amp + bins_);
+  for (int b = 0; b < bins_; ++b) {
+    const double rho = t_.lambert_reflectance[b];
+    out_->absorbed[b] += amp[b] * amp[b] * s * (1.0 - rho);
+    scratch_[b] = amp[b] * std::sqrt(rho);
+  }
+  Spawn(c, scratch_.data(), 0.0);
+}
+
+// Fresnel at a two-media surface (section 2.1). Planar surfaces met by a ray of a planar tree
+// branch deterministically (their exits interfere; cut only far below the threshold). Anywhere
+// else both children are traced while both carry at least the plan's power threshold and the
+// incident ray has splits left; otherwise one child is chosen with probability proportional to
+// its power and scaled so that it carries its parent's: power-conserving per event, so the
+// energy ledger stays exact ray by ray (Fresnel is wavelength independent, so every bin agrees).
+void RayTreeTracer::Interact(const Ray& r, const double* amp, const Event& ev, Rng& rng) {
+  if (ev.lambertian) {
+    Lambertian(r, amp, rng);
+    return;
+  }
+  const bool from_upper = r.medium == ev.upper;
+  const int other = from_upper ? ev.lower : ev.upper;
+  const int other_instance = from_upper ? ev.lower_instance : ev.upper_instance;
+  const Vec3 facing = Dot(r.dir, ev.normal) < 0.0 ? ev.normal : -ev.normal;
+  InterfaceSplit split;
+  SplitAtInterface(r.dir, facing, t_.media[r.medium].index, t_.media[other].index, r.e1, r.e2,
+                   &split);
+  Ray refl = r;
+  refl.depth = r.depth + 1;
+  refl.wraps = 0;
+  refl.dir = split.r_dir;
+  refl.e1 = split.r1;
+  refl.e2 = split.r2;
+  Ray trans = refl;
+  bool has_trans = !split.tir;
+  if (has_trans) {
+    trans.medium = other;
+    trans.instance = other_instance;
+    trans.dir = split.t_dir;
+    trans.e1 = split.t1;
+    trans.e2 = split.t2;
+    // Leaving a sphere image beyond the tile: back into the tile.
+    if (r.instance >= 0 && other_instance < 0) t_.geometry->Wrap(&trans.pos, &trans.shift);
+    if (t_.media[other].black) {
+      if (r.scattered) {
+        AddPower(out_->absorbed, trans, amp);
+      } else {
+        scratch2_.assign(bins_, 1.0);
+        Sink(trans, amp, scratch2_.data());
+      }
+      has_trans = false;
+    }
+  }
+  if (ev.planar && !r.scattered) {
+    Spawn(refl, amp, t_.coherent_cut);
+    if (has_trans) Spawn(trans, amp, t_.coherent_cut);
+    return;
+  }
+  refl.scattered = trans.scattered = true;
+  if (!has_trans) {
+    Spawn(refl, amp, 0.0);
+    return;
+  }
+  const double pr = Power(refl, amp), pt = Power(trans, amp);
+  if (splits_left_ > 0 && pr >= t_.power_threshold && pt >= t_.power_threshold) {
+    --splits_left_;
+    Spawn(refl, amp, 0.0);
+    Spawn(trans, amp, 0.0);
+    return;
+  }
+  const double fr = FieldPower(refl.e1, refl.e2), ft = FieldPower(trans.e1, trans.e2);
+  if (!(fr + ft > 0.0)) return;
+  const bool pick_r = rng.Uniform() * (fr + ft) < fr;
+  Ray& c = pick_r ? refl : trans;
+  const double scale = std::sqrt((fr + ft) / (pick_r ? fr : ft));
+  c.e1 = c.e1 * scale;
+  c.e2 = c.e2 * scale;
+  Spawn(c, amp, 0.0);
+}
+
+// A platelet: its internal tree (platelet_optics.h) returns one beam per exit direction, each
+// with its own spectrum. What the truncated tree did not return -- the power of its cut
+// branches and the interference they would have added, so possibly a little negative -- is
+// counted as cut off: the platelet is lossless, so in minus out is exactly what truncation took.
+// Beams are traced deterministically for the first platelet an incident ray meets (if all carry
+// at least the threshold); after that Russian roulette per bin with one common random number:
+// bin b follows beam c with probability P_cb / sum_c P_cb and carries all of the bin's power, so
+// the ledger stays exact in every bin, and the bins follow one beam together wherever their
+// spectra allow.
+void RayTreeTracer::InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng) {
+  const PlateletBody& body = t_.geometry->platelets()[ev.platelet];
+  active_.resize(bins_);
+  for (int b = 0; b < bins_; ++b) active_[b] = amp[b] > 0.0;
+  platelets_.Trace(body.shape, body.indices, ev.point, r.dir, r.e1, r.e2, ev.axis, ev.side, active_,
+                   rng, &beams_);
+  const double in_power = FieldPower(r.e1, r.e2);
+  for (int b = 0; b < bins_; ++b) {
+    if (!active_[b]) continue;
+    double out = 0.0;
+    for (const PlateletBeam& beam : beams_) out += beam.power[b];
+    out_->cut_off[b] += amp[b] * amp[b] * in_power * (1.0 - out);
+  }
+  if (beams_.empty()) return;
+  const double scale = std::sqrt(in_power);
+  auto child_of = [&](const PlateletBeam& beam) {
+    Ray c = r;
+    c.pos = beam.point;
+    t_.geometry->Wrap(&c.pos, &c.shift);
+    c.dir = beam.dir;
+    c.e1 = beam.e1 * scale;
+    c.e2 = beam.e2 * scale;
+    c.depth = r.depth + 1;
+    c.wraps = 0;
+    c.instance = -1;
+    c.medium = body.matrix;
+    c.group = ++next_group_;  // the beam's interference is summed already
+    c.scattered = true;
+    return c;
+  };
+  bool all_above = true;
+  for (const PlateletBeam& beam : beams_) {
+    double p = 0.0;
+    for (int b = 0; b < bins_; ++b) p = std::max(p, amp[b] * amp[b] * in_power * beam.power[b]);
+    all_above &= p >= t_.power_threshold;
+  }
+  scratch_.resize(bins_);
+  if (platelet_splits_left_ > 0 && all_above) {
+    --platelet_splits_left_;
+    for (const PlateletBeam& beam : beams_) {
+      for (int b = 0; b < bins_; ++b) scratch_[b] = amp[b] * std::sqrt(beam.power[b]);
+      Spawn(child_of(beam), scratch_.data(), 0.0);
+    }
+    return;
+  }
+  const double u = rng.Uniform();
+  scratch2_.assign(bins_, -1.0);  // chosen beam per bin
+  for (int b = 0; b < bins_; ++b) {
+    double total = 0.0;
+    for (const PlateletBeam& beam : beams_) total += beam.power[b];
+    double acc = 0.0;
+    for (size_t c = 0; c < beams_.size(); ++c) {
+      acc += beams_[c].power[b];
+      if (u * total < acc || c + 1 == beams_.size()) {
+        scratch2_[b] = static_cast<double>(c);
+        break;
+      }
+    }
+    scratch_[b] = total;
+  }
+  for (size_t c = 0; c < beams_.size(); ++c) {
+    std::vector<double>& a = scratch3_;
+    a.assign(bins_, 0.0);
+    bool any = false;
+    for (int b = 0; b < bins_; ++b) {
+      if (scratch2_[b] != static_cast<double>(c) || !(scratch_[b] > 0.0)) continue;
+      a[b] = amp[b] * std::sqrt(scratch_[b]);
+      any = true;
+    }
+    if (any) Spawn(child_of(beams_[c]), a.data(), 0.0);
+  }
+}
+
+void RayTreeTracer::Record(const Ray& r, const double* amp) {
+  Exit e;
+  e.group = r.group;
+  e.medium = -1;
+  e.dir = r.dir;
+  // Far-field reference (2.2): subtract the projection of the unwrapped exit point onto the
+  // direction, times the outside index, so parallel exits are compared on one wavefront plane.
+  e.path_ref = r.path - t_.media[r.medium].index * Dot(r.pos + r.shift, r.dir);
+  e.e1 = r.e1;
+  e.e2 = r.e2;
+  exits_.push_back(e);
+  exit_amp_.insert(exit_amp_.end(), amp, amp + bins_);
+}
+
+// One traversal of a medium, from the ray's last interaction to its next (through any number of
+// side walls), then the interaction. Absorption is applied once for the whole traversal, so the
+// parallel members of a planar tree absorb equal fractions and their sinks can interfere.
+void RayTreeTracer::Propagate(Ray ray, double* amp, Rng& rng) {
+  const Ray start = ray;
+  double travelled = 0.0;
+  for (;;) {
+    const Event ev = t_.geometry->Next(ray.pos, ray.dir, ray.medium, ray.instance);
+    ++out_->segments;
+    if (segments_) {
+      const float seg[6] = {static_cast<float>(ray.pos.x), static_cast<float>(ray.pos.y),
+                            static_cast<float>(ray.pos.z), static_cast<float>(ray.dir.x),
+                            static_cast<float>(ray.dir.y), static_cast<float>(ray.dir.z)};
+      segments_->insert(segments_->end(), seg, seg + 6);
+    }
+    if (ev.kind == Event::Kind::kMiss) {
+      Absorb(start, amp, travelled);
+      AddPower(out_->lost, ray, amp);
+      return;
+    }
+    travelled += ev.distance;
+    ray.path += t_.media[ray.medium].index * ev.distance;
+    ray.pos = ev.point;
+    ray.shift += ev.lattice_shift;
+    if (ev.kind == Event::Kind::kSide) {
+      // The empty ambient above the sample has no sides; DISCARD loses rays that leave the
+      // sample itself (the paper's 2 mm section).
+      const bool above_sample = ray.medium == 0 && ray.pos.z >= top_z_;
+      if ((!t_.geometry->periodic() && !above_sample) || ++ray.wraps > kMaxWraps) {
+        Absorb(start, amp, travelled);
+        AddPower(out_->lost, ray, amp);
+        return;
+      }
+      continue;
+    }
+    Absorb(start, amp, travelled);
+    switch (ev.kind) {
+      case Event::Kind::kEscape:
+        Record(ray, amp);
+        return;
+      case Event::Kind::kPlatelet:
+        InteractPlatelet(ray, amp, ev, rng);
+        return;
+      default:
+        Interact(ray, amp, ev, rng);
+        return;
+    }
+  }
+}
+
+// Waves of one level that coincide (paths through the same films in another order) are one
+// wave: their fields add. Only rays of planar trees can coincide.
+void RayTreeTracer::MergeLevel() {
+  const size_t n = next_.size();
+  if (n < 2) return;
+  order_.clear();
+  for (size_t i = 0; i < n; ++i) {
+    if (!next_[i].scattered) order_.push_back(i);
+  }
+  if (order_.size() < 2) return;
+  std::sort(order_.begin(), order_.end(), [&](size_t a, size_t b) {
+    if (next_[a].path != next_[b].path) return next_[a].path < next_[b].path;
+    return a < b;
+  });
+  dead_.assign(n, 0);
+  bool merged = false;
+  for (size_t i = 0; i < order_.size(); ++i) {
+    if (dead_[order_[i]]) continue;
+    Ray& a = next_[order_[i]];
+    const double* aa = &next_amp_[order_[i] * bins_];
+    for (size_t j = i + 1; j < order_.size(); ++j) {
+      Ray& b = next_[order_[j]];
+      if (b.path - a.path > kSameWave) break;
+      if (dead_[order_[j]] || b.medium != a.medium || b.instance != a.instance ||
+          b.group != a.group || Length(b.dir - a.dir) > 1e-12 ||
+          Length((b.pos + b.shift) - (a.pos + a.shift)) > kSameWave) {
+        continue;
+      }
+      const double* ba = &next_amp_[order_[j] * bins_];
+      bool same_amp = true;
+      for (int k = 0; k < bins_ && same_amp; ++k) {
+        same_amp = std::abs(aa[k] - ba[k]) <= 1e-12 * std::max(aa[k], ba[k]);
+      }
+      if (!same_amp) continue;
+      a.e1 = a.e1 + b.e1;
+      a.e2 = a.e2 + b.e2;
+      dead_[order_[j]] = 1;
+      merged = true;
+    }
+  }
+  if (!merged) return;
+  size_t w = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (dead_[i]) continue;
+    if (w != i) {
+      next_[w] = next_[i];
+      std::copy(next_amp_.begin() + i * bins_, next_amp_.begin() + (i + 1) * bins_,
+                next_amp_.begin() + w * bins_);
+    }
+    ++w;
+  }
+  next_.resize(w);
+  next_amp_.resize(w * bins_);
+}
+
+void RayTreeTracer::TraceIncident(uint64_t ray_index) {
+  Rng rng(proto::RaySeed(t_.task_seed, ray_index));
+  const double w = t_.geometry->tile_width_um();
+  Ray r;
+  r.pos = {w * rng.Uniform(), w * rng.Uniform(), top_z_ + kStartHeightUm};
+  r.dir = t_.incident_dir;
+  r.medium = 0;
+  // P is referenced to the incident wavefront plane through the origin.
+  r.path = t_.media[0].index * Dot(r.pos, r.dir);
+  Vec3 b1, b2;
+  TransverseBasis(r.dir, &b1, &b2);
+  r.e1 = Scaled(b1, Complex(1.0, 0.0));  // natural light: two orthogonal fields of amplitude 1
+  r.e2 = Scaled(b2, Complex(1.0, 0.0));
+  next_group_ = 0;
+  splits_left_ = kScatterSplits;
+  platelet_splits_left_ = kPlateletSplits;
+  exits_.clear();
+  exit_amp_.clear();
+  sinks_.clear();
+  sink_amp_.clear();
+  sink_fraction_.clear();
+  level_.clear();
+  level_amp_.clear();
+  level_.push_back(r);
+  level_amp_.assign(bins_, 1.0);
+  const uint64_t platelet_segments = platelets_.segments();
+  // Breadth first: a level holds every ray of one depth, so coinciding waves can merge.
+  while (!level_.empty()) {
+    next_.clear();
+    next_amp_.clear();
+    for (size_t i = 0; i < level_.size(); ++i) Propagate(level_[i], &level_amp_[i * bins_], rng);
+    MergeLevel();
+    std::swap(level_, next_);
+    std::swap(level_amp_, next_amp_);
+  }
+  out_->segments += platelets_.segments() - platelet_segments;
+  SumCoherently(ray_index);
+}
+
+// Section 2.2: exits of one incident ray with the same direction (within kSameDirection) and
+// coherence group add field by field (E1 with E1, E2 with E2), with phase 2 pi sigma P'. Averaged
+// over a bin of width d_sigma around sigma_c, the cross term of a pair with path difference dP
+// becomes Re(E_j . conj(E_k) exp(i 2 pi sigma_c dP)) sinc(pi dP d_sigma) (DESIGN.md).
+template <typename Emit>
+void RayTreeTracer::Clusters(const std::vector<Exit>& list, const std::vector<double>& amps,
+                             const std::vector<double>* fractions, Emit emit) {
+  const size_t n = list.size();
+  std::vector<int>& cluster = cluster_;
+  std::vector<size_t>& heads = heads_;  // first member of each cluster, in order of appearance
+  cluster.assign(n, -1);
+  heads.clear();
+  auto same_fraction = [&](size_t a, size_t b) {
+    if (!fractions) return true;
+    const double *fa = &(*fractions)[a * bins_], *fb = &(*fractions)[b * bins_];
+    for (int k = 0; k < bins_; ++k) {
+      if (std::abs(fa[k] - fb[k]) > 1e-12 * std::max(fa[k], fb[k])) return false;
+    }
+    return true;
+  };
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t c = 0; c < heads.size(); ++c) {
+      const Exit& h = list[heads[c]];
+      if (h.group == list[i].group && h.medium == list[i].medium &&
+          Length(h.dir - list[i].dir) < kSameDirection && same_fraction(heads[c], i)) {
+        cluster[i] = static_cast<int>(c);
+        break;
+      }
+    }
+    if (cluster[i] < 0) {
+      cluster[i] = static_cast<int>(heads.size());
+      heads.push_back(i);
+    }
+  }
+  std::vector<double>& power = power_;
+  std::vector<size_t>& members = members_;
+  power.resize(bins_);
+  for (size_t c = 0; c < heads.size(); ++c) {
+    members.clear();
+    for (size_t i = heads[c]; i < n; ++i) {
+      if (cluster[i] == static_cast<int>(c)) members.push_back(i);
+    }
+    std::fill(power.begin(), power.end(), 0.0);
+    for (size_t jj = 0; jj < members.size(); ++jj) {
+      const Exit& ej = list[members[jj]];
+      const double* aj = &amps[members[jj] * bins_];
+      const double self = Norm2(ej.e1) + Norm2(ej.e2);
+      for (int b = 0; b < bins_; ++b) power[b] += 0.5 * aj[b] * aj[b] * self;
+      for (size_t kk = jj + 1; kk < members.size(); ++kk) {
+        const Exit& ek = list[members[kk]];
+        const double* ak = &amps[members[kk] * bins_];
+        const Complex cross = Hermitian(ej.e1, ek.e1) + Hermitian(ej.e2, ek.e2);
+        const double dp_nm = (ej.path_ref - ek.path_ref) * 1000.0;  // sigma is in 1/nm
+        for (int b = 0; b < bins_; ++b) {
+          const double phase = 2.0 * kPi * t_.sigma_center[b] * dp_nm;
+          const double re = cross.real() * std::cos(phase) - cross.imag() * std::sin(phase);
+          // 2 x 1/2: the (j, k) and (k, j) terms together.
+          power[b] += aj[b] * ak[b] * re * Sinc(kPi * dp_nm * t_.sigma_width[b]);
+        }
+      }
+    }
+    for (double& p : power) p = std::max(p, 0.0);  // rounding only: a bin mean of |sum|^2
+    emit(heads[c], power);
+  }
+}
+
+void RayTreeTracer::SumCoherently(uint64_t ray_index) {
+  Clusters(exits_, exit_amp_, nullptr, [&](size_t head, const std::vector<double>& power) {
+    const Exit& h = exits_[head];
+    const bool transmitted = h.dir.z < 0.0;
+    out_->samples.Add(h.dir, transmitted, ray_index, power.data());
+    std::vector<double>& sink = transmitted ? out_->transmitted : out_->reflected;
+    for (int b = 0; b < bins_; ++b) sink[b] += power[b];
+  });
+  if (sinks_.empty()) return;
+  Clusters(sinks_, sink_amp_, &sink_fraction_, [&](size_t head, const std::vector<double>& power) {
+    const double* f = &sink_fraction_[head * bins_];
+    for (int b = 0; b < bins_; ++b) out_->absorbed[b] += power[b] * f[b];
+  });
+}
+
+}  // namespace gonio::worker

@@ -1,0 +1,165 @@
+// The ray tree of one incident ray (paper section 2; DESIGN.md "The optics model"): polarized,
+// phase-tracking rays through the geometry of geometry.h, Fresnel splits, Bouguer absorption,
+// Russian roulette, the exits summed coherently (2.2), and the per-bin energy ledger. Private to
+// gonio_worker; TraceTask (tracer.cpp) drives it chunk by chunk.
+#ifndef GONIO_WORKER_RAY_TREE_H_
+#define GONIO_WORKER_RAY_TREE_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "fields.h"
+#include "geometry.h"
+#include "gonio/capture.pb.h"
+#include "gonio/material.pb.h"
+#include "gonio/proto/plan.h"
+#include "gonio/sampling.pb.h"
+#include "gonio/storage/capture_tree.h"
+#include "platelet_optics.h"
+
+namespace gonio::worker {
+
+// Deterministic two-way splits at scattering (non-planar) events per incident ray; beyond them
+// every such event plays Russian roulette, so a ray in a pigmented paint costs one path plus a
+// few branches near its entry, not 2^depth (section 2: "below that, choose one branch").
+inline constexpr int kScatterSplits = 8;
+// The same for platelets, whose every hit costs a whole thin-film tree: the first hit of an
+// incident ray traces all its beams, later ones play roulette.
+inline constexpr int kPlateletSplits = 1;
+// Planar (flat-layer and platelet) trees are cut at min(plan threshold, this), relative to the
+// incident power: a cut branch drops the interference cross terms it would have added, which
+// are of order 2 sqrt(cut), so the coherent sums balance to ~1e-7 (paths with the same film
+// traversals are merged, which keeps these trees small).
+inline constexpr double kCoherentCut = 1e-15;
+// Planar trees, bounded by that cut already, may run this many times the plan's max_depth (a
+// film at grazing incidence reflects most of its light at every bounce).
+inline constexpr uint32_t kCoherentDepthFactor = 16;
+
+// Platelet trees are cut at min(plan threshold, this) of the power entering the platelet. What
+// the cut drops (its power and its interference, measured as in minus out) is counted as cut
+// off; at this level it is ~1e-6 of the hit's power at most, typically 1e-8.
+inline constexpr double kPlateletCut = 1e-10;
+
+struct Medium {
+  double index = 1.0;
+  std::vector<double> alpha;  // per bin, 1/um of intensity; empty when clear
+  bool black = false;         // an ideal absorber: whatever enters is absorbed
+};
+
+// Read-only state shared by every chunk of a task.
+struct Task {
+  const SampleGeometry* geometry = nullptr;
+  std::vector<Medium> media;
+  int bins = 0;
+  std::vector<double> sigma_center, sigma_width;  // 1/nm
+  std::vector<SigmaBin> sigma_bins;
+  std::vector<double> lambert_reflectance;  // per bin (LAMBERTIAN backing)
+  double power_threshold = 0.0;
+  double coherent_cut = 0.0;
+  double platelet_cut = 0.0;
+  uint32_t max_depth = 0;
+  uint64_t task_seed = 0;
+  Vec3 incident_dir;  // propagation direction, z < 0
+};
+
+// The task's media and bins for a validated material, plan (after WithDefaults) and incident
+// direction on `geometry` (which must outlive the task).
+Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
+              const proto::SamplingPlan& plan, uint32_t task_index,
+              const proto::Direction& incident);
+
+struct ChunkResult {
+  storage::ExitSamples samples;
+  std::vector<double> reflected, transmitted, absorbed, cut_off, lost;  // per bin, summed
+  uint64_t segments = 0;
+
+  void Reset(int bins);
+};
+
+// Per-chunk scratch: the levels of the ray tree (breadth first, so identical waves meet and
+// merge), the exits of the current incident ray, and the platelet tracer. Buffers are reused
+// from ray to ray: no allocation per segment once warm. Not thread-safe.
+class RayTreeTracer {
+ public:
+  // `segments`, when given, receives every segment (origin x, y, z, direction x, y, z
+  // as floats) for the throughput benchmark.
+  RayTreeTracer(const Task& task, ChunkResult* out, std::vector<float>* segments = nullptr);
+
+  // Traces incident ray `ray_index` (random stream proto::RaySeed(task_seed, ray_index)) and adds
+  // its exits and energy to the chunk result.
+  void TraceIncident(uint64_t ray_index);
+
+ private:
+  struct Ray {
+    Vec3 pos;    // inside the tile
+    Vec3 shift;  // accumulated lattice shift: the unwrapped position is pos + shift
+    Vec3 dir;
+    int medium = 0;
+    int instance = -1;  // the sphere the ray is inside, or -1
+    uint32_t depth = 0;
+    uint32_t group = 0;  // coherence group: rays of different groups never interfere
+    uint32_t wraps = 0;
+    bool scattered = false;  // met a non-planar event: no longer part of a planar coherent tree
+    double path = 0.0;       // optical path length P (um) from the incident wavefront through 0
+    CVec3 e1, e2;            // the two incoherent fields of natural light, power-scaled
+  };
+  // An exit (leaves the sample) or, for rays of planar trees, a sink: a segment through an
+  // absorbing medium, or a wave entering a black backing. Parallel sinks of one incident ray
+  // interfere like exits do -- a thin film over a black or absorbing substrate changes what it
+  // absorbs -- so their absorbed power is summed coherently too.
+  struct Exit {
+    uint32_t group;
+    int medium;  // sinks: the absorbing medium (exits: -1)
+    Vec3 dir;
+    double path_ref;  // P' (um): P referred to the far-field wavefront plane through the origin
+    CVec3 e1, e2;
+  };
+
+  double Power(const Ray& r, const double* amp) const;
+  void AddPower(std::vector<double>& sink, const Ray& r, const double* amp) const;
+  // Queues `child` for the next level, or cuts it (counted) at the depth bound or below
+  // `cut_below`.
+  void Spawn(const Ray& child, const double* amp, double cut_below);
+  void Propagate(Ray ray, double* amp, Rng& rng);
+  void Interact(const Ray& r, const double* amp, const Event& ev, Rng& rng);
+  void Lambertian(const Ray& r, const double* amp, Rng& rng);
+  void InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng);
+  void Absorb(const Ray& r, double* amp, double distance);
+  void Record(const Ray& r, const double* amp);
+  void MergeLevel();
+  void SumCoherently(uint64_t ray_index);
+  void Sink(const Ray& r, const double* amp, const double* fraction);
+  // Groups `list` into clusters of coherent members (same group, medium and direction, and for
+  // sinks the same absorbed fraction) and calls emit(head, power) with each cluster's
+  // bin-averaged coherent power per bin.
+  template <typename Emit>
+  void Clusters(const std::vector<Exit>& list, const std::vector<double>& amps,
+                const std::vector<double>* fractions, Emit emit);
+
+  const Task& t_;
+  ChunkResult* out_;
+  std::vector<float>* segments_;
+  int bins_;
+  double top_z_;
+  PlateletTracer platelets_;
+  int splits_left_ = 0, platelet_splits_left_ = 0;
+  uint32_t next_group_ = 0;
+  std::vector<Ray> level_, next_;
+  std::vector<double> level_amp_, next_amp_;
+  std::vector<Exit> exits_, sinks_;
+  std::vector<double> exit_amp_, sink_amp_, sink_fraction_;
+  std::vector<double> scratch_, scratch2_, scratch3_;
+  std::vector<PlateletBeam> beams_;
+  std::vector<char> active_;
+  // MergeLevel's and SumCoherently's buffers, kept to avoid allocations per incident ray.
+  std::vector<size_t> order_;
+  std::vector<char> dead_;
+  std::vector<int> cluster_;
+  std::vector<size_t> heads_, members_;
+  std::vector<double> power_;
+};
+
+}  // namespace gonio::worker
+
+#endif  // GONIO_WORKER_RAY_TREE_H_
