@@ -8,6 +8,9 @@ add_custom_command(
   DEPENDS ${GONIO_PRESET_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_presets.cmake
   COMMENT "Embedding client presets")
 
+# Colorimetry (CIE 1931, D65, CIELAB, sRGB), shared by the CLI, plots and the renderer.
+add_subdirectory(colour)
+
 add_library(gonio_client
   presets.cpp
   ${GONIO_PRESETS_CPP}
@@ -16,13 +19,12 @@ add_library(gonio_client
   json_writer.cpp
   progress.cpp
   sampling_flags.cpp
-  colour.cpp
   commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_client
-  PUBLIC gonio::storage gonio::proto gRPC::grpc++
+  PUBLIC gonio::storage gonio::proto gonio::colour gRPC::grpc++
   PRIVATE gonio::server gonio::worker CLI11::CLI11 spdlog::spdlog gonio::warnings)
 
 add_executable(gonio main.cpp)

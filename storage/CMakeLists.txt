@@ -5,6 +5,7 @@ add_library(gonio_storage
   interpolation.cpp
   brdf.cpp
   incident_brdf.cpp
+  query.cpp
   database.cpp)
 add_library(gonio::storage ALIAS gonio_storage)
 target_include_directories(gonio_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

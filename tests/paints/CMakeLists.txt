@@ -1,7 +1,7 @@
 # tests for the paints of issue 4: client/colour, the section 4 presets, and the physics they
 # must show (roughness, particle size, pearl, energy, determinism). The physics tests trace the
 # shipped presets with the real tracer (worker::TraceTask).
-gonio_test(paints_colour_test LABEL unit SOURCES colour_test.cpp LIBS gonio::client)
+gonio_test(paints_colour_test LABEL unit SOURCES colour_test.cpp LIBS gonio::colour)
 target_include_directories(paints_colour_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
 
 add_library(gonio_paints_test_util STATIC paint_util.cpp)

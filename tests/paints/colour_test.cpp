@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -130,6 +131,64 @@ TEST(Colour, BadInputIsInvalidArgument) {
   const absl::Status s = ReflectanceToXyz(bins, r).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(std::string(s.message()).rfind("reflectance[3]", 0), 0u) << s;
+}
+
+// sRGB (IEC 61966-2-1): the D65 white over the paper's bins maps to equal linear components
+// (the standard's 4-digit matrix and the binned white agree to a few 1e-3), the transfer curve
+// hits its published values, and per-bin XYZ weights reproduce ReflectanceToXyz.
+TEST(Colour, SrgbOfTheWhiteAndTheTransferCurve) {
+  const std::vector<proto::WavelengthBin> bins = Bins(1, 360.0, 830.0);
+  absl::StatusOr<Xyz> w = ReflectanceToXyz(bins, {1.0});
+  ASSERT_TRUE(w.ok());
+  const Rgb c = XyzToLinearSrgb({w->x / 100, w->y / 100, w->z / 100});
+  EXPECT_NEAR(c.r, 1.0, 2e-3);
+  EXPECT_NEAR(c.g, 1.0, 2e-3);
+  EXPECT_NEAR(c.b, 1.0, 2e-3);
+  EXPECT_EQ(SrgbEncode(0.0), 0.0);
+  EXPECT_EQ(SrgbEncode(1.0), 1.0);
+  EXPECT_EQ(SrgbEncode(-3.0), 0.0);
+  EXPECT_EQ(SrgbEncode(std::nan("")), 0.0);
+  EXPECT_NEAR(SrgbEncode(0.002), 12.92 * 0.002, 1e-15);           // linear branch
+  EXPECT_NEAR(SrgbEncode(0.5), 0.735356983, 1e-8);                // 1.055 * 0.5^(1/2.4) - 0.055
+  EXPECT_NEAR(SrgbEncode(0.18), 0.461356129, 1e-8);
+}
+
+TEST(Colour, XyzWeightsReproduceReflectanceToXyz) {
+  const std::vector<proto::WavelengthBin> bins = PaperBins();
+  absl::StatusOr<std::vector<Xyz>> w = XyzWeightsD65(bins);
+  ASSERT_TRUE(w.ok()) << w.status();
+  std::vector<double> r(bins.size());
+  for (size_t b = 0; b < r.size(); ++b) r[b] = 0.1 + 0.8 * std::sin(0.37 * double(b)) * std::sin(0.37 * double(b));
+  absl::StatusOr<Xyz> want = ReflectanceToXyz(bins, r);
+  ASSERT_TRUE(want.ok());
+  Xyz got;
+  for (size_t b = 0; b < r.size(); ++b) {
+    got.x += r[b] * (*w)[b].x, got.y += r[b] * (*w)[b].y, got.z += r[b] * (*w)[b].z;
+  }
+  EXPECT_NEAR(got.x * 100, want->x, 1e-10);
+  EXPECT_NEAR(got.y * 100, want->y, 1e-10);
+  EXPECT_NEAR(got.z * 100, want->z, 1e-10);
+  EXPECT_FALSE(XyzWeightsD65({}).ok());
+}
+
+TEST(Colour, WavelengthColoursFollowTheSpectrum) {
+  const Rgb violet = WavelengthDisplayColour(450), green = WavelengthDisplayColour(530),
+            red = WavelengthDisplayColour(640);
+  EXPECT_EQ(violet.b, 1.0);
+  EXPECT_LT(violet.g, 0.5);
+  EXPECT_EQ(green.g, 1.0);
+  EXPECT_LT(green.r, 0.7);
+  EXPECT_LT(green.b, 0.7);
+  EXPECT_EQ(red.r, 1.0);
+  EXPECT_LT(red.g, 0.3);
+  EXPECT_LT(red.b, 0.3);
+  for (double nm = 380; nm <= 780; nm += 10) {
+    const Rgb c = WavelengthDisplayColour(nm);
+    EXPECT_GE(std::min({c.r, c.g, c.b}), 0.0) << nm;
+    EXPECT_NEAR(std::max({c.r, c.g, c.b}), 1.0, 1e-12) << nm;
+  }
+  const Rgb grey = WavelengthDisplayColour(900);
+  EXPECT_EQ(grey.r, 0.5);
 }
 
 }  // namespace

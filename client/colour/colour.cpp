@@ -229,4 +229,46 @@ Chromaticity ChromaticityOf(const Xyz& xyz) {
   return {xyz.x / sum, xyz.y / sum};
 }
 
+Rgb XyzToLinearSrgb(const Xyz& c) {
+  // IEC 61966-2-1:1999, section 5.2 (XYZ to linear RGB for D65).
+  return {3.2406 * c.x - 1.5372 * c.y - 0.4986 * c.z,
+          -0.9689 * c.x + 1.8758 * c.y + 0.0415 * c.z,
+          0.0557 * c.x - 0.2040 * c.y + 1.0570 * c.z};
+}
+
+double SrgbEncode(double v) {
+  if (!(v > 0)) return 0.0;
+  if (v >= 1) return 1.0;
+  return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055;
+}
+
+absl::StatusOr<std::vector<Xyz>> XyzWeightsD65(const std::vector<proto::WavelengthBin>& bins) {
+  std::vector<Xyz> w(bins.size());
+  std::vector<double> unit(bins.size(), 0.0);
+  for (size_t b = 0; b < bins.size(); ++b) {
+    unit.assign(bins.size(), 0.0);
+    unit[b] = 1.0;
+    absl::StatusOr<Xyz> x = ReflectanceToXyz(bins, unit);
+    if (!x.ok()) return x.status();
+    w[b] = {x->x / 100.0, x->y / 100.0, x->z / 100.0};
+  }
+  if (bins.empty()) return Invalid("bins: no wavelength bins");
+  return w;
+}
+
+Rgb WavelengthDisplayColour(double nm) {
+  if (!(nm >= kFirstNm && nm <= kLastNm)) return {0.5, 0.5, 0.5};
+  const ColourMatch m = ColourMatchAt(nm);
+  const double sum = m.x_bar + m.y_bar + m.z_bar;
+  if (!(sum > 0)) return {0.5, 0.5, 0.5};
+  // The locus chromaticity (scale is irrelevant: normalised below), then the least D65 white
+  // (equal linear components) that brings every component to >= 0.
+  Rgb c = XyzToLinearSrgb({m.x_bar / sum, m.y_bar / sum, m.z_bar / sum});
+  const double low = std::min({c.r, c.g, c.b});
+  if (low < 0) c = {c.r - low, c.g - low, c.b - low};
+  const double high = std::max({c.r, c.g, c.b});
+  if (!(high > 0)) return {0.5, 0.5, 0.5};
+  return {c.r / high, c.g / high, c.b / high};
+}
+
 }  // namespace gonio::client

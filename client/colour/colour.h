@@ -57,6 +57,30 @@ struct Chromaticity {
 };
 Chromaticity ChromaticityOf(const Xyz& xyz);
 
+// Linear sRGB (IEC 61966-2-1:1999; primaries of ITU-R BT.709, D65 white) of XYZ on the scale where
+// the white's Y is 1 (divide ReflectanceToXyz's values by 100): D65 white gives (1, 1, 1) to about
+// 1e-4, the rounding of the standard's 4-digit matrix. Out-of-gamut colours have components below
+// 0 or above 1; no clipping here.
+struct Rgb {
+  double r = 0, g = 0, b = 0;
+};
+Rgb XyzToLinearSrgb(const Xyz& xyz);
+
+// The sRGB transfer curve (IEC 61966-2-1, eq. for V'): linear [0, 1] to encoded [0, 1]; input
+// clamped to [0, 1] first, NaN giving 0.
+double SrgbEncode(double linear);
+
+// Per-bin weights such that XYZ (white Y = 1) of a binned reflectance R under D65 is
+// sum_b R_b * w[b] -- ReflectanceToXyz's integrals, computed once so that a renderer can turn
+// a spectrum into a colour with three dot products. Errors as ReflectanceToXyz's.
+absl::StatusOr<std::vector<Xyz>> XyzWeightsD65(const std::vector<proto::WavelengthBin>& bins);
+
+// A displayable colour for monochromatic light of wavelength nm (for labelling plot curves): the
+// chromaticity of the spectral locus taken to linear sRGB, desaturated towards white until it
+// is inside the gamut (adding the least white), then scaled so its largest component is 1.
+// Outside 360-830 nm: grey (0.5, 0.5, 0.5).
+Rgb WavelengthDisplayColour(double nm);
+
 }  // namespace gonio::client
 
 #endif  // GONIO_CLIENT_COLOUR_H_

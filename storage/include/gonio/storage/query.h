@@ -1,0 +1,80 @@
+// The renderer's view of a BRDF database (paper 3.4 and 3.5): one object built once per loaded
+// sphere, then queried for any pair of directions from any number of threads. Evaluate, Sample
+// and Pdf take the incident direction per call, so a path tracer hands it whatever direction a
+// path arrives from.
+//
+// Directions are unit vectors in the surface frame, pointing away from the surface (DESIGN.md):
+// `in` towards the light (z > 0), `out` towards the viewer (z > 0 reflected, z < 0 transmitted).
+// By reciprocity (3.5) f(in, out) = f(out, in) for reflection, so a renderer that knows the view
+// direction passes it as `in` and samples the directions light arrives from.
+//
+// Example (a path tracer's surface hit, wo the direction back to the camera in the local frame):
+//
+//   absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase("paint.db");
+//   absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> q =
+//       storage::BrdfQuery::Create(db->sphere);
+//   std::vector<double> f((*q)->bins());
+//   Vec3 wi = (*q)->ClampIncident(wo);                 // stay inside the sampled theta range
+//   if ((*q)->Evaluate(wi, light_dir, f.data()).ok()) { /* f[b] in 1/sr per bin */ }
+//   absl::StatusOr<storage::BrdfSample> s = (*q)->Sample(wi, u0, u1, u2);
+//   if (s.ok()) { /* s->direction, s->value (= f), s->pdf (solid angle) */ }
+#ifndef GONIO_STORAGE_QUERY_H_
+#define GONIO_STORAGE_QUERY_H_
+
+#include <memory>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "gonio/capture.pb.h"
+#include "gonio/storage/brdf.h"
+#include "gonio/storage/incident_brdf.h"
+#include "gonio/storage/vec3.h"
+
+namespace gonio::storage {
+
+class BrdfQuery {
+ public:
+  // Indexes `sphere` (which it keeps a copy of). FAILED_PRECONDITION for a sphere that is not a
+  // theta x phi grid of incident directions or that needs Tt without knowing its indices.
+  static absl::StatusOr<std::shared_ptr<const BrdfQuery>> Create(proto::BrdfSphere sphere);
+
+  int bins() const { return int(wavelength_nm_.size()); }
+  const std::vector<double>& wavelength_nm() const { return wavelength_nm_; }
+  // The sampled range of incident theta in degrees.
+  double min_theta_deg() const { return min_theta_deg_; }
+  double max_theta_deg() const { return max_theta_deg_; }
+
+  // OK when `in` lies in the sampled range; OUT_OF_RANGE naming the range otherwise.
+  absl::Status CheckIncident(const Vec3& in) const;
+  // `in` moved onto the nearest direction of the sampled range (its theta clamped, phi kept),
+  // for renderers whose views reach past the sampled thetas.
+  Vec3 ClampIncident(const Vec3& in) const;
+
+  // f(in, out) per bin in 1/sr into value[0 .. bins()); zero where the sphere has no light.
+  // OUT_OF_RANGE when `in` is outside the sampled range (value untouched).
+  absl::Status Evaluate(const Vec3& in, const Vec3& out, double* value) const;
+  // The density in solid angle with which Sample(in, ...) returns `out`.
+  absl::StatusOr<double> Pdf(const Vec3& in, const Vec3& out) const;
+  // An outgoing direction drawn in proportion to the interpolated flux ratios (3.5), from three
+  // uniform numbers in [0, 1). NOT_FOUND when there is no light for `in` (or on the rare
+  // rounding that puts a point on the wrong side of the horizon).
+  absl::StatusOr<BrdfSample> Sample(const Vec3& in, double u0, double u1, double u2) const;
+  // Directional-hemispherical reflectance and transmittance at `in`, per bin.
+  absl::StatusOr<Albedo> AlbedoAt(const Vec3& in) const;
+
+  const proto::BrdfSphere& sphere() const { return sphere_; }
+
+ private:
+  BrdfQuery() = default;
+  proto::BrdfSphere sphere_;
+  std::vector<double> wavelength_nm_;
+  double min_theta_deg_ = 0, max_theta_deg_ = 0;
+};
+
+// Theta and phi in degrees of a unit direction (phi in [0, 360); 0 at the poles).
+proto::Direction AnglesOf(const Vec3& d);
+
+}  // namespace gonio::storage
+
+#endif  // GONIO_STORAGE_QUERY_H_
