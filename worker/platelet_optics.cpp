@@ -24,9 +24,9 @@ constexpr double kStrong = 1e-6;
 // A hit whose tree grows past this many segments (rays walking along a platelet towards an
 // edge at grazing angles) is cut there, and the rest counted as cut off.
 constexpr uint64_t kMaxHitSegments = 20000;
-// Edge power (relative) beyond which a hit's beams are summed in power (see Trace).
-constexpr double kEdgeCoherence = 1e-14;
-
+// How far past a side wall (um, sideways) a ray may cross the plane of a face and still be traced
+// as a hit of that face (see Trace): a few times the lateral walk of the waves that matter.
+constexpr double kEdgeReach = 2.0;
 CVec3 LocalField(const PlateletInclusion& p, const CVec3& e) {
   return {Project(e, p.u), Project(e, p.v), Project(e, p.n)};
 }
@@ -53,15 +53,42 @@ double PlateletTracer::Trace(const PlateletInclusion& p, const PlateletIndices& 
   const double hw = p.half_width;
   const double index[3] = {n.coating, n.mica, n.coating};
   double cut = 0.0;
-  // Power of the waves that reached an edge: the face beams then lack the members that left
-  // through the edge, and a partial Airy series summed coherently does not conserve energy (in
-  // a real platelet the edge diffracts the difference away). Beyond a trace, the hit's beams
-  // are summed in power instead -- exact in energy, and the coherence an edge truncates is
-  // mostly lost in reality too.
-  double edge = axis == 2 ? 0.0 : in_power;
-
+  // A hit through a face is summed coherently (issue 9 item 1; section 2.2), and its internal
+  // waves see the faces only: the film is continued past the side walls. The waves of a face hit
+  // that still matter walk at most a few um sideways (each round trip keeps only the faces'
+  // reflectance, ~0.1-0.3), against platelets 10-100 um wide, so only hits that land within
+  // that distance of an edge are changed, and there the choice is between two approximations
+  // of the edge's diffraction: continuing the film gives the complete Airy series (the
+  // oblique transfer-matrix stack, energy exact), while splitting the series at the wall leaves
+  // partial Airy series whose coherent sums miss their interference -- booked as cut off, that
+  // was up to 5e-3 of the incident power in bins of pearl and iridescent-blue at 60 degrees,
+  // and summing such hits in power instead (the tracer's first choice) made 10-45% of an
+  // oblique 20 um platelet's reflection incoherent, an artefact growing as 1 / width. Beams
+  // carry on from their strongest member, which leaves within the platelet's box but for hits
+  // at its very rim.
+  // The same approximation from outside: a ray that meets a side wall but crosses the plane of
+  // the face it faces within kEdgeReach of the wall (behind it, along the ray) is traced as a
+  // hit of that face at the crossing -- the film continued past its rim by as much as its
+  // waves are, so the platelet's edge (0.1-0.7 um thick, of the order of a wavelength) is not
+  // a ray-optical prism. The step back along the ray offsets every path of the hit alike, so
+  // it drops out of the sums (only path differences within a beam matter, 2.2). Rays nearly
+  // parallel to the faces, which cross that plane farther away, are true edge hits: no Airy series
+  // to keep and are summed in power, with one Russian-roulette child per split
+  // (power-conserving, unbiased), so a wave trapped by total internal reflection walking along
+  // the platelet costs one path.
   Vec3 lp = ToLocal(p, point - p.center);
   const Vec3 ld = ToLocal(p, dir);
+  if (axis != 2 && ld.z != 0.0) {
+    const double zf = ld.z < 0.0 ? p.z[3] : p.z[0];
+    const double back = (zf - lp.z) / ld.z;  // <= 0: behind the wall along the ray
+    const Vec3 q = lp + ld * back;
+    if (-back * std::sqrt(std::max(0.0, 1.0 - ld.z * ld.z)) <= kEdgeReach) {
+      lp = q;
+      axis = 2;
+      side = ld.z < 0.0 ? 1 : -1;
+    }
+  }
+  const bool coherent = axis == 2;
   // Snap onto the entry face: the double refinement put it there up to rounding.
   if (axis == 2) {
     lp.z = side > 0 ? p.z[3] : p.z[0];
@@ -102,7 +129,7 @@ double PlateletTracer::Trace(const PlateletInclusion& p, const PlateletIndices& 
     }
     for (const State& s : level_) {
       ++segments_;
-      // Next boundary: the face ahead in z, or a side wall.
+      // Next boundary: the face ahead in z, or (hits through a side wall only) a side wall.
       double t = std::numeric_limits<double>::infinity();
       int hit_axis = -1;
       if (s.dir.z != 0.0) {
@@ -110,7 +137,7 @@ double PlateletTracer::Trace(const PlateletInclusion& p, const PlateletIndices& 
         t = std::max(0.0, (zf - s.pos.z) / s.dir.z);
         hit_axis = 2;
       }
-      for (int k = 0; k < 2; ++k) {
+      for (int k = 0; k < 2 && !coherent; ++k) {
         const double dk = Comp(s.dir, k), ok = Comp(s.pos, k);
         if (dk == 0.0) continue;
         const double tk = std::max(0.0, ((dk > 0.0 ? hw : -hw) - ok) / dk);
@@ -142,11 +169,10 @@ double PlateletTracer::Trace(const PlateletInclusion& p, const PlateletIndices& 
           face = Vec3(0, -sgn, 0);
         }
         other = -1;
-        edge += FieldPower(s.e1, s.e2);
       }
       const double n2 = other < 0 ? n.matrix : index[other];
       SplitAtInterface(s.dir, face, index[s.layer], n2, s.e1, s.e2, &split);
-      if (!split.tir && edge > kEdgeCoherence * in_power) {
+      if (!split.tir && !coherent) {
         // The hit is summed in power (see above): no interference left to keep, so one child
         // by Russian roulette, scaled to its parent's power (power-conserving, unbiased). A
         // grazing wave walking along the platelet to its edges then costs one path, not a tree.
@@ -190,7 +216,7 @@ double PlateletTracer::Trace(const PlateletInclusion& p, const PlateletIndices& 
     Merge(&next_);
     std::swap(level_, next_);
   }
-  Collapse(p, in_power, edge <= kEdgeCoherence * in_power, active, beams);
+  Collapse(p, in_power, coherent, active, beams);
   return cut / in_power;
 }
 

@@ -50,8 +50,9 @@ class PlateletTracer {
   // Traces a ray of fields (e1, e2) arriving from the matrix at `point` on the box of `p` along
   // `dir`, entering through face `axis` (0: x, 1: y, 2: z, platelet-local) on `side` (+1, -1).
   // Fills `beams` (cleared first) with power[b] for the bins where active[b] is true (0 in the
-  // others, which are not computed). `rng` decides the Russian roulette of hits that reach an
-  // edge (see platelet_optics.cpp). Returns the fraction of the incoming power cut.
+  // others, which are not computed). `rng` decides the Russian roulette of hits through a side
+  // wall, which are summed in power (see platelet_optics.cpp). Returns the fraction of the
+  // incoming power cut.
   double Trace(const PlateletInclusion& p, const PlateletIndices& n, const Vec3& point,
                const Vec3& dir, const CVec3& e1, const CVec3& e2, int axis, int side,
                const std::vector<char>& active, Rng& rng, std::vector<PlateletBeam>* beams);

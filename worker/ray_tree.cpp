@@ -23,8 +23,6 @@ constexpr double kSameWave = 1e-9;
 // Branches below this power (of an incident ray's 1) are cut in any case.
 constexpr double kNegligiblePower = 1e-200;
 
-inline double Sinc(double x) { return std::abs(x) < 1e-8 ? 1.0 - x * x / 6.0 : std::sin(x) / x; }
-
 }  // namespace
 
 Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
@@ -62,6 +60,12 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
   task.max_depth = plan.max_depth();
   task.task_seed = proto::TaskSeed(plan.seed(), task_index);
   task.incident_dir = -DirectionFromAngles(incident.theta_deg(), incident.phi_deg());
+  bool flat = geometry->periodic() && geometry->spheres().empty() &&
+              geometry->platelets().empty() && task.lambert_reflectance.empty();
+  for (const Surface& s : geometry->surfaces()) {
+    flat &= s.kind == Surface::Kind::kFresnel && s.rough == nullptr;
+  }
+  task.translation_invariant = flat;
   return task;
 }
 
@@ -92,14 +96,36 @@ void RayTreeTracer::AddPower(std::vector<double>& sink, const Ray& r, const doub
   for (int b = 0; b < bins_; ++b) sink[b] += amp[b] * amp[b] * s;
 }
 
-void RayTreeTracer::Spawn(const Ray& child, const double* amp, double cut_below) {
-  const uint32_t max_depth = child.scattered ? t_.max_depth : t_.max_depth * kCoherentDepthFactor;
+void RayTreeTracer::Spawn(const Ray& child, const double* amp, double cut_below, Rng* rng) {
+  const uint32_t max_depth = child.scattered ? t_.max_depth * kScatterDepthFactor
+                                             : t_.max_depth * kCoherentDepthFactor;
   const double power = Power(child, amp);
   if (power == 0.0) return;  // e.g. the reflection off an index-matched backing
   // Below kNegligiblePower a branch is cut whatever the event: it cannot matter, and its fields
   // would run into denormals.
   if (child.depth >= max_depth || power < std::max(cut_below, kNegligiblePower)) {
     AddPower(out_->cut_off, child, amp);
+    return;
+  }
+  if (child.scattered && rng != nullptr && power < kScatterRoulette) {
+    // Termination roulette (ray_tree.h, kScatterRoulette): unbiased, and the ledger's deviation
+    // from its expectation is booked as cut_off, bin by bin.
+    const double q = power / kScatterRoulette;
+    const double s = FieldPower(child.e1, child.e2);
+    if (rng->Uniform() >= q) {
+      AddPower(out_->cut_off, child, amp);
+      return;
+    }
+    const double grow = 1.0 / std::sqrt(q);
+    const size_t at = next_amp_.size();
+    next_.push_back(child);
+    next_.back().group = ++next_group_;  // rouletted: a new coherence group (see Interact)
+    next_amp_.insert(next_amp_.end(), amp, amp + bins_);
+    for (int b = 0; b < bins_; ++b) {
+      const double before = amp[b] * amp[b] * s;
+      next_amp_[at + b] = amp[b] * grow;
+      out_->cut_off[b] -= before / q - before;
+    }
     return;
   }
   next_.push_back(child);
@@ -135,7 +161,7 @@ void RayTreeTracer::Sink(const Ray& r, const double* amp, const double* fraction
   e.group = r.group;
   e.medium = r.medium;
   e.dir = r.dir;
-  e.path_ref = r.path - t_.media[r.medium].index * Dot(r.pos + r.shift, r.dir);
+  e.path_ref = r.path - t_.media[r.medium].index * Dot(r.pos + r.shift - origin_, r.dir);
   e.e1 = r.e1;
   e.e2 = r.e2;
   sinks_.push_back(e);
@@ -166,7 +192,7 @@ void RayTreeTracer::Lambertian(const Ray& r, const double* amp, Rng& rng) {
     out_->absorbed[b] += amp[b] * amp[b] * s * (1.0 - rho);
     scratch_[b] = amp[b] * std::sqrt(rho);
   }
-  Spawn(c, scratch_.data(), 0.0);
+  Spawn(c, scratch_.data(), 0.0, &rng);
 }
 
 // Fresnel at a two-media surface (section 2.1). Planar surfaces met by a ray of a planar tree
@@ -220,14 +246,14 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, const Event& ev, R
   }
   refl.scattered = trans.scattered = true;
   if (!has_trans) {
-    Spawn(refl, amp, 0.0);
+    Spawn(refl, amp, 0.0, &rng);
     return;
   }
   const double pr = Power(refl, amp), pt = Power(trans, amp);
   if (splits_left_ > 0 && pr >= t_.power_threshold && pt >= t_.power_threshold) {
     --splits_left_;
-    Spawn(refl, amp, 0.0);
-    Spawn(trans, amp, 0.0);
+    Spawn(refl, amp, 0.0, &rng);
+    Spawn(trans, amp, 0.0, &rng);
     return;
   }
   const double fr = FieldPower(refl.e1, refl.e2), ft = FieldPower(trans.e1, trans.e2);
@@ -237,7 +263,16 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, const Event& ev, R
   const double scale = std::sqrt((fr + ft) / (pick_r ? fr : ft));
   c.e1 = c.e1 * scale;
   c.e2 = c.e2 * scale;
-  Spawn(c, amp, 0.0);
+  // Issue 9 item 4: the survivor starts a new coherence group. Roulette is unbiased in power
+  // only: with probability p the field becomes E / sqrt(p), so a cross term it entered would
+  // have expectation sqrt(p) Re(E . conj(E')) instead of Re(E . conj(E')) -- biased in either
+  // direction, and the more so the rarer the pick. Entering with the unscaled E would instead
+  // give p Re(...) and need the self term rescaled apart. A new group keeps every exit's power
+  // exactly unbiased and drops only the interference of a rouletted branch with its relatives;
+  // these are scattered paths (rough facets, spheres, platelets already behind them), whose
+  // relative phases vary across a bin, so that interference mostly averages out in any case.
+  c.group = ++next_group_;
+  Spawn(c, amp, 0.0, &rng);
 }
 
 // A platelet: its internal tree (platelet_optics.h) returns one beam per exit direction, each
@@ -290,7 +325,7 @@ void RayTreeTracer::InteractPlatelet(const Ray& r, const double* amp, const Even
     --platelet_splits_left_;
     for (const PlateletBeam& beam : beams_) {
       for (int b = 0; b < bins_; ++b) scratch_[b] = amp[b] * std::sqrt(beam.power[b]);
-      Spawn(child_of(beam), scratch_.data(), 0.0);
+      Spawn(child_of(beam), scratch_.data(), 0.0, &rng);
     }
     return;
   }
@@ -318,7 +353,7 @@ void RayTreeTracer::InteractPlatelet(const Ray& r, const double* amp, const Even
       a[b] = amp[b] * std::sqrt(scratch_[b]);
       any = true;
     }
-    if (any) Spawn(child_of(beams_[c]), a.data(), 0.0);
+    if (any) Spawn(child_of(beams_[c]), a.data(), 0.0, &rng);
   }
 }
 
@@ -329,7 +364,7 @@ void RayTreeTracer::Record(const Ray& r, const double* amp) {
   e.dir = r.dir;
   // Far-field reference (2.2): subtract the projection of the unwrapped exit point onto the
   // direction, times the outside index, so parallel exits are compared on one wavefront plane.
-  e.path_ref = r.path - t_.media[r.medium].index * Dot(r.pos + r.shift, r.dir);
+  e.path_ref = r.path - t_.media[r.medium].index * Dot(r.pos + r.shift - origin_, r.dir);
   e.e1 = r.e1;
   e.e2 = r.e2;
   exits_.push_back(e);
@@ -448,8 +483,12 @@ void RayTreeTracer::TraceIncident(uint64_t ray_index) {
   r.pos = {w * rng.Uniform(), w * rng.Uniform(), top_z_ + kStartHeightUm};
   r.dir = t_.incident_dir;
   r.medium = 0;
-  // P is referenced to the incident wavefront plane through the origin.
-  r.path = t_.media[0].index * Dot(r.pos, r.dir);
+  // P is referenced to the incident wavefront plane through the ray's start, and P' to planes
+  // through it too: only differences between the exits of one incident ray matter (2.2), and
+  // positions relative to the start keep their rounding ~1e-16 um instead of ~1e-13 um of a
+  // point a tile width away.
+  origin_ = r.pos;
+  r.path = 0.0;
   Vec3 b1, b2;
   TransverseBasis(r.dir, &b1, &b2);
   r.e1 = Scaled(b1, Complex(1.0, 0.0));  // natural light: two orthogonal fields of amplitude 1
@@ -523,21 +562,53 @@ void RayTreeTracer::Clusters(const std::vector<Exit>& list, const std::vector<do
       if (cluster[i] == static_cast<int>(c)) members.push_back(i);
     }
     std::fill(power.begin(), power.end(), 0.0);
-    for (size_t jj = 0; jj < members.size(); ++jj) {
+    // Per member and bin, exp(i 2 pi sigma_c d) and exp(i pi d_sigma d) (d: path relative to the
+    // cluster's first member, nm): a pair's phase factor and its sinc's sine are then products
+    // of these, so the m^2 pairs cost multiplications only instead of three transcendental
+    // calls each (issue 9 item 5: near grazing a film's clusters hold hundreds of members).
+    const size_t nm = members.size();
+    phase_.resize(nm * bins_);
+    half_.resize(nm * bins_);
+    dpath_.resize(nm);
+    for (size_t jj = 0; jj < nm; ++jj) {
+      const double d = (list[members[jj]].path_ref - list[members[0]].path_ref) * 1000.0;
+      dpath_[jj] = d;
+      for (int b = 0; b < bins_; ++b) {
+        phase_[jj * bins_ + b] = std::polar(1.0, 2.0 * kPi * t_.sigma_center[b] * d);
+        half_[jj * bins_ + b] = std::polar(1.0, kPi * t_.sigma_width[b] * d);
+      }
+    }
+    for (size_t jj = 0; jj < nm; ++jj) {
       const Exit& ej = list[members[jj]];
       const double* aj = &amps[members[jj] * bins_];
       const double self = Norm2(ej.e1) + Norm2(ej.e2);
       for (int b = 0; b < bins_; ++b) power[b] += 0.5 * aj[b] * aj[b] * self;
-      for (size_t kk = jj + 1; kk < members.size(); ++kk) {
+      const Complex* zj = &phase_[jj * bins_];
+      const Complex* yj = &half_[jj * bins_];
+      for (size_t kk = jj + 1; kk < nm; ++kk) {
         const Exit& ek = list[members[kk]];
         const double* ak = &amps[members[kk] * bins_];
         const Complex cross = Hermitian(ej.e1, ek.e1) + Hermitian(ej.e2, ek.e2);
-        const double dp_nm = (ej.path_ref - ek.path_ref) * 1000.0;  // sigma is in 1/nm
+        const double dp_nm = dpath_[jj] - dpath_[kk];  // sigma is in 1/nm
+        const Complex* zk = &phase_[kk * bins_];
+        const Complex* yk = &half_[kk * bins_];
         for (int b = 0; b < bins_; ++b) {
-          const double phase = 2.0 * kPi * t_.sigma_center[b] * dp_nm;
-          const double re = cross.real() * std::cos(phase) - cross.imag() * std::sin(phase);
+          // exp(i 2 pi sigma_c dp) = z_j conj(z_k).
+          const double c = zj[b].real() * zk[b].real() + zj[b].imag() * zk[b].imag();
+          const double s = zj[b].imag() * zk[b].real() - zj[b].real() * zk[b].imag();
+          const double re = cross.real() * c - cross.imag() * s;
+          // sinc(pi dp d_sigma), its sine as Im(y_j conj(y_k)); the series where that
+          // difference would lose digits.
+          const double x = kPi * dp_nm * t_.sigma_width[b];
+          double sinc;
+          if (std::abs(x) < 1e-3) {
+            const double x2 = x * x;
+            sinc = 1.0 - x2 / 6.0 + x2 * x2 / 120.0;
+          } else {
+            sinc = (yj[b].imag() * yk[b].real() - yj[b].real() * yk[b].imag()) / x;
+          }
           // 2 x 1/2: the (j, k) and (k, j) terms together.
-          power[b] += aj[b] * ak[b] * re * Sinc(kPi * dp_nm * t_.sigma_width[b]);
+          power[b] += aj[b] * ak[b] * re * sinc;
         }
       }
     }

@@ -35,6 +35,18 @@ inline constexpr double kCoherentCut = 1e-15;
 // Planar trees, bounded by that cut already, may run this many times the plan's max_depth (a
 // film at grazing incidence reflects most of its light at every bounce).
 inline constexpr uint32_t kCoherentDepthFactor = 16;
+// Scattered rays (issue 9 item 2): the splitting roulette of Interact conserves power, so a
+// scattered ray ends only by absorption or escape, and light trapped by total internal
+// reflection in a weakly absorbing band is still bright at plan.max_depth. A scattered ray is
+// therefore never cut for its depth while bright: below kScatterRoulette of the incident power
+// it plays Russian roulette for termination (survives with probability power /
+// kScatterRoulette, scaled up to exactly kScatterRoulette), and only at kScatterDepthFactor x
+// plan.max_depth interactions is it cut (a safety bound, not a physical one). Each roulette
+// books its deviation from the expectation -- +P when the ray dies, -(P/q - P) when it survives --
+// as cut_off, so the ledger stays exact ray by ray while cut_off is zero in expectation and at
+// most kScatterRoulette per event in magnitude.
+inline constexpr double kScatterRoulette = 1e-4;
+inline constexpr uint32_t kScatterDepthFactor = 64;
 
 // Platelet trees are cut at min(plan threshold, this) of the power entering the platelet. What
 // the cut drops (its power and its interference, measured as in minus out) is counted as cut
@@ -61,6 +73,12 @@ struct Task {
   uint32_t max_depth = 0;
   uint64_t task_seed = 0;
   Vec3 incident_dir;  // propagation direction, z < 0
+  // A periodic stack of flat Fresnel boundaries (thin films, glass): no spheres, platelets,
+  // rough or Lambertian surfaces. Its ray trees are deterministic and translation invariant --
+  // every incident ray gives the same exits with the same relative phases (Snell's law keeps
+  // n d_t, so P' differs between rays by one constant shared by all exits) and the same energy
+  // -- so TraceTask traces one tree and reuses it for every ray (issue 9 item 5).
+  bool translation_invariant = false;
 };
 
 // The task's media and bins for a validated material, plan (after WithDefaults) and incident
@@ -120,7 +138,8 @@ class RayTreeTracer {
   void AddPower(std::vector<double>& sink, const Ray& r, const double* amp) const;
   // Queues `child` for the next level, or cuts it (counted) at the depth bound or below
   // `cut_below`.
-  void Spawn(const Ray& child, const double* amp, double cut_below);
+  // Scattered children may be terminated by Russian roulette (kScatterRoulette), drawing on `rng`.
+  void Spawn(const Ray& child, const double* amp, double cut_below, Rng* rng = nullptr);
   void Propagate(Ray ray, double* amp, Rng& rng);
   void Interact(const Ray& r, const double* amp, const Event& ev, Rng& rng);
   void Lambertian(const Ray& r, const double* amp, Rng& rng);
@@ -143,6 +162,7 @@ class RayTreeTracer {
   int bins_;
   double top_z_;
   PlateletTracer platelets_;
+  Vec3 origin_;  // the current incident ray's start: the reference point of P and P'
   int splits_left_ = 0, platelet_splits_left_ = 0;
   uint32_t next_group_ = 0;
   std::vector<Ray> level_, next_;
@@ -158,6 +178,8 @@ class RayTreeTracer {
   std::vector<int> cluster_;
   std::vector<size_t> heads_, members_;
   std::vector<double> power_;
+  std::vector<Complex> phase_, half_;
+  std::vector<double> dpath_;
 };
 
 }  // namespace gonio::worker

@@ -41,11 +41,34 @@ absl::Status ValidateIncident(const proto::Direction& incident) {
   return absl::OkStatus();
 }
 
-// Rays [c * kChunkRays, min(rays, (c + 1) * kChunkRays)), in ray order.
-void TraceChunk(const Task& task, uint64_t c, uint64_t rays, ChunkResult* out) {
+// Rays [c * kChunkRays, min(rays, (c + 1) * kChunkRays)), in ray order. With `replay` (the
+// result of one incident ray of a translation-invariant task), every ray repeats its exits and
+// energy instead of being traced: the sums run in the same order as when each ray is traced, so
+// the result differs from tracing them all by rounding only.
+void TraceChunk(const Task& task, uint64_t c, uint64_t rays, const ChunkResult* replay,
+                ChunkResult* out) {
   out->Reset(task.bins);
-  RayTreeTracer tracer(task, out);
   const uint64_t end = std::min(rays, (c + 1) * kChunkRays);
+  if (replay) {
+    const storage::ExitSamples& s = replay->samples;
+    const size_t bins = static_cast<size_t>(task.bins);
+    for (uint64_t r = c * kChunkRays; r < end; ++r) {
+      for (size_t i = 0; i < s.size(); ++i) {
+        const double* p = &s.power[i * bins];
+        out->samples.Add(s.direction[i], s.transmitted[i] != 0, r, p);
+        std::vector<double>& sink = s.transmitted[i] ? out->transmitted : out->reflected;
+        for (size_t b = 0; b < bins; ++b) sink[b] += p[b];
+      }
+      for (size_t b = 0; b < bins; ++b) {
+        out->absorbed[b] += replay->absorbed[b];
+        out->cut_off[b] += replay->cut_off[b];
+        out->lost[b] += replay->lost[b];
+      }
+      out->segments += replay->segments;
+    }
+    return;
+  }
+  RayTreeTracer tracer(task, out);
   for (uint64_t r = c * kChunkRays; r < end; ++r) tracer.TraceIncident(r);
 }
 
@@ -77,6 +100,15 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
   tbb::task_arena arena(threads);
   const uint64_t wave = static_cast<uint64_t>(threads) * 4;  // chunks between progress calls
 
+  // A translation-invariant task (a flat stack): one tree serves every ray.
+  std::unique_ptr<ChunkResult> replay;
+  if (task.translation_invariant && options.reuse_flat_trees) {
+    replay = std::make_unique<ChunkResult>();
+    replay->Reset(task.bins);
+    RayTreeTracer tracer(task, replay.get());
+    tracer.TraceIncident(0);
+  }
+
   ChunkResult total;
   total.Reset(task.bins);
   std::vector<ChunkResult> results;
@@ -88,7 +120,7 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
         tbb::parallel_for(tbb::blocked_range<uint64_t>(first, last, 1),
                           [&](const tbb::blocked_range<uint64_t>& range) {
                             for (uint64_t c = range.begin(); c != range.end(); ++c) {
-                              TraceChunk(task, c, rays, &results[c - first]);
+                              TraceChunk(task, c, rays, replay.get(), &results[c - first]);
                             }
                           });
       });

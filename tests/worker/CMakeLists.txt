@@ -11,3 +11,4 @@ gonio_test(worker_microstructure_test LABEL physics SOURCES microstructure_test.
            LIBS gonio::worker)
 gonio_test(worker_inclusions_test LABEL unit SOURCES inclusions_test.cpp LIBS gonio::worker)
 target_include_directories(worker_inclusions_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)
+gonio_test(worker_flat_stack_test LABEL physics SOURCES flat_stack_test.cpp LIBS gonio::worker)

@@ -283,6 +283,132 @@ TEST(PlateletPaintTest, SinglePlateletReflectsLikeTheThreeFilmStack) {
   }
 }
 
+// Oblique reflectance of the coating / mica / coating stack in a medium of index n0 at angle
+// theta0 (rad) in it, for one polarization (characteristic matrices with the tilted admittances
+// eta_s = n cos, eta_p = n / cos; Born and Wolf 1.6.2), at wavenumber sigma in 1/nm.
+double ObliqueStackR(double n0, double theta0, bool p_pol, double nc, double dc_nm, double nm,
+                     double dm_nm, double sigma) {
+  using C = std::complex<double>;
+  const double s0 = n0 * std::sin(theta0);
+  auto eta = [&](double n) {
+    const double c = std::sqrt(1.0 - (s0 / n) * (s0 / n));
+    return p_pol ? n / c : n * c;
+  };
+  C m11 = 1, m12 = 0, m21 = 0, m22 = 1;
+  const double ns[3] = {nc, nm, nc}, ds[3] = {dc_nm, dm_nm, dc_nm};
+  for (int k = 0; k < 3; ++k) {
+    const double c = std::sqrt(1.0 - (s0 / ns[k]) * (s0 / ns[k]));
+    const double delta = 2 * kPi * ns[k] * ds[k] * c * sigma, e = eta(ns[k]);
+    const C a = std::cos(delta), b = C(0, std::sin(delta) / e), cc = C(0, e * std::sin(delta));
+    const C n11 = m11 * a + m12 * cc, n12 = m11 * b + m12 * a;
+    const C n21 = m21 * a + m22 * cc, n22 = m21 * b + m22 * a;
+    m11 = n11, m12 = n12, m21 = n21, m22 = n22;
+  }
+  const double e0 = eta(n0);
+  const C num = e0 * m11 + e0 * e0 * m12 - m21 - e0 * m22;
+  const C den = e0 * m11 + e0 * e0 * m12 + m21 + e0 * m22;
+  return std::norm(num / den);
+}
+
+// The same stack with its layers added in power (every interference dropped): interfaces
+// combined pairwise, R = R1 + T1^2 R2 / (1 - R1 R2), per polarization.
+double IncoherentStackR(double n0, double theta0, bool p_pol, double nc, double nm) {
+  const double s0 = n0 * std::sin(theta0);
+  auto fresnel = [&](double n1, double n2) {
+    const double c1 = std::sqrt(1.0 - (s0 / n1) * (s0 / n1));
+    const double c2 = std::sqrt(1.0 - (s0 / n2) * (s0 / n2));
+    const double r = p_pol ? (n2 * c1 - n1 * c2) / (n2 * c1 + n1 * c2)
+                           : (n1 * c1 - n2 * c2) / (n1 * c1 + n2 * c2);
+    return r * r;
+  };
+  const double faces[4] = {fresnel(n0, nc), fresnel(nc, nm), fresnel(nm, nc), fresnel(nc, n0)};
+  double r = faces[0];
+  for (int k = 1; k < 4; ++k) {
+    const double t = 1.0 - r;
+    r = r + t * t * faces[k] / (1.0 - r * faces[k]);
+  }
+  return r;
+}
+
+// Issue 9 item 1: one untilted 20 um platelet (coating 310 nm optical, mica 200 nm, coverage
+// 0.81, all media n = 1.3) at 20, 45 and 60 degrees. Fitted as R = a R_coherent + b R_incoherent
+// over the bins (R_coherent the oblique transfer-matrix stack, R_incoherent its power sum), the
+// incoherent share b / (a + b) must stay within 3% (it was 9.9%, 26.7% and 43.5% when hits
+// whose waves reached a side wall were summed in power), and the coherent fit R / c must match
+// the oblique stack bin by bin within 0.005.
+TEST(PlateletPaintTest, ObliqueSinglePlateletStaysCoherent) {
+  const double n0 = 1.3, nc = 2.3, nmica = 1.58, dc = 310.0 / 2.3, dm = 200.0;
+  for (double theta_deg : {20.0, 45.0, 60.0}) {
+    proto::Material m;
+    m.set_ambient_index(n0);
+    m.set_tile_width_um(20.0 / 0.9);
+    proto::Layer* l = m.add_layers();
+    l->set_index(n0);
+    l->set_thickness_um(10);
+    proto::Platelets* p = l->mutable_platelets();
+    p->set_width_um(20);
+    p->set_coating_optical_thickness_nm(310);
+    p->set_coating_index(nc);
+    p->set_mica_index(nmica);
+    p->set_mica_min_thickness_nm(dm);
+    p->set_mica_max_thickness_nm(dm);
+    p->set_tilt_sigma_deg(0);
+    p->set_count(1);
+    m.mutable_backing()->set_kind(proto::Backing::TRANSPARENT);
+    m.mutable_backing()->set_index(n0);
+    const proto::SamplingPlan plan = Plan(theta_deg, 3000);
+    const proto::CaptureTree t = Trace(m, plan, theta_deg);
+    const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
+    const double th = theta_deg * kPi / 180.0;
+    const double incoherent =
+        0.5 * (IncoherentStackR(n0, th, false, nc, nmica) + IncoherentStackR(n0, th, true, nc, nmica));
+    std::vector<double> coherent(bins.size(), 0.0);
+    double cc = 0, ci = 0, ii = 0, rc = 0, ri = 0;
+    double worst_cut = 0.0;
+    for (size_t b = 0; b < bins.size(); ++b) {
+      const double lo = 1.0 / bins[b].hi_nm, hi = 1.0 / bins[b].lo_nm;
+      const int steps = 1000;
+      for (int k = 0; k <= steps; ++k) {
+        const double w = (k == 0 || k == steps) ? 1 : (k % 2 ? 4 : 2);
+        const double sigma = lo + (hi - lo) * k / steps;
+        coherent[b] += w * 0.5 *
+                       (ObliqueStackR(n0, th, false, nc, dc, nmica, dm, sigma) +
+                        ObliqueStackR(n0, th, true, nc, dc, nmica, dm, sigma));
+      }
+      coherent[b] /= 3.0 * steps;
+      const double r = t.energy().reflected(b);
+      cc += coherent[b] * coherent[b];
+      ci += coherent[b] * incoherent;
+      ii += incoherent * incoherent;
+      rc += r * coherent[b];
+      ri += r * incoherent;
+      worst_cut = std::max(worst_cut, std::abs(t.energy().cut_off(b)));
+      EXPECT_NEAR(r + t.energy().transmitted(b) + t.energy().cut_off(b), 1.0, 1e-9);
+    }
+    // Least squares for (a, b): [cc ci; ci ii] (a, b) = (rc, ri).
+    const double det = cc * ii - ci * ci;
+    const double a = (rc * ii - ri * ci) / det, bb = (cc * ri - ci * rc) / det;
+    const double share = bb / (a + bb);
+    const double coverage = rc / cc;
+    double worst = 0.0;
+    for (size_t b = 0; b < bins.size(); ++b) {
+      const double measured = t.energy().reflected(b) / coverage;
+      EXPECT_NEAR(measured, coherent[b], 0.005) << theta_deg << " deg, bin " << bins[b].center_nm;
+      worst = std::max(worst, std::abs(measured - coherent[b]));
+    }
+    std::printf("single 20 um platelet at %2.0f deg: fit a %.4f b %.4f, incoherent share %.2f%% "
+                "(<= 3%%); coverage %.4f (0.81); max |R / c - oblique stack| %.2g; max |cut| "
+                "%.2g\n",
+                theta_deg, a, bb, 100.0 * share, coverage, worst, worst_cut);
+    EXPECT_LE(std::abs(share), 0.03) << theta_deg;
+    // The fitted coverage is the platelet's shadow: its face continued past the rim by the
+    // thickness seen along the ray (platelet_optics.cpp), within 5 sigma of 3000 landings.
+    const double thickness_um = (2 * dc + dm) / 1000.0;
+    EXPECT_NEAR(coverage, 0.81 * (1.0 + thickness_um * std::tan(th) / 20.0), 0.035) << theta_deg;
+    EXPECT_LE(worst_cut, 1e-3) << theta_deg;
+  }
+}
+
 // The same task and seed give byte-identical trees with 1 and 2 threads, for a material with
 // every microstructure at once.
 TEST(DeterminismTest, RoughSpheresAndPlateletsOneAndTwoThreads) {

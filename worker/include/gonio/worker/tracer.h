@@ -18,6 +18,10 @@ struct TraceOptions {
   // Called from the calling thread after each wave of chunks with the fraction of rays done
   // (the last call gets 1); returning false stops the task (CANCELLED).
   std::function<bool(double fraction_done)> progress;
+  // A flat periodic stack (thin films, glass) is translation invariant: one ray tree serves every
+  // ray of the task (the same result up to rounding, ~1e-14). False traces every ray, as the
+  // tracer did before (for the benchmark and the test that compare the two).
+  bool reuse_flat_trees = true;
 };
 
 // Traces plan.rays rays (plan as given by proto::WithDefaults) arriving from `incident` and
@@ -35,15 +39,19 @@ struct TraceOptions {
 // ray has splits left (8 at Fresnel events, 1 at platelets); otherwise Russian roulette picks
 // one child with probability proportional to its power and scales it to carry its parent's
 // power (for platelet beams, whose spectra differ, bin by bin with one random number), so no
-// power is created or lost by it. plan.max_depth bounds those branches.
+// power is created or lost by it; the survivor starts a new coherence group (a rouletted
+// amplitude never enters a cross term). Such scattered rays are not cut for depth while bright:
+// below 1e-4 of the incident power they play Russian roulette for termination, and only
+// 64 x plan.max_depth bounds them. A flat periodic stack is translation invariant: its tree is
+// traced once and reused for every ray (TraceOptions::reuse_flat_trees).
 //
 // `energy` accounts for the incident power per bin, exactly ray by ray: coherent exits
 // (reflected, transmitted); absorbed (Bouguer in layers and spheres, BLACK backing, Lambertian
 // 1 - rho; for planar trees summed coherently like the exits, since parallel waves absorb
-// coherently); cut_off (branches at the depth bound or below the planar cut, and what a
+// coherently); cut_off (branches at the depth bound or below the planar cut, what a
 // platelet's truncated thin-film tree did not return -- its cut branches and the interference
-// they would have added, which can be slightly negative); lost (DISCARD sides, untraceable
-// rays).
+// they would have added, which can be slightly negative -- and the termination roulette's
+// deviation from its expectation, zero in the mean); lost (DISCARD sides, untraceable rays).
 // A material, plan or incident direction the tracer cannot handle is INVALID_ARGUMENT naming
 // the field (also when spheres or platelets cannot be placed, or rough interfaces would cross);
 // options.progress returning false gives CANCELLED; never aborts the process.
