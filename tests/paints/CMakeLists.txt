@@ -23,3 +23,4 @@ gonio_test(paints_pearl_test LABEL physics SOURCES pearl_test.cpp LIBS gonio_pai
 gonio_test(paints_energy_test LABEL physics SOURCES energy_test.cpp LIBS gonio_paints_test_util)
 gonio_test(paints_determinism_test LABEL unit SOURCES determinism_test.cpp
            LIBS gonio_paints_test_util)
+gonio_test(paints_depth_test LABEL physics SOURCES depth_test.cpp LIBS gonio_paints_test_util)
