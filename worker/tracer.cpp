@@ -41,35 +41,54 @@ absl::Status ValidateIncident(const proto::Direction& incident) {
   return absl::OkStatus();
 }
 
-// Rays [c * kChunkRays, min(rays, (c + 1) * kChunkRays)), in ray order. With `replay` (the
-// result of one incident ray of a translation-invariant task), every ray repeats its exits and
-// energy instead of being traced: the sums run in the same order as when each ray is traced, so
-// the result differs from tracing them all by rounding only.
-void TraceChunk(const Task& task, uint64_t c, uint64_t rays, const ChunkResult* replay,
-                ChunkResult* out) {
+// Rays [c * kChunkRays, min(rays, (c + 1) * kChunkRays)), in ray order.
+void TraceChunk(const Task& task, uint64_t c, uint64_t rays, ChunkResult* out) {
   out->Reset(task.bins);
+  RayTreeTracer tracer(task, out);
   const uint64_t end = std::min(rays, (c + 1) * kChunkRays);
-  if (replay) {
-    const storage::ExitSamples& s = replay->samples;
-    const size_t bins = static_cast<size_t>(task.bins);
-    for (uint64_t r = c * kChunkRays; r < end; ++r) {
+  for (uint64_t r = c * kChunkRays; r < end; ++r) tracer.TraceIncident(r);
+}
+
+// Every ray of a translation-invariant task repeats `one` (the result of one incident ray):
+// its exits go straight into `total` in ray order, and the energy is summed as TraceChunk and
+// the chunk loop sum it (per chunk in ray order, then chunks in order), so the result differs
+// from tracing every ray by rounding only. Writing into `total` directly, with its final size
+// reserved, avoids copying megabytes of samples (on this kind of task, the page faults of those
+// copies cost more than everything else).
+void Replay(const ChunkResult& one, uint64_t rays, int bins_in, ChunkResult* total) {
+  const storage::ExitSamples& s = one.samples;
+  const size_t bins = static_cast<size_t>(bins_in), n = s.size() * rays;
+  total->samples.direction.reserve(n);
+  total->samples.transmitted.reserve(n);
+  total->samples.source.reserve(n);
+  total->samples.power.reserve(n * bins);
+  ChunkResult chunk;
+  for (uint64_t first = 0; first < rays; first += kChunkRays) {
+    chunk.Reset(bins_in);
+    const uint64_t end = std::min(rays, first + kChunkRays);
+    for (uint64_t r = first; r < end; ++r) {
       for (size_t i = 0; i < s.size(); ++i) {
         const double* p = &s.power[i * bins];
-        out->samples.Add(s.direction[i], s.transmitted[i] != 0, r, p);
-        std::vector<double>& sink = s.transmitted[i] ? out->transmitted : out->reflected;
+        total->samples.Add(s.direction[i], s.transmitted[i] != 0, r, p);
+        std::vector<double>& sink = s.transmitted[i] ? chunk.transmitted : chunk.reflected;
         for (size_t b = 0; b < bins; ++b) sink[b] += p[b];
       }
       for (size_t b = 0; b < bins; ++b) {
-        out->absorbed[b] += replay->absorbed[b];
-        out->cut_off[b] += replay->cut_off[b];
-        out->lost[b] += replay->lost[b];
+        chunk.absorbed[b] += one.absorbed[b];
+        chunk.cut_off[b] += one.cut_off[b];
+        chunk.lost[b] += one.lost[b];
       }
-      out->segments += replay->segments;
+      chunk.segments += one.segments;
     }
-    return;
+    for (size_t b = 0; b < bins; ++b) {
+      total->reflected[b] += chunk.reflected[b];
+      total->transmitted[b] += chunk.transmitted[b];
+      total->absorbed[b] += chunk.absorbed[b];
+      total->cut_off[b] += chunk.cut_off[b];
+      total->lost[b] += chunk.lost[b];
+    }
+    total->segments += chunk.segments;
   }
-  RayTreeTracer tracer(task, out);
-  for (uint64_t r = c * kChunkRays; r < end; ++r) tracer.TraceIncident(r);
 }
 
 void AddInto(std::vector<double>& total, const std::vector<double>& part) {
@@ -100,19 +119,22 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
   tbb::task_arena arena(threads);
   const uint64_t wave = static_cast<uint64_t>(threads) * 4;  // chunks between progress calls
 
-  // A translation-invariant task (a flat stack): one tree serves every ray.
-  std::unique_ptr<ChunkResult> replay;
-  if (task.translation_invariant && options.reuse_flat_trees) {
-    replay = std::make_unique<ChunkResult>();
-    replay->Reset(task.bins);
-    RayTreeTracer tracer(task, replay.get());
-    tracer.TraceIncident(0);
-  }
-
   ChunkResult total;
   total.Reset(task.bins);
+  // A translation-invariant task (a flat stack): one tree serves every ray.
+  const bool reuse = task.translation_invariant && options.reuse_flat_trees;
+  if (reuse) {
+    ChunkResult one;
+    one.Reset(task.bins);
+    RayTreeTracer tracer(task, &one);
+    tracer.TraceIncident(0);
+    Replay(one, rays, task.bins, &total);
+    if (options.progress && !options.progress(1.0)) {
+      return absl::CancelledError(absl::StrCat("task ", task_index, ": cancelled"));
+    }
+  }
   std::vector<ChunkResult> results;
-  for (uint64_t first = 0; first < chunks; first += wave) {
+  for (uint64_t first = 0; !reuse && first < chunks; first += wave) {
     const uint64_t last = std::min(chunks, first + wave);
     results.assign(last - first, ChunkResult());
     try {
@@ -120,7 +142,7 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
         tbb::parallel_for(tbb::blocked_range<uint64_t>(first, last, 1),
                           [&](const tbb::blocked_range<uint64_t>& range) {
                             for (uint64_t c = range.begin(); c != range.end(); ++c) {
-                              TraceChunk(task, c, rays, replay.get(), &results[c - first]);
+                              TraceChunk(task, c, rays, &results[c - first]);
                             }
                           });
       });
