@@ -51,7 +51,8 @@ gonio::proto::Material Figure6Paint() {
 
 int main(int argc, char** argv) {
   std::string material_file;
-  double theta = 30.0, min_ratio = 0.0;
+  // Issue 9's target, enforced by default (issue 10 item 9): exit 1 below it.
+  double theta = 30.0, min_ratio = 0.9;
   long rays = 3000, repeats = 3;
   for (int i = 1; i < argc; ++i) {
     const bool has_value = i + 1 < argc;
@@ -103,7 +104,7 @@ int main(int argc, char** argv) {
               r->tracer_seconds);
   std::printf("raw Embree %.3g segments/s per core (%.3f s)\n", r->embree_rate(),
               r->embree_seconds);
-  std::printf("ratio      %.3f (target >= 0.5)\n", r->ratio());
+  std::printf("ratio      %.3f (target >= %.2g)\n", r->ratio(), min_ratio);
   if (r->segments <= r->rays || r->raw_hits == 0 || !(r->ratio() >= min_ratio)) {
     std::fprintf(stderr, "implausible figures (or ratio below --min-ratio %g)\n", min_ratio);
     return 1;

@@ -1,7 +1,7 @@
 // Physics: the paper's Figure 10 reproduced through the real CLI. For each of the eight thin films
 // of Figure 9, `gonio run` at normal incidence and `gonio albedo --json` on its database must give
 // the closed-form reflectance of a single film, averaged over each of 20 equal bins of 380-780 nm
-// as DESIGN.md defines a bin (uniformly in wavenumber), within 0.002 absolute.
+// as DESIGN.md defines a bin (uniformly in wavenumber), within 1e-6 absolute.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -17,7 +17,9 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kFilmIndex = 2.3;
-constexpr double kTolerance = 0.002;
+// Issue 10 item 4: 1e-6 (the error achieved is ~2e-8; uniform-in-wavelength bin averaging
+// is 0.0017 off and passed the former 0.002).
+constexpr double kTolerance = 1e-6;
 
 // Airy reflectance of a non-absorbing film in air at normal incidence (Born and Wolf, 1.6.4):
 // r = (r01 + r12 e^{2i delta}) / (1 + r01 r12 e^{2i delta}), delta = 2 pi OT / lambda, with

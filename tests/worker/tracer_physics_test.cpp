@@ -146,6 +146,14 @@ TEST(ThinFilmTest, Figure10MatchesTheClosedFormAveragedOverBins) {
 TEST(ThinFilmTest, Figure10ConvergesAsTheThresholdFalls) {
   const double worst = Figure10Error(1e-15, 1e-6);
   std::printf("Figure 10 (threshold 1e-15): max |R - closed form| = %.3g\n", worst);
+  // Issue 10 item 4: thresholds below the planar cut of 1e-15 change the trees, and the error
+  // of the truncated Airy series must fall with them (its cross terms are ~2 sqrt(cut)).
+  const double finer = Figure10Error(1e-19, 1e-6);
+  const double finest = Figure10Error(1e-23, 1e-6);
+  std::printf("Figure 10 (threshold 1e-19): %.3g, (1e-23): %.3g\n", finer, finest);
+  EXPECT_NE(finer, worst);
+  EXPECT_LT(finer, worst / 3.0);
+  EXPECT_LT(finest, finer / 3.0);
 }
 
 // An oblique free-standing film against the Airy formula per polarization. With a tile narrower
@@ -187,7 +195,8 @@ TEST(CoherenceTest, ThickGlassPaneAddsInPowerWithoutFringes) {
   const std::vector<double> R = Albedo(t, false);
   double worst = 0.0, fringe = 0.0;
   for (size_t b = 0; b < R.size(); ++b) {
-    EXPECT_NEAR(R[b], expected, 1e-3) << b;
+    // Issue 10 item 5: 1e-4 (the error achieved is ~3e-5; a sinc without its pi is 1.9e-4 off).
+    EXPECT_NEAR(R[b], expected, 1e-4) << b;
     worst = std::max(worst, std::abs(R[b] - expected));
     if (b > 0) fringe = std::max(fringe, std::abs(R[b] - R[b - 1]));
   }
@@ -204,7 +213,8 @@ TEST(CoherenceTest, ObliqueGlassPaneMatchesThePolarizedSlabAverage) {
   const std::vector<double> R = Albedo(t, false);
   double worst = 0.0;
   for (size_t b = 0; b < R.size(); ++b) {
-    EXPECT_NEAR(R[b], expected, 1e-3) << b;
+    // Issue 10 item 5: 1e-4 (the error achieved is ~3e-5; a sinc without its pi is 1.9e-4 off).
+    EXPECT_NEAR(R[b], expected, 1e-4) << b;
     worst = std::max(worst, std::abs(R[b] - expected));
   }
   std::printf("glass pane at 45 deg: max |R - slab formula| = %.3g\n", worst);
