@@ -24,3 +24,4 @@ gonio_test(paints_energy_test LABEL physics SOURCES energy_test.cpp LIBS gonio_p
 gonio_test(paints_determinism_test LABEL unit SOURCES determinism_test.cpp
            LIBS gonio_paints_test_util)
 gonio_test(paints_depth_test LABEL physics SOURCES depth_test.cpp LIBS gonio_paints_test_util)
+gonio_test(paints_sunglasses_test LABEL physics SOURCES sunglasses_test.cpp LIBS gonio_paints_test_util)

@@ -12,3 +12,5 @@ gonio_test(worker_microstructure_test LABEL physics SOURCES microstructure_test.
 gonio_test(worker_inclusions_test LABEL unit SOURCES inclusions_test.cpp LIBS gonio::worker)
 target_include_directories(worker_inclusions_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)
 gonio_test(worker_flat_stack_test LABEL physics SOURCES flat_stack_test.cpp LIBS gonio::worker)
+gonio_test(worker_polarization_test LABEL physics SOURCES polarization_test.cpp LIBS gonio::worker)
+target_include_directories(worker_polarization_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)
