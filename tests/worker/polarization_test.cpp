@@ -61,6 +61,11 @@ TEST(PolarizationTest, CrossedBrewsterReflectionsExtinguishParallelOnesKeepRsSqu
   const RsRp r = FresnelR(n1, n2, brewster);
   EXPECT_NEAR(p1, 0.5 * r.s, 1e-15);  // only s survives: half of natural light times R_s
   EXPECT_LT(r.p, 1e-30);
+  // In the lab frame, the surviving field is along the first plane's s = d0 x z (here y): no
+  // component in the plane of incidence (an s/p swap of the reflection would put it all there).
+  const Vec3 y(0, 1, 0);
+  const double along_y = std::norm(Project(first.r1, y)) + std::norm(Project(first.r2, y));
+  EXPECT_NEAR(along_y / (Norm2(first.r1) + Norm2(first.r2)), 1.0, 1e-15);
   const double crossed = SecondReflectionPower(first, n1, n2, brewster, kPi / 2);
   const double parallel = SecondReflectionPower(first, n1, n2, brewster, 0.0);
   std::printf("Brewster %.4f deg: first reflection %.6g; crossed planes %.3g of it, parallel "
