@@ -74,6 +74,9 @@ TEST(ParticleSize, ChromaFallsMonotonicallyFrom80To10Micrometres) {
     const double sigma = std::hypot(series[k - 1].noise, series[k].noise);
     std::printf("step %zu: C* falls by %.2f (noise estimate %.2f)\n", k, gap, sigma);
     EXPECT_GT(series[k - 1].chroma, series[k].chroma) << "step " << k;
+    // Issue 10 item 6: each step beyond 5 sigma of its own noise, not merely downwards.
+    EXPECT_GT(sigma, 0.0) << "step " << k;
+    EXPECT_GT(gap, 5.0 * sigma) << "step " << k;
   }
 }
 
