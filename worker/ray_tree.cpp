@@ -271,7 +271,9 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, const Event& ev, R
   // exactly unbiased and drops only the interference of a rouletted branch with its relatives;
   // these are scattered paths (rough facets, spheres, platelets already behind them), whose
   // relative phases vary across a bin, so that interference mostly averages out in any case.
-  c.group = ++next_group_;
+  // When the other child carries nothing (an index-matched interface, r = 0) there was no
+  // choice and no scaling, and the ray stays in its group.
+  if (fr > 0.0 && ft > 0.0) c.group = ++next_group_;
   Spawn(c, amp, 0.0, &rng);
 }
 
