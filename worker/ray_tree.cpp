@@ -521,6 +521,82 @@ void RayTreeTracer::TraceIncident(uint64_t ray_index) {
   SumCoherently(ray_index);
 }
 
+// The cluster sum of Clusters when the members' paths lie on one lattice, P'_j = P'_0 + k_j D
+// (within 1e-9 nm: a single flat film, whose members differ by whole round trips) and their
+// amplitudes are the same in every bin (no absorption on the way): the pair terms then depend on
+// the bins only through the lag l = k_j - k_k, so C_l = sum over pairs of a_j a_k E_j . conj(E_k)
+// is summed once and each bin adds sum_l Re(C_l exp(i 2 pi sigma_c l D)) sinc(pi d_sigma l D):
+// O(m^2) field products plus O(bins x lags) phases instead of O(m^2 x bins) (issue 9 item 5: a
+// film near grazing incidence has hundreds of members). Returns false (nothing written) when the
+// members do not qualify.
+bool RayTreeTracer::LatticeSum(const std::vector<Exit>& list, const std::vector<double>& amps,
+                               const std::vector<size_t>& members, std::vector<double>& power) {
+  const size_t nm = members.size();
+  for (size_t jj = 0; jj < nm; ++jj) {
+    const double* a = &amps[members[jj] * bins_];
+    for (int b = 1; b < bins_; ++b) {
+      if (a[b] != a[0]) return false;
+    }
+  }
+  dpath_.resize(nm);
+  double step = INFINITY;
+  for (size_t jj = 0; jj < nm; ++jj) {
+    dpath_[jj] = (list[members[jj]].path_ref - list[members[0]].path_ref) * 1000.0;
+    const double ad = std::abs(dpath_[jj]);
+    if (ad > 1e-6) step = std::min(step, ad);
+  }
+  if (!std::isfinite(step)) return false;
+  lag_.resize(nm);
+  double num = 0.0, den = 0.0;
+  int64_t lo = 0, hi = 0;
+  for (size_t jj = 0; jj < nm; ++jj) {
+    const double k = std::round(dpath_[jj] / step);
+    if (std::abs(k) > 1e6) return false;
+    lag_[jj] = static_cast<int64_t>(k);
+    num += k * dpath_[jj];
+    den += k * k;
+    lo = std::min(lo, lag_[jj]);
+    hi = std::max(hi, lag_[jj]);
+  }
+  step = num / den;  // least squares over all members
+  for (size_t jj = 0; jj < nm; ++jj) {
+    if (std::abs(dpath_[jj] - static_cast<double>(lag_[jj]) * step) > 1e-7) return false;
+  }
+  const size_t lags = static_cast<size_t>(hi - lo) + 1;
+  lagsum_.assign(lags, Complex(0.0, 0.0));
+  double self = 0.0;
+  for (size_t jj = 0; jj < nm; ++jj) {
+    const Exit& ej = list[members[jj]];
+    const double aj = amps[members[jj] * bins_];
+    self += 0.5 * aj * aj * (Norm2(ej.e1) + Norm2(ej.e2));
+    for (size_t kk = jj + 1; kk < nm; ++kk) {
+      const Exit& ek = list[members[kk]];
+      const double w = aj * amps[members[kk] * bins_];
+      const Complex cross = (Hermitian(ej.e1, ek.e1) + Hermitian(ej.e2, ek.e2)) * w;
+      const int64_t l = lag_[jj] - lag_[kk];
+      if (l >= 0) {
+        lagsum_[static_cast<size_t>(l)] += cross;
+      } else {
+        lagsum_[static_cast<size_t>(-l)] += std::conj(cross);
+      }
+    }
+  }
+  for (int b = 0; b < bins_; ++b) {
+    double p = self + lagsum_[0].real();
+    for (size_t l = 1; l < lags; ++l) {
+      if (lagsum_[l] == Complex(0.0, 0.0)) continue;
+      const double dp = static_cast<double>(l) * step;
+      const Complex z = std::polar(1.0, 2.0 * kPi * t_.sigma_center[b] * dp);
+      const double x = kPi * dp * t_.sigma_width[b];
+      const double sinc = std::abs(x) < 1e-3 ? 1.0 - x * x / 6.0 + x * x * x * x / 120.0
+                                             : std::sin(x) / x;
+      p += (lagsum_[l] * z).real() * sinc;
+    }
+    power[b] = p;
+  }
+  return true;
+}
+
 // Section 2.2: exits of one incident ray with the same direction (within kSameDirection) and
 // coherence group add field by field (E1 with E1, E2 with E2), with phase 2 pi sigma P'. Averaged
 // over a bin of width d_sigma around sigma_c, the cross term of a pair with path difference dP
@@ -569,6 +645,11 @@ void RayTreeTracer::Clusters(const std::vector<Exit>& list, const std::vector<do
     // of these, so the m^2 pairs cost multiplications only instead of three transcendental
     // calls each (issue 9 item 5: near grazing a film's clusters hold hundreds of members).
     const size_t nm = members.size();
+    if (nm >= 16 && LatticeSum(list, amps, members, power)) {
+      for (double& p : power) p = std::max(p, 0.0);
+      emit(heads[c], power);
+      continue;
+    }
     phase_.resize(nm * bins_);
     half_.resize(nm * bins_);
     dpath_.resize(nm);

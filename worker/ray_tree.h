@@ -152,6 +152,8 @@ class RayTreeTracer {
   // Groups `list` into clusters of coherent members (same group, medium and direction, and for
   // sinks the same absorbed fraction) and calls emit(head, power) with each cluster's
   // bin-averaged coherent power per bin.
+  bool LatticeSum(const std::vector<Exit>& list, const std::vector<double>& amps,
+                  const std::vector<size_t>& members, std::vector<double>& power);
   template <typename Emit>
   void Clusters(const std::vector<Exit>& list, const std::vector<double>& amps,
                 const std::vector<double>* fractions, Emit emit);
@@ -178,8 +180,9 @@ class RayTreeTracer {
   std::vector<int> cluster_;
   std::vector<size_t> heads_, members_;
   std::vector<double> power_;
-  std::vector<Complex> phase_, half_;
+  std::vector<Complex> phase_, half_, lagsum_;
   std::vector<double> dpath_;
+  std::vector<int64_t> lag_;
 };
 
 }  // namespace gonio::worker
