@@ -22,8 +22,8 @@ absl::Status JobStore::ResumeUnfinished() {
     std::lock_guard lock(mu_);
     GONIO_ASSIGN_OR_RETURN(
         q, db_->Prepare(
-               "SELECT id, state, NOT EXISTS (SELECT 1 FROM tasks t WHERE t.job_id = jobs.id AND "
-               "t.state != 'DONE') FROM jobs WHERE state IN ('QUEUED', 'RUNNING')"));
+               "SELECT id, state, tasks_done = tasks_total FROM jobs "
+               "WHERE state IN ('QUEUED', 'RUNNING')"));
     for (;;) {
       GONIO_ASSIGN_OR_RETURN(row, q.Step());
       if (!row) break;
@@ -72,13 +72,16 @@ absl::Status JobStore::MergeAndWrite(const std::string& job_id) {
       return absl::DataLossError("stored material or plan unreadable");
     }
     GONIO_ASSIGN_OR_RETURN(
-        t, db_->Prepare("SELECT idx, state, result FROM tasks WHERE job_id = ? ORDER BY idx"));
+        t, db_->Prepare("SELECT t.idx, t.state, r.result FROM tasks t LEFT JOIN task_results r "
+                        "ON r.job_id = t.job_id AND r.idx = t.idx WHERE t.job_id = ? "
+                        "ORDER BY t.idx"));
     t.Bind(1, job_id);
     for (;;) {
       GONIO_ASSIGN_OR_RETURN(trow, t.Step());
       if (!trow) break;
-      if (t.Text(1) != "DONE") {
-        return absl::InternalError(absl::StrCat("task ", t.Int(0), " is ", t.Text(1)));
+      if (t.Text(1) != "DONE" || t.IsNull(2)) {
+        return absl::InternalError(absl::StrCat("task ", t.Int(0), " is ", t.Text(1),
+                                                t.IsNull(2) ? " without a result" : ""));
       }
       blobs.push_back(t.Blob(2));
     }
@@ -119,6 +122,7 @@ absl::Status JobStore::MergeAndWrite(const std::string& job_id) {
   GONIO_RETURN_IF_ERROR(u.Run());
   const bool succeeded = db_->Changes() > 0;
   GONIO_RETURN_IF_ERROR(tx->Commit());
+  CheckpointLocked(true);
   if (succeeded) {
     spdlog::info("job {} SUCCEEDED: {} ({} bytes, {} records)", job_id, path, bytes, records);
   } else {

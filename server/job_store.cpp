@@ -26,7 +26,13 @@ namespace fs = std::filesystem;
 
 // The schema. States are stored as their names so the file reads well in the sqlite3 shell.
 // jobs.plan is the plan after proto::WithDefaults, so a task's trace never depends on the
-// defaults of the binary that runs it. tasks.result is a serialized proto::CaptureTree.
+// defaults of the binary that runs it.
+//
+// The per-task cost must not grow with the job (issue 14): the jobs row keeps counters
+// (tasks_total, tasks_done, tasks_leased, done_ms_total: the sum of done_ms - leased_ms over DONE
+// tasks, for the ETA), so a status, a completion and a lease never aggregate over a job's task
+// rows; and the results (serialized proto::CaptureTree) live in task_results, out of the task rows
+// that leases, heartbeats and sweeps read and rewrite.
 constexpr char kSchema[] = R"sql(
 CREATE TABLE IF NOT EXISTS jobs (
   id TEXT PRIMARY KEY,
@@ -40,7 +46,11 @@ CREATE TABLE IF NOT EXISTS jobs (
   database_path TEXT,
   sha256 TEXT,
   database_bytes INTEGER NOT NULL DEFAULT 0,
-  records INTEGER NOT NULL DEFAULT 0
+  records INTEGER NOT NULL DEFAULT 0,
+  tasks_total INTEGER NOT NULL DEFAULT 0,
+  tasks_done INTEGER NOT NULL DEFAULT 0,
+  tasks_leased INTEGER NOT NULL DEFAULT 0,
+  done_ms_total INTEGER NOT NULL DEFAULT 0
 );
 CREATE TABLE IF NOT EXISTS tasks (
   job_id TEXT NOT NULL REFERENCES jobs(id),
@@ -55,12 +65,18 @@ CREATE TABLE IF NOT EXISTS tasks (
   lease_expiry_ms INTEGER,
   leased_ms INTEGER,
   done_ms INTEGER,
-  result BLOB,
   last_error TEXT NOT NULL DEFAULT '',
+  PRIMARY KEY (job_id, idx)
+);
+CREATE TABLE IF NOT EXISTS task_results (
+  job_id TEXT NOT NULL REFERENCES jobs(id),
+  idx INTEGER NOT NULL,
+  result BLOB NOT NULL,
   PRIMARY KEY (job_id, idx)
 );
 CREATE INDEX IF NOT EXISTS tasks_by_lease ON tasks(lease_id);
 CREATE INDEX IF NOT EXISTS tasks_by_state ON tasks(state, lease_expiry_ms);
+CREATE INDEX IF NOT EXISTS tasks_queue ON tasks(job_id, state, idx);
 CREATE TABLE IF NOT EXISTS workers (
   id TEXT PRIMARY KEY,
   name TEXT NOT NULL,
@@ -69,7 +85,25 @@ CREATE TABLE IF NOT EXISTS workers (
   last_seen_ms INTEGER NOT NULL,
   tasks_completed INTEGER NOT NULL DEFAULT 0
 );
-PRAGMA user_version = 1;
+)sql";
+
+constexpr int kSchemaVersion = 2;
+
+// A store written by schema version 1 (results in tasks.result, no counters) brought to 2.
+constexpr char kMigrateFrom1[] = R"sql(
+ALTER TABLE jobs ADD COLUMN tasks_total INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN tasks_done INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN tasks_leased INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN done_ms_total INTEGER NOT NULL DEFAULT 0;
+UPDATE jobs SET
+  tasks_total = (SELECT COUNT(*) FROM tasks t WHERE t.job_id = jobs.id),
+  tasks_done = (SELECT COUNT(*) FROM tasks t WHERE t.job_id = jobs.id AND t.state = 'DONE'),
+  tasks_leased = (SELECT COUNT(*) FROM tasks t WHERE t.job_id = jobs.id AND t.state = 'LEASED'),
+  done_ms_total = (SELECT IFNULL(SUM(done_ms - leased_ms), 0) FROM tasks t
+                   WHERE t.job_id = jobs.id AND t.state = 'DONE');
+INSERT OR REPLACE INTO task_results (job_id, idx, result)
+  SELECT job_id, idx, result FROM tasks WHERE state = 'DONE' AND result IS NOT NULL;
+UPDATE tasks SET result = NULL;
 )sql";
 
 constexpr size_t kMaxWorkerName = 256;
@@ -137,9 +171,44 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const JobStoreOptions& 
   }
   std::unique_ptr<JobStore> store(new JobStore(options, std::move(*db)));
   store->lock_fd_ = lock_fd;
-  GONIO_RETURN_IF_ERROR(store->db_->Exec(kSchema));
+  GONIO_RETURN_IF_ERROR(store->CreateSchema());
   GONIO_RETURN_IF_ERROR(store->ResumeUnfinished());
   return store;
+}
+
+absl::Status JobStore::CreateSchema() {
+  int64_t version = 0;
+  {
+    GONIO_ASSIGN_OR_RETURN(q, db_->Prepare("PRAGMA user_version"));
+    GONIO_ASSIGN_OR_RETURN(row, q.Step());
+    if (row) version = q.Int(0);
+  }
+  if (version > kSchemaVersion) {
+    return absl::FailedPreconditionError(
+        absl::StrCat(options_.data_dir, ": job store has schema version ", version,
+                     ", this coordinator knows up to ", kSchemaVersion));
+  }
+  GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+  GONIO_RETURN_IF_ERROR(db_->Exec(kSchema));
+  if (version == 1) {
+    GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom1));
+    spdlog::info("job store: migrated schema 1 to {}", kSchemaVersion);
+  }
+  GONIO_RETURN_IF_ERROR(db_->Exec(absl::StrCat("PRAGMA user_version = ", kSchemaVersion)));
+  return tx->Commit();
+}
+
+void JobStore::CheckpointLocked(bool truncate) {
+  // WAL frames pile up between checkpoints and every read looks pages up in them; SQLite's
+  // automatic checkpoint is PASSIVE and can leave the file long. TRUNCATE after a job ends.
+  absl::Status s = db_->Exec(truncate ? "PRAGMA wal_checkpoint(TRUNCATE)"
+                                      : "PRAGMA wal_checkpoint(PASSIVE)");
+  if (!s.ok()) spdlog::warn("job store: checkpoint: {}", s.ToString());
+}
+
+void JobStore::Checkpoint() {
+  std::lock_guard lock(mu_);
+  CheckpointLocked(true);
 }
 
 std::string JobStore::RandomId(const char* prefix, int hex_chars) {
@@ -188,14 +257,15 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
     GONIO_ASSIGN_OR_RETURN(
         job,
         db_->Prepare(
-            "INSERT INTO jobs (id, state, material, plan, material_name, created_ms, updated_ms) "
-            "VALUES (?, 'QUEUED', ?, ?, ?, ?, ?)"));
+            "INSERT INTO jobs (id, state, material, plan, material_name, created_ms, updated_ms, "
+            "tasks_total) VALUES (?, 'QUEUED', ?, ?, ?, ?, ?, ?)"));
     job.Bind(1, id)
         .BindBlob(2, material.SerializeAsString())
         .BindBlob(3, plan.SerializeAsString())
         .Bind(4, material.name())
         .Bind(5, now)
-        .Bind(6, now);
+        .Bind(6, now)
+        .Bind(7, int64_t(dirs.size()));
     GONIO_RETURN_IF_ERROR(job.Run());
     GONIO_ASSIGN_OR_RETURN(task, db_->Prepare("INSERT INTO tasks (job_id, idx, theta_deg, phi_deg, "
                                               "state) VALUES (?, ?, ?, ?, 'QUEUED')"));
@@ -213,42 +283,33 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
 }
 
 absl::StatusOr<proto::JobStatus> JobStore::StatusLocked(const std::string& job_id, int64_t now) {
+  (void)now;
   proto::JobStatus st;
-  {
-    GONIO_ASSIGN_OR_RETURN(
-        q,
-        db_->Prepare("SELECT state, material_name, error, created_ms, updated_ms, database_bytes "
-                     "FROM jobs WHERE id = ?"));
-    q.Bind(1, job_id);
-    GONIO_ASSIGN_OR_RETURN(row, q.Step());
-    if (!row) return absl::NotFoundError(absl::StrCat("job_id: no job ", job_id));
-    st.set_job_id(job_id);
-    st.set_state(ParseState(q.Text(0)));
-    st.set_material_name(q.Text(1));
-    st.set_error(q.Text(2));
-    st.set_created_unix_ms(q.Int(3));
-    st.set_updated_unix_ms(q.Int(4));
-    st.set_database_bytes(static_cast<uint64_t>(q.Int(5)));
-  }
   GONIO_ASSIGN_OR_RETURN(
-      c, db_->Prepare("SELECT COUNT(*), TOTAL(state = 'DONE'), TOTAL(state = 'LEASED'), "
-                      "AVG(CASE WHEN state = 'DONE' THEN done_ms - leased_ms END) FROM tasks WHERE "
-                      "job_id = ?"));
-  c.Bind(1, job_id);
-  GONIO_ASSIGN_OR_RETURN(row, c.Step());
-  (void)row;
-  const int64_t total = c.Int(0), done = c.Int(1);
-  const int64_t running = IsFinal(st.state()) ? 0 : c.Int(2);
+      q, db_->Prepare("SELECT state, material_name, error, created_ms, updated_ms, database_bytes, "
+                      "tasks_total, tasks_done, tasks_leased, done_ms_total FROM jobs WHERE id = ?"));
+  q.Bind(1, job_id);
+  GONIO_ASSIGN_OR_RETURN(row, q.Step());
+  if (!row) return absl::NotFoundError(absl::StrCat("job_id: no job ", job_id));
+  st.set_job_id(job_id);
+  st.set_state(ParseState(q.Text(0)));
+  st.set_material_name(q.Text(1));
+  st.set_error(q.Text(2));
+  st.set_created_unix_ms(q.Int(3));
+  st.set_updated_unix_ms(q.Int(4));
+  st.set_database_bytes(static_cast<uint64_t>(q.Int(5)));
+  const int64_t total = q.Int(6), done = q.Int(7);
+  const int64_t running = IsFinal(st.state()) ? 0 : q.Int(8);
   st.set_tasks_total(static_cast<uint32_t>(total));
   st.set_tasks_done(static_cast<uint32_t>(done));
   st.set_tasks_running(static_cast<uint32_t>(running));
   if (st.state() == proto::SUCCEEDED) {
     st.set_eta_seconds(0);
-  } else if (IsFinal(st.state()) || done == 0 || c.IsNull(3)) {
+  } else if (IsFinal(st.state()) || done == 0) {
     st.set_eta_seconds(-1);
   } else {
     // Tasks in flight run in parallel, so the remaining ones drain `running` at a time.
-    const double mean_s = c.Double(3) / 1000.0;
+    const double mean_s = double(q.Int(9)) / double(done) / 1000.0;
     st.set_eta_seconds(mean_s * double(total - done) / double(std::max<int64_t>(1, running)));
   }
   return st;
@@ -387,6 +448,11 @@ absl::Status JobStore::FailAttemptLocked(const std::string& job_id, int idx,
              "WHERE job_id = ? AND idx = ?"));
   u.Bind(1, give_up ? "FAILED" : "QUEUED").Bind(2, reason).Bind(3, job_id).Bind(4, int64_t(idx));
   GONIO_RETURN_IF_ERROR(u.Run());
+  // Every caller ends a LEASED attempt.
+  GONIO_ASSIGN_OR_RETURN(
+      c, db_->Prepare("UPDATE jobs SET tasks_leased = MAX(0, tasks_leased - 1) WHERE id = ?"));
+  c.Bind(1, job_id);
+  GONIO_RETURN_IF_ERROR(c.Run());
   if (give_up) {
     return FailJobLocked(
         job_id,
@@ -454,17 +520,35 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
     GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
     (void)known;
     GONIO_ASSIGN_OR_RETURN(swept, SweepLocked(now));
+    // The oldest job with a queued task (its counters say so without reading task rows), then
+    // its lowest queued task through the tasks_queue index: a lease costs the same whatever the
+    // size of the job.
+    std::optional<Statement> found;
     GONIO_ASSIGN_OR_RETURN(
-        q, db_->Prepare("SELECT t.job_id, t.idx, t.theta_deg, t.phi_deg, j.material, j.plan "
-                        "FROM tasks t JOIN jobs j ON j.id = t.job_id "
-                        "WHERE t.state = 'QUEUED' AND j.state IN ('QUEUED', 'RUNNING') "
-                        "ORDER BY j.created_ms, j.rowid, t.idx LIMIT 1"));
-    GONIO_ASSIGN_OR_RETURN(row, q.Step());
-    if (!row) {
+        jq, db_->Prepare("SELECT id FROM jobs WHERE state IN ('QUEUED', 'RUNNING') AND "
+                         "tasks_total > tasks_done + tasks_leased ORDER BY created_ms, rowid"));
+    GONIO_ASSIGN_OR_RETURN(
+        tq, db_->Prepare("SELECT t.job_id, t.idx, t.theta_deg, t.phi_deg, j.material, j.plan "
+                         "FROM tasks t JOIN jobs j ON j.id = t.job_id "
+                         "WHERE t.job_id = ? AND t.state = 'QUEUED' ORDER BY t.idx LIMIT 1"));
+    for (;;) {
+      GONIO_ASSIGN_OR_RETURN(jrow, jq.Step());
+      if (!jrow) break;
+      tq.Reset();
+      tq.Bind(1, jq.Text(0));
+      GONIO_ASSIGN_OR_RETURN(trow, tq.Step());
+      if (trow) {
+        found.emplace(std::move(tq));
+        break;
+      }
+    }
+    jq.Reset();
+    if (!found) {
       GONIO_RETURN_IF_ERROR(tx->Commit());
       if (swept > 0) Bump();
       return task;
     }
+    Statement& q = *found;
     proto::Task t;
     t.set_job_id(q.Text(0));
     t.set_task_index(static_cast<uint32_t>(q.Int(1)));
@@ -487,9 +571,9 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
         .Bind(6, int64_t(t.task_index()));
     GONIO_RETURN_IF_ERROR(u.Run());
     GONIO_ASSIGN_OR_RETURN(
-        j,
-        db_->Prepare(
-            "UPDATE jobs SET state = 'RUNNING', updated_ms = ? WHERE id = ? AND state = 'QUEUED'"));
+        j, db_->Prepare("UPDATE jobs SET tasks_leased = tasks_leased + 1, updated_ms = CASE WHEN "
+                        "state = 'QUEUED' THEN ? ELSE updated_ms END, state = 'RUNNING' "
+                        "WHERE id = ?"));
     j.Bind(1, now).Bind(2, t.job_id());
     GONIO_RETURN_IF_ERROR(j.Run());
     GONIO_RETURN_IF_ERROR(tx->Commit());
@@ -541,7 +625,8 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
     GONIO_ASSIGN_OR_RETURN(swept, SweepLocked(now));
     GONIO_ASSIGN_OR_RETURN(
         q,
-        db_->Prepare("SELECT t.job_id, t.idx, j.plan FROM tasks t JOIN jobs j ON j.id = t.job_id "
+        db_->Prepare("SELECT t.job_id, t.idx, j.plan, t.leased_ms FROM tasks t JOIN jobs j ON "
+                     "j.id = t.job_id "
                      "WHERE t.lease_id = ? AND t.worker_id = ? AND t.state = 'LEASED' AND j.state "
                      "= 'RUNNING'"));
     q.Bind(1, lease_id).Bind(2, worker_id);
@@ -555,6 +640,7 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
     }
     job_id = q.Text(0);
     const int idx = static_cast<int>(q.Int(1));
+    const int64_t leased_ms = q.Int(3);
     proto::SamplingPlan plan;
     plan.ParseFromString(q.Blob(2));
     std::string bad;
@@ -576,20 +662,27 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
       GONIO_RETURN_IF_ERROR(FailAttemptLocked(job_id, idx, "invalid result: " + bad, now));
     } else {
       GONIO_ASSIGN_OR_RETURN(
-          u, db_->Prepare(
-                 "UPDATE tasks SET state = 'DONE', result = ?, done_ms = ?, lease_expiry_ms = NULL "
-                 "WHERE job_id = ? AND idx = ?"));
-      u.BindBlob(1, tree.SerializeAsString()).Bind(2, now).Bind(3, job_id).Bind(4, int64_t(idx));
+          u, db_->Prepare("UPDATE tasks SET state = 'DONE', done_ms = ?, lease_expiry_ms = NULL "
+                          "WHERE job_id = ? AND idx = ?"));
+      u.Bind(1, now).Bind(2, job_id).Bind(3, int64_t(idx));
       GONIO_RETURN_IF_ERROR(u.Run());
+      GONIO_ASSIGN_OR_RETURN(
+          r, db_->Prepare(
+                 "INSERT OR REPLACE INTO task_results (job_id, idx, result) VALUES (?, ?, ?)"));
+      r.Bind(1, job_id).Bind(2, int64_t(idx)).BindBlob(3, tree.SerializeAsString());
+      GONIO_RETURN_IF_ERROR(r.Run());
       GONIO_ASSIGN_OR_RETURN(
           w, db_->Prepare("UPDATE workers SET tasks_completed = tasks_completed + 1 WHERE id = ?"));
       w.Bind(1, worker_id);
       GONIO_RETURN_IF_ERROR(w.Run());
-      GONIO_ASSIGN_OR_RETURN(j, db_->Prepare("UPDATE jobs SET updated_ms = ? WHERE id = ?"));
-      j.Bind(1, now).Bind(2, job_id);
+      GONIO_ASSIGN_OR_RETURN(
+          j, db_->Prepare("UPDATE jobs SET updated_ms = ?, tasks_done = tasks_done + 1, "
+                          "tasks_leased = MAX(0, tasks_leased - 1), "
+                          "done_ms_total = done_ms_total + ? WHERE id = ?"));
+      j.Bind(1, now).Bind(2, now - leased_ms).Bind(3, job_id);
       GONIO_RETURN_IF_ERROR(j.Run());
       GONIO_ASSIGN_OR_RETURN(
-          c, db_->Prepare("SELECT COUNT(*) FROM tasks WHERE job_id = ? AND state != 'DONE'"));
+          c, db_->Prepare("SELECT tasks_total - tasks_done FROM jobs WHERE id = ?"));
       c.Bind(1, job_id);
       GONIO_ASSIGN_OR_RETURN(crow, c.Step());
       (void)crow;
@@ -604,7 +697,7 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
 }
 
 absl::Status JobStore::FailTask(const std::string& worker_id, const std::string& lease_id,
-                                const std::string& reason_in) {
+                                const std::string& reason_in, bool released) {
   const std::string reason =
       reason_in.empty() ? std::string("failed without a reason") : reason_in.substr(0, kMaxReason);
   {
@@ -620,7 +713,21 @@ absl::Status JobStore::FailTask(const std::string& worker_id, const std::string&
                         "j.state = 'RUNNING'"));
     q.Bind(1, lease_id).Bind(2, worker_id);
     GONIO_ASSIGN_OR_RETURN(row, q.Step());
-    if (row) {
+    if (row && released) {
+      const std::string job_id = q.Text(0);
+      const int64_t idx = q.Int(1);
+      GONIO_ASSIGN_OR_RETURN(
+          u, db_->Prepare("UPDATE tasks SET state = 'QUEUED', attempts = MAX(0, attempts - 1), "
+                          "last_error = ?, lease_id = NULL, lease_expiry_ms = NULL "
+                          "WHERE job_id = ? AND idx = ?"));
+      u.Bind(1, "handed back: " + reason).Bind(2, job_id).Bind(3, idx);
+      GONIO_RETURN_IF_ERROR(u.Run());
+      GONIO_ASSIGN_OR_RETURN(
+          c, db_->Prepare("UPDATE jobs SET tasks_leased = MAX(0, tasks_leased - 1) WHERE id = ?"));
+      c.Bind(1, job_id);
+      GONIO_RETURN_IF_ERROR(c.Run());
+      spdlog::info("job {} task {}: handed back by worker {}: {}", job_id, idx, worker_id, reason);
+    } else if (row) {
       GONIO_RETURN_IF_ERROR(FailAttemptLocked(q.Text(0), static_cast<int>(q.Int(1)), reason, now));
     }
     GONIO_RETURN_IF_ERROR(tx->Commit());

@@ -98,11 +98,16 @@ class JobStore {
   // Ends the attempt with `reason`: re-queued, or the job FAILED with
   // "task I (theta T, phi P): reason" once the task has used max_task_attempts. A stale lease is
   // ignored.
+  // With `released` (a worker leaving on SIGTERM hands the task back) the task is re-queued and
+  // the attempt is not counted.
   absl::Status FailTask(const std::string& worker_id, const std::string& lease_id,
-                        const std::string& reason);
+                        const std::string& reason, bool released = false);
   // Re-queues expired leases (failing jobs whose tasks ran out of attempts); returns how many.
   absl::StatusOr<int> SweepExpiredLeases();
   absl::StatusOr<std::vector<proto::WorkerInfo>> ListWorkers();
+  // Folds the write-ahead log back into the store file and truncates it (also done after each
+  // job's merge).
+  void Checkpoint();
 
   // Change notification for Watch: a counter bumped by every mutation.
   uint64_t ChangeCount() const;
@@ -116,6 +121,7 @@ class JobStore {
  private:
   JobStore(const JobStoreOptions& options, std::unique_ptr<Database> db);
   absl::Status CreateSchema();
+  void CheckpointLocked(bool truncate);  // caller holds mu_
   absl::Status ResumeUnfinished();
   std::string RandomId(const char* prefix, int hex_chars);
   int64_t Now() const { return options_.now_ms(); }

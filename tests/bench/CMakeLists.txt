@@ -8,3 +8,18 @@ target_link_libraries(storage_size_accuracy_bench PRIVATE gonio::storage gonio::
 #   cmake --build BUILD --target worker_throughput_bench && BUILD/bin/worker_throughput_bench
 add_executable(worker_throughput_bench worker_throughput_bench.cpp)
 target_link_libraries(worker_throughput_bench PRIVATE gonio::worker gonio::proto gonio::warnings)
+
+# The coordinator's cost per task at 1,000 and 10,000 tasks (issue 14): ms per task and the ratio.
+#   cmake --build BUILD --target coordinator_cost_bench && BUILD/bin/coordinator_cost_bench
+add_executable(coordinator_cost_bench coordinator_cost_bench.cpp)
+target_link_libraries(coordinator_cost_bench PRIVATE gonio::client gonio::proto spdlog::spdlog
+                      gonio::warnings)
+
+# Coordinator scaling (issue 14): 1 vs 2 worker processes, and 200 simulated workers on 10,000
+# tasks (tasks/s, lease latency p50/p99, coordinator CPU and memory).
+#   cmake --build BUILD --target coordinator_scaling_bench gonio-coordinator gonio-worker
+#   BUILD/bin/coordinator_scaling_bench
+add_executable(coordinator_scaling_bench coordinator_scaling_bench.cpp)
+target_link_libraries(coordinator_scaling_bench PRIVATE gonio::client gonio::worker gonio::proto
+                      gRPC::grpc++ spdlog::spdlog gonio::warnings)
+target_compile_definitions(coordinator_scaling_bench PRIVATE GONIO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")

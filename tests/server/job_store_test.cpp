@@ -7,6 +7,7 @@
 #include "gmock/gmock.h"
 #include "gonio/storage/database.h"
 #include "gtest/gtest.h"
+#include "sqlite_db.h"
 #include "test_util.h"
 
 namespace gonio::server {
@@ -314,6 +315,153 @@ TEST_F(JobStoreTest, BadInputIsInvalidArgumentNamingTheField) {
   EXPECT_EQ(id.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(id.status().message()), StartsWith("material.layers[0].thickness_um: "));
   EXPECT_TRUE(store->ListJobs()->empty());
+}
+
+}  // namespace
+}  // namespace gonio::server
+
+// Issue 14: a worker leaving on SIGTERM hands its task back; re-queued at once, the attempt not
+// counted, so any number of hand-backs never fails the job.
+namespace gonio::server {
+namespace {
+
+TEST_F(JobStoreTest, AHandedBackTaskIsRequeuedAtOnceWithoutUsingAnAttempt) {
+  auto store = Open(/*max_attempts=*/2);
+  const std::string job = Submit(*store);
+  const std::string w = Register(*store);
+  for (int i = 0; i < 5; ++i) {
+    const proto::Task t = Lease(*store, w);
+    ASSERT_EQ(t.task_index(), 0u);
+    EXPECT_EQ(Status(*store, job).tasks_running(), 1u);
+    ASSERT_TRUE(store->FailTask(w, t.lease_id(), "worker stopping", /*released=*/true).ok());
+    const proto::JobStatus st = Status(*store, job);
+    EXPECT_EQ(st.state(), proto::RUNNING) << st.error();
+    EXPECT_EQ(st.tasks_running(), 0u);
+    // The lease is gone: a late completion of it is refused.
+    EXPECT_FALSE(*store->CompleteTask(w, t.lease_id(), testing::FakeTree(testing::SmallPlan(), 0)));
+  }
+  // A real failure still counts: two of them fail the job.
+  for (int attempt = 1; attempt <= 2; ++attempt) {
+    const proto::Task t = Lease(*store, w);
+    ASSERT_TRUE(store->FailTask(w, t.lease_id(), "embree: out of memory").ok());
+  }
+  EXPECT_EQ(Status(*store, job).state(), proto::FAILED);
+}
+
+// The counters kept in the jobs row agree with the task rows through leases, expiries, failures,
+// completions and a restart.
+TEST_F(JobStoreTest, JobCountersMatchTheTaskRows) {
+  std::string job, w;
+  {
+    auto store = Open();
+    job = Submit(*store);
+    w = Register(*store);
+    const proto::Task a = Lease(*store, w);
+    const proto::Task b = Lease(*store, w);
+    EXPECT_EQ(Status(*store, job).tasks_running(), 2u);
+    ASSERT_TRUE(store->FailTask(w, b.lease_id(), "flaky").ok());
+    EXPECT_EQ(Status(*store, job).tasks_running(), 1u);
+    Advance(11);  // a's lease expires
+    ASSERT_EQ(*store->SweepExpiredLeases(), 1);
+    proto::JobStatus st = Status(*store, job);
+    EXPECT_EQ(st.tasks_running(), 0u);
+    EXPECT_EQ(st.tasks_done(), 0u);
+    const proto::Task c = Lease(*store, w);
+    Advance(4);
+    ASSERT_TRUE(*store->CompleteTask(w, c.lease_id(),
+                                     testing::FakeTree(testing::SmallPlan(), c.task_index())));
+    st = Status(*store, job);
+    EXPECT_EQ(st.tasks_done(), 1u);
+    EXPECT_EQ(st.tasks_running(), 0u);
+    // ETA: one task took 4 s, two are left, none running.
+    EXPECT_NEAR(st.eta_seconds(), 8.0, 1e-9);
+    (void)a;
+  }
+  auto store = Open();
+  const proto::JobStatus st = Status(*store, job);
+  EXPECT_EQ(st.tasks_total(), 3u);
+  EXPECT_EQ(st.tasks_done(), 1u);
+  for (int i = 0; i < 2; ++i) {
+    const proto::Task t = Lease(*store, w);
+    ASSERT_TRUE(*store->CompleteTask(w, t.lease_id(),
+                                     testing::FakeTree(testing::SmallPlan(), t.task_index())));
+  }
+  EXPECT_EQ(Status(*store, job).state(), proto::SUCCEEDED) << Status(*store, job).error();
+}
+
+}  // namespace
+}  // namespace gonio::server
+
+// A store written before issue 14 (schema 1: results inside the task rows, no counters) opens,
+// is migrated, and its jobs finish.
+
+namespace gonio::server {
+namespace {
+
+TEST_F(JobStoreTest, ASchemaOneStoreIsMigrated) {
+  const proto::SamplingPlan plan = proto::WithDefaults(testing::SmallPlan());
+  {
+    auto db = Database::Open(dir_.path() + "/jobs.sqlite");
+    ASSERT_TRUE(db.ok()) << db.status();
+    ASSERT_TRUE((*db)->Exec(R"sql(
+CREATE TABLE jobs (id TEXT PRIMARY KEY, state TEXT NOT NULL, material BLOB NOT NULL,
+  plan BLOB NOT NULL, material_name TEXT NOT NULL, error TEXT NOT NULL DEFAULT '',
+  created_ms INTEGER NOT NULL, updated_ms INTEGER NOT NULL, database_path TEXT, sha256 TEXT,
+  database_bytes INTEGER NOT NULL DEFAULT 0, records INTEGER NOT NULL DEFAULT 0);
+CREATE TABLE tasks (job_id TEXT NOT NULL REFERENCES jobs(id), idx INTEGER NOT NULL,
+  theta_deg REAL NOT NULL, phi_deg REAL NOT NULL, state TEXT NOT NULL,
+  attempts INTEGER NOT NULL DEFAULT 0, expirations INTEGER NOT NULL DEFAULT 0, lease_id TEXT,
+  worker_id TEXT, lease_expiry_ms INTEGER, leased_ms INTEGER, done_ms INTEGER, result BLOB,
+  last_error TEXT NOT NULL DEFAULT '', PRIMARY KEY (job_id, idx));
+CREATE TABLE workers (id TEXT PRIMARY KEY, name TEXT NOT NULL, threads INTEGER NOT NULL,
+  registered_ms INTEGER NOT NULL, last_seen_ms INTEGER NOT NULL,
+  tasks_completed INTEGER NOT NULL DEFAULT 0);
+PRAGMA user_version = 1;)sql")
+                    .ok());
+    auto job = (*db)->Prepare(
+        "INSERT INTO jobs (id, state, material, plan, material_name, created_ms, updated_ms) "
+        "VALUES ('j-000000000001', 'RUNNING', ?, ?, 'test-film', 1, 1)");
+    ASSERT_TRUE(job.ok());
+    job->BindBlob(1, testing::FilmMaterial().SerializeAsString())
+        .BindBlob(2, plan.SerializeAsString());
+    ASSERT_TRUE(job->Run().ok());
+    for (int i = 0; i < 3; ++i) {
+      auto t = (*db)->Prepare(
+          "INSERT INTO tasks (job_id, idx, theta_deg, phi_deg, state, attempts, leased_ms, "
+          "done_ms, result) VALUES ('j-000000000001', ?, ?, 0, ?, ?, 1000, 3000, ?)");
+      ASSERT_TRUE(t.ok());
+      t->Bind(1, int64_t(i)).Bind(2, 30.0 * i).Bind(3, i < 2 ? "DONE" : "QUEUED");
+      t->Bind(4, int64_t(i < 2 ? 1 : 0));
+      if (i < 2) {
+        t->BindBlob(5, testing::FakeTree(plan, i).SerializeAsString());
+      } else {
+        t->BindNull(5);
+      }
+      ASSERT_TRUE(t->Run().ok());
+    }
+  }
+  auto store = Open();
+  ASSERT_NE(store, nullptr);
+  const std::string job = "j-000000000001";
+  proto::JobStatus st = Status(*store, job);
+  EXPECT_EQ(st.tasks_total(), 3u);
+  EXPECT_EQ(st.tasks_done(), 2u);
+  EXPECT_EQ(st.tasks_running(), 0u);
+  EXPECT_NEAR(st.eta_seconds(), 2.0, 1e-9);  // 2 s per task, one left, none running
+  const std::string w = Register(*store);
+  const proto::Task t = Lease(*store, w);
+  EXPECT_EQ(t.task_index(), 2u);
+  ASSERT_TRUE(*store->CompleteTask(w, t.lease_id(), testing::FakeTree(plan, 2)));
+  st = Status(*store, job);
+  ASSERT_EQ(st.state(), proto::SUCCEEDED) << st.error();
+  absl::StatusOr<JobArtifact> a = store->GetArtifact(job);
+  ASSERT_TRUE(a.ok());
+  absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(a->path);
+  ASSERT_TRUE(db.ok()) << db.status();
+  ASSERT_EQ(db->sphere.incident_size(), 3);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_DOUBLE_EQ(db->sphere.incident(i).records(0).ratio(0), 0.1 * (i + 1));
+  }
 }
 
 }  // namespace

@@ -21,7 +21,7 @@ inline constexpr uint32_t kDefaultMaxDepth = 64;
 
 // Limits that protect the coordinator.
 inline constexpr uint64_t kMaxRays = 100'000'000;
-inline constexpr int kMaxDirections = 4096;
+inline constexpr int kMaxDirections = 16384;
 inline constexpr uint32_t kMaxWavelengths = 400;
 inline constexpr uint32_t kMaxLevelCap = 20;
 
