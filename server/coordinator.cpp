@@ -187,7 +187,8 @@ class WorkerServiceImpl final : public proto::WorkerService::Service {
   grpc::Status Fail(grpc::ServerContext*, const proto::FailRequest* req,
                     proto::FailResponse*) override {
     if (grpc::Status s = RequireId(req->worker_id(), "worker_id"); !s.ok()) return s;
-    return ToGrpc(store_->FailTask(req->worker_id(), req->lease_id(), req->reason()));
+    return ToGrpc(
+        store_->FailTask(req->worker_id(), req->lease_id(), req->reason(), req->released()));
   }
 
  private:
@@ -422,8 +423,10 @@ class CoordinatorImpl final : public CoordinatorServer {
         health->Shutdown();
       }
       // Watch and Download streams notice stopping_ within a poll; the deadline bounds the rest.
-      server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
+      server_->Shutdown(std::chrono::system_clock::now() +
+                        std::chrono::milliseconds(std::llround(options_.drain_seconds * 1000)));
     }
+    if (store_ != nullptr) store_->Checkpoint();
     {
       std::lock_guard lock(sweep_mu_);
       shut_down_done_ = true;

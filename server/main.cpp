@@ -3,6 +3,7 @@
 #include <signal.h>
 
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <string>
 
@@ -28,6 +29,10 @@ int main(int argc, char** argv) {
                  "attempts (failures or expired leases) of a task before its job fails")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
+  app.add_option("--drain-seconds", options.drain_seconds,
+                 "on SIGTERM or SIGINT, wait this long for running calls before exiting")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
   app.set_version_flag("--version", std::string("gonio-coordinator ") + GONIO_VERSION);
   CLI11_PARSE(app, argc, argv);
 
@@ -58,9 +63,14 @@ int main(int argc, char** argv) {
 
   int sig = 0;
   sigwait(&stop_signals, &sig);
-  spdlog::info("signal {}: shutting down", sig);
+  // SIGTERM (systemd stop, Kubernetes, scancel): stop accepting calls, let running ones finish,
+  // checkpoint the store. Every store change is one SQLite transaction, so whatever was cut off
+  // is either wholly there or not; leases handed out survive (see server/job_store.h) and
+  // unfinished jobs resume on the next start.
+  spdlog::info("signal {} ({}): draining for up to {} s", sig, strsignal(sig),
+               options.drain_seconds);
   (*server)->Shutdown();
   server->reset();
-  spdlog::info("stopped");
+  spdlog::info("stopped cleanly");
   return 0;
 }

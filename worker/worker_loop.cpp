@@ -24,6 +24,7 @@ constexpr double kCallSeconds = 10.0;
 constexpr double kCompleteSeconds = 120.0;  // a big tree over a slow link
 constexpr double kMinBackoff = 0.25, kMaxBackoff = 10.0;
 constexpr double kStopPollSeconds = 0.1;
+constexpr double kHandBackSeconds = 5.0;
 
 void SetDeadline(grpc::ClientContext& ctx, double seconds) {
   ctx.set_deadline(std::chrono::system_clock::now() +
@@ -194,6 +195,7 @@ class Worker {
                  task.incident().theta_deg(), task.incident().phi_deg(), task.plan().rays());
     absl::StatusOr<proto::CaptureTree> tree;
     bool abandoned = false;
+    bool keeper_alive = true;
     {
       LeaseKeeper keeper(stub_.get(), worker_id_, task.lease_id(), heartbeat_seconds_);
       TraceOptions trace;
@@ -207,11 +209,17 @@ class Worker {
       };
       tree = TraceTask(task.material(), task.plan(), task.task_index(), task.incident(), trace);
       keeper.Stop();
-      abandoned = abandoned || !keeper.keep_going();
+      keeper_alive = keeper.keep_going();
+      abandoned = abandoned || !keeper_alive;
     }
     if (abandoned) {
-      // Lease gone: someone else has (or will have) the task. Stopping: the lease expires and the
-      // task is re-queued; a deterministic task loses nothing but time.
+      if (stop_.load() && keeper_alive) {
+        // Leaving (SIGTERM from systemd, Slurm or Kubernetes): hand the task back so it is
+        // re-queued now rather than when its lease runs out; the attempt does not count.
+        HandBack(task);
+        return;
+      }
+      // Lease gone: someone else has (or will have) the task.
       spdlog::info("task {}/{} abandoned", task.job_id(), task.task_index());
       return;
     }
@@ -230,9 +238,10 @@ class Worker {
     req.set_lease_id(task.lease_id());
     *req.mutable_tree() = tree;
     // The result is worth retrying for: the lease may still be alive when the coordinator is back.
-    for (int attempt = 0; !stop_.load(); ++attempt) {
+    // A result in hand is sent even when stopping (one try), rather than thrown away.
+    for (int attempt = 0; attempt == 0 || !stop_.load(); ++attempt) {
       grpc::ClientContext ctx;
-      SetDeadline(ctx, kCompleteSeconds);
+      SetDeadline(ctx, stop_.load() ? kHandBackSeconds : kCompleteSeconds);
       proto::CompleteResponse resp;
       const grpc::Status s = stub_->Complete(&ctx, req, &resp);
       if (s.ok()) {
@@ -253,6 +262,25 @@ class Worker {
         return;
       }
       Backoff(s);
+    }
+  }
+
+  // One call with a short deadline, stop or not: the process is on its way out.
+  void HandBack(const proto::Task& task) {
+    grpc::ClientContext ctx;
+    SetDeadline(ctx, kHandBackSeconds);
+    proto::FailRequest req;
+    req.set_worker_id(worker_id_);
+    req.set_lease_id(task.lease_id());
+    req.set_reason(absl::StrCat("worker ", options_.name, " stopping"));
+    req.set_released(true);
+    proto::FailResponse resp;
+    const grpc::Status s = stub_->Fail(&ctx, req, &resp);
+    if (s.ok()) {
+      spdlog::info("task {}/{} handed back: worker stopping", task.job_id(), task.task_index());
+    } else {
+      spdlog::warn("task {}/{}: could not hand back ({}); its lease will expire",
+                   task.job_id(), task.task_index(), s.error_message());
     }
   }
 

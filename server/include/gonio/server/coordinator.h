@@ -16,6 +16,7 @@ struct CoordinatorOptions {
   double lease_seconds = 30.0;      // a task lease expires this long after the last heartbeat
   int max_task_attempts = 3;        // failures (or expiries) before the job fails
   size_t max_message_bytes = 64 << 20;
+  double drain_seconds = 5.0;  // Shutdown waits this long for running calls, then cancels them
 };
 
 // A running coordinator. Thread-safe. Destruction shuts the server down.
@@ -36,7 +37,8 @@ class CoordinatorServer {
   virtual int port() const = 0;
   // A channel to this server that does not touch the network.
   virtual std::shared_ptr<grpc::Channel> InProcessChannel() = 0;
-  // Stops accepting calls and waits for running ones.
+  // Stops accepting calls (health turns NOT_SERVING), waits up to drain_seconds for running ones,
+  // and checkpoints the job store so its file is complete on its own.
   virtual void Shutdown() = 0;
   // Blocks until Shutdown.
   virtual void Wait() = 0;

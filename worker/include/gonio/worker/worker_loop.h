@@ -19,7 +19,9 @@ struct WorkerOptions {
 
 // Runs until `stop` becomes true (checked at least every half second). Unreachable coordinators
 // are retried with backoff; a task that fails to trace is reported with Fail and the loop goes
-// on. Returns OK when stopped.
+// on. Returns OK when stopped. Stopping is graceful: no new lease is taken; a task being traced
+// is handed back (WorkerService.Fail with released, so it is re-queued at once without using an
+// attempt); a finished result is still sent once.
 absl::Status RunWorker(std::shared_ptr<grpc::Channel> channel, const WorkerOptions& options,
                        const std::atomic<bool>& stop);
 
