@@ -11,6 +11,9 @@ packages=(
   libspdlog-dev libfmt-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libpng-dev zlib1g-dev libssl-dev
+  # deploy/ recipes and their tests (issue 14): systemd-analyze, YAML for the manifests' check,
+  # network namespaces, a one-node Slurm.
+  systemd python3 python3-yaml iproute2 slurm-wlm munge
 )
 
 missing=()

@@ -1,0 +1,6 @@
+# Helpers shared by tests that start real processes and daemons (one library, issue 14).
+add_library(gonio_test_common STATIC process.cpp)
+target_include_directories(gonio_test_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(gonio_test_common PRIVATE
+  GONIO_BIN_DIR="${CMAKE_BINARY_DIR}/bin" GONIO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(gonio_test_common PRIVATE gonio::warnings)
