@@ -174,7 +174,7 @@ gonio::proto::SamplingPlan Grid(int ntheta, int nphi, uint64_t rays) {
 }
 
 void ProcessRun(const gonio::proto::Material& m, const std::string& base) {
-  const gonio::proto::SamplingPlan plan = Grid(12, 2, 40000);
+  const gonio::proto::SamplingPlan plan = Grid(12, 2, 10000);
   const int tasks = 24;
   double wall[3] = {0, 0, 0};
   for (int n : {1, 2}) {
