@@ -14,8 +14,11 @@ RUN cmake -S /src -B /build -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
  && strip /out/bin/* \
  # The Debian packages that own the shared libraries the binaries load: the runtime stage
  # installs exactly those, so the list cannot drift from the build.
- && ldd /out/bin/* | awk '/=> \// {print $3}' | sort -u \
-    | xargs -r dpkg -S 2>/dev/null | cut -d: -f1 | sort -u > /out/runtime-packages
+ # (ldd may name /lib/... where dpkg knows /usr/lib/..., hence the three tries).
+ && ldd /out/bin/* | awk '/=> \// {print $3}' | sort -u | while read -r f; do \
+      dpkg -S "$f" 2>/dev/null || dpkg -S "$(readlink -f "$f")" 2>/dev/null \
+        || dpkg -S "/usr$f"; \
+    done | cut -d: -f1 | sort -u > /out/runtime-packages
 
 FROM debian:12-slim
 COPY --from=build /out/runtime-packages /tmp/runtime-packages
