@@ -11,6 +11,7 @@
 #include "gonio/storage/sphere.h"
 #include "gonio/storage/transform.h"
 #include "interpolation.h"
+#include "query_index.h"
 
 namespace gonio::storage {
 namespace {
@@ -184,25 +185,23 @@ absl::StatusOr<int> FindIncident(const proto::BrdfSphere& sphere, double theta_d
 
 absl::StatusOr<Albedo> ComputeAlbedo(const proto::BrdfSphere& sphere, double theta_deg,
                                      double phi_deg) {
-  absl::StatusOr<internal::Bracket> q =
-      internal::BracketIncident(sphere, theta_deg, phi_deg, /*transforms=*/false);
+  // The weights of BrdfQuery (the same IncidentGrid), without building its index: the albedo
+  // needs no transform, so it works on spheres whose Tt indices are unknown.
+  absl::StatusOr<internal::IncidentGrid> grid = internal::IncidentGrid::Create(sphere);
+  if (!grid.ok()) return grid.status();
+  absl::StatusOr<internal::Bracket> q = grid->Locate(theta_deg, phi_deg);
   if (!q.ok()) return q.status();
   const size_t bins = sphere.wavelength_nm_size();
   Albedo a;
   a.wavelength_nm.assign(sphere.wavelength_nm().begin(), sphere.wavelength_nm().end());
   a.reflectance.assign(bins, 0.0);
   a.transmittance.assign(bins, 0.0);
-  std::vector<double> r(bins), t(bins);
-  for (int k = 0; k < q->count; ++k) {
-    std::fill(r.begin(), r.end(), 0.0);
-    std::fill(t.begin(), t.end(), 0.0);
-    for (const proto::CellRecord& rec : sphere.incident(q->incident[k]).records()) {
-      std::vector<double>& sum = rec.transmitted() ? t : r;
-      for (size_t b = 0; b < bins && b < size_t(rec.ratio_size()); ++b) sum[b] += rec.ratio(int(b));
-    }
+  std::vector<double> r, t;
+  for (const internal::BracketEntry& e : q->entries) {
+    internal::RatioSums(sphere.incident(e.incident), bins, &r, &t);
     for (size_t b = 0; b < bins; ++b) {
-      a.reflectance[b] += q->weight[k] * r[b];
-      a.transmittance[b] += q->weight[k] * t[b];
+      a.reflectance[b] += e.weight * r[b];
+      a.transmittance[b] += e.weight * t[b];
     }
   }
   return a;
@@ -224,29 +223,16 @@ absl::StatusOr<std::vector<double>> EvaluateBrdf(const proto::BrdfSphere& sphere
 
 absl::StatusOr<std::vector<double>> EvaluateBrdf(const proto::BrdfSphere& sphere,
                                                  const proto::Direction& in, const Vec3& out) {
-  absl::StatusOr<internal::Bracket> q =
-      internal::BracketIncident(sphere, in.theta_deg(), in.phi_deg());
+  // One implementation: BrdfQuery's, on an index cached for this sphere.
+  absl::StatusOr<internal::IncidentGrid> grid = internal::IncidentGrid::Create(sphere);
+  if (!grid.ok()) return grid.status();
+  absl::Status range = grid->Locate(in.theta_deg(), in.phi_deg()).status();
+  if (!range.ok()) return range;
+  absl::StatusOr<std::shared_ptr<const BrdfQuery>> q = internal::CachedQuery(sphere);
   if (!q.ok()) return q.status();
-  if (!(Dot(out, out) > 0) || !std::isfinite(Dot(out, out))) {
-    return absl::InvalidArgumentError("out: not a direction");
-  }
-  // Decided by the vector, so that the flag and the hemisphere the value is clipped to agree.
-  const bool transmitted = out.z < 0;
-  const Vec3 d = Normalize(out);
   std::vector<double> value(sphere.wavelength_nm_size(), 0.0);
-  for (int k = 0; k < q->count; ++k) {
-    const Rotation& rot = q->Transform(sphere, k, transmitted);
-    const proto::CellRecord* r =
-        internal::RecordIndex(sphere.incident(q->incident[k]), transmitted)
-            .Find(ToCaptureFrame(rot, d));
-    if (!r) continue;
-    const double projected =
-        PolygonProjectedSolidAngle(internal::SurfaceCell(r->key(), rot, transmitted));
-    if (!(projected > 0)) continue;
-    for (size_t b = 0; b < value.size() && b < size_t(r->ratio_size()); ++b) {
-      value[b] += q->weight[k] * r->ratio(int(b)) / projected;  // exact when the weight is 1
-    }
-  }
+  absl::Status s = (*q)->Evaluate(in, out, value.data());
+  if (!s.ok()) return s;
   return value;
 }
 

@@ -18,25 +18,28 @@ std::vector<double> Distinct(std::vector<double> v) {
 }
 
 // Index k and fraction t with x = (1 - t) v[k] + t v[k + 1]; t == 0 when x is v[k] within
-// kSnapDeg. x must lie in [v.front(), v.back()] (within kSnapDeg).
-void Locate(const std::vector<double>& v, double* x, int* k, double* t) {
-  for (size_t i = 0; i < v.size(); ++i) {
-    if (std::abs(*x - v[i]) <= kSnapDeg) {
-      *x = v[i];
-      *k = int(i);
+// kSnapDeg (x is then set to v[k]). x must lie in [v.front(), v.back()] (within kSnapDeg).
+void LocateIn(const std::vector<double>& v, double* x, int* k, double* t) {
+  size_t i = std::upper_bound(v.begin(), v.end(), *x) - v.begin();
+  // The nearest sampled values are v[i - 1] and v[i].
+  for (size_t j : {i > 0 ? i - 1 : i, i}) {
+    if (j < v.size() && std::abs(*x - v[j]) <= kSnapDeg) {
+      *x = v[j];
+      *k = int(j);
       *t = 0;
       return;
     }
   }
-  size_t i = std::upper_bound(v.begin(), v.end(), *x) - v.begin();
   i = std::clamp<size_t>(i, 1, v.size() - 1);
   *k = int(i - 1);
-  *t = (*x - v[i - 1]) / (v[i] - v[i - 1]);
+  *t = std::clamp((*x - v[i - 1]) / (v[i] - v[i - 1]), 0.0, 1.0);
 }
 
 std::string Range(const std::vector<double>& v) {
   return absl::StrCat("[", v.front(), ", ", v.back(), "]");
 }
+
+}  // namespace
 
 Rotation AboutZ(double angle_deg) {
   const double c = std::cos(Radians(angle_deg)), s = std::sin(Radians(angle_deg));
@@ -46,14 +49,25 @@ Rotation AboutZ(double angle_deg) {
   return r;
 }
 
-}  // namespace
+Rotation Transpose(const Rotation& r) {
+  Rotation t;
+  t.r0 = {r.r0.x, r.r1.x, r.r2.x};
+  t.r1 = {r.r0.y, r.r1.y, r.r2.y};
+  t.r2 = {r.r0.z, r.r1.z, r.r2.z};
+  return t;
+}
 
-absl::StatusOr<Bracket> BracketIncident(const proto::BrdfSphere& sphere, double theta_deg,
-                                        double phi_deg, bool transforms) {
-  if (!std::isfinite(theta_deg) || !std::isfinite(phi_deg)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("incident: (", theta_deg, ", ", phi_deg, ") is not a direction"));
-  }
+Rotation Compose(const Rotation& a, const Rotation& b) {
+  // Row i of a * b is sum_j a[i][j] b.row_j.
+  auto row = [&](const Vec3& ai) { return b.r0 * ai.x + b.r1 * ai.y + b.r2 * ai.z; };
+  Rotation m;
+  m.r0 = row(a.r0);
+  m.r1 = row(a.r1);
+  m.r2 = row(a.r2);
+  return m;
+}
+
+absl::StatusOr<IncidentGrid> IncidentGrid::Create(const proto::BrdfSphere& sphere) {
   if (sphere.incident_size() == 0) {
     return absl::FailedPreconditionError("sphere.incident: no sampled incident directions");
   }
@@ -62,114 +76,127 @@ absl::StatusOr<Bracket> BracketIncident(const proto::BrdfSphere& sphere, double 
     all_theta.push_back(s.incident().theta_deg());
     all_phi.push_back(s.incident().phi_deg());
   }
-  const std::vector<double> thetas = Distinct(all_theta), phis = Distinct(all_phi);
-  std::vector<int> grid(thetas.size() * phis.size(), -1);
-  for (int i = sphere.incident_size() - 1; i >= 0; --i) {  // the first of duplicates wins
-    const size_t a = std::lower_bound(thetas.begin(), thetas.end(), all_theta[i]) - thetas.begin();
-    const size_t b = std::lower_bound(phis.begin(), phis.end(), all_phi[i]) - phis.begin();
-    grid[a * phis.size() + b] = i;
+  IncidentGrid g;
+  g.thetas_ = Distinct(all_theta);
+  g.phis_ = Distinct(all_phi);
+  for (double t : g.thetas_) {
+    if (!std::isfinite(t)) return absl::FailedPreconditionError("sphere.incident: bad theta");
   }
-  for (size_t a = 0; a < thetas.size(); ++a) {
-    for (size_t b = 0; b < phis.size(); ++b) {
-      if (grid[a * phis.size() + b] < 0) {
+  const size_t np = g.phis_.size();
+  g.grid_.assign(g.thetas_.size() * np, -1);
+  for (int i = sphere.incident_size() - 1; i >= 0; --i) {  // the first of duplicates wins
+    const size_t a =
+        std::lower_bound(g.thetas_.begin(), g.thetas_.end(), all_theta[i]) - g.thetas_.begin();
+    const size_t b = std::lower_bound(g.phis_.begin(), g.phis_.end(), all_phi[i]) - g.phis_.begin();
+    g.grid_[a * np + b] = i;
+  }
+  for (size_t a = 0; a < g.thetas_.size(); ++a) {
+    for (size_t b = 0; b < np; ++b) {
+      if (g.grid_[a * np + b] < 0) {
         return absl::FailedPreconditionError(absl::StrCat(
-            "sphere.incident: the sampled directions are not a theta x phi grid; (", thetas[a],
-            ", ", phis[b], ") is missing"));
+            "sphere.incident: the sampled directions are not a theta x phi grid; (", g.thetas_[a],
+            ", ", g.phis_[b], ") is missing"));
       }
     }
   }
-  const bool isotropic = phis.size() == 1;
-  const std::string phi_range = isotropic ? "any (isotropic: one azimuth sampled)"
-                                          : absl::StrCat(Range(phis), " modulo 360");
-  if (theta_deg < thetas.front() - kSnapDeg || theta_deg > thetas.back() + kSnapDeg) {
+  if (np >= 2) {
+    const double closing = g.phis_.front() + 360.0 - g.phis_.back();
+    double widest = 0;
+    for (size_t b = 1; b < np; ++b) widest = std::max(widest, g.phis_[b] - g.phis_[b - 1]);
+    g.wrap_ = closing > kSnapDeg && closing <= widest + 1e-6;
+  }
+  return g;
+}
+
+absl::StatusOr<Bracket> IncidentGrid::Locate(double theta_deg, double phi_deg) const {
+  if (!std::isfinite(theta_deg) || !std::isfinite(phi_deg)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("incident: (", theta_deg, ", ", phi_deg, ") is not a direction"));
+  }
+  const std::string phi_range =
+      isotropic() ? "any (isotropic: one azimuth sampled)"
+                  : absl::StrCat(wrap_ ? absl::StrCat(Range(phis_), " and round through 360")
+                                       : Range(phis_),
+                                 " modulo 360");
+  if (theta_deg < thetas_.front() - kSnapDeg || theta_deg > thetas_.back() + kSnapDeg) {
     return absl::OutOfRangeError(absl::StrCat(
-        "incident theta ", theta_deg, " is outside the sampled range: theta ", Range(thetas),
+        "incident theta ", theta_deg, " is outside the sampled range: theta ", Range(thetas_),
         " degrees, phi ", phi_range));
   }
   Bracket q;
-  q.theta_deg = std::clamp(theta_deg, thetas.front(), thetas.back());
-  int ti;
-  double tt;
-  Locate(thetas, &q.theta_deg, &ti, &tt);
+  q.theta_deg = std::clamp(theta_deg, thetas_.front(), thetas_.back());
+  int ti = 0;
+  double tt = 0;
+  LocateIn(thetas_, &q.theta_deg, &ti, &tt);
 
-  int pi = 0;
+  const int np = int(phis_.size());
+  int pi = 0, pj = 0;  // the two bracketing phi columns
   double pt = 0;
   q.phi_deg = phi_deg;
-  if (!isotropic) {
+  if (!isotropic()) {
     if (q.theta_deg == 0) {
-      q.phi_deg = phis.front();  // no azimuth at normal incidence
+      q.phi_deg = phis_.front();  // no azimuth at normal incidence
     } else {
-      double r = std::fmod(phi_deg - phis.front(), 360.0);
+      double r = std::fmod(phi_deg - phis_.front(), 360.0);
       if (r < 0) r += 360.0;
       if (360.0 - r <= kSnapDeg) r = 0;
-      double p = phis.front() + r;
-      if (p > phis.back() + kSnapDeg) {
-        return absl::OutOfRangeError(absl::StrCat(
-            "incident phi ", phi_deg, " is outside the sampled range: phi ", phi_range,
-            " degrees (theta ", Range(thetas), ")"));
+      double p = phis_.front() + r;
+      if (p > phis_.back() + kSnapDeg) {
+        if (!wrap_) {
+          return absl::OutOfRangeError(absl::StrCat(
+              "incident phi ", phi_deg, " is outside the sampled range: phi ", phi_range,
+              " degrees (theta ", Range(thetas_), ")"));
+        }
+        const double span = phis_.front() + 360.0 - phis_.back();
+        if (phis_.front() + 360.0 - p <= kSnapDeg) {
+          q.phi_deg = phis_.front();
+          pi = pj = 0;
+        } else {
+          q.phi_deg = p;
+          pi = np - 1;
+          pj = 0;
+          pt = (p - phis_.back()) / span;
+        }
+      } else {
+        q.phi_deg = std::min(p, phis_.back());
+        LocateIn(phis_, &q.phi_deg, &pi, &pt);
+        pj = pt > 0 ? pi + 1 : pi;
       }
-      q.phi_deg = std::min(p, phis.back());
     }
-    Locate(phis, &q.phi_deg, &pi, &pt);
   }
-  const int ncols = int(phis.size());
-  auto add = [&](int a, int b, double w) {
+  auto add = [&](int a, int b, double w, bool normal_row) {
     if (!(w > 0)) return;
-    q.incident[q.count] = grid[size_t(a) * ncols + b];
-    q.weight[q.count] = w;
-    ++q.count;
+    q.entries.push_back({grid_[size_t(a) * np + b], w, normal_row});
   };
-  add(ti, pi, (1 - tt) * (1 - pt));
-  if (pt > 0) add(ti, pi + 1, (1 - tt) * pt);
-  if (tt > 0) add(ti + 1, pi, tt * (1 - pt));
-  if (tt > 0 && pt > 0) add(ti + 1, pi + 1, tt * pt);
-
-  bool needs_tt = false;
-  for (int k = 0; k < q.count; ++k) {
-    const proto::IncidentSample& s = sphere.incident(q.incident[k]);
-    q.surface[k] = isotropic ? AboutZ(s.incident().phi_deg() - q.phi_deg) : Rotation();
-    if (s.frame() != proto::CELL_FRAME_SPECULAR) continue;
-    for (const proto::CellRecord& r : s.records()) needs_tt |= r.transmitted();
-  }
-  q.specular[0] = ReflectionTransform(q.theta_deg, q.phi_deg);
-  if (needs_tt && transforms) {
-    if (!(sphere.ambient_index() > 0 && sphere.backing_index() > 0)) {
-      return absl::FailedPreconditionError(
-          "sphere.ambient_index: unknown, and Tt of transmitted records needs it (merge with "
-          "the material, or read the sphere from its database)");
+  auto row = [&](int a, double w) {
+    if (!(w > 0)) return;
+    if (!isotropic() && thetas_[a] == 0) {
+      // One direction sampled np times: each in its own frame, sharing the row's weight.
+      for (int b = 0; b < np; ++b) add(a, b, w / np, true);
+      return;
     }
-    q.specular[1] = TransmissionTransform(q.theta_deg, q.phi_deg, sphere.ambient_index(),
-                                          sphere.backing_index());
-  }
+    add(a, pi, w * (1 - pt), false);
+    if (pt > 0) add(a, pj, w * pt, false);
+  };
+  row(ti, 1 - tt);
+  if (tt > 0) row(ti + 1, tt);
   return q;
+}
+
+void RatioSums(const proto::IncidentSample& s, size_t bins, std::vector<double>* r,
+               std::vector<double>* t) {
+  r->assign(bins, 0.0);
+  t->assign(bins, 0.0);
+  for (const proto::CellRecord& rec : s.records()) {
+    std::vector<double>& sum = rec.transmitted() ? *t : *r;
+    for (size_t b = 0; b < bins && b < size_t(rec.ratio_size()); ++b) sum[b] += rec.ratio(int(b));
+  }
 }
 
 SphericalPolygon SurfaceCell(CellKey key, const Rotation& rot, bool transmitted) {
   const Triangle t = CellTriangle(key);
   const Triangle s{rot.ApplyInverse(t.a), rot.ApplyInverse(t.b), rot.ApplyInverse(t.c)};
   return ClipToHemisphere(s, !transmitted);
-}
-
-RecordIndex::RecordIndex(const proto::IncidentSample& sample, bool transmitted) {
-  for (const proto::CellRecord& r : sample.records()) {
-    if (r.transmitted() != transmitted) continue;
-    by_key_.emplace_back(r.key(), &r);
-    deepest_ = std::max(deepest_, std::min(KeyLevel(r.key()), kMaxLevel));
-  }
-  std::sort(by_key_.begin(), by_key_.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
-}
-
-const proto::CellRecord* RecordIndex::Find(const Vec3& v) const {
-  if (deepest_ < 0) return nullptr;
-  // The cell holding v at every level down to the deepest record, from one descent; records of
-  // one flag do not overlap (checked by the merge), so at most one matches.
-  for (CellKey k = LocateCell(v, deepest_);; k = ParentKey(k)) {
-    auto it = std::lower_bound(by_key_.begin(), by_key_.end(), k,
-                               [](const auto& e, CellKey key) { return e.first < key; });
-    if (it != by_key_.end() && it->first == k) return it->second;
-    if (KeyLevel(k) == 0) return nullptr;
-  }
 }
 
 }  // namespace gonio::storage::internal

@@ -1,12 +1,12 @@
 // Private to storage/: interpolation over incident direction (paper 3.4) -- which sampled
-// directions bracket a query, with what weights, and in which frame the query looks up their
-// cells.
+// directions bracket a query and with what weights -- and the geometry helpers the query index
+// (query_index.h) shares with the readers.
 #ifndef GONIO_STORAGE_INTERPOLATION_H_
 #define GONIO_STORAGE_INTERPOLATION_H_
 
-#include <array>
 #include <vector>
 
+#include "absl/container/inlined_vector.h"
 #include "absl/status/statusor.h"
 #include "gonio/capture.pb.h"
 #include "gonio/storage/sphere.h"
@@ -14,52 +14,64 @@
 
 namespace gonio::storage::internal {
 
-// A query's bracketing samples: up to four incident samples with positive bilinear weights
-// summing to 1 (one when the query is a sampled direction, within 1e-9 degrees).
-struct Bracket {
-  double theta_deg = 0, phi_deg = 0;  // the query, snapped onto sampled values within 1e-9
-  int count = 0;
-  std::array<int, 4> incident{};
-  std::array<double, 4> weight{};
-  // The query's own transforms (3.4): Tr, Tt for specular-frame samples, and per sample the
-  // rotation about z a surface-frame sample of an isotropic sphere needs (identity otherwise).
-  std::array<Rotation, 2> specular;
-  std::array<Rotation, 4> surface;
-
-  // The rotation taking the query's outgoing directions into sample k's capture frame.
-  const Rotation& Transform(const proto::BrdfSphere& s, int k, bool transmitted) const {
-    return s.incident(incident[k]).frame() == proto::CELL_FRAME_SPECULAR
-               ? specular[transmitted ? 1 : 0]
-               : surface[k];
-  }
+// One bracketing incident sample of a query, with its weight.
+struct BracketEntry {
+  int incident = 0;
+  double weight = 0;
+  // A theta = 0 sample of a sphere with several azimuths: it is looked up in its own azimuthal
+  // frame (see IncidentGrid::Locate).
+  bool normal_row = false;
 };
 
-// Brackets (theta, phi) in degrees by the sphere's sampled grid of incident directions.
-// theta must lie in [min, max] of the sampled thetas; phi in [min, max] of the sampled phis
-// modulo 360 (a plan covering the circle lists both ends, e.g. 0 and 360) unless only one phi
-// was sampled: the sphere is then isotropic and any phi is accepted, the query's own frame doing
-// the rotation. At theta = 0 phi means nothing and the smallest sampled phi is used. Errors:
-// OUT_OF_RANGE naming the sampled range; FAILED_PRECONDITION for a sphere whose directions are
-// not a theta x phi grid, has none, or (with `transforms`) needs Tt without knowing its
-// indices. Without `transforms` (albedo only needs the weights) Bracket::specular[1] is unset.
-absl::StatusOr<Bracket> BracketIncident(const proto::BrdfSphere& sphere, double theta_deg,
-                                        double phi_deg, bool transforms = true);
+// A query's bracketing samples: positive weights summing to 1 (one entry of weight 1 when the
+// query is a sampled direction within 1e-9 degrees).
+struct Bracket {
+  double theta_deg = 0, phi_deg = 0;  // the query, snapped onto sampled values within 1e-9
+  absl::InlinedVector<BracketEntry, 4> entries;
+};
+
+// The sampled directions of a sphere as a theta x phi grid, for bracketing in O(log n).
+class IncidentGrid {
+ public:
+  // FAILED_PRECONDITION for a sphere with no directions or whose directions are not a theta x
+  // phi grid.
+  static absl::StatusOr<IncidentGrid> Create(const proto::BrdfSphere& sphere);
+
+  // Bilinear weights (3.4) of the samples bracketing (theta, phi) in degrees. theta must lie in
+  // [min, max] of the sampled thetas. One sampled phi: the sphere is isotropic and any phi is
+  // accepted (the query's own frame does the rotation). Several: phi is taken modulo 360 into
+  // [min, max] of the sampled phis; when the sampled phis go round the circle (the gap from the
+  // last back to the first is no wider than the widest gap between neighbours) the last and the
+  // first (+ 360) bracket the rest, so a plan need not list 360. The theta = 0 row of such a
+  // sphere is one physical direction sampled once per phi: it enters with its theta weight
+  // shared equally by all its phis (each in its own frame), so the value is continuous through
+  // theta = 0 whatever phi the query approaches from. Errors: OUT_OF_RANGE naming the range.
+  absl::StatusOr<Bracket> Locate(double theta_deg, double phi_deg) const;
+
+  bool isotropic() const { return phis_.size() == 1; }
+  double min_theta_deg() const { return thetas_.front(); }
+  double max_theta_deg() const { return thetas_.back(); }
+
+ private:
+  std::vector<double> thetas_, phis_;  // sorted, distinct
+  std::vector<int> grid_;              // [theta index * phis + phi index] -> incident index
+  bool wrap_ = false;
+};
+
+// Per bin sums of one sample's ratios, reflected into *r and transmitted into *t (resized to
+// `bins`), in record order: the sampled albedo.
+void RatioSums(const proto::IncidentSample& s, size_t bins, std::vector<double>* r,
+               std::vector<double>* t);
+
+// Rotation by angle_deg about +z.
+Rotation AboutZ(double angle_deg);
+// a * b: b applied first.
+Rotation Compose(const Rotation& a, const Rotation& b);
+Rotation Transpose(const Rotation& r);
 
 // The part of capture-frame cell `key` on the outgoing hemisphere of its flag (z >= 0
 // reflected, z <= 0 transmitted), mapped to the query's surface frame by rot^-1.
 SphericalPolygon SurfaceCell(CellKey key, const Rotation& rot, bool transmitted);
-
-// The records of one incident sample and flag, indexed for point location.
-class RecordIndex {
- public:
-  RecordIndex(const proto::IncidentSample& sample, bool transmitted);
-  // The record whose cell holds capture-frame direction v, or nullptr.
-  const proto::CellRecord* Find(const Vec3& v) const;
-
- private:
-  std::vector<std::pair<CellKey, const proto::CellRecord*>> by_key_;  // sorted by key
-  int deepest_ = -1;
-};
 
 }  // namespace gonio::storage::internal
 

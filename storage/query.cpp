@@ -3,14 +3,75 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <list>
+#include <mutex>
 
+#include "absl/container/inlined_vector.h"
 #include "absl/strings/str_cat.h"
 #include "interpolation.h"
+#include "query_index.h"
 
 namespace gonio::storage {
+namespace {
 
-// First implementation: every call re-brackets the query through EvaluateBrdf / IncidentBrdf,
-// which is correct but costs a rebuild per call. The per-database index replaces it (issue 7).
+// Interpolation over incident direction (3.4), and what to do near the horizon.
+//
+// The query's outgoing direction is taken into each bracketing sample's capture frame by the
+// query's own Tr or Tt (the paper's 3.4: the transforms line the samples' lobes up), and each
+// sample contributes its own BRDF there -- f_k = ratio / projected solid angle in ITS OWN frame,
+// made smooth over the cell (query_index.h) -- never a ratio spread over a projected solid
+// angle of the query's frame. Near the horizon the transformed direction can fall below sample
+// k's own horizon, where sample k has no data at all (not a zero: it never saw that
+// direction). Such a sample is dropped and the bilinear weights are renormalised over the
+// samples that have data there; to keep the result continuous as a direction crosses a
+// sample's horizon, a sample's weight is also tapered linearly to zero over the last
+// kHorizonTaper of its own cos theta. A Lambertian then gives rho / pi up to the horizon at
+// every incident direction. At least one bracketing sample always has data when the bracket
+// is in theta (the rotations between them tilt a direction up for one side and down for the
+// other); should none have (phi-only brackets of a strongly tilted frame), the value is zero.
+constexpr double kHorizonTaper = 0.05;
+
+Vec3 Flip(const Vec3& d) { return {d.x, d.y, -d.z}; }
+
+}  // namespace
+
+struct BrdfQuery::Impl {
+  internal::IncidentGrid grid;
+  int bins = 0;
+  double n_ambient = 0, n_backing = 0;
+  struct Sample {
+    double theta = 0, phi = 0;
+    bool specular = false;
+    std::vector<double> sum[2];  // per bin sums of the ratios, reflected and transmitted
+  };
+  std::vector<Sample> samples;
+  std::vector<internal::SampleIndex> index[2];  // [flag][incident]
+
+  // The rotation taking the query's outgoing directions (surface frame) into entry e's capture
+  // frame; `tq` is the query's own Tr or Tt.
+  Rotation Lookup(const internal::Bracket& q, const internal::BracketEntry& e, bool t,
+                  const Rotation& tq) const {
+    const Sample& s = samples[e.incident];
+    if (!s.specular) return grid.isotropic() ? internal::AboutZ(s.phi - q.phi_deg) : Rotation();
+    if (!e.normal_row) return tq;
+    // A theta = 0 sample of a sphere with several phis: the query's tilt (T(0, phi_q)^-1 T_q,
+    // a rotation in the surface frame) followed by the sample's own frame T(0, phi_k), so the
+    // lookup tends to the sample's own frame as theta_q -> 0 whatever phi_q.
+    return internal::Compose(Transform(0, s.phi, t),
+                             internal::Compose(internal::Transpose(Transform(0, q.phi_deg, t)),
+                                               tq));
+  }
+  Rotation Transform(double theta, double phi, bool t) const {
+    return t ? TransmissionTransform(theta, phi, n_ambient, n_backing)
+             : ReflectionTransform(theta, phi);
+  }
+  bool NeedsTransform(const internal::Bracket& q, bool t) const {
+    for (const internal::BracketEntry& e : q.entries) {
+      if (samples[e.incident].specular && !index[t][e.incident].empty()) return true;
+    }
+    return false;
+  }
+};
 
 proto::Direction AnglesOf(const Vec3& d) {
   proto::Direction a;
@@ -24,33 +85,46 @@ proto::Direction AnglesOf(const Vec3& d) {
 }
 
 absl::StatusOr<std::shared_ptr<const BrdfQuery>> BrdfQuery::Create(proto::BrdfSphere sphere) {
-  if (sphere.incident_size() == 0) {
-    return absl::FailedPreconditionError("BRDF sphere has no incident directions");
-  }
-  // Validates the grid (and Tt's indices) once, at the first sampled direction.
-  const proto::Direction& first = sphere.incident(0).incident();
-  absl::StatusOr<internal::Bracket> b =
-      internal::BracketIncident(sphere, first.theta_deg(), first.phi_deg());
-  if (!b.ok()) return b.status();
-  std::shared_ptr<BrdfQuery> q(new BrdfQuery);
-  q->min_theta_deg_ = 180, q->max_theta_deg_ = -1;
+  absl::StatusOr<internal::IncidentGrid> grid = internal::IncidentGrid::Create(sphere);
+  if (!grid.ok()) return grid.status();
+  auto impl = std::make_shared<Impl>();
+  impl->grid = *std::move(grid);
+  impl->bins = sphere.wavelength_nm_size();
+  impl->n_ambient = sphere.ambient_index();
+  impl->n_backing = sphere.backing_index();
+  const bool indices = impl->n_ambient > 0 && impl->n_backing > 0;
   for (const proto::IncidentSample& s : sphere.incident()) {
-    q->min_theta_deg_ = std::min(q->min_theta_deg_, s.incident().theta_deg());
-    q->max_theta_deg_ = std::max(q->max_theta_deg_, s.incident().theta_deg());
+    Impl::Sample& is = impl->samples.emplace_back();
+    is.theta = s.incident().theta_deg();
+    is.phi = s.incident().phi_deg();
+    is.specular = s.frame() == proto::CELL_FRAME_SPECULAR;
+    internal::RatioSums(s, size_t(impl->bins), &is.sum[0], &is.sum[1]);
+    bool transmitted = false;
+    for (const proto::CellRecord& r : s.records()) transmitted |= r.transmitted();
+    if (is.specular && transmitted && !indices) {
+      return absl::FailedPreconditionError(
+          "sphere.ambient_index: unknown, and Tt of transmitted records needs it (merge with "
+          "the material, or read the sphere from its database)");
+    }
+    for (bool t : {false, true}) {
+      const Rotation own = !is.specular ? Rotation()
+                           : t          ? (transmitted ? impl->Transform(is.theta, is.phi, true)
+                                                       : Rotation())
+                                        : impl->Transform(is.theta, is.phi, false);
+      impl->index[t].emplace_back(s, t, own, impl->bins);
+    }
   }
+  std::shared_ptr<BrdfQuery> q(new BrdfQuery);
+  q->min_theta_deg_ = impl->grid.min_theta_deg();
+  q->max_theta_deg_ = impl->grid.max_theta_deg();
   q->wavelength_nm_.assign(sphere.wavelength_nm().begin(), sphere.wavelength_nm().end());
   q->sphere_ = std::move(sphere);
+  q->impl_ = std::move(impl);
   return std::shared_ptr<const BrdfQuery>(std::move(q));
 }
 
 absl::Status BrdfQuery::CheckIncident(const Vec3& in) const {
-  const proto::Direction a = AnglesOf(in);
-  if (!(in.z > 0) || a.theta_deg() < min_theta_deg_ - 1e-9 || a.theta_deg() > max_theta_deg_ + 1e-9) {
-    return absl::OutOfRangeError(absl::StrCat("incident theta ", a.theta_deg(),
-                                              " is outside the sampled range [", min_theta_deg_,
-                                              ", ", max_theta_deg_, "] degrees"));
-  }
-  return internal::BracketIncident(sphere_, a.theta_deg(), a.phi_deg(), false).status();
+  return impl_->grid.Locate(AnglesOf(in).theta_deg(), AnglesOf(in).phi_deg()).status();
 }
 
 Vec3 BrdfQuery::ClampIncident(const Vec3& in) const {
@@ -60,30 +134,222 @@ Vec3 BrdfQuery::ClampIncident(const Vec3& in) const {
 }
 
 absl::Status BrdfQuery::Evaluate(const Vec3& in, const Vec3& out, double* value) const {
-  absl::StatusOr<std::vector<double>> f = EvaluateBrdf(sphere_, AnglesOf(in), out);
-  if (!f.ok()) return f.status();
-  std::copy(f->begin(), f->end(), value);
+  return Evaluate(AnglesOf(in), out, value);
+}
+
+absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out,
+                                 double* value) const {
+  absl::StatusOr<internal::Bracket> q = impl_->grid.Locate(in.theta_deg(), in.phi_deg());
+  if (!q.ok()) return q.status();
+  const double n2 = Dot(out, out);
+  if (!(n2 > 0) || !std::isfinite(n2)) return absl::InvalidArgumentError("out: not a direction");
+  // Decided by the vector, so that the flag and the hemisphere agree.
+  const bool t = out.z < 0;
+  const Vec3 d = out / std::sqrt(n2);
+  const Rotation tq = impl_->NeedsTransform(*q, t)
+                          ? impl_->Transform(q->theta_deg, q->phi_deg, t)
+                          : Rotation();
+  struct Hit {
+    double w;
+    int cell;
+    const internal::SampleIndex* index;
+    Vec3 v;
+  };
+  absl::InlinedVector<Hit, 4> hits;
+  double total = 0;
+  for (const internal::BracketEntry& e : q->entries) {
+    const internal::SampleIndex& idx = impl_->index[t][e.incident];
+    const Vec3 v = ToCaptureFrame(impl_->Lookup(*q, e, t, tq), d);
+    const double z = t ? -idx.OwnZ(v) : idx.OwnZ(v);
+    if (!(z >= 0)) continue;  // below the sample's own horizon: no data
+    const double w = e.weight * std::clamp(z / kHorizonTaper, 1e-12, 1.0);
+    total += w;
+    hits.push_back({w, idx.Find(v), &idx, v});
+  }
+  std::fill(value, value + impl_->bins, 0.0);
+  for (const Hit& h : hits) {
+    if (h.cell >= 0) h.index->AddPointValue(h.cell, h.v, h.w / total, value);
+  }
   return absl::OkStatus();
 }
 
 absl::StatusOr<double> BrdfQuery::Pdf(const Vec3& in, const Vec3& out) const {
-  absl::StatusOr<IncidentBrdf> f = IncidentBrdf::Create(sphere_, AnglesOf(in));
-  if (!f.ok()) return f.status();
-  return f->Pdf(out);
+  return Pdf(AnglesOf(in), out);
+}
+
+// Sampling (3.5): a mixture over the bracketing samples and both flags, component (k, flag)
+// chosen with probability proportional to w_k times its flux; inside it a cell in proportion to
+// its ratio and a direction uniformly over the cell clipped to its own hemisphere, taken to the
+// query's frame by the inverse of the lookup rotation. A draw the rotation puts on the wrong
+// side of the query's horizon is reflected back across it (a measure-preserving fold), so
+// nothing is lost and the density stays exact: Pdf adds the density at the mirror image.
+absl::StatusOr<double> BrdfQuery::Pdf(const proto::Direction& in, const Vec3& out) const {
+  absl::StatusOr<internal::Bracket> q = impl_->grid.Locate(in.theta_deg(), in.phi_deg());
+  if (!q.ok()) return q.status();
+  const double n2 = Dot(out, out);
+  if (!(n2 > 0) || !std::isfinite(n2)) return absl::InvalidArgumentError("out: not a direction");
+  const bool t = out.z < 0;
+  const Vec3 d = out / std::sqrt(n2);
+  double total = 0;
+  for (const internal::BracketEntry& e : q->entries) {
+    total += e.weight * (impl_->index[0][e.incident].flux() + impl_->index[1][e.incident].flux());
+  }
+  if (!(total > 0)) return 0.0;
+  const Rotation tq = impl_->NeedsTransform(*q, t)
+                          ? impl_->Transform(q->theta_deg, q->phi_deg, t)
+                          : Rotation();
+  double pdf = 0;
+  for (const internal::BracketEntry& e : q->entries) {
+    const internal::SampleIndex& idx = impl_->index[t][e.incident];
+    if (!(idx.flux() > 0)) continue;
+    const Rotation r = impl_->Lookup(*q, e, t, tq);
+    const double p = idx.Density(ToCaptureFrame(r, d)) + idx.Density(ToCaptureFrame(r, Flip(d)));
+    pdf += e.weight * idx.flux() / total * p;
+  }
+  return pdf;
 }
 
 absl::StatusOr<BrdfSample> BrdfQuery::Sample(const Vec3& in, double u0, double u1,
                                              double u2) const {
-  absl::StatusOr<IncidentBrdf> f = IncidentBrdf::Create(sphere_, AnglesOf(in));
-  if (!f.ok()) return f.status();
-  std::optional<BrdfSample> s = f->Sample(u0, u1, u2);
-  if (!s) return absl::NotFoundError("no light to sample for this incident direction");
-  return *std::move(s);
+  return Sample(AnglesOf(in), u0, u1, u2);
 }
 
-absl::StatusOr<Albedo> BrdfQuery::AlbedoAt(const Vec3& in) const {
-  const proto::Direction a = AnglesOf(in);
-  return ComputeAlbedo(sphere_, a.theta_deg(), a.phi_deg());
+absl::StatusOr<BrdfSample> BrdfQuery::Sample(const proto::Direction& in, double u0, double u1,
+                                             double u2) const {
+  absl::StatusOr<internal::Bracket> q = impl_->grid.Locate(in.theta_deg(), in.phi_deg());
+  if (!q.ok()) return q.status();
+  struct Component {
+    const internal::BracketEntry* e;
+    bool t;
+    double p;
+  };
+  absl::InlinedVector<Component, 8> comps;
+  double total = 0;
+  for (const internal::BracketEntry& e : q->entries) {
+    for (bool t : {false, true}) {
+      const double p = e.weight * impl_->index[t][e.incident].flux();
+      if (p > 0) comps.push_back({&e, t, p}), total += p;
+    }
+  }
+  if (comps.empty()) return absl::NotFoundError("no light to sample for this incident direction");
+  const double x = std::clamp(u0, 0.0, 1.0) * total;
+  size_t c = 0;
+  double lo = 0;
+  while (c + 1 < comps.size() && x >= lo + comps[c].p) lo += comps[c++].p;
+  const Component& comp = comps[c];
+  const double v0 = std::clamp((x - lo) / comp.p, 0.0, std::nextafter(1.0, 0.0));
+  const Rotation tq = impl_->NeedsTransform(*q, comp.t)
+                          ? impl_->Transform(q->theta_deg, q->phi_deg, comp.t)
+                          : Rotation();
+  const Rotation r = impl_->Lookup(*q, *comp.e, comp.t, tq);
+  Vec3 d = r.ApplyInverse(impl_->index[comp.t][comp.e->incident].Draw(v0, u1, u2));
+  if (comp.t != (d.z < 0)) d = Flip(d);  // folded back across the horizon
+  if (comp.t != (d.z < 0)) {
+    return absl::NotFoundError("the sampled direction rounded onto the horizon");
+  }
+  BrdfSample s;
+  s.direction = d;
+  s.value.resize(impl_->bins);
+  absl::Status st = Evaluate(in, d, s.value.data());
+  if (!st.ok()) return st;
+  absl::StatusOr<double> pdf = Pdf(in, d);
+  if (!pdf.ok()) return pdf.status();
+  if (!(*pdf > 0)) return absl::NotFoundError("the sampled direction rounded out of its cell");
+  s.pdf = *pdf;
+  return s;
 }
 
+absl::StatusOr<Albedo> BrdfQuery::AlbedoAt(const Vec3& in) const { return AlbedoAt(AnglesOf(in)); }
+
+absl::StatusOr<Albedo> BrdfQuery::AlbedoAt(const proto::Direction& in) const {
+  absl::StatusOr<internal::Bracket> q = impl_->grid.Locate(in.theta_deg(), in.phi_deg());
+  if (!q.ok()) return q.status();
+  Albedo a;
+  a.wavelength_nm = wavelength_nm_;
+  a.reflectance.assign(impl_->bins, 0.0);
+  a.transmittance.assign(impl_->bins, 0.0);
+  for (const internal::BracketEntry& e : q->entries) {
+    const Impl::Sample& s = impl_->samples[e.incident];
+    for (int b = 0; b < impl_->bins; ++b) {
+      a.reflectance[b] += e.weight * s.sum[0][b];
+      a.transmittance[b] += e.weight * s.sum[1][b];
+    }
+  }
+  return a;
+}
+
+namespace internal {
+
+absl::StatusOr<std::vector<QueryAccess::Lookup>> QueryAccess::Lookups(
+    const BrdfQuery& query, const proto::Direction& in) {
+  const BrdfQuery::Impl& impl = *query.impl_;
+  absl::StatusOr<Bracket> q = impl.grid.Locate(in.theta_deg(), in.phi_deg());
+  if (!q.ok()) return q.status();
+  std::vector<Lookup> out;
+  for (bool t : {false, true}) {
+    const Rotation tq =
+        impl.NeedsTransform(*q, t) ? impl.Transform(q->theta_deg, q->phi_deg, t) : Rotation();
+    for (const BracketEntry& e : q->entries) {
+      out.push_back({e.incident, t, e.weight, impl.Lookup(*q, e, t, tq)});
+    }
+  }
+  return out;
+}
+
+// A few recently used indexes, keyed by the sphere's address and a fingerprint of its contents
+// (the incident directions, frames, every record's key, flag and first and last ratio), so a
+// sphere changed in place at the same address is not served a stale index.
+absl::StatusOr<std::shared_ptr<const BrdfQuery>> CachedQuery(const proto::BrdfSphere& sphere) {
+  uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](uint64_t x) {  // one multiply-xorshift round per word: cheap per record
+    h = (h ^ x) * 0x9E3779B97F4A7C15ull;
+    h ^= h >> 29;
+  };
+  auto mixd = [&mix](double x) {
+    uint64_t u;
+    std::memcpy(&u, &x, 8);
+    mix(u);
+  };
+  mix(reinterpret_cast<uintptr_t>(&sphere));
+  mix(uint64_t(sphere.incident_size()));
+  mix(uint64_t(sphere.wavelength_nm_size()));
+  mixd(sphere.ambient_index());
+  mixd(sphere.backing_index());
+  for (const proto::IncidentSample& s : sphere.incident()) {
+    mixd(s.incident().theta_deg());
+    mixd(s.incident().phi_deg());
+    mix(uint64_t(s.frame()));
+    mix(uint64_t(s.records_size()));
+    for (const proto::CellRecord& r : s.records()) {
+      mix(r.key() ^ (r.transmitted() ? 1ull << 60 : 0));
+      if (r.ratio_size()) {
+        mixd(r.ratio(0));
+        mixd(r.ratio(r.ratio_size() - 1));
+      }
+    }
+  }
+  struct Entry {
+    uint64_t fingerprint;
+    std::shared_ptr<const BrdfQuery> query;
+  };
+  static std::mutex mu;
+  static std::list<Entry> cache;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    for (auto it = cache.begin(); it != cache.end(); ++it) {
+      if (it->fingerprint == h) {
+        cache.splice(cache.begin(), cache, it);
+        return cache.front().query;
+      }
+    }
+  }
+  absl::StatusOr<std::shared_ptr<const BrdfQuery>> q = BrdfQuery::Create(sphere);
+  if (!q.ok()) return q.status();
+  std::lock_guard<std::mutex> lock(mu);
+  cache.push_front({h, *q});
+  if (cache.size() > 4) cache.pop_back();
+  return *q;
+}
+
+}  // namespace internal
 }  // namespace gonio::storage

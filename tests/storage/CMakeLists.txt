@@ -15,3 +15,11 @@ gonio_test(storage_cli_test LABEL integration SOURCES cli_test.cpp LIBS gonio_cl
 add_dependencies(storage_cli_test gonio)
 # storage::BrdfQuery, the renderer's interface, against the sphere's own evaluation.
 gonio_test(storage_query_test LABEL unit SOURCES query_test.cpp LIBS gonio::storage gonio::worker)
+# Issue 7: BrdfQuery's point values against Walter et al. 2007 (reflected and transmitted lobes,
+# in the flanks and between samples), reciprocity and continuity; traced.
+gonio_test(storage_query_physics_test LABEL physics SOURCES query_physics_test.cpp
+  LIBS gonio::storage gonio::worker)
+# Issue 7: a Lambertian reflector and a diffuse transmitter through `gonio eval`, up to 89 deg.
+gonio_test(storage_query_cli_test LABEL physics SOURCES query_cli_test.cpp
+  LIBS gonio_client_test_util gonio::storage)
+add_dependencies(storage_query_cli_test gonio)

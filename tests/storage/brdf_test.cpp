@@ -219,6 +219,31 @@ TEST(Brdf, AlbedoIsTheSumOfTheRatios) {
   EXPECT_EQ(ComputeAlbedo(s, 31, 0).status().code(), absl::StatusCode::kOutOfRange);
 }
 
+// The flux-weighted mean of the point BRDF over a cell, int f |cos| dw / int |cos| dw, by the
+// midpoint rule on the cell subdivided 5 times (1024 triangles).
+double CellMean(const proto::BrdfSphere& s, const proto::Direction& in, CellKey key) {
+  std::vector<Triangle> tris = {CellTriangle(key)};
+  for (int l = 0; l < 5; ++l) {
+    std::vector<Triangle> next;
+    for (const Triangle& t : tris) {
+      for (const Triangle& c : Subdivide(t)) next.push_back(c);
+    }
+    tris = std::move(next);
+  }
+  double fw = 0, w = 0;
+  for (const Triangle& t : tris) {
+    const Vec3 m = Normalize(t.a + t.b + t.c);
+    const double wt = SolidAngle(t) * std::abs(m.z);
+    fw += (*EvaluateBrdf(s, in, m))[0] * wt;
+    w += wt;
+  }
+  return fw / w;
+}
+
+// Eq. 9: a record's ratio over the projected solid angle of its cell is the cell's mean BRDF.
+// The point value is smooth over the cell (interpolated from its vertices, which see the empty
+// cells around a lone record), positive inside it and zero outside, and conserves the cell's
+// flux: its flux-weighted mean over the cell is ratio / projected solid angle.
 TEST(Brdf, EvalOfOneRecordIsRatioOverProjectedSolidAngle) {
   proto::BrdfSphere s = OneIncident(20, 0, 1);
   const CellKey k = LocateCell(DirectionFromAngles(35, 200), 4);
@@ -231,22 +256,24 @@ TEST(Brdf, EvalOfOneRecordIsRatioOverProjectedSolidAngle) {
   absl::StatusOr<std::vector<double>> v = EvaluateBrdf(s, Dir(20, 0), Dir(theta, phi));
   ASSERT_TRUE(v.ok()) << v.status();
   ASSERT_EQ(v->size(), 1u);
-  EXPECT_NEAR((*v)[0], r / CellProjectedSolidAngle(k), 1e-12);
+  const double mean = CellMean(s, Dir(20, 0), k);
+  EXPECT_NEAR(mean, r / CellProjectedSolidAngle(k), 1e-3 * mean);
   // Eq. 9 with the centre's cosine agrees to second order in the cell's angular size.
   const double centre_form = r / (CellSolidAngle(k) * CellCenter(k).z);
-  EXPECT_NEAR((*v)[0] / centre_form, 1.0, CellSolidAngle(k));
-  std::printf("level-4 cell: exact %.6f 1/sr, centre-cosine form %.6f 1/sr\n", (*v)[0],
-              centre_form);
-  // Anywhere in the cell gives the same value; elsewhere there is no record.
+  EXPECT_NEAR(mean / centre_form, 1.0, CellSolidAngle(k));
+  std::printf("level-4 cell: mean %.6f 1/sr (exact %.6f), centre %.6f, centre-cosine form "
+              "%.6f 1/sr\n", mean, r / CellProjectedSolidAngle(k), (*v)[0], centre_form);
+  // Positive anywhere in the cell; elsewhere there is no record.
   const Triangle tri = CellTriangle(k);
   AnglesOf(Normalize(tri.a * 0.8 + tri.b * 0.1 + tri.c * 0.1), &theta, &phi);
-  EXPECT_NEAR((*EvaluateBrdf(s, Dir(20, 0), Dir(theta, phi)))[0], (*v)[0], 1e-12);
+  EXPECT_GT((*EvaluateBrdf(s, Dir(20, 0), Dir(theta, phi)))[0], 0.0);
   EXPECT_EQ((*EvaluateBrdf(s, Dir(20, 0), Dir(35, 20)))[0], 0.0);
   // The BTDF side.
   AnglesOf(CellCenter(kt), &theta, &phi);
   ASSERT_GT(theta, 90);
-  EXPECT_NEAR((*EvaluateBrdf(s, Dir(20, 0), Dir(theta, phi)))[0],
-              rt / CellProjectedSolidAngle(kt), 1e-9);
+  EXPECT_GT((*EvaluateBrdf(s, Dir(20, 0), Dir(theta, phi)))[0], 0.0);
+  const double mean_t = CellMean(s, Dir(20, 0), kt);
+  EXPECT_NEAR(mean_t, rt / CellProjectedSolidAngle(kt), 1e-3 * mean_t);
   EXPECT_EQ((*EvaluateBrdf(s, Dir(20, 0), Dir(180 - theta, phi)))[0], 0.0);
   // Errors.
   EXPECT_EQ(EvaluateBrdf(s, Dir(21, 0), Dir(10, 0)).status().code(),

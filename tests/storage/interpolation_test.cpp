@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -41,36 +42,67 @@ Vec3 RandomDirection(std::mt19937_64& rng) {
   return Normalize(Vec3(n(rng), n(rng), n(rng)));
 }
 
-// At a sampled direction the value is that direction's record, computed here from scratch:
-// the record whose cell holds the outgoing direction after Tr, over the projected solid angle of
-// that cell taken back to the surface frame and clipped to the upper hemisphere.
+// At a sampled direction the value is that direction's alone: bit for bit what a sphere
+// holding only that sample gives. And it conserves every record's flux (eq. 9): over the
+// record's cell, taken back to the surface frame by Tr^-1 and clipped to the upper hemisphere,
+// the flux-weighted mean of the point value is the record's ratio over the cell's projected
+// solid angle (here for the 30 records with most rays of each sample; a 1024-point rule per fan
+// triangle, against the index's own rule rescaled to the exact projected solid angle).
 TEST(Interpolation, ExactAtSampledDirections) {
   const proto::BrdfSphere& s = Traced();
   std::mt19937_64 rng(1);
-  int hits = 0;
+  int checked = 0;
+  double worst = 0;
   for (int k = 0; k < 3; ++k) {
     const proto::IncidentSample& sample = s.incident(k);
     const double theta = sample.incident().theta_deg();
-    const Rotation tr = ReflectionTransform(theta, 0);
+    proto::BrdfSphere alone = s;
+    alone.clear_incident();
+    *alone.add_incident() = sample;
     for (int i = 0; i < 300; ++i) {
       Vec3 out = RandomDirection(rng);
       out.z = std::abs(out.z);
-      const Vec3 v = ToCaptureFrame(tr, out);
-      double expected = 0;
-      for (const proto::CellRecord& r : sample.records()) {
-        if (r.transmitted() || !CellContains(r.key(), v)) continue;
-        const Triangle c = CellTriangle(r.key());
-        const SphericalPolygon p = ClipToHemisphere(
-            {tr.ApplyInverse(c.a), tr.ApplyInverse(c.b), tr.ApplyInverse(c.c)}, true);
-        expected = r.ratio(2) / PolygonProjectedSolidAngle(p);
-        ++hits;
-      }
       absl::StatusOr<std::vector<double>> f = EvaluateBrdf(s, In(theta), out);
-      ASSERT_TRUE(f.ok()) << f.status();
-      EXPECT_EQ((*f)[2], expected) << theta;
+      absl::StatusOr<std::vector<double>> g = EvaluateBrdf(alone, In(theta), out);
+      ASSERT_TRUE(f.ok() && g.ok()) << f.status() << g.status();
+      EXPECT_EQ(*f, *g) << theta;
+    }
+    std::vector<const proto::CellRecord*> recs;
+    for (const proto::CellRecord& r : sample.records()) {
+      if (!r.transmitted()) recs.push_back(&r);
+    }
+    std::sort(recs.begin(), recs.end(), [](auto* x, auto* y) { return x->ray_count() > y->ray_count(); });
+    recs.resize(std::min<size_t>(recs.size(), 30));
+    const Rotation tr = ReflectionTransform(theta, 0);
+    for (const proto::CellRecord* r : recs) {
+      const Triangle c = CellTriangle(r->key());
+      const SphericalPolygon p = ClipToHemisphere(
+          {tr.ApplyInverse(c.a), tr.ApplyInverse(c.b), tr.ApplyInverse(c.c)}, true);
+      double fw = 0, w = 0;
+      for (int j = 1; j + 1 < p.n; ++j) {
+        std::vector<Triangle> tris = {{p.v[0], p.v[j], p.v[j + 1]}};
+        for (int l = 0; l < 5; ++l) {
+          std::vector<Triangle> next;
+          for (const Triangle& t : tris) {
+            for (const Triangle& ch : Subdivide(t)) next.push_back(ch);
+          }
+          tris = std::move(next);
+        }
+        for (const Triangle& t : tris) {
+          const Vec3 m = Normalize(t.a + t.b + t.c);
+          const double wt = SolidAngle(t) * std::abs(m.z);
+          fw += (*EvaluateBrdf(s, In(theta), m))[2] * wt;
+          w += wt;
+        }
+      }
+      const double expected = r->ratio(2) / PolygonProjectedSolidAngle(p);
+      worst = std::max(worst, std::abs(fw / w / expected - 1));
+      EXPECT_NEAR(fw / w, expected, 1e-3 * expected) << theta << " cell " << r->key();
+      ++checked;
     }
   }
-  EXPECT_GT(hits, 800);
+  std::printf("flux conserved in %d cells: largest relative error %.2e\n", checked, worst);
+  EXPECT_GE(checked, 60);
 }
 
 // Between samples the interpolated BRDF follows the transformed outgoing direction: at a fixed

@@ -3,9 +3,8 @@
 #ifndef GONIO_STORAGE_INCIDENT_BRDF_H_
 #define GONIO_STORAGE_INCIDENT_BRDF_H_
 
-#include <cstdint>
+#include <memory>
 #include <optional>
-#include <unordered_map>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -16,24 +15,22 @@
 
 namespace gonio::storage {
 
+class BrdfQuery;
+
 struct BrdfSample {
   Vec3 direction;             // outgoing, unit, away from the surface (z < 0: transmitted)
   std::vector<double> value;  // f(in, direction) in 1/sr per bin, as Evaluate gives it
   double pdf = 0;             // density in solid angle, as Pdf gives it
 };
 
-// Built for one incident direction `in` inside the sampled range: the bracketing sampled
-// directions (3.4) and, per flag, the common group of cells -- their record cells subdivided to
-// the finest of them (a cell one direction split keeps the other directions' coarser record,
-// spread over its children in proportion to projected solid angle, i.e. at constant BRDF). Each
-// common cell gets the bilinearly interpolated ratio, and is taken to the surface frame by the
-// inverse of `in`'s own Tr or Tt and clipped to its outgoing hemisphere.
-//
-// Sampling (3.5): a cell is chosen in proportion to its interpolated flux ratio averaged over
-// the wavelength bins (the mean, not a luminance: the sphere holds no colour-matching data),
-// then a direction uniformly in solid angle inside it (Arvo 1995 in each fan triangle of the
-// clipped cell), so pdf = P(cell) / solid angle of the clipped cell. Cells with no light have
-// no probability. Immutable after Create; every method is thread-safe.
+// BrdfQuery (query.h) fixed at one incident direction `in` inside the sampled range: Evaluate,
+// Pdf and Sample are BrdfQuery's at `in` (one implementation; the index is shared with
+// EvaluateBrdf's cache). For a renderer's sum of eq. 11 and for tests it also lists the common
+// group of cells: per flag, the record cells of the bracketing samples (3.4) subdivided to the
+// finest of them, taken to the surface frame by the inverse of `in`'s lookup rotation and
+// clipped to the flag's hemisphere, each with the flux-weighted average of the point BRDF over
+// it and the probability Sample gives it (both by a 16-point rule per fan triangle). Immutable
+// after Create; every method is thread-safe.
 class IncidentBrdf {
  public:
   // Errors as EvaluateBrdf's (OUT_OF_RANGE outside the sampled range).
@@ -45,47 +42,33 @@ class IncidentBrdf {
   const std::vector<double>& reflectance() const { return albedo_[0]; }
   const std::vector<double>& transmittance() const { return albedo_[1]; }
 
-  // f(in, out) per bin in 1/sr (any non-zero out; z < 0 is the BTDF); agrees with
-  // EvaluateBrdf to rounding.
+  // f(in, out) per bin in 1/sr (any non-zero out; z < 0 is the BTDF); equal to EvaluateBrdf.
   std::vector<double> Evaluate(const Vec3& out) const;
   // The density in solid angle with which Sample returns `out`; integrates to 1 over the sphere
   // (0 everywhere if the sphere holds no light for `in`).
   double Pdf(const Vec3& out) const;
-  // From three uniform numbers in [0, 1): the first picks the cell (and the fan triangle), the
-  // other two the point. Empty when there is no light, or on the rare rounding that puts the
-  // point on the wrong side of the horizon.
+  // From three uniform numbers in [0, 1) (BrdfQuery::Sample). Empty when there is no light, or
+  // on the rare rounding that puts the point on the horizon.
   std::optional<BrdfSample> Sample(double u0, double u1, double u2) const;
 
- // The common group of cells with light, both flags, for a renderer's sum of eq. 11 over them
-  // (ratio = value * projected solid angle) and for tests.
   struct Cell {
     SphericalPolygon polygon;   // surface frame, clipped to its flag's hemisphere
     double omega = 0;           // solid angle of the polygon
     double projected = 0;       // its projected solid angle
-    double probability = 0;     // of being chosen by Sample
-    std::vector<double> value;  // f in 1/sr per bin, constant over the cell
+    double probability = 0;     // of Sample returning a direction in it
+    std::vector<double> value;  // flux-weighted mean of f over the cell, 1/sr per bin
     bool transmitted = false;
-    int group = 0;              // which (frame, flag) group of cells it belongs to
+    int group = 0;              // which (rotation, flag) group of cells it belongs to
   };
   const std::vector<Cell>& common_cells() const { return cells_; }
 
  private:
-  // The cells of one (frame, flag): one rotation takes outgoing directions to their keys.
-  struct Group {
-    bool transmitted = false;
-    Rotation rot;
-    int deepest = -1;
-    std::unordered_map<CellKey, int> cell;  // key -> index into cells_
-  };
   IncidentBrdf() = default;
-  const Cell* Find(const Group& g, const Vec3& out) const;
-
   int bins_ = 0;
-  std::vector<Group> groups_;
+  proto::Direction in_;
+  std::shared_ptr<const BrdfQuery> query_;
   std::vector<Cell> cells_;
-  std::vector<double> cdf_;  // cdf_[i]: probability of cells 0..i
   std::vector<double> albedo_[2];
-  bool one_group_per_flag_ = true;
 };
 
 }  // namespace gonio::storage

@@ -33,10 +33,17 @@
 
 namespace gonio::storage {
 
+namespace internal {
+struct QueryAccess;
+}  // namespace internal
+
 class BrdfQuery {
  public:
-  // Indexes `sphere` (which it keeps a copy of). FAILED_PRECONDITION for a sphere that is not a
-  // theta x phi grid of incident directions or that needs Tt without knowing its indices.
+  // Indexes `sphere` (which it keeps a copy of): a point-location tree and smooth point values
+  // per incident sample and flag (a few seconds for a large database; do it once).
+  // FAILED_PRECONDITION for a sphere that is not a theta x phi grid of incident directions or
+  // that needs Tt without knowing its indices. Immutable afterwards: every method is
+  // thread-safe.
   static absl::StatusOr<std::shared_ptr<const BrdfQuery>> Create(proto::BrdfSphere sphere);
 
   int bins() const { return int(wavelength_nm_.size()); }
@@ -45,28 +52,48 @@ class BrdfQuery {
   double min_theta_deg() const { return min_theta_deg_; }
   double max_theta_deg() const { return max_theta_deg_; }
 
-  // OK when `in` lies in the sampled range; OUT_OF_RANGE naming the range otherwise.
+  // OK when `in` lies in the sampled range; OUT_OF_RANGE naming the range otherwise. (The
+  // sampled range of phi: any when one azimuth was sampled; otherwise the sampled phis modulo
+  // 360, round through 360 when they go round the circle.)
   absl::Status CheckIncident(const Vec3& in) const;
   // `in` moved onto the nearest direction of the sampled range (its theta clamped, phi kept),
   // for renderers whose views reach past the sampled thetas.
   Vec3 ClampIncident(const Vec3& in) const;
 
-  // f(in, out) per bin in 1/sr into value[0 .. bins()); zero where the sphere has no light.
-  // OUT_OF_RANGE when `in` is outside the sampled range (value untouched).
+  // f(in, out) per bin in 1/sr into value[0 .. bins()) (out.z < 0: the BTDF); zero where the
+  // sphere has no light. Interpolated over incident direction (3.4) from each bracketing
+  // sample's own BRDF, smooth in `out` and conserving every record's flux (query.cpp,
+  // query_index.h); at a sampled direction it is that sample's alone. OUT_OF_RANGE when `in`
+  // is outside the sampled range (value untouched); INVALID_ARGUMENT for a zero `out`.
+  // O(log records) per call, no allocation.
   absl::Status Evaluate(const Vec3& in, const Vec3& out, double* value) const;
-  // The density in solid angle with which Sample(in, ...) returns `out`.
+  // The density in solid angle with which Sample(in, ...) returns `out`; it integrates to 1
+  // over the sphere when there is light (0 everywhere otherwise).
   absl::StatusOr<double> Pdf(const Vec3& in, const Vec3& out) const;
-  // An outgoing direction drawn in proportion to the interpolated flux ratios (3.5), from three
-  // uniform numbers in [0, 1). NOT_FOUND when there is no light for `in` (or on the rare
-  // rounding that puts a point on the wrong side of the horizon).
+  // An outgoing direction drawn in proportion to the bracketing samples' flux ratios (3.5),
+  // from three uniform numbers in [0, 1); value is Evaluate and pdf is Pdf at the direction
+  // (pdf > 0). NOT_FOUND when there is no light for `in` (or on the rare rounding that puts a
+  // point on the horizon or out of its cell).
   absl::StatusOr<BrdfSample> Sample(const Vec3& in, double u0, double u1, double u2) const;
-  // Directional-hemispherical reflectance and transmittance at `in`, per bin.
+  // Directional-hemispherical reflectance and transmittance at `in`, per bin: the sampled
+  // albedos (sums of ratios) interpolated with the same weights.
   absl::StatusOr<Albedo> AlbedoAt(const Vec3& in) const;
+
+  // The same with the incident direction given by its angles in degrees (what EvaluateBrdf and
+  // `gonio eval` pass; the Vec3 forms call these with AnglesOf(in)).
+  absl::Status Evaluate(const proto::Direction& in, const Vec3& out, double* value) const;
+  absl::StatusOr<double> Pdf(const proto::Direction& in, const Vec3& out) const;
+  absl::StatusOr<BrdfSample> Sample(const proto::Direction& in, double u0, double u1,
+                                    double u2) const;
+  absl::StatusOr<Albedo> AlbedoAt(const proto::Direction& in) const;
 
   const proto::BrdfSphere& sphere() const { return sphere_; }
 
  private:
+  friend struct internal::QueryAccess;
+  struct Impl;
   BrdfQuery() = default;
+  std::shared_ptr<const Impl> impl_;
   proto::BrdfSphere sphere_;
   std::vector<double> wavelength_nm_;
   double min_theta_deg_ = 0, max_theta_deg_ = 0;

@@ -1,0 +1,275 @@
+// Physics of the renderer's queries (issue 7): BrdfQuery's point values in a lobe's flanks and
+// between sampled incident directions against the microfacet model of Walter et al. 2007
+// (Beckmann alpha = 2 sigma / l, Smith G), for the reflected lobe of a rough interface and for
+// the transmitted lobe of a rough interface over a clear half-space; reciprocity; and
+// continuity of the interpolation through theta_i = 0 and across phi = 0/360. Traced with the
+// real tracer (worker::TraceTask); one wavelength bin (a clear interface sends every bin the
+// same way).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "gonio/storage/query.h"
+#include "traced.h"
+#include "walter.h"
+
+namespace gonio::storage {
+namespace {
+
+constexpr double kMatrixIndex = 1.3;
+
+std::shared_ptr<const BrdfQuery> Query(const proto::BrdfSphere& s) {
+  absl::StatusOr<std::shared_ptr<const BrdfQuery>> q = BrdfQuery::Create(s);
+  EXPECT_TRUE(q.ok()) << q.status();
+  return q.ok() ? *q : nullptr;
+}
+
+double Eval(const BrdfQuery& q, const Vec3& in, const Vec3& out) {
+  std::vector<double> f(q.bins());
+  absl::Status s = q.Evaluate(in, out, f.data());
+  EXPECT_TRUE(s.ok()) << s;
+  double m = 0;
+  for (double v : f) m += v / f.size();
+  return m;
+}
+
+// A rough interface over a clear half-space of the matrix's index: the transmitted lobe leaves
+// through the backing.
+proto::Material RoughOverClear(double rms_um) {
+  proto::Material m = testing::Preset("rough-interface-3");
+  m.set_name("rough-over-clear");
+  m.mutable_layers(0)->mutable_top()->mutable_gaussian()->set_rms_height_um(rms_um);
+  m.mutable_backing()->set_kind(proto::Backing::TRANSPARENT);
+  m.mutable_backing()->set_index(kMatrixIndex);
+  return m;
+}
+
+// The largest relative Monte Carlo error, sqrt(variance) / ratio, of the records the samples
+// within `spacing` degrees of the query's theta read `out` from (the query's Tr or Tt takes it
+// into each sample's capture frame): the error the comparison allows on top of its tolerance.
+double RecordError(const proto::BrdfSphere& s, const Vec3& in, const Vec3& out, double spacing) {
+  const proto::Direction a = AnglesOf(in);
+  const bool t = out.z < 0;
+  const Rotation q = t ? TransmissionTransform(a.theta_deg(), a.phi_deg(), s.ambient_index(),
+                                               s.backing_index())
+                       : ReflectionTransform(a.theta_deg(), a.phi_deg());
+  const Vec3 v = ToCaptureFrame(q, out);
+  double worst = 0;
+  for (const proto::IncidentSample& in_s : s.incident()) {
+    if (std::abs(in_s.incident().theta_deg() - a.theta_deg()) >= spacing) continue;
+    for (const proto::CellRecord& r : in_s.records()) {
+      if (r.transmitted() != t || !CellContains(r.key(), v) || !(r.ratio(0) > 0)) continue;
+      worst = std::max(worst, std::sqrt(r.variance(0)) / r.ratio(0));
+    }
+  }
+  return worst;
+}
+
+struct Comparison {
+  int compared = 0, beyond_tol = 0;
+  double worst = 0, worst_sigma = 0;
+};
+
+// Every point of the grid theta_o 0..60 step 5, phi_o every 20 (theta from -z for the BTDF)
+// where the model exceeds 10% of its peak over the grid: |captured / model - 1| <= tol plus
+// three times the Monte Carlo error of the records read (RecordError). Prints the points
+// beyond tol alone.
+template <typename Model>
+Comparison CompareGrid(const proto::BrdfSphere& sphere, const BrdfQuery& q, const Vec3& in,
+                       bool transmitted, double tol, double spacing, const Model& model) {
+  std::vector<std::array<double, 3>> pts;
+  double peak = 0;
+  for (int t = 0; t <= 60; t += 5) {
+    for (int p = 0; p < 360; p += 20) {
+      const Vec3 o = DirectionFromAngles(transmitted ? 180.0 - t : t, p);
+      const double m = model(in, o);
+      peak = std::max(peak, m);
+      pts.push_back({double(t), double(p), m});
+    }
+  }
+  Comparison c;
+  for (const auto& [t, p, m] : pts) {
+    if (m < 0.1 * peak) continue;
+    const Vec3 o = DirectionFromAngles(transmitted ? 180.0 - t : t, p);
+    const double f = Eval(q, in, o);
+    const double rel = f / m - 1.0;
+    const double sigma = RecordError(sphere, in, o, spacing);
+    ++c.compared;
+    c.worst = std::max(c.worst, std::abs(rel));
+    c.worst_sigma = std::max(c.worst_sigma, sigma);
+    if (std::abs(rel) > tol) {
+      ++c.beyond_tol;
+      std::printf("  (%2.0f, %3.0f): model %.5f captured %.5f rel %+.3f (record error %.3f)\n", t,
+                  p, m, f, rel, sigma);
+    }
+    EXPECT_NEAR(f, m, (tol + 3 * sigma) * m) << "theta_o " << t << " phi_o " << p;
+  }
+  std::printf("%d grid points above 10%% of the peak: worst %.3f, %d beyond %.2f; largest "
+              "record error %.3f\n", c.compared, c.worst, c.beyond_tol, tol, c.worst_sigma);
+  return c;
+}
+
+double Brdf03(const Vec3& i, const Vec3& o) { return testing::WalterBrdf(i, o, 0.3, kMatrixIndex); }
+double Btdf06(const Vec3& i, const Vec3& o) { return testing::WalterBtdf(i, o, 0.6, kMatrixIndex); }
+double Brdf015(const Vec3& i, const Vec3& o) {
+  return testing::WalterBrdf(i, o, 0.15, kMatrixIndex);
+}
+
+// Points in the flanks: rough-interface-3 (alpha 0.3) sampled at theta 30 with 2 * 10^5 rays,
+// eval from (30, 180) at every grid point above 10% of the model's peak within 10% plus three
+// times the Monte Carlo error of the record read. That error is not small: the subdivision's
+// significance test splits the flanks down to cells of one to three hundred exits (6-10%), and
+// the point value conserves each cell's flux, so it keeps that noise; the capture's systematic
+// part (double scattering, which the single-scattering model lacks) adds a few per cent near
+// the rim. The figures printed say how many points are beyond 10% alone.
+TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
+  const proto::Material m = testing::Preset("rough-interface-3");
+  const BrdfDatabase db = testing::TraceJob(m, testing::MakePlan({30}, 200000, 1));
+  const auto q = Query(db.sphere);
+  ASSERT_NE(q, nullptr);
+  std::printf("rough-interface-3 BRDF at 30, eval from (30, 180):\n");
+  const Comparison c =
+      CompareGrid(db.sphere, *q, DirectionFromAngles(30, 180), false, 0.10, 1.0, Brdf03);
+  EXPECT_GT(c.compared, 100);
+}
+
+// The transmitted lobe of a rough interface over a clear half-space of index 1.3, against
+// Walter's BTDF on the same grid (theta_o from -z), within 10% plus three record errors. The
+// RMS height is 6 um (alpha 0.6): refraction into n = 1.3 narrows the lobe about fourfold, and
+// alpha 0.3 leaves only two grid points above a tenth of its peak.
+TEST(QueryPhysics, TransmittedLobeMatchesWalterBtdf) {
+  const BrdfDatabase db = testing::TraceJob(RoughOverClear(6), testing::MakePlan({30}, 200000, 1));
+  const auto q = Query(db.sphere);
+  ASSERT_NE(q, nullptr);
+  const Vec3 in = DirectionFromAngles(30, 180);
+  // The model's transmittance against the capture's, for the record.
+  double model_t = 0;
+  for (int a = 0; a < 180; ++a) {
+    for (int b = 0; b < 360; ++b) {
+      const double t = 90 + (a + 0.5) * 0.5;
+      const Vec3 o = DirectionFromAngles(t, b + 0.5);
+      model_t += Btdf06(in, o) * std::abs(o.z) * std::sin(Radians(t)) * Radians(0.5) *
+                 Radians(1.0);
+    }
+  }
+  absl::StatusOr<Albedo> a = q->AlbedoAt(in);
+  ASSERT_TRUE(a.ok());
+  std::printf("transmittance: model %.4f, captured %.4f\n", model_t, a->transmittance[0]);
+  EXPECT_NEAR(a->transmittance[0], model_t, 0.03 * model_t);
+  std::printf("rough interface over clear, BTDF at 30 from (30, 180):\n");
+  const Comparison c = CompareGrid(db.sphere, *q, in, true, 0.10, 1.0, Btdf06);
+  EXPECT_GT(c.compared, 10);
+}
+
+// Between samples: rough-interface-1.5 (alpha 0.15) sampled at 0, 10, ..., 60; the BRDF
+// interpolated at 35 against the model within 15% where it exceeds 10% of its peak (theta_o up
+// to 60), and the interpolated albedo within 5% of a run sampled at 35 directly.
+TEST(QueryPhysics, RoughInterfaceBetweenSamples) {
+  const proto::Material m = testing::Preset("rough-interface-1.5");
+  const BrdfDatabase db =
+      testing::TraceJob(m, testing::MakePlan({0, 10, 20, 30, 40, 50, 60}, 60000, 1));
+  const auto q = Query(db.sphere);
+  ASSERT_NE(q, nullptr);
+  const Vec3 in = DirectionFromAngles(35, 180);
+  std::printf("rough-interface-1.5 BRDF interpolated at 35 from (35, 180):\n");
+  const Comparison c = CompareGrid(db.sphere, *q, in, false, 0.15, 10.0, Brdf015);
+  EXPECT_GT(c.compared, 10);
+  const BrdfDatabase direct = testing::TraceJob(m, testing::MakePlan({35}, 60000, 1));
+  absl::StatusOr<Albedo> interpolated = q->AlbedoAt(in);
+  absl::StatusOr<Albedo> sampled = ComputeAlbedo(direct.sphere, 35, 0);
+  ASSERT_TRUE(interpolated.ok() && sampled.ok());
+  std::printf("albedo at 35: interpolated %.5f, sampled %.5f\n", interpolated->reflectance[0],
+              sampled->reflectance[0]);
+  EXPECT_NEAR(interpolated->reflectance[0], sampled->reflectance[0],
+              0.05 * sampled->reflectance[0]);
+}
+
+// Reciprocity: rough-interface-3 sampled at 0, 10, ..., 80; for every pair of sampled thetas
+// (relative azimuths 180 down to 120 in steps of 10) where both values exceed 10% of the
+// largest, f(a -> b) and f(b -> a) agree within 10% plus three times the Monte Carlo error of
+// the two records read (added in quadrature). Both are read at sampled directions (no
+// interpolation over incident direction); the largest values are the forward-grazing ones, so
+// the pairs compared are the grazing ones.
+TEST(QueryPhysics, ReciprocityOnRoughInterface3) {
+  const proto::Material m = testing::Preset("rough-interface-3");
+  std::vector<double> thetas;
+  for (int t = 0; t <= 80; t += 10) thetas.push_back(t);
+  const BrdfDatabase db = testing::TraceJob(m, testing::MakePlan(thetas, 50000, 1));
+  const auto q = Query(db.sphere);
+  ASSERT_NE(q, nullptr);
+  struct Pair {
+    double a, b, dphi, fab, fba, sigma;
+  };
+  std::vector<Pair> pairs;
+  double peak = 0;
+  for (double a : thetas) {
+    for (double b : thetas) {
+      if (b <= a) continue;
+      for (double dphi : {180.0, 170.0, 160.0, 150.0, 140.0, 130.0, 120.0}) {
+        const Vec3 wa = DirectionFromAngles(a, 0), wb = DirectionFromAngles(b, dphi);
+        const double fab = Eval(*q, wa, wb), fba = Eval(*q, wb, wa);
+        const double sigma = std::hypot(RecordError(db.sphere, wa, wb, 1.0),
+                                        RecordError(db.sphere, wb, wa, 1.0));
+        pairs.push_back({a, b, dphi, fab, fba, sigma});
+        peak = std::max({peak, fab, fba});
+      }
+    }
+  }
+  int compared = 0;
+  double worst = 0;
+  for (const Pair& p : pairs) {
+    if (p.fab < 0.1 * peak || p.fba < 0.1 * peak) continue;
+    ++compared;
+    const double rel = p.fab / p.fba - 1.0;
+    worst = std::max(worst, std::abs(rel));
+    std::printf("  %2.0f <-> %2.0f (dphi %3.0f): %.5f %.5f rel %+.3f (record errors %.3f)\n", p.a,
+                p.b, p.dphi, p.fab, p.fba, rel, p.sigma);
+    EXPECT_NEAR(p.fab, p.fba, (0.10 + 3 * p.sigma) * std::max(p.fab, p.fba)) << p.a << " " << p.b;
+  }
+  std::printf("reciprocity: %d pairs above 10%% of the peak, worst %.3f\n", compared, worst);
+  EXPECT_GE(compared, 6);
+}
+
+// Continuity: a sphere sampled at theta 0, 10, 20 and phi 0, 90, 180, 270 (the plan does not
+// list 360). Through theta_i = 0 the value does not depend on the phi the query comes from
+// (1e-6 degrees off the normal agrees with the normal within 1e-5), and across phi = 0/360 it
+// is continuous; phi between 270 and 360 is inside the range.
+TEST(QueryPhysics, ContinuousThroughNormalIncidenceAndAcrossPhiZero) {
+  proto::SamplingPlan plan = testing::MakePlan({0, 10, 20}, 4000, 2, {0, 90, 180, 270});
+  plan.set_power_threshold(1e-3);
+  const BrdfDatabase db = testing::TraceJob(testing::ClearOverLambertian(1.5, 1.0, 0.6), plan);
+  const auto q = Query(db.sphere);
+  ASSERT_NE(q, nullptr);
+  // Outgoing directions off the cells' edges: the point value conserves each cell's flux, so it
+  // can step across an edge by the difference of the two cells' scales (an octant boundary of
+  // the theta = 0 samples' frames, e.g. out (10, 0), is such an edge).
+  const std::vector<Vec3> outs = {DirectionFromAngles(10, 7), DirectionFromAngles(30, 100),
+                                  DirectionFromAngles(60, 250), DirectionFromAngles(85, 13)};
+  double worst = 0;
+  for (const Vec3& o : outs) {
+    const double f0 = Eval(*q, DirectionFromAngles(0, 0), o);
+    ASSERT_GT(f0, 0);
+    for (double phi : {0.0, 45.0, 135.0, 300.0}) {
+      const double e = Eval(*q, DirectionFromAngles(1e-6, phi), o);
+      worst = std::max(worst, std::abs(e / f0 - 1));
+      EXPECT_NEAR(e, f0, 1e-5 * f0) << "theta_i 1e-6, phi_i " << phi;
+      EXPECT_EQ(Eval(*q, DirectionFromAngles(0, phi), o), f0);
+    }
+    for (double theta : {5.0, 15.0}) {
+      const double at0 = Eval(*q, DirectionFromAngles(theta, 0), o);
+      const double below = Eval(*q, DirectionFromAngles(theta, 360 - 1e-6), o);
+      const double above = Eval(*q, DirectionFromAngles(theta, 1e-6), o);
+      worst = std::max({worst, std::abs(below / at0 - 1), std::abs(above / at0 - 1)});
+      EXPECT_NEAR(below, at0, 1e-5 * at0) << theta;
+      EXPECT_NEAR(above, at0, 1e-5 * at0) << theta;
+      EXPECT_TRUE(q->CheckIncident(DirectionFromAngles(theta, 315)).ok());
+    }
+  }
+  std::printf("continuity: largest relative step over 1e-6 degrees %.2e\n", worst);
+}
+
+}  // namespace
+}  // namespace gonio::storage
