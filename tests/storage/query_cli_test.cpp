@@ -52,7 +52,7 @@ double RecordError(const proto::BrdfSphere& s, double theta_i, const Vec3& out) 
 }
 
 struct Sweep {
-  int points = 0;
+  int points = 0, beyond = 0;
   double worst = 0, worst_sigma = 0;
 };
 
@@ -77,6 +77,11 @@ void EvalSweep(const testing::TempDir& dir, const std::string& db_file,
         const double tol = 0.03 + 3 * sigma;
         const double rel = f[0] / want - 1;
         ++sweep.points;
+        if (std::abs(rel) > 0.03) {
+          ++sweep.beyond;
+          std::printf("  in (%g, 0) out (%g, %g): %.4f rel %+.3f (record error %.3f)\n", ti,
+                      theta_o, po, f[0], rel, sigma);
+        }
         sweep.worst = std::max(sweep.worst, std::abs(rel));
         sweep.worst_sigma = std::max(sweep.worst_sigma, sigma);
         EXPECT_NEAR(f[0], want, tol * want)
@@ -102,8 +107,8 @@ TEST(QueryCli, LambertianEverywhere) {
   ASSERT_TRUE(db.ok()) << db.status();
   Sweep s;
   EvalSweep(dir, "lambertian.db", db->sphere, false, kRho / kPi, &s);
-  std::printf("Lambertian: %d points, largest |f pi / rho - 1| = %.4f, largest record error "
-              "%.4f\n", s.points, s.worst, s.worst_sigma);
+  std::printf("Lambertian: %d points, largest |f pi / rho - 1| = %.4f (%d beyond 3%%), largest "
+              "record error %.4f\n", s.points, s.worst, s.beyond, s.worst_sigma);
   const testing::CommandResult grazing = testing::Gonio(
       {"eval", "lambertian.db", "--in", "15,0", "--out", "85,180", "--json"}, dir.path());
   ASSERT_EQ(grazing.exit_code, 0) << grazing.Describe();
@@ -157,8 +162,8 @@ TEST(QueryCli, DiffuseTransmitterEverywhere) {
   ASSERT_TRUE(back.ok()) << back.status();
   Sweep s;
   EvalSweep(dir, "transmitter.db", back->sphere, true, kTransmittance / kPi, &s);
-  std::printf("diffuse transmitter: %d points, largest |f pi / T - 1| = %.4f, largest record "
-              "error %.4f\n", s.points, s.worst, s.worst_sigma);
+  std::printf("diffuse transmitter: %d points, largest |f pi / T - 1| = %.4f (%d beyond 3%%), "
+              "largest record error %.4f\n", s.points, s.worst, s.beyond, s.worst_sigma);
 }
 
 }  // namespace
