@@ -113,15 +113,17 @@ absl::StatusOr<Bracket> IncidentGrid::Locate(double theta_deg, double phi_deg) c
     return absl::InvalidArgumentError(
         absl::StrCat("incident: (", theta_deg, ", ", phi_deg, ") is not a direction"));
   }
-  const std::string phi_range =
-      isotropic() ? "any (isotropic: one azimuth sampled)"
-                  : absl::StrCat(wrap_ ? absl::StrCat(Range(phis_), " and round through 360")
-                                       : Range(phis_),
-                                 " modulo 360");
+  // Built only for an error message (the hot path allocates nothing).
+  auto phi_range = [this] {
+    return isotropic() ? std::string("any (isotropic: one azimuth sampled)")
+                       : absl::StrCat(wrap_ ? absl::StrCat(Range(phis_), " and round through 360")
+                                            : Range(phis_),
+                                      " modulo 360");
+  };
   if (theta_deg < thetas_.front() - kSnapDeg || theta_deg > thetas_.back() + kSnapDeg) {
     return absl::OutOfRangeError(absl::StrCat(
         "incident theta ", theta_deg, " is outside the sampled range: theta ", Range(thetas_),
-        " degrees, phi ", phi_range));
+        " degrees, phi ", phi_range()));
   }
   Bracket q;
   q.theta_deg = std::clamp(theta_deg, thetas_.front(), thetas_.back());
@@ -144,7 +146,7 @@ absl::StatusOr<Bracket> IncidentGrid::Locate(double theta_deg, double phi_deg) c
       if (p > phis_.back() + kSnapDeg) {
         if (!wrap_) {
           return absl::OutOfRangeError(absl::StrCat(
-              "incident phi ", phi_deg, " is outside the sampled range: phi ", phi_range,
+              "incident phi ", phi_deg, " is outside the sampled range: phi ", phi_range(),
               " degrees (theta ", Range(thetas_), ")"));
         }
         const double span = phis_.front() + 360.0 - phis_.back();
