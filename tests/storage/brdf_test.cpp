@@ -220,10 +220,10 @@ TEST(Brdf, AlbedoIsTheSumOfTheRatios) {
 }
 
 // The flux-weighted mean of the point BRDF over a cell, int f |cos| dw / int |cos| dw, by the
-// midpoint rule on the cell subdivided 5 times (1024 triangles).
+// midpoint rule on the cell subdivided 6 times (4096 triangles).
 double CellMean(const proto::BrdfSphere& s, const proto::Direction& in, CellKey key) {
   std::vector<Triangle> tris = {CellTriangle(key)};
-  for (int l = 0; l < 5; ++l) {
+  for (int l = 0; l < 6; ++l) {
     std::vector<Triangle> next;
     for (const Triangle& t : tris) {
       for (const Triangle& c : Subdivide(t)) next.push_back(c);

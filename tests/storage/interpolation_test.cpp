@@ -46,7 +46,7 @@ Vec3 RandomDirection(std::mt19937_64& rng) {
 // holding only that sample gives. And it conserves every record's flux (eq. 9): over the
 // record's cell, taken back to the surface frame by Tr^-1 and clipped to the upper hemisphere,
 // the flux-weighted mean of the point value is the record's ratio over the cell's projected
-// solid angle (here for the 30 records with most rays of each sample; a 1024-point rule per fan
+// solid angle (here for the 30 records with most rays of each sample; a 4096-point rule per fan
 // triangle, against the index's own rule rescaled to the exact projected solid angle).
 TEST(Interpolation, ExactAtSampledDirections) {
   const proto::BrdfSphere& s = Traced();
@@ -81,7 +81,7 @@ TEST(Interpolation, ExactAtSampledDirections) {
       double fw = 0, w = 0;
       for (int j = 1; j + 1 < p.n; ++j) {
         std::vector<Triangle> tris = {{p.v[0], p.v[j], p.v[j + 1]}};
-        for (int l = 0; l < 5; ++l) {
+        for (int l = 0; l < 6; ++l) {
           std::vector<Triangle> next;
           for (const Triangle& t : tris) {
             for (const Triangle& ch : Subdivide(t)) next.push_back(ch);
