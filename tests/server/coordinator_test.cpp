@@ -8,6 +8,7 @@
 
 #include "gmock/gmock.h"
 #include "gonio/service.grpc.pb.h"
+#include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/sphere.h"
 #include "gonio/worker/worker_loop.h"
@@ -271,8 +272,13 @@ TEST_F(CoordinatorTest, FakeWorkerJobSucceedsAndDownloadsWithMatchingChecksum) {
   }
   ASSERT_EQ(eresp.value_size(), 1);
   ASSERT_EQ(eresp.value(0).value_size(), 4);
+  // The service evaluates as the storage library does on the downloaded database (the point
+  // value of eq. 9, smooth over the cell and conserving its flux, issue 7).
+  absl::StatusOr<storage::BrdfDatabase> local = storage::ReadBrdfDatabase(copy);
+  ASSERT_TRUE(local.ok());
   const double expected =
-      0.2 / storage::CellProjectedSolidAngle(storage::LocateCell(DirectionFromAngles(30, 180), 2));
+      (*storage::EvaluateBrdf(local->sphere, ereq.incoming(0), ereq.outgoing(0)))[0];
+  EXPECT_GT(expected, 0);
   EXPECT_NEAR(eresp.value(0).value(0), expected, 1e-12 * expected);
   ereq.add_incoming()->set_theta_deg(0);  // unpaired
   {
