@@ -27,3 +27,10 @@ add_executable(coordinator_scaling_bench coordinator_scaling_bench.cpp)
 target_link_libraries(coordinator_scaling_bench PRIVATE gonio::client gonio::worker gonio::proto
                       gRPC::grpc++ spdlog::spdlog gonio::warnings)
 target_compile_definitions(coordinator_scaling_bench PRIVATE GONIO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+# BrdfQuery (issue 7): Evaluate, Sample and Pdf per second per core on a 20-bin paint database
+# with 18 incident angles, beside an analytic Walter-Beckmann evaluation.
+#   cmake --build BUILD --target storage_query_bench && BUILD/bin/storage_query_bench
+add_executable(storage_query_bench query_bench.cpp)
+target_link_libraries(storage_query_bench PRIVATE gonio::storage gonio::worker gonio::warnings)
+target_compile_definitions(storage_query_bench PRIVATE
+  GONIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}" GONIO_BENCH_DIR="${CMAKE_BINARY_DIR}")
