@@ -8,7 +8,6 @@
 #include <cmath>
 #include <condition_variable>
 #include <fstream>
-#include <list>
 #include <mutex>
 #include <thread>
 #include <utility>
@@ -18,10 +17,12 @@
 #include "gonio/service.grpc.pb.h"
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
+#include "gonio/storage/query.h"
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
 #include "job_store.h"
+#include "query_cache.h"
 #include "spdlog/spdlog.h"
 
 namespace gonio::server {
@@ -32,8 +33,6 @@ constexpr uint32_t kDefaultChunkBytes = 1 << 20;
 // message per byte, huge ones would exceed clients' default 4 MiB receive limit.
 constexpr uint32_t kMinChunkBytes = 1 << 10;
 constexpr uint32_t kMaxChunkBytes = 4 << 20;
-constexpr int kMaxEvaluatePairs = 1 << 16;
-constexpr size_t kEvaluateCacheEntries = 4;
 constexpr double kWatchPollSeconds = 0.2;
 
 grpc::Status ToGrpc(const absl::Status& s) {
@@ -194,34 +193,6 @@ class WorkerServiceImpl final : public proto::WorkerService::Service {
   JobStore* store_;
 };
 
-// Databases read for Evaluate, kept for the next call: renderers ask about the same job often.
-class DatabaseCache {
- public:
-  absl::StatusOr<std::shared_ptr<const storage::BrdfDatabase>> Get(const std::string& job_id,
-                                                                   const std::string& path) {
-    {
-      std::lock_guard lock(mu_);
-      for (auto it = entries_.begin(); it != entries_.end(); ++it) {
-        if (it->first == job_id) {
-          entries_.splice(entries_.begin(), entries_, it);
-          return entries_.front().second;
-        }
-      }
-    }
-    absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(path);
-    if (!db.ok()) return db.status();
-    auto shared = std::make_shared<const storage::BrdfDatabase>(std::move(*db));
-    std::lock_guard lock(mu_);
-    entries_.emplace_front(job_id, shared);
-    if (entries_.size() > kEvaluateCacheEntries) entries_.pop_back();
-    return shared;
-  }
-
- private:
-  std::mutex mu_;
-  std::list<std::pair<std::string, std::shared_ptr<const storage::BrdfDatabase>>> entries_;
-};
-
 grpc::Status CheckDirection(const proto::Direction& d, const std::string& field) {
   if (!std::isfinite(d.theta_deg()) || d.theta_deg() < 0 || d.theta_deg() > 180) {
     return Invalid(absl::StrCat(field, ".theta_deg: must be in [0, 180], got ", d.theta_deg()));
@@ -230,10 +201,43 @@ grpc::Status CheckDirection(const proto::Direction& d, const std::string& field)
   return grpc::Status::OK;
 }
 
+// The checks every batched call shares: the job id, the batch size, the directions' syntax and,
+// when given, that `outgoing` pairs up with `incoming`.
+grpc::Status CheckBatch(
+    const std::string& job_id, const google::protobuf::RepeatedPtrField<proto::Direction>& in,
+    const google::protobuf::RepeatedPtrField<proto::Direction>* out, int max_batch) {
+  if (grpc::Status s = RequireId(job_id, "job_id"); !s.ok()) return s;
+  if (out != nullptr && in.size() != out->size()) {
+    return Invalid(absl::StrCat("outgoing: ", out->size(), " directions for ", in.size(),
+                                " incoming ones; they pair up"));
+  }
+  if (in.size() > max_batch) {
+    return Invalid(absl::StrCat("incoming: at most ", max_batch, " directions per call, got ",
+                                in.size(), "; send fewer per call"));
+  }
+  for (int i = 0; i < in.size(); ++i) {
+    if (grpc::Status s = CheckDirection(in[i], absl::StrCat("incoming[", i, "]")); !s.ok()) {
+      return s;
+    }
+    if (out != nullptr) {
+      if (grpc::Status s = CheckDirection((*out)[i], absl::StrCat("outgoing[", i, "]"));
+          !s.ok()) {
+        return s;
+      }
+    }
+  }
+  return grpc::Status::OK;
+}
+
+Vec3 ToVec(const proto::Direction& d) { return DirectionFromAngles(d.theta_deg(), d.phi_deg()); }
+
 class BrdfServiceImpl final : public proto::BrdfService::Service {
  public:
-  BrdfServiceImpl(JobStore* store, size_t max_message_bytes)
-      : store_(store), max_message_bytes_(max_message_bytes) {}
+  BrdfServiceImpl(JobStore* store, const CoordinatorOptions& options)
+      : store_(store),
+        max_message_bytes_(options.max_message_bytes),
+        max_batch_(options.max_batch),
+        queries_(options.query_cache_entries) {}
 
   grpc::Status Describe(grpc::ServerContext*, const proto::DescribeRequest* req,
                         proto::DescribeResponse* resp) override {
@@ -296,55 +300,131 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
 
   grpc::Status Evaluate(grpc::ServerContext*, const proto::EvaluateRequest* req,
                         proto::EvaluateResponse* resp) override {
-    if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
-    if (req->incoming_size() != req->outgoing_size()) {
-      return Invalid(absl::StrCat("outgoing: ", req->outgoing_size(), " directions for ",
-                                  req->incoming_size(), " incoming ones; they pair up"));
+    if (grpc::Status s = CheckBatch(req->job_id(), req->incoming(), &req->outgoing(), max_batch_);
+        !s.ok()) {
+      return s;
     }
-    if (req->incoming_size() > kMaxEvaluatePairs) {
-      return Invalid(absl::StrCat("incoming: at most ", kMaxEvaluatePairs, " pairs per call, got ",
-                                  req->incoming_size()));
-    }
+    std::shared_ptr<const storage::BrdfQuery> q;
+    if (grpc::Status s = Prepare(req->job_id(), req->incoming(), 8, &q); !s.ok()) return s;
+    *resp->mutable_wavelength_nm() = {q->wavelength_nm().begin(), q->wavelength_nm().end()};
     for (int i = 0; i < req->incoming_size(); ++i) {
-      if (grpc::Status s = CheckDirection(req->incoming(i), absl::StrCat("incoming[", i, "]"));
-          !s.ok()) {
-        return s;
-      }
-      if (grpc::Status s = CheckDirection(req->outgoing(i), absl::StrCat("outgoing[", i, "]"));
-          !s.ok()) {
-        return s;
+      google::protobuf::RepeatedField<double>* v = resp->add_value()->mutable_value();
+      v->Resize(q->bins(), 0.0);
+      if (absl::Status st =
+              q->Evaluate(ToVec(req->incoming(i)), ToVec(req->outgoing(i)), v->mutable_data());
+          !st.ok()) {
+        return Item(st, "pair", i);
       }
     }
-    absl::StatusOr<JobArtifact> a = store_->GetArtifact(req->job_id());
-    if (!a.ok()) return ToGrpc(a.status());
-    absl::StatusOr<std::shared_ptr<const storage::BrdfDatabase>> db =
-        cache_.Get(req->job_id(), a->path);
-    if (!db.ok()) return ToGrpc(db.status());
-    const proto::BrdfSphere& sphere = (*db)->sphere;
-    // The reply must fit in a message: 8 bytes a value plus framing.
-    const size_t reply_bytes = size_t(req->incoming_size()) * (sphere.wavelength_nm_size() * 8 + 8);
-    if (reply_bytes > max_message_bytes_ / 2) {
-      return Invalid(absl::StrCat("incoming: ", req->incoming_size(),
-                                  " pairs make a reply too big; send fewer per call"));
+    return grpc::Status::OK;
+  }
+
+  grpc::Status Sample(grpc::ServerContext*, const proto::SampleRequest* req,
+                      proto::SampleResponse* resp) override {
+    if (grpc::Status s = CheckBatch(req->job_id(), req->incoming(), nullptr, max_batch_);
+        !s.ok()) {
+      return s;
     }
-    *resp->mutable_wavelength_nm() = sphere.wavelength_nm();
+    if (int64_t(req->u_size()) != 3 * int64_t(req->incoming_size())) {
+      return Invalid(absl::StrCat("u: ", req->u_size(), " numbers for ", req->incoming_size(),
+                                  " incoming directions; three per direction"));
+    }
+    for (int i = 0; i < req->u_size(); ++i) {
+      if (!(req->u(i) >= 0 && req->u(i) < 1)) {
+        return Invalid(absl::StrCat("u[", i, "]: must be in [0, 1), got ", req->u(i)));
+      }
+    }
+    std::shared_ptr<const storage::BrdfQuery> q;
+    // A sample carries its spectrum plus a direction twice, a pdf and a flag.
+    if (grpc::Status s = Prepare(req->job_id(), req->incoming(), 72, &q); !s.ok()) return s;
+    *resp->mutable_wavelength_nm() = {q->wavelength_nm().begin(), q->wavelength_nm().end()};
     for (int i = 0; i < req->incoming_size(); ++i) {
-      absl::StatusOr<std::vector<double>> v =
-          storage::EvaluateBrdf(sphere, req->incoming(i), req->outgoing(i));
-      if (!v.ok()) {
-        return grpc::Status(static_cast<grpc::StatusCode>(v.status().code()),
-                            absl::StrCat("pair ", i, ": ", std::string(v.status().message())));
-      }
-      proto::Spectrum1* out = resp->add_value();
-      out->mutable_value()->Add(v->begin(), v->end());
+      proto::SampleResult* out = resp->add_sample();
+      absl::StatusOr<storage::BrdfSample> s =
+          q->Sample(ToVec(req->incoming(i)), req->u(3 * i), req->u(3 * i + 1), req->u(3 * i + 2));
+      if (absl::IsNotFound(s.status())) continue;  // no light here: found = false
+      if (!s.ok()) return Item(s.status(), "incoming", i);
+      out->set_found(true);
+      *out->mutable_direction() = storage::AnglesOf(s->direction);
+      out->set_x(s->direction.x);
+      out->set_y(s->direction.y);
+      out->set_z(s->direction.z);
+      out->mutable_value()->Add(s->value.begin(), s->value.end());
+      out->set_pdf(s->pdf);
+    }
+    return grpc::Status::OK;
+  }
+
+  grpc::Status Pdf(grpc::ServerContext*, const proto::PdfRequest* req,
+                   proto::PdfResponse* resp) override {
+    if (grpc::Status s = CheckBatch(req->job_id(), req->incoming(), &req->outgoing(), max_batch_);
+        !s.ok()) {
+      return s;
+    }
+    std::shared_ptr<const storage::BrdfQuery> q;
+    if (grpc::Status s = Prepare(req->job_id(), req->incoming(), 0, &q); !s.ok()) return s;
+    resp->mutable_pdf()->Reserve(req->incoming_size());
+    for (int i = 0; i < req->incoming_size(); ++i) {
+      absl::StatusOr<double> p = q->Pdf(ToVec(req->incoming(i)), ToVec(req->outgoing(i)));
+      if (!p.ok()) return Item(p.status(), "pair", i);
+      resp->add_pdf(*p);
     }
     return grpc::Status::OK;
   }
 
  private:
+  // The job's query, loaded once: the artifact's path from the store, then the file.
+  absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> Query(const std::string& job_id) {
+    return queries_.Get(job_id, [&]() -> absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> {
+      absl::StatusOr<JobArtifact> a = store_->GetArtifact(job_id);
+      if (!a.ok()) return a.status();
+      absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(a->path);
+      if (!db.ok()) {
+        // The coordinator wrote this file: whatever is wrong with it now is lost data, not the
+        // caller's input.
+        spdlog::error("job {}: {}", job_id, db.status().ToString());
+        return absl::DataLossError(absl::StrCat(
+            "job ", job_id, ": its BRDF database does not read: ", db.status().message()));
+      }
+      return storage::BrdfQuery::Create(std::move(db->sphere));
+    });
+  }
+
+  // Loads the job's query, checks every incoming direction against its sampled range and that
+  // the reply (`bytes_per_item` plus the spectrum per direction) fits in a message.
+  grpc::Status Prepare(const std::string& job_id,
+                       const google::protobuf::RepeatedPtrField<proto::Direction>& in,
+                       size_t bytes_per_item, std::shared_ptr<const storage::BrdfQuery>* q) {
+    absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> loaded = Query(job_id);
+    if (!loaded.ok()) return ToGrpc(loaded.status());
+    *q = std::move(*loaded);
+    const size_t spectrum = bytes_per_item == 0 ? 0 : size_t((*q)->bins()) * 8 + 8;
+    const size_t reply_bytes = size_t(in.size()) * (bytes_per_item + spectrum + 8);
+    if (reply_bytes > max_message_bytes_ / 2) {
+      return Invalid(absl::StrCat("incoming: ", in.size(),
+                                  " directions make a reply too big; send fewer per call"));
+    }
+    for (int i = 0; i < in.size(); ++i) {
+      if (absl::Status st = (*q)->CheckIncident(ToVec(in[i])); !st.ok()) {
+        if (st.code() == absl::StatusCode::kOutOfRange) {
+          return Invalid(absl::StrCat("incoming[", i, "].theta_deg: ", st.message()));
+        }
+        return Item(st, "incoming", i);
+      }
+    }
+    return grpc::Status::OK;
+  }
+
+  // An error about item i of a batch, its code kept.
+  static grpc::Status Item(const absl::Status& st, const char* what, int i) {
+    return grpc::Status(static_cast<grpc::StatusCode>(st.code()),
+                        absl::StrCat(what, "[", i, "]: ", st.message()));
+  }
+
   JobStore* store_;
   size_t max_message_bytes_;
-  DatabaseCache cache_;
+  int max_batch_;
+  LoadingCache<storage::BrdfQuery> queries_;
 };
 
 class CoordinatorImpl final : public CoordinatorServer {
@@ -356,6 +436,12 @@ class CoordinatorImpl final : public CoordinatorServer {
     if (options_.max_message_bytes < (1u << 20) || options_.max_message_bytes > (1u << 30)) {
       return absl::InvalidArgumentError("max_message_bytes: must be in [1 MiB, 1 GiB]");
     }
+    if (options_.max_batch < 1 || options_.max_batch > (1 << 24)) {
+      return absl::InvalidArgumentError("max_batch: must be in [1, 16777216]");
+    }
+    if (options_.query_cache_entries < 1) {
+      return absl::InvalidArgumentError("query_cache_entries: must be at least 1");
+    }
     JobStoreOptions so;
     so.data_dir = options.data_dir;
     so.lease_seconds = options.lease_seconds;
@@ -365,7 +451,7 @@ class CoordinatorImpl final : public CoordinatorServer {
     store_ = std::move(*store);
     jobs_ = std::make_unique<JobServiceImpl>(store_.get(), &stopping_);
     workers_ = std::make_unique<WorkerServiceImpl>(store_.get());
-    brdf_ = std::make_unique<BrdfServiceImpl>(store_.get(), options_.max_message_bytes);
+    brdf_ = std::make_unique<BrdfServiceImpl>(store_.get(), options_);
 
     grpc::EnableDefaultHealthCheckService(true);
     grpc::reflection::InitProtoReflectionServerBuilderPlugin();

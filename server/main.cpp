@@ -28,6 +28,14 @@ int main(int argc, char** argv) {
                  "attempts (failures or expired leases) of a task before its job fails")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
+  app.add_option("--max-batch", options.max_batch,
+                 "directions per BRDF Evaluate/Sample/Pdf call at most")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 24));
+  app.add_option("--query-cache", options.query_cache_entries,
+                 "finished jobs whose BRDF databases stay loaded for queries")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 16));
   app.set_version_flag("--version", std::string("gonio-coordinator ") + GONIO_VERSION);
   CLI11_PARSE(app, argc, argv);
 

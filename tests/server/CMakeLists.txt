@@ -37,3 +37,12 @@ add_dependencies(server_cli_test gonio-coordinator gonio-worker)
 gonio_test(worker_fault_test LABEL fault
   SOURCES worker_fault_test.cpp
   LIBS gonio::server gonio::worker gonio::storage)
+
+# The renderer's service (BrdfService Evaluate/Sample/Pdf) and its per-job query cache.
+gonio_test(query_cache_test LABEL unit
+  SOURCES query_cache_test.cpp
+  LIBS absl::status absl::statusor)
+target_include_directories(query_cache_test PRIVATE ${CMAKE_SOURCE_DIR}/server)
+gonio_test(brdf_service_test LABEL integration
+  SOURCES brdf_service_test.cpp
+  LIBS gonio::server gonio::storage)

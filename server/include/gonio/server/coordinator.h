@@ -16,6 +16,8 @@ struct CoordinatorOptions {
   double lease_seconds = 30.0;      // a task lease expires this long after the last heartbeat
   int max_task_attempts = 3;        // failures (or expiries) before the job fails
   size_t max_message_bytes = 64 << 20;
+  int max_batch = 1 << 16;          // directions per BrdfService Evaluate/Sample/Pdf call
+  size_t query_cache_entries = 8;   // finished jobs' BRDF queries kept loaded
 };
 
 // A running coordinator. Thread-safe. Destruction shuts the server down.
@@ -23,8 +25,12 @@ struct CoordinatorOptions {
 // Serves gonio.proto.JobService, WorkerService and BrdfService (proto/gonio/service.proto), plus
 // grpc.health.v1 (SERVING for "" and each service) and server reflection. Store errors map to the
 // gRPC code of the same name with the same message (bad input: INVALID_ARGUMENT naming the
-// field). Download chunks default to 1 MiB and are clamped to [1 KiB, 4 MiB]; Evaluate takes at
-// most 65536 pairs per call. Unfinished jobs resume on Start; tasks leased before a restart keep
+// field). Download chunks default to 1 MiB and are clamped to [1 KiB, 4 MiB]. Evaluate, Sample
+// and Pdf take at most max_batch directions per call and answer from a storage::BrdfQuery loaded
+// once per finished job (the last query_cache_entries jobs asked about stay loaded); an incoming
+// direction outside the job's sampled theta range is INVALID_ARGUMENT naming the field
+// (`incoming[3].theta_deg: ...`), an unknown job NOT_FOUND naming the id, and a database file
+// that no longer reads DATA_LOSS. Unfinished jobs resume on Start; tasks leased before a restart keep
 // their lease until it expires (see server/job_store.h). One coordinator per data_dir (flock).
 class CoordinatorServer {
  public:
