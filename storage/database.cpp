@@ -422,28 +422,88 @@ absl::Status NotGonio(const std::string& path, const std::string& why) {
       absl::StrCat(path, ": not a gonio BRDF database (", why, ")"));
 }
 
-// Opens read-only and checks that the file is a gonio database this build can read.
+absl::Status Corrupt(const std::string& path, const std::string& what) {
+  return absl::DataLossError(absl::StrCat(path, ": corrupt BRDF database: ", what));
+}
+
+uint32_t BigEndian32(const unsigned char* p) {
+  return uint32_t(p[0]) << 24 | uint32_t(p[1]) << 16 | uint32_t(p[2]) << 8 | uint32_t(p[3]);
+}
+
+// Tells a gonio database from any other file by its 100-byte SQLite header (the layout of
+// sqlite.org/fileformat.html): the magic string, then the application_id the writer sets. Read
+// by hand because SQLite refuses even `PRAGMA application_id` on a truncated file, which would
+// make a cut-short download look like a foreign file. A header that states more pages than the
+// file holds is a truncated gonio database.
+absl::Status CheckHeader(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return NotGonio(path, absl::StrCat("cannot open: ", std::strerror(errno)));
+  unsigned char h[100] = {};
+  in.read(reinterpret_cast<char*>(h), sizeof h);
+  const std::streamsize got = in.gcount();
+  if (got == 0) return NotGonio(path, "the file is empty");
+  static constexpr char kMagic[] = "SQLite format 3";  // with its NUL: 16 bytes
+  if (got < std::streamsize(sizeof h) || std::memcmp(h, kMagic, sizeof kMagic) != 0) {
+    return NotGonio(path, "not an SQLite file");
+  }
+  const uint32_t app = BigEndian32(h + 68);
+  if (app != uint32_t(kApplicationId)) {
+    return NotGonio(
+        path, absl::StrCat("SQLite application_id is 0x", absl::Hex(app, absl::kZeroPad8),
+                           "; a gonio database has 0x",
+                           absl::Hex(uint32_t(kApplicationId), absl::kZeroPad8), ", \"GONI\""));
+  }
+  const uint32_t raw_page = uint32_t(h[16]) << 8 | h[17];
+  const uint64_t page_size = raw_page == 1 ? 65536 : raw_page;
+  const uint32_t pages = BigEndian32(h + 28);
+  // The stated size is valid when the change counter matches version-valid-for.
+  const bool stated = pages != 0 && std::memcmp(h + 24, h + 92, 4) == 0;
+  std::error_code ec;
+  const uint64_t bytes = std::filesystem::file_size(path, ec);
+  if (!ec && stated && bytes < page_size * pages) {
+    return Corrupt(path, absl::StrCat("truncated: the file has ", bytes,
+                                      " bytes, its header states ", page_size * pages));
+  }
+  return absl::OkStatus();
+}
+
+// Opens read-only and checks that the file is a gonio database this build can read and that
+// SQLite finds its structure intact (PRAGMA quick_check: every page and b-tree, not the indices'
+// contents).
 absl::StatusOr<DbPtr> OpenForReading(const std::string& path, int* version) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     return absl::NotFoundError(absl::StrCat(path, ": no such file"));
   }
+  if (absl::Status st = CheckHeader(path); !st.ok()) return st;
   sqlite3* raw = nullptr;
   const int rc = sqlite3_open_v2(path.c_str(), &raw, SQLITE_OPEN_READONLY, nullptr);
   DbPtr db(raw);
-  if (rc != SQLITE_OK) return NotGonio(path, SqliteError(raw));
+  if (rc != SQLITE_OK) return Corrupt(path, SqliteError(raw));
+  {
+    sqlite3_stmt* s = nullptr;
+    if (sqlite3_prepare_v2(db.get(), "PRAGMA quick_check(1)", -1, &s, nullptr) != SQLITE_OK) {
+      return Corrupt(path, SqliteError(db.get()));
+    }
+    StmtPtr stmt(s);
+    if (sqlite3_step(s) != SQLITE_ROW) return Corrupt(path, SqliteError(db.get()));
+    const char* text = reinterpret_cast<const char*>(sqlite3_column_text(s, 0));
+    if (!text || std::string(text) != "ok") {
+      return Corrupt(path, absl::StrCat("SQLite integrity check: ", text ? text : "no answer"));
+    }
+  }
   sqlite3_stmt* s = nullptr;
   if (sqlite3_prepare_v2(db.get(), "SELECT value FROM meta WHERE key = 'format_version'", -1,
                          &s, nullptr) != SQLITE_OK) {
-    return NotGonio(path, SqliteError(db.get()));
+    return Corrupt(path, SqliteError(db.get()));
   }
   StmtPtr stmt(s);
-  if (sqlite3_step(s) != SQLITE_ROW) return NotGonio(path, "no format_version in meta");
+  if (sqlite3_step(s) != SQLITE_ROW) return Corrupt(path, "no format_version in meta");
   const char* text = reinterpret_cast<const char*>(sqlite3_column_text(s, 0));
   char* end = nullptr;
   const long v = text ? std::strtol(text, &end, 10) : 0;
   if (!text || end == text || *end != '\0' || v < 1) {
-    return NotGonio(path, absl::StrCat("format_version '", text ? text : "", "'"));
+    return Corrupt(path, absl::StrCat("format_version '", text ? text : "", "'"));
   }
   if (v > kDatabaseFormatVersion) {
     return absl::FailedPreconditionError(
@@ -452,10 +512,6 @@ absl::StatusOr<DbPtr> OpenForReading(const std::string& path, int* version) {
   }
   *version = int(v);
   return db;
-}
-
-absl::Status Corrupt(const std::string& path, const std::string& what) {
-  return absl::DataLossError(absl::StrCat(path, ": corrupt BRDF database: ", what));
 }
 
 bool ParseDouble(const std::string& s, double* v) {

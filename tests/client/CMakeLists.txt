@@ -23,3 +23,7 @@ add_dependencies(client_bad_input_test gonio gonio-coordinator)
 
 gonio_test(client_download_test LABEL fault SOURCES download_test.cpp
            LIBS gonio_client_test_util gonio::client gonio::storage gRPC::grpc++)
+
+gonio_test(client_bad_database_test LABEL fault SOURCES bad_database_test.cpp
+           LIBS gonio_client_test_util SQLite::SQLite3)
+add_dependencies(client_bad_database_test gonio)

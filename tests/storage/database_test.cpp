@@ -350,7 +350,9 @@ TEST_F(Database, ReadsFormatVersionOne) {
   const std::string path = (TestDir() / "v1.db").string();
   {
     Sql sql(path);
+    // Format 1's writer set the application_id too.
     sql.Exec(R"sql(
+      PRAGMA application_id = 1196379721;
       CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
       CREATE TABLE wavelengths (idx INTEGER PRIMARY KEY, center_nm REAL NOT NULL,
                                 lo_nm REAL NOT NULL, hi_nm REAL NOT NULL);
