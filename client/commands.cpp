@@ -435,11 +435,48 @@ absl::Status CmdAlbedo(const Options& o) {
   return absl::OkStatus();
 }
 
+// `gonio eval --job ID`: the same pair evaluated by the coordinator (BrdfService.Evaluate, from
+// the job's loaded storage::BrdfQuery) instead of a local file.
+absl::Status EvalRemote(const Options& o, const proto::Direction& in, const proto::Direction& out) {
+  auto brdf = proto::BrdfService::NewStub(MakeChannel(o.coordinator));
+  proto::EvaluateRequest request;
+  request.set_job_id(o.job);
+  *request.add_incoming() = in;
+  *request.add_outgoing() = out;
+  proto::EvaluateResponse response;
+  grpc::ClientContext context;
+  SetDeadline(context, kCallSeconds);
+  if (absl::Status s = RpcStatus(brdf->Evaluate(&context, request, &response), o,
+                                 absl::StrCat("job ", o.job));
+      !s.ok()) {
+    return s;
+  }
+  if (response.value_size() != 1) return absl::InternalError("eval: the reply has no value");
+  const std::vector<double> nm(response.wavelength_nm().begin(), response.wavelength_nm().end());
+  const std::vector<double> value(response.value(0).value().begin(),
+                                  response.value(0).value().end());
+  if (o.json) {
+    std::printf("%s\n",
+                JsonObject().Numbers("wavelengths_nm", nm).Numbers("value", value).str().c_str());
+    return absl::OkStatus();
+  }
+  const bool btdf = out.theta_deg() > 90;
+  std::printf("job %s: %s (1/sr) from (%g, %g) to (%g, %g) degrees\n", o.job.c_str(),
+              btdf ? "BTDF" : "BRDF", in.theta_deg(), in.phi_deg(), out.theta_deg(),
+              out.phi_deg());
+  PrintSpectrumTable(nm, value, {}, btdf ? "btdf" : "brdf", nullptr);
+  return absl::OkStatus();
+}
+
 absl::Status CmdEval(const Options& o) {
   absl::StatusOr<proto::Direction> in = internal::ParseDirection("--in", o.in_dir);
   if (!in.ok()) return in.status();
   absl::StatusOr<proto::Direction> out = internal::ParseDirection("--out", o.out_dir);
   if (!out.ok()) return out.status();
+  if (o.db.empty() == o.job.empty()) {
+    return absl::InvalidArgumentError("eval: give either a database file DB or --job ID");
+  }
+  if (!o.job.empty()) return EvalRemote(o, *in, *out);
   absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(o.db);
   if (!db.ok()) return db.status();
   absl::StatusOr<std::vector<double>> value = storage::EvaluateBrdf(db->sphere, *in, *out);
@@ -589,7 +626,10 @@ int RunCommandLine(int argc, char** argv) {
   add_json(albedo);
 
   CLI::App* eval = add("eval", "BRDF/BTDF spectrum (1/sr) for a pair of directions", CmdEval);
-  eval->add_option("DB", o.db, "BRDF database file")->required();
+  eval->add_option("DB", o.db, "BRDF database file (or --job)");
+  eval->add_option("--job", o.job, "evaluate on the coordinator, from this finished job")
+      ->type_name("ID");
+  add_coordinator(eval);
   eval->add_option("--in", o.in_dir,
                    "incident direction THETA,PHI in degrees (anywhere in the sampled range)")
       ->type_name("T,P")

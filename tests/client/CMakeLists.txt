@@ -27,3 +27,7 @@ gonio_test(client_download_test LABEL fault SOURCES download_test.cpp
 gonio_test(client_bad_database_test LABEL fault SOURCES bad_database_test.cpp
            LIBS gonio_client_test_util SQLite::SQLite3)
 add_dependencies(client_bad_database_test gonio)
+
+gonio_test(client_remote_eval_test LABEL integration SOURCES remote_eval_test.cpp
+           LIBS gonio_client_test_util)
+add_dependencies(client_remote_eval_test gonio gonio-coordinator gonio-worker)
