@@ -10,6 +10,8 @@ add_custom_command(
 
 # Colorimetry (CIE 1931, D65, CIELAB, sRGB), shared by the CLI, plots and the renderer.
 add_subdirectory(colour)
+# `gonio plot`: cairo drawing of a database (gonio::plot).
+add_subdirectory(plot)
 
 add_library(gonio_client
   presets.cpp
@@ -19,13 +21,14 @@ add_library(gonio_client
   json_writer.cpp
   progress.cpp
   sampling_flags.cpp
+  plot_command.cpp
   commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_client
   PUBLIC gonio::storage gonio::proto gonio::colour gRPC::grpc++
-  PRIVATE gonio::server gonio::worker CLI11::CLI11 spdlog::spdlog gonio::warnings)
+  PRIVATE gonio::server gonio::worker gonio::plot CLI11::CLI11 spdlog::spdlog gonio::warnings)
 
 add_executable(gonio main.cpp)
 target_link_libraries(gonio PRIVATE gonio::client gonio::warnings)

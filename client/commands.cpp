@@ -24,6 +24,7 @@
 #include "gonio/storage/database.h"
 #include "google/protobuf/util/json_util.h"
 #include "json_writer.h"
+#include "plot_command.h"
 #include "progress.h"
 #include "sampling_flags.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
@@ -126,6 +127,8 @@ struct Options {
   std::string db;
   double theta = 0, phi = 0;
   std::string in_dir, out_dir;
+  // plot
+  internal::PlotFlags plot;
 };
 
 // A unary call's outcome. An unreachable coordinator is named by its address; any other error
@@ -598,6 +601,15 @@ int RunCommandLine(int argc, char** argv) {
       ->type_name("T,P")
       ->required();
   add_json(eval);
+
+  CLI::App* plot_cmd = add("plot", "BRDF slices, albedo spectrum and hemisphere map as PNG or SVG",
+                           [](const Options& opt) {
+                             internal::PlotFlags f = opt.plot;
+                             f.coordinator = opt.coordinator;
+                             return internal::RunPlot(f);
+                           });
+  internal::AddPlotFlags(plot_cmd, &o.plot);
+  add_coordinator(plot_cmd);
 
   CLI::App* presets = add("presets", "the shipped material presets", CmdPresets);
   add_json(presets);

@@ -1,0 +1,263 @@
+// The numbers of a plot: BRDF values through storage::BrdfQuery (as `gonio eval` gives them),
+// the albedo and its Monte Carlo error, and colours through client/colour.
+#include <algorithm>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "gonio/proto/plan.h"
+#include "gonio/storage/brdf.h"
+#include "plot.h"
+
+namespace gonio::client::plot {
+namespace {
+
+using storage::BrdfQuery;
+
+std::vector<proto::WavelengthBin> BinsOf(const proto::BrdfSphere& sphere) {
+  proto::SamplingPlan p;
+  p.set_wavelengths(uint32_t(sphere.wavelength_nm_size()));
+  p.set_min_nm(sphere.min_nm());
+  p.set_max_nm(sphere.max_nm());
+  return proto::WavelengthBins(p);
+}
+
+Xyz XyzOf(const std::vector<Xyz>& w, const std::vector<double>& f, double scale = 1) {
+  Xyz c;
+  for (size_t b = 0; b < w.size() && b < f.size(); ++b) {
+    c.x += scale * f[b] * w[b].x;
+    c.y += scale * f[b] * w[b].y;
+    c.z += scale * f[b] * w[b].z;
+  }
+  return c;
+}
+
+Rgb Encode(Rgb c) { return {SrgbEncode(c.r), SrgbEncode(c.g), SrgbEncode(c.b)}; }
+
+// The hue of a spectrum at full brightness: its linear sRGB with negative components (out of
+// gamut) set to zero, divided by the largest. Grey for a spectrum with no light.
+Rgb Chromatic(const Xyz& xyz) {
+  Rgb c = XyzToLinearSrgb(xyz);
+  c = {std::max(c.r, 0.0), std::max(c.g, 0.0), std::max(c.b, 0.0)};
+  const double m = std::max({c.r, c.g, c.b});
+  if (!(m > 0)) return {0.5, 0.5, 0.5};
+  return Encode({c.r / m, c.g / m, c.b / m});
+}
+
+std::string Fmt(double d) { return absl::StrFormat("%g", d); }
+
+std::string PlanLine(const proto::SamplingPlan& plan, const proto::BrdfSphere& sphere) {
+  std::vector<std::string> thetas, phis;
+  for (double t : plan.theta_deg()) thetas.push_back(Fmt(t));
+  for (double p : plan.phi_deg()) phis.push_back(Fmt(p));
+  if (phis.empty()) phis.push_back("0");
+  const uint64_t rays = sphere.incident_size() ? sphere.incident(0).rays() : 0;
+  return absl::StrCat("sampled \u03b8i ", absl::StrJoin(thetas, ", "), "\u00b0, \u03c6i ",
+                      absl::StrJoin(phis, ", "), "\u00b0; ", rays, " rays per direction; ",
+                      sphere.wavelength_nm_size(), " bins over ", Fmt(sphere.min_nm()), "\u2013",
+                      Fmt(sphere.max_nm()), " nm");
+}
+
+// The interpolation weight of every sampled direction at (theta, phi), read off ComputeAlbedo
+// itself: a sphere whose sample k holds one record with a one-hot "spectrum" e_k has albedo
+// sum_k w_k e_k, i.e. the weights. So the error bars follow whatever ComputeAlbedo's
+// interpolation does (3.4), with nothing duplicated here.
+absl::StatusOr<std::vector<double>> InterpolationWeights(const proto::BrdfSphere& sphere,
+                                                         double theta, double phi) {
+  proto::BrdfSphere w;
+  const int n = sphere.incident_size();
+  for (int k = 0; k < n; ++k) w.add_wavelength_nm(k);
+  w.set_min_nm(0);
+  w.set_max_nm(n);
+  w.set_ambient_index(sphere.ambient_index());
+  w.set_backing_index(sphere.backing_index());
+  for (int k = 0; k < n; ++k) {
+    proto::IncidentSample* s = w.add_incident();
+    *s->mutable_incident() = sphere.incident(k).incident();
+    s->set_frame(sphere.incident(k).frame());
+    s->set_rays(sphere.incident(k).rays());
+    proto::CellRecord* r = s->add_records();
+    for (int b = 0; b < n; ++b) r->add_ratio(b == k ? 1.0 : 0.0);
+  }
+  absl::StatusOr<storage::Albedo> a = storage::ComputeAlbedo(w, theta, phi);
+  if (!a.ok()) return a.status();
+  return a->reflectance;
+}
+
+}  // namespace
+
+absl::StatusOr<PlotData> ComputePlotData(const BrdfQuery& query, const proto::Material& material,
+                                         const proto::SamplingPlan& plan,
+                                         const PlotRequest& request) {
+  const proto::BrdfSphere& sphere = query.sphere();
+  if (!(request.slice_step_deg >= 0.1 && request.slice_step_deg <= 30)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("slice step: must be in [0.1, 30] degrees, got ", request.slice_step_deg));
+  }
+  if (request.map_grid < 4 || request.map_grid > 512) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("map grid: must be in [4, 512] cells, got ", request.map_grid));
+  }
+  if (!std::isfinite(request.theta_deg) || !std::isfinite(request.phi_deg)) {
+    return absl::InvalidArgumentError("--theta/--phi: must be finite");
+  }
+  const Vec3 in = DirectionFromAngles(request.theta_deg, request.phi_deg);
+  if (absl::Status s = query.CheckIncident(in); !s.ok()) return s;
+  const int bins = query.bins();
+  if (bins == 0) return absl::FailedPreconditionError("the database has no wavelength bins");
+  absl::StatusOr<std::vector<Xyz>> weights = XyzWeightsD65(BinsOf(sphere));
+  if (!weights.ok()) return weights.status();
+
+  PlotData d;
+  d.material = material.name();
+  d.description = material.description();
+  d.plan = PlanLine(plan, sphere);
+  d.theta_deg = request.theta_deg;
+  d.phi_deg = request.phi_deg;
+  d.interpolated = !storage::FindIncident(sphere, request.theta_deg, request.phi_deg).ok();
+  d.wavelength_nm = query.wavelength_nm();
+  d.min_nm = sphere.min_nm();
+  d.max_nm = sphere.max_nm();
+  d.log_scale = request.log_scale;
+
+  // Curves: the bins holding the requested wavelengths, or five spread over the spectrum.
+  const double width = (d.max_nm - d.min_nm) / bins;
+  if (request.wavelengths_nm.empty()) {
+    const int n = std::min(bins, 5);
+    for (int k = 0; k < n; ++k) d.curve_bins.push_back(int((k + 0.5) * bins / n));
+  }
+  for (double nm : request.wavelengths_nm) {
+    if (!(nm >= d.min_nm && nm <= d.max_nm)) {
+      return absl::InvalidArgumentError(absl::StrCat("--wavelengths-nm: ", nm,
+                                                     " nm is outside the database's bins (",
+                                                     d.min_nm, "-", d.max_nm, " nm)"));
+    }
+    const int b = std::min(bins - 1, int((nm - d.min_nm) / width));
+    if (std::find(d.curve_bins.begin(), d.curve_bins.end(), b) == d.curve_bins.end()) {
+      d.curve_bins.push_back(b);
+    }
+  }
+
+  for (const proto::IncidentSample& s : sphere.incident()) {
+    for (const proto::CellRecord& r : s.records()) {
+      d.has_transmission |= r.transmitted();
+      d.has_variance |= r.variance_size() > 0;
+    }
+  }
+
+  // (a) The plane of incidence: phi_i + 180 on the positive side, phi_i on the negative one.
+  const double step = request.slice_step_deg;
+  const double limit = d.has_transmission ? 180.0 : 90.0 - 0.5 * step;
+  const int steps = int(std::floor(limit / step + 1e-9));
+  std::vector<double> f(bins);
+  auto fill = [&](double theta_o, double phi_o, std::vector<double>* value) -> absl::Status {
+    if (absl::Status s = query.Evaluate(in, DirectionFromAngles(theta_o, phi_o), f.data());
+        !s.ok()) {
+      return s;
+    }
+    *value = f;
+    return absl::OkStatus();
+  };
+  const double mirror_phi = std::fmod(request.phi_deg + 180.0, 360.0);
+  const double light_phi = std::fmod(std::fmod(request.phi_deg, 360.0) + 360.0, 360.0);
+  std::vector<double> angles;
+  for (int k = -steps; k <= steps; ++k) angles.push_back(k * step);
+  if (std::find(angles.begin(), angles.end(), request.theta_deg) == angles.end()) {
+    angles.insert(std::upper_bound(angles.begin(), angles.end(), request.theta_deg),
+                  request.theta_deg);
+  }
+  for (size_t k = 0; k < angles.size(); ++k) {
+    const double angle = angles[k];
+    if (!d.has_transmission && std::abs(angle) >= 90.0) continue;
+    if (std::abs(angle) == 90.0) continue;  // the horizon itself: neither BRDF nor BTDF
+    if (angle <= -180.0) continue;  // -180 is +180
+    SlicePoint p;
+    p.angle_deg = angle;
+    p.theta_deg = std::abs(angle);
+    p.phi_deg = angle >= 0 ? mirror_phi : light_phi;
+    if (p.theta_deg == 0 || p.theta_deg == 180) p.phi_deg = mirror_phi;
+    if (absl::Status s = fill(p.theta_deg, p.phi_deg, &p.value); !s.ok()) return s;
+    const Xyz xyz = XyzOf(*weights, p.value);
+    p.luminance = xyz.y;
+    p.colour = Chromatic(xyz);
+    if (angle == request.theta_deg) d.mirror = p;
+    d.slice.push_back(std::move(p));
+  }
+
+  // (b) Albedo and its error.
+  absl::StatusOr<storage::Albedo> albedo = query.AlbedoAt(in);
+  if (!albedo.ok()) return albedo.status();
+  d.reflectance = albedo->reflectance;
+  d.transmittance = albedo->transmittance;
+  absl::StatusOr<std::vector<double>> w =
+      InterpolationWeights(sphere, request.theta_deg, request.phi_deg);
+  if (!w.ok()) return w.status();
+  d.reflectance_sigma.assign(bins, 0.0);
+  d.transmittance_sigma.assign(bins, 0.0);
+  for (int k = 0; k < sphere.incident_size(); ++k) {
+    const double wk = (*w)[k];
+    if (wk == 0) continue;
+    std::vector<double> var[2] = {std::vector<double>(bins), std::vector<double>(bins)};
+    for (const proto::CellRecord& r : sphere.incident(k).records()) {
+      for (int b = 0; b < bins && b < r.variance_size(); ++b) {
+        var[r.transmitted() ? 1 : 0][b] += r.variance(b);
+      }
+    }
+    for (int b = 0; b < bins; ++b) {
+      d.reflectance_sigma[b] += wk * wk * var[0][b];
+      d.transmittance_sigma[b] += wk * wk * var[1][b];
+    }
+  }
+  for (int b = 0; b < bins; ++b) {
+    d.reflectance_sigma[b] = std::sqrt(d.reflectance_sigma[b]);
+    d.transmittance_sigma[b] = std::sqrt(d.transmittance_sigma[b]);
+  }
+  {
+    const Rgb c = XyzToLinearSrgb(XyzOf(*weights, d.reflectance));
+    d.albedo_colour = Encode(c);
+  }
+
+  // (c) The hemisphere, seen from above with the light's azimuth to the left (as in (a)):
+  // picture angle psi = phi - phi_i + 180, counter-clockwise from the right; radius theta / 90.
+  const int n = request.map_grid;
+  d.map_grid = n;
+  std::vector<double> peaks;
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      const double u = (i + 0.5) * 2.0 / n - 1.0, v = 1.0 - (j + 0.5) * 2.0 / n;
+      const double rho = std::hypot(u, v);
+      // Cells the rim cuts are drawn too (the picture clips them), at most half a cell's
+      // theta inside the horizon.
+      if (rho >= 1.0 + std::sqrt(2.0) / n) continue;
+      MapCell c;
+      c.i = i, c.j = j;
+      c.theta_deg = std::min(90.0 * rho, 90.0 - 45.0 / n);
+      double phi = gonio::Degrees(std::atan2(v, u)) + request.phi_deg - 180.0;
+      phi = std::fmod(std::fmod(phi, 360.0) + 360.0, 360.0);
+      c.phi_deg = phi;
+      if (absl::Status s = fill(c.theta_deg, c.phi_deg, &c.value); !s.ok()) return s;
+      const Xyz xyz = XyzOf(*weights, c.value);
+      c.luminance = xyz.y;
+      const Rgb lin = XyzToLinearSrgb(xyz);
+      peaks.push_back(std::max({lin.r, lin.g, lin.b}));
+      d.map.push_back(std::move(c));
+    }
+  }
+  // Display scale: the 98th percentile of the cells' brightest linear component goes to 1, so a
+  // specular peak saturates but the rest keeps its hue.
+  std::sort(peaks.begin(), peaks.end());
+  const double top = peaks.empty() ? 0.0 : peaks[size_t(0.98 * (peaks.size() - 1))];
+  const double highest = peaks.empty() ? 0.0 : peaks.back();
+  d.map_scale = top > 0 ? 1.0 / top : highest > 0 ? 1.0 / highest : 1.0;
+  double brightest = 0;
+  for (const MapCell& c : d.map) brightest = std::max(brightest, c.luminance);
+  d.mirror_peak = d.mirror.luminance > 1.5 * brightest;
+  for (MapCell& c : d.map) {
+    Rgb lin = XyzToLinearSrgb(XyzOf(*weights, c.value, d.map_scale));
+    c.colour = Encode(lin);  // SrgbEncode clamps to [0, 1]
+  }
+  return d;
+}
+
+}  // namespace gonio::client::plot

@@ -1,0 +1,32 @@
+// `gonio plot DB|--job ID --theta T [--phi P] -o FILE.png|FILE.svg [--json]` (client/plot/ draws;
+// this file parses flags, finds the database, prints --json). commands.cpp only wires it.
+#ifndef GONIO_CLIENT_PLOT_COMMAND_H_
+#define GONIO_CLIENT_PLOT_COMMAND_H_
+
+#include <string>
+
+#include "CLI/CLI.hpp"
+#include "absl/status/status.h"
+
+namespace gonio::client::internal {
+
+struct PlotFlags {
+  std::string db, job, out, size = "1200x800", wavelengths;
+  double theta = 0, phi = 0, step = 1;
+  int map_grid = 64;
+  bool log = false, json = false;
+  std::string coordinator;  // for --job; set by the caller from the shared --coordinator
+};
+
+// Adds plot's positional DB and its flags (not --coordinator) to `cmd`, storing into `flags`.
+void AddPlotFlags(CLI::App* cmd, PlotFlags* flags);
+
+// Runs the command. Checks the size and the output's extension before reading anything; --job
+// fetches the database through BrdfService (Describe, then Download with its checksum verified)
+// into $XDG_CACHE_HOME/gonio (else ~/.cache/gonio) as SHA256.db, reusing a cached copy whose
+// checksum still matches.
+absl::Status RunPlot(const PlotFlags& flags);
+
+}  // namespace gonio::client::internal
+
+#endif  // GONIO_CLIENT_PLOT_COMMAND_H_
