@@ -23,3 +23,9 @@ add_dependencies(client_bad_input_test gonio gonio-coordinator)
 
 gonio_test(client_download_test LABEL fault SOURCES download_test.cpp
            LIBS gonio_client_test_util gonio::client gonio::storage gRPC::grpc++)
+
+find_package(pugixml REQUIRED)
+gonio_test(client_plot_test LABEL integration SOURCES plot_cli_test.cpp
+           LIBS gonio_client_test_util gonio::storage PNG::PNG pugixml::pugixml)
+target_include_directories(client_plot_test PRIVATE ${CMAKE_SOURCE_DIR}/tests/plot)
+add_dependencies(client_plot_test gonio gonio-coordinator gonio-worker)
