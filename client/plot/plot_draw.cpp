@@ -175,7 +175,7 @@ void DrawSlice(Painter& p, const PlotData& d, const PlotLayout& L) {
     p.Colour(0.82, 0.82, 0.82);
     p.Line(a % 90 == 0 ? 1.0 : 0.6);
     p.Segment(A.cx, A.cy, x, y);
-    if (std::abs(a + d.theta_deg) < 8 && d.theta_deg > 0) continue;  // the incident arrow
+    if (std::abs(a + d.theta_deg) < 8) continue;  // the incident arrow is there
     const double t = Radians(a);
     const double lx = A.cx + (A.radius + 13 * s) * std::sin(t);
     const double ly = A.cy - (A.radius + 13 * s) * std::cos(t);
@@ -248,12 +248,27 @@ void DrawSlice(Painter& p, const PlotData& d, const PlotLayout& L) {
       open = true, last_t = t;
     }
   };
-  for (int b : d.curve_bins) {
+  // Wavelengths whose display colours look alike (the red end saturates to one red) are told
+  // apart by dashes.
+  std::vector<double> dashes;
+  for (size_t k = 0; k < d.curve_bins.size(); ++k) {
+    const Rgb c = CurveColour(d.wavelength_nm[d.curve_bins[k]]);
+    int alike = 0;
+    for (size_t q = 0; q < k; ++q) {
+      const Rgb o = CurveColour(d.wavelength_nm[d.curve_bins[q]]);
+      if (std::abs(c.r - o.r) + std::abs(c.g - o.g) + std::abs(c.b - o.b) < 0.25) ++alike;
+    }
+    dashes.push_back(alike == 0 ? 0 : 2 + 2 * alike);
+  }
+  for (size_t k = 0; k < d.curve_bins.size(); ++k) {
+    const int b = d.curve_bins[k];
     p.Colour(CurveColour(d.wavelength_nm[b]));
     p.Line(1.8);
+    p.Dash(dashes[k]);
     polyline([b](const SlicePoint& pt) { return pt.value[b]; });
     cairo_stroke(cr);
   }
+  p.Dash(0);
   // Luminance: a dark casing, then each segment in the spectrum's own colour.
   p.Colour(0.15, 0.15, 0.15);
   p.Line(5);
@@ -278,11 +293,13 @@ void DrawSlice(Painter& p, const PlotData& d, const PlotLayout& L) {
     std::string label;
     Rgb colour;
     bool luminance;
+    double dash = 0;
   };
   std::vector<Entry> entries;
-  for (int b : d.curve_bins) {
+  for (size_t k = 0; k < d.curve_bins.size(); ++k) {
+    const int b = d.curve_bins[k];
     entries.push_back({absl::StrFormat("%g nm", d.wavelength_nm[b]),
-                       CurveColour(d.wavelength_nm[b]), false});
+                       CurveColour(d.wavelength_nm[b]), false, dashes[k]});
   }
   entries.push_back({"luminance Y, in the spectrum's sRGB colour", {1, 1, 1}, true});
   // Measure the lines first, to place the block at the bottom of the panel.
@@ -313,7 +330,9 @@ void DrawSlice(Painter& p, const PlotData& d, const PlotLayout& L) {
       } else {
         p.Colour(e.colour);
         p.Line(2.2);
+        p.Dash(e.dash);
         p.Segment(x + 2 * s, y - 4 * s, x + 24 * s, y - 4 * s);
+        p.Dash(0);
       }
       p.Colour(0.1, 0.1, 0.1);
       p.Text(e.label, x + 30 * s, y);
@@ -530,7 +549,13 @@ void DrawMap(Painter& p, const PlotData& d, const PlotLayout& L) {
     p.Line(1);
     cairo_stroke(cr);
   } else {
-    p.Colour(0.7, 0.7, 0.7);
+    // Dark under light, dashed: visible on a black map and on a saturated one.
+    p.Line(2.4);
+    p.Colour(0.1, 0.1, 0.1);
+    cairo_new_sub_path(cr);
+    cairo_arc(cr, cx + ri, cy, 5 * s, 0, 2 * kPi);
+    cairo_stroke(cr);
+    p.Colour(0.85, 0.85, 0.85);
     p.Line(1.2);
     p.Dash(2);
     cairo_new_sub_path(cr);
