@@ -14,6 +14,7 @@ packages=(
   # deploy/ recipes and their tests (issue 14): systemd-analyze, YAML for the manifests' check,
   # network namespaces, a one-node Slurm.
   systemd python3 python3-yaml iproute2 slurm-wlm munge
+  libcairo2-dev fonts-dejavu-core libpugixml-dev
 )
 
 missing=()

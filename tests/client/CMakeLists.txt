@@ -31,3 +31,8 @@ add_dependencies(client_bad_database_test gonio)
 gonio_test(client_remote_eval_test LABEL integration SOURCES remote_eval_test.cpp
            LIBS gonio_client_test_util)
 add_dependencies(client_remote_eval_test gonio gonio-coordinator gonio-worker)
+find_package(pugixml REQUIRED)
+gonio_test(client_plot_test LABEL integration SOURCES plot_cli_test.cpp
+           LIBS gonio_client_test_util gonio::storage PNG::PNG pugixml::pugixml)
+target_include_directories(client_plot_test PRIVATE ${CMAKE_SOURCE_DIR}/tests/plot)
+add_dependencies(client_plot_test gonio gonio-coordinator gonio-worker)
