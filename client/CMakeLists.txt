@@ -10,7 +10,11 @@ add_custom_command(
 
 # Colorimetry (CIE 1931, D65, CIELAB, sRGB), shared by the CLI, plots and the renderer.
 add_subdirectory(colour)
+# The spectral renderer behind `gonio render` and `gonio gallery`.
+add_subdirectory(render)
 
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(cairo REQUIRED IMPORTED_TARGET cairo)
 add_library(gonio_client
   presets.cpp
   ${GONIO_PRESETS_CPP}
@@ -19,13 +23,15 @@ add_library(gonio_client
   json_writer.cpp
   progress.cpp
   sampling_flags.cpp
+  render_command.cpp
+  gallery_command.cpp
   commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_client
   PUBLIC gonio::storage gonio::proto gonio::colour gRPC::grpc++
-  PRIVATE gonio::server gonio::worker CLI11::CLI11 spdlog::spdlog gonio::warnings)
+  PRIVATE gonio::server gonio::worker gonio::render PkgConfig::cairo CLI11::CLI11 spdlog::spdlog gonio::warnings)
 
 add_executable(gonio main.cpp)
 target_link_libraries(gonio PRIVATE gonio::client gonio::warnings)

@@ -25,6 +25,7 @@
 #include "google/protobuf/util/json_util.h"
 #include "json_writer.h"
 #include "progress.h"
+#include "render_command.h"
 #include "sampling_flags.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
@@ -601,6 +602,12 @@ int RunCommandLine(int argc, char** argv) {
 
   CLI::App* presets = add("presets", "the shipped material presets", CmdPresets);
   add_json(presets);
+
+  const internal::SelectCommand select = [&command](std::function<absl::Status()> fn) {
+    command = [fn](const Options&) { return fn(); };
+  };
+  internal::AddRenderCommand(&app, select);
+  internal::AddGalleryCommand(&app, select);
 
   try {
     app.parse(argc, argv);

@@ -8,3 +8,11 @@ target_link_libraries(storage_size_accuracy_bench PRIVATE gonio::storage gonio::
 #   cmake --build BUILD --target worker_throughput_bench && BUILD/bin/worker_throughput_bench
 add_executable(worker_throughput_bench worker_throughput_bench.cpp)
 target_link_libraries(worker_throughput_bench PRIVATE gonio::worker gonio::proto gonio::warnings)
+
+# The renderer on the Figure 6 scene (issue 8): path samples per second per core beside the cost
+# of as many rtcIntersect1 calls in the same run.
+#   cmake --build BUILD --target render_bench && BUILD/bin/render_bench
+add_executable(render_bench render_bench.cpp)
+target_link_libraries(render_bench PRIVATE gonio::render gonio::worker gonio::storage
+                      gonio::proto gonio::warnings)
+target_compile_definitions(render_bench PRIVATE GONIO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

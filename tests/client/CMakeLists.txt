@@ -23,3 +23,8 @@ add_dependencies(client_bad_input_test gonio gonio-coordinator)
 
 gonio_test(client_download_test LABEL fault SOURCES download_test.cpp
            LIBS gonio_client_test_util gonio::client gonio::storage gRPC::grpc++)
+
+# `gonio render` / `gonio gallery` (issue 8): bad input, --job over gRPC, the tiny gallery.
+gonio_test(client_render_cli_test LABEL integration SOURCES render_cli_test.cpp
+           LIBS gonio_client_test_util gonio::render)
+add_dependencies(client_render_cli_test gonio gonio-coordinator gonio-worker)

@@ -1,0 +1,350 @@
+// The path tracer of renderer.h.
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+
+#include "absl/strings/str_cat.h"
+#include "accel.h"
+#include "colour.h"
+#include "gonio/render/renderer.h"
+
+namespace gonio::render {
+namespace {
+
+using internal::Accel;
+using internal::Hit;
+
+// SplitMix64 (Steele, Lea and Flood 2014): a pixel's stream is seeded by a hash of (seed, pixel),
+// so each pixel's samples do not depend on which thread renders it.
+class Rng {
+ public:
+  Rng(uint64_t seed, uint64_t stream) : state_(Mix(Mix(seed) ^ (stream * 0x9E3779B97F4A7C15ull))) {}
+  double Uniform() { return double(Next() >> 11) * 0x1.0p-53; }
+
+ private:
+  static uint64_t Mix(uint64_t z) {
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  uint64_t Next() { return Mix(state_ += 0x9E3779B97F4A7C15ull); }
+  uint64_t state_;
+};
+
+// An orthonormal shading frame: n is +z, t follows the object's tangent hint (phi = 0).
+struct Frame {
+  Vec3 t, b, n;
+  Frame(const Vec3& normal, const Vec3& hint) : n(normal) {
+    Vec3 tt = hint - n * Dot(n, hint);
+    if (Length(tt) < 1e-6) {
+      // Duff et al. 2017, "Building an orthonormal basis, revisited".
+      const double s = std::copysign(1.0, n.z);
+      const double a = -1.0 / (s + n.z), bb = n.x * n.y * a;
+      tt = Vec3(1 + s * n.x * n.x * a, s * bb, -s * n.x);
+    }
+    t = Normalize(tt);
+    b = Cross(n, t);
+  }
+  Vec3 ToLocal(const Vec3& v) const { return {Dot(v, t), Dot(v, b), Dot(v, n)}; }
+  Vec3 ToWorld(const Vec3& v) const { return t * v.x + b * v.y + n * v.z; }
+};
+
+double PowerHeuristic(double a, double b) {
+  const double a2 = a * a, b2 = b * b;
+  return a2 + b2 > 0 ? a2 / (a2 + b2) : 0.0;
+}
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / double(v.size());
+}
+
+// Light selection: the environment with probability 1/2 when there are area lights too, the
+// area lights in proportion to area times mean radiance.
+struct LightTable {
+  double p_env = 0;
+  std::vector<double> p_light, cdf, area;
+
+  explicit LightTable(const Scene& s) {
+    const bool env = s.environment.kind != Environment::Kind::kNone;
+    double total = 0;
+    for (const RectLight& l : s.lights) {
+      area.push_back(Length(Cross(l.u, l.v)));
+      p_light.push_back(area.back() * std::max(0.0, Mean(l.radiance)));
+      total += p_light.back();
+    }
+    const double p_area = total > 0 ? (env ? 0.5 : 1.0) : 0.0;
+    p_env = env ? 1.0 - p_area : 0.0;
+    double c = 0;
+    for (double& p : p_light) {
+      p = total > 0 ? p_area * p / total : 0.0;
+      c += p;
+      cdf.push_back(c);
+    }
+  }
+};
+
+struct Tracer {
+  const Scene& scene;
+  const Accel& accel;
+  const RenderOptions& opt;
+  LightTable lights;
+  int bins;
+  double eps;
+
+  // Density in solid angle of the environment's light sampling at a vertex of `bsdf`, for a
+  // direction whose local cosine is `cos` (including the chance of picking the environment).
+  double EnvPdf(const Bsdf& bsdf, double cos) const {
+    if (lights.p_env == 0) return 0;
+    if (bsdf.transmits()) return lights.p_env * 0.5 * std::abs(cos) / kPi;
+    return cos > 0 ? lights.p_env * cos / kPi : 0.0;
+  }
+
+  // One path; adds its radiance per bin into L. Counts rays.
+  void Trace(Vec3 o, Vec3 d, Rng& rng, double* L, uint64_t* segments, uint64_t* shadows) const {
+    std::vector<double> beta(bins, 1.0), f(bins), le(bins);
+    double pdf_prev = 0;  // 0: the previous vertex was the camera (no MIS)
+    double env_pdf_prev = 0;  // the environment's light-sampling density of the last direction
+    for (int depth = 0; depth <= opt.max_depth; ++depth) {
+      Hit h;
+      ++*segments;
+      const bool camera_ray = pdf_prev == 0;
+      auto weight_bsdf_hit = [&](double pdf_light) {
+        if (camera_ray) return 1.0;
+        if (opt.strategy == Strategy::kLightOnly) return 0.0;
+        if (opt.strategy == Strategy::kBsdfOnly) return 1.0;
+        return PowerHeuristic(pdf_prev, pdf_light);
+      };
+      if (!accel.Intersect(o, d, eps, INFINITY, &h)) {
+        if (scene.environment.kind == Environment::Kind::kNone) break;
+        EnvironmentRadiance(scene.environment, scene.bins, d, le.data());
+        const double w = weight_bsdf_hit(env_pdf_prev);
+        for (int b = 0; b < bins; ++b) L[b] += beta[b] * le[b] * w;
+        break;
+      }
+      if (h.light >= 0) {
+        const RectLight& l = scene.lights[h.light];
+        const double cos_l = -Dot(d, h.normal);
+        if (cos_l > 0) {
+          const double pdf_l = lights.p_light[h.light] * h.t * h.t / (lights.area[h.light] * cos_l);
+          const double w = weight_bsdf_hit(pdf_l);
+          for (int b = 0; b < bins; ++b) L[b] += beta[b] * l.radiance[b] * w;
+        }
+        break;
+      }
+      if (depth == opt.max_depth) break;
+      const Object& obj = scene.objects[h.object];
+      const Bsdf& bsdf = *scene.materials[obj.material];
+      Vec3 n = h.normal, ng = h.geometric;
+      if (Dot(d, ng) > 0) n = -n, ng = -ng;  // two-sided: the side the path arrives from
+      const Frame frame(n, obj.tangent_hint);
+      Vec3 wo = frame.ToLocal(-d);
+      if (wo.z <= 1e-6) {
+        // A shading normal turned away from the view (interpolated normals): use the geometric.
+        wo.z = 1e-6;
+        wo = Normalize(wo);
+      }
+      const double scale = 1 + std::max({std::abs(h.point.x), std::abs(h.point.y),
+                                          std::abs(h.point.z)});
+      const double offset = eps * scale;
+
+      // Light sampling.
+      if (opt.strategy != Strategy::kBsdfOnly) {
+        Vec3 wi;
+        double pdf_l = 0, dist = INFINITY;
+        const double u = rng.Uniform(), u1 = rng.Uniform(), u2 = rng.Uniform();
+        const double* radiance = nullptr;
+        if (u < lights.p_env) {
+          // The environment is sampled cosine-weighted about the normal (both hemispheres, by
+          // halves, when the material transmits): for a Lambertian under a uniform sky that is
+          // the integrand's own shape.
+          double v1 = u1, side = 1;
+          if (bsdf.transmits()) {
+            side = v1 < 0.5 ? 1 : -1;
+            v1 = v1 < 0.5 ? 2 * v1 : 2 * v1 - 1;
+          }
+          const double r = std::sqrt(v1), phi = 2 * kPi * u2;
+          const Vec3 local(r * std::cos(phi), r * std::sin(phi),
+                           side * std::sqrt(std::max(0.0, 1 - v1)));
+          wi = frame.ToWorld(local);
+          pdf_l = EnvPdf(bsdf, local.z);
+          EnvironmentRadiance(scene.environment, scene.bins, wi, le.data());
+          radiance = le.data();
+        } else if (!lights.cdf.empty()) {
+          const size_t i = std::min<size_t>(
+              std::lower_bound(lights.cdf.begin(), lights.cdf.end(), u) - lights.cdf.begin(),
+              lights.cdf.size() - 1);
+          const RectLight& l = scene.lights[i];
+          const Vec3 p = l.corner + l.u * u1 + l.v * u2;
+          Vec3 to = p - h.point;
+          dist = Length(to);
+          wi = to / dist;
+          const double cos_l = -Dot(wi, Normalize(Cross(l.u, l.v)));
+          if (cos_l > 0 && lights.p_light[i] > 0) {
+            pdf_l = lights.p_light[i] * dist * dist / (lights.area[i] * cos_l);
+            radiance = l.radiance.data();
+          }
+        }
+        if (radiance && pdf_l > 0) {
+          const Vec3 wl = frame.ToLocal(wi);
+          if (std::abs(wl.z) > 1e-9) {
+            bsdf.Evaluate(wo, wl, f.data());
+            bool any = false;
+            for (int b = 0; b < bins; ++b) any |= f[b] > 0;
+            if (any) {
+              ++*shadows;
+              const Vec3 so = h.point + ng * (Dot(wi, ng) > 0 ? offset : -offset);
+              const double tmax = std::isfinite(dist) ? dist * (1 - 1e-6) - offset : INFINITY;
+              if (!accel.Occluded(so, wi, 0, tmax)) {
+                const double w = opt.strategy == Strategy::kLightOnly
+                                     ? 1.0
+                                     : PowerHeuristic(pdf_l, bsdf.Pdf(wo, wl));
+                const double c = std::abs(wl.z) * w / pdf_l;
+                for (int b = 0; b < bins; ++b) L[b] += beta[b] * f[b] * radiance[b] * c;
+              }
+            }
+          }
+        }
+      }
+
+      // BSDF sampling: the next direction from the cells' flux ratios (3.5).
+      const double u0 = rng.Uniform(), u1 = rng.Uniform(), u2 = rng.Uniform();
+      std::optional<BsdfSample> s = bsdf.Sample(wo, u0, u1, u2, f.data());
+      if (!s || !(s->pdf > 0)) break;
+      const double c = std::abs(s->wi.z) / s->pdf;
+      double peak = 0;
+      for (int b = 0; b < bins; ++b) {
+        beta[b] *= f[b] * c;
+        peak = std::max(peak, beta[b]);
+      }
+      if (!(peak > 0)) break;
+      if (depth >= 3) {
+        const double q = std::min(0.95, peak);
+        if (rng.Uniform() >= q) break;
+        for (double& x : beta) x /= q;
+      }
+      d = Normalize(frame.ToWorld(s->wi));
+      o = h.point + ng * (Dot(d, ng) > 0 ? offset : -offset);
+      pdf_prev = s->pdf;
+      env_pdf_prev = EnvPdf(bsdf, s->wi.z);
+    }
+  }
+};
+
+}  // namespace
+
+void CameraRay(const Camera& camera, int width, int height, double x, double y, Vec3* origin,
+               Vec3* direction) {
+  const Vec3 forward = Normalize(camera.target - camera.eye);
+  const Vec3 right = Normalize(Cross(forward, camera.up));
+  const Vec3 up = Cross(right, forward);
+  const double half_h = std::tan(Radians(camera.fov_deg) / 2);
+  const double half_w = half_h * double(width) / double(height);
+  const double sx = (2 * x / width - 1) * half_w, sy = (1 - 2 * y / height) * half_h;
+  *origin = camera.eye;
+  *direction = Normalize(forward + right * sx + up * sy);
+}
+
+absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& opt) {
+  if (opt.width <= 0 || opt.height <= 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("size: must be at least 1x1, got ", opt.width, "x", opt.height));
+  }
+  if (opt.spp <= 0) return absl::InvalidArgumentError(absl::StrCat("spp: must be at least 1"));
+  if (absl::Status s = scene.Validate(); !s.ok()) return s;
+  absl::StatusOr<std::vector<client::Xyz>> weights = client::XyzWeightsD65(scene.bins);
+  if (!weights.ok()) return weights.status();
+  absl::StatusOr<std::unique_ptr<Accel>> accel = Accel::Build(scene);
+  if (!accel.ok()) return accel.status();
+
+  const auto start = std::chrono::steady_clock::now();
+  const int bins = int(scene.bins.size());
+  Tracer tracer{scene, **accel, opt, LightTable(scene), bins, 1e-5};
+  RenderedImage img;
+  img.width = opt.width, img.height = opt.height;
+  const size_t pixels = size_t(opt.width) * size_t(opt.height);
+  img.xyz.assign(3 * pixels, 0.0);
+  img.rgb.assign(3 * pixels, 0.0f);
+  img.y_variance.assign(pixels, 0.0);
+  std::atomic<uint64_t> segments{0}, shadows{0};
+  std::atomic<int> rows_done{0};
+  std::mutex progress_mu;
+
+  auto render_rows = [&](const tbb::blocked_range<int>& rows) {
+    std::vector<double> L(bins);
+    uint64_t seg = 0, sh = 0;
+    for (int y = rows.begin(); y < rows.end(); ++y) {
+      for (int x = 0; x < opt.width; ++x) {
+        const size_t p = size_t(y) * opt.width + x;
+        Rng rng(opt.seed, p);
+        double sum[3] = {0, 0, 0}, y_sum = 0, y_sq = 0;
+        for (int s = 0; s < opt.spp; ++s) {
+          std::fill(L.begin(), L.end(), 0.0);
+          Vec3 o, d;
+          CameraRay(scene.camera, opt.width, opt.height, x + rng.Uniform(), y + rng.Uniform(),
+                    &o, &d);
+          tracer.Trace(o, d, rng, L.data(), &seg, &sh);
+          double X = 0, Y = 0, Z = 0;
+          for (int b = 0; b < bins; ++b) {
+            X += L[b] * (*weights)[b].x;
+            Y += L[b] * (*weights)[b].y;
+            Z += L[b] * (*weights)[b].z;
+          }
+          sum[0] += X, sum[1] += Y, sum[2] += Z;
+          y_sum += Y, y_sq += Y * Y;
+        }
+        const double n = opt.spp;
+        const client::Xyz xyz{sum[0] / n, sum[1] / n, sum[2] / n};
+        img.xyz[3 * p] = xyz.x, img.xyz[3 * p + 1] = xyz.y, img.xyz[3 * p + 2] = xyz.z;
+        const client::Rgb rgb = client::XyzToLinearSrgb(xyz);
+        img.rgb[3 * p] = float(rgb.r), img.rgb[3 * p + 1] = float(rgb.g);
+        img.rgb[3 * p + 2] = float(rgb.b);
+        const double mean = y_sum / n;
+        img.y_variance[p] = n > 1 ? std::max(0.0, (y_sq - n * mean * mean) / (n - 1)) / n : 0.0;
+      }
+      const int done = ++rows_done;
+      if (opt.progress) {
+        std::lock_guard<std::mutex> lock(progress_mu);
+        opt.progress(done, opt.height);
+      }
+    }
+    segments += seg;
+    shadows += sh;
+  };
+  const int threads = opt.threads > 0 ? opt.threads : tbb::this_task_arena::max_concurrency();
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, opt.height, 1), render_rows);
+  });
+  img.paths = uint64_t(pixels) * uint64_t(opt.spp);
+  img.segments = segments;
+  img.shadow_rays = shadows;
+  img.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return img;
+}
+
+absl::StatusOr<IntersectTiming> TimeCameraIntersections(const Scene& scene, int width,
+                                                        int height, uint64_t count) {
+  absl::StatusOr<std::unique_ptr<Accel>> accel = Accel::Build(scene);
+  if (!accel.ok()) return accel.status();
+  Rng rng(1, 0);
+  IntersectTiming t;
+  const auto start = std::chrono::steady_clock::now();
+  for (uint64_t i = 0; i < count; ++i) {
+    Vec3 o, d;
+    CameraRay(scene.camera, width, height, rng.Uniform() * width, rng.Uniform() * height, &o, &d);
+    Hit h;
+    t.hits += (*accel)->Intersect(o, d, 1e-5, INFINITY, &h);
+  }
+  t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return t;
+}
+
+}  // namespace gonio::render

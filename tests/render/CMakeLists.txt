@@ -1,0 +1,5 @@
+# tests for client/render/: the spectral renderer's physics, without the CLI.
+gonio_test(render_physics_test LABEL physics SOURCES render_physics_test.cpp
+           LIBS gonio::render gonio::storage)
+gonio_test(render_database_test LABEL physics SOURCES render_database_test.cpp
+           LIBS gonio::render gonio::storage gonio::worker gonio::colour)
