@@ -177,22 +177,6 @@ absl::Status Gallery::RenderFigure(const std::string& file, const render::Scene&
                             exposure);
 }
 
-// Airy reflectance of a clear film in air over an index-1 backing at normal incidence (Born and
-// Wolf, Principles of Optics, 1.6.4), averaged over a bin uniformly in wavenumber as DESIGN.md
-// defines a bin.
-double FilmBinReflectance(double n, double ot_nm, double lo, double hi) {
-  auto r = [&](double sigma) {
-    const double r01 = (1 - n) / (1 + n), r12 = -r01;
-    const std::complex<double> ph = std::polar(1.0, 4 * kPi * ot_nm * sigma);
-    return std::norm((r01 + r12 * ph) / (1.0 + r01 * r12 * ph));
-  };
-  constexpr int kN = 400;
-  const double a = 1 / hi, b = 1 / lo, h = (b - a) / kN;
-  double s = r(a) + r(b);
-  for (int k = 1; k < kN; ++k) s += (k % 2 ? 4 : 2) * r(a + k * h);
-  return s * h / 3 / (b - a);
-}
-
 // Figure 10 as a plot (cairo): closed-form curves and simulated points for the blue films.
 absl::Status Gallery::PlotFigure10(const std::vector<Db>& films, const std::string& file) {
   constexpr int kW = 560, kH = 380, kL = 60, kR = 20, kT = 30, kB = 50;
@@ -223,6 +207,8 @@ absl::Status Gallery::PlotFigure10(const std::vector<Db>& films, const std::stri
   cairo_show_text(cr, "normal-incidence reflectance: curves closed form, dots gonio");
   const double colours[2][3] = {{0.1, 0.2, 0.8}, {0.8, 0.2, 0.1}};
   for (size_t i = 0; i < films.size() && i < 2; ++i) {
+    // Airy reflectance of a clear film in air over an index-1 backing at normal incidence (Born
+    // and Wolf, Principles of Optics, 1.6.4), monochromatic.
     const proto::Layer& film = films[i].material.layers(0);
     cairo_set_source_rgb(cr, colours[i][0], colours[i][1], colours[i][2]);
     cairo_set_line_width(cr, 1.5);

@@ -32,7 +32,9 @@ Scene SphereUnderWindow(std::shared_ptr<const Bsdf> material,
   o.radius = 1;
   s.objects = {o};
   s.camera = {{0, -5, 0}, {0, 0, 0}, {0, 0, 1}, 28};
-  s.lights = WindowLight({-2.0, -3.5, 2.0}, {0, 0, 0}, 1.6, 1.6, 0.12,
+  // A large window to the side (not between the camera and the sphere), so that cell sampling
+  // alone reaches it often enough to be compared.
+  s.lights = WindowLight({-2.6, -2.0, 2.0}, {0, 0, 0}, 3.0, 3.0, 0.2,
                          std::vector<double>(bins.size(), 1.0));
   NormaliseLights(&s.lights, {0, 0, 0});
   return s;
@@ -43,7 +45,7 @@ Scene SphereUnderWindow(std::shared_ptr<const Bsdf> material,
 // compared by a z-test on their mean Y with the standard errors of the pixels' own samples.
 TEST(Estimators, LightOnlyBsdfOnlyAndMisAgreeOnGlossyPaint) {
   const proto::Material paint = testing::Preset("paint-rough-3");
-  const proto::SamplingPlan plan = testing::MakePlan({0, 20, 40, 60, 80}, 4000, 8);
+  const proto::SamplingPlan plan = testing::MakePlan({0, 20, 40, 60, 80}, 2000, 8);
   std::shared_ptr<const Bsdf> m = Traced(paint, plan);
   const auto* db = dynamic_cast<const DatabaseBsdf*>(m.get());
   ASSERT_NE(db, nullptr);
@@ -59,28 +61,34 @@ TEST(Estimators, LightOnlyBsdfOnlyAndMisAgreeOnGlossyPaint) {
     img.push_back(*std::move(r));
   }
   const char* names[3] = {"MIS", "light only", "BSDF only"};
-  double worst = 0;
+  double worst = 0, peak = 0;
+  for (int by = 0; by < 2; ++by) {
+    for (int bx = 0; bx < 2; ++bx) {
+      peak = std::max(peak, testing::Region(img[0], 8 * bx, 8 * by, 8 * bx + 8, 8 * by + 8).mean);
+    }
+  }
   int blocks = 0;
-  for (int by = 0; by < 4; ++by) {
-    for (int bx = 0; bx < 4; ++bx) {
+  for (int by = 0; by < 2; ++by) {
+    for (int bx = 0; bx < 2; ++bx) {
       testing::RegionMean r[3];
       for (int k = 0; k < 3; ++k) {
-        r[k] = testing::Region(img[k], 4 * bx, 4 * by, 4 * bx + 4, 4 * by + 4);
+        r[k] = testing::Region(img[k], 8 * bx, 8 * by, 8 * bx + 8, 8 * by + 8);
       }
-      if (r[0].mean < 1e-3) continue;  // background or unlit
+      if (r[0].mean < 0.05 * peak) continue;  // background or barely lit
       ++blocks;
       for (int k = 1; k < 3; ++k) {
+        ASSERT_GT(r[k].se, 0) << names[k] << " found no light in block " << bx << "," << by;
         const double z = (r[k].mean - r[0].mean) / std::hypot(r[k].se, r[0].se);
         worst = std::max(worst, std::abs(z));
         std::printf("block (%d,%d): %s %.4f +- %.4f, %s %.4f +- %.4f, z %.2f\n", bx, by, names[0],
                     r[0].mean, r[0].se, names[k], r[k].mean, r[k].se, z);
-        // 4.5 sigma: a false alarm rate below 1e-4 over the ~30 comparisons.
-        EXPECT_LT(std::abs(z), 4.5) << names[k] << " vs MIS in block " << bx << "," << by;
+        // 4 sigma: a false alarm rate below 1e-3 over the 8 comparisons.
+        EXPECT_LT(std::abs(z), 4.0) << names[k] << " vs MIS in block " << bx << "," << by;
       }
     }
   }
   std::printf("estimators: %d lit blocks, worst |z| %.2f\n", blocks, worst);
-  EXPECT_GE(blocks, 4);
+  EXPECT_GE(blocks, 3);
 }
 
 // Airy reflectance of a film of index 2.3 in air at normal incidence (Born and Wolf 1.6.4), as
@@ -150,12 +158,19 @@ TEST(Figure9, FilmSpheresHaveTheClosedFormColoursAtNormalView) {
                 films[i], got.l, got.a, got.b, hue[i], want.l, want.a, want.b, want_hue, de);
     EXPECT_LT(de, 3.0) << films[i];
   }
-  // The paper's hue order along each row: first column yellow-orange, second red-magenta, third
-  // blue (Figure 10's films), the fourth bluer-green than the third.
+  // The paper's hue order along each row (Figure 9: two orders of interference colours):
+  // yellow, then magenta, then blue (Figure 10's films), then on towards green, i.e. the hue
+  // angle falls from the second column to the fourth.
   for (int row = 0; row < 2; ++row) {
     const double* h = hue + 4 * row;
-    EXPECT_GT(h[2], 220) << "third column is blue (row " << row << ")";
-    EXPECT_LT(h[2], 320) << "third column is blue (row " << row << ")";
+    EXPECT_GT(h[0], 60) << "first column is yellow (row " << row << ")";
+    EXPECT_LT(h[0], 110) << "first column is yellow (row " << row << ")";
+    EXPECT_GT(h[1], 300) << "second column is magenta (row " << row << ")";
+    EXPECT_GT(h[2], 240) << "third column is blue (row " << row << ")";
+    EXPECT_LT(h[2], 280) << "third column is blue (row " << row << ")";
+    EXPECT_GT(h[1], h[2]) << "row " << row;
+    EXPECT_GT(h[2], h[3]) << "row " << row;
+    EXPECT_GT(h[3], 120) << "fourth column is between green and cyan (row " << row << ")";
   }
 }
 
