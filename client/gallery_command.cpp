@@ -44,7 +44,7 @@ struct Budget {
 Budget BudgetFor(const GalleryFlags& f) {
   // The smooth films send every ray into one direction: a few rays are exact (Figure 10).
   if (f.tiny) return {"tiny", {0, 60}, 200, 16, 40, 30, 2};
-  if (f.quick) return {"quick", {0, 20, 40, 60, 80}, 2000, 64, 240, 180, 12};
+  if (f.quick) return {"quick", {0, 20, 40, 60, 80}, 2000, 64, 160, 120, 8};
   return {"full", {0, 10, 20, 30, 40, 50, 60, 70, 80, 89}, 100000, 64, 640, 480, 256};
 }
 
@@ -173,6 +173,7 @@ absl::Status Gallery::RenderFigure(const std::string& file, const render::Scene&
   if (!f_.quiet) opt.progress = RenderProgress(file);
   absl::StatusOr<render::RenderedImage> img = render::Render(scene, opt);
   if (!img.ok()) return img.status();
+  if (!f_.quiet) std::fprintf(stderr, "gallery: %s rendered in %.1f s\n", file.c_str(), img->seconds);
   return render::WriteImage(f_.out_dir + "/" + file, {img->width, img->height, img->rgb},
                             exposure);
 }

@@ -75,13 +75,16 @@ void EnvironmentRadiance(const Environment& env, const std::vector<proto::Wavele
     case Environment::Kind::kPattern: {
       // A checkerboard of 15-degree cells in (theta, phi): white cells between coloured ones
       // (red, green, blue dyes), with a dark band every fourth row, so what a lens does to the
-      // scene behind it is easy to see.
+      // scene behind it is easy to see. Bright in front of the camera (+y), dim behind it (a
+      // lit scene seen from a darker room), so a lens shows what is behind it more than what
+      // it reflects.
       const double theta = std::acos(std::clamp(d.z, -1.0, 1.0));
       double phi = std::atan2(d.y, d.x);
       if (phi < 0) phi += 2 * kPi;
       const int i = int(Degrees(theta) / 15), j = int(Degrees(phi) / 15);
       const int colour = ((i + j) & 1) ? 3 : (i * 7 + j * 3) % 3;
-      const double dark = (i % 4 == 3) ? 0.15 : 1.0;
+      const double front = std::clamp(0.5 + 2 * d.y, 0.0, 1.0);
+      const double dark = ((i % 4 == 3) ? 0.15 : 1.0) * (0.15 + 0.85 * front);
       for (size_t b = 0; b < n; ++b) {
         const double nm = bins[b].center_nm;
         double v = 0.9;

@@ -268,7 +268,9 @@ Scene Figure9Layout(const std::vector<std::shared_ptr<const Bsdf>>& materials,
                                               Flat(bins, 1.0));
   s.lights.insert(s.lights.end(), second.begin(), second.end());
   NormaliseLights(&s.lights, centre);
-  s.environment = {Environment::Kind::kUniform, 0.03};
+  // A grey studio around them, so the film colour shows across each sphere and its shift from
+  // the centre (normal view) to the rim (oblique) with it; the windows are the highlights.
+  s.environment = {Environment::Kind::kUniform, 0.3};
   return s;
 }
 

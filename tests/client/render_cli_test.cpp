@@ -179,7 +179,7 @@ TEST(Gallery, TinyGalleryWritesEveryListedPictureAndTheyDecode) {
       testing::Gonio({"gallery", "-o", "g", "--tiny", "-q"}, dir.path(), 900);
   ASSERT_EQ(r.exit_code, 0) << r.Describe();
   const std::string html = ReadAll(dir.File("g/index.html"));
-  const std::regex img(R"(<img src="([^"]+)")");
+  const std::regex img(R"re(<img src="([^"]+)")re");
   int count = 0;
   for (auto it = std::sregex_iterator(html.begin(), html.end(), img); it != std::sregex_iterator();
        ++it) {

@@ -56,6 +56,8 @@ TEST(Estimators, LightOnlyBsdfOnlyAndMisAgreeOnGlossyPaint) {
   std::vector<RenderedImage> img;
   for (Strategy st : {Strategy::kMis, Strategy::kLightOnly, Strategy::kBsdfOnly}) {
     o.strategy = st;
+    // Cell sampling alone finds the window on few paths: give it more of them.
+    o.spp = st == Strategy::kBsdfOnly ? 96 : 16;
     absl::StatusOr<RenderedImage> r = Render(s, o);
     ASSERT_TRUE(r.ok()) << r.status();
     img.push_back(*std::move(r));
