@@ -173,7 +173,9 @@ absl::Status Gallery::RenderFigure(const std::string& file, const render::Scene&
   if (!f_.quiet) opt.progress = RenderProgress(file);
   absl::StatusOr<render::RenderedImage> img = render::Render(scene, opt);
   if (!img.ok()) return img.status();
-  if (!f_.quiet) std::fprintf(stderr, "gallery: %s rendered in %.1f s\n", file.c_str(), img->seconds);
+  if (!f_.quiet) {
+    std::fprintf(stderr, "gallery: %s rendered in %.1f s\n", file.c_str(), img->seconds);
+  }
   return render::WriteImage(f_.out_dir + "/" + file, {img->width, img->height, img->rgb},
                             exposure);
 }
@@ -216,7 +218,8 @@ absl::Status Gallery::PlotFigure10(const std::vector<Db>& films, const std::stri
     for (int k = 0; k <= 400; ++k) {
       const double nm = x0 + k, sigma = 1 / nm;
       const double n = film.index(), r01 = (1 - n) / (1 + n);
-      const std::complex<double> ph = std::polar(1.0, 4 * kPi * film.optical_thickness_nm() * sigma);
+      const std::complex<double> ph =
+          std::polar(1.0, 4 * kPi * film.optical_thickness_nm() * sigma);
       const double r = std::norm((r01 - r01 * ph) / (1.0 - r01 * r01 * ph));
       if (k == 0) cairo_move_to(cr, px(nm), py(r));
       else cairo_line_to(cr, px(nm), py(r));
@@ -332,7 +335,8 @@ absl::Status Gallery::Run() {
   // Figure 8: sunglasses, reflection and transmission.
   dbs.clear();
   if (absl::Status s = compute_all({"sunglasses"}, false, &dbs); !s.ok()) return s;
-  if (absl::Status s = RenderFigure("fig8.png", render::SunglassesLayout(materials(dbs)[0], bins), 0);
+  if (absl::Status s =
+          RenderFigure("fig8.png", render::SunglassesLayout(materials(dbs)[0], bins), 0);
       !s.ok()) {
     return s;
   }

@@ -145,7 +145,8 @@ absl::Status RunRender(const RenderFlags& f) {
   std::string path = f.db;
   if (!f.job.empty()) {
     absl::StatusOr<std::string> fetched =
-        FetchJobDatabase(f.coordinator, f.job, f.cache_dir.empty() ? DefaultCacheDir() : f.cache_dir);
+        FetchJobDatabase(f.coordinator, f.job,
+                         f.cache_dir.empty() ? DefaultCacheDir() : f.cache_dir);
     if (!fetched.ok()) return fetched.status();
     path = *fetched;
   }

@@ -75,7 +75,8 @@ TEST_F(RenderCli, UnknownSceneIsAClearError) {
   const testing::CommandResult r =
       testing::Gonio({"render", "white.db", "--scene", "cube", "-o", "x.png"}, dir_->path());
   EXPECT_EQ(r.exit_code, 2) << r.Describe();
-  EXPECT_THAT(r.err, HasSubstr("--scene: unknown scene 'cube' (known: sphere, torus, teapot, plane)"));
+  EXPECT_THAT(r.err,
+              HasSubstr("--scene: unknown scene 'cube' (known: sphere, torus, teapot, plane)"));
   EXPECT_FALSE(std::filesystem::exists(dir_->File("x.png")));
 }
 
