@@ -12,7 +12,11 @@ add_custom_command(
 add_subdirectory(colour)
 # `gonio plot`: cairo drawing of a database (gonio::plot).
 add_subdirectory(plot)
+# The spectral renderer behind `gonio render` and `gonio gallery`.
+add_subdirectory(render)
 
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(cairo REQUIRED IMPORTED_TARGET cairo)
 add_library(gonio_client
   presets.cpp
   ${GONIO_PRESETS_CPP}
@@ -22,13 +26,16 @@ add_library(gonio_client
   progress.cpp
   sampling_flags.cpp
   plot_command.cpp
+  render_command.cpp
+  gallery_command.cpp
   commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_client
   PUBLIC gonio::storage gonio::proto gonio::colour gRPC::grpc++
-  PRIVATE gonio::server gonio::worker gonio::plot CLI11::CLI11 spdlog::spdlog gonio::warnings)
+  PRIVATE gonio::server gonio::worker gonio::plot gonio::render PkgConfig::cairo CLI11::CLI11
+          spdlog::spdlog gonio::warnings)
 
 add_executable(gonio main.cpp)
 target_link_libraries(gonio PRIVATE gonio::client gonio::warnings)

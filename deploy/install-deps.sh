@@ -15,6 +15,7 @@ packages=(
   # network namespaces, a one-node Slurm.
   systemd python3 python3-yaml iproute2 slurm-wlm munge
   libcairo2-dev fonts-dejavu-core libpugixml-dev
+  libopenexr-dev
 )
 
 missing=()

@@ -34,3 +34,10 @@ add_executable(storage_query_bench query_bench.cpp)
 target_link_libraries(storage_query_bench PRIVATE gonio::storage gonio::worker gonio::warnings)
 target_compile_definitions(storage_query_bench PRIVATE
   GONIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}" GONIO_BENCH_DIR="${CMAKE_BINARY_DIR}")
+# The renderer on the Figure 6 scene (issue 8): path samples per second per core beside the cost
+# of as many rtcIntersect1 calls in the same run.
+#   cmake --build BUILD --target render_bench && BUILD/bin/render_bench
+add_executable(render_bench render_bench.cpp)
+target_link_libraries(render_bench PRIVATE gonio::render gonio::worker gonio::storage
+                      gonio::proto gonio::warnings)
+target_compile_definitions(render_bench PRIVATE GONIO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

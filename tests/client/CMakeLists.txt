@@ -36,3 +36,7 @@ gonio_test(client_plot_test LABEL integration SOURCES plot_cli_test.cpp
            LIBS gonio_client_test_util gonio::storage PNG::PNG pugixml::pugixml)
 target_include_directories(client_plot_test PRIVATE ${CMAKE_SOURCE_DIR}/tests/plot)
 add_dependencies(client_plot_test gonio gonio-coordinator gonio-worker)
+# `gonio render` / `gonio gallery` (issue 8): bad input, --job over gRPC, the tiny gallery.
+gonio_test(client_render_cli_test LABEL integration SOURCES render_cli_test.cpp
+           LIBS gonio_client_test_util gonio::render)
+add_dependencies(client_render_cli_test gonio gonio-coordinator gonio-worker)
