@@ -55,7 +55,10 @@ void TraceChunk(const Task& task, uint64_t c, uint64_t rays, ChunkResult* out) {
 // from tracing every ray by rounding only. Writing into `total` directly, with its final size
 // reserved, avoids copying megabytes of samples (on this kind of task, the page faults of those
 // copies cost more than everything else).
-void Replay(const ChunkResult& one, uint64_t rays, int bins_in, ChunkResult* total) {
+// `progress` is called every 256 chunks as the traced path calls it after each wave, so a
+// long replay can still be cancelled (a worker told to stop, a lease gone); false stops it.
+bool Replay(const ChunkResult& one, uint64_t rays, int bins_in, ChunkResult* total,
+            const std::function<bool(double)>& progress) {
   const storage::ExitSamples& s = one.samples;
   const size_t bins = static_cast<size_t>(bins_in), n = s.size() * rays;
   total->samples.direction.reserve(n);
@@ -63,7 +66,11 @@ void Replay(const ChunkResult& one, uint64_t rays, int bins_in, ChunkResult* tot
   total->samples.source.reserve(n);
   total->samples.power.reserve(n * bins);
   ChunkResult chunk;
+  uint64_t chunk_index = 0;
   for (uint64_t first = 0; first < rays; first += kChunkRays) {
+    if (progress && ++chunk_index % 256 == 0 && !progress(static_cast<double>(first) / rays)) {
+      return false;
+    }
     chunk.Reset(bins_in);
     const uint64_t end = std::min(rays, first + kChunkRays);
     for (uint64_t r = first; r < end; ++r) {
@@ -89,6 +96,7 @@ void Replay(const ChunkResult& one, uint64_t rays, int bins_in, ChunkResult* tot
     }
     total->segments += chunk.segments;
   }
+  return true;
 }
 
 void AddInto(std::vector<double>& total, const std::vector<double>& part) {
@@ -128,8 +136,13 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
     one.Reset(task.bins);
     RayTreeTracer tracer(task, &one);
     tracer.TraceIncident(0);
-    Replay(one, rays, task.bins, &total);
-    if (options.progress && !options.progress(1.0)) {
+    bool replayed = false;
+    try {  // the samples of every ray are held at once: a huge plan may not fit
+      replayed = Replay(one, rays, task.bins, &total, options.progress);
+    } catch (const std::exception& e) {
+      return absl::ResourceExhaustedError(absl::StrCat("task ", task_index, ": ", e.what()));
+    }
+    if (!replayed || (options.progress && !options.progress(1.0))) {
       return absl::CancelledError(absl::StrCat("task ", task_index, ": cancelled"));
     }
   }

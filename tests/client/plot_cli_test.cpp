@@ -252,7 +252,7 @@ TEST_F(PlotCli, BadInputFailsByName) {
   const std::vector<Case> cases = {
       {{"missing.db", "--theta", "30", "-o", "x.png"}, "missing.db: no such file"},
       {{"lambert.db", "--theta", "75", "-o", "x.png"},
-       "outside the sampled range [0, 60] degrees"},
+       "outside the sampled range: theta [0, 60] degrees"},
       {{"lambert.db", "--theta", "30", "-o", "x.jpg"}, "unknown image format '.jpg'"},
       {{"lambert.db", "--theta", "30", "-o", "x.png", "--size", "0x800"}, "--size"},
       {{"lambert.db", "--theta", "30", "-o", "x.png", "--size", "wide"}, "WIDTHxHEIGHT"},

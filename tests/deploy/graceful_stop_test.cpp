@@ -30,8 +30,8 @@ TEST(GracefulStopTest, WorkerHandsItsTaskBackOnSigtermAndExitsZero) {
                                              {"--lease-seconds", "600"});
   const std::string address = coordinator->WaitForStdoutLine("listening on ");
   auto worker = StartWorkerProcess(address, "leaver", dir.File("w1"));
-  // One task far too big to finish during the test.
-  auto submitted = Gonio({"submit", "thin-film-310.5", "--theta", "30", "--rays", "50000000",
+  // One task far too big to finish during the test (a rough interface, traced ray by ray).
+  auto submitted = Gonio({"submit", "rough-interface-1.5", "--theta", "30", "--rays", "50000000",
                           "--coordinator", address});
   ASSERT_EQ(submitted.exit_code, 0) << submitted.Describe();
   const std::string job = Trim(submitted.out);

@@ -133,9 +133,11 @@ TEST_F(NetnsTest, AJobSurvivesACutLinkAndTheLateCompletionIsRefused) {
   coordinator->WaitForStdoutLine("listening on ");
   BackgroundProcess* w1 = Keep(StartWorkerProcess("10.231.1.1:50051", "host-a", dir.File("a"),
                                                   w1_ns_));
-  // The plan: tasks shorter than the 3 s lease but long enough for the cut to land mid-task.
-  const std::vector<std::string> plan = {"--theta", "0,15,30,45,60", "--rays", "4000"};
-  std::vector<std::string> submit = {"submit", "thin-film-310.5"};
+  // The plan: tasks shorter than the 3 s lease but long enough for the cut to land mid-task. A
+  // rough interface is traced ray by ray (a flat film's task reuses one ray tree and ends at once).
+  const std::string material = "rough-interface-1.5";
+  const std::vector<std::string> plan = {"--theta", "0,15,30,45,60", "--rays", "8000"};
+  std::vector<std::string> submit = {"submit", material};
   submit.insert(submit.end(), plan.begin(), plan.end());
   CommandResult submitted = Client(submit);
   ASSERT_EQ(submitted.exit_code, 0) << submitted.Describe();
@@ -162,7 +164,7 @@ TEST_F(NetnsTest, AJobSurvivesACutLinkAndTheLateCompletionIsRefused) {
       << StatusField(job, "state") << coordinator->Stderr() << w2->Stderr();
   CommandResult downloaded = Client({"download", job, "-o", dir.File("job.db")});
   ASSERT_EQ(downloaded.exit_code, 0) << downloaded.Describe();
-  std::vector<std::string> run = {"run", "thin-film-310.5", "-q", "-o", dir.File("embedded.db")};
+  std::vector<std::string> run = {"run", material, "-q", "-o", dir.File("embedded.db")};
   run.insert(run.end(), plan.begin(), plan.end());
   CommandResult embedded = Gonio(run);
   ASSERT_EQ(embedded.exit_code, 0) << embedded.Describe();

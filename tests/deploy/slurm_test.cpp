@@ -167,8 +167,9 @@ class SlurmTest : public ::testing::Test {
     return Trim(r.out);
   }
 
-  std::string Submit(const std::vector<std::string>& plan) {
-    std::vector<std::string> args = {"submit", "thin-film-310.5", "--coordinator", address_};
+  std::string Submit(const std::vector<std::string>& plan,
+                     const std::string& material = "thin-film-310.5") {
+    std::vector<std::string> args = {"submit", material, "--coordinator", address_};
     args.insert(args.end(), plan.begin(), plan.end());
     CommandResult r = Gonio(args);
     EXPECT_EQ(r.exit_code, 0) << r.Describe();
@@ -215,9 +216,10 @@ TEST_F(SlurmTest, SbatchWorkersRunAJobAndScancelHandsTasksBack) {
   ASSERT_TRUE(WaitUntil([&] { return jobs.Get(first).state() == proto::SUCCEEDED; }, 120))
       << jobs.Get(first).error() << WorkerLogs(array);
 
-  // A second job, long enough to cancel in its middle.
+  // A second job, long enough to cancel in its middle: a rough interface, traced ray by ray (a
+  // flat film's task reuses one ray tree and ends in a fraction of a second).
   const std::string second =
-      Submit({"--theta", "0,10,20,30,40,50,60,70", "--rays", "30000"});
+      Submit({"--theta", "0,10,20,30,40,50,60,70", "--rays", "30000"}, "rough-interface-1.5");
   ASSERT_TRUE(WaitUntil(
       [&] {
         const proto::JobStatus st = jobs.Get(second);
