@@ -4,6 +4,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -172,13 +174,16 @@ TEST_F(RenderCli, JobOverGrpcRendersTheSameBytesAsTheDownloadedFile) {
   EXPECT_TRUE(ReadAll(dir.File("job2.png")) == a);
 }
 
-// The gallery at its tiny size (the test's budget; `--quick` is timed by hand, see the
-// README): every picture index.html lists exists and decodes as a PNG.
-TEST(Gallery, TinyGalleryWritesEveryListedPictureAndTheyDecode) {
+// A gallery run through the CLI: every picture index.html lists exists and decodes as a PNG,
+// and the captions name the materials and the plan.
+void CheckGallery(const std::string& size_flag) {
   testing::TempDir dir;
+  const auto start = std::chrono::steady_clock::now();
   const testing::CommandResult r =
-      testing::Gonio({"gallery", "-o", "g", "--tiny", "-q"}, dir.path(), 900);
+      testing::Gonio({"gallery", "-o", "g", size_flag, "-q"}, dir.path(), 900);
   ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  std::printf("gallery %s: %.1f s wall\n", size_flag.c_str(),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   const std::string html = ReadAll(dir.File("g/index.html"));
   const std::regex img(R"re(<img src="([^"]+)")re");
   int count = 0;
@@ -197,6 +202,12 @@ TEST(Gallery, TinyGalleryWritesEveryListedPictureAndTheyDecode) {
     EXPECT_THAT(html, HasSubstr(caption));
   }
 }
+
+// The smallest gallery that still makes every figure.
+TEST(Gallery, TinyGalleryWritesEveryListedPictureAndTheyDecode) { CheckGallery("--tiny"); }
+
+// The user's `gonio gallery --quick` as it ships (about 50 s on 2 idle cores).
+TEST(Gallery, QuickGalleryWritesEveryListedPictureAndTheyDecode) { CheckGallery("--quick"); }
 
 }  // namespace
 }  // namespace gonio
