@@ -12,25 +12,41 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libpng-dev zlib1g-dev libssl-dev
   # deploy/ recipes and their tests (issue 14): systemd-analyze, YAML for the manifests' check,
-  # network namespaces, a one-node Slurm.
-  systemd python3 python3-yaml iproute2 slurm-wlm munge
+  # network namespaces.
+  systemd python3 python3-yaml iproute2
   libcairo2-dev fonts-dejavu-core libpugixml-dev
   libopenexr-dev
 )
+# Only the one-node Slurm test needs these. munge's post-install script runs `su munge`, which
+# fails where an unprivileged user cannot run /bin/sh (a chroot whose root directory is 0700);
+# that must not stop the build, so they are installed apart and a failure is reported, not fatal
+# (the Slurm test then says why it skips).
+optional=(slurm-wlm munge)
 
-missing=()
-for p in "${packages[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
+missing_of() {
+  local p
+  for p in "$@"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || echo "$p"
+  done
+}
+mapfile -t missing < <(missing_of "${packages[@]}")
+mapfile -t missing_optional < <(missing_of "${optional[@]}")
 
-if [ ${#missing[@]} -eq 0 ]; then
-  echo "deploy/install-deps.sh: all ${#packages[@]} packages present"
+if [ ${#missing[@]} -eq 0 ] && [ ${#missing_optional[@]} -eq 0 ]; then
+  echo "deploy/install-deps.sh: all $((${#packages[@]} + ${#optional[@]})) packages present"
   exit 0
 fi
 
-echo "deploy/install-deps.sh: installing ${missing[*]}"
 SUDO=""
 [ "$(id -u)" -eq 0 ] || SUDO=sudo
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -q
-$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "deploy/install-deps.sh: installing ${missing[*]}"
+  $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+if [ ${#missing_optional[@]} -gt 0 ]; then
+  echo "deploy/install-deps.sh: installing ${missing_optional[*]} (for the Slurm test)"
+  $SUDO apt-get install -y -q --no-install-recommends "${missing_optional[@]}" \
+    || echo "deploy/install-deps.sh: ${missing_optional[*]} did not install cleanly; the Slurm test will skip"
+fi
