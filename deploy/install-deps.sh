@@ -16,6 +16,10 @@ packages=(
   systemd python3 python3-yaml iproute2
   libcairo2-dev fonts-dejavu-core libpugixml-dev
   libopenexr-dev
+  # exports and fits (issue 11): Ceres and NLopt solvers.
+  libceres-dev libnlopt-cxx-dev
+  # the Python module (issue 12), built and tested with Debian's python3.
+  pybind11-dev python3-dev python3-numpy python3-matplotlib python3-protobuf python3-pytest
 )
 # Only the one-node Slurm test needs these. munge's post-install script runs `su munge`, which
 # fails where an unprivileged user cannot run /bin/sh (a chroot whose root directory is 0700);
