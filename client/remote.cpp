@@ -81,6 +81,10 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(kMaxMessageBytes);
   args.SetMaxSendMessageSize(kMaxMessageBytes);
+  // Reconnect within a second of a restarted coordinator: gRPC's default backoff grows to two
+  // minutes, past WatchJob's reconnect window (issue 13, B8).
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 250);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
   return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
 }
 
@@ -112,6 +116,14 @@ absl::StatusOr<proto::JobStatus> WatchJob(proto::JobService::StubInterface& jobs
   Clock::time_point give_up = Clock::time_point::max();
   for (;;) {
     grpc::ClientContext context;
+    if (give_up != Clock::time_point::max()) {
+      // Reconnecting: wait for the coordinator for the rest of the window rather than failing
+      // fast while the channel is down, so the whole window counts (issue 13, B8).
+      context.set_wait_for_ready(true);
+      context.set_deadline(std::chrono::system_clock::now() +
+                           std::chrono::duration_cast<std::chrono::system_clock::duration>(
+                               give_up - Clock::now()));
+    }
     proto::WatchJobRequest request;
     request.set_job_id(job_id);
     std::unique_ptr<grpc::ClientReaderInterface<proto::JobStatus>> reader =
@@ -128,7 +140,9 @@ absl::StatusOr<proto::JobStatus> WatchJob(proto::JobService::StubInterface& jobs
       }
     }
     const grpc::Status end = reader->Finish();
-    if (!end.ok() && end.error_code() != grpc::StatusCode::UNAVAILABLE) {
+    const bool waited_out = give_up != Clock::time_point::max() &&
+                            end.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED;
+    if (!end.ok() && end.error_code() != grpc::StatusCode::UNAVAILABLE && !waited_out) {
       return FromGrpc(end, absl::StrCat("watch ", job_id));
     }
     // Never reached it: fail now instead of retrying a wrong address for half a minute.

@@ -1,5 +1,6 @@
 #include "gonio/proto/material_io.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -63,8 +64,6 @@ absl::Status ValidateIndex(double n, const std::string& field) {
   return absl::OkStatus();
 }
 
-// Inclusions per tile, periodic images included: keeps one task's geometry within memory.
-constexpr double kMaxInclusions = 2e6;
 // The rough height field's grid (spacing l / 8, a power of two) is capped at 2048 points a side.
 constexpr double kMaxTileOverCorrelation = 256.0;
 
@@ -108,7 +107,7 @@ absl::Status ValidateInterface(const Interface& i, const std::string& field, dou
 }
 
 absl::Status ValidateSpheres(const PigmentSpheres& p, const std::string& f, double room,
-                             double tile) {
+                             double tile, double max_n) {
   if (absl::Status s = Finite(p.diameter_um(), f + ".diameter_um", 0.0, 1e5, true); !s.ok()) {
     return s;
   }
@@ -135,8 +134,8 @@ absl::Status ValidateSpheres(const PigmentSpheres& p, const std::string& f, doub
   switch (p.amount_case()) {
     case PigmentSpheres::kCount:
       if (p.count() < 1) return Invalid(f + ".count", "must be at least 1, got 0");
-      if (p.count() > kMaxInclusions / 4) {
-        return Invalid(f + ".count", absl::StrCat("at most ", kMaxInclusions / 4,
+      if (p.count() > max_n) {
+        return Invalid(f + ".count", absl::StrCat("at most ", max_n,
                                                   " spheres per tile, got ", p.count()));
       }
       return absl::OkStatus();
@@ -146,10 +145,10 @@ absl::Status ValidateSpheres(const PigmentSpheres& p, const std::string& f, doub
         return s;
       }
       const double n = p.volume_fraction() * tile * tile * room / volume;
-      if (n > kMaxInclusions / 4) {
+      if (n > max_n) {
         return Invalid(f + ".volume_fraction",
                        absl::StrCat("gives ~", static_cast<int64_t>(n),
-                                    " spheres per tile, at most ", kMaxInclusions / 4,
+                                    " spheres per tile, at most ", max_n,
                                     " allowed (shrink the tile)"));
       }
       return absl::OkStatus();
@@ -160,7 +159,7 @@ absl::Status ValidateSpheres(const PigmentSpheres& p, const std::string& f, doub
 }
 
 absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double room,
-                               double tile) {
+                               double tile, double max_n) {
   if (absl::Status s = Finite(p.width_um(), f + ".width_um", 0.0, 1e5, true); !s.ok()) return s;
   if (p.width_um() >= tile) {
     return Invalid(f + ".width_um", absl::StrCat("must be smaller than tile_width_um (", tile,
@@ -198,8 +197,8 @@ absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double 
   switch (p.amount_case()) {
     case Platelets::kCount:
       if (p.count() < 1) return Invalid(f + ".count", "must be at least 1, got 0");
-      if (p.count() > kMaxInclusions / 4) {
-        return Invalid(f + ".count", absl::StrCat("at most ", kMaxInclusions / 4,
+      if (p.count() > max_n) {
+        return Invalid(f + ".count", absl::StrCat("at most ", max_n,
                                                   " platelets per tile, got ", p.count()));
       }
       return absl::OkStatus();
@@ -213,10 +212,10 @@ absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double 
            0.5 * (p.mica_min_thickness_nm() + p.mica_max_thickness_nm())) / 1000.0;
       const double n = p.volume_fraction() * tile * tile * room /
                        (p.width_um() * p.width_um() * mean_um);
-      if (n > kMaxInclusions / 4) {
+      if (n > max_n) {
         return Invalid(f + ".volume_fraction",
                        absl::StrCat("gives ~", static_cast<int64_t>(n), " platelets per tile, at ",
-                                    "most ", kMaxInclusions / 4, " allowed (shrink the tile)"));
+                                    "most ", max_n, " allowed (shrink the tile)"));
       }
       return absl::OkStatus();
     }
@@ -270,7 +269,10 @@ double TileWidthUm(const Material& m) {
   return m.has_tile_width_um() ? m.tile_width_um() : kDefaultTileWidthUm;
 }
 
-absl::Status ValidateMaterial(const Material& m) {
+absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
+  const int max_layers = std::min(limits.max_layers, kMaxLayers);
+  const double max_n =
+      std::min<double>(double(limits.max_inclusions_per_tile), double(kMaxInclusionsPerTile));
   if (m.has_ambient_index()) {
     if (absl::Status s = ValidateIndex(m.ambient_index(), "ambient_index"); !s.ok()) return s;
   }
@@ -278,8 +280,8 @@ absl::Status ValidateMaterial(const Material& m) {
                                   m.tile_width_um() <= 1e6)) {
     return Invalid("tile_width_um", absl::StrCat("must be in (0, 1e6] um, got ", m.tile_width_um()));
   }
-  if (m.layers_size() > kMaxLayers) {
-    return Invalid("layers", absl::StrCat("at most ", kMaxLayers, " layers, got ", m.layers_size()));
+  if (m.layers_size() > max_layers) {
+    return Invalid("layers", absl::StrCat("at most ", max_layers, " layers, got ", m.layers_size()));
   }
   for (int i = 0; i < m.layers_size(); ++i) {
     const Layer& l = m.layers(i);
@@ -294,6 +296,14 @@ absl::Status ValidateMaterial(const Material& m) {
       return Invalid(tf, absl::StrCat("must be positive, got ", t));
     }
     if (LayerThicknessUm(l) > 1e5) return Invalid(tf, "layer thicker than 10 cm");
+    // Issue 13, B9: a 1e-300 um layer passed here and failed on every worker. The tracer keeps a
+    // gap of kMinLayerThicknessUm between a layer's boundaries (worker/inclusions.h), and a film
+    // thinner than that (10 nm) is a few atoms: refuse it here, naming the field.
+    if (!(LayerThicknessUm(l) > kMinLayerThicknessUm)) {
+      return Invalid(tf, absl::StrCat("the layer is ", LayerThicknessUm(l),
+                                      " um thick; layers must be thicker than ",
+                                      kMinLayerThicknessUm, " um (10 nm)"));
+    }
     if (absl::Status s = ValidateSpectrum(l.absorption(), f + ".absorption", 0.0, 1e6); !s.ok()) {
       return s;
     }
@@ -317,14 +327,14 @@ absl::Status ValidateMaterial(const Material& m) {
     }
     const double room = thickness - rough;
     if (l.has_spheres()) {
-      if (absl::Status s = ValidateSpheres(l.spheres(), f + ".spheres", room, TileWidthUm(m));
+      if (absl::Status s = ValidateSpheres(l.spheres(), f + ".spheres", room, TileWidthUm(m), max_n);
           !s.ok()) {
         return s;
       }
     }
     if (l.has_platelets()) {
       if (absl::Status s =
-              ValidatePlatelets(l.platelets(), f + ".platelets", room, TileWidthUm(m));
+              ValidatePlatelets(l.platelets(), f + ".platelets", room, TileWidthUm(m), max_n);
           !s.ok()) {
         return s;
       }

@@ -1,5 +1,6 @@
 #include "gonio/proto/plan.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -30,9 +31,15 @@ SamplingPlan WithDefaults(const SamplingPlan& in) {
   return p;
 }
 
-absl::Status ValidatePlan(const SamplingPlan& p) {
-  if (p.theta_deg_size() * std::max(1, p.phi_deg_size()) > kMaxDirections) {
-    return Invalid("theta_deg", absl::StrCat("at most ", kMaxDirections, " incident directions"));
+absl::Status ValidatePlan(const SamplingPlan& p, const PlanLimits& limits) {
+  // In 64 bits: 32768 x 65536 wraps an int negative (issue 13, B1).
+  const int64_t directions = int64_t(p.theta_deg_size()) * std::max<int64_t>(1, p.phi_deg_size());
+  const int64_t max_directions = std::min<int64_t>(limits.max_directions, kMaxDirections);
+  if (directions > max_directions) {
+    return Invalid("theta_deg", absl::StrCat("at most ", max_directions,
+                                             " incident directions (theta x phi), got ",
+                                             p.theta_deg_size(), " x ", p.phi_deg_size(), " = ",
+                                             directions));
   }
   for (int i = 0; i < p.theta_deg_size(); ++i) {
     const double t = p.theta_deg(i);
@@ -58,8 +65,9 @@ absl::Status ValidatePlan(const SamplingPlan& p) {
       }
     }
   }
-  if (p.rays() < 1 || p.rays() > kMaxRays) {
-    return Invalid("rays", absl::StrCat("must be in [1, ", kMaxRays, "], got ", p.rays()));
+  const uint64_t max_rays = std::min<uint64_t>(limits.max_rays, kMaxRays);
+  if (p.rays() < 1 || p.rays() > max_rays) {
+    return Invalid("rays", absl::StrCat("must be in [1, ", max_rays, "], got ", p.rays()));
   }
   if (p.wavelengths() < 1 || p.wavelengths() > kMaxWavelengths) {
     return Invalid("wavelengths",

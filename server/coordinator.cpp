@@ -61,10 +61,30 @@ std::string WatchKey(const proto::JobStatus& s) {
                       s.database_bytes());
 }
 
+// Issue 13, B6: the bytes of a finished job's database are checked against the sha256 recorded
+// when the merge wrote them before anything is served from it.
+grpc::Status VerifyArtifact(const std::string& job_id, const JobArtifact& a) {
+  absl::StatusOr<std::string> sha = storage::FileSha256(a.path);
+  if (!sha.ok()) {
+    return grpc::Status(grpc::StatusCode::DATA_LOSS,
+                        absl::StrCat("job ", job_id, ": its BRDF database does not read: ",
+                                     sha.status().message()));
+  }
+  if (*sha != a.sha256) {
+    spdlog::error("job {}: {} changed on disk: sha256 {}, recorded {}", job_id, a.path, *sha,
+                  a.sha256);
+    return grpc::Status(grpc::StatusCode::DATA_LOSS,
+                        absl::StrCat("job ", job_id, ": its BRDF database changed on disk (sha256 ",
+                                     *sha, ", recorded ", a.sha256,
+                                     "); restore it from a backup or submit the job again"));
+  }
+  return grpc::Status::OK;
+}
+
 class JobServiceImpl final : public proto::JobService::Service {
  public:
-  JobServiceImpl(JobStore* store, const std::atomic<bool>* stopping)
-      : store_(store), stopping_(stopping) {}
+  JobServiceImpl(JobStore* store, const std::atomic<bool>* stopping, int max_watch_streams)
+      : store_(store), stopping_(stopping), max_watch_streams_(max_watch_streams) {}
 
   grpc::Status Submit(grpc::ServerContext*, const proto::SubmitRequest* req,
                       proto::SubmitResponse* resp) override {
@@ -94,6 +114,17 @@ class JobServiceImpl final : public proto::JobService::Service {
   grpc::Status Watch(grpc::ServerContext* ctx, const proto::WatchJobRequest* req,
                      grpc::ServerWriter<proto::JobStatus>* writer) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    // Each stream holds a server thread for its whole life: cap them.
+    struct Slot {
+      std::atomic<int>* n;
+      ~Slot() { n->fetch_sub(1); }
+    } slot{&watch_streams_};
+    if (watch_streams_.fetch_add(1) >= max_watch_streams_) {
+      return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                          absl::StrCat("at most ", max_watch_streams_,
+                                       " Watch streams at once (the coordinator's "
+                                       "--max-watch-streams); poll with Get instead"));
+    }
     std::string last_key;
     for (;;) {
       // Read the counter before the status, so a change in between wakes the wait at once.
@@ -134,6 +165,8 @@ class JobServiceImpl final : public proto::JobService::Service {
  private:
   JobStore* store_;
   const std::atomic<bool>* stopping_;
+  const int max_watch_streams_;
+  std::atomic<int> watch_streams_{0};
 };
 
 class WorkerServiceImpl final : public proto::WorkerService::Service {
@@ -265,6 +298,7 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
     absl::StatusOr<JobArtifact> a = store_->GetArtifact(req->job_id());
     if (!a.ok()) return ToGrpc(a.status());
+    if (grpc::Status s = VerifyArtifact(req->job_id(), *a); !s.ok()) return s;
     const uint32_t chunk_bytes =
         req->chunk_bytes() == 0 ? kDefaultChunkBytes
                                 : std::clamp(req->chunk_bytes(), kMinChunkBytes, kMaxChunkBytes);
@@ -379,6 +413,9 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
     return queries_.Get(job_id, [&]() -> absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> {
       absl::StatusOr<JobArtifact> a = store_->GetArtifact(job_id);
       if (!a.ok()) return a.status();
+      if (grpc::Status s = VerifyArtifact(job_id, *a); !s.ok()) {
+        return absl::DataLossError(s.error_message());
+      }
       absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(a->path);
       if (!db.ok()) {
         // The coordinator wrote this file: whatever is wrong with it now is lost data, not the
@@ -447,10 +484,17 @@ class CoordinatorImpl final : public CoordinatorServer {
     so.data_dir = options.data_dir;
     so.lease_seconds = options.lease_seconds;
     so.max_task_attempts = options.max_task_attempts;
+    so.plan_limits = options.plan_limits;
+    so.material_limits = options.material_limits;
+    so.max_material_bytes = options.max_material_bytes;
+    so.max_workers = options.max_workers;
+    if (options_.max_watch_streams < 1) {
+      return absl::InvalidArgumentError("max_watch_streams: must be at least 1");
+    }
     absl::StatusOr<std::unique_ptr<JobStore>> store = JobStore::Open(so);
     if (!store.ok()) return store.status();
     store_ = std::move(*store);
-    jobs_ = std::make_unique<JobServiceImpl>(store_.get(), &stopping_);
+    jobs_ = std::make_unique<JobServiceImpl>(store_.get(), &stopping_, options_.max_watch_streams);
     workers_ = std::make_unique<WorkerServiceImpl>(store_.get());
     brdf_ = std::make_unique<BrdfServiceImpl>(store_.get(), options_);
 

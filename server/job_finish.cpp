@@ -46,13 +46,25 @@ void JobStore::FinalizeJob(const std::string& job_id) {
   {
     std::lock_guard lock(mu_);
     if (!s.ok()) {
+      // A half-written database is no use and, on a full disk, holds the space the failure's
+      // own record needs.
+      std::error_code ec;
+      fs::remove(fs::path(options_.data_dir) / "jobs" / absl::StrCat(job_id, ".db"), ec);
+      const std::string error = absl::StrCat("merge: ", std::string(s.message()));
+      if (options_.before_recording_merge_failure) options_.before_recording_merge_failure();
       absl::Status f = [&]() -> absl::Status {
         GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
-        GONIO_RETURN_IF_ERROR(
-            FailJobLocked(job_id, absl::StrCat("merge: ", std::string(s.message())), Now()));
+        GONIO_RETURN_IF_ERROR(FailJobLocked(job_id, error, Now()));
         return tx->Commit();
       }();
-      if (!f.ok()) spdlog::error("job {}: cannot record merge failure: {}", job_id, f.ToString());
+      if (!f.ok()) {
+        // Issue 13, B3: the job must not stay RUNNING with its watchers waiting forever. Hold
+        // the failure in memory (GetJob and Watch report it) and record it at a later sweep;
+        // a restart before then merges the job again.
+        spdlog::error("job {} FAILED: {}; cannot record it yet ({}), holding it in memory",
+                      job_id, error, f.ToString());
+        held_failures_[job_id] = error;
+      }
     }
     finalizing_.erase(job_id);
   }

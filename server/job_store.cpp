@@ -15,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
+#include "gonio/storage/brdf.h"
 #include "spdlog/spdlog.h"
 #include "sqlite_db.h"
 #include "status_macros.h"
@@ -77,6 +78,10 @@ CREATE TABLE IF NOT EXISTS task_results (
 CREATE INDEX IF NOT EXISTS tasks_by_lease ON tasks(lease_id);
 CREATE INDEX IF NOT EXISTS tasks_by_state ON tasks(state, lease_expiry_ms);
 CREATE INDEX IF NOT EXISTS tasks_queue ON tasks(job_id, state, idx);
+CREATE TABLE IF NOT EXISTS meta (
+  key TEXT PRIMARY KEY,
+  value INTEGER NOT NULL
+);
 CREATE TABLE IF NOT EXISTS workers (
   id TEXT PRIMARY KEY,
   name TEXT NOT NULL,
@@ -125,6 +130,24 @@ bool IsFinal(proto::JobState s) {
   return s == proto::SUCCEEDED || s == proto::FAILED || s == proto::CANCELLED;
 }
 
+// Job databases in DATA_DIR/jobs: what a lost store would orphan.
+int CountJobDatabases(const fs::path& dir) {
+  int n = 0;
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    if (it->path().extension() == ".db") ++n;
+  }
+  return n;
+}
+
+absl::Status OrphanedJobs(const std::string& store, const std::string& what, int databases,
+                          const std::string& jobs_dir) {
+  return absl::FailedPreconditionError(absl::StrCat(
+      store, " is ", what, " but ", jobs_dir, " holds ", databases,
+      " job database(s): starting would orphan them. Restore ", store,
+      " from a backup, or move ", jobs_dir, " aside to start with an empty store"));
+}
+
 }  // namespace
 
 JobStore::JobStore(const JobStoreOptions& options, std::unique_ptr<Database> db)
@@ -164,16 +187,102 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const JobStoreOptions& 
     return absl::FailedPreconditionError(
         absl::StrCat(options.data_dir, ": in use by another coordinator"));
   }
-  auto db = Database::Open((fs::path(options.data_dir) / "jobs.sqlite").string());
+  // Integrity (issue 13, B7): a jobs.sqlite lost or truncated to nothing would otherwise start
+  // as an empty store and orphan every job; a damaged page would surface only at some later call.
+  const std::string store_path = (fs::path(options.data_dir) / "jobs.sqlite").string();
+  const std::string jobs_dir = (fs::path(options.data_dir) / "jobs").string();
+  const int databases = CountJobDatabases(jobs_dir);
+  if (databases > 0) {
+    std::error_code size_ec;
+    const bool exists = fs::exists(store_path, size_ec);
+    if (!exists || fs::file_size(store_path, size_ec) == 0) {
+      ::close(lock_fd);
+      return OrphanedJobs(store_path, exists ? "empty (0 bytes)" : "missing", databases, jobs_dir);
+    }
+  }
+  auto db = Database::Open(store_path);
   if (!db.ok()) {
     ::close(lock_fd);
     return db.status();
   }
   std::unique_ptr<JobStore> store(new JobStore(options, std::move(*db)));
   store->lock_fd_ = lock_fd;
+  {
+    GONIO_ASSIGN_OR_RETURN(q, store->db_->Prepare("PRAGMA quick_check"));
+    absl::StatusOr<bool> row = q.Step();
+    const std::string verdict =
+        !row.ok() ? std::string(row.status().message()) : (*row ? q.Text(0) : "no answer");
+    if (verdict != "ok") {
+      return absl::DataLossError(absl::StrCat(
+          store_path, " is damaged (PRAGMA quick_check: ", verdict,
+          "). Stop here: restore it from a backup, or salvage it with `sqlite3 ", store_path,
+          " .recover | sqlite3 recovered.sqlite` and put the result in its place"));
+    }
+  }
   GONIO_RETURN_IF_ERROR(store->CreateSchema());
+  if (databases > 0) {
+    GONIO_ASSIGN_OR_RETURN(q, store->db_->Prepare("SELECT COUNT(*) FROM jobs"));
+    GONIO_ASSIGN_OR_RETURN(row, q.Step());
+    if (row && q.Int(0) == 0) {
+      return OrphanedJobs(store_path, "a store without jobs", databases, jobs_dir);
+    }
+  }
+  GONIO_RETURN_IF_ERROR(store->ExtendLeasesByDowntime());
   GONIO_RETURN_IF_ERROR(store->ResumeUnfinished());
   return store;
+}
+
+absl::Status JobStore::ExtendLeasesByDowntime() {
+  std::lock_guard lock(mu_);
+  const int64_t now = Now();
+  // The last moment this store was known alive: its own stamp (every sweep, at shutdown), or a
+  // worker's last call, whichever is later.
+  GONIO_ASSIGN_OR_RETURN(
+      q, db_->Prepare("SELECT MAX(IFNULL((SELECT value FROM meta WHERE key = 'alive_ms'), 0), "
+                      "IFNULL((SELECT MAX(last_seen_ms) FROM workers), 0))"));
+  GONIO_ASSIGN_OR_RETURN(row, q.Step());
+  const int64_t last_alive = row ? q.Int(0) : 0;
+  const int64_t downtime = last_alive > 0 ? now - last_alive : 0;
+  if (downtime <= 0) return absl::OkStatus();
+  // Issue 13, B5: a lease that ran out while nobody could heartbeat it is not the worker's
+  // fault; its finished result must still count. Every live lease gets the downtime back.
+  GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+  GONIO_ASSIGN_OR_RETURN(
+      u, db_->Prepare("UPDATE tasks SET lease_expiry_ms = lease_expiry_ms + ? WHERE state = "
+                      "'LEASED' AND job_id IN (SELECT id FROM jobs WHERE state = 'RUNNING')"));
+  u.Bind(1, downtime);
+  GONIO_RETURN_IF_ERROR(u.Run());
+  const int64_t extended = db_->Changes();
+  MarkAliveLocked(now, /*force=*/true);
+  GONIO_RETURN_IF_ERROR(tx->Commit());
+  if (extended > 0) {
+    spdlog::info("job store: down for {:.1f} s; extended {} live lease(s) by that", downtime / 1e3,
+                 extended);
+  }
+  return absl::OkStatus();
+}
+
+void JobStore::MarkAliveLocked(int64_t now, bool force) {
+  // A stamp a second is enough to measure a downtime; don't write one per lease.
+  if (!force && now - last_alive_mark_ms_ < 1000) return;
+  last_alive_mark_ms_ = now;
+  absl::StatusOr<Statement> q =
+      db_->Prepare("INSERT OR REPLACE INTO meta (key, value) VALUES ('alive_ms', ?)");
+  absl::Status s = q.ok() ? q->Bind(1, now).Run() : q.status();
+  if (!s.ok()) spdlog::warn("job store: cannot record being alive: {}", s.ToString());
+}
+
+void JobStore::RecordHeldFailuresLocked() {
+  for (auto it = held_failures_.begin(); it != held_failures_.end();) {
+    absl::Status s = [&]() -> absl::Status {
+      GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+      GONIO_RETURN_IF_ERROR(FailJobLocked(it->first, it->second, Now()));
+      return tx->Commit();
+    }();
+    if (!s.ok()) return;  // still cannot write; try again next sweep
+    spdlog::info("job {}: merge failure recorded", it->first);
+    it = held_failures_.erase(it);
+  }
 }
 
 absl::Status JobStore::CreateSchema() {
@@ -208,6 +317,7 @@ void JobStore::CheckpointLocked(bool truncate) {
 
 void JobStore::Checkpoint() {
   std::lock_guard lock(mu_);
+  MarkAliveLocked(Now(), /*force=*/true);
   CheckpointLocked(true);
 }
 
@@ -241,11 +351,17 @@ uint64_t JobStore::WaitForChange(uint64_t seen, double timeout_seconds) const {
 
 absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
                                                 const proto::SamplingPlan& plan_in) {
-  if (absl::Status s = proto::ValidateMaterial(material); !s.ok()) {
+  // The material is stored with the job and sent with every lease: bound it first.
+  if (const size_t bytes = material.ByteSizeLong(); bytes > options_.max_material_bytes) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("material: ", bytes, " bytes, at most ", options_.max_material_bytes,
+                     " (the coordinator's --max-material-bytes)"));
+  }
+  if (absl::Status s = proto::ValidateMaterial(material, options_.material_limits); !s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("material.", std::string(s.message())));
   }
   const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
-  GONIO_RETURN_IF_ERROR(proto::ValidatePlan(plan));
+  GONIO_RETURN_IF_ERROR(proto::ValidatePlan(plan, options_.plan_limits));
   const std::vector<proto::Direction> dirs = proto::IncidentDirections(plan);
 
   std::string id;
@@ -295,6 +411,11 @@ absl::StatusOr<proto::JobStatus> JobStore::StatusLocked(const std::string& job_i
   st.set_state(ParseState(q.Text(0)));
   st.set_material_name(q.Text(1));
   st.set_error(q.Text(2));
+  if (auto held = held_failures_.find(job_id);
+      held != held_failures_.end() && st.state() == proto::RUNNING) {
+    st.set_state(proto::FAILED);
+    st.set_error(held->second);
+  }
   st.set_created_unix_ms(q.Int(3));
   st.set_updated_unix_ms(q.Int(4));
   st.set_database_bytes(static_cast<uint64_t>(q.Int(5)));
@@ -395,6 +516,16 @@ absl::StatusOr<std::string> JobStore::RegisterWorker(const std::string& name, ui
   {
     std::lock_guard lock(mu_);
     const int64_t now = Now();
+    const int64_t horizon_ms =
+        std::max<int64_t>(60'000, std::llround(options_.lease_seconds * 2000));
+    GONIO_ASSIGN_OR_RETURN(c, db_->Prepare("SELECT COUNT(*) FROM workers WHERE last_seen_ms >= ?"));
+    c.Bind(1, now - horizon_ms);
+    GONIO_ASSIGN_OR_RETURN(crow, c.Step());
+    if (crow && c.Int(0) >= options_.max_workers) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "at most ", options_.max_workers, " registered workers (the coordinator's ",
+          "--max-workers); ", c.Int(0), " have been seen in the last ", horizon_ms / 1000, " s"));
+    }
     id = RandomId("w-", 12);
     GONIO_ASSIGN_OR_RETURN(
         q, db_->Prepare("INSERT INTO workers (id, name, threads, registered_ms, last_seen_ms) "
@@ -502,8 +633,10 @@ absl::StatusOr<int> JobStore::SweepExpiredLeases() {
   int n = 0;
   {
     std::lock_guard lock(mu_);
+    RecordHeldFailuresLocked();
     GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
     GONIO_ASSIGN_OR_RETURN(swept, SweepLocked(Now()));
+    MarkAliveLocked(Now());
     GONIO_RETURN_IF_ERROR(tx->Commit());
     n = swept;
   }
@@ -643,23 +776,23 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
     const int64_t leased_ms = q.Int(3);
     proto::SamplingPlan plan;
     plan.ParseFromString(q.Blob(2));
+    // Issue 13, B2: a result is checked before it counts, so a forged or broken tree fails this
+    // attempt (and names the worker) instead of the whole job at merge, or worse, being served.
     std::string bad;
     if (tree.task_index() != static_cast<uint32_t>(idx)) {
       bad = absl::StrCat("result is for task ", tree.task_index(), ", leased task ", idx);
-    } else if (tree.wavelength_nm_size() != 0 &&
-               tree.wavelength_nm_size() != static_cast<int>(plan.wavelengths())) {
-      bad = absl::StrCat("result has ", tree.wavelength_nm_size(), " wavelength bins, plan ",
-                         plan.wavelengths());
-    } else {
-      for (const proto::CellRecord& r : tree.records()) {
-        if (r.ratio_size() != static_cast<int>(plan.wavelengths())) {
-          bad = absl::StrCat("a record has ", r.ratio_size(), " ratios, plan ", plan.wavelengths());
-          break;
-        }
-      }
+    } else if (absl::Status s = storage::CheckCaptureTree(plan, uint32_t(idx), tree); !s.ok()) {
+      bad = std::string(s.message());
     }
     if (!bad.empty()) {
-      GONIO_RETURN_IF_ERROR(FailAttemptLocked(job_id, idx, "invalid result: " + bad, now));
+      GONIO_ASSIGN_OR_RETURN(n, db_->Prepare("SELECT name FROM workers WHERE id = ?"));
+      n.Bind(1, worker_id);
+      GONIO_ASSIGN_OR_RETURN(nrow, n.Step());
+      const std::string name = nrow ? n.Text(0) : std::string("?");
+      spdlog::warn("job {} task {}: rejected the result of worker {} ('{}'): {}", job_id, idx,
+                   worker_id, name, bad);
+      GONIO_RETURN_IF_ERROR(FailAttemptLocked(
+          job_id, idx, absl::StrCat("invalid result: ", bad, " (worker '", name, "')"), now));
     } else {
       GONIO_ASSIGN_OR_RETURN(
           u, db_->Prepare("UPDATE tasks SET state = 'DONE', done_ms = ?, lease_expiry_ms = NULL "

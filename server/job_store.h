@@ -11,9 +11,18 @@
 // completions (lease expired, re-leased, job no longer running) are ignored.
 //
 // Restart: Open on an existing store resumes every unfinished job. LEASED tasks stay leased
-// until their (persisted, wall-clock) expiry, so a worker that outlived the coordinator can still
-// heartbeat and complete; a job whose tasks were all DONE but whose merge had not finished is
-// merged again during Open.
+// until their (persisted, wall-clock) expiry extended by the coordinator's downtime (from the
+// last time it recorded itself alive, every sweep and at shutdown, to Open), so a worker that
+// outlived the coordinator can still heartbeat and complete however long the outage; a job
+// whose tasks were all DONE but whose merge had not finished is merged again during Open.
+//
+// Integrity at Open: jobs.sqlite passes PRAGMA quick_check or Open is DATA_LOSS naming the file
+// and what to do; a missing, empty or job-less store beside job databases in DATA_DIR/jobs is
+// FAILED_PRECONDITION (it would orphan them) naming both.
+//
+// A merge that cannot be written (disk full) fails its job with the reason; when even that
+// cannot be recorded, the failure is held in memory (GetJob and Watch report it) and recorded by
+// a later sweep.
 //
 // Thread-safe: one connection behind a mutex; the merge of a finished job runs outside it.
 #ifndef GONIO_SERVER_JOB_STORE_H_
@@ -22,6 +31,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -34,6 +44,8 @@
 #include "absl/status/statusor.h"
 #include "gonio/capture.pb.h"
 #include "gonio/material.pb.h"
+#include "gonio/proto/material_io.h"
+#include "gonio/proto/plan.h"
 #include "gonio/sampling.pb.h"
 #include "gonio/service.pb.h"
 
@@ -48,6 +60,13 @@ struct JobStoreOptions {
   double idle_retry_seconds = 0.5;  // told to workers when there is no task
   // Wall clock in Unix milliseconds; tests inject a fake one. Default: std::chrono::system_clock.
   std::function<int64_t()> now_ms;
+  // Limits on what one Submit or Register may cost (issue 13); each is a coordinator flag.
+  proto::PlanLimits plan_limits;
+  proto::MaterialLimits material_limits;
+  size_t max_material_bytes = 1 << 20;  // the serialized material, stored and sent with leases
+  int max_workers = 10000;              // workers seen within the ListWorkers horizon
+  // Fault injection for tests: called after a merge failed, just before its failure is recorded.
+  std::function<void()> before_recording_merge_failure;
 };
 
 // What Describe and Download need of a SUCCEEDED job.
@@ -81,7 +100,7 @@ class JobStore {
   // The database of a SUCCEEDED job; NOT_FOUND, or FAILED_PRECONDITION naming the state.
   absl::StatusOr<JobArtifact> GetArtifact(const std::string& job_id);
 
-  // Returns the new worker's id ("w-" + 12 hex).
+  // Returns the new worker's id ("w-" + 12 hex). RESOURCE_EXHAUSTED past max_workers.
   absl::StatusOr<std::string> RegisterWorker(const std::string& name, uint32_t threads);
   // The next task (oldest job first, lowest index first), after re-queueing expired leases; an
   // empty optional when there is none. NOT_FOUND when the worker is not registered.
@@ -90,7 +109,9 @@ class JobStore {
   // running. NOT_FOUND when the worker is not registered.
   absl::StatusOr<bool> Heartbeat(const std::string& worker_id, const std::string& lease_id);
   // Stores the task's result; true when accepted, false for a late or duplicate completion.
-  // A result for the wrong task or wavelength count counts as a failed attempt (false). The
+  // A result that fails storage::CheckCaptureTree (wrong task, direction or bins, bad keys,
+  // implausible values, an unbalanced energy ledger) counts as a failed attempt (false), logged
+  // with the worker's name; it never reaches the merge. The
   // completion of a job's last task merges and writes the job's database before returning; a
   // merge or write error fails the job, not the call.
   absl::StatusOr<bool> CompleteTask(const std::string& worker_id, const std::string& lease_id,
@@ -126,6 +147,9 @@ class JobStore {
   std::string RandomId(const char* prefix, int hex_chars);
   int64_t Now() const { return options_.now_ms(); }
   void Bump();
+  absl::Status ExtendLeasesByDowntime();
+  void MarkAliveLocked(int64_t now, bool force = false);  // caller holds mu_
+  void RecordHeldFailuresLocked();    // caller holds mu_
 
   // Callers hold mu_.
   absl::StatusOr<int> SweepLocked(int64_t now);
@@ -145,6 +169,9 @@ class JobStore {
   std::unique_ptr<Database> db_;
   std::mt19937_64 rng_;
   std::set<std::string> finalizing_;  // jobs being merged now
+  // Jobs whose merge failed when the failure could not be written either: job id -> error.
+  std::map<std::string, std::string> held_failures_;  // guarded by mu_
+  int64_t last_alive_mark_ms_ = 0;                     // guarded by mu_
   mutable std::mutex change_mu_;
   mutable std::condition_variable change_cv_;
   uint64_t changes_ = 0;  // guarded by change_mu_

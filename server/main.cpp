@@ -41,6 +41,37 @@ int main(int argc, char** argv) {
                  "finished jobs whose BRDF databases stay loaded for queries")
       ->capture_default_str()
       ->check(CLI::Range(1, 1 << 16));
+  // Limits (issue 13): what one request may cost the coordinator.
+  app.add_option("--max-material-bytes", options.max_material_bytes,
+                 "largest material accepted by Submit, serialized, in bytes")
+      ->capture_default_str()
+      ->check(CLI::Range(size_t(1) << 10, size_t(64) << 20));
+  app.add_option("--max-directions", options.plan_limits.max_directions,
+                 "incident directions (tasks) per job at most")
+      ->capture_default_str()
+      ->check(CLI::Range(int64_t(1), int64_t(gonio::proto::kMaxDirections)));
+  app.add_option("--max-rays", options.plan_limits.max_rays, "rays per incident direction at most")
+      ->capture_default_str()
+      ->check(CLI::Range(uint64_t(1), gonio::proto::kMaxRays));
+  app.add_option("--max-layers", options.material_limits.max_layers, "layers per material at most")
+      ->capture_default_str()
+      ->check(CLI::Range(1, gonio::proto::kMaxLayers));
+  app.add_option("--max-inclusions", options.material_limits.max_inclusions_per_tile,
+                 "pigment spheres or platelets per layer and tile at most")
+      ->capture_default_str()
+      ->check(CLI::Range(int64_t(1), gonio::proto::kMaxInclusionsPerTile));
+  app.add_option("--max-watch-streams", options.max_watch_streams,
+                 "Watch streams open at once at most (each holds a thread)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  app.add_option("--max-workers", options.max_workers,
+                 "registered workers (seen lately) at most")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
+  app.add_option("--max-message-bytes", options.max_message_bytes,
+                 "largest gRPC message sent or received, in bytes")
+      ->capture_default_str()
+      ->check(CLI::Range(size_t(1) << 20, size_t(1) << 30));
   app.set_version_flag("--version", std::string("gonio-coordinator ") + GONIO_VERSION);
   CLI11_PARSE(app, argc, argv);
 

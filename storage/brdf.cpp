@@ -155,6 +155,119 @@ absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::SamplingPlan& p
   return sphere;
 }
 
+absl::Status CheckCaptureTree(const proto::SamplingPlan& plan_in, uint32_t task_index,
+                              const proto::CaptureTree& tree) {
+  const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
+  const std::vector<proto::Direction> dirs = proto::IncidentDirections(plan);
+  const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
+  auto bad = [](const std::string& field, const std::string& what) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": ", what));
+  };
+  if (task_index >= dirs.size()) {
+    return bad("task_index", absl::StrCat(task_index, " is out of range, the plan has ",
+                                          dirs.size(), " incident directions"));
+  }
+  if (tree.task_index() != task_index) {
+    return bad("task_index", absl::StrCat("result is for task ", tree.task_index(),
+                                          ", the lease is for task ", task_index));
+  }
+  const proto::Direction& want = dirs[task_index];
+  if (!SameDirection(tree.incident().theta_deg(), tree.incident().phi_deg(), want.theta_deg(),
+                     want.phi_deg(), kMergeAngleTolDeg)) {
+    return bad("incident", absl::StrCat(DirText(tree.incident()), " is not task ", task_index,
+                                        "'s direction ", DirText(want)));
+  }
+  if (tree.rays() != plan.rays()) {
+    return bad("rays", absl::StrCat(tree.rays(), ", the plan traces ", plan.rays()));
+  }
+  if (size_t(tree.wavelength_nm_size()) != bins.size()) {
+    return bad("wavelength_nm", absl::StrCat(tree.wavelength_nm_size(), " bins, the plan has ",
+                                             bins.size()));
+  }
+  for (size_t b = 0; b < bins.size(); ++b) {
+    if (!(std::abs(tree.wavelength_nm(int(b)) - bins[b].center_nm) <= 1e-9)) {
+      return bad(absl::StrCat("wavelength_nm[", b, "]"),
+                 absl::StrCat(tree.wavelength_nm(int(b)), " is not the plan's bin centre ",
+                              bins[b].center_nm));
+    }
+  }
+  // Keys: the bits below the level's path must be clear, or two keys name one cell.
+  std::vector<std::array<double, 2>> sums(bins.size(), {0.0, 0.0});
+  for (int j = 0; j < tree.records_size(); ++j) {
+    const proto::CellRecord& r = tree.records(j);
+    const std::string f = absl::StrCat("records[", j, "]");
+    const int level = KeyLevel(r.key());
+    if (level > kMaxLevel) {
+      return bad(f + ".key", absl::StrCat("level ", level, " is above ", kMaxLevel));
+    }
+    const uint64_t path_mask = level == 0 ? 0 : ((uint64_t(1) << (2 * level)) - 1);
+    if ((r.key() & ((uint64_t(1) << 56) - 1) & ~path_mask) != 0) {
+      return bad(f + ".key", absl::StrCat(r.key(), " has bits set below its level-", level,
+                                          " path"));
+    }
+    if (r.ray_count() < 1) return bad(f + ".ray_count", "a record needs at least one ray");
+    if (size_t(r.ratio_size()) != bins.size()) {
+      return bad(f + ".ratio", absl::StrCat(r.ratio_size(), " values, the plan has ",
+                                            bins.size(), " wavelength bins"));
+    }
+    for (int b = 0; b < r.ratio_size(); ++b) {
+      const double v = r.ratio(b);
+      if (!(std::isfinite(v) && v >= 0.0 && v <= kMaxPlausibleRatio)) {
+        return bad(absl::StrCat(f, ".ratio[", b, "]"),
+                   absl::StrCat(v, " is outside [0, ", kMaxPlausibleRatio, "]"));
+      }
+      sums[b][r.transmitted()] += v;
+    }
+    for (int b = 0; b < r.variance_size(); ++b) {
+      if (!(std::isfinite(r.variance(b)) && r.variance(b) >= 0.0)) {
+        return bad(absl::StrCat(f, ".variance[", b, "]"),
+                   absl::StrCat(r.variance(b), " is not a finite variance >= 0"));
+      }
+    }
+  }
+  // The energy ledger (DESIGN.md: energy balance is reported, not assumed).
+  const proto::EnergyBalance& e = tree.energy();
+  const std::array<std::pair<const char*, const google::protobuf::RepeatedField<double>*>, 5>
+      parts{{{"reflected", &e.reflected()},
+             {"transmitted", &e.transmitted()},
+             {"absorbed", &e.absorbed()},
+             {"cut_off", &e.cut_off()},
+             {"lost", &e.lost()}}};
+  for (const auto& [name, values] : parts) {
+    if (size_t(values->size()) != bins.size()) {
+      return bad(absl::StrCat("energy.", name),
+                 absl::StrCat(values->size(), " values, the plan has ", bins.size(), " bins"));
+    }
+  }
+  for (size_t b = 0; b < bins.size(); ++b) {
+    double total = 0.0;
+    for (const auto& [name, values] : parts) {
+      const double v = values->Get(int(b));
+      if (!(std::isfinite(v) && v >= -kLedgerTolerance && v <= 1.0 + kLedgerTolerance)) {
+        return bad(absl::StrCat("energy.", name, "[", b, "]"),
+                   absl::StrCat(v, " is not a fraction of the incident power"));
+      }
+      total += v;
+    }
+    if (!(std::abs(total - 1.0) <= kLedgerTolerance)) {
+      return bad(absl::StrCat("energy[", b, "]"),
+                 absl::StrCat("the ledger sums to ", total, ", not 1"));
+    }
+    for (int flag = 0; flag < 2; ++flag) {
+      const double ledger = flag ? e.transmitted(int(b)) : e.reflected(int(b));
+      if (!(std::abs(sums[b][flag] - ledger) <= kLedgerTolerance * std::max(1.0, ledger))) {
+        return bad(absl::StrCat("records.ratio[", b, "]"),
+                   absl::StrCat(flag ? "transmitted" : "reflected", " ratios sum to ",
+                                sums[b][flag], ", the energy ledger says ", ledger));
+      }
+    }
+  }
+  // Last, the merge's own checks on a copy: no cell twice or nested, one frame.
+  google::protobuf::RepeatedPtrField<proto::CellRecord> records = tree.records();
+  proto::CellFrame frame;
+  return CanonicalRecords("records", bins.size(), &records, &frame);
+}
+
 absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::Material& material,
                                                     const proto::SamplingPlan& plan,
                                                     std::vector<proto::CaptureTree> trees) {

@@ -232,16 +232,22 @@ class Worker {
     }
   }
 
+  // Issue 13, B4/B5: a finished result is kept and sent again, with backoff, until the
+  // coordinator answers it: through an outage (UNAVAILABLE, DEADLINE_EXCEEDED) and a coordinator
+  // draining on SIGTERM (CANCELLED); the coordinator gives live leases their downtime back, so
+  // the result still counts when it returns. Stopping ourselves, we keep trying for a few seconds.
   void Complete(const proto::Task& task, const proto::CaptureTree& tree) {
     proto::CompleteRequest req;
     req.set_worker_id(worker_id_);
     req.set_lease_id(task.lease_id());
     *req.mutable_tree() = tree;
-    // The result is worth retrying for: the lease may still be alive when the coordinator is back.
-    // A result in hand is sent even when stopping (one try), rather than thrown away.
-    for (int attempt = 0; attempt == 0 || !stop_.load(); ++attempt) {
+    std::optional<Clock::time_point> stop_by;
+    for (;;) {
+      if (stop_.load() && !stop_by) {
+        stop_by = Clock::now() + std::chrono::milliseconds(int64_t(kHandBackSeconds * 1000));
+      }
       grpc::ClientContext ctx;
-      SetDeadline(ctx, stop_.load() ? kHandBackSeconds : kCompleteSeconds);
+      SetDeadline(ctx, stop_by ? kHandBackSeconds : kCompleteSeconds);
       proto::CompleteResponse resp;
       const grpc::Status s = stub_->Complete(&ctx, req, &resp);
       if (s.ok()) {
@@ -250,18 +256,23 @@ class Worker {
           spdlog::info("task {}/{} done: {} records, {:.2f} s", task.job_id(), task.task_index(),
                        tree.records_size(), tree.trace_seconds());
         } else {
-          spdlog::info("task {}/{}: completion not accepted (late or duplicate)", task.job_id(),
-                       task.task_index());
+          spdlog::info("task {}/{}: completion not accepted (late, duplicate or invalid)",
+                       task.job_id(), task.task_index());
         }
         return;
       }
-      if (!Unreachable(s) || attempt >= 8) {
+      const bool retry = Unreachable(s) || s.error_code() == grpc::StatusCode::CANCELLED;
+      if (!retry || (stop_by && Clock::now() >= *stop_by)) {
         spdlog::warn("task {}/{}: completion failed: {}", task.job_id(), task.task_index(),
                      s.error_message());
         if (s.error_code() == grpc::StatusCode::NOT_FOUND) worker_id_.clear();
         return;
       }
-      Backoff(s);
+      if (stop_by) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(250));
+      } else {
+        Backoff(s);
+      }
     }
   }
 

@@ -46,3 +46,13 @@ target_include_directories(query_cache_test PRIVATE ${CMAKE_SOURCE_DIR}/server)
 gonio_test(brdf_service_test LABEL integration
   SOURCES brdf_service_test.cpp
   LIBS gonio::server gonio::storage)
+
+# Issue 13: the coordinator's bugs B1-B9, completion checks, integrity and limits.
+gonio_test(harden_test LABEL fault
+  SOURCES harden_test.cpp
+  LIBS gonio::server gonio::worker gonio::storage SQLite::SQLite3)
+target_include_directories(harden_test PRIVATE ${CMAKE_SOURCE_DIR}/server)
+gonio_test(harden_process_test LABEL fault
+  SOURCES harden_process_test.cpp
+  LIBS gonio::storage gonio_test_common SQLite::SQLite3)
+add_dependencies(harden_process_test gonio-coordinator gonio-worker gonio)

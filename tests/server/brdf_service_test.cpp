@@ -35,11 +35,13 @@ constexpr int kMaxBatch = 4096;
 // A glossy BRDF with a diffuse floor, in 1/sr: a + b (mirror . out)^8 per bin, scaled by bin.
 // Any positive function would do: the tests compare the service with the local query, and the
 // local query's pdf with the service's samples; this one makes Sample's distribution lopsided
-// in theta and phi, so a wrong incident direction or a garbled random number shows.
+// in theta and phi, so a wrong incident direction or a garbled random number shows. Its albedo
+// stays below 1 in every bin (about 0.8 at most): the coordinator refuses a tree whose energy
+// ledger does not balance.
 double Glossy(const Vec3& in, const Vec3& out, int bin) {
   const Vec3 mirror(-in.x, -in.y, in.z);
   const double c = std::max(0.0, Dot(mirror, out));
-  return (0.05 + 0.8 * std::pow(c, 8)) * (1 + 0.2 * bin);
+  return (0.04 + 0.6 * std::pow(c, 8)) * (1 + 0.2 * bin);
 }
 
 // What a worker would return for task `index`: one surface-frame record per level-3 cell of the
@@ -80,6 +82,7 @@ proto::CaptureTree GlossyTree(const proto::SamplingPlan& plan_in, uint32_t index
       r->add_variance(0);
     }
   }
+  testing::FillLedger(&t);
   return t;
 }
 

@@ -278,17 +278,20 @@ TEST_F(JobStoreTest, AMergeFailureFailsTheJobNotTheStore) {
   const proto::SamplingPlan plan = testing::SmallPlan();
   const std::string job = Submit(*store);
   const std::string w = Register(*store);
+  // Results are checked when they arrive (a tree with a cell twice fails its attempt, see
+  // harden_test), so the merge fails here by its write: a directory holds the database's path.
+  const std::string out = dir_.path() + "/jobs/" + job + ".db";
+  std::filesystem::create_directories(out + "/occupied");
   for (uint32_t i = 0; i < 3; ++i) {
     const proto::Task t = Lease(*store, w);
-    proto::CaptureTree tree = testing::FakeTree(plan, i);
-    if (i == 1) *tree.add_records() = tree.records(0);  // the same cell twice: unmergeable
-    EXPECT_TRUE(*store->CompleteTask(w, t.lease_id(), tree));
+    EXPECT_TRUE(*store->CompleteTask(w, t.lease_id(), testing::FakeTree(plan, i)));
   }
   const proto::JobStatus st = Status(*store, job);
   EXPECT_EQ(st.state(), proto::FAILED);
   EXPECT_THAT(st.error(), StartsWith("merge: "));
-  EXPECT_THAT(st.error(), HasSubstr("twice"));
-  EXPECT_FALSE(std::filesystem::exists(dir_.path() + "/jobs/" + job + ".db"));
+  EXPECT_THAT(st.error(), HasSubstr(job + ".db"));
+  EXPECT_FALSE(std::filesystem::is_regular_file(out));
+  std::filesystem::remove_all(out);
   Submit(*store);  // still usable
 }
 

@@ -54,8 +54,28 @@ inline proto::SamplingPlan SmallPlan() {
   return p;
 }
 
+// Fills a tree's energy ledger from its records, as the tracer would: reflected and transmitted
+// the sums of the records' ratios, the rest absorbed, so the ledger sums to 1 (the coordinator
+// checks it, storage::CheckCaptureTree).
+inline void FillLedger(proto::CaptureTree* t) {
+  const int bins = t->wavelength_nm_size();
+  proto::EnergyBalance* e = t->mutable_energy();
+  e->Clear();
+  for (int b = 0; b < bins; ++b) {
+    double reflected = 0, transmitted = 0;
+    for (const proto::CellRecord& r : t->records()) {
+      (r.transmitted() ? transmitted : reflected) += b < r.ratio_size() ? r.ratio(b) : 0.0;
+    }
+    e->add_reflected(reflected);
+    e->add_transmitted(transmitted);
+    e->add_absorbed(1.0 - reflected - transmitted);
+    e->add_cut_off(0);
+    e->add_lost(0);
+  }
+}
+
 // What a worker would return for task `index` of `plan`: one record in the mirror cell with
-// reflectance 0.1 * (index + 1) in every bin.
+// reflectance 0.1 * (index + 1) in every bin, the rest absorbed.
 inline proto::CaptureTree FakeTree(const proto::SamplingPlan& plan_in, uint32_t index) {
   const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
   const proto::Direction dir = proto::IncidentDirections(plan)[index];
@@ -73,6 +93,7 @@ inline proto::CaptureTree FakeTree(const proto::SamplingPlan& plan_in, uint32_t 
     r->add_ratio(0.1 * (index + 1));
     r->add_variance(0);
   }
+  FillLedger(&t);
   return t;
 }
 

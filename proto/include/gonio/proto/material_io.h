@@ -2,6 +2,7 @@
 #ifndef GONIO_PROTO_MATERIAL_IO_H_
 #define GONIO_PROTO_MATERIAL_IO_H_
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -22,9 +23,23 @@ absl::StatusOr<Material> LoadMaterialFile(const std::string& path);
 // Text format of a material, as stored in the BRDF database.
 std::string MaterialToText(const Material& material);
 
+// Limits that protect the coordinator.
+inline constexpr int kMaxLayers = 64;
+inline constexpr int kMaxSpectrumSamples = 4096;
+// Spheres or platelets per layer and tile (their periodic images make up to 4x as many).
+inline constexpr int64_t kMaxInclusionsPerTile = 500'000;
+// The thinnest layer the tracer takes (its gap between a layer's two boundaries).
+inline constexpr double kMinLayerThicknessUm = 0.01;
+
+// Limits a coordinator may tighten (never loosen past the constants above).
+struct MaterialLimits {
+  int max_layers = kMaxLayers;
+  int64_t max_inclusions_per_tile = kMaxInclusionsPerTile;
+};
+
 // Checks every field. INVALID_ARGUMENT whose message starts with the field's path, e.g.
 // "layers[1].thickness_um: must be positive, got -1".
-absl::Status ValidateMaterial(const Material& material);
+absl::Status ValidateMaterial(const Material& material, const MaterialLimits& limits = {});
 
 // Physical thickness of a layer in micrometres (optical_thickness_nm / (1000 n) when given so).
 double LayerThicknessUm(const Layer& layer);
@@ -34,10 +49,6 @@ inline constexpr double kDefaultTileWidthUm = 2000.0;
 double AmbientIndex(const Material& m);
 double BackingIndex(const Material& m);
 double TileWidthUm(const Material& m);
-
-// Limits that protect the coordinator.
-inline constexpr int kMaxLayers = 64;
-inline constexpr int kMaxSpectrumSamples = 4096;
 
 }  // namespace gonio::proto
 

@@ -28,9 +28,16 @@ inline constexpr uint32_t kMaxLevelCap = 20;
 // Fills unset or zero fields with defaults (an explicit `rays: 0` stays 0 and fails validation).
 SamplingPlan WithDefaults(const SamplingPlan& plan);
 
+// Limits a coordinator may tighten (never loosen past the constants above).
+struct PlanLimits {
+  int64_t max_directions = kMaxDirections;  // incident directions (tasks) per job
+  uint64_t max_rays = kMaxRays;             // rays per incident direction
+};
+
 // Checks a plan after WithDefaults. INVALID_ARGUMENT naming the field, e.g.
-// "plan.rays: must be at least 1, got 0".
-absl::Status ValidatePlan(const SamplingPlan& plan);
+// "plan.rays: must be at least 1, got 0". The direction count is checked in 64 bits before any
+// per-direction work, so a small request cannot make the caller allocate for billions of tasks.
+absl::Status ValidatePlan(const SamplingPlan& plan, const PlanLimits& limits = {});
 
 // Incident directions of a plan, theta-major then phi: task i traces IncidentDirections(p)[i].
 std::vector<Direction> IncidentDirections(const SamplingPlan& plan);

@@ -6,6 +6,8 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "gonio/proto/material_io.h"
+#include "gonio/proto/plan.h"
 #include "grpcpp/channel.h"
 
 namespace gonio::server {
@@ -19,6 +21,12 @@ struct CoordinatorOptions {
   double drain_seconds = 5.0;  // Shutdown waits this long for running calls, then cancels them
   int max_batch = 1 << 16;          // directions per BrdfService Evaluate/Sample/Pdf call
   size_t query_cache_entries = 8;   // finished jobs' BRDF queries kept loaded
+  // Limits (issue 13), each a gonio-coordinator flag: what one request may cost.
+  proto::PlanLimits plan_limits;        // directions per job (checked in 64 bits), rays
+  proto::MaterialLimits material_limits;  // layers, inclusions per layer and tile
+  size_t max_material_bytes = 1 << 20;  // a submitted material, serialized
+  int max_workers = 10000;              // registered workers seen lately
+  int max_watch_streams = 1000;         // Watch streams open at once (each holds a thread)
 };
 
 // A running coordinator. Thread-safe. Destruction shuts the server down.
@@ -31,7 +39,9 @@ struct CoordinatorOptions {
 // once per finished job (the last query_cache_entries jobs asked about stay loaded); an incoming
 // direction outside the job's sampled theta range is INVALID_ARGUMENT naming the field
 // (`incoming[3].theta_deg: ...`), an unknown job NOT_FOUND naming the id, and a database file
-// that no longer reads DATA_LOSS. Unfinished jobs resume on Start; tasks leased before a restart keep
+// that no longer reads, or whose bytes no longer match the sha256 recorded when it was written,
+// DATA_LOSS (checked when a job's database is opened for Evaluate, Sample, Pdf or Download).
+// Watch streams beyond max_watch_streams are RESOURCE_EXHAUSTED. Unfinished jobs resume on Start; tasks leased before a restart keep
 // their lease until it expires (see server/job_store.h). One coordinator per data_dir (flock).
 class CoordinatorServer {
  public:

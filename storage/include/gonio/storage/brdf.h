@@ -27,6 +27,19 @@ absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::Material& mater
                                                     const proto::SamplingPlan& plan,
                                                     std::vector<proto::CaptureTree> trees);
 
+// Checks one worker's result before the coordinator counts it (issue 13): that it is the tree of
+// task `task_index` of `plan` (task index, incident direction, rays, the plan's bin centres), that
+// its records would merge (valid keys, no cell twice or nested, one frame, one value per bin),
+// and that it is plausible: finite ratios in [0, kMaxPlausibleRatio], finite non-negative
+// variances, at least one ray per record, an energy ledger (reflected + transmitted + absorbed +
+// cut_off + lost) summing to 1 within kLedgerTolerance in every bin, and the records' ratios
+// summing to the ledger's reflected and transmitted parts within the same tolerance.
+// INVALID_ARGUMENT naming the field, e.g. "records[3].ratio[0]: 1e+300 is outside [0, 1.5]".
+inline constexpr double kMaxPlausibleRatio = 1.5;
+inline constexpr double kLedgerTolerance = 1e-3;
+absl::Status CheckCaptureTree(const proto::SamplingPlan& plan, uint32_t task_index,
+                              const proto::CaptureTree& tree);
+
 // Index of the sampled incident direction equal to (theta, phi) within 1e-6 degrees (phi is
 // ignored at theta = 0); NOT_FOUND listing the sampled directions otherwise.
 absl::StatusOr<int> FindIncident(const proto::BrdfSphere& sphere, double theta_deg, double phi_deg);
