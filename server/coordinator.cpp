@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <thread>
@@ -64,6 +65,14 @@ std::string WatchKey(const proto::JobStatus& s) {
 // Issue 13, B6: the bytes of a finished job's database are checked against the sha256 recorded
 // when the merge wrote them before anything is served from it.
 grpc::Status VerifyArtifact(const std::string& job_id, const JobArtifact& a) {
+  std::error_code ec;
+  const uintmax_t size = std::filesystem::file_size(a.path, ec);
+  if (!ec && size != a.bytes) {
+    return grpc::Status(grpc::StatusCode::DATA_LOSS,
+                        absl::StrCat("job ", job_id, ": its BRDF database is ",
+                                     size < a.bytes ? "truncated" : "longer than written", " (",
+                                     size, " bytes, ", a.bytes, " recorded)"));
+  }
   absl::StatusOr<std::string> sha = storage::FileSha256(a.path);
   if (!sha.ok()) {
     return grpc::Status(grpc::StatusCode::DATA_LOSS,

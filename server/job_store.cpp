@@ -112,6 +112,7 @@ UPDATE tasks SET result = NULL;
 )sql";
 
 constexpr size_t kMaxWorkerName = 256;
+constexpr int64_t kRestartGraceMs = 10'000;
 constexpr size_t kMaxReason = 4096;
 
 int64_t SystemNowMs() {
@@ -247,10 +248,14 @@ absl::Status JobStore::ExtendLeasesByDowntime() {
   // Issue 13, B5: a lease that ran out while nobody could heartbeat it is not the worker's
   // fault; its finished result must still count. Every live lease gets the downtime back.
   GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+  // And at least one lease (10 s at the least) from now: a worker's channel reconnects with
+  // backoff, so its first heartbeat after the restart can take a few seconds.
+  const int64_t grace_ms =
+      std::max<int64_t>(kRestartGraceMs, std::llround(options_.lease_seconds * 1000));
   GONIO_ASSIGN_OR_RETURN(
-      u, db_->Prepare("UPDATE tasks SET lease_expiry_ms = lease_expiry_ms + ? WHERE state = "
-                      "'LEASED' AND job_id IN (SELECT id FROM jobs WHERE state = 'RUNNING')"));
-  u.Bind(1, downtime);
+      u, db_->Prepare("UPDATE tasks SET lease_expiry_ms = MAX(lease_expiry_ms + ?, ?) WHERE state "
+                      "= 'LEASED' AND job_id IN (SELECT id FROM jobs WHERE state = 'RUNNING')"));
+  u.Bind(1, downtime).Bind(2, now + grace_ms);
   GONIO_RETURN_IF_ERROR(u.Run());
   const int64_t extended = db_->Changes();
   MarkAliveLocked(now, /*force=*/true);

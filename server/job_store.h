@@ -12,7 +12,8 @@
 //
 // Restart: Open on an existing store resumes every unfinished job. LEASED tasks stay leased
 // until their (persisted, wall-clock) expiry extended by the coordinator's downtime (from the
-// last time it recorded itself alive, every sweep and at shutdown, to Open), so a worker that
+// last time it recorded itself alive, every sweep and at shutdown, to Open) and to at least
+// max(lease, 10 s) after Open, so a worker that
 // outlived the coordinator can still heartbeat and complete however long the outage; a job
 // whose tasks were all DONE but whose merge had not finished is merged again during Open.
 //

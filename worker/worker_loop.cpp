@@ -44,9 +44,13 @@ bool SleepUnlessStopped(double seconds, const std::atomic<bool>& stop) {
   return false;
 }
 
+// The coordinator is away or going: UNAVAILABLE, a deadline, or CANCELLED, which is what a call
+// in flight gets when a coordinator draining on SIGTERM runs out of time (issue 13, B4); the
+// worker never cancels its own calls.
 bool Unreachable(const grpc::Status& s) {
   return s.error_code() == grpc::StatusCode::UNAVAILABLE ||
-         s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED;
+         s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED ||
+         s.error_code() == grpc::StatusCode::CANCELLED;
 }
 
 std::string DefaultName() {
@@ -208,9 +212,15 @@ class Worker {
         return true;
       };
       tree = TraceTask(task.material(), task.plan(), task.task_index(), task.incident(), trace);
-      keeper.Stop();
       keeper_alive = keeper.keep_going();
       abandoned = abandoned || !keeper_alive;
+      if (!abandoned && tree.ok()) {
+        // The keeper goes on heartbeating while the result is sent (and sent again), so the
+        // lease stays alive however long the coordinator takes to answer (issue 13, B5).
+        Complete(task, *tree);
+        return;
+      }
+      keeper.Stop();
     }
     if (abandoned) {
       if (stop_.load() && keeper_alive) {
@@ -223,9 +233,7 @@ class Worker {
       spdlog::info("task {}/{} abandoned", task.job_id(), task.task_index());
       return;
     }
-    if (tree.ok()) {
-      Complete(task, *tree);
-    } else {
+    {
       spdlog::warn("task {}/{} failed: {}", task.job_id(), task.task_index(),
                    tree.status().ToString());
       Fail(task, std::string(tree.status().message()));
@@ -261,7 +269,7 @@ class Worker {
         }
         return;
       }
-      const bool retry = Unreachable(s) || s.error_code() == grpc::StatusCode::CANCELLED;
+      const bool retry = Unreachable(s);
       if (!retry || (stop_by && Clock::now() >= *stop_by)) {
         spdlog::warn("task {}/{}: completion failed: {}", task.job_id(), task.task_index(),
                      s.error_message());

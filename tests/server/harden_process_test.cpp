@@ -140,7 +140,7 @@ TEST(HardenProcessTest, B4B5FinishedWorkSurvivesSigtermAndADowntimeLongerThanALe
       grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
   proto::SamplingPlan plan;
   plan.add_theta_deg(30);
-  plan.set_rays(6000);
+  plan.set_rays(200000);
   plan.set_wavelengths(4);
   const std::string job = Submit(*jobs, Preset("rough-interface-1.5"), plan);
   BackgroundProcess worker({BinaryPath("gonio-worker"), "--coordinator", address, "--threads",

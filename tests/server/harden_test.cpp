@@ -526,5 +526,32 @@ TEST_F(HardenTest, B3AMergeThatCannotBeWrittenFailsTheJobEvenWhenTheStoreCannotR
             1);
 }
 
+
+// The checks refuse no honest result: trees the tracer makes of every kind of shipped material
+// (thin film, glass pane, rough interface, pigment spheres, platelets, absorbing glass) pass.
+TEST(HardenCheckTest, RealTreesOfEveryKindOfMaterialPassTheCompletionCheck) {
+  proto::SamplingPlan plan;
+  plan.add_theta_deg(0);
+  plan.add_theta_deg(40);
+  plan.add_theta_deg(75);
+  plan.set_rays(400);
+  plan = proto::WithDefaults(plan);
+  worker::TraceOptions trace;
+  trace.threads = 2;
+  for (const char* preset : {"thin-film-310.5", "glass-pane", "rough-interface-1.5",
+                             "paint-particle-20", "paint-rough-1.5", "pearl", "sunglasses"}) {
+    absl::StatusOr<proto::Material> m = proto::LoadMaterialFile(
+        std::string(GONIO_SOURCE_DIR) + "/client/presets/" + preset + ".textproto");
+    ASSERT_TRUE(m.ok()) << m.status();
+    for (uint32_t i = 0; i < 3; ++i) {
+      absl::StatusOr<proto::CaptureTree> tree =
+          worker::TraceTask(*m, plan, i, proto::IncidentDirections(plan)[i], trace);
+      ASSERT_TRUE(tree.ok()) << preset << ": " << tree.status();
+      const absl::Status s = storage::CheckCaptureTree(plan, i, *tree);
+      EXPECT_TRUE(s.ok()) << preset << " task " << i << ": " << s;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace gonio::server
