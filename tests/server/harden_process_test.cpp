@@ -187,7 +187,8 @@ TEST(HardenProcessTest, B8WatchLastsItsWholeReconnectWindow) {
   BackgroundProcess watch({BinaryPath("gonio"), "watch", job, "--coordinator", address},
                           dir.File("watch"));
   std::this_thread::sleep_for(std::chrono::seconds(1));
-  coordinator->Kill();
+  coordinator->Signal(SIGKILL);
+  ASSERT_TRUE(coordinator->WaitExit(10).has_value());
   const auto lost = std::chrono::steady_clock::now();
   std::this_thread::sleep_for(std::chrono::seconds(26));
   ASSERT_TRUE(watch.running()) << watch.Stdout() << watch.Stderr();
@@ -199,7 +200,10 @@ TEST(HardenProcessTest, B8WatchLastsItsWholeReconnectWindow) {
     proto::CancelJobRequest req;
     req.set_job_id(job);
     proto::JobStatus st;
-    ASSERT_TRUE(jobs->Cancel(&ctx, req, &st).ok());
+    ctx.set_wait_for_ready(true);
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    const grpc::Status s = jobs->Cancel(&ctx, req, &st);
+    ASSERT_TRUE(s.ok()) << s.error_message() << "\n" << coordinator->Stderr();
   }
   const std::optional<int> code = watch.WaitExit(20);
   const double seconds =
