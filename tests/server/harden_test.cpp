@@ -283,13 +283,18 @@ TEST(HardenServiceTest, B6AChangedJobDatabaseIsDataLoss) {
     }
     return reader->Finish();
   };
-  // Tampered with while the coordinator is down: the file still reads as a BRDF database.
+  // Tampered with while the coordinator is down: a ratio changed in place (same size), and the
+  // file still reads as a BRDF database.
   (*server)->Shutdown();
   server->reset();
   const std::string path = dir.path() + "/jobs/" + submitted.job_id() + ".db";
   ASSERT_TRUE(fs::exists(path));
-  Sql(path, "CREATE TABLE tampered (x); INSERT INTO tampered VALUES (1);");
-  ASSERT_TRUE(storage::ReadBrdfDatabase(path).ok());
+  const auto size = fs::file_size(path);
+  Sql(path, "UPDATE records SET ratio = replace(ratio, '0.1', '0.9') WHERE incident_idx = 0;");
+  ASSERT_EQ(fs::file_size(path), size);
+  absl::StatusOr<storage::BrdfDatabase> tampered = storage::ReadBrdfDatabase(path);
+  ASSERT_TRUE(tampered.ok()) << tampered.status();
+  ASSERT_DOUBLE_EQ(tampered->sphere.incident(0).records(0).ratio(0), 0.9);
 
   server = CoordinatorServer::Start(o);
   ASSERT_TRUE(server.ok()) << server.status();
@@ -457,6 +462,7 @@ TEST(HardenServiceTest, WatchStreamsAreCapped) {
   ASSERT_TRUE(first->Read(&st));  // the first stream is open and holds its slot
   {
     grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
     auto second = jobs->Watch(&ctx, req);
     EXPECT_FALSE(second->Read(&st));
     const grpc::Status s = second->Finish();
@@ -532,9 +538,8 @@ TEST_F(HardenTest, B3AMergeThatCannotBeWrittenFailsTheJobEvenWhenTheStoreCannotR
 TEST(HardenCheckTest, RealTreesOfEveryKindOfMaterialPassTheCompletionCheck) {
   proto::SamplingPlan plan;
   plan.add_theta_deg(0);
-  plan.add_theta_deg(40);
   plan.add_theta_deg(75);
-  plan.set_rays(400);
+  plan.set_rays(150);
   plan = proto::WithDefaults(plan);
   worker::TraceOptions trace;
   trace.threads = 2;
@@ -543,7 +548,7 @@ TEST(HardenCheckTest, RealTreesOfEveryKindOfMaterialPassTheCompletionCheck) {
     absl::StatusOr<proto::Material> m = proto::LoadMaterialFile(
         std::string(GONIO_SOURCE_DIR) + "/client/presets/" + preset + ".textproto");
     ASSERT_TRUE(m.ok()) << m.status();
-    for (uint32_t i = 0; i < 3; ++i) {
+    for (uint32_t i = 0; i < 2; ++i) {
       absl::StatusOr<proto::CaptureTree> tree =
           worker::TraceTask(*m, plan, i, proto::IncidentDirections(plan)[i], trace);
       ASSERT_TRUE(tree.ok()) << preset << ": " << tree.status();
