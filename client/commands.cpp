@@ -23,6 +23,7 @@
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
 #include "google/protobuf/util/json_util.h"
+#include "export_command.h"
 #include "json_writer.h"
 #include "plot_command.h"
 #include "progress.h"
@@ -660,6 +661,7 @@ int RunCommandLine(int argc, char** argv) {
   };
   internal::AddRenderCommand(&app, select);
   internal::AddGalleryCommand(&app, select);
+  internal::AddExportCommand(&app, select);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,118 @@
+#include "export.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "export_util.h"
+
+namespace gonio::exports {
+namespace {
+
+bool HasRecords(const proto::BrdfSphere& sphere, bool transmitted) {
+  for (const proto::IncidentSample& s : sphere.incident()) {
+    for (const proto::CellRecord& r : s.records()) {
+      if (r.transmitted() == transmitted) return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+absl::StatusOr<Format> ParseFormat(std::string_view name) {
+  if (name == "rgl") return Format::kRgl;
+  if (name == "merl") return Format::kMerl;
+  if (name == "klems") return Format::kKlems;
+  if (name == "csv") return Format::kCsv;
+  return absl::InvalidArgumentError(
+      absl::StrCat("--format: unknown format '", std::string(name), "' (known: rgl, merl, klems, csv)"));
+}
+
+absl::StatusOr<Side> ParseSide(std::string_view name) {
+  if (name == "reflection") return Side::kReflection;
+  if (name == "transmission") return Side::kTransmission;
+  if (name == "both") return Side::kBoth;
+  return absl::InvalidArgumentError(
+      absl::StrCat("--side: unknown side '", std::string(name), "' (known: reflection, transmission, both)"));
+}
+
+std::string FormatName(Format f) {
+  switch (f) {
+    case Format::kRgl: return "rgl";
+    case Format::kMerl: return "merl";
+    case Format::kKlems: return "klems";
+    case Format::kCsv: return "csv";
+  }
+  return "?";
+}
+
+std::string FormatSummary(Format f) {
+  switch (f) {
+    case Format::kRgl:
+      return "rgl: RGL .bsdf (Dupuy & Jakob 2018; Mitsuba 3 `measured`, pbrt-v4 measured BxDF): "
+             "keeps the full spectrum at every bin and the incident-angle dependence; loses "
+             "transmission and the back side (reflection only, front side: the format's limit), "
+             "anything sharper than its 64 x 64 warped grid, and backscatter beyond the sampled "
+             "thetas (continued from the largest). Isotropic when the database has one phi.";
+    case Format::kMerl:
+      return "merl: MERL binary (Matusik et al. 2003): keeps reflection as linear sRGB (CIE 1931, "
+             "D65) on the 90 x 90 x 180 half/difference table; loses the spectrum, "
+             "transmission, anisotropy (phi_h = 0 only) and the sampled range (directions "
+             "beyond it use the nearest sampled theta).";
+    case Format::kKlems:
+      return "klems: Radiance / WINDOW6 BSDF XML, LBNL/Klems Full basis: keeps reflection front "
+             "and transmission front as 145 x 145 patch averages in CIE Y (Visible) and X, Z "
+             "(as genBSDF +C); loses the spectrum, everything finer than a patch (a specular "
+             "peak is spread over its patch) and the back side.";
+    case Format::kCsv:
+      return "csv: one row per incident direction, outgoing cell and bin with the BRDF/BTDF "
+             "(gonio eval at the cell's centre), its standard error and the record's ratio: "
+             "keeps everything at the sampled directions; loses nothing but the cell shapes.";
+  }
+  return "";
+}
+
+int MinIncidentThetas(Format f) { return f == Format::kCsv ? 1 : 2; }
+
+absl::Status Export(const storage::BrdfDatabase& db, const storage::BrdfQuery& query, Format f,
+                    const Options& options, const std::string& path) {
+  const std::vector<double> thetas = internal::SampledThetas(db.sphere);
+  if (int(thetas.size()) < MinIncidentThetas(f)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--format ", FormatName(f), " needs at least ", MinIncidentThetas(f),
+        " sampled incident thetas (its readers interpolate over incident angle); the database has ",
+        thetas.size(), " (", absl::StrJoin(thetas, ", "), "): run it with e.g. --theta 0,30,60"));
+  }
+  Side side = options.side;
+  if (side == Side::kDefault) {
+    side = (f == Format::kRgl || f == Format::kMerl) ? Side::kReflection : Side::kBoth;
+  }
+  if ((f == Format::kRgl || f == Format::kMerl) && side != Side::kReflection) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--side: the ", FormatName(f), " format holds reflection only (front side); ",
+        side == Side::kTransmission ? "transmission" : "both sides",
+        " cannot be written to it (use --format klems or csv for transmission)"));
+  }
+  const bool has_r = HasRecords(db.sphere, false), has_t = HasRecords(db.sphere, true);
+  if (side == Side::kTransmission && !has_t) {
+    return absl::InvalidArgumentError(
+        "--side transmission: the database has no transmitted light (opaque backing?)");
+  }
+  if (side == Side::kReflection && !has_r) {
+    return absl::InvalidArgumentError("--side reflection: the database has no reflected light");
+  }
+  const bool want_r = side != Side::kTransmission;
+  const bool want_t = side != Side::kReflection && (side == Side::kTransmission || has_t);
+  switch (f) {
+    case Format::kRgl: return WriteRgl(db, query, options, path);
+    case Format::kMerl: return WriteMerl(db, query, path);
+    case Format::kKlems: return WriteKlems(db, query, want_r, want_t, options, path);
+    case Format::kCsv: return WriteCsv(db, query, want_r, want_t, path);
+  }
+  return absl::InternalError("unknown format");
+}
+
+}  // namespace gonio::exports

@@ -1,0 +1,302 @@
+// gonio::export against independent readers (readers.h) and storage::BrdfQuery (= gonio eval /
+// gonio albedo). Databases are traced by the real `gonio run` with small ray counts.
+#include <gtest/gtest.h>
+
+#include <pugixml.hpp>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "export.h"
+#include "gonio/storage/database.h"
+#include "gonio/storage/query.h"
+#include "readers.h"
+#include "test_util.h"
+
+namespace gonio {
+namespace {
+
+using testing::Gonio;
+using testing::TempDir;
+
+struct Db {
+  storage::BrdfDatabase db;
+  std::shared_ptr<const storage::BrdfQuery> query;
+};
+
+Db Trace(const TempDir& dir, const std::string& material, const std::vector<std::string>& flags) {
+  std::vector<std::string> args = {"run", material};
+  args.insert(args.end(), flags.begin(), flags.end());
+  const std::string out = dir.File(std::filesystem::path(material).stem().string() + ".db");
+  args.insert(args.end(), {"--quiet", "-o", out});
+  const testing::CommandResult r = Gonio(args, dir.path());
+  EXPECT_EQ(r.exit_code, 0) << r.Describe();
+  absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(out);
+  EXPECT_TRUE(db.ok()) << db.status();
+  auto q = storage::BrdfQuery::Create(db->sphere);
+  EXPECT_TRUE(q.ok()) << q.status();
+  return {*db, *q};
+}
+
+std::string Lambertian(const TempDir& dir) {
+  return dir.Write("lambertian.textproto",
+                   "name: \"lambertian-0.5\"\n"
+                   "backing { kind: LAMBERTIAN reflectance { wavelength_nm: 550 value: 0.5 } }\n");
+}
+
+std::array<double, 3> Arr(const Vec3& v) { return {v.x, v.y, v.z}; }
+
+// RGL round trip: f at 10,000 random pairs and the albedo at each sampled theta.
+void RglRoundTrip(const std::string& name, const Db& d, const TempDir& dir) {
+  const std::string path = dir.File(name + ".bsdf");
+  ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kRgl, {}, path).ok());
+  testing::RglReader rgl(path);
+  ASSERT_TRUE(rgl.isotropic());
+  ASSERT_TRUE(rgl.jacobian());
+  ASSERT_EQ(rgl.bins(), d.query->bins());
+  const int bins = rgl.bins();
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  double err2 = 0, val2 = 0;
+  std::vector<double> fr(bins), fq(bins);
+  const double tmax = d.query->max_theta_deg();
+  for (int k = 0; k < 10000; ++k) {
+    const Vec3 wi = DirectionFromAngles(u(rng) * tmax, 360 * u(rng));
+    const double z = u(rng), p = 2 * kPi * u(rng), s = std::sqrt(1 - z * z);
+    const Vec3 wo{s * std::cos(p), s * std::sin(p), z};
+    ASSERT_TRUE(d.query->Evaluate(wi, wo, fq.data()).ok());
+    if (!rgl.Eval(Arr(wi), Arr(wo), fr.data())) std::fill(fr.begin(), fr.end(), 0.0);
+    for (int b = 0; b < bins; ++b) {
+      err2 += (fr[b] - fq[b]) * (fr[b] - fq[b]);
+      val2 += fq[b] * fq[b];
+    }
+  }
+  const double rms = std::sqrt(err2 / val2);
+  std::printf("%s: RGL vs BrdfQuery::Evaluate at 10000 random pairs: RMS error %.2f%% of the "
+              "RMS value\n", name.c_str(), 100 * rms);
+  EXPECT_LT(rms, 0.05) << name;
+  // Directional albedo at the sampled thetas by quadrature over the reader's f (equal steps in
+  // sin^2 theta_o and phi_o: equal projected solid angle).
+  const int nt = 64, np = 128;
+  for (float theta_rad : rgl.theta_i()) {
+    const double theta = Degrees(theta_rad);
+    const Vec3 wi = DirectionFromAngles(theta, 0);
+    std::vector<double> albedo(bins, 0.0);
+    for (int i = 0; i < nt; ++i) {
+      const double s2 = (i + 0.5) / nt;
+      for (int j = 0; j < np; ++j) {
+        const double phi = 2 * kPi * (j + 0.5) / np, st = std::sqrt(s2);
+        const Vec3 wo{st * std::cos(phi), st * std::sin(phi), std::sqrt(1 - s2)};
+        if (!rgl.Eval(Arr(wi), Arr(wo), fr.data())) continue;
+        for (int b = 0; b < bins; ++b) albedo[b] += fr[b] * kPi / (nt * np);
+      }
+    }
+    proto::Direction in;
+    in.set_theta_deg(theta);
+    absl::StatusOr<storage::Albedo> a = d.query->AlbedoAt(in);
+    ASSERT_TRUE(a.ok());
+    double worst = 0;
+    for (int b = 0; b < bins; ++b) {
+      worst = std::max(worst, std::abs(albedo[b] - a->reflectance[b]) / a->reflectance[b]);
+    }
+    std::printf("%s: theta %g: RGL albedo %.4f vs gonio albedo %.4f (bin 0); worst bin %.2f%%\n",
+                name.c_str(), theta, albedo[0], a->reflectance[0], 100 * worst);
+    EXPECT_LT(worst, 0.02) << name << " theta " << theta;
+  }
+}
+
+TEST(Export, RglRoundTripRoughInterfaceAndPaint) {
+  TempDir dir;
+  const std::vector<std::string> plan = {"--theta", "0,15,30,45,60", "--wavelengths", "4"};
+  std::vector<std::string> rough = plan, paint = plan;
+  rough.insert(rough.end(), {"--rays", "20000"});
+  paint.insert(paint.end(), {"--rays", "20000"});
+  RglRoundTrip("rough-interface-3", Trace(dir, "rough-interface-3", rough), dir);
+  RglRoundTrip("paint-rough-3", Trace(dir, "paint-rough-3", paint), dir);
+}
+
+TEST(Export, MerlAndKlemsOfALambertian) {
+  TempDir dir;
+  const Db d = Trace(dir, Lambertian(dir),
+                     {"--theta", "0,30,60,80", "--rays", "100000", "--wavelengths", "4"});
+  // MERL: the size, then 0.5 / pi in every channel.
+  const std::string merl = dir.File("l.binary");
+  ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kMerl, {}, merl).ok());
+  const std::string bytes = testing::ReadAll(merl);
+  ASSERT_EQ(bytes.size(), 3u * 4 + 90u * 90 * 180 * 3 * 8);
+  int32_t dims[3];
+  std::memcpy(dims, bytes.data(), 12);
+  EXPECT_EQ(dims[0], 90);
+  EXPECT_EQ(dims[1], 90);
+  EXPECT_EQ(dims[2], 180);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  double sum[3] = {0, 0, 0}, worst = 0;
+  int n = 0;
+  for (int k = 0; k < 4000; ++k) {
+    const Vec3 wi = DirectionFromAngles(80 * u(rng), 360 * u(rng));
+    const Vec3 wo = DirectionFromAngles(80 * u(rng), 360 * u(rng));
+    double rgb[3];
+    if (!testing::MerlLookup(bytes, Arr(wi), Arr(wo), rgb)) continue;
+    for (int c = 0; c < 3; ++c) {
+      sum[c] += rgb[c];
+      worst = std::max(worst, std::abs(rgb[c] * kPi / 0.5 - 1));
+    }
+    ++n;
+  }
+  ASSERT_GT(n, 3000);
+  for (int c = 0; c < 3; ++c) {
+    const double mean = sum[c] / n;
+    std::printf("MERL channel %d: mean %.5f over %d pairs, 0.5/pi = %.5f (%.2f%%)\n", c, mean, n,
+                0.5 / kPi, 100 * (mean * kPi / 0.5 - 1));
+    EXPECT_NEAR(mean * kPi / 0.5, 1.0, 0.01) << "channel " << c;
+  }
+  std::printf("MERL: largest single-entry deviation %.2f%% (Monte Carlo noise of the cells)\n",
+              100 * worst);
+  EXPECT_LT(worst, 0.15);
+
+  // Klems: the Visible reflection block sums to 0.5 for every incident patch.
+  const std::string xml = dir.File("l.xml");
+  ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kKlems, {}, xml).ok());
+  pugi::xml_document doc;
+  ASSERT_TRUE(doc.load_file(xml.c_str()));
+  const pugi::xml_node layer = doc.child("WindowElement").child("Optical").child("Layer");
+  std::vector<double> lambda;  // projected solid angles from the file's own basis
+  for (pugi::xml_node b : layer.child("DataDefinition").child("AngleBasis").children("AngleBasisBlock")) {
+    const double lo = b.child("ThetaBounds").child("LowerTheta").text().as_double();
+    const double hi = b.child("ThetaBounds").child("UpperTheta").text().as_double();
+    const int nphi = b.child("nPhis").text().as_int();
+    for (int k = 0; k < nphi; ++k) {
+      lambda.push_back(kPi * (std::pow(std::sin(Radians(hi)), 2) - std::pow(std::sin(Radians(lo)), 2)) / nphi);
+    }
+  }
+  ASSERT_EQ(lambda.size(), 145u);
+  int blocks = 0;
+  for (pugi::xml_node wd : layer.children("WavelengthData")) {
+    const pugi::xml_node wdb = wd.child("WavelengthDataBlock");
+    std::stringstream ss(wdb.child("ScatteringData").text().get());
+    std::vector<double> v;
+    std::string tok;
+    while (std::getline(ss, tok, ',')) {
+      if (tok.find_first_not_of(" \n\t") != std::string::npos) v.push_back(std::stod(tok));
+    }
+    ASSERT_EQ(v.size(), 145u * 145u) << wd.child("Wavelength").text().get();
+    ++blocks;
+    if (std::string(wd.child("Wavelength").text().get()) != "Visible") continue;
+    ASSERT_EQ(std::string(wdb.child("WavelengthDataDirection").text().get()), "Reflection Front");
+    double worst_sum = 0;
+    for (int i = 0; i < 145; ++i) {
+      double s = 0;
+      for (int j = 0; j < 145; ++j) s += v[j * 145 + i] * lambda[j];  // rows: outgoing
+      worst_sum = std::max(worst_sum, std::abs(s / 0.5 - 1));
+    }
+    std::printf("Klems: hemispherical sums of the Y block within %.3f%% of 0.5 (145 patches)\n",
+                100 * worst_sum);
+    EXPECT_LT(worst_sum, 0.01);
+  }
+  EXPECT_EQ(blocks, 3);  // X, Y, Z of an opaque reflector
+}
+
+TEST(Export, KlemsGlassPaneTransmitsStraightThrough) {
+  TempDir dir;
+  const Db d = Trace(dir, "glass-pane", {"--theta", "0,30,60", "--rays", "4000", "--wavelengths", "2"});
+  const std::string xml = dir.File("g.xml");
+  ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kKlems, {}, xml).ok());
+  pugi::xml_document doc;
+  ASSERT_TRUE(doc.load_file(xml.c_str()));
+  const pugi::xml_node layer = doc.child("WindowElement").child("Optical").child("Layer");
+  std::vector<double> lambda, theta_c;
+  for (pugi::xml_node b : layer.child("DataDefinition").child("AngleBasis").children("AngleBasisBlock")) {
+    const double lo = b.child("ThetaBounds").child("LowerTheta").text().as_double();
+    const double hi = b.child("ThetaBounds").child("UpperTheta").text().as_double();
+    const int nphi = b.child("nPhis").text().as_int();
+    for (int k = 0; k < nphi; ++k) {
+      lambda.push_back(kPi * (std::pow(std::sin(Radians(hi)), 2) - std::pow(std::sin(Radians(lo)), 2)) / nphi);
+      theta_c.push_back(b.child("Theta").text().as_double());
+    }
+  }
+  bool found = false;
+  for (pugi::xml_node wd : layer.children("WavelengthData")) {
+    const pugi::xml_node wdb = wd.child("WavelengthDataBlock");
+    if (std::string(wd.child("Wavelength").text().get()) != "Visible" ||
+        std::string(wdb.child("WavelengthDataDirection").text().get()) != "Transmission Front") {
+      continue;
+    }
+    found = true;
+    std::stringstream ss(wdb.child("ScatteringData").text().get());
+    std::vector<double> v;
+    std::string tok;
+    while (std::getline(ss, tok, ',')) {
+      if (tok.find_first_not_of(" \n\t") != std::string::npos) v.push_back(std::stod(tok));
+    }
+    ASSERT_EQ(v.size(), 145u * 145u);
+    int checked = 0;
+    for (int i = 0; i < 145; ++i) {
+      if (theta_c[i] > 60) continue;  // inside the sampled range
+      proto::Direction in;
+      in.set_theta_deg(theta_c[i]);
+      absl::StatusOr<storage::Albedo> a = d.query->AlbedoAt(in);
+      ASSERT_TRUE(a.ok());
+      const double tau = 0.5 * (a->transmittance[0] + a->transmittance[1]);  // flat in lambda
+      double total = 0;
+      for (int j = 0; j < 145; ++j) total += v[j * 145 + i] * lambda[j];
+      const double diagonal = v[i * 145 + i] * lambda[i];
+      EXPECT_NEAR(diagonal, tau, 0.01 * tau) << "patch " << i;
+      EXPECT_GT(diagonal, 0.999 * total) << "patch " << i << ": transmission off the diagonal";
+      ++checked;
+    }
+    std::printf("Klems glass pane: %d incident patches, transmission on the diagonal\n", checked);
+    EXPECT_GT(checked, 100);
+  }
+  EXPECT_TRUE(found);
+}
+
+TEST(Export, CsvMatchesTheQueryAtItsDirections) {
+  TempDir dir;
+  const Db d = Trace(dir, "glass-pane", {"--theta", "0,40", "--rays", "2000", "--wavelengths", "3"});
+  const std::string csv = dir.File("g.csv");
+  ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kCsv, {}, csv).ok());
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line.rfind("theta_i_deg,phi_i_deg,side,cell_key", 0), 0u);
+  size_t records = 0;
+  for (const proto::IncidentSample& s : d.db.sphere.incident()) records += s.records_size();
+  int rows = 0, transmitted = 0;
+  std::vector<double> f(d.query->bins());
+  while (std::getline(in, line)) {
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    std::string tok;
+    while (std::getline(ss, tok, ',')) c.push_back(tok);
+    ASSERT_EQ(c.size(), 12u) << line;
+    proto::Direction i;
+    i.set_theta_deg(std::stod(c[0]));
+    i.set_phi_deg(std::stod(c[1]));
+    const Vec3 o = DirectionFromAngles(std::stod(c[5]), std::stod(c[6]));
+    ASSERT_TRUE(d.query->Evaluate(i, o, f.data()).ok());
+    int bin = 0;
+    while (std::abs(d.query->wavelength_nm()[bin] - std::stod(c[7])) > 1e-6) ++bin;
+    const double brdf = std::stod(c[8]);
+    EXPECT_NEAR(brdf, f[bin], 1e-6 * std::max(1.0, std::abs(f[bin]))) << line;
+    EXPECT_GE(std::stod(c[9]), 0) << line;
+    transmitted += c[2] == "transmission";
+    ++rows;
+  }
+  std::printf("CSV: %d rows for %zu records x %d bins (%d transmitted)\n", rows, records,
+              d.query->bins(), transmitted);
+  EXPECT_GT(rows, 0);
+  EXPECT_LE(size_t(rows), records * d.query->bins());
+  EXPECT_GT(transmitted, 0);
+}
+
+}  // namespace
+}  // namespace gonio

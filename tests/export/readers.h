@@ -1,0 +1,234 @@
+// Readers of the exported files, written for the tests from the formats' published descriptions
+// (shared/formats.md, Dupuy & Jakob 2018, Matusik et al. 2003) and sharing no code with the
+// writers in client/export.
+#ifndef GONIO_TESTS_EXPORT_READERS_H_
+#define GONIO_TESTS_EXPORT_READERS_H_
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace gonio::testing {
+
+inline std::string ReadAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// ---- RGL .bsdf (tensor_file) ----------------------------------------------------------------
+
+struct Tensor {
+  int dtype = 0;
+  std::vector<uint64_t> shape;
+  std::vector<float> f;  // Float32 fields
+  std::string bytes;     // UInt8 fields
+};
+
+inline std::map<std::string, Tensor> ReadTensorFile(const std::string& path) {
+  const std::string s = ReadAll(path);
+  if (s.size() < 18 || std::memcmp(s.data(), "tensor_file\0", 12) != 0) {
+    throw std::runtime_error("not a tensor_file");
+  }
+  if (s[12] != 1 || s[13] != 0) throw std::runtime_error("version is not 1.0");
+  size_t p = 14;
+  auto get = [&](auto* v) {
+    std::memcpy(v, s.data() + p, sizeof(*v));
+    p += sizeof(*v);
+  };
+  uint32_t count;
+  get(&count);
+  std::map<std::string, Tensor> fields;
+  for (uint32_t i = 0; i < count; ++i) {
+    uint16_t len;
+    get(&len);
+    std::string name = s.substr(p, len);
+    p += len;
+    uint16_t ndim;
+    uint8_t dtype;
+    uint64_t offset;
+    get(&ndim);
+    get(&dtype);
+    get(&offset);
+    Tensor t;
+    t.dtype = dtype;
+    uint64_t n = 1;
+    for (int d = 0; d < ndim; ++d) {
+      uint64_t e;
+      get(&e);
+      t.shape.push_back(e);
+      n *= e;
+    }
+    if (offset % 8 != 0) throw std::runtime_error(name + ": data not 8-aligned");
+    if (dtype == 10) {
+      t.f.resize(n);
+      std::memcpy(t.f.data(), s.data() + offset, n * 4);
+    } else if (dtype == 1) {
+      t.bytes = s.substr(offset, n);
+    } else {
+      throw std::runtime_error(name + ": unexpected dtype");
+    }
+    fields[name] = std::move(t);
+  }
+  return fields;
+}
+
+// f(wi, wo) from an isotropic RGL file, as the format defines it: u = sqrt(2 theta / pi),
+// v = (phi + pi) / (2 pi); the half vector's sample-square point by inverting the VNDF's
+// marginal (rows) and conditional (columns) CDFs of its bilinear density, the slices of the two
+// bracketing theta_i blended linearly; S there bilinearly; f = S D(m) / (4 sigma(wi) cos theta_o).
+class RglReader {
+ public:
+  explicit RglReader(const std::string& path) : t_(ReadTensorFile(path)) {
+    const Tensor& spectra = t_.at("spectra");
+    nphi_ = int(spectra.shape[0]);
+    ntheta_ = int(spectra.shape[1]);
+    bins_ = int(spectra.shape[2]);
+    h_ = int(spectra.shape[3]);
+    w_ = int(spectra.shape[4]);
+    theta_i_ = t_.at("theta_i").f;
+    const Tensor& vndf = t_.at("vndf");
+    // Per slice (phi 0 only: isotropic) normalised data and its CDFs.
+    for (int t = 0; t < ntheta_; ++t) {
+      Slice sl;
+      sl.d.assign(vndf.f.begin() + size_t(t) * w_ * h_, vndf.f.begin() + size_t(t + 1) * w_ * h_);
+      double integral = 0;
+      for (int y = 0; y + 1 < h_; ++y)
+        for (int x = 0; x + 1 < w_; ++x)
+          integral += 0.25 * (D(sl, x, y) + D(sl, x + 1, y) + D(sl, x, y + 1) + D(sl, x + 1, y + 1));
+      integral /= double(w_ - 1) * (h_ - 1);
+      for (double& v : sl.d) v /= integral;
+      sl.cond.assign(sl.d.size(), 0.0);
+      sl.marg.assign(h_, 0.0);
+      for (int y = 0; y < h_; ++y)
+        for (int x = 1; x < w_; ++x)
+          sl.cond[y * w_ + x] = sl.cond[y * w_ + x - 1] + 0.5 * (D(sl, x - 1, y) + D(sl, x, y));
+      for (int y = 1; y < h_; ++y)
+        sl.marg[y] = sl.marg[y - 1] + 0.5 * (sl.cond[(y - 1) * w_ + w_ - 1] + sl.cond[y * w_ + w_ - 1]);
+      slices_.push_back(std::move(sl));
+    }
+  }
+  int bins() const { return bins_; }
+  bool isotropic() const { return nphi_ <= 2; }
+  const std::vector<float>& theta_i() const { return theta_i_; }
+  bool jacobian() const { return t_.at("jacobian").bytes == std::string(1, '\1'); }
+
+  // f per bin into out (false: wi or wo below the surface).
+  bool Eval(const std::array<double, 3>& wi, const std::array<double, 3>& wo, double* out) const {
+    if (wi[2] <= 0 || wo[2] <= 0) return false;
+    std::array<double, 3> m{wi[0] + wo[0], wi[1] + wo[1], wi[2] + wo[2]};
+    const double len = std::sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]);
+    for (double& c : m) c /= len;
+    const double theta_i = std::acos(std::min(1.0, wi[2])), phi_i = std::atan2(wi[1], wi[0]);
+    const double theta_m = std::acos(std::min(1.0, m[2])), phi_m = std::atan2(m[1], m[0]);
+    const double um = std::sqrt(theta_m / (M_PI / 2));
+    double vm = (phi_m - phi_i + M_PI) / (2 * M_PI);
+    vm -= std::floor(vm);
+    // Bracketing theta_i slices.
+    int t0 = 0;
+    while (t0 + 2 < ntheta_ && theta_i > theta_i_[t0 + 1]) ++t0;
+    double a = (theta_i - theta_i_[t0]) / (theta_i_[t0 + 1] - theta_i_[t0]);
+    a = std::clamp(a, 0.0, 1.0);
+    const Slice& s0 = slices_[t0];
+    const Slice& s1 = slices_[t0 + 1];
+    auto lerp = [a](double x, double y) { return (1 - a) * x + a * y; };
+    // Invert the warp at (um, vm).
+    const double fx_all = um * (w_ - 1), fy_all = vm * (h_ - 1);
+    const int col = std::min(int(fx_all), w_ - 2), row = std::min(int(fy_all), h_ - 2);
+    const double fx = fx_all - col, fy = fy_all - row;
+    const double r0 = lerp(s0.cond[row * w_ + w_ - 1], s1.cond[row * w_ + w_ - 1]);
+    const double r1 = lerp(s0.cond[(row + 1) * w_ + w_ - 1], s1.cond[(row + 1) * w_ + w_ - 1]);
+    const double marg = lerp(s0.marg[row], s1.marg[row]) + r0 * fy + 0.5 * (r1 - r0) * fy * fy;
+    const double sy = marg / lerp(s0.marg[h_ - 1], s1.marg[h_ - 1]);
+    auto dd = [&](int x, int y) { return lerp(D(s0, x, y), D(s1, x, y)); };
+    const double c0 = (1 - fy) * dd(col, row) + fy * dd(col, row + 1);
+    const double c1 = (1 - fy) * dd(col + 1, row) + fy * dd(col + 1, row + 1);
+    const double base = (1 - fy) * lerp(s0.cond[row * w_ + col], s1.cond[row * w_ + col]) +
+                        fy * lerp(s0.cond[(row + 1) * w_ + col], s1.cond[(row + 1) * w_ + col]);
+    const double sx = (base + c0 * fx + 0.5 * (c1 - c0) * fx * fx) / ((1 - fy) * r0 + fy * r1);
+    // D(m) and sigma(wi) from their grids, bilinearly.
+    const double ndf = Bilinear(t_.at("ndf"), um, vm);
+    const double sigma = Bilinear(t_.at("sigma"), std::sqrt(theta_i / (M_PI / 2)),
+                                  (phi_i + M_PI) / (2 * M_PI));
+    const Tensor& spectra = t_.at("spectra");
+    for (int b = 0; b < bins_; ++b) {
+      const double v0 = BilinearAt(spectra, (size_t(t0) * bins_ + b) * w_ * h_, sx, sy);
+      const double v1 = BilinearAt(spectra, (size_t(t0 + 1) * bins_ + b) * w_ * h_, sx, sy);
+      out[b] = lerp(v0, v1) * ndf / (4 * sigma * wo[2]);
+    }
+    return true;
+  }
+
+ private:
+  struct Slice {
+    std::vector<double> d, cond, marg;
+  };
+  double D(const Slice& s, int x, int y) const { return s.d[size_t(y) * w_ + x]; }
+  static double Bilinear(const Tensor& t, double u, double v) {
+    const int h = int(t.shape[0]), w = int(t.shape[1]);
+    return Bilerp(t.f.data(), w, h, u, v);
+  }
+  double BilinearAt(const Tensor& t, size_t offset, double u, double v) const {
+    return Bilerp(t.f.data() + offset, w_, h_, u, v);
+  }
+  static double Bilerp(const float* d, int w, int h, double u, double v) {
+    const double fx = std::clamp(u, 0.0, 1.0) * (w - 1), fy = std::clamp(v, 0.0, 1.0) * (h - 1);
+    const int x = std::min(int(fx), w - 2), y = std::min(int(fy), h - 2);
+    const double tx = fx - x, ty = fy - y;
+    return (1 - ty) * ((1 - tx) * d[y * w + x] + tx * d[y * w + x + 1]) +
+           ty * ((1 - tx) * d[(y + 1) * w + x] + tx * d[(y + 1) * w + x + 1]);
+  }
+
+  std::map<std::string, Tensor> t_;
+  int nphi_ = 0, ntheta_ = 0, bins_ = 0, h_ = 0, w_ = 0;
+  std::vector<float> theta_i_;
+  std::vector<Slice> slices_;
+};
+
+// ---- MERL binary -----------------------------------------------------------------------------
+
+// RGB of a MERL table at (wi, wo), by the published indexing; false below the horizon or where
+// the table has no data (negative).
+inline bool MerlLookup(const std::string& file, const std::array<double, 3>& wi,
+                       const std::array<double, 3>& wo, double rgb[3]) {
+  std::array<double, 3> h{wi[0] + wo[0], wi[1] + wo[1], wi[2] + wo[2]};
+  const double len = std::sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
+  for (double& c : h) c /= len;
+  const double theta_h = std::acos(std::min(1.0, h[2])), phi_h = std::atan2(h[1], h[0]);
+  // d = Ry(-theta_h) Rz(-phi_h) wi.
+  const double cz = std::cos(-phi_h), sz = std::sin(-phi_h);
+  const double x1 = cz * wi[0] - sz * wi[1], y1 = sz * wi[0] + cz * wi[1], z1 = wi[2];
+  const double cy = std::cos(-theta_h), sy = std::sin(-theta_h);
+  const double dx = cy * x1 + sy * z1, dy = y1, dz = -sy * x1 + cy * z1;
+  const double theta_d = std::acos(std::clamp(dz, -1.0, 1.0));
+  double phi_d = std::atan2(dy, dx);
+  if (phi_d < 0) phi_d += M_PI;
+  const int ih = std::clamp(int(std::sqrt(theta_h / (M_PI / 2)) * 90), 0, 89);
+  const int id = std::clamp(int(theta_d / (M_PI / 2) * 90), 0, 89);
+  const int ip = std::clamp(int(phi_d / M_PI * 180), 0, 179);
+  const size_t idx = ip + 180 * id + 180 * 90 * size_t(ih);
+  const size_t plane = 90 * 90 * 180;
+  const double scale[3] = {1.0 / 1500, 1.15 / 1500, 1.66 / 1500};
+  for (int c = 0; c < 3; ++c) {
+    double v;
+    std::memcpy(&v, file.data() + 12 + (c * plane + idx) * 8, 8);
+    if (v < 0) return false;
+    rgb[c] = v * scale[c];
+  }
+  return true;
+}
+
+}  // namespace gonio::testing
+
+#endif  // GONIO_TESTS_EXPORT_READERS_H_
