@@ -55,7 +55,7 @@ std::string FormatSummary(Format f) {
       return "rgl: RGL .bsdf (Dupuy & Jakob 2018; Mitsuba 3 `measured`, pbrt-v4 measured BxDF): "
              "keeps the full spectrum at every bin and the incident-angle dependence; loses "
              "transmission and the back side (reflection only, front side: the format's limit), "
-             "anything sharper than its 64 x 64 warped grid, and backscatter beyond the sampled "
+             "anything sharper than its 96 x 96 warped grid, and backscatter beyond the sampled "
              "thetas (continued from the largest). Isotropic when the database has one phi.";
     case Format::kMerl:
       return "merl: MERL binary (Matusik et al. 2003): keeps reflection as linear sRGB (CIE 1931, "

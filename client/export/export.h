@@ -40,7 +40,10 @@ struct Options {
   Side side = Side::kDefault;
   // RGL: resolution of the NDF/sigma grid and of the VNDF / spectra square (each side).
   int rgl_ndf_resolution = 64;
-  int rgl_warp_resolution = 64;
+  int rgl_warp_resolution = 96;
+  // RGL: the largest step between the file's theta_i slices (degrees); slices between the
+  // sampled thetas are evaluated through the query's interpolation.
+  double rgl_theta_step_deg = 2.5;
   // Klems: outgoing directions drawn (BrdfQuery::Sample) per incident patch for the patch
   // averages; the hemispherical sums are exact means of these, each patch's value is noisy as
   // 1 / sqrt(the draws that land in it).

@@ -12,7 +12,8 @@
 // (IncidentDataStructure Columns), in 1/sr. Each entry is the projected-solid-angle average of
 // the BRDF/BTDF over the outgoing patch
 // for light from the incident patch's centre, so sum_j f(i, j) Lambda_j is the directional-
-// hemispherical reflectance (transmittance) of patch i. (The average is estimated by importance
+// hemispherical reflectance (transmittance) of patch i, which is made exactly the query's
+// AlbedoAt at the patch's centre. (How it divides among patches is estimated by importance
 // sampling storage::BrdfQuery, below.)
 #include <array>
 #include <cmath>
@@ -120,7 +121,20 @@ absl::Status WriteKlems(const storage::BrdfDatabase& db, const storage::BrdfQuer
       const double w = std::abs(s->direction.z) / s->pdf;
       for (int b = 0; b < bins; ++b) acc[transmitted][size_t(j) * bins + b] += s->value[b] * w;
     }
+    // The draws give how the light divides among the patches; the totals per side and bin are
+    // the query's own albedo (AlbedoAt = `gonio albedo`), which the draws' f |cos| / pdf only
+    // estimate (between sampled thetas they were seen to run high by several per cent).
+    absl::StatusOr<storage::Albedo> albedo = query.AlbedoAt(in);
     for (int t = 0; t < 2; ++t) {
+      for (int b = 0; b < bins && albedo.ok(); ++b) {
+        double total = 0;
+        for (int j = 0; j < kPatches; ++j) total += acc[t][size_t(j) * bins + b];
+        const double target =
+            (t ? albedo->transmittance[b] : albedo->reflectance[b]) * double(samples);
+        if (total > 0) {
+          for (int j = 0; j < kPatches; ++j) acc[t][size_t(j) * bins + b] *= target / total;
+        }
+      }
       for (int j = 0; j < kPatches; ++j) {
         // The patch average: the integral over the patch divided by its projected solid angle.
         const double norm = 1.0 / (double(samples) * ProjectedSolidAngle(patches[j]));

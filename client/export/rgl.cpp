@@ -112,7 +112,21 @@ absl::Status WriteRgl(const storage::BrdfDatabase& db, const storage::BrdfQuery&
   absl::StatusOr<std::vector<client::Xyz>> weights = internal::XyzWeights(db.sphere);
   if (!weights.ok()) return weights.status();
   auto luminance_of = [&](const double* s) { return internal::ToXyz(*weights, s).y; };
-  const std::vector<double> thetas = internal::SampledThetas(db.sphere);
+  // The file's theta_i: the sampled thetas, with slices added between them (evaluated through
+  // the query's own interpolation over incident direction, paper 3.4) so that no gap exceeds
+  // rgl_theta_step_deg; a reader interpolating linearly between slices then follows the
+  // query's interpolation, which moves the lobe with the mirror direction.
+  std::vector<double> thetas;
+  {
+    const std::vector<double> sampled = internal::SampledThetas(db.sphere);
+    for (size_t i = 0; i < sampled.size(); ++i) {
+      thetas.push_back(sampled[i]);
+      if (i + 1 == sampled.size()) break;
+      const double gap = sampled[i + 1] - sampled[i];
+      const int parts = std::max(1, int(std::ceil(gap / std::max(0.1, options.rgl_theta_step_deg) - 1e-9)));
+      for (int k = 1; k < parts; ++k) thetas.push_back(sampled[i] + gap * k / parts);
+    }
+  }
   const std::vector<double> phis = internal::SampledPhis(db.sphere);
   const bool isotropic = phis.size() <= 1;
 
@@ -217,6 +231,13 @@ absl::Status WriteRgl(const storage::BrdfDatabase& db, const storage::BrdfQuery&
   std::vector<float> vndf(nphi * ntheta * cells), lum(nphi * ntheta * cells),
       spectra(nphi * ntheta * bins * cells);
   for (size_t a = 0; a < nphi; ++a) {
+    if (isotropic && a > 0) {  // the same slice again
+      const size_t n1 = ntheta * cells;
+      std::copy(vndf.begin(), vndf.begin() + n1, vndf.begin() + a * n1);
+      std::copy(lum.begin(), lum.begin() + n1, lum.begin() + a * n1);
+      std::copy(spectra.begin(), spectra.begin() + n1 * bins, spectra.begin() + a * n1 * bins);
+      continue;
+    }
     for (size_t t = 0; t < ntheta; ++t) {
       proto::Direction in;
       in.set_theta_deg(thetas[t]);

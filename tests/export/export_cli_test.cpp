@@ -21,7 +21,7 @@ TEST(ExportCli, HelpSaysWhatEachFormatKeepsAndLoses) {
   ASSERT_EQ(r.exit_code, 0) << r.Describe();
   EXPECT_THAT(r.out, HasSubstr("reflection only, front side"));
   EXPECT_THAT(r.out, HasSubstr("145 x 145 patch averages"));
-  EXPECT_THAT(r.out, HasSubstr("isotropic"));
+  EXPECT_THAT(r.out, HasSubstr("Isotropic when the database has one phi"));
   EXPECT_THAT(r.out, HasSubstr("everything at the sampled directions"));
 }
 
