@@ -18,6 +18,8 @@
 #include "export.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
+#include "gonio/storage/sphere.h"
+#include "gonio/storage/transform.h"
 #include "readers.h"
 #include "test_util.h"
 
@@ -63,6 +65,8 @@ std::vector<double> SampledThetas(const proto::BrdfSphere& sphere) {
 }
 
 std::array<double, 3> Arr(const Vec3& v) { return {v.x, v.y, v.z}; }
+
+int CsvRoundTrip(const TempDir& dir, const Db& d, int* transmitted_rows);
 
 // RGL round trip: f at 10,000 random pairs and the albedo at each sampled theta.
 void RglRoundTrip(const std::string& name, const Db& d, const TempDir& dir) {
@@ -150,10 +154,12 @@ TEST(Export, RglRoundTripRoughInterfaceAndPaint) {
   RglRoundTrip("paint-rough-3", Trace(dir, "paint-rough-3", paint), dir);
 }
 
-TEST(Export, MerlAndKlemsOfALambertian) {
+TEST(Export, MerlKlemsAndCsvOfALambertian) {
   TempDir dir;
   const Db d = Trace(dir, Lambertian(dir),
-                     {"--theta", "0,30,60,80", "--rays", "100000", "--wavelengths", "4"});
+                     {"--theta", "0,30,60,80", "--phi", "30", "--rays", "100000", "--wavelengths", "4"});
+  // (phi 30: at phi 0, Tr is symmetric and a CSV writer applying it the wrong way round would
+  // go unseen.)
   // MERL: the size, then 0.5 / pi in every channel.
   const std::string merl = dir.File("l.binary");
   ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kMerl, {}, merl).ok());
@@ -230,6 +236,11 @@ TEST(Export, MerlAndKlemsOfALambertian) {
     EXPECT_LT(worst_sum, 0.01);
   }
   EXPECT_EQ(blocks, 3);  // X, Y, Z of an opaque reflector
+
+  // CSV of the same: many small reflected cells away from the mirror direction.
+  int transmitted = 0;
+  EXPECT_GT(CsvRoundTrip(dir, d, &transmitted), 500);
+  EXPECT_EQ(transmitted, 0);
 }
 
 TEST(Export, KlemsGlassPaneTransmitsStraightThrough) {
@@ -286,11 +297,10 @@ TEST(Export, KlemsGlassPaneTransmitsStraightThrough) {
   EXPECT_TRUE(found);
 }
 
-TEST(Export, CsvMatchesTheQueryAtItsDirections) {
-  TempDir dir;
-  const Db d = Trace(dir, "glass-pane", {"--theta", "0,40", "--rays", "2000", "--wavelengths", "3"});
-  const std::string csv = dir.File("g.csv");
-  ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kCsv, {}, csv).ok());
+// Returns the rows read back (and the transmitted ones in *transmitted_rows).
+int CsvRoundTrip(const TempDir& dir, const Db& d, int* transmitted_rows) {
+  const std::string csv = dir.File("out.csv");
+  EXPECT_TRUE(exports::Export(d.db, *d.query, exports::Format::kCsv, {}, csv).ok());
   std::ifstream in(csv);
   std::string line;
   std::getline(in, line);
@@ -304,17 +314,24 @@ TEST(Export, CsvMatchesTheQueryAtItsDirections) {
     std::stringstream ss(line);
     std::string tok;
     while (std::getline(ss, tok, ',')) c.push_back(tok);
-    ASSERT_EQ(c.size(), 12u) << line;
+    EXPECT_EQ(c.size(), 12u) << line;
+    if (c.size() != 12u) return 0;
     proto::Direction i;
     i.set_theta_deg(std::stod(c[0]));
     i.set_phi_deg(std::stod(c[1]));
     const Vec3 o = DirectionFromAngles(std::stod(c[5]), std::stod(c[6]));
-    ASSERT_TRUE(d.query->Evaluate(i, o, f.data()).ok());
+    EXPECT_TRUE(d.query->Evaluate(i, o, f.data()).ok());
     int bin = 0;
     while (std::abs(d.query->wavelength_nm()[bin] - std::stod(c[7])) > 1e-6) ++bin;
     const double brdf = std::stod(c[8]);
     EXPECT_NEAR(brdf, f[bin], 1e-6 * std::max(1.0, std::abs(f[bin]))) << line;
     EXPECT_GE(std::stod(c[9]), 0) << line;
+    // The direction is the record's cell's: Tr / Tt of its incident direction (paper 3.3) take
+    // it back into the cell.
+    const bool t = c[2] == "transmission";
+    const storage::CaptureFrame frame = storage::CaptureFrameFor(d.db.material, i);
+    const Vec3 captured = storage::ToCaptureFrame(frame.ExitTransform(t), o);
+    EXPECT_TRUE(storage::CellContains(std::stoull(c[3]), captured)) << line;
     transmitted += c[2] == "transmission";
     ++rows;
   }
@@ -322,6 +339,16 @@ TEST(Export, CsvMatchesTheQueryAtItsDirections) {
               d.query->bins(), transmitted);
   EXPECT_GT(rows, 0);
   EXPECT_LE(size_t(rows), records * d.query->bins());
+  *transmitted_rows = transmitted;
+  return rows;
+}
+
+TEST(Export, CsvMatchesTheQueryAtItsDirections) {
+  TempDir dir;
+  int transmitted = 0;
+  // Transmitted rows (the Lambertian's many reflected cells are checked in its own test).
+  const Db g = Trace(dir, "glass-pane", {"--theta", "0,40", "--rays", "2000", "--wavelengths", "3"});
+  EXPECT_GT(CsvRoundTrip(dir, g, &transmitted), 0);
   EXPECT_GT(transmitted, 0);
 }
 
