@@ -45,14 +45,15 @@ absl::Status RunExport(const ExportFlags& f) {
 
 void AddExportCommand(CLI::App* app, const SelectCommand& select) {
   auto f = std::make_shared<ExportFlags>();
-  std::string help = "a file other tools open: RGL .bsdf, MERL binary, Radiance/WINDOW6 Klems XML "
-                     "or CSV.\nWhat each format keeps and loses:\n";
+  std::string help = "What each format keeps and loses:\n";
   for (exports::Format fmt : {exports::Format::kRgl, exports::Format::kMerl,
                               exports::Format::kKlems, exports::Format::kCsv}) {
     help += "  " + exports::FormatSummary(fmt) + "\n";
   }
   help += "RGL, MERL and Klems need at least 2 sampled incident thetas, CSV 1.";
-  CLI::App* cmd = app->add_subcommand("export", help);
+  CLI::App* cmd = app->add_subcommand(
+      "export", "a file other tools open: RGL .bsdf, MERL binary, Radiance/WINDOW6 Klems XML or CSV");
+  cmd->footer(help);
   cmd->add_option("DB", f->db, "BRDF database file")->required();
   cmd->add_option("--format", f->format, "rgl, merl, klems or csv")->required();
   cmd->add_option("--side", f->side,
