@@ -14,6 +14,8 @@ add_subdirectory(colour)
 add_subdirectory(plot)
 # The spectral renderer behind `gonio render` and `gonio gallery`.
 add_subdirectory(render)
+# `gonio fit`: analytic BRDF fits with Ceres (gonio::fit).
+add_subdirectory(fit)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(cairo REQUIRED IMPORTED_TARGET cairo)
@@ -28,13 +30,14 @@ add_library(gonio_client
   plot_command.cpp
   render_command.cpp
   gallery_command.cpp
+  fit_command.cpp
   commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_client
   PUBLIC gonio::storage gonio::proto gonio::colour gRPC::grpc++
-  PRIVATE gonio::server gonio::worker gonio::plot gonio::render PkgConfig::cairo CLI11::CLI11
+  PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::fit PkgConfig::cairo CLI11::CLI11
           spdlog::spdlog gonio::warnings)
 
 add_executable(gonio main.cpp)

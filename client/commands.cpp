@@ -24,6 +24,7 @@
 #include "gonio/storage/database.h"
 #include "google/protobuf/util/json_util.h"
 #include "json_writer.h"
+#include "fit_command.h"
 #include "plot_command.h"
 #include "progress.h"
 #include "render_command.h"
@@ -660,6 +661,7 @@ int RunCommandLine(int argc, char** argv) {
   };
   internal::AddRenderCommand(&app, select);
   internal::AddGalleryCommand(&app, select);
+  internal::AddFitCommand(&app, select);
 
   try {
     app.parse(argc, argv);
