@@ -10,8 +10,9 @@
 // narrowest lobe the fit allows). A cell's residual per bin is the difference of the two fluxes
 // (value x projected solid angle, so cos theta_o is in the weight) divided by an estimate of
 // the flux's Monte Carlo standard error: the captured exits are counted as if each carried the
-// bin's mean exit power (reflectance / rays), a Poisson count, floored at `min_exits` exits. A
-// bright specular peak is thus weighed by its own (relative) noise and does not swamp the
+// bin's mean exit power (reflectance / rays), a Poisson count, floored at `min_exits` exits;
+// first counted from the captured flux, then (reweight_passes times) from the fitted model's,
+// which removes the low bias of data-based weights. A bright specular peak is thus weighed by its own (relative) noise and does not swamp the
 // diffuse cells; a cell with one stray exit does not pull the fit either.
 //
 // The solver is Ceres (Levenberg-Marquardt, bounds on every parameter), started from a few
