@@ -16,6 +16,8 @@ add_subdirectory(plot)
 add_subdirectory(render)
 # `gonio export`: RGL, MERL, Klems XML and CSV writers (gonio::export).
 add_subdirectory(export)
+# `gonio fit`: analytic BRDF fits with Ceres (gonio::fit).
+add_subdirectory(fit)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(cairo REQUIRED IMPORTED_TARGET cairo)
@@ -31,6 +33,7 @@ add_library(gonio_client
   render_command.cpp
   gallery_command.cpp
   export_command.cpp
+  fit_command.cpp
   commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -38,6 +41,7 @@ target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(gonio_client
   PUBLIC gonio::storage gonio::proto gonio::colour gRPC::grpc++
   PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::export PkgConfig::cairo CLI11::CLI11
+  PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::fit PkgConfig::cairo CLI11::CLI11
           spdlog::spdlog gonio::warnings)
 
 add_executable(gonio main.cpp)

@@ -25,6 +25,7 @@
 #include "google/protobuf/util/json_util.h"
 #include "export_command.h"
 #include "json_writer.h"
+#include "fit_command.h"
 #include "plot_command.h"
 #include "progress.h"
 #include "render_command.h"
@@ -662,6 +663,7 @@ int RunCommandLine(int argc, char** argv) {
   internal::AddRenderCommand(&app, select);
   internal::AddGalleryCommand(&app, select);
   internal::AddExportCommand(&app, select);
+  internal::AddFitCommand(&app, select);
 
   try {
     app.parse(argc, argv);
