@@ -40,9 +40,8 @@ target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_client
   PUBLIC gonio::storage gonio::proto gonio::colour gRPC::grpc++
-  PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::export PkgConfig::cairo CLI11::CLI11
-  PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::fit PkgConfig::cairo CLI11::CLI11
-          spdlog::spdlog gonio::warnings)
+  PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::export gonio::fit
+          PkgConfig::cairo CLI11::CLI11 spdlog::spdlog gonio::warnings)
 
 add_executable(gonio main.cpp)
 target_link_libraries(gonio PRIVATE gonio::client gonio::warnings)
