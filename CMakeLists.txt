@@ -8,6 +8,8 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# The static libraries are also linked into the Python module (client/python), a shared object.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 find_package(Threads REQUIRED)
 find_package(Protobuf REQUIRED)

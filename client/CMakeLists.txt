@@ -39,3 +39,5 @@ target_link_libraries(gonio_client
 
 add_executable(gonio main.cpp)
 target_link_libraries(gonio PRIVATE gonio::client gonio::warnings)
+# `import gonio`: Python bindings (pybind11) over the client, storage and colour libraries.
+add_subdirectory(python)

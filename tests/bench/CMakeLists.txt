@@ -41,3 +41,6 @@ add_executable(render_bench render_bench.cpp)
 target_link_libraries(render_bench PRIVATE gonio::render gonio::worker gonio::storage
                       gonio::proto gonio::warnings)
 target_compile_definitions(render_bench PRIVATE GONIO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# Python bindings (issue 12): db.eval through Python beside the C++ loop and the CLI, a script:
+#   cmake --build BUILD --target gonio gonio_python
+#   PYTHONPATH=BUILD/client/python GONIO_BIN_DIR=BUILD/bin /usr/bin/python3 tests/bench/python_eval_bench.py
