@@ -26,7 +26,8 @@ set_target_properties(gonio_python PROPERTIES
   OUTPUT_NAME _gonio
   LIBRARY_OUTPUT_DIRECTORY ${GONIO_PY_PKG})
 target_link_libraries(gonio_python PRIVATE
-  gonio::client gonio::storage gonio::proto gonio::colour TBB::tbb gRPC::grpc++ gonio::warnings)
+  gonio::client gonio::storage gonio::proto gonio::colour TBB::tbb gRPC::grpc++ spdlog::spdlog
+  gonio::warnings)
 
 # The pure-Python part of the package, copied beside the extension.
 set(GONIO_PY_SOURCES __init__.py errors.py plot.py colour.py)

@@ -30,7 +30,7 @@ namespace gonio::python {
 namespace {
 
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
-using storage::Vec3;
+using gonio::Vec3;
 
 // Unit vectors are accepted when their length is within this of 1 (float32 input rounds to 6e-8).
 constexpr double kUnitTolerance = 1e-6;
@@ -98,7 +98,7 @@ absl::StatusOr<proto::Direction> IncidentOf(const Directions& d, size_t i) {
     return dir;
   }
   const Vec3 v(r[0], r[1], r[2]);
-  const double len = storage::Length(v);
+  const double len = gonio::Length(v);
   if (!(std::abs(len - 1.0) <= kUnitTolerance)) {
     return absl::InvalidArgumentError(absl::StrCat("not a unit vector (length ", len, ")"));
   }
@@ -114,10 +114,10 @@ absl::StatusOr<Vec3> OutgoingOf(const Directions& d, size_t i) {
       return absl::InvalidArgumentError(absl::StrCat("theta must be in [0, 180], got ", r[0]));
     }
     if (!std::isfinite(r[1])) return absl::InvalidArgumentError("phi must be finite");
-    return storage::DirectionFromAngles(r[0], r[1]);
+    return gonio::DirectionFromAngles(r[0], r[1]);
   }
   const Vec3 v(r[0], r[1], r[2]);
-  const double len = storage::Length(v);
+  const double len = gonio::Length(v);
   if (!(std::abs(len - 1.0) <= kUnitTolerance)) {
     return absl::InvalidArgumentError(absl::StrCat("not a unit vector (length ", len, ")"));
   }
@@ -284,7 +284,7 @@ class Database {
     });
     error.RaiseIfAny("pdf: pair");
     if (wi.single && wo.single) return py::float_(pdf[0]);
-    return std::move(out);
+    return out;
   }
 
   // Directions wi drawn for each wo from u (N, 3) uniform numbers in [0, 1): BrdfQuery::Sample

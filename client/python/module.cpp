@@ -3,6 +3,7 @@
 #include <pybind11/pybind11.h>
 
 #include "absl/strings/str_cat.h"
+#include "spdlog/spdlog.h"
 #include "bindings.h"
 
 namespace gonio::python {
@@ -46,8 +47,22 @@ void ThrowRpc(const absl::Status& status) {
 }  // namespace gonio::python
 
 PYBIND11_MODULE(_gonio, m) {
+  namespace py = pybind11;
   m.doc() = "gonio's C++ libraries: BRDF databases, materials, embedded and remote jobs, colour";
   m.attr("__version__") = GONIO_VERSION;
+  // As the CLI does (commands.cpp): the embedded coordinator and worker log warnings only, to
+  // stderr; gonio._gonio.set_log_level("info") shows their progress.
+  spdlog::set_level(spdlog::level::warn);
+  m.def(
+      "set_log_level",
+      [](const std::string& level) {
+        const spdlog::level::level_enum l = spdlog::level::from_str(level);
+        if (l == spdlog::level::off && level != "off") {
+          throw py::value_error("level: one of trace, debug, info, warning, error, off");
+        }
+        spdlog::set_level(l);
+      },
+      py::arg("level"));
   gonio::python::BindDatabase(m);
   gonio::python::BindJobs(m);
   gonio::python::BindColour(m);

@@ -15,7 +15,7 @@ import tempfile
 
 from . import errors
 from ._gonio import Client, Database, Material, WatchStream, __version__, preset_text, presets
-from ._gonio import _run
+from ._gonio import _run, set_log_level
 from .errors import Error, NotFoundError, RpcError
 from . import colour
 

@@ -11,7 +11,7 @@ def test_malformed_material_names_the_line():
     text = 'name: "x"\nlayers {\n  index: 2.3\n  thickness_um: oops\n}\n'
     with pytest.raises(ValueError, match=r"^<text>:4:\d+: ") as e:
         gonio.Material.from_text(text)
-    assert "thickness_um" in str(e.value)
+    assert "Expected double, got: oops" in str(e.value)
     with pytest.raises(ValueError, match=r"^mine\.textproto:2:\d+: "):
         gonio.Material.from_text('name: "x"\nlayers { index: }\n', source="mine.textproto")
     # A well-formed text with a bad value names the field.
@@ -84,7 +84,7 @@ def test_bad_files_and_plans(tmp_path):
     junk.write_bytes(b"not a database")
     with pytest.raises((ValueError, gonio.Error)):
         gonio.open(junk)
-    with pytest.raises(gonio.Error):
+    with pytest.raises((ValueError, gonio.Error), match="missing.db"):
         gonio.open(tmp_path / "missing.db")
     with pytest.raises(ValueError, match="plan.rays"):
         gonio.run("glass-pane", rays=0)

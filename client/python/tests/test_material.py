@@ -56,7 +56,8 @@ def test_validation_names_the_field():
 def test_colour_of_known_spectra():
     # A perfect reflector is the white: L* 100, sRGB (1, 1, 1); a flat 0.18 is L* 49.50.
     np.testing.assert_allclose(gonio.colour.lab(np.ones(20)), [100, 0, 0], atol=1e-9)
-    np.testing.assert_allclose(gonio.colour.srgb(np.ones(20)), [1, 1, 1], atol=2e-4)
+    # (1e-3: the 20-bin white is D65 integrated over the bins, a hair off the standard white.)
+    np.testing.assert_allclose(gonio.colour.srgb(np.ones(20)), [1, 1, 1], atol=1e-3)
     assert gonio.colour.lab(np.full(20, 0.18))[0] == pytest.approx(49.50, abs=0.005)
     # Rows are independent spectra; a red-reflecting spectrum has a hue near 0-60 degrees.
     red = np.where(np.arange(380, 780, 20) + 10 > 600, 0.9, 0.05)
