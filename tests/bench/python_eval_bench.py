@@ -37,10 +37,17 @@ def main():
                       axis=1)
         db.eval(wi[:1000], wo[:1000])  # warm up the thread pool
 
-        start = time.perf_counter()
-        f = db.eval(wi, wo)
-        python_s = time.perf_counter() - start
-        serial_s = db._time_serial_eval(wi, wo)
+        # Best of three of each, wall clock and CPU time (all threads): on a shared machine the
+        # wall figures move with the load, the CPU figures show what a call costs.
+        python_s = python_cpu = serial_s = serial_cpu = float("inf")
+        for _ in range(3):
+            wall, cpu = time.perf_counter(), time.process_time()
+            f = db.eval(wi, wo)
+            python_s = min(python_s, time.perf_counter() - wall)
+            python_cpu = min(python_cpu, time.process_time() - cpu)
+            cpu = time.process_time()
+            serial_s = min(serial_s, db._time_serial_eval(wi, wo))
+            serial_cpu = min(serial_cpu, time.process_time() - cpu)
 
         cli_s = 0.0
         for i in range(args.cli_calls):
@@ -53,11 +60,15 @@ def main():
     py_rate = n / python_s
     cpp_rate = n / serial_s
     cli_rate = args.cli_calls / cli_s
-    print(f"{n} pairs x {f.shape[1]} bins on {os.cpu_count()} cores")
-    print(f"  db.eval through Python (all cores): {py_rate:12.4g} evaluations/s")
-    print(f"  C++ BrdfQuery::Evaluate, one thread: {cpp_rate:12.4g} evaluations/s")
+    print(f"{n} pairs x {f.shape[1]} bins on {os.cpu_count()} cores "
+          f"(load average {os.getloadavg()[0]:.1f})")
+    print(f"  db.eval through Python (all cores): {py_rate:12.4g} evaluations/s, "
+          f"{n / python_cpu:10.4g} per CPU second")
+    print(f"  C++ BrdfQuery::Evaluate, one thread: {cpp_rate:12.4g} evaluations/s, "
+          f"{n / serial_cpu:10.4g} per CPU second")
     print(f"  gonio eval CLI, one call per pair:   {cli_rate:12.4g} evaluations/s")
-    print(f"ratio Python / C++ one thread: {py_rate / cpp_rate:.2f}")
+    print(f"ratio Python / C++ one thread: {py_rate / cpp_rate:.2f} wall, "
+          f"{serial_cpu / python_cpu:.2f} per CPU second")
     print(f"ratio Python / CLI per pair:   {py_rate / cli_rate:.0f} (goal >= 50: "
           f"{'met' if py_rate / cli_rate >= 50 else 'NOT met'})")
 
