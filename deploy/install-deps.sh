@@ -20,6 +20,8 @@ packages=(
   libceres-dev libnlopt-cxx-dev
   # the Python module (issue 12), built and tested with Debian's python3.
   pybind11-dev python3-dev python3-numpy python3-matplotlib python3-protobuf python3-pytest
+  # its chi-square test of sample against pdf (scipy.stats.chi2).
+  python3-scipy
 )
 # Only the one-node Slurm test needs these. munge's post-install script runs `su munge`, which
 # fails where an unprivileged user cannot run /bin/sh (a chroot whose root directory is 0700);

@@ -59,11 +59,11 @@ add_custom_command(
 add_custom_target(gonio_python_files ALL DEPENDS ${GONIO_PY_COPIES} ${GONIO_PY_PB2})
 add_dependencies(gonio_python gonio_python_files)
 
-# `cmake --install`: the package into the interpreter's platform site-packages folder.
-execute_process(
-  COMMAND ${Python3_EXECUTABLE} -c
-          "import sysconfig; print(sysconfig.get_path('platlib', vars={'platbase': '', 'base': ''}).lstrip('/'))"
-  OUTPUT_VARIABLE GONIO_PY_INSTALL_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
+# `cmake --install`: the package where Debian's interpreter looks under the install prefix
+# (PREFIX/lib/python3.X/dist-packages: on sys.path for the default prefix /usr/local).
+set(GONIO_PY_INSTALL_DIR
+    "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages"
+    CACHE STRING "where `cmake --install` puts the gonio Python package, under the prefix")
 install(TARGETS gonio_python LIBRARY DESTINATION ${GONIO_PY_INSTALL_DIR}/gonio)
 install(FILES ${GONIO_PY_COPIES} ${GONIO_PY_PB2} DESTINATION ${GONIO_PY_INSTALL_DIR}/gonio)
 
