@@ -19,6 +19,19 @@ def test_malformed_material_names_the_line():
         gonio.Material.from_text('name: "x"\nlayers { index: 2.3 thickness_um: -1 }\n')
 
 
+def test_client_options():
+    with pytest.raises(gonio.NotFoundError, match="no-such-ca.pem"):
+        gonio.Client("127.0.0.1:1", tls_ca="no-such-ca.pem")
+    with pytest.raises(ValueError, match="token"):
+        gonio.Client("127.0.0.1:1", token="")
+
+    def boom(status):
+        raise RuntimeError("stop")
+    # An exception in the progress callback reaches the caller once the run is over.
+    with pytest.raises(RuntimeError, match="stop"):
+        gonio.run("thin-film-310.5", rays=16, progress=boom)
+
+
 def test_unreachable_coordinator_is_unavailable():
     client = gonio.Client("127.0.0.1:1")
     with pytest.raises(gonio.RpcError) as e:

@@ -30,7 +30,9 @@ def bin_average(lo_nm, hi_nm, intervals=4000):
 
 
 def test_thin_film_normal_incidence_matches_airy_bin_averages():
-    db = gonio.run("thin-film-310.5", theta=[0], rays=64)
+    updates = []
+    db = gonio.run("thin-film-310.5", theta=[0], rays=64, progress=updates.append)
+    assert updates and updates[-1]["state"] == "SUCCEEDED"
     nm = db.wavelengths
     r, t = db.albedo(0)
     edges = np.linspace(380, 780, 21)
