@@ -561,7 +561,22 @@ int RunCommandLine(int argc, char** argv) {
   std::function<absl::Status(const Options&)> command;
   const std::string material_help =
       "a protobuf text-format material file, or a preset name (gonio presets)";
+  // A coordinator with TLS and tokens (issue 13): global, so they may follow any subcommand.
+  proto::ChannelSecurity security;
+  app.add_flag("--tls", security.tls, "talk to the coordinator over TLS (system roots)");
+  app.add_option("--tls-ca", security.tls_ca, "PEM CA of the coordinator's certificate (TLS)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-cert", security.tls_cert, "PEM client certificate (mutual TLS)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-key", security.tls_key, "PEM key of --tls-cert")->check(CLI::ExistingFile);
+  app.add_option("--tls-server-name", security.tls_server_name,
+                 "name the coordinator's certificate must carry (default: the address's host)");
+  app.add_option("--token-file", security.token_file,
+                 "file holding your token (default: $GONIO_TOKEN)")
+      ->check(CLI::ExistingFile);
+  std::vector<CLI::App*> remote_commands;
   auto add_coordinator = [&](CLI::App* cmd) {
+    remote_commands.push_back(cmd);
     cmd->add_option("--coordinator", o.coordinator,
                     "coordinator address (default: $GONIO_COORDINATOR, then localhost:50051)")
         ->type_name("ADDR");
@@ -669,6 +684,15 @@ int RunCommandLine(int argc, char** argv) {
     return 2;
   }
   ConfigureLogging(verbose);
+  SetChannelSecurity(security);
+  for (CLI::App* cmd : remote_commands) {
+    if (!cmd->parsed()) continue;
+    if (absl::StatusOr<std::shared_ptr<grpc::Channel>> c = MakeCheckedChannel(o.coordinator);
+        !c.ok()) {
+      std::fprintf(stderr, "gonio: %s\n", std::string(c.status().message()).c_str());
+      return 2;
+    }
+  }
   const absl::Status s = command(o);
   if (!s.ok()) {
     std::fflush(stdout);

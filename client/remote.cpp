@@ -9,11 +9,13 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <mutex>
 #include <thread>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "gonio/storage/database.h"
+#include "spdlog/spdlog.h"
 
 namespace gonio::client {
 namespace {
@@ -77,7 +79,34 @@ std::string DefaultCoordinator() {
   return "localhost:50051";
 }
 
+namespace {
+std::mutex security_mu;
+proto::ChannelSecurity security;  // guarded by security_mu
+}  // namespace
+
+void SetChannelSecurity(const proto::ChannelSecurity& s) {
+  std::lock_guard lock(security_mu);
+  security = s;
+}
+
+absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeCheckedChannel(const std::string& address) {
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(kMaxMessageBytes);
+  args.SetMaxSendMessageSize(kMaxMessageBytes);
+  proto::ChannelSecurity s;
+  {
+    std::lock_guard lock(security_mu);
+    s = security;
+  }
+  return proto::MakeCoordinatorChannel(address, s, args);
+}
+
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address) {
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = MakeCheckedChannel(address);
+  if (channel.ok()) return *std::move(channel);
+  // The CLI checks with MakeCheckedChannel before a command runs; a caller that did not gets a
+  // channel without TLS or token, which a secured coordinator refuses with its own message.
+  spdlog::error("{}", std::string(channel.status().message()));
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(kMaxMessageBytes);
   args.SetMaxSendMessageSize(kMaxMessageBytes);

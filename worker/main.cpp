@@ -6,6 +6,7 @@
 #include <string>
 
 #include "CLI/CLI.hpp"
+#include "gonio/proto/channel.h"
 #include "gonio/worker/worker_loop.h"
 #include "grpcpp/grpcpp.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
@@ -28,6 +29,19 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0, 4096));
   app.add_option("--name", options.name, "name shown by `gonio workers` (default: host-pid)");
+  // A coordinator with TLS and tokens (issue 13; README "TLS and tokens").
+  gonio::proto::ChannelSecurity security;
+  app.add_flag("--tls", security.tls, "connect with TLS, trusting the system roots");
+  app.add_option("--tls-ca", security.tls_ca, "PEM CA of the coordinator's certificate (TLS)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-cert", security.tls_cert, "PEM client certificate (mutual TLS)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-key", security.tls_key, "PEM key of --tls-cert")->check(CLI::ExistingFile);
+  app.add_option("--tls-server-name", security.tls_server_name,
+                 "name the coordinator's certificate must carry (default: the address's host)");
+  app.add_option("--token-file", security.token_file,
+                 "file holding this worker's token (default: $GONIO_TOKEN)")
+      ->check(CLI::ExistingFile);
   app.set_version_flag("--version", std::string("gonio-worker ") + GONIO_VERSION);
   CLI11_PARSE(app, argc, argv);
 
@@ -44,8 +58,13 @@ int main(int argc, char** argv) {
   // Notice a restarted coordinator within seconds, not after gRPC's default two minutes.
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 500);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 5000);
-  std::shared_ptr<grpc::Channel> channel =
-      grpc::CreateCustomChannel(coordinator, grpc::InsecureChannelCredentials(), args);
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> made =
+      gonio::proto::MakeCoordinatorChannel(coordinator, security, args);
+  if (!made.ok()) {
+    spdlog::error("{}", std::string(made.status().message()));
+    return 2;
+  }
+  std::shared_ptr<grpc::Channel> channel = std::move(*made);
   spdlog::info("gonio-worker {} using coordinator {}", GONIO_VERSION, coordinator);
   absl::Status s = gonio::worker::RunWorker(channel, options, g_stop);
   if (!s.ok()) {

@@ -10,6 +10,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "gonio/proto/channel.h"
 #include "gonio/service.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
 
@@ -19,8 +20,16 @@ namespace gonio::client {
 // non-empty, else "localhost:50051".
 std::string DefaultCoordinator();
 
-// An insecure channel to `address` ("host:port") whose message limits match the coordinator's.
+// A channel to `address` ("host:port") whose message limits match the coordinator's, with the
+// TLS and token of SetChannelSecurity (default: plaintext, a token from $GONIO_TOKEN). When that
+// security cannot be set up (an unreadable file, a token to a non-loopback plaintext address) the
+// error is logged and the channel is plaintext without a token; MakeCheckedChannel returns it.
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address);
+absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeCheckedChannel(const std::string& address);
+
+// The TLS files and token source every later MakeChannel uses (the CLI's --tls* and
+// --token-file flags). Thread-safe.
+void SetChannelSecurity(const proto::ChannelSecurity& security);
 
 // The same code with `context` (when non-empty) and the server's message: "context: message".
 // UNAVAILABLE says that the coordinator could not be reached.
