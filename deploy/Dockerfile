@@ -36,4 +36,5 @@ VOLUME /var/lib/gonio
 EXPOSE 50051
 # SIGTERM is the graceful stop for both daemons (drain / hand the task back, exit 0).
 STOPSIGNAL SIGTERM
-CMD ["gonio-coordinator", "--listen", "0.0.0.0:50051", "--data-dir", "/var/lib/gonio"]
+# --insecure: no TLS or tokens, for a trusted network; README "TLS and tokens" for a shared one.
+CMD ["gonio-coordinator", "--listen", "0.0.0.0:50051", "--data-dir", "/var/lib/gonio", "--insecure"]

@@ -2,13 +2,14 @@ add_library(gonio_server
   sqlite_db.cpp
   job_store.cpp
   job_finish.cpp
+  auth.cpp
   coordinator.cpp)
 add_library(gonio::server ALIAS gonio_server)
 target_include_directories(gonio_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_server
   PUBLIC gonio::storage gonio::proto gRPC::grpc++
-  PRIVATE gRPC::grpc++_reflection SQLite::SQLite3 spdlog::spdlog gonio::warnings)
+  PRIVATE gRPC::grpc++_reflection SQLite::SQLite3 spdlog::spdlog OpenSSL::Crypto gonio::warnings)
 
 add_executable(gonio-coordinator main.cpp)
 target_link_libraries(gonio-coordinator PRIVATE gonio::server CLI11::CLI11 spdlog::spdlog gonio::warnings)

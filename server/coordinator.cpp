@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "auth.h"
 #include "gonio/proto/plan.h"
 #include "gonio/service.grpc.pb.h"
 #include "gonio/storage/brdf.h"
@@ -63,12 +64,18 @@ std::string WatchKey(const proto::JobStatus& s) {
 
 class JobServiceImpl final : public proto::JobService::Service {
  public:
-  JobServiceImpl(JobStore* store, const std::atomic<bool>* stopping)
-      : store_(store), stopping_(stopping) {}
+  JobServiceImpl(JobStore* store, const std::atomic<bool>* stopping, TokenTable* tokens)
+      : store_(store), stopping_(stopping), tokens_(tokens) {}
 
-  grpc::Status Submit(grpc::ServerContext*, const proto::SubmitRequest* req,
+  grpc::Status Submit(grpc::ServerContext* ctx, const proto::SubmitRequest* req,
                       proto::SubmitResponse* resp) override {
-    absl::StatusOr<std::string> id = store_->SubmitJob(req->material(), req->plan());
+    std::string owner;
+    if (tokens_ != nullptr) {
+      const std::optional<Caller> caller = CallerOf(*ctx, tokens_);
+      if (!caller) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "no valid token");
+      owner = caller->name;
+    }
+    absl::StatusOr<std::string> id = store_->SubmitJob(req->material(), req->plan(), owner);
     if (!id.ok()) return ToGrpc(id.status());
     resp->set_job_id(*id);
     return grpc::Status::OK;
@@ -79,6 +86,9 @@ class JobServiceImpl final : public proto::JobService::Service {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
     absl::StatusOr<proto::JobStatus> st = store_->GetJob(req->job_id());
     if (!st.ok()) return ToGrpc(st.status());
+    if (absl::StatusOr<std::string> owner = store_->JobOwner(req->job_id()); owner.ok()) {
+      st->set_owner(*owner);
+    }
     *resp = std::move(*st);
     return grpc::Status::OK;
   }
@@ -114,9 +124,24 @@ class JobServiceImpl final : public proto::JobService::Service {
     }
   }
 
-  grpc::Status Cancel(grpc::ServerContext*, const proto::CancelJobRequest* req,
+  grpc::Status Cancel(grpc::ServerContext* ctx, const proto::CancelJobRequest* req,
                       proto::JobStatus* resp) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    // A client cancels its own jobs only; an admin anyone's (server/auth.h).
+    if (tokens_ != nullptr) {
+      const std::optional<Caller> caller = CallerOf(*ctx, tokens_);
+      if (!caller) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "no valid token");
+      if (caller->role != Role::kAdmin) {
+        absl::StatusOr<std::string> owner = store_->JobOwner(req->job_id());
+        if (!owner.ok()) return ToGrpc(owner.status());
+        if (*owner != caller->name) {
+          return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
+                              absl::StrCat(caller->name, " may not cancel job ", req->job_id(),
+                                           " of ", owner->empty() ? "no one" : *owner,
+                                           ": a client cancels only its own jobs"));
+        }
+      }
+    }
     absl::StatusOr<proto::JobStatus> st = store_->CancelJob(req->job_id());
     if (!st.ok()) return ToGrpc(st.status());
     *resp = std::move(*st);
@@ -134,6 +159,7 @@ class JobServiceImpl final : public proto::JobService::Service {
  private:
   JobStore* store_;
   const std::atomic<bool>* stopping_;
+  TokenTable* tokens_;  // null: no tokens, every caller may do everything
 };
 
 class WorkerServiceImpl final : public proto::WorkerService::Service {
@@ -450,7 +476,21 @@ class CoordinatorImpl final : public CoordinatorServer {
     absl::StatusOr<std::unique_ptr<JobStore>> store = JobStore::Open(so);
     if (!store.ok()) return store.status();
     store_ = std::move(*store);
-    jobs_ = std::make_unique<JobServiceImpl>(store_.get(), &stopping_);
+    if (!options_.tokens_file.empty()) {
+      absl::StatusOr<std::unique_ptr<TokenTable>> tokens = TokenTable::Load(options_.tokens_file);
+      if (!tokens.ok()) return tokens.status();
+      tokens_ = std::move(*tokens);
+    }
+    std::shared_ptr<grpc::ServerCredentials> creds;
+    if (!options_.listen_address.empty()) {
+      absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> c = MakeServerCredentials(
+          options_.listen_address,
+          ServerSecurity{options_.tls_cert, options_.tls_key, options_.tls_ca, options_.insecure},
+          tokens_.get());
+      if (!c.ok()) return c.status();
+      creds = std::move(*c);
+    }
+    jobs_ = std::make_unique<JobServiceImpl>(store_.get(), &stopping_, tokens_.get());
     workers_ = std::make_unique<WorkerServiceImpl>(store_.get());
     brdf_ = std::make_unique<BrdfServiceImpl>(store_.get(), options_);
 
@@ -459,8 +499,7 @@ class CoordinatorImpl final : public CoordinatorServer {
     grpc::ServerBuilder builder;
     int selected_port = 0;
     if (!options_.listen_address.empty()) {
-      builder.AddListeningPort(options_.listen_address, grpc::InsecureServerCredentials(),
-                               &selected_port);
+      builder.AddListeningPort(options_.listen_address, creds, &selected_port);
     }
     // gRPC sets SO_REUSEPORT by default: a second coordinator on the same port would silently
     // share the clients with the first instead of failing to start.
@@ -488,6 +527,10 @@ class CoordinatorImpl final : public CoordinatorServer {
   }
 
   int port() const override { return port_; }
+
+  absl::Status ReloadTokens() override {
+    return tokens_ == nullptr ? absl::OkStatus() : tokens_->Reload();
+  }
 
   std::shared_ptr<grpc::Channel> InProcessChannel() override {
     grpc::ChannelArguments args;
@@ -548,6 +591,7 @@ class CoordinatorImpl final : public CoordinatorServer {
   // Declaration order is destruction order reversed: the server goes before the services,
   // the services before the store.
   std::unique_ptr<JobStore> store_;
+  std::unique_ptr<TokenTable> tokens_;
   std::unique_ptr<JobServiceImpl> jobs_;
   std::unique_ptr<WorkerServiceImpl> workers_;
   std::unique_ptr<BrdfServiceImpl> brdf_;

@@ -87,6 +87,15 @@ CREATE TABLE IF NOT EXISTS workers (
 );
 )sql";
 
+// Who submitted each job (issue 13): the caller's name from the tokens file, '' without tokens.
+// A table of its own, created on every open, so stores of any schema version gain it as is.
+constexpr char kOwnersSchema[] = R"sql(
+CREATE TABLE IF NOT EXISTS job_owners (
+  job_id TEXT PRIMARY KEY REFERENCES jobs(id),
+  owner TEXT NOT NULL
+);
+)sql";
+
 constexpr int kSchemaVersion = 2;
 
 // A store written by schema version 1 (results in tasks.result, no counters) brought to 2.
@@ -190,6 +199,7 @@ absl::Status JobStore::CreateSchema() {
   }
   GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
   GONIO_RETURN_IF_ERROR(db_->Exec(kSchema));
+  GONIO_RETURN_IF_ERROR(db_->Exec(kOwnersSchema));
   if (version == 1) {
     GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom1));
     spdlog::info("job store: migrated schema 1 to {}", kSchemaVersion);
@@ -240,7 +250,8 @@ uint64_t JobStore::WaitForChange(uint64_t seen, double timeout_seconds) const {
 }
 
 absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
-                                                const proto::SamplingPlan& plan_in) {
+                                                const proto::SamplingPlan& plan_in,
+                                                const std::string& owner) {
   if (absl::Status s = proto::ValidateMaterial(material); !s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("material.", std::string(s.message())));
   }
@@ -274,6 +285,10 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
       task.Bind(1, id).Bind(2, int64_t(i)).Bind(3, dirs[i].theta_deg()).Bind(4, dirs[i].phi_deg());
       GONIO_RETURN_IF_ERROR(task.Run());
     }
+    GONIO_ASSIGN_OR_RETURN(own,
+                           db_->Prepare("INSERT INTO job_owners (job_id, owner) VALUES (?, ?)"));
+    own.Bind(1, id).Bind(2, owner);
+    GONIO_RETURN_IF_ERROR(own.Run());
     GONIO_RETURN_IF_ERROR(tx->Commit());
   }
   Bump();
@@ -318,6 +333,16 @@ absl::StatusOr<proto::JobStatus> JobStore::StatusLocked(const std::string& job_i
 absl::StatusOr<proto::JobStatus> JobStore::GetJob(const std::string& job_id) {
   std::lock_guard lock(mu_);
   return StatusLocked(job_id, Now());
+}
+
+absl::StatusOr<std::string> JobStore::JobOwner(const std::string& job_id) {
+  std::lock_guard lock(mu_);
+  GONIO_ASSIGN_OR_RETURN(q, db_->Prepare("SELECT IFNULL(o.owner, '') FROM jobs j LEFT JOIN "
+                                         "job_owners o ON o.job_id = j.id WHERE j.id = ?"));
+  q.Bind(1, job_id);
+  GONIO_ASSIGN_OR_RETURN(row, q.Step());
+  if (!row) return absl::NotFoundError(absl::StrCat("job_id: no job ", job_id));
+  return q.Text(0);
 }
 
 absl::StatusOr<std::vector<proto::JobStatus>> JobStore::ListJobs() {

@@ -71,8 +71,12 @@ class JobStore {
 
   // Validates (after proto::WithDefaults) and stores the job; returns its id ("j-" + 12 hex).
   // INVALID_ARGUMENT whose message starts with "material." or "plan." and the field's path.
+  // `owner` is the submitting client's name (empty without tokens), kept for JobOwner.
   absl::StatusOr<std::string> SubmitJob(const proto::Material& material,
-                                        const proto::SamplingPlan& plan);
+                                        const proto::SamplingPlan& plan,
+                                        const std::string& owner = "");
+  // Who submitted the job ('' for a job submitted without tokens); NOT_FOUND.
+  absl::StatusOr<std::string> JobOwner(const std::string& job_id);
   absl::StatusOr<proto::JobStatus> GetJob(const std::string& job_id);  // NOT_FOUND
   absl::StatusOr<std::vector<proto::JobStatus>> ListJobs();            // oldest first
   // QUEUED/RUNNING -> CANCELLED; cancelling a CANCELLED job is a no-op; a SUCCEEDED or FAILED

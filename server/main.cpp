@@ -41,6 +41,20 @@ int main(int argc, char** argv) {
                  "finished jobs whose BRDF databases stay loaded for queries")
       ->capture_default_str()
       ->check(CLI::Range(1, 1 << 16));
+  // Security (issue 13): README "TLS and tokens".
+  app.add_option("--tls-cert", options.tls_cert, "PEM certificate chain: serve TLS")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-key", options.tls_key, "PEM private key of --tls-cert")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-ca", options.tls_ca,
+                 "PEM CA: require client certificates signed by it (mutual TLS)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tokens", options.tokens_file,
+                 "bearer tokens, lines `TOKEN ROLE NAME` (roles client, worker, admin); re-read "
+                 "when it changes and on SIGHUP")
+      ->check(CLI::ExistingFile);
+  app.add_flag("--insecure", options.insecure,
+               "allow a non-loopback --listen address without TLS and tokens");
   app.set_version_flag("--version", std::string("gonio-coordinator ") + GONIO_VERSION);
   CLI11_PARSE(app, argc, argv);
 
@@ -52,6 +66,7 @@ int main(int argc, char** argv) {
   sigemptyset(&stop_signals);
   sigaddset(&stop_signals, SIGINT);
   sigaddset(&stop_signals, SIGTERM);
+  sigaddset(&stop_signals, SIGHUP);  // re-read --tokens
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
   absl::StatusOr<std::unique_ptr<gonio::server::CoordinatorServer>> server =
@@ -70,7 +85,13 @@ int main(int argc, char** argv) {
   }
 
   int sig = 0;
-  sigwait(&stop_signals, &sig);
+  while (sigwait(&stop_signals, &sig) == 0 && sig == SIGHUP) {
+    if (absl::Status s = (*server)->ReloadTokens(); !s.ok()) {
+      spdlog::error("SIGHUP: {} (keeping the previous tokens)", std::string(s.message()));
+    } else {
+      spdlog::info("SIGHUP: tokens re-read");
+    }
+  }
   // SIGTERM (systemd stop, Kubernetes, scancel): stop accepting calls, let running ones finish,
   // checkpoint the store. Every store change is one SQLite transaction, so whatever was cut off
   // is either wholly there or not; leases handed out survive (see server/job_store.h) and

@@ -44,6 +44,9 @@ spec:
             - --lease-seconds=30
             - --max-attempts=3
             - --drain-seconds=20
+            # Plaintext inside the cluster network; for TLS and tokens mount a Secret and use
+            # --tls-cert, --tls-key and --tokens instead (README, "TLS and tokens").
+            - --insecure
           ports:
             - name: grpc
               containerPort: 50051

@@ -129,7 +129,7 @@ TEST_F(NetnsTest, AJobSurvivesACutLinkAndTheLateCompletionIsRefused) {
   TempDir dir("gonio-netns");
   BackgroundProcess* coordinator =
       Keep(StartCoordinatorProcess("0.0.0.0:50051", dir.File("data"), dir.File("coord"),
-                                   {"--lease-seconds", "3"}, coord_ns_));
+                                   {"--lease-seconds", "3", "--insecure"}, coord_ns_));
   coordinator->WaitForStdoutLine("listening on ");
   BackgroundProcess* w1 = Keep(StartWorkerProcess("10.231.1.1:50051", "host-a", dir.File("a"),
                                                   w1_ns_));

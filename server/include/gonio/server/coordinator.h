@@ -19,6 +19,11 @@ struct CoordinatorOptions {
   double drain_seconds = 5.0;  // Shutdown waits this long for running calls, then cancels them
   int max_batch = 1 << 16;          // directions per BrdfService Evaluate/Sample/Pdf call
   size_t query_cache_entries = 8;   // finished jobs' BRDF queries kept loaded
+  // Security (issue 13; server/auth.h has the rules): TLS certificate chain and key (PEM files),
+  // the CA that client certificates must be signed by (mutual TLS), the tokens file, and whether
+  // a non-loopback listen address may go without TLS and tokens. Empty: plaintext, no checks.
+  std::string tls_cert, tls_key, tls_ca, tokens_file;
+  bool insecure = false;
 };
 
 // A running coordinator. Thread-safe. Destruction shuts the server down.
@@ -33,6 +38,10 @@ struct CoordinatorOptions {
 // (`incoming[3].theta_deg: ...`), an unknown job NOT_FOUND naming the id, and a database file
 // that no longer reads DATA_LOSS. Unfinished jobs resume on Start; tasks leased before a restart keep
 // their lease until it expires (see server/job_store.h). One coordinator per data_dir (flock).
+// With tokens_file, every call over the network needs a token whose role allows the method
+// (UNAUTHENTICATED / PERMISSION_DENIED); a job records its submitter, and a client role cancels
+// only its own jobs. InProcessChannel calls skip the token check; with tokens they cannot submit
+// or cancel.
 class CoordinatorServer {
  public:
   // Opens (or creates) the job store in data_dir, resumes unfinished jobs, starts serving.
@@ -48,6 +57,9 @@ class CoordinatorServer {
   virtual void Shutdown() = 0;
   // Blocks until Shutdown.
   virtual void Wait() = 0;
+  // Reads the tokens file again now (it is also re-read when it changes); the previous tokens
+  // stay on error. OK without a tokens file.
+  virtual absl::Status ReloadTokens() = 0;
 };
 
 }  // namespace gonio::server
