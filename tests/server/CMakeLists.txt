@@ -46,3 +46,13 @@ target_include_directories(query_cache_test PRIVATE ${CMAKE_SOURCE_DIR}/server)
 gonio_test(brdf_service_test LABEL integration
   SOURCES brdf_service_test.cpp
   LIBS gonio::server gonio::storage)
+
+# TLS, bearer tokens and roles (issue 13): real coordinator, worker and CLI processes.
+gonio_test(auth_test LABEL integration
+  SOURCES auth_test.cpp
+  LIBS gonio::proto gonio_test_health gonio_test_common)
+add_dependencies(auth_test gonio gonio-coordinator gonio-worker)
+gonio_test(auth_unit_test LABEL unit
+  SOURCES auth_unit_test.cpp
+  LIBS gonio::server gonio::proto)
+target_include_directories(auth_unit_test PRIVATE ${CMAKE_SOURCE_DIR}/server)
