@@ -687,6 +687,7 @@ int RunCommandLine(int argc, char** argv) {
   SetChannelSecurity(security);
   for (CLI::App* cmd : remote_commands) {
     if (!cmd->parsed()) continue;
+    if ((cmd == eval && o.job.empty()) || (cmd == plot_cmd && o.plot.job.empty())) continue;
     if (absl::StatusOr<std::shared_ptr<grpc::Channel>> c = MakeCheckedChannel(o.coordinator);
         !c.ok()) {
       std::fprintf(stderr, "gonio: %s\n", std::string(c.status().message()).c_str());

@@ -86,9 +86,7 @@ class JobServiceImpl final : public proto::JobService::Service {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
     absl::StatusOr<proto::JobStatus> st = store_->GetJob(req->job_id());
     if (!st.ok()) return ToGrpc(st.status());
-    if (absl::StatusOr<std::string> owner = store_->JobOwner(req->job_id()); owner.ok()) {
-      st->set_owner(*owner);
-    }
+    AddOwner(&*st);
     *resp = std::move(*st);
     return grpc::Status::OK;
   }
@@ -97,7 +95,10 @@ class JobServiceImpl final : public proto::JobService::Service {
                     proto::ListJobsResponse* resp) override {
     absl::StatusOr<std::vector<proto::JobStatus>> jobs = store_->ListJobs();
     if (!jobs.ok()) return ToGrpc(jobs.status());
-    for (proto::JobStatus& j : *jobs) *resp->add_jobs() = std::move(j);
+    for (proto::JobStatus& j : *jobs) {
+      AddOwner(&j);
+      *resp->add_jobs() = std::move(j);
+    }
     return grpc::Status::OK;
   }
 
@@ -112,6 +113,7 @@ class JobServiceImpl final : public proto::JobService::Service {
       if (!st.ok()) return ToGrpc(st.status());
       const std::string key = WatchKey(*st);
       if (key != last_key) {
+        AddOwner(&*st);
         if (!writer->Write(*st)) return grpc::Status(grpc::StatusCode::CANCELLED, "client gone");
         last_key = key;
       }
@@ -157,6 +159,13 @@ class JobServiceImpl final : public proto::JobService::Service {
   }
 
  private:
+  // JobStatus.owner, from the job_owners table (issue 13).
+  void AddOwner(proto::JobStatus* st) {
+    if (absl::StatusOr<std::string> owner = store_->JobOwner(st->job_id()); owner.ok()) {
+      st->set_owner(*owner);
+    }
+  }
+
   JobStore* store_;
   const std::atomic<bool>* stopping_;
   TokenTable* tokens_;  // null: no tokens, every caller may do everything

@@ -176,12 +176,15 @@ class AuthTest : public ::testing::Test {
     req.set_job_id(id);
     return jobs->Get(&ctx, req, out);
   }
-  grpc::Status List(const std::shared_ptr<grpc::Channel>& ch) {
+  grpc::Status List(const std::shared_ptr<grpc::Channel>& ch,
+                    proto::ListJobsResponse* out = nullptr) {
     auto jobs = proto::JobService::NewStub(ch);
     grpc::ClientContext ctx;
     Deadline(ctx);
     proto::ListJobsResponse resp;
-    return jobs->List(&ctx, proto::ListJobsRequest(), &resp);
+    grpc::Status s = jobs->List(&ctx, proto::ListJobsRequest(), &resp);
+    if (out != nullptr) *out = resp;
+    return s;
   }
   grpc::Status Register(const std::shared_ptr<grpc::Channel>& ch, std::string* worker_id) {
     auto workers = proto::WorkerService::NewStub(ch);
@@ -350,7 +353,11 @@ TEST_F(AuthTest, AnAdminCanDoEverything) {
   ASSERT_TRUE(Submit(admin, &own).ok()) << Log();
   ASSERT_TRUE(Get(admin, own, &st).ok());
   EXPECT_EQ(st.owner(), "root");
-  EXPECT_TRUE(List(admin).ok());
+  proto::ListJobsResponse list;
+  ASSERT_TRUE(List(admin, &list).ok());
+  ASSERT_EQ(list.jobs_size(), 2);
+  EXPECT_EQ(list.jobs(0).owner(), "bob");
+  EXPECT_EQ(list.jobs(1).owner(), "root");
 }
 
 TEST_F(AuthTest, TlsWithAWrongCaFailsToConnect) {
@@ -376,6 +383,12 @@ TEST_F(AuthTest, TlsWithAWrongCaFailsToConnect) {
       60);
   EXPECT_NE(none.exit_code, 0) << none.Describe();
   EXPECT_THAT(none.err, HasSubstr("no token")) << none.Describe();
+  // A token is never sent in clear off this machine: refused before any connection is made
+  // (so nothing goes to this TEST-NET-1 address).
+  CommandResult clear = RunCommand({BinaryPath("gonio"), "list", "--coordinator", "192.0.2.1:50051"},
+                                   60, env);
+  EXPECT_EQ(clear.exit_code, 2) << clear.Describe();
+  EXPECT_THAT(clear.err, HasSubstr("refusing to send a token in clear")) << clear.Describe();
 }
 
 TEST_F(AuthTest, MutualTlsNeedsAClientCertificateFromTheCa) {
