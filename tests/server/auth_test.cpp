@@ -525,8 +525,12 @@ TEST_F(AuthTest, ANonLoopbackListenWithoutTlsAndTokensRefusesToStartUnlessInsecu
     argv.insert(argv.end(), extra.begin(), extra.end());
     return argv;
   };
-  // Refused before anything listens (the check comes before the port is bound), so these may run
-  // outside a namespace.
+  // Refused before anything listens (the check comes before the port is bound); still run in a
+  // namespace where there is one, so a regression does not open a port on this machine.
+  const bool netns = RunCommand(InOwnNetns({"true"}), 30).exit_code == 0;
+  auto maybe_netns = [&](const std::vector<std::string>& argv) {
+    return netns ? InOwnNetns(argv) : argv;
+  };
   struct Refusal {
     std::vector<std::string> flags;
     std::string says;
@@ -537,15 +541,14 @@ TEST_F(AuthTest, ANonLoopbackListenWithoutTlsAndTokensRefusesToStartUnlessInsecu
            {{"--tokens", d.File("tokens"), "--insecure"}, "tokens would travel in clear"},
            {{"--tls-cert", tls_cert, "--tls-key", tls_key}, "no --tokens"}}) {
     SCOPED_TRACE(::testing::PrintToString(r.flags));
-    const CommandResult c = RunCommand(coordinator("refused", r.flags), 30);
+    const CommandResult c = RunCommand(maybe_netns(coordinator("refused", r.flags)), 10);
     EXPECT_EQ(c.exit_code, 1) << c.Describe();
     EXPECT_THAT(c.err, HasSubstr("0.0.0.0:0 is not loopback")) << c.Describe();
     EXPECT_THAT(c.err, HasSubstr(r.says)) << c.Describe();
     EXPECT_THAT(c.out, ::testing::Not(HasSubstr("listening on"))) << c.Describe();
   }
   // Accepted: --insecure, TLS with tokens, TLS with client certificates. Inside a namespace.
-  const CommandResult probe = RunCommand(InOwnNetns({"true"}), 30);
-  if (probe.exit_code != 0) GTEST_SKIP() << "no network namespace here: " << probe.Describe();
+  if (!netns) GTEST_SKIP() << "no network namespace here (unshare --net failed)";
   int n = 0;
   for (const std::vector<std::string>& flags : std::vector<std::vector<std::string>>{
            {"--insecure"},
