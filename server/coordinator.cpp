@@ -93,10 +93,12 @@ grpc::Status VerifyArtifact(const std::string& job_id, const JobArtifact& a) {
 
 class JobServiceImpl final : public proto::JobService::Service {
  public:
-  JobServiceImpl(JobStore* store, const std::atomic<bool>* stopping, int max_watch_streams)
-      : store_(store), stopping_(stopping), max_watch_streams_(max_watch_streams) {}
-  JobServiceImpl(JobStore* store, const std::atomic<bool>* stopping, TokenTable* tokens)
-      : store_(store), stopping_(stopping), tokens_(tokens) {}
+  JobServiceImpl(JobStore* store, const std::atomic<bool>* stopping, int max_watch_streams,
+                 TokenTable* tokens)
+      : store_(store),
+        stopping_(stopping),
+        max_watch_streams_(max_watch_streams),
+        tokens_(tokens) {}
 
   grpc::Status Submit(grpc::ServerContext* ctx, const proto::SubmitRequest* req,
                       proto::SubmitResponse* resp) override {
@@ -540,7 +542,6 @@ class CoordinatorImpl final : public CoordinatorServer {
     absl::StatusOr<std::unique_ptr<JobStore>> store = JobStore::Open(so);
     if (!store.ok()) return store.status();
     store_ = std::move(*store);
-    jobs_ = std::make_unique<JobServiceImpl>(store_.get(), &stopping_, options_.max_watch_streams);
     if (!options_.tokens_file.empty()) {
       absl::StatusOr<std::unique_ptr<TokenTable>> tokens = TokenTable::Load(options_.tokens_file);
       if (!tokens.ok()) return tokens.status();
@@ -555,7 +556,8 @@ class CoordinatorImpl final : public CoordinatorServer {
       if (!c.ok()) return c.status();
       creds = std::move(*c);
     }
-    jobs_ = std::make_unique<JobServiceImpl>(store_.get(), &stopping_, tokens_.get());
+    jobs_ = std::make_unique<JobServiceImpl>(store_.get(), &stopping_, options_.max_watch_streams,
+                                             tokens_.get());
     workers_ = std::make_unique<WorkerServiceImpl>(store_.get());
     brdf_ = std::make_unique<BrdfServiceImpl>(store_.get(), options_);
 

@@ -365,7 +365,8 @@ uint64_t JobStore::WaitForChange(uint64_t seen, double timeout_seconds) const {
 }
 
 absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
-                                                const proto::SamplingPlan& plan_in) {
+                                                const proto::SamplingPlan& plan_in,
+                                                const std::string& owner) {
   // The material is stored with the job and sent with every lease: bound it first.
   if (const size_t bytes = material.ByteSizeLong(); bytes > options_.max_material_bytes) {
     return absl::InvalidArgumentError(
@@ -373,9 +374,6 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
                      " (the coordinator's --max-material-bytes)"));
   }
   if (absl::Status s = proto::ValidateMaterial(material, options_.material_limits); !s.ok()) {
-                                                const proto::SamplingPlan& plan_in,
-                                                const std::string& owner) {
-  if (absl::Status s = proto::ValidateMaterial(material); !s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("material.", std::string(s.message())));
   }
   const proto::SamplingPlan plan = proto::WithDefaults(plan_in);

@@ -46,8 +46,9 @@ struct CoordinatorOptions {
 // (`incoming[3].theta_deg: ...`), an unknown job NOT_FOUND naming the id, and a database file
 // that no longer reads, or whose bytes no longer match the sha256 recorded when it was written,
 // DATA_LOSS (checked when a job's database is opened for Evaluate, Sample, Pdf or Download).
-// Watch streams beyond max_watch_streams are RESOURCE_EXHAUSTED. Unfinished jobs resume on Start; tasks leased before a restart keep
-// their lease until it expires (see server/job_store.h). One coordinator per data_dir (flock).
+// Watch streams beyond max_watch_streams are RESOURCE_EXHAUSTED. Unfinished jobs resume on
+// Start; tasks leased before a restart keep their lease, extended by the downtime (see
+// server/job_store.h). One coordinator per data_dir (flock).
 // With tokens_file, every call over the network needs a token whose role allows the method
 // (UNAUTHENTICATED / PERMISSION_DENIED); a job records its submitter, and a client role cancels
 // only its own jobs. InProcessChannel calls skip the token check; with tokens they cannot submit
