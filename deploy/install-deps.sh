@@ -15,6 +15,8 @@ packages=(
   # network namespaces.
   systemd python3 python3-yaml iproute2
   libcairo2-dev fonts-dejavu-core libpugixml-dev
+  # deploy/format.sh and its check in the suite.
+  clang-format-14
   libopenexr-dev
   # exports and fits (issue 11): Ceres and NLopt solvers.
   libceres-dev libnlopt-cxx-dev
