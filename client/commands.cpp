@@ -15,6 +15,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "export_command.h"
+#include "fit_command.h"
 #include "gonio/client/embedded.h"
 #include "gonio/client/presets.h"
 #include "gonio/client/remote.h"
@@ -23,9 +25,7 @@
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
 #include "google/protobuf/util/json_util.h"
-#include "export_command.h"
 #include "json_writer.h"
-#include "fit_command.h"
 #include "plot_command.h"
 #include "progress.h"
 #include "render_command.h"
@@ -352,29 +352,27 @@ absl::Status CmdInfo(const Options& o) {
                              .Raw("energy", EnergyJson(s.energy()))
                              .str());
     }
-    std::printf("%s\n", JsonObject()
-                            .String("path", o.db)
-                            .Integer("bytes", static_cast<int64_t>(info->file_bytes))
-                            .String("sha256", *sha256)
-                            .Integer("format_version", info->format_version)
-                            .String("material", db->material.name())
-                            .String("description", db->material.description())
-                            .Numbers("wavelengths_nm", nm)
-                            .Number("min_nm", sphere.min_nm())
-                            .Number("max_nm", sphere.max_nm())
-                            .Raw("incident", internal::JsonArray(incident))
-                            .Integer("records", static_cast<int64_t>(info->records))
-                            .Integer("reflected_records",
-                                     static_cast<int64_t>(info->reflected_records))
-                            .Integer("transmitted_records",
-                                     static_cast<int64_t>(info->transmitted_records))
-                            .Integer("cells", static_cast<int64_t>(info->cells))
-                            .Raw("cells_per_level", internal::JsonIntegers(info->cells_per_level))
-                            .Raw("records_per_level",
-                                 internal::JsonIntegers(info->records_per_level))
-                            .String("frame", info->frame)
-                            .str()
-                            .c_str());
+    std::printf("%s\n",
+                JsonObject()
+                    .String("path", o.db)
+                    .Integer("bytes", static_cast<int64_t>(info->file_bytes))
+                    .String("sha256", *sha256)
+                    .Integer("format_version", info->format_version)
+                    .String("material", db->material.name())
+                    .String("description", db->material.description())
+                    .Numbers("wavelengths_nm", nm)
+                    .Number("min_nm", sphere.min_nm())
+                    .Number("max_nm", sphere.max_nm())
+                    .Raw("incident", internal::JsonArray(incident))
+                    .Integer("records", static_cast<int64_t>(info->records))
+                    .Integer("reflected_records", static_cast<int64_t>(info->reflected_records))
+                    .Integer("transmitted_records", static_cast<int64_t>(info->transmitted_records))
+                    .Integer("cells", static_cast<int64_t>(info->cells))
+                    .Raw("cells_per_level", internal::JsonIntegers(info->cells_per_level))
+                    .Raw("records_per_level", internal::JsonIntegers(info->records_per_level))
+                    .String("frame", info->frame)
+                    .str()
+                    .c_str());
     return absl::OkStatus();
   }
   std::printf("file         %s (%llu bytes, format %d)\n", o.db.c_str(),
@@ -391,10 +389,11 @@ absl::Status CmdInfo(const Options& o) {
                 s.incident().phi_deg(), static_cast<unsigned long long>(s.rays()),
                 s.records_size());
     const proto::EnergyBalance& e = s.energy();
-    std::printf("               energy, mean over bins: reflected %.6g, transmitted %.6g, "
-                "absorbed %.6g, cut off %.3g, lost %.3g\n",
-                BinMean(e.reflected()), BinMean(e.transmitted()), BinMean(e.absorbed()),
-                BinMean(e.cut_off()), BinMean(e.lost()));
+    std::printf(
+        "               energy, mean over bins: reflected %.6g, transmitted %.6g, "
+        "absorbed %.6g, cut off %.3g, lost %.3g\n",
+        BinMean(e.reflected()), BinMean(e.transmitted()), BinMean(e.absorbed()),
+        BinMean(e.cut_off()), BinMean(e.lost()));
   }
   std::printf("records      %llu (%llu reflected, %llu transmitted) in %llu cells, %s frame\n",
               static_cast<unsigned long long>(info->records),
@@ -452,8 +451,8 @@ absl::Status EvalRemote(const Options& o, const proto::Direction& in, const prot
   proto::EvaluateResponse response;
   grpc::ClientContext context;
   SetDeadline(context, kCallSeconds);
-  if (absl::Status s = RpcStatus(brdf->Evaluate(&context, request, &response), o,
-                                 absl::StrCat("job ", o.job));
+  if (absl::Status s =
+          RpcStatus(brdf->Evaluate(&context, request, &response), o, absl::StrCat("job ", o.job));
       !s.ok()) {
     return s;
   }
@@ -468,8 +467,7 @@ absl::Status EvalRemote(const Options& o, const proto::Direction& in, const prot
   }
   const bool btdf = out.theta_deg() > 90;
   std::printf("job %s: %s (1/sr) from (%g, %g) to (%g, %g) degrees\n", o.job.c_str(),
-              btdf ? "BTDF" : "BRDF", in.theta_deg(), in.phi_deg(), out.theta_deg(),
-              out.phi_deg());
+              btdf ? "BTDF" : "BRDF", in.theta_deg(), in.phi_deg(), out.theta_deg(), out.phi_deg());
   PrintSpectrumTable(nm, value, {}, btdf ? "btdf" : "brdf", nullptr);
   return absl::OkStatus();
 }
@@ -495,9 +493,9 @@ absl::Status CmdEval(const Options& o) {
     return absl::OkStatus();
   }
   const bool btdf = out->theta_deg() > 90;
-  std::printf("%s: %s (1/sr) from (%g, %g) to (%g, %g) degrees%s\n",
-              db->material.name().c_str(), btdf ? "BTDF" : "BRDF", in->theta_deg(),
-              in->phi_deg(), out->theta_deg(), out->phi_deg(),
+  std::printf("%s: %s (1/sr) from (%g, %g) to (%g, %g) degrees%s\n", db->material.name().c_str(),
+              btdf ? "BTDF" : "BRDF", in->theta_deg(), in->phi_deg(), out->theta_deg(),
+              out->phi_deg(),
               storage::FindIncident(db->sphere, in->theta_deg(), in->phi_deg()).ok()
                   ? ""
                   : " (interpolated between sampled directions)");
@@ -639,8 +637,9 @@ int RunCommandLine(int argc, char** argv) {
   CLI::App* albedo =
       add("albedo", "directional-hemispherical reflectance and transmittance", CmdAlbedo);
   albedo->add_option("DB", o.db, "BRDF database file")->required();
-  albedo->add_option("--theta", o.theta,
-                     "incident theta, degrees (anywhere in the sampled range: interpolated)")
+  albedo
+      ->add_option("--theta", o.theta,
+                   "incident theta, degrees (anywhere in the sampled range: interpolated)")
       ->type_name("T")
       ->required();
   albedo->add_option("--phi", o.phi, "incident phi, degrees (default 0)")->type_name("P");

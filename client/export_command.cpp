@@ -27,7 +27,8 @@ absl::Status RunExport(const ExportFlags& f) {
     if (!side.ok()) return side.status();
     options.side = *side;
   }
-  if (!std::filesystem::exists(f.db)) return absl::NotFoundError(absl::StrCat(f.db, ": no such file"));
+  if (!std::filesystem::exists(f.db))
+    return absl::NotFoundError(absl::StrCat(f.db, ": no such file"));
   absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(f.db);
   if (!db.ok()) return db.status();
   absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> query =
@@ -52,7 +53,8 @@ void AddExportCommand(CLI::App* app, const SelectCommand& select) {
   }
   help += "RGL, MERL and Klems need at least 2 sampled incident thetas, CSV 1.";
   CLI::App* cmd = app->add_subcommand(
-      "export", "a file other tools open: RGL .bsdf, MERL binary, Radiance/WINDOW6 Klems XML or CSV");
+      "export",
+      "a file other tools open: RGL .bsdf, MERL binary, Radiance/WINDOW6 Klems XML or CSV");
   cmd->footer(help);
   cmd->add_option("DB", f->db, "BRDF database file")->required();
   cmd->add_option("--format", f->format, "rgl, merl, klems or csv")->required();

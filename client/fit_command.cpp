@@ -59,10 +59,11 @@ std::string FitJson(const fit::FitResult& r) {
 }
 
 void PrintFit(const std::string& material, const fit::FitResult& r) {
-  std::printf("%s: %s microfacet reflection + Lambertian diffuse, fitted to %zu incident "
-              "directions (%d cells, %d residuals)%s\n",
-              material.c_str(), fit::DistributionName(r.distribution).c_str(), r.albedo.size(),
-              r.cells, r.residuals, r.converged ? "" : " (the solver stopped before converging)");
+  std::printf(
+      "%s: %s microfacet reflection + Lambertian diffuse, fitted to %zu incident "
+      "directions (%d cells, %d residuals)%s\n",
+      material.c_str(), fit::DistributionName(r.distribution).c_str(), r.albedo.size(), r.cells,
+      r.residuals, r.converged ? "" : " (the solver stopped before converging)");
   std::printf("alpha        %.4f%s\n", r.alpha, r.alpha_at_bound ? "  (at its bound)" : "");
   std::printf("index        %.4f%s  (relative to the medium above: %.4f)\n", r.index,
               r.eta_at_bound ? "  (at its bound)" : "", r.eta);

@@ -12,8 +12,7 @@ namespace gonio::client::internal {
 
 // Adds the `fit` subcommand to `app`; when it is chosen, `select` is called with the function
 // that runs it (the same contract as AddRenderCommand's SelectCommand).
-void AddFitCommand(CLI::App* app,
-                   const std::function<void(std::function<absl::Status()>)>& select);
+void AddFitCommand(CLI::App* app, const std::function<void(std::function<absl::Status()>)>& select);
 
 }  // namespace gonio::client::internal
 

@@ -11,8 +11,8 @@
 #include <memory>
 
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_join.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "absl/strings/str_replace.h"
 #include "gonio/client/embedded.h"
 #include "gonio/client/presets.h"
@@ -107,8 +107,7 @@ absl::StatusOr<std::string> Gallery::ComputeOnCoordinator(const proto::Material&
   {
     grpc::ClientContext context;
     SetDeadline(context, kCallSeconds);
-    if (absl::Status s = FromGrpc(jobs->Submit(&context, request, &response), "submit");
-        !s.ok()) {
+    if (absl::Status s = FromGrpc(jobs->Submit(&context, request, &response), "submit"); !s.ok()) {
       return s;
     }
   }
@@ -176,8 +175,7 @@ absl::Status Gallery::RenderFigure(const std::string& file, const render::Scene&
   if (!f_.quiet) {
     std::fprintf(stderr, "gallery: %s rendered in %.1f s\n", file.c_str(), img->seconds);
   }
-  return render::WriteImage(f_.out_dir + "/" + file, {img->width, img->height, img->rgb},
-                            exposure);
+  return render::WriteImage(f_.out_dir + "/" + file, {img->width, img->height, img->rgb}, exposure);
 }
 
 // Figure 10 as a plot (cairo): closed-form curves and simulated points for the blue films.
@@ -221,8 +219,10 @@ absl::Status Gallery::PlotFigure10(const std::vector<Db>& films, const std::stri
       const std::complex<double> ph =
           std::polar(1.0, 4 * kPi * film.optical_thickness_nm() * sigma);
       const double r = std::norm((r01 - r01 * ph) / (1.0 - r01 * r01 * ph));
-      if (k == 0) cairo_move_to(cr, px(nm), py(r));
-      else cairo_line_to(cr, px(nm), py(r));
+      if (k == 0)
+        cairo_move_to(cr, px(nm), py(r));
+      else
+        cairo_line_to(cr, px(nm), py(r));
     }
     cairo_stroke(cr);
     absl::StatusOr<storage::Albedo> a = films[i].query->AlbedoAt(Vec3(0, 0, 1));
@@ -235,8 +235,7 @@ absl::Status Gallery::PlotFigure10(const std::vector<Db>& films, const std::stri
     cairo_show_text(cr, absl::StrCat("OT ", film.optical_thickness_nm(), " nm").c_str());
   }
   cairo_destroy(cr);
-  const cairo_status_t st =
-      cairo_surface_write_to_png(surface, (f_.out_dir + "/" + file).c_str());
+  const cairo_status_t st = cairo_surface_write_to_png(surface, (f_.out_dir + "/" + file).c_str());
   cairo_surface_destroy(surface);
   if (st != CAIRO_STATUS_SUCCESS) {
     return absl::InternalError(absl::StrCat(file, ": cairo: ", cairo_status_to_string(st)));
@@ -347,9 +346,9 @@ absl::Status Gallery::Run() {
                Describe({"sunglasses"}, paint_plan));
 
   // Figures 9 and 10: the eight films.
-  const std::vector<std::string> films = {
-      "thin-film-218.5", "thin-film-264.5", "thin-film-310.5", "thin-film-345.0",
-      "thin-film-448.5", "thin-film-517.5", "thin-film-586.5", "thin-film-667.0"};
+  const std::vector<std::string> films = {"thin-film-218.5", "thin-film-264.5", "thin-film-310.5",
+                                          "thin-film-345.0", "thin-film-448.5", "thin-film-517.5",
+                                          "thin-film-586.5", "thin-film-667.0"};
   dbs.clear();
   if (absl::Status s = compute_all(films, true, &dbs); !s.ok()) return s;
   if (absl::Status s = RenderFigure("fig9.png", render::Figure9Layout(materials(dbs), bins), 0);

@@ -40,8 +40,7 @@ absl::StatusOr<std::filesystem::path> CacheDir() {
   if (xdg && *xdg == '/') return std::filesystem::path(xdg) / "gonio";
   const char* home = std::getenv("HOME");
   if (home && *home) return std::filesystem::path(home) / ".cache" / "gonio";
-  return absl::FailedPreconditionError(
-      "--job: no cache directory (set XDG_CACHE_HOME or HOME)");
+  return absl::FailedPreconditionError("--job: no cache directory (set XDG_CACHE_HOME or HOME)");
 }
 
 // The job's database in the cache, downloaded when no verified copy is there.
@@ -80,8 +79,7 @@ absl::StatusOr<std::string> FetchJobDatabase(const std::string& coordinator,
   if (got->sha256 != description.sha256()) {
     std::filesystem::remove(path, ec);
     return absl::DataLossError(absl::StrCat("job ", job, ": downloaded sha256 ", got->sha256,
-                                            " differs from the described ",
-                                            description.sha256()));
+                                            " differs from the described ", description.sha256()));
   }
   return path;
 }
@@ -162,8 +160,9 @@ std::string PlotJson(const plot::PlotData& d, const plot::PlotLayout& L, const s
                          .str())
       .Raw("map", JsonObject()
                       .Integer("grid", d.map_grid)
-                      .String("projection", "azimuthal equidistant: radius theta/90, "
-                                            "light's azimuth to the left")
+                      .String("projection",
+                              "azimuthal equidistant: radius theta/90, "
+                              "light's azimuth to the left")
                       .Number("scale", d.map_scale)
                       .Raw("cells", JsonArray(cells))
                       .str())
@@ -198,8 +197,7 @@ void AddPlotFlags(CLI::App* cmd, PlotFlags* f) {
       ->required();
   cmd->add_option("--phi", f->phi, "incident phi, degrees (default 0)")->type_name("P");
   cmd->add_option("-o,--out", f->out, "picture to write: FILE.png or FILE.svg")->required();
-  cmd->add_option("--size", f->size, "picture size in pixels (default 1200x800)")
-      ->type_name("WxH");
+  cmd->add_option("--size", f->size, "picture size in pixels (default 1200x800)")->type_name("WxH");
   cmd->add_option("--wavelengths-nm", f->wavelengths,
                   "wavelengths of the slice's curves (default: five bins across the spectrum)")
       ->type_name("LIST");
@@ -248,8 +246,8 @@ absl::Status RunPlot(const PlotFlags& f) {
   absl::StatusOr<plot::PlotData> data =
       plot::ComputePlotData(**query, db->material, db->plan, request);
   if (absl::IsOutOfRange(data.status())) {
-    return absl::OutOfRangeError(absl::StrCat("--theta ", f.theta, " --phi ", f.phi, ": ",
-                                              data.status().message()));
+    return absl::OutOfRangeError(
+        absl::StrCat("--theta ", f.theta, " --phi ", f.phi, ": ", data.status().message()));
   }
   if (!data.ok()) return data.status();
   if (absl::Status s = plot::DrawPlot(*data, width, height, f.out); !s.ok()) return s;

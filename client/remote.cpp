@@ -149,9 +149,9 @@ absl::StatusOr<proto::JobStatus> WatchJob(proto::JobService::StubInterface& jobs
       // Reconnecting: wait for the coordinator for the rest of the window rather than failing
       // fast while the channel is down, so the whole window counts (issue 13, B8).
       context.set_wait_for_ready(true);
-      context.set_deadline(std::chrono::system_clock::now() +
-                           std::chrono::duration_cast<std::chrono::system_clock::duration>(
-                               give_up - Clock::now()));
+      context.set_deadline(
+          std::chrono::system_clock::now() +
+          std::chrono::duration_cast<std::chrono::system_clock::duration>(give_up - Clock::now()));
     }
     proto::WatchJobRequest request;
     request.set_job_id(job_id);

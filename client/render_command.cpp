@@ -33,9 +33,9 @@ std::function<void(int, int)> RenderProgress(const std::string& label) {
     constexpr int kWidth = 30;
     const int filled = int(frac * kWidth);
     const std::string bar = std::string(filled, '#') + std::string(kWidth - filled, '.');
-    const std::string line = absl::StrCat(label, " [", bar, "] ", done, "/", total, " rows ",
-                                          int(frac * 100), "%  ETA ", eta / 60, ":",
-                                          eta % 60 < 10 ? "0" : "", eta % 60);
+    const std::string line =
+        absl::StrCat(label, " [", bar, "] ", done, "/", total, " rows ", int(frac * 100), "%  ETA ",
+                     eta / 60, ":", eta % 60 < 10 ? "0" : "", eta % 60);
     if (st->tty) {
       std::fprintf(stderr, "\r%s", line.c_str());
       if (done == total) std::fprintf(stderr, "\n");
@@ -144,9 +144,8 @@ absl::Status RunRender(const RenderFlags& f) {
   }
   std::string path = f.db;
   if (!f.job.empty()) {
-    absl::StatusOr<std::string> fetched =
-        FetchJobDatabase(f.coordinator, f.job,
-                         f.cache_dir.empty() ? DefaultCacheDir() : f.cache_dir);
+    absl::StatusOr<std::string> fetched = FetchJobDatabase(
+        f.coordinator, f.job, f.cache_dir.empty() ? DefaultCacheDir() : f.cache_dir);
     if (!fetched.ok()) return fetched.status();
     path = *fetched;
   }

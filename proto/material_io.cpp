@@ -69,8 +69,8 @@ constexpr double kMaxTileOverCorrelation = 256.0;
 
 absl::Status Finite(double v, const std::string& field, double lo, double hi, bool open_lo) {
   if (!std::isfinite(v) || v < lo || v > hi || (open_lo && v == lo)) {
-    return Invalid(field, absl::StrCat("must be in ", open_lo ? "(" : "[", lo, ", ", hi,
-                                       "], got ", v));
+    return Invalid(field,
+                   absl::StrCat("must be in ", open_lo ? "(" : "[", lo, ", ", hi, "], got ", v));
   }
   return absl::OkStatus();
 }
@@ -83,8 +83,8 @@ absl::Status ValidateInterface(const Interface& i, const std::string& field, dou
   if (i.shape_case() != Interface::kGaussian) return absl::OkStatus();
   const GaussianRough& g = i.gaussian();
   const std::string f = field + ".gaussian";
-  if (absl::Status s = Finite(g.correlation_length_um(), f + ".correlation_length_um", 0.0, 1e5,
-                              true);
+  if (absl::Status s =
+          Finite(g.correlation_length_um(), f + ".correlation_length_um", 0.0, 1e5, true);
       !s.ok()) {
     return s;
   }
@@ -93,15 +93,16 @@ absl::Status ValidateInterface(const Interface& i, const std::string& field, dou
   }
   if (tile / g.correlation_length_um() > kMaxTileOverCorrelation) {
     return Invalid(f + ".correlation_length_um",
-                   absl::StrCat("must be at least tile_width_um / ", kMaxTileOverCorrelation,
-                                " = ", tile / kMaxTileOverCorrelation, " um (the height field's ",
+                   absl::StrCat("must be at least tile_width_um / ", kMaxTileOverCorrelation, " = ",
+                                tile / kMaxTileOverCorrelation, " um (the height field's ",
                                 "grid, spacing l/8, is capped at 2048 points a side), got ",
                                 g.correlation_length_um()));
   }
   if (g.rms_height_um() > g.correlation_length_um()) {
     return Invalid(f + ".rms_height_um",
                    absl::StrCat("must be at most correlation_length_um (Beckmann alpha = 2 rms / "
-                                "l <= 2), got ", g.rms_height_um()));
+                                "l <= 2), got ",
+                                g.rms_height_um()));
   }
   return absl::OkStatus();
 }
@@ -128,15 +129,15 @@ absl::Status ValidateSpheres(const PigmentSpheres& p, const std::string& f, doub
   }
   if (d_max >= tile) {
     return Invalid(f + ".diameter_um", absl::StrCat("must be smaller than tile_width_um (", tile,
-                                                     " um), got spheres up to ", d_max, " um"));
+                                                    " um), got spheres up to ", d_max, " um"));
   }
   const double volume = kPi / 6.0 * p.diameter_um() * p.diameter_um() * p.diameter_um();
   switch (p.amount_case()) {
     case PigmentSpheres::kCount:
       if (p.count() < 1) return Invalid(f + ".count", "must be at least 1, got 0");
       if (p.count() > max_n) {
-        return Invalid(f + ".count", absl::StrCat("at most ", max_n,
-                                                  " spheres per tile, got ", p.count()));
+        return Invalid(f + ".count",
+                       absl::StrCat("at most ", max_n, " spheres per tile, got ", p.count()));
       }
       return absl::OkStatus();
     case PigmentSpheres::kVolumeFraction: {
@@ -146,10 +147,9 @@ absl::Status ValidateSpheres(const PigmentSpheres& p, const std::string& f, doub
       }
       const double n = p.volume_fraction() * tile * tile * room / volume;
       if (n > max_n) {
-        return Invalid(f + ".volume_fraction",
-                       absl::StrCat("gives ~", static_cast<int64_t>(n),
-                                    " spheres per tile, at most ", max_n,
-                                    " allowed (shrink the tile)"));
+        return Invalid(f + ".volume_fraction", absl::StrCat("gives ~", static_cast<int64_t>(n),
+                                                            " spheres per tile, at most ", max_n,
+                                                            " allowed (shrink the tile)"));
       }
       return absl::OkStatus();
     }
@@ -158,15 +158,15 @@ absl::Status ValidateSpheres(const PigmentSpheres& p, const std::string& f, doub
   }
 }
 
-absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double room,
-                               double tile, double max_n) {
+absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double room, double tile,
+                               double max_n) {
   if (absl::Status s = Finite(p.width_um(), f + ".width_um", 0.0, 1e5, true); !s.ok()) return s;
   if (p.width_um() >= tile) {
     return Invalid(f + ".width_um", absl::StrCat("must be smaller than tile_width_um (", tile,
-                                                  " um), got ", p.width_um()));
+                                                 " um), got ", p.width_um()));
   }
-  if (absl::Status s = Finite(p.coating_optical_thickness_nm(),
-                              f + ".coating_optical_thickness_nm", 0.0, 1e5, true);
+  if (absl::Status s = Finite(p.coating_optical_thickness_nm(), f + ".coating_optical_thickness_nm",
+                              0.0, 1e5, true);
       !s.ok()) {
     return s;
   }
@@ -198,8 +198,8 @@ absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double 
     case Platelets::kCount:
       if (p.count() < 1) return Invalid(f + ".count", "must be at least 1, got 0");
       if (p.count() > max_n) {
-        return Invalid(f + ".count", absl::StrCat("at most ", max_n,
-                                                  " platelets per tile, got ", p.count()));
+        return Invalid(f + ".count",
+                       absl::StrCat("at most ", max_n, " platelets per tile, got ", p.count()));
       }
       return absl::OkStatus();
     case Platelets::kVolumeFraction: {
@@ -207,11 +207,11 @@ absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double 
           !s.ok()) {
         return s;
       }
-      const double mean_um =
-          (2.0 * p.coating_optical_thickness_nm() / p.coating_index() +
-           0.5 * (p.mica_min_thickness_nm() + p.mica_max_thickness_nm())) / 1000.0;
-      const double n = p.volume_fraction() * tile * tile * room /
-                       (p.width_um() * p.width_um() * mean_um);
+      const double mean_um = (2.0 * p.coating_optical_thickness_nm() / p.coating_index() +
+                              0.5 * (p.mica_min_thickness_nm() + p.mica_max_thickness_nm())) /
+                             1000.0;
+      const double n =
+          p.volume_fraction() * tile * tile * room / (p.width_um() * p.width_um() * mean_um);
       if (n > max_n) {
         return Invalid(f + ".volume_fraction",
                        absl::StrCat("gives ~", static_cast<int64_t>(n), " platelets per tile, at ",
@@ -232,10 +232,12 @@ absl::StatusOr<Material> ParseMaterialText(std::string_view text, std::string_vi
   FirstError errors;
   parser.RecordErrorsTo(&errors);
   if (!parser.ParseFromString(std::string(text), &m)) {
-    return absl::InvalidArgumentError(absl::StrCat(std::string(source_name), ":", errors.message()));
+    return absl::InvalidArgumentError(
+        absl::StrCat(std::string(source_name), ":", errors.message()));
   }
   if (absl::Status s = ValidateMaterial(m); !s.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(std::string(source_name), ": ", std::string(s.message())));
+    return absl::InvalidArgumentError(
+        absl::StrCat(std::string(source_name), ": ", std::string(s.message())));
   }
   return m;
 }
@@ -276,12 +278,14 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
   if (m.has_ambient_index()) {
     if (absl::Status s = ValidateIndex(m.ambient_index(), "ambient_index"); !s.ok()) return s;
   }
-  if (m.has_tile_width_um() && !(std::isfinite(m.tile_width_um()) && m.tile_width_um() > 0 &&
-                                  m.tile_width_um() <= 1e6)) {
-    return Invalid("tile_width_um", absl::StrCat("must be in (0, 1e6] um, got ", m.tile_width_um()));
+  if (m.has_tile_width_um() &&
+      !(std::isfinite(m.tile_width_um()) && m.tile_width_um() > 0 && m.tile_width_um() <= 1e6)) {
+    return Invalid("tile_width_um",
+                   absl::StrCat("must be in (0, 1e6] um, got ", m.tile_width_um()));
   }
   if (m.layers_size() > max_layers) {
-    return Invalid("layers", absl::StrCat("at most ", max_layers, " layers, got ", m.layers_size()));
+    return Invalid("layers",
+                   absl::StrCat("at most ", max_layers, " layers, got ", m.layers_size()));
   }
   for (int i = 0; i < m.layers_size(); ++i) {
     const Layer& l = m.layers(i);
@@ -291,7 +295,8 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
       return Invalid(f + ".thickness_um", "a layer needs thickness_um or optical_thickness_nm");
     }
     const double t = l.has_optical_thickness_nm() ? l.optical_thickness_nm() : l.thickness_um();
-    const std::string tf = f + (l.has_optical_thickness_nm() ? ".optical_thickness_nm" : ".thickness_um");
+    const std::string tf =
+        f + (l.has_optical_thickness_nm() ? ".optical_thickness_nm" : ".thickness_um");
     if (!std::isfinite(t) || t <= 0) {
       return Invalid(tf, absl::StrCat("must be positive, got ", t));
     }
@@ -323,11 +328,13 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
     const double thickness = LayerThicknessUm(l);
     if (rough > 0.0 && thickness <= rough) {
       return Invalid(tf, absl::StrCat("must exceed 5 x the RMS heights of the layer's rough "
-                                      "interfaces, ", rough, " um; got ", thickness, " um"));
+                                      "interfaces, ",
+                                      rough, " um; got ", thickness, " um"));
     }
     const double room = thickness - rough;
     if (l.has_spheres()) {
-      if (absl::Status s = ValidateSpheres(l.spheres(), f + ".spheres", room, TileWidthUm(m), max_n);
+      if (absl::Status s =
+              ValidateSpheres(l.spheres(), f + ".spheres", room, TileWidthUm(m), max_n);
           !s.ok()) {
         return s;
       }

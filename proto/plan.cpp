@@ -36,10 +36,10 @@ absl::Status ValidatePlan(const SamplingPlan& p, const PlanLimits& limits) {
   const int64_t directions = int64_t(p.theta_deg_size()) * std::max<int64_t>(1, p.phi_deg_size());
   const int64_t max_directions = std::min<int64_t>(limits.max_directions, kMaxDirections);
   if (directions > max_directions) {
-    return Invalid("theta_deg", absl::StrCat("at most ", max_directions,
-                                             " incident directions (theta x phi), got ",
-                                             p.theta_deg_size(), " x ", p.phi_deg_size(), " = ",
-                                             directions));
+    return Invalid(
+        "theta_deg",
+        absl::StrCat("at most ", max_directions, " incident directions (theta x phi), got ",
+                     p.theta_deg_size(), " x ", p.phi_deg_size(), " = ", directions));
   }
   for (int i = 0; i < p.theta_deg_size(); ++i) {
     const double t = p.theta_deg(i);

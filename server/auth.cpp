@@ -79,8 +79,8 @@ absl::Status CheckCertAndKey(const std::string& cert_pem, const std::string& cer
     s = absl::InvalidArgumentError(
         absl::StrCat("--tls-key ", key_path, ": not a PEM private key (or it has a passphrase)"));
   } else if (X509_check_private_key(cert, key) != 1) {
-    s = absl::InvalidArgumentError(absl::StrCat("--tls-key ", key_path,
-                                                ": does not match the certificate ", cert_path));
+    s = absl::InvalidArgumentError(
+        absl::StrCat("--tls-key ", key_path, ": does not match the certificate ", cert_path));
   }
   EVP_PKEY_free(key);
   X509_free(cert);
@@ -151,7 +151,7 @@ absl::StatusOr<std::unique_ptr<TokenTable>> TokenTable::Load(const std::string& 
 }
 
 absl::Status TokenTable::Reload() {
-  struct stat st{};
+  struct stat st {};
   if (::stat(path_.c_str(), &st) != 0) {
     std::lock_guard lock(mu_);
     checked_ms_ = NowMs();
@@ -181,7 +181,7 @@ void TokenTable::MaybeReload() {
     const int64_t now = NowMs();
     if (now - checked_ms_ < kRecheckMs) return;
     checked_ms_ = now;
-    struct stat st{};
+    struct stat st {};
     if (::stat(path_.c_str(), &st) != 0) return;  // gone for a moment (an editor's rename)
     const int64_t mtime = int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
     if (mtime == mtime_ns_ && st.st_size == size_ && st.st_ino == inode_) return;
@@ -225,8 +225,9 @@ grpc::Status TokenAuthProcessor::Process(const InputMetadata& auth_metadata, grp
   if (absl::StartsWith(path, kHealthPrefix)) return grpc::Status::OK;
   auto it = auth_metadata.find("authorization");
   const absl::string_view token =
-      it == auth_metadata.end() ? absl::string_view()
-                                : BearerToken(absl::string_view(it->second.data(), it->second.size()));
+      it == auth_metadata.end()
+          ? absl::string_view()
+          : BearerToken(absl::string_view(it->second.data(), it->second.size()));
   if (token.empty()) {
     return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
                         "no token: send the metadata `authorization: Bearer <token>` "
@@ -235,9 +236,9 @@ grpc::Status TokenAuthProcessor::Process(const InputMetadata& auth_metadata, grp
   const std::optional<Caller> caller = tokens_->Find(token);
   if (!caller) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "unknown token");
   if (!MethodAllowed(path, caller->role)) {
-    return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
-                        absl::StrCat(caller->name, " (role ", RoleName(caller->role),
-                                     ") may not call ", path));
+    return grpc::Status(
+        grpc::StatusCode::PERMISSION_DENIED,
+        absl::StrCat(caller->name, " (role ", RoleName(caller->role), ") may not call ", path));
   }
   return grpc::Status::OK;
 }
@@ -247,7 +248,8 @@ std::optional<Caller> CallerOf(const grpc::ServerContext& context, TokenTable* t
   const auto& md = context.client_metadata();
   auto it = md.find("authorization");
   if (it == md.end()) return std::nullopt;
-  const absl::string_view token = BearerToken(absl::string_view(it->second.data(), it->second.size()));
+  const absl::string_view token =
+      BearerToken(absl::string_view(it->second.data(), it->second.size()));
   if (token.empty()) return std::nullopt;
   return tokens->Find(token);
 }
@@ -261,13 +263,15 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeServerCredentials(
     return absl::InvalidArgumentError("--tls-cert and --tls-key: give both");
   }
   if (mutual && !tls) {
-    return absl::InvalidArgumentError("--tls-ca (client certificates) needs --tls-cert and --tls-key");
+    return absl::InvalidArgumentError(
+        "--tls-ca (client certificates) needs --tls-cert and --tls-key");
   }
   if (!loopback) {
     if (!tls && tokens != nullptr) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "--listen ", listen_address, " is not loopback: tokens would travel in clear; add "
-          "--tls-cert and --tls-key"));
+      return absl::FailedPreconditionError(
+          absl::StrCat("--listen ", listen_address,
+                       " is not loopback: tokens would travel in clear; add "
+                       "--tls-cert and --tls-key"));
     }
     if (!security.insecure && (!tls || (tokens == nullptr && !mutual))) {
       return absl::FailedPreconditionError(absl::StrCat(
@@ -307,7 +311,8 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeServerCredentials(
   } else {
     return grpc::InsecureServerCredentials();
   }
-  if (tokens != nullptr) creds->SetAuthMetadataProcessor(std::make_shared<TokenAuthProcessor>(tokens));
+  if (tokens != nullptr)
+    creds->SetAuthMetadataProcessor(std::make_shared<TokenAuthProcessor>(tokens));
   return creds;
 }
 

@@ -285,9 +285,10 @@ grpc::Status CheckDirection(const proto::Direction& d, const std::string& field)
 
 // The checks every batched call shares: the job id, the batch size, the directions' syntax and,
 // when given, that `outgoing` pairs up with `incoming`.
-grpc::Status CheckBatch(
-    const std::string& job_id, const google::protobuf::RepeatedPtrField<proto::Direction>& in,
-    const google::protobuf::RepeatedPtrField<proto::Direction>* out, int max_batch) {
+grpc::Status CheckBatch(const std::string& job_id,
+                        const google::protobuf::RepeatedPtrField<proto::Direction>& in,
+                        const google::protobuf::RepeatedPtrField<proto::Direction>* out,
+                        int max_batch) {
   if (grpc::Status s = RequireId(job_id, "job_id"); !s.ok()) return s;
   if (out != nullptr && in.size() != out->size()) {
     return Invalid(absl::StrCat("outgoing: ", out->size(), " directions for ", in.size(),
@@ -302,8 +303,7 @@ grpc::Status CheckBatch(
       return s;
     }
     if (out != nullptr) {
-      if (grpc::Status s = CheckDirection((*out)[i], absl::StrCat("outgoing[", i, "]"));
-          !s.ok()) {
+      if (grpc::Status s = CheckDirection((*out)[i], absl::StrCat("outgoing[", i, "]")); !s.ok()) {
         return s;
       }
     }
@@ -404,8 +404,7 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
 
   grpc::Status Sample(grpc::ServerContext*, const proto::SampleRequest* req,
                       proto::SampleResponse* resp) override {
-    if (grpc::Status s = CheckBatch(req->job_id(), req->incoming(), nullptr, max_batch_);
-        !s.ok()) {
+    if (grpc::Status s = CheckBatch(req->job_id(), req->incoming(), nullptr, max_batch_); !s.ok()) {
       return s;
     }
     if (int64_t(req->u_size()) != 3 * int64_t(req->incoming_size())) {

@@ -20,10 +20,8 @@ absl::Status JobStore::ResumeUnfinished() {
   int unfinished = 0;
   {
     std::lock_guard lock(mu_);
-    GONIO_ASSIGN_OR_RETURN(
-        q, db_->Prepare(
-               "SELECT id, state, tasks_done = tasks_total FROM jobs "
-               "WHERE state IN ('QUEUED', 'RUNNING')"));
+    GONIO_ASSIGN_OR_RETURN(q, db_->Prepare("SELECT id, state, tasks_done = tasks_total FROM jobs "
+                                           "WHERE state IN ('QUEUED', 'RUNNING')"));
     for (;;) {
       GONIO_ASSIGN_OR_RETURN(row, q.Step());
       if (!row) break;
@@ -61,8 +59,8 @@ void JobStore::FinalizeJob(const std::string& job_id) {
         // Issue 13, B3: the job must not stay RUNNING with its watchers waiting forever. Hold
         // the failure in memory (GetJob and Watch report it) and record it at a later sweep;
         // a restart before then merges the job again.
-        spdlog::error("job {} FAILED: {}; cannot record it yet ({}), holding it in memory",
-                      job_id, error, f.ToString());
+        spdlog::error("job {} FAILED: {}; cannot record it yet ({}), holding it in memory", job_id,
+                      error, f.ToString());
         held_failures_[job_id] = error;
       }
     }

@@ -152,10 +152,10 @@ int CountJobDatabases(const fs::path& dir) {
 
 absl::Status OrphanedJobs(const std::string& store, const std::string& what, int databases,
                           const std::string& jobs_dir) {
-  return absl::FailedPreconditionError(absl::StrCat(
-      store, " is ", what, " but ", jobs_dir, " holds ", databases,
-      " job database(s): starting would orphan them. Restore ", store,
-      " from a backup, or move ", jobs_dir, " aside to start with an empty store"));
+  return absl::FailedPreconditionError(
+      absl::StrCat(store, " is ", what, " but ", jobs_dir, " holds ", databases,
+                   " job database(s): starting would orphan them. Restore ", store,
+                   " from a backup, or move ", jobs_dir, " aside to start with an empty store"));
 }
 
 }  // namespace
@@ -325,8 +325,8 @@ absl::Status JobStore::CreateSchema() {
 void JobStore::CheckpointLocked(bool truncate) {
   // WAL frames pile up between checkpoints and every read looks pages up in them; SQLite's
   // automatic checkpoint is PASSIVE and can leave the file long. TRUNCATE after a job ends.
-  absl::Status s = db_->Exec(truncate ? "PRAGMA wal_checkpoint(TRUNCATE)"
-                                      : "PRAGMA wal_checkpoint(PASSIVE)");
+  absl::Status s =
+      db_->Exec(truncate ? "PRAGMA wal_checkpoint(TRUNCATE)" : "PRAGMA wal_checkpoint(PASSIVE)");
   if (!s.ok()) spdlog::warn("job store: checkpoint: {}", s.ToString());
 }
 
@@ -369,9 +369,9 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
                                                 const std::string& owner) {
   // The material is stored with the job and sent with every lease: bound it first.
   if (const size_t bytes = material.ByteSizeLong(); bytes > options_.max_material_bytes) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("material: ", bytes, " bytes, at most ", options_.max_material_bytes,
-                     " (the coordinator's --max-material-bytes)"));
+    return absl::InvalidArgumentError(absl::StrCat("material: ", bytes, " bytes, at most ",
+                                                   options_.max_material_bytes,
+                                                   " (the coordinator's --max-material-bytes)"));
   }
   if (absl::Status s = proto::ValidateMaterial(material, options_.material_limits); !s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("material.", std::string(s.message())));
@@ -422,8 +422,9 @@ absl::StatusOr<proto::JobStatus> JobStore::StatusLocked(const std::string& job_i
   (void)now;
   proto::JobStatus st;
   GONIO_ASSIGN_OR_RETURN(
-      q, db_->Prepare("SELECT state, material_name, error, created_ms, updated_ms, database_bytes, "
-                      "tasks_total, tasks_done, tasks_leased, done_ms_total FROM jobs WHERE id = ?"));
+      q,
+      db_->Prepare("SELECT state, material_name, error, created_ms, updated_ms, database_bytes, "
+                   "tasks_total, tasks_done, tasks_leased, done_ms_total FROM jobs WHERE id = ?"));
   q.Bind(1, job_id);
   GONIO_ASSIGN_OR_RETURN(row, q.Step());
   if (!row) return absl::NotFoundError(absl::StrCat("job_id: no job ", job_id));

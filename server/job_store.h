@@ -154,7 +154,7 @@ class JobStore {
   void Bump();
   absl::Status ExtendLeasesByDowntime();
   void MarkAliveLocked(int64_t now, bool force = false);  // caller holds mu_
-  void RecordHeldFailuresLocked();    // caller holds mu_
+  void RecordHeldFailuresLocked();                        // caller holds mu_
 
   // Callers hold mu_.
   absl::StatusOr<int> SweepLocked(int64_t now);
@@ -176,7 +176,7 @@ class JobStore {
   std::set<std::string> finalizing_;  // jobs being merged now
   // Jobs whose merge failed when the failure could not be written either: job id -> error.
   std::map<std::string, std::string> held_failures_;  // guarded by mu_
-  int64_t last_alive_mark_ms_ = 0;                     // guarded by mu_
+  int64_t last_alive_mark_ms_ = 0;                    // guarded by mu_
   mutable std::mutex change_mu_;
   mutable std::condition_variable change_cv_;
   uint64_t changes_ = 0;  // guarded by change_mu_

@@ -64,8 +64,7 @@ int main(int argc, char** argv) {
                  "Watch streams open at once at most (each holds a thread)")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
-  app.add_option("--max-workers", options.max_workers,
-                 "registered workers (seen lately) at most")
+  app.add_option("--max-workers", options.max_workers, "registered workers (seen lately) at most")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
   app.add_option("--max-message-bytes", options.max_message_bytes,

@@ -49,9 +49,9 @@ absl::Status CanonicalRecords(const std::string& field, size_t bins,
           proto::CellFrame_Name(*frame), "; one tree has one frame"));
     }
     if (size_t(r.ratio_size()) != bins) {
-      return absl::InvalidArgumentError(absl::StrCat(field, "[", j, "].ratio: has ",
-                                                     r.ratio_size(), " values, the plan has ",
-                                                     bins, " wavelength bins"));
+      return absl::InvalidArgumentError(absl::StrCat(field, "[", j, "].ratio: has ", r.ratio_size(),
+                                                     " values, the plan has ", bins,
+                                                     " wavelength bins"));
     }
     if (r.variance_size() != 0 && size_t(r.variance_size()) != bins) {
       return absl::InvalidArgumentError(absl::StrCat(field, "[", j, "].variance: has ",
@@ -68,9 +68,8 @@ absl::Status CanonicalRecords(const std::string& field, size_t bins,
   std::array<std::unordered_set<CellKey>, 2> cells;
   for (const proto::CellRecord& r : *records) {
     if (!cells[r.transmitted()].insert(r.key()).second) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(field, ": cell ", r.key(), " appears twice (transmitted=",
-                       r.transmitted(), ")"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          field, ": cell ", r.key(), " appears twice (transmitted=", r.transmitted(), ")"));
     }
   }
   for (const proto::CellRecord& r : *records) {
@@ -78,8 +77,8 @@ absl::Status CanonicalRecords(const std::string& field, size_t bins,
       k = ParentKey(k);
       if (cells[r.transmitted()].count(k)) {
         return absl::InvalidArgumentError(absl::StrCat(field, ": cell ", r.key(),
-                                                       " lies inside cell ", k, " (transmitted=",
-                                                       r.transmitted(), ")"));
+                                                       " lies inside cell ", k,
+                                                       " (transmitted=", r.transmitted(), ")"));
       }
     }
   }
@@ -102,13 +101,12 @@ absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::SamplingPlan& p
     const uint32_t task = t.task_index();
     if (task >= dirs.size()) {
       return absl::InvalidArgumentError(absl::StrCat(field, ".task_index: ", task,
-                                                     " is out of range, the plan has ",
-                                                     dirs.size(), " incident directions"));
+                                                     " is out of range, the plan has ", dirs.size(),
+                                                     " incident directions"));
     }
     if (slot[task] >= 0) {
       return absl::InvalidArgumentError(absl::StrCat(field, ".task_index: task ", task,
-                                                     " already given by trees[", slot[task],
-                                                     "]"));
+                                                     " already given by trees[", slot[task], "]"));
     }
     slot[task] = int(i);
     const proto::Direction& want = dirs[task];
@@ -124,8 +122,8 @@ absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::SamplingPlan& p
         same = std::abs(t.wavelength_nm(int(b)) - bins[b].center_nm) <= 1e-9;
       }
       if (!same) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            field, ".wavelength_nm: not the plan's ", bins.size(), " bin centres"));
+        return absl::InvalidArgumentError(
+            absl::StrCat(field, ".wavelength_nm: not the plan's ", bins.size(), " bin centres"));
       }
     }
     absl::Status s = CanonicalRecords(absl::StrCat(field, ".records"), bins.size(),
@@ -134,8 +132,8 @@ absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::SamplingPlan& p
   }
   for (size_t task = 0; task < dirs.size(); ++task) {
     if (slot[task] < 0) {
-      return absl::InvalidArgumentError(absl::StrCat("trees: no tree for task ", task,
-                                                     " (incident ", DirText(dirs[task]), ")"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("trees: no tree for task ", task, " (incident ", DirText(dirs[task]), ")"));
     }
   }
 
@@ -181,8 +179,8 @@ absl::Status CheckCaptureTree(const proto::SamplingPlan& plan_in, uint32_t task_
     return bad("rays", absl::StrCat(tree.rays(), ", the plan traces ", plan.rays()));
   }
   if (size_t(tree.wavelength_nm_size()) != bins.size()) {
-    return bad("wavelength_nm", absl::StrCat(tree.wavelength_nm_size(), " bins, the plan has ",
-                                             bins.size()));
+    return bad("wavelength_nm",
+               absl::StrCat(tree.wavelength_nm_size(), " bins, the plan has ", bins.size()));
   }
   for (size_t b = 0; b < bins.size(); ++b) {
     if (!(std::abs(tree.wavelength_nm(int(b)) - bins[b].center_nm) <= 1e-9)) {
@@ -202,13 +200,13 @@ absl::Status CheckCaptureTree(const proto::SamplingPlan& plan_in, uint32_t task_
     }
     const uint64_t path_mask = level == 0 ? 0 : ((uint64_t(1) << (2 * level)) - 1);
     if ((r.key() & ((uint64_t(1) << 56) - 1) & ~path_mask) != 0) {
-      return bad(f + ".key", absl::StrCat(r.key(), " has bits set below its level-", level,
-                                          " path"));
+      return bad(f + ".key",
+                 absl::StrCat(r.key(), " has bits set below its level-", level, " path"));
     }
     if (r.ray_count() < 1) return bad(f + ".ray_count", "a record needs at least one ray");
     if (size_t(r.ratio_size()) != bins.size()) {
-      return bad(f + ".ratio", absl::StrCat(r.ratio_size(), " values, the plan has ",
-                                            bins.size(), " wavelength bins"));
+      return bad(f + ".ratio", absl::StrCat(r.ratio_size(), " values, the plan has ", bins.size(),
+                                            " wavelength bins"));
     }
     for (int b = 0; b < r.ratio_size(); ++b) {
       const double v = r.ratio(b);
@@ -227,12 +225,12 @@ absl::Status CheckCaptureTree(const proto::SamplingPlan& plan_in, uint32_t task_
   }
   // The energy ledger (DESIGN.md: energy balance is reported, not assumed).
   const proto::EnergyBalance& e = tree.energy();
-  const std::array<std::pair<const char*, const google::protobuf::RepeatedField<double>*>, 5>
-      parts{{{"reflected", &e.reflected()},
-             {"transmitted", &e.transmitted()},
-             {"absorbed", &e.absorbed()},
-             {"cut_off", &e.cut_off()},
-             {"lost", &e.lost()}}};
+  const std::array<std::pair<const char*, const google::protobuf::RepeatedField<double>*>, 5> parts{
+      {{"reflected", &e.reflected()},
+       {"transmitted", &e.transmitted()},
+       {"absorbed", &e.absorbed()},
+       {"cut_off", &e.cut_off()},
+       {"lost", &e.lost()}}};
   for (const auto& [name, values] : parts) {
     if (size_t(values->size()) != bins.size()) {
       return bad(absl::StrCat("energy.", name),
@@ -291,9 +289,9 @@ absl::StatusOr<int> FindIncident(const proto::BrdfSphere& sphere, double theta_d
   for (int i = 0; i < sphere.incident_size(); ++i) {
     absl::StrAppend(&sampled, i ? ", " : "", DirText(sphere.incident(i).incident()));
   }
-  return absl::NotFoundError(absl::StrCat("incident direction (", theta_deg, ", ", phi_deg,
-                                          ") was not sampled; sampled (theta, phi): ",
-                                          sampled.empty() ? "none" : sampled));
+  return absl::NotFoundError(absl::StrCat(
+      "incident direction (", theta_deg, ", ", phi_deg,
+      ") was not sampled; sampled (theta, phi): ", sampled.empty() ? "none" : sampled));
 }
 
 absl::StatusOr<Albedo> ComputeAlbedo(const proto::BrdfSphere& sphere, double theta_deg,

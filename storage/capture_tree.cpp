@@ -147,8 +147,7 @@ class TreeBuilder {
         for (int c = 0; c < 4; ++c) bounds[c + 1] = bounds[c] + sp.count[c];
         Partition(lo, hi, bounds.data(), 4);
         for (int c = 0; c < 4; ++c) {
-          Node(ChildKey(key, c), child[c], bounds[c], bounds[c + 1],
-               &sp.sums[c * size_t(bins_)]);
+          Node(ChildKey(key, c), child[c], bounds[c], bounds[c + 1], &sp.sums[c * size_t(bins_)]);
         }
         return;
       }

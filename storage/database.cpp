@@ -246,16 +246,15 @@ bool AllFinite(const Doubles& v) {
 absl::Status CheckShape(const BrdfDatabase& db, size_t bins, const CaptureFrame& indices) {
   const proto::BrdfSphere& s = db.sphere;
   if (size_t(s.wavelength_nm_size()) != bins) {
-    return absl::InvalidArgumentError(absl::StrCat("sphere.wavelength_nm: has ",
-                                                   s.wavelength_nm_size(),
-                                                   " bins, the plan has ", bins));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "sphere.wavelength_nm: has ", s.wavelength_nm_size(), " bins, the plan has ", bins));
   }
   if ((s.ambient_index() != 0 && s.ambient_index() != indices.n_ambient) ||
       (s.backing_index() != 0 && s.backing_index() != indices.n_backing)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "sphere.ambient_index: the sphere's Tt indices (", s.ambient_index(), ", ",
-        s.backing_index(), ") are not the material's (", indices.n_ambient, ", ",
-        indices.n_backing, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("sphere.ambient_index: the sphere's Tt indices (", s.ambient_index(), ", ",
+                     s.backing_index(), ") are not the material's (", indices.n_ambient, ", ",
+                     indices.n_backing, ")"));
   }
   for (int i = 0; i < s.incident_size(); ++i) {
     const proto::EnergyBalance& e = s.incident(i).energy();
@@ -267,11 +266,11 @@ absl::Status CheckShape(const BrdfDatabase& db, size_t bins, const CaptureFrame&
     for (int j = 0; j < s.incident(i).records_size(); ++j) {
       const proto::CellRecord& r = s.incident(i).records(j);
       const std::string field = absl::StrCat("sphere.incident[", i, "].records[", j, "]");
-      if (size_t(r.ratio_size()) != bins || (r.variance_size() != 0 &&
-                                             size_t(r.variance_size()) != bins)) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            field, ": ratio/variance have ", r.ratio_size(), "/", r.variance_size(),
-            " values, the plan has ", bins, " bins"));
+      if (size_t(r.ratio_size()) != bins ||
+          (r.variance_size() != 0 && size_t(r.variance_size()) != bins)) {
+        return absl::InvalidArgumentError(absl::StrCat(field, ": ratio/variance have ",
+                                                       r.ratio_size(), "/", r.variance_size(),
+                                                       " values, the plan has ", bins, " bins"));
       }
       if (!AllFinite(r.ratio()) || !AllFinite(r.variance())) {
         return absl::InvalidArgumentError(absl::StrCat(field, ": not finite"));
@@ -366,8 +365,7 @@ absl::Status WriteContents(sqlite3* sql, const BrdfDatabase& db,
       if (!(st = Step(sql, c, "cells")).ok()) return st;
     }
   }
-  auto inc = Prepare(sql, "INSERT INTO incident VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                     "incident");
+  auto inc = Prepare(sql, "INSERT INTO incident VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", "incident");
   if (!inc.ok()) return inc.status();
   auto rec = Prepare(sql,
                      "INSERT INTO records (incident_idx, cell_key, level, transmitted, "
@@ -418,8 +416,7 @@ void SyncDirectory(const std::filesystem::path& file) {
 // --- Reading ---------------------------------------------------------------------------------
 
 absl::Status NotGonio(const std::string& path, const std::string& why) {
-  return absl::InvalidArgumentError(
-      absl::StrCat(path, ": not a gonio BRDF database (", why, ")"));
+  return absl::InvalidArgumentError(absl::StrCat(path, ": not a gonio BRDF database (", why, ")"));
 }
 
 absl::Status Corrupt(const std::string& path, const std::string& what) {
@@ -493,8 +490,8 @@ absl::StatusOr<DbPtr> OpenForReading(const std::string& path, int* version) {
     }
   }
   sqlite3_stmt* s = nullptr;
-  if (sqlite3_prepare_v2(db.get(), "SELECT value FROM meta WHERE key = 'format_version'", -1,
-                         &s, nullptr) != SQLITE_OK) {
+  if (sqlite3_prepare_v2(db.get(), "SELECT value FROM meta WHERE key = 'format_version'", -1, &s,
+                         nullptr) != SQLITE_OK) {
     return Corrupt(path, SqliteError(db.get()));
   }
   StmtPtr stmt(s);
@@ -533,8 +530,7 @@ absl::Status WriteBrdfDatabase(const std::string& path, const BrdfDatabase& db) 
   std::filesystem::remove(tmp, ec);
   std::filesystem::remove(tmp + "-journal", ec);
   sqlite3* raw = nullptr;
-  int rc = sqlite3_open_v2(tmp.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
-                           nullptr);
+  int rc = sqlite3_open_v2(tmp.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
   DbPtr sql(raw);
   if (rc != SQLITE_OK) {
     st = absl::InternalError(SqliteError(raw));
@@ -553,8 +549,8 @@ absl::Status WriteBrdfDatabase(const std::string& path, const BrdfDatabase& db) 
   if (!st.ok()) {
     std::filesystem::remove(tmp, ec);
     std::filesystem::remove(tmp + "-journal", ec);
-    return absl::Status(st.code(), absl::StrCat(path, ": writing the BRDF database: ",
-                                                std::string(st.message())));
+    return absl::Status(
+        st.code(), absl::StrCat(path, ": writing the BRDF database: ", std::string(st.message())));
   }
   SyncDirectory(path);
   return absl::OkStatus();
@@ -621,11 +617,10 @@ absl::StatusOr<BrdfDatabase> ReadBrdfDatabase(const std::string& path) {
   const size_t bins = sphere.wavelength_nm_size();
   {
     auto s = Prepare(sql,
-                     version >= 2
-                         ? "SELECT idx, theta_deg, phi_deg, rays, reflected, transmitted, "
-                           "absorbed, cut_off, lost, frame FROM incident ORDER BY idx"
-                         : "SELECT idx, theta_deg, phi_deg, rays, reflected, transmitted, "
-                           "absorbed, cut_off, lost FROM incident ORDER BY idx",
+                     version >= 2 ? "SELECT idx, theta_deg, phi_deg, rays, reflected, transmitted, "
+                                    "absorbed, cut_off, lost, frame FROM incident ORDER BY idx"
+                                  : "SELECT idx, theta_deg, phi_deg, rays, reflected, transmitted, "
+                                    "absorbed, cut_off, lost FROM incident ORDER BY idx",
                      "incident");
     if (!s.ok()) return Corrupt(path, std::string(s.status().message()));
     while (sqlite3_step(s->get()) == SQLITE_ROW) {
@@ -652,8 +647,8 @@ absl::StatusOr<BrdfDatabase> ReadBrdfDatabase(const std::string& path) {
         if (frame == "specular") {
           in->set_frame(proto::CELL_FRAME_SPECULAR);
         } else if (frame != "surface") {
-          return Corrupt(path, absl::StrCat("incident ", sphere.incident_size() - 1,
-                                            ": frame '", frame, "'"));
+          return Corrupt(
+              path, absl::StrCat("incident ", sphere.incident_size() - 1, ": frame '", frame, "'"));
         }
       }
     }
@@ -678,8 +673,8 @@ absl::StatusOr<BrdfDatabase> ReadBrdfDatabase(const std::string& path) {
       if (!DecodeColumn(r, 4, version, rec->mutable_ratio()) ||
           !DecodeColumn(r, 5, version, rec->mutable_variance()) ||
           size_t(rec->ratio_size()) != bins) {
-        return Corrupt(path, absl::StrCat("record of cell ", rec->key(), ": ratio is not ",
-                                          bins, " numbers"));
+        return Corrupt(
+            path, absl::StrCat("record of cell ", rec->key(), ": ratio is not ", bins, " numbers"));
       }
     }
     if (rc != SQLITE_DONE) return Corrupt(path, SqliteError(sql));

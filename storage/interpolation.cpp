@@ -93,9 +93,9 @@ absl::StatusOr<IncidentGrid> IncidentGrid::Create(const proto::BrdfSphere& spher
   for (size_t a = 0; a < g.thetas_.size(); ++a) {
     for (size_t b = 0; b < np; ++b) {
       if (g.grid_[a * np + b] < 0) {
-        return absl::FailedPreconditionError(absl::StrCat(
-            "sphere.incident: the sampled directions are not a theta x phi grid; (", g.thetas_[a],
-            ", ", g.phis_[b], ") is missing"));
+        return absl::FailedPreconditionError(
+            absl::StrCat("sphere.incident: the sampled directions are not a theta x phi grid; (",
+                         g.thetas_[a], ", ", g.phis_[b], ") is missing"));
       }
     }
   }
@@ -121,9 +121,9 @@ absl::StatusOr<Bracket> IncidentGrid::Locate(double theta_deg, double phi_deg) c
                                       " modulo 360");
   };
   if (theta_deg < thetas_.front() - kSnapDeg || theta_deg > thetas_.back() + kSnapDeg) {
-    return absl::OutOfRangeError(absl::StrCat(
-        "incident theta ", theta_deg, " is outside the sampled range: theta ", Range(thetas_),
-        " degrees, phi ", phi_range()));
+    return absl::OutOfRangeError(absl::StrCat("incident theta ", theta_deg,
+                                              " is outside the sampled range: theta ",
+                                              Range(thetas_), " degrees, phi ", phi_range()));
   }
   Bracket q;
   q.theta_deg = std::clamp(theta_deg, thetas_.front(), thetas_.back());
@@ -145,9 +145,9 @@ absl::StatusOr<Bracket> IncidentGrid::Locate(double theta_deg, double phi_deg) c
       double p = phis_.front() + r;
       if (p > phis_.back() + kSnapDeg) {
         if (!wrap_) {
-          return absl::OutOfRangeError(absl::StrCat(
-              "incident phi ", phi_deg, " is outside the sampled range: phi ", phi_range(),
-              " degrees (theta ", Range(thetas_), ")"));
+          return absl::OutOfRangeError(
+              absl::StrCat("incident phi ", phi_deg, " is outside the sampled range: phi ",
+                           phi_range(), " degrees (theta ", Range(thetas_), ")"));
         }
         const double span = phis_.front() + 360.0 - phis_.back();
         if (phis_.front() + 360.0 - p <= kSnapDeg) {

@@ -57,9 +57,9 @@ struct BrdfQuery::Impl {
     // A theta = 0 sample of a sphere with several phis: the query's tilt (T(0, phi_q)^-1 T_q,
     // a rotation in the surface frame) followed by the sample's own frame T(0, phi_k), so the
     // lookup tends to the sample's own frame as theta_q -> 0 whatever phi_q.
-    return internal::Compose(Transform(0, s.phi, t),
-                             internal::Compose(internal::Transpose(Transform(0, q.phi_deg, t)),
-                                               tq));
+    return internal::Compose(
+        Transform(0, s.phi, t),
+        internal::Compose(internal::Transpose(Transform(0, q.phi_deg, t)), tq));
   }
   Rotation Transform(double theta, double phi, bool t) const {
     return t ? TransmissionTransform(theta, phi, n_ambient, n_backing)
@@ -107,10 +107,10 @@ absl::StatusOr<std::shared_ptr<const BrdfQuery>> BrdfQuery::Create(proto::BrdfSp
           "the material, or read the sphere from its database)");
     }
     for (bool t : {false, true}) {
-      const Rotation own = !is.specular ? Rotation()
-                           : t          ? (transmitted ? impl->Transform(is.theta, is.phi, true)
-                                                       : Rotation())
-                                        : impl->Transform(is.theta, is.phi, false);
+      const Rotation own =
+          !is.specular ? Rotation()
+          : t          ? (transmitted ? impl->Transform(is.theta, is.phi, true) : Rotation())
+                       : impl->Transform(is.theta, is.phi, false);
       impl->index[t].emplace_back(s, t, own, impl->bins);
     }
   }
@@ -137,8 +137,7 @@ absl::Status BrdfQuery::Evaluate(const Vec3& in, const Vec3& out, double* value)
   return Evaluate(AnglesOf(in), out, value);
 }
 
-absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out,
-                                 double* value) const {
+absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, double* value) const {
   absl::StatusOr<internal::Bracket> q = impl_->grid.Locate(in.theta_deg(), in.phi_deg());
   if (!q.ok()) return q.status();
   const double n2 = Dot(out, out);
@@ -146,9 +145,8 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out,
   // Decided by the vector, so that the flag and the hemisphere agree.
   const bool t = out.z < 0;
   const Vec3 d = out / std::sqrt(n2);
-  const Rotation tq = impl_->NeedsTransform(*q, t)
-                          ? impl_->Transform(q->theta_deg, q->phi_deg, t)
-                          : Rotation();
+  const Rotation tq =
+      impl_->NeedsTransform(*q, t) ? impl_->Transform(q->theta_deg, q->phi_deg, t) : Rotation();
   struct Hit {
     double w;
     int cell;
@@ -195,9 +193,8 @@ absl::StatusOr<double> BrdfQuery::Pdf(const proto::Direction& in, const Vec3& ou
     total += e.weight * (impl_->index[0][e.incident].flux() + impl_->index[1][e.incident].flux());
   }
   if (!(total > 0)) return 0.0;
-  const Rotation tq = impl_->NeedsTransform(*q, t)
-                          ? impl_->Transform(q->theta_deg, q->phi_deg, t)
-                          : Rotation();
+  const Rotation tq =
+      impl_->NeedsTransform(*q, t) ? impl_->Transform(q->theta_deg, q->phi_deg, t) : Rotation();
   double pdf = 0;
   for (const internal::BracketEntry& e : q->entries) {
     const internal::SampleIndex& idx = impl_->index[t][e.incident];
@@ -280,8 +277,8 @@ absl::StatusOr<Albedo> BrdfQuery::AlbedoAt(const proto::Direction& in) const {
 
 namespace internal {
 
-absl::StatusOr<std::vector<QueryAccess::Lookup>> QueryAccess::Lookups(
-    const BrdfQuery& query, const proto::Direction& in) {
+absl::StatusOr<std::vector<QueryAccess::Lookup>> QueryAccess::Lookups(const BrdfQuery& query,
+                                                                      const proto::Direction& in) {
   const BrdfQuery::Impl& impl = *query.impl_;
   absl::StatusOr<Bracket> q = impl.grid.Locate(in.theta_deg(), in.phi_deg());
   if (!q.ok()) return q.status();

@@ -38,8 +38,8 @@ void Quadrature(const Triangle& t, int levels, const F& f) {
 
 }  // namespace
 
-SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted,
-                         const Rotation& own, int bins)
+SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, const Rotation& own,
+                         int bins)
     : transmitted_(transmitted), bins_(bins) {
   own_z_ = {own.r0.z, own.r1.z, own.r2.z};
   albedo_.assign(size_t(bins), 0.0);
@@ -98,7 +98,6 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted,
       const double ratio = b < rec.r->ratio_size() ? rec.r->ratio(b) : 0.0;
       flat.push_back(ratio / rec.projected);
       m += std::max(0.0, ratio);
-
     }
     mean.push_back(bins > 0 ? m / bins : 0.0);
   }
@@ -143,9 +142,9 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted,
   for (size_t i = 0; i < cells_.size(); ++i) {
     Vec3 sum;
     for (int k = 0; k < cells_[i].clipped.n; ++k) sum += cells_[i].clipped.v[k];
-    centre[i] = cells_[i].clipped.n > 0 ? Normalize(sum) : Normalize(tri[node_of[i]].a +
-                                                                     tri[node_of[i]].b +
-                                                                     tri[node_of[i]].c);
+    centre[i] = cells_[i].clipped.n > 0
+                    ? Normalize(sum)
+                    : Normalize(tri[node_of[i]].a + tri[node_of[i]].b + tri[node_of[i]].c);
   }
   std::vector<double> vertex(3 * size_t(bins));
   for (size_t i = 0; i < cells_.size(); ++i) {
@@ -158,7 +157,8 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted,
     for (int j = 0; j < 3; ++j) {
       double* fv = &vertex[j * size_t(bins)];
       std::fill(fv, fv + bins, 0.0);
-      const Vec3 e1 = Normalize(Cross(v[j], std::abs(v[j].x) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0)));
+      const Vec3 e1 =
+          Normalize(Cross(v[j], std::abs(v[j].x) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0)));
       const Vec3 e2 = Cross(v[j], e1);
       int valid = 0;
       double weight = 0;

@@ -24,9 +24,8 @@
 
 #include <array>
 #include <cstdint>
-#include <vector>
-
 #include <memory>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "gonio/capture.pb.h"
@@ -42,8 +41,7 @@ class SampleIndex {
  public:
   // The records of `sample` with flag `transmitted`; `own` is the sample's own transform (its Tr
   // or Tt; the identity in the surface frame), taking its surface frame to its capture frame.
-  SampleIndex(const proto::IncidentSample& sample, bool transmitted, const Rotation& own,
-              int bins);
+  SampleIndex(const proto::IncidentSample& sample, bool transmitted, const Rotation& own, int bins);
 
   bool empty() const { return cells_.empty(); }
   bool transmitted() const { return transmitted_; }
@@ -70,11 +68,11 @@ class SampleIndex {
 
   struct Cell {
     CellKey key = 0;
-    std::array<Vec3, 3> inv;  // rows of [a b c]^-1: barycentric weights of a direction
+    std::array<Vec3, 3> inv;   // rows of [a b c]^-1: barycentric weights of a direction
     SphericalPolygon clipped;  // capture frame, clipped to the own hemisphere
     double omega = 0;          // its solid angle
     double probability = 0;
-    size_t coef = 0;           // G[j * bins + b] at coef_[coef + ...]
+    size_t coef = 0;  // G[j * bins + b] at coef_[coef + ...]
   };
   const std::vector<Cell>& cells() const { return cells_; }
 

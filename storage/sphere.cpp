@@ -40,19 +40,15 @@ int KeyLevel(CellKey key) { return int((key >> kLevelShift) & 31); }
 
 CellKey ChildKey(CellKey key, int child) {
   const int level = KeyLevel(key);
-  return MakeKey(KeyRoot(key), level + 1,
-                 KeyPath(key) | (uint64_t(child & 3) << (2 * level)));
+  return MakeKey(KeyRoot(key), level + 1, KeyPath(key) | (uint64_t(child & 3) << (2 * level)));
 }
 
 CellKey ParentKey(CellKey key) {
   const int level = KeyLevel(key);
-  return MakeKey(KeyRoot(key), level - 1,
-                 KeyPath(key) & ~(uint64_t{3} << (2 * (level - 1))));
+  return MakeKey(KeyRoot(key), level - 1, KeyPath(key) & ~(uint64_t{3} << (2 * (level - 1))));
 }
 
-int KeyChildIndex(CellKey key) {
-  return int((KeyPath(key) >> (2 * (KeyLevel(key) - 1))) & 3);
-}
+int KeyChildIndex(CellKey key) { return int((KeyPath(key) >> (2 * (KeyLevel(key) - 1))) & 3); }
 
 std::array<Triangle, 4> Subdivide(const Triangle& t) {
   const Vec3 ab = Normalize(t.a + t.b);
@@ -207,7 +203,7 @@ Vec3 SampleSphericalTriangle(const Triangle& t, double u1, double u2) {
   const double alpha = AngleBetween(n_ab, -n_ca);
   const double beta = AngleBetween(n_bc, -n_ab);
   const double gamma = AngleBetween(n_ca, -n_bc);
-  const double area_pi = alpha + beta + gamma;        // area + pi
+  const double area_pi = alpha + beta + gamma;      // area + pi
   const double ap_pi = kPi + u1 * (area_pi - kPi);  // sub-triangle's area + pi
   const double cos_alpha = std::cos(alpha), sin_alpha = std::sin(alpha);
   const double sin_phi = std::sin(ap_pi) * cos_alpha - std::cos(ap_pi) * sin_alpha;

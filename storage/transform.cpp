@@ -61,8 +61,8 @@ CaptureFrame CaptureFrameFor(const proto::Material& m, const proto::Direction& i
   f.theta_deg = incident.theta_deg();
   f.phi_deg = incident.phi_deg();
   f.n_ambient = proto::AmbientIndex(m);
-  f.n_backing = m.backing().kind() == proto::Backing::TRANSPARENT ? proto::BackingIndex(m)
-                                                                    : f.n_ambient;
+  f.n_backing =
+      m.backing().kind() == proto::Backing::TRANSPARENT ? proto::BackingIndex(m) : f.n_ambient;
   return f;
 }
 

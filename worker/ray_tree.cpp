@@ -97,8 +97,8 @@ void RayTreeTracer::AddPower(std::vector<double>& sink, const Ray& r, const doub
 }
 
 void RayTreeTracer::Spawn(const Ray& child, const double* amp, double cut_below, Rng* rng) {
-  const uint32_t max_depth = child.scattered ? t_.max_depth * kScatterDepthFactor
-                                             : t_.max_depth * kCoherentDepthFactor;
+  const uint32_t max_depth =
+      child.scattered ? t_.max_depth * kScatterDepthFactor : t_.max_depth * kCoherentDepthFactor;
   const double power = Power(child, amp);
   if (power == 0.0) return;  // e.g. the reflection off an index-matched backing
   // Below kNegligiblePower a branch is cut whatever the event: it cannot matter, and its fields
@@ -588,8 +588,8 @@ bool RayTreeTracer::LatticeSum(const std::vector<Exit>& list, const std::vector<
       const double dp = static_cast<double>(l) * step;
       const Complex z = std::polar(1.0, 2.0 * kPi * t_.sigma_center[b] * dp);
       const double x = kPi * dp * t_.sigma_width[b];
-      const double sinc = std::abs(x) < 1e-3 ? 1.0 - x * x / 6.0 + x * x * x * x / 120.0
-                                             : std::sin(x) / x;
+      const double sinc =
+          std::abs(x) < 1e-3 ? 1.0 - x * x / 6.0 + x * x * x * x / 120.0 : std::sin(x) / x;
       p += (lagsum_[l] * z).real() * sinc;
     }
     power[b] = p;

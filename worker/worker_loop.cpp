@@ -298,8 +298,8 @@ class Worker {
     if (s.ok()) {
       spdlog::info("task {}/{} handed back: worker stopping", task.job_id(), task.task_index());
     } else {
-      spdlog::warn("task {}/{}: could not hand back ({}); its lease will expire",
-                   task.job_id(), task.task_index(), s.error_message());
+      spdlog::warn("task {}/{}: could not hand back ({}); its lease will expire", task.job_id(),
+                   task.task_index(), s.error_message());
     }
   }
 

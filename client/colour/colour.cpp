@@ -177,8 +177,8 @@ absl::StatusOr<Xyz> ReflectanceToXyz(const std::vector<proto::WavelengthBin>& bi
                                      const std::vector<double>& reflectance) {
   if (bins.empty()) return Invalid("bins: no wavelength bins");
   if (bins.size() != reflectance.size()) {
-    return Invalid(absl::StrCat("reflectance: ", reflectance.size(), " values for ", bins.size(),
-                                " bins"));
+    return Invalid(
+        absl::StrCat("reflectance: ", reflectance.size(), " values for ", bins.size(), " bins"));
   }
   Xyz xyz;
   double white_y = 0.0;
@@ -210,8 +210,7 @@ absl::StatusOr<Xyz> ReflectanceToXyz(const std::vector<proto::WavelengthBin>& bi
 }
 
 Lab XyzToLab(const Xyz& xyz, const Xyz& white) {
-  const double fx = LabF(xyz.x / white.x), fy = LabF(xyz.y / white.y),
-               fz = LabF(xyz.z / white.z);
+  const double fx = LabF(xyz.x / white.x), fy = LabF(xyz.y / white.y), fz = LabF(xyz.z / white.z);
   return {116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)};
 }
 
@@ -231,8 +230,7 @@ Chromaticity ChromaticityOf(const Xyz& xyz) {
 
 Rgb XyzToLinearSrgb(const Xyz& c) {
   // IEC 61966-2-1:1999, section 5.2 (XYZ to linear RGB for D65).
-  return {3.2406 * c.x - 1.5372 * c.y - 0.4986 * c.z,
-          -0.9689 * c.x + 1.8758 * c.y + 0.0415 * c.z,
+  return {3.2406 * c.x - 1.5372 * c.y - 0.4986 * c.z, -0.9689 * c.x + 1.8758 * c.y + 0.0415 * c.z,
           0.0557 * c.x - 0.2040 * c.y + 1.0570 * c.z};
 }
 

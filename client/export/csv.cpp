@@ -37,7 +37,8 @@ absl::Status WriteCsv(const storage::BrdfDatabase& db, const storage::BrdfQuery&
     frame.specular = s.frame() == proto::CELL_FRAME_SPECULAR;
     for (const proto::CellRecord& r : s.records()) {
       if (r.transmitted() ? !transmission : !reflection) continue;
-      const Vec3 dir = frame.ExitTransform(r.transmitted()).ApplyInverse(storage::CellCenter(r.key()));
+      const Vec3 dir =
+          frame.ExitTransform(r.transmitted()).ApplyInverse(storage::CellCenter(r.key()));
       if (r.transmitted() ? dir.z >= 0 : dir.z <= 0) continue;
       if (absl::Status st = query.Evaluate(s.incident(), dir, f.data()); !st.ok()) return st;
       const proto::Direction o = storage::AnglesOf(dir);

@@ -27,24 +27,28 @@ absl::StatusOr<Format> ParseFormat(std::string_view name) {
   if (name == "merl") return Format::kMerl;
   if (name == "klems") return Format::kKlems;
   if (name == "csv") return Format::kCsv;
-  return absl::InvalidArgumentError(
-      absl::StrCat("--format: unknown format '", std::string(name), "' (known: rgl, merl, klems, csv)"));
+  return absl::InvalidArgumentError(absl::StrCat("--format: unknown format '", std::string(name),
+                                                 "' (known: rgl, merl, klems, csv)"));
 }
 
 absl::StatusOr<Side> ParseSide(std::string_view name) {
   if (name == "reflection") return Side::kReflection;
   if (name == "transmission") return Side::kTransmission;
   if (name == "both") return Side::kBoth;
-  return absl::InvalidArgumentError(
-      absl::StrCat("--side: unknown side '", std::string(name), "' (known: reflection, transmission, both)"));
+  return absl::InvalidArgumentError(absl::StrCat("--side: unknown side '", std::string(name),
+                                                 "' (known: reflection, transmission, both)"));
 }
 
 std::string FormatName(Format f) {
   switch (f) {
-    case Format::kRgl: return "rgl";
-    case Format::kMerl: return "merl";
-    case Format::kKlems: return "klems";
-    case Format::kCsv: return "csv";
+    case Format::kRgl:
+      return "rgl";
+    case Format::kMerl:
+      return "merl";
+    case Format::kKlems:
+      return "klems";
+    case Format::kCsv:
+      return "csv";
   }
   return "?";
 }
@@ -91,10 +95,10 @@ absl::Status Export(const storage::BrdfDatabase& db, const storage::BrdfQuery& q
     side = (f == Format::kRgl || f == Format::kMerl) ? Side::kReflection : Side::kBoth;
   }
   if ((f == Format::kRgl || f == Format::kMerl) && side != Side::kReflection) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--side: the ", FormatName(f), " format holds reflection only (front side); ",
-        side == Side::kTransmission ? "transmission" : "both sides",
-        " cannot be written to it (use --format klems or csv for transmission)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--side: the ", FormatName(f), " format holds reflection only (front side); ",
+                     side == Side::kTransmission ? "transmission" : "both sides",
+                     " cannot be written to it (use --format klems or csv for transmission)"));
   }
   const bool has_r = HasRecords(db.sphere, false), has_t = HasRecords(db.sphere, true);
   if (side == Side::kTransmission && !has_t) {
@@ -107,10 +111,14 @@ absl::Status Export(const storage::BrdfDatabase& db, const storage::BrdfQuery& q
   const bool want_r = side != Side::kTransmission;
   const bool want_t = side != Side::kReflection && (side == Side::kTransmission || has_t);
   switch (f) {
-    case Format::kRgl: return WriteRgl(db, query, options, path);
-    case Format::kMerl: return WriteMerl(db, query, path);
-    case Format::kKlems: return WriteKlems(db, query, want_r, want_t, options, path);
-    case Format::kCsv: return WriteCsv(db, query, want_r, want_t, path);
+    case Format::kRgl:
+      return WriteRgl(db, query, options, path);
+    case Format::kMerl:
+      return WriteMerl(db, query, path);
+    case Format::kKlems:
+      return WriteKlems(db, query, want_r, want_t, options, path);
+    case Format::kCsv:
+      return WriteCsv(db, query, want_r, want_t, path);
   }
   return absl::InternalError("unknown format");
 }

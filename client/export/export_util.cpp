@@ -50,7 +50,9 @@ client::Xyz ToXyz(const std::vector<client::Xyz>& w, const double* spectrum) {
   return c;
 }
 
-std::vector<double> SampledThetas(const proto::BrdfSphere& sphere) { return Distinct(sphere, true); }
+std::vector<double> SampledThetas(const proto::BrdfSphere& sphere) {
+  return Distinct(sphere, true);
+}
 std::vector<double> SampledPhis(const proto::BrdfSphere& sphere) { return Distinct(sphere, false); }
 
 void ParallelFor(int n, const std::function<void(int)>& fn) {

@@ -35,14 +35,14 @@ struct Band {
   int phis;
 };
 constexpr std::array<Band, 9> kKlemsFull = {{{0, 5, 1},
-                                            {5, 15, 8},
-                                            {15, 25, 16},
-                                            {25, 35, 20},
-                                            {35, 45, 24},
-                                            {45, 55, 24},
-                                            {55, 65, 24},
-                                            {65, 75, 16},
-                                            {75, 90, 12}}};
+                                             {5, 15, 8},
+                                             {15, 25, 16},
+                                             {25, 35, 20},
+                                             {35, 45, 24},
+                                             {45, 55, 24},
+                                             {55, 65, 24},
+                                             {65, 75, 16},
+                                             {75, 90, 12}}};
 constexpr int kPatches = 145;
 
 struct Patch {
@@ -62,8 +62,9 @@ std::vector<Patch> KlemsPatches() {
 
 // Lambda = pi (sin^2 theta_hi - sin^2 theta_lo) / n_phi.
 double ProjectedSolidAngle(const Patch& p) {
-  return kPi * (std::pow(std::sin(Radians(p.theta_hi)), 2) -
-                std::pow(std::sin(Radians(p.theta_lo)), 2)) * (p.phi_width / 360.0);
+  return kPi *
+         (std::pow(std::sin(Radians(p.theta_hi)), 2) - std::pow(std::sin(Radians(p.theta_lo)), 2)) *
+         (p.phi_width / 360.0);
 }
 
 // The patch holding (theta, phi) in degrees (theta in [0, 90]); -1 past the horizon.
@@ -161,9 +162,10 @@ absl::Status WriteKlems(const storage::BrdfDatabase& db, const storage::BrdfQuer
   root.append_attribute("xmlns") = "http://windows.lbl.gov";
   root.append_attribute("version") = "1.0";
   root.append_child(pugi::node_comment)
-      .set_value(" Exported by gonio. Directions as WINDOW6: outgoing patch (theta, phi) leaves "
-                 "towards phi + 180 (reflection above the front, transmission below the back), "
-                 "so specular blocks are diagonal. Values are patch averages in 1/sr. ");
+      .set_value(
+          " Exported by gonio. Directions as WINDOW6: outgoing patch (theta, phi) leaves "
+          "towards phi + 180 (reflection above the front, transmission below the back), "
+          "so specular blocks are diagonal. Values are patch averages in 1/sr. ");
   AddText(root, "WindowElementType", "System");
   AddText(root, "FileType", "BSDF");
   pugi::xml_node layer = root.append_child("Optical").append_child("Layer");
@@ -205,7 +207,8 @@ absl::Status WriteKlems(const storage::BrdfDatabase& db, const storage::BrdfQuer
       std::string data = "\n";
       for (int j = 0; j < kPatches; ++j) {
         for (int i = 0; i < kPatches; ++i) {
-          absl::StrAppendFormat(&data, "%.6g%s", std::max(0.0, block.xyz[c][size_t(j) * kPatches + i]),
+          absl::StrAppendFormat(&data, "%.6g%s",
+                                std::max(0.0, block.xyz[c][size_t(j) * kPatches + i]),
                                 i + 1 < kPatches ? ", " : (j + 1 < kPatches ? ",\n" : "\n"));
         }
       }

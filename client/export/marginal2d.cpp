@@ -52,8 +52,8 @@ Marginal2D::Marginal2D(int w, int h, std::vector<double> data)
     }
   }
   for (int y = 1; y < h_; ++y) {
-    marg_cdf_[y] = marg_cdf_[y - 1] +
-                   0.5 * (cond_cdf_[(y - 1) * w_ + w_ - 1] + cond_cdf_[y * w_ + w_ - 1]);
+    marg_cdf_[y] =
+        marg_cdf_[y - 1] + 0.5 * (cond_cdf_[(y - 1) * w_ + w_ - 1] + cond_cdf_[y * w_ + w_ - 1]);
   }
 }
 

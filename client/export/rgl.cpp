@@ -123,7 +123,8 @@ absl::Status WriteRgl(const storage::BrdfDatabase& db, const storage::BrdfQuery&
       thetas.push_back(sampled[i]);
       if (i + 1 == sampled.size()) break;
       const double gap = sampled[i + 1] - sampled[i];
-      const int parts = std::max(1, int(std::ceil(gap / std::max(0.1, options.rgl_theta_step_deg) - 1e-9)));
+      const int parts =
+          std::max(1, int(std::ceil(gap / std::max(0.1, options.rgl_theta_step_deg) - 1e-9)));
       for (int k = 1; k < parts; ++k) thetas.push_back(sampled[i] + gap * k / parts);
     }
   }
@@ -154,7 +155,8 @@ absl::Status WriteRgl(const storage::BrdfDatabase& db, const storage::BrdfQuery&
     const double theta = std::min(UToTheta(u), Radians(89.5));
     const Vec3 w = query.ClampIncident(Spherical(theta, VToPhi(double(y) / (n - 1))));
     std::vector<double> f(bins);
-    if (query.Evaluate(w, w, f.data()).ok()) back[y * n + x] = std::max(0.0, luminance_of(f.data()));
+    if (query.Evaluate(w, w, f.data()).ok())
+      back[y * n + x] = std::max(0.0, luminance_of(f.data()));
   });
   if (isotropic) {
     for (int y = 1; y < n; ++y) std::copy(back.begin(), back.begin() + n, back.begin() + y * n);
@@ -178,13 +180,15 @@ absl::Status WriteRgl(const storage::BrdfDatabase& db, const storage::BrdfQuery&
       (*sigma)[k] = s;
     });
     if (isotropic) {
-      for (int y = 1; y < n; ++y) std::copy(sigma->begin(), sigma->begin() + n, sigma->begin() + y * n);
+      for (int y = 1; y < n; ++y)
+        std::copy(sigma->begin(), sigma->begin() + n, sigma->begin() + y * n);
     }
   };
   auto normalise = [&](std::vector<double>* d) {
     double total = 0;
     for (size_t j = 0; j < d->size(); ++j) total += (*d)[j] * cos_theta[j] * weight[j];
-    if (total > 0) for (double& v : *d) v /= total;
+    if (total > 0)
+      for (double& v : *d) v /= total;
   };
   std::vector<double> d(back.size()), sigma(back.size());
   for (size_t j = 0; j < d.size(); ++j) d[j] = back[j] * cos_theta[j] + 1e-12 * back_max;
@@ -285,9 +289,8 @@ absl::Status WriteRgl(const storage::BrdfDatabase& db, const storage::BrdfQuery&
   auto to_f32 = [](const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); };
   std::vector<double> theta_rad, wavelengths(query.wavelength_nm());
   for (double t : thetas) theta_rad.push_back(Radians(t));
-  const std::string description =
-      absl::StrCat(db.material.name(), ": ", db.material.description(),
-                   " (exported by gonio; reflection only, front side)");
+  const std::string description = absl::StrCat(db.material.name(), ": ", db.material.description(),
+                                               " (exported by gonio; reflection only, front side)");
   std::vector<TensorField> fields;
   fields.push_back({"description", kUInt8, {description.size()}, description});
   fields.push_back({"jacobian", kUInt8, {1}, std::string(1, '\1')});

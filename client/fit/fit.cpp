@@ -64,8 +64,7 @@ class CellCost final : public ceres::CostFunction {
   std::vector<double> inv_sigma_;
 };
 
-double CellSpecular(Distribution d, const Vec3& in, const FitCell& cell, double alpha,
-                    double eta) {
+double CellSpecular(Distribution d, const Vec3& in, const FitCell& cell, double alpha, double eta) {
   double s = 0;
   for (size_t j = 0; j < cell.points.size(); ++j) {
     s += cell.weights[j] * SpecularBrdf(d, in, cell.points[j], alpha, eta);
@@ -157,10 +156,10 @@ absl::StatusOr<FitResult> FitBrdf(const FitData& data, const FitOptions& options
   if (cells == 0 || bins == 0) return absl::InvalidArgumentError("fit: no cells to fit");
 
   // First the weights of the captured fluxes themselves...
-  Weights inv_sigma = PoissonWeights(data, options, [](const FitIncident&, const FitCell& cell,
-                                                       int b) {
-    return cell.value[b] * cell.projected;
-  });
+  Weights inv_sigma =
+      PoissonWeights(data, options, [](const FitIncident&, const FitCell& cell, int b) {
+        return cell.value[b] * cell.projected;
+      });
   std::vector<bool> lit(bins, false);
   int weighted = 0;
   for (const auto& per_incident : inv_sigma) {
@@ -196,12 +195,12 @@ absl::StatusOr<FitResult> FitBrdf(const FitData& data, const FitOptions& options
   // exit per cell), a weight from the model does not; the fixed point is the Poisson maximum
   // likelihood fit.
   for (int pass = 0; pass < options.reweight_passes; ++pass) {
-    inv_sigma = PoissonWeights(data, options, [&](const FitIncident& inc, const FitCell& cell,
-                                                  int b) {
-      return cell.projected *
-             (CellSpecular(options.distribution, inc.in, cell, best.params[0], best.params[1]) +
-              best.rho[b] / kPi);
-    });
+    inv_sigma =
+        PoissonWeights(data, options, [&](const FitIncident& inc, const FitCell& cell, int b) {
+          return cell.projected *
+                 (CellSpecular(options.distribution, inc.in, cell, best.params[0], best.params[1]) +
+                  best.rho[b] / kPi);
+        });
     Solution sol = Solve(data, options, inv_sigma, lit, best);
     if (!std::isfinite(sol.cost)) break;
     best = std::move(sol);

@@ -68,8 +68,7 @@ FitCell MakeFitCell(const storage::SphericalPolygon& polygon, std::vector<double
   return c;
 }
 
-absl::StatusOr<FitData> CollectFitData(const storage::BrdfQuery& query,
-                                       const FitOptions& options) {
+absl::StatusOr<FitData> CollectFitData(const storage::BrdfQuery& query, const FitOptions& options) {
   const proto::BrdfSphere& sphere = query.sphere();
   FitData data;
   data.wavelength_nm = query.wavelength_nm();
@@ -104,9 +103,9 @@ absl::StatusOr<FitData> CollectFitData(const storage::BrdfQuery& query,
   }
   if (data.incident.empty()) {
     if (sphere.incident_size() == skipped_theta) {
-      return absl::FailedPreconditionError(absl::StrFormat(
-          "no incident direction to fit: every sampled theta is above %g degrees",
-          options.max_theta_deg));
+      return absl::FailedPreconditionError(
+          absl::StrFormat("no incident direction to fit: every sampled theta is above %g degrees",
+                          options.max_theta_deg));
     }
     if (transmitted_cells > 0) {
       return absl::FailedPreconditionError(

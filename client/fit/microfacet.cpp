@@ -38,8 +38,8 @@ double SpecularAlbedo(Distribution d, const Vec3& i, double alpha, double eta, i
       if (ih <= 0) continue;
       const Vec3 o = h * (2.0 * ih) - i;
       if (o.z <= 0) continue;
-      sum += DielectricFresnel(ih, eta) * SmithG1(d, i, h, alpha) * SmithG1(d, o, h, alpha) *
-             ih / (i.z * cos_h);
+      sum += DielectricFresnel(ih, eta) * SmithG1(d, i, h, alpha) * SmithG1(d, o, h, alpha) * ih /
+             (i.z * cos_h);
     }
   }
   return sum / (double(n_theta) * n_phi);

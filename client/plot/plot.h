@@ -31,9 +31,9 @@ struct PlotRequest {
   // Wavelengths of the slice's curves, each taken to the bin that holds it; empty: five bins
   // spread evenly over the spectrum.
   std::vector<double> wavelengths_nm;
-  bool log_scale = false;      // the slice's radius in decades
-  double slice_step_deg = 1;   // angular step of the slice (directions at multiples of it)
-  int map_grid = 64;           // map cells across the disc's diameter
+  bool log_scale = false;     // the slice's radius in decades
+  double slice_step_deg = 1;  // angular step of the slice (directions at multiples of it)
+  int map_grid = 64;          // map cells across the disc's diameter
 };
 
 // One outgoing direction of the slice. The in-plane angle runs from the normal, positive towards
@@ -59,7 +59,7 @@ struct PlotData {
   std::string material, description;
   std::string plan;  // one line: sampled directions, rays, bins
   double theta_deg = 0, phi_deg = 0;
-  bool interpolated = false;  // the incident direction lies between sampled ones
+  bool interpolated = false;          // the incident direction lies between sampled ones
   std::vector<double> wavelength_nm;  // bin centres
   double min_nm = 380, max_nm = 780;
 
@@ -111,7 +111,7 @@ struct PlotLayout {
   int width = 0, height = 0;
   Rect title, slice_panel, albedo_panel, map_panel;
   PolarAxes polar;
-  double legend_y = 0;  // baseline of the slice legend's first line
+  double legend_y = 0;                            // baseline of the slice legend's first line
   double map_cx = 0, map_cy = 0, map_radius = 0;  // theta_o = 90 at map_radius
   bool map_bar_below = false;  // the map's scale bar under the disc (else right of it)
 };

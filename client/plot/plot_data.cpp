@@ -171,7 +171,7 @@ absl::StatusOr<PlotData> ComputePlotData(const BrdfQuery& query, const proto::Ma
     const double angle = angles[k];
     if (!d.has_transmission && std::abs(angle) >= 90.0) continue;
     if (std::abs(angle) == 90.0) continue;  // the horizon itself: neither BRDF nor BTDF
-    if (angle <= -180.0) continue;  // -180 is +180
+    if (angle <= -180.0) continue;          // -180 is +180
     SlicePoint p;
     p.angle_deg = angle;
     p.theta_deg = std::abs(angle);

@@ -385,8 +385,8 @@ void DrawAlbedo(Painter& p, const PlotData& d, const Rect& R) {
   for (size_t b = 0; b < d.wavelength_nm.size(); ++b) {
     const double w = span / d.wavelength_nm.size();
     p.Colour(CurveColour(d.wavelength_nm[b]));
-    cairo_rectangle(cr, X(d.min_nm + b * w), a.y + a.h, X(d.min_nm + (b + 1) * w) - X(d.min_nm + b * w),
-                    3 * s);
+    cairo_rectangle(cr, X(d.min_nm + b * w), a.y + a.h,
+                    X(d.min_nm + (b + 1) * w) - X(d.min_nm + b * w), 3 * s);
     cairo_fill(cr);
   }
   p.Colour(0.2, 0.2, 0.2);
@@ -398,8 +398,9 @@ void DrawAlbedo(Painter& p, const PlotData& d, const Rect& R) {
   cairo_save(cr);
   cairo_translate(cr, R.x + 12 * s, a.y + a.h / 2);
   cairo_rotate(cr, -kPi / 2);
-  p.Text(p.Width("albedo (fraction of incident power)") < a.h ? "albedo (fraction of incident power)"
-                                                              : "albedo",
+  p.Text(p.Width("albedo (fraction of incident power)") < a.h
+             ? "albedo (fraction of incident power)"
+             : "albedo",
          0, 0, 0.5);
   cairo_restore(cr);
 
@@ -409,8 +410,10 @@ void DrawAlbedo(Painter& p, const PlotData& d, const Rect& R) {
     p.Line(1.4);
     p.Dash(dash);
     for (size_t b = 0; b < v.size(); ++b) {
-      if (b == 0) cairo_move_to(cr, X(d.wavelength_nm[b]), Y(v[b]));
-      else cairo_line_to(cr, X(d.wavelength_nm[b]), Y(v[b]));
+      if (b == 0)
+        cairo_move_to(cr, X(d.wavelength_nm[b]), Y(v[b]));
+      else
+        cairo_line_to(cr, X(d.wavelength_nm[b]), Y(v[b]));
     }
     cairo_stroke(cr);
     p.Dash(0);
@@ -424,8 +427,10 @@ void DrawAlbedo(Painter& p, const PlotData& d, const Rect& R) {
         p.Segment(x - 3 * s, Y(v[b] + e[b]), x + 3 * s, Y(v[b] + e[b]));
       }
       p.Colour(CurveColour(d.wavelength_nm[b]));
-      if (square) cairo_rectangle(cr, x - 3.5 * s, Y(v[b]) - 3.5 * s, 7 * s, 7 * s);
-      else cairo_arc(cr, x, Y(v[b]), 3.8 * s, 0, 2 * kPi);
+      if (square)
+        cairo_rectangle(cr, x - 3.5 * s, Y(v[b]) - 3.5 * s, 7 * s, 7 * s);
+      else
+        cairo_arc(cr, x, Y(v[b]), 3.8 * s, 0, 2 * kPi);
       cairo_fill_preserve(cr);
       p.Colour(0.1, 0.1, 0.1);
       p.Line(0.8);
@@ -446,8 +451,10 @@ void DrawAlbedo(Painter& p, const PlotData& d, const Rect& R) {
     p.Segment(lx, ly - 4 * s, lx + 22 * s, ly - 4 * s);
     p.Dash(0);
     p.Colour(0.5, 0.5, 0.5);
-    if (square) cairo_rectangle(cr, lx + 7.5 * s, ly - 7.5 * s, 7 * s, 7 * s);
-    else cairo_arc(cr, lx + 11 * s, ly - 4 * s, 3.8 * s, 0, 2 * kPi);
+    if (square)
+      cairo_rectangle(cr, lx + 7.5 * s, ly - 7.5 * s, 7 * s, 7 * s);
+    else
+      cairo_arc(cr, lx + 11 * s, ly - 4 * s, 3.8 * s, 0, 2 * kPi);
     cairo_fill(cr);
     p.Colour(0.1, 0.1, 0.1);
     p.Text(label, lx + 28 * s, ly);
@@ -520,8 +527,7 @@ void DrawMap(Painter& p, const PlotData& d, const PlotLayout& L) {
     p.Colour(0.3, 0.3, 0.3);
     const double lx = cx + (r + 6 * s) * std::cos(psi), ly = cy - (r + 8 * s) * std::sin(psi);
     const double ha = k == 0 ? 0 : k == 2 ? 1 : 0.5;
-    p.Text(absl::StrFormat("\u03c6o %g\u00b0", phi), lx, ly + (k == 3 ? 8 * s : 0), ha,
-           k % 2 == 0);
+    p.Text(absl::StrFormat("\u03c6o %g\u00b0", phi), lx, ly + (k == 3 ? 8 * s : 0), ha, k % 2 == 0);
   }
   p.Colour(0.2, 0.2, 0.2);
   p.Line(1.2);
@@ -611,7 +617,8 @@ void DrawMap(Painter& p, const PlotData& d, const PlotLayout& L) {
   p.Text("\u25cb light", R.x, notes_y);
   p.Colour(0.45, 0.45, 0.45);
   p.Text(p.Fit(d.mirror_peak ? absl::StrCat("\u25cf mirror: a specular peak narrower than a "
-                                            "cell, Y = ", Tick(d.mirror.luminance), " /sr")
+                                            "cell, Y = ",
+                                            Tick(d.mirror.luminance), " /sr")
                              : "\u25cc mirror",
                R.w - 52 * s),
          R.x + 52 * s, notes_y);
@@ -624,9 +631,8 @@ void DrawTitle(Painter& p, const PlotData& d, const Rect& T) {
   p.Colour(0.05, 0.05, 0.05);
   p.Font(19, true);
   p.Text(p.Fit(absl::StrFormat("%s \u2014 light at \u03b8i = %g\u00b0, \u03c6i = %g\u00b0%s",
-                               d.material.empty() ? "(unnamed material)" : d.material,
-                               d.theta_deg, d.phi_deg,
-                               d.interpolated ? " (between sampled directions)" : ""),
+                               d.material.empty() ? "(unnamed material)" : d.material, d.theta_deg,
+                               d.phi_deg, d.interpolated ? " (between sampled directions)" : ""),
                T.w),
          T.x, T.y + 19 * s);
   p.Font(11.5);
@@ -742,23 +748,22 @@ absl::StatusOr<ImageFormat> FormatForPath(const std::string& path) {
                               : absl::AsciiStrToLower(path.substr(dot));
   if (ext == ".png") return ImageFormat::kPng;
   if (ext == ".svg") return ImageFormat::kSvg;
-  return absl::InvalidArgumentError(absl::StrCat(
-      "-o ", path, ": unknown image format '", ext.empty() ? "(no extension)" : ext,
-      "'; the file name must end in .png or .svg"));
+  return absl::InvalidArgumentError(absl::StrCat("-o ", path, ": unknown image format '",
+                                                 ext.empty() ? "(no extension)" : ext,
+                                                 "'; the file name must end in .png or .svg"));
 }
 
 absl::Status DrawPlot(const PlotData& d, int width, int height, const std::string& path) {
   absl::StatusOr<ImageFormat> format = FormatForPath(path);
   if (!format.ok()) return format.status();
   if (width <= 0 || height <= 0 || width > 16384 || height > 16384) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--size: width and height must be in [1, 16384], got ", width, "x", height));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--size: width and height must be in [1, 16384], got ", width, "x", height));
   }
   const PlotLayout layout = ComputeLayout(d, width, height);
-  cairo_surface_t* surface =
-      *format == ImageFormat::kPng
-          ? cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height)
-          : cairo_svg_surface_create(path.c_str(), width, height);
+  cairo_surface_t* surface = *format == ImageFormat::kPng
+                                 ? cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height)
+                                 : cairo_svg_surface_create(path.c_str(), width, height);
   std::unique_ptr<cairo_surface_t, void (*)(cairo_surface_t*)> guard(surface,
                                                                      cairo_surface_destroy);
   if (cairo_surface_status(surface) != CAIRO_STATUS_SUCCESS) {

@@ -56,39 +56,45 @@ void BindColour(py::module_& m) {
   m.def(
       "_xyz",
       [](const py::handle& s, double lo, double hi) {
-        return PerSpectrum(s, lo, hi, [](const auto& b, const std::vector<double>& r)
-                                          -> absl::StatusOr<std::array<double, 3>> {
-          absl::StatusOr<client::Xyz> xyz = client::ReflectanceToXyz(b, r);
-          if (!xyz.ok()) return xyz.status();
-          return std::array<double, 3>{xyz->x, xyz->y, xyz->z};
-        });
+        return PerSpectrum(
+            s, lo, hi,
+            [](const auto& b,
+               const std::vector<double>& r) -> absl::StatusOr<std::array<double, 3>> {
+              absl::StatusOr<client::Xyz> xyz = client::ReflectanceToXyz(b, r);
+              if (!xyz.ok()) return xyz.status();
+              return std::array<double, 3>{xyz->x, xyz->y, xyz->z};
+            });
       },
       py::arg("spectrum"), py::arg("min_nm") = 380.0, py::arg("max_nm") = 780.0);
   m.def(
       "_lab",
       [](const py::handle& s, double lo, double hi) {
-        return PerSpectrum(s, lo, hi, [](const auto& b, const std::vector<double>& r)
-                                          -> absl::StatusOr<std::array<double, 3>> {
-          absl::StatusOr<client::Lab> lab = client::ReflectanceToLab(b, r);
-          if (!lab.ok()) return lab.status();
-          return std::array<double, 3>{lab->l, lab->a, lab->b};
-        });
+        return PerSpectrum(
+            s, lo, hi,
+            [](const auto& b,
+               const std::vector<double>& r) -> absl::StatusOr<std::array<double, 3>> {
+              absl::StatusOr<client::Lab> lab = client::ReflectanceToLab(b, r);
+              if (!lab.ok()) return lab.status();
+              return std::array<double, 3>{lab->l, lab->a, lab->b};
+            });
       },
       py::arg("spectrum"), py::arg("min_nm") = 380.0, py::arg("max_nm") = 780.0);
   m.def(
       "_srgb",
       [](const py::handle& s, double lo, double hi, bool encode) {
-        return PerSpectrum(s, lo, hi, [encode](const auto& b, const std::vector<double>& r)
-                                          -> absl::StatusOr<std::array<double, 3>> {
-          absl::StatusOr<client::Xyz> xyz = client::ReflectanceToXyz(b, r);
-          if (!xyz.ok()) return xyz.status();
-          // ReflectanceToXyz puts the white at Y = 100; sRGB wants it at 1.
-          const client::Rgb rgb =
-              client::XyzToLinearSrgb({xyz->x / 100.0, xyz->y / 100.0, xyz->z / 100.0});
-          if (!encode) return std::array<double, 3>{rgb.r, rgb.g, rgb.b};
-          return std::array<double, 3>{client::SrgbEncode(rgb.r), client::SrgbEncode(rgb.g),
-                                       client::SrgbEncode(rgb.b)};
-        });
+        return PerSpectrum(
+            s, lo, hi,
+            [encode](const auto& b,
+                     const std::vector<double>& r) -> absl::StatusOr<std::array<double, 3>> {
+              absl::StatusOr<client::Xyz> xyz = client::ReflectanceToXyz(b, r);
+              if (!xyz.ok()) return xyz.status();
+              // ReflectanceToXyz puts the white at Y = 100; sRGB wants it at 1.
+              const client::Rgb rgb =
+                  client::XyzToLinearSrgb({xyz->x / 100.0, xyz->y / 100.0, xyz->z / 100.0});
+              if (!encode) return std::array<double, 3>{rgb.r, rgb.g, rgb.b};
+              return std::array<double, 3>{client::SrgbEncode(rgb.r), client::SrgbEncode(rgb.g),
+                                           client::SrgbEncode(rgb.b)};
+            });
       },
       py::arg("spectrum"), py::arg("min_nm") = 380.0, py::arg("max_nm") = 780.0,
       py::arg("encode") = true);

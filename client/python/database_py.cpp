@@ -74,8 +74,7 @@ Directions ParseDirections(const char* name, const py::handle& obj) {
 }
 
 // The number of pairs of two batches: equal sizes, or one of them a single direction.
-size_t PairCount(const char* a_name, const Directions& a, const char* b_name,
-                 const Directions& b) {
+size_t PairCount(const char* a_name, const Directions& a, const char* b_name, const Directions& b) {
   if (a.n == b.n || b.n == 1) return a.n;
   if (a.n == 1) return b.n;
   throw py::value_error(absl::StrCat(a_name, " and ", b_name, " hold ", a.n, " and ", b.n,
@@ -137,8 +136,8 @@ class FirstError {
   // Raises (with the GIL held) naming the pair.
   void RaiseIfAny(const char* what) const {
     if (status_.ok()) return;
-    ThrowStatus(absl::Status(status_.code(),
-                             absl::StrCat(what, "[", index_, "]: ", status_.message())));
+    ThrowStatus(
+        absl::Status(status_.code(), absl::StrCat(what, "[", index_, "]: ", status_.message())));
   }
 
  private:
@@ -151,9 +150,10 @@ class FirstError {
 template <typename Body>
 void ParallelFor(size_t n, const Body& body) {
   py::gil_scoped_release release;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 256), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t i = r.begin(); i != r.end(); ++i) body(i);
-  });
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 256),
+                    [&](const tbb::blocked_range<size_t>& r) {
+                      for (size_t i = r.begin(); i != r.end(); ++i) body(i);
+                    });
 }
 
 py::dict EnergyDict(const proto::EnergyBalance& e) {
@@ -201,7 +201,8 @@ class Database {
     d["description"] = db_.material.description();
     d["material_text"] = proto::MaterialToText(db_.material);
     py::dict plan;
-    plan["theta_deg"] = std::vector<double>(db_.plan.theta_deg().begin(), db_.plan.theta_deg().end());
+    plan["theta_deg"] =
+        std::vector<double>(db_.plan.theta_deg().begin(), db_.plan.theta_deg().end());
     plan["phi_deg"] = std::vector<double>(db_.plan.phi_deg().begin(), db_.plan.phi_deg().end());
     plan["rays"] = db_.plan.rays();
     plan["wavelengths"] = db_.plan.wavelengths();
@@ -310,8 +311,8 @@ class Database {
     const size_t n = std::max(wo.n, nu);
     const size_t bins = size_t(query_->bins());
     const bool single = wo.single && u_single;
-    py::array_t<double> dirs = single ? py::array_t<double>(3)
-                                      : py::array_t<double>({py::ssize_t(n), py::ssize_t(3)});
+    py::array_t<double> dirs =
+        single ? py::array_t<double>(3) : py::array_t<double>({py::ssize_t(n), py::ssize_t(3)});
     py::array_t<double> values = single ? py::array_t<double>(py::ssize_t(bins))
                                         : py::array_t<double>({py::ssize_t(n), py::ssize_t(bins)});
     py::array_t<double> pdfs(single ? 1 : py::ssize_t(n));
@@ -326,8 +327,8 @@ class Database {
       p[i] = 0;
       for (int c = 0; c < 3; ++c) {
         if (!(ur[c] >= 0 && ur[c] < 1)) {
-          return error.Record(i, absl::InvalidArgumentError(absl::StrCat(
-                                     "u must be in [0, 1), got ", ur[c])));
+          return error.Record(
+              i, absl::InvalidArgumentError(absl::StrCat("u must be in [0, 1), got ", ur[c])));
         }
       }
       absl::StatusOr<proto::Direction> view = IncidentOf(wo, i);

@@ -72,8 +72,8 @@ proto::SamplingPlan PlanArg(const py::object& theta, const py::object& phi, cons
   }
   if (!rays.is_none()) plan.set_rays(count("plan.rays", rays));
   if (!wavelengths.is_none()) {
-    plan.set_wavelengths(
-        static_cast<uint32_t>(std::min<uint64_t>(count("plan.wavelengths", wavelengths), UINT32_MAX)));
+    plan.set_wavelengths(static_cast<uint32_t>(
+        std::min<uint64_t>(count("plan.wavelengths", wavelengths), UINT32_MAX)));
   }
   if (!seed.is_none()) plan.set_seed(count("plan.seed", seed));
   if (absl::Status s = proto::ValidatePlan(proto::WithDefaults(plan)); !s.ok()) ThrowStatus(s);
@@ -367,8 +367,7 @@ parsed and validated as the CLI does: errors raise ValueError naming the line or
           },
           py::arg("data"))
       .def("to_text", [](const Material& m) { return proto::MaterialToText(m.material); })
-      .def("to_bytes",
-           [](const Material& m) { return py::bytes(m.material.SerializeAsString()); })
+      .def("to_bytes", [](const Material& m) { return py::bytes(m.material.SerializeAsString()); })
       .def_property_readonly("name", [](const Material& m) { return m.material.name(); })
       .def_property_readonly("description",
                              [](const Material& m) { return m.material.description(); })
@@ -385,8 +384,8 @@ parsed and validated as the CLI does: errors raise ValueError naming the line or
 
   m.def("_run", &Run, py::arg("material"), py::arg("out"), py::arg("theta") = py::none(),
         py::arg("phi") = py::none(), py::arg("rays") = py::none(),
-        py::arg("wavelengths") = py::none(), py::arg("seed") = py::none(),
-        py::arg("threads") = 0, py::arg("progress") = py::none());
+        py::arg("wavelengths") = py::none(), py::arg("seed") = py::none(), py::arg("threads") = 0,
+        py::arg("progress") = py::none());
 
   py::class_<WatchStream>(m, "WatchStream")
       .def("__iter__", [](py::object self) { return self; })

@@ -3,8 +3,8 @@
 #include <pybind11/pybind11.h>
 
 #include "absl/strings/str_cat.h"
-#include "spdlog/spdlog.h"
 #include "bindings.h"
+#include "spdlog/spdlog.h"
 
 namespace gonio::python {
 namespace {

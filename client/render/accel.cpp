@@ -114,9 +114,9 @@ absl::StatusOr<std::unique_ptr<Accel>> Accel::Build(const Scene& scene) {
         v[3 * k] = float(m.positions[k].x), v[3 * k + 1] = float(m.positions[k].y);
         v[3 * k + 2] = float(m.positions[k].z);
       }
-      auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-          g.get(), RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
-          m.triangles.size()));
+      auto* idx = static_cast<unsigned*>(
+          rtcSetNewGeometryBuffer(g.get(), RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                  3 * sizeof(unsigned), m.triangles.size()));
       for (size_t k = 0; k < m.triangles.size(); ++k) {
         for (int c = 0; c < 3; ++c) idx[3 * k + c] = m.triangles[k][c];
       }
@@ -126,8 +126,8 @@ absl::StatusOr<std::unique_ptr<Accel>> Accel::Build(const Scene& scene) {
   for (size_t i = 0; i < scene.lights.size(); ++i) {
     const RectLight& l = scene.lights[i];
     Geometry g(rtcNewGeometry(impl->device.get(), RTC_GEOMETRY_TYPE_QUAD));
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
-        g.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), 4));
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g.get(), RTC_BUFFER_TYPE_VERTEX, 0,
+                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float), 4));
     const Vec3 p[4] = {l.corner, l.corner + l.u, l.corner + l.u + l.v, l.corner + l.v};
     for (int k = 0; k < 4; ++k) {
       v[3 * k] = float(p[k].x), v[3 * k + 1] = float(p[k].y), v[3 * k + 2] = float(p[k].z);

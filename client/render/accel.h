@@ -16,8 +16,8 @@ struct Hit {
   int object = -1;  // index into Scene::objects, or -1
   int light = -1;   // index into Scene::lights, or -1
   Vec3 point;
-  Vec3 normal;      // shading normal, unit (outward for spheres and meshes as wound)
-  Vec3 geometric;   // geometric normal, unit
+  Vec3 normal;     // shading normal, unit (outward for spheres and meshes as wound)
+  Vec3 geometric;  // geometric normal, unit
 };
 
 // Immutable after Build; Intersect and Occluded are thread-safe. Keeps a pointer to `scene`,

@@ -1,10 +1,10 @@
 #include "gonio/render/image.h"
 
-#include <png.h>
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfOutputFile.h>
+#include <png.h>
 
 #include <algorithm>
 #include <cmath>

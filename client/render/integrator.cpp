@@ -110,7 +110,7 @@ struct Tracer {
   // One path; adds its radiance per bin into L. Counts rays.
   void Trace(Vec3 o, Vec3 d, Rng& rng, double* L, uint64_t* segments, uint64_t* shadows) const {
     std::vector<double> beta(bins, 1.0), f(bins), le(bins);
-    double pdf_prev = 0;  // 0: the previous vertex was the camera (no MIS)
+    double pdf_prev = 0;      // 0: the previous vertex was the camera (no MIS)
     double env_pdf_prev = 0;  // the environment's light-sampling density of the last direction
     for (int depth = 0; depth <= opt.max_depth; ++depth) {
       Hit h;
@@ -151,8 +151,8 @@ struct Tracer {
         wo.z = 1e-6;
         wo = Normalize(wo);
       }
-      const double scale = 1 + std::max({std::abs(h.point.x), std::abs(h.point.y),
-                                          std::abs(h.point.z)});
+      const double scale =
+          1 + std::max({std::abs(h.point.x), std::abs(h.point.y), std::abs(h.point.z)});
       const double offset = eps * scale;
 
       // Light sampling.
@@ -288,8 +288,8 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
         for (int s = 0; s < opt.spp; ++s) {
           std::fill(L.begin(), L.end(), 0.0);
           Vec3 o, d;
-          CameraRay(scene.camera, opt.width, opt.height, x + rng.Uniform(), y + rng.Uniform(),
-                    &o, &d);
+          CameraRay(scene.camera, opt.width, opt.height, x + rng.Uniform(), y + rng.Uniform(), &o,
+                    &d);
           tracer.Trace(o, d, rng, L.data(), &seg, &sh);
           double X = 0, Y = 0, Z = 0;
           for (int b = 0; b < bins; ++b) {
@@ -320,9 +320,7 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
   };
   const int threads = opt.threads > 0 ? opt.threads : tbb::this_task_arena::max_concurrency();
   tbb::task_arena arena(threads);
-  arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, opt.height, 1), render_rows);
-  });
+  arena.execute([&] { tbb::parallel_for(tbb::blocked_range<int>(0, opt.height, 1), render_rows); });
   img.paths = uint64_t(pixels) * uint64_t(opt.spp);
   img.segments = segments;
   img.shadow_rays = shadows;
@@ -330,8 +328,8 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
   return img;
 }
 
-absl::StatusOr<IntersectTiming> TimeCameraIntersections(const Scene& scene, int width,
-                                                        int height, uint64_t count) {
+absl::StatusOr<IntersectTiming> TimeCameraIntersections(const Scene& scene, int width, int height,
+                                                        uint64_t count) {
   absl::StatusOr<std::unique_ptr<Accel>> accel = Accel::Build(scene);
   if (!accel.ok()) return accel.status();
   Rng rng(1, 0);

@@ -20,8 +20,8 @@ absl::Status Scene::Validate() const {
   }
   for (size_t i = 0; i < objects.size(); ++i) {
     if (objects[i].material < 0 || objects[i].material >= int(materials.size())) {
-      return absl::InvalidArgumentError(absl::StrCat("object ", i, ": no material ",
-                                                     objects[i].material));
+      return absl::InvalidArgumentError(
+          absl::StrCat("object ", i, ": no material ", objects[i].material));
     }
   }
   for (size_t i = 0; i < lights.size(); ++i) {

@@ -78,8 +78,8 @@ Mesh QuadMesh(const Vec3& corner, const Vec3& u, const Vec3& v) {
   return m;
 }
 
-Mesh LensMesh(const Vec3& centre, const Vec3& axis_in, double radius, double curvature,
-              int rings, int segments) {
+Mesh LensMesh(const Vec3& centre, const Vec3& axis_in, double radius, double curvature, int rings,
+              int segments) {
   Mesh m;
   const Vec3 axis = Normalize(axis_in);
   Vec3 a1, a2;
@@ -112,8 +112,7 @@ Mesh LensMesh(const Vec3& centre, const Vec3& axis_in, double radius, double cur
 }
 
 std::vector<RectLight> WindowLight(const Vec3& centre, const Vec3& towards, double width,
-                                   double height, double bar,
-                                   const std::vector<double>& radiance) {
+                                   double height, double bar, const std::vector<double>& radiance) {
   const Vec3 f = Normalize(towards - centre);
   Vec3 up(0, 0, 1);
   if (std::abs(Dot(up, f)) > 0.99) up = Vec3(0, 1, 0);
@@ -163,8 +162,8 @@ absl::Status CheckIncidentCoverage(const storage::BrdfQuery& query, const std::s
     missing.push_back(absl::StrCat("theta 0 (the view straight at an object)"));
   }
   if (query.max_theta_deg() < kNeededMaxTheta - 1e-6) {
-    missing.push_back(absl::StrCat("theta ", query.max_theta_deg(), " to ", kNeededMaxTheta,
-                                   " (oblique views)"));
+    missing.push_back(
+        absl::StrCat("theta ", query.max_theta_deg(), " to ", kNeededMaxTheta, " (oblique views)"));
   }
   if (missing.empty()) return absl::OkStatus();
   return absl::FailedPreconditionError(absl::StrCat(
@@ -242,8 +241,7 @@ Scene Figure6Layout(const std::vector<std::shared_ptr<const Bsdf>>& materials,
   const Vec3 centre(0, 0, 1.4);
   for (int k = 0; k < int(materials.size()) && k < 4; ++k) {
     const double x = (k % 2 == 0) ? -1.2 : 1.2, z = (k < 2) ? 2.1 : 0.7;
-    s.objects.push_back(
-        MeshObject(TorusMesh({x, 0, z}, {0, -1, 1.1}, 0.72, 0.3, 96, 48), k));
+    s.objects.push_back(MeshObject(TorusMesh({x, 0, z}, {0, -1, 1.1}, 0.72, 0.3, 96, 48), k));
   }
   s.camera = {{0, -8.5, 2.2}, centre, {0, 0, 1}, 24};
   s.lights = WindowLight({-2.2, -5.5, 5.5}, centre, 3.0, 3.0, 0.2, Flat(bins, 1.0));
@@ -264,8 +262,8 @@ Scene Figure9Layout(const std::vector<std::shared_ptr<const Bsdf>>& materials,
   }
   s.camera = {{0, -9, 1.0}, centre, {0, 0, 1}, 20};
   s.lights = WindowLight({-2.5, -7, 3.5}, centre, 2.4, 2.4, 0.18, Flat(bins, 1.0));
-  std::vector<RectLight> second = WindowLight({2.8, -6.5, 1.2}, centre, 2.0, 2.0, 0.15,
-                                              Flat(bins, 1.0));
+  std::vector<RectLight> second =
+      WindowLight({2.8, -6.5, 1.2}, centre, 2.0, 2.0, 0.15, Flat(bins, 1.0));
   s.lights.insert(s.lights.end(), second.begin(), second.end());
   NormaliseLights(&s.lights, centre);
   // A grey studio around them, so the film colour shows across each sphere and its shift from

@@ -59,10 +59,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", material.status().ToString().c_str());
     return 1;
   }
-  const std::string out =
-      (std::filesystem::temp_directory_path() / ("coordinator-cost-" + std::to_string(getpid()) +
-                                                 ".db"))
-          .string();
+  const std::string out = (std::filesystem::temp_directory_path() /
+                           ("coordinator-cost-" + std::to_string(getpid()) + ".db"))
+                              .string();
   std::vector<Figure> figures;
   for (int n : sizes) {
     const gonio::proto::SamplingPlan plan = PlanFor(n);

@@ -111,8 +111,8 @@ Coordinator StartCoordinator(const std::string& dir) {
   const std::string out = dir + "/stdout";
   Coordinator c;
   c.child = std::make_unique<Child>(
-      std::vector<std::string>{Bin("gonio-coordinator"), "--listen", "127.0.0.1:0",
-                               "--data-dir", dir + "/data", "--lease-seconds", "60"},
+      std::vector<std::string>{Bin("gonio-coordinator"), "--listen", "127.0.0.1:0", "--data-dir",
+                               dir + "/data", "--lease-seconds", "60"},
       out);
   for (int i = 0; i < 400; ++i) {
     std::ifstream in(out);
@@ -193,18 +193,18 @@ void ProcessRun(const gonio::proto::Material& m, const std::string& base) {
     const gonio::proto::JobStatus st = WaitDone(*jobs, id);
     wall[n] = Seconds(Clock::now() - t0);
     const double cpu = ProcessCpuSeconds(c.child->pid()) - cpu0;
-    std::printf("%d worker process(es) x 1 thread: %d tasks in %.2f s (%s); coordinator CPU "
-                "%.3f s = %.2f ms per task\n",
-                n, tasks, wall[n], gonio::proto::JobState_Name(st.state()).c_str(), cpu,
-                1000 * cpu / tasks);
+    std::printf(
+        "%d worker process(es) x 1 thread: %d tasks in %.2f s (%s); coordinator CPU "
+        "%.3f s = %.2f ms per task\n",
+        n, tasks, wall[n], gonio::proto::JobState_Name(st.state()).c_str(), cpu,
+        1000 * cpu / tasks);
     std::fflush(stdout);
   }
   std::printf("speedup 2 vs 1 worker processes: %.2f (ideal 2 on an idle 2-core machine)\n",
               wall[1] / wall[2]);
 }
 
-void LoadRun(const gonio::proto::Material& m, const std::string& base, int nworkers,
-             int ntasks) {
+void LoadRun(const gonio::proto::Material& m, const std::string& base, int nworkers, int ntasks) {
   const int nphi = 100;
   const gonio::proto::SamplingPlan plan = Grid((ntasks + nphi - 1) / nphi, nphi, 10);
   const std::vector<gonio::proto::Direction> dirs =
@@ -226,9 +226,10 @@ void LoadRun(const gonio::proto::Material& m, const std::string& base, int nwork
   }
   size_t bytes = 0;
   for (const auto& t : trees) bytes += t.ByteSizeLong();
-  std::printf("load run: %d tasks, %d simulated workers; trees traced in %.1f s, %.0f bytes "
-              "each on average\n",
-              ntasks, nworkers, Seconds(Clock::now() - trace0), double(bytes) / ntasks);
+  std::printf(
+      "load run: %d tasks, %d simulated workers; trees traced in %.1f s, %.0f bytes "
+      "each on average\n",
+      ntasks, nworkers, Seconds(Clock::now() - trace0), double(bytes) / ntasks);
   std::fflush(stdout);
 
   Coordinator c = StartCoordinator(base + "/load");
@@ -271,8 +272,8 @@ void LoadRun(const gonio::proto::Material& m, const std::string& base, int nwork
             continue;
           }
           if (!lease.has_task()) {
-            std::this_thread::sleep_for(std::chrono::milliseconds(
-                int(1000 * std::min(0.2, lease.retry_after_seconds()))));
+            std::this_thread::sleep_for(
+                std::chrono::milliseconds(int(1000 * std::min(0.2, lease.retry_after_seconds()))));
             continue;
           }
           mine.push_back(ms);
@@ -309,18 +310,21 @@ void LoadRun(const gonio::proto::Material& m, const std::string& base, int nwork
   for (auto& t : threads) t.join();
   std::sort(lease_ms.begin(), lease_ms.end());
   auto pct = [&](double p) {
-    return lease_ms.empty() ? 0.0 : lease_ms[std::min(lease_ms.size() - 1,
-                                                      size_t(p * double(lease_ms.size())))];
+    return lease_ms.empty()
+               ? 0.0
+               : lease_ms[std::min(lease_ms.size() - 1, size_t(p * double(lease_ms.size())))];
   };
-  std::printf("load run: job %s in %.2f s: %.0f tasks/s through lease -> complete -> merge "
-              "(%d accepted, %d refused, %d RPC errors)\n",
-              gonio::proto::JobState_Name(st.state()).c_str(), wall, ntasks / wall,
-              completed.load(), refused.load(), errors.load());
+  std::printf(
+      "load run: job %s in %.2f s: %.0f tasks/s through lease -> complete -> merge "
+      "(%d accepted, %d refused, %d RPC errors)\n",
+      gonio::proto::JobState_Name(st.state()).c_str(), wall, ntasks / wall, completed.load(),
+      refused.load(), errors.load());
   std::printf("load run: lease latency p50 %.2f ms, p99 %.2f ms (%zu leases)\n", pct(0.50),
               pct(0.99), lease_ms.size());
-  std::printf("load run: coordinator CPU %.2f s (%.3f ms per task, %.0f%% of one core), peak "
-              "RSS %.0f MiB\n",
-              cpu, 1000 * cpu / ntasks, 100 * cpu / wall, rss);
+  std::printf(
+      "load run: coordinator CPU %.2f s (%.3f ms per task, %.0f%% of one core), peak "
+      "RSS %.0f MiB\n",
+      cpu, 1000 * cpu / ntasks, 100 * cpu / wall, rss);
 }
 
 }  // namespace

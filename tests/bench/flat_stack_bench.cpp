@@ -119,11 +119,12 @@ int main(int argc, char** argv) {
   // The target is checked on CPU time: on a shared machine the wall time of a task of a few ms
   // is mostly waiting for a core. Both are printed.
   const double speedup = MedianCpu(every) / MedianCpu(once);
-  std::printf("thin-film-310.5 default task (theta 0, 10^4 rays), medians of %ld: every ray "
-              "traced %.3f s wall %.3f s CPU, one tree reused %.4f s wall %.4f s CPU: %.0fx less "
-              "CPU (target >= %.0fx), %.0fx less wall; max |dE| %.2g (target <= 1e-12)\n",
-              repeats, MedianWall(every), MedianCpu(every), MedianWall(once), MedianCpu(once),
-              speedup, min_speedup, MedianWall(every) / MedianWall(once), diff);
+  std::printf(
+      "thin-film-310.5 default task (theta 0, 10^4 rays), medians of %ld: every ray "
+      "traced %.3f s wall %.3f s CPU, one tree reused %.4f s wall %.4f s CPU: %.0fx less "
+      "CPU (target >= %.0fx), %.0fx less wall; max |dE| %.2g (target <= 1e-12)\n",
+      repeats, MedianWall(every), MedianCpu(every), MedianWall(once), MedianCpu(once), speedup,
+      min_speedup, MedianWall(every) / MedianWall(once), diff);
   ok &= speedup >= min_speedup && diff <= 1e-12;
 
   // Grazing: 10 rays at 10 azimuths, theta 30 against 89; and the default 10^4 rays.
@@ -141,10 +142,11 @@ int main(int argc, char** argv) {
       t89.push_back(TimePlan(film, p89, true, nullptr));
     }
     const double ratio = MedianCpu(t89) / MedianCpu(t30);
-    std::printf("thin-film-310.5, %llu rays x 10 azimuths: theta 30 %.4f s wall %.4f s CPU, "
-                "theta 89 %.4f s wall %.4f s CPU: CPU ratio %.2f (target <= %.0f)\n",
-                static_cast<unsigned long long>(rays), MedianWall(t30), MedianCpu(t30),
-                MedianWall(t89), MedianCpu(t89), ratio, max_grazing);
+    std::printf(
+        "thin-film-310.5, %llu rays x 10 azimuths: theta 30 %.4f s wall %.4f s CPU, "
+        "theta 89 %.4f s wall %.4f s CPU: CPU ratio %.2f (target <= %.0f)\n",
+        static_cast<unsigned long long>(rays), MedianWall(t30), MedianCpu(t30), MedianWall(t89),
+        MedianCpu(t89), ratio, max_grazing);
     ok &= ratio <= max_grazing;
   }
   std::printf("%s\n", ok ? "PASS" : "FAIL: a target was missed");

@@ -16,13 +16,13 @@
 #include <string>
 #include <vector>
 
+#include "../storage/walter.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
 #include "gonio/worker/tracer.h"
-#include "../storage/walter.h"
 
 namespace gonio {
 namespace {
@@ -118,8 +118,8 @@ int Main(int argc, char** argv) {
       elapsed = ThreadCpuSeconds() - start;
     }
     const double per_s = n / elapsed;
-    std::printf("  %-28s %10.3f M/s per core  (%.0f ns of CPU per call, checksum %.3g)\n",
-                name, per_s * 1e-6, 1e9 / per_s, sink / double(n));
+    std::printf("  %-28s %10.3f M/s per core  (%.0f ns of CPU per call, checksum %.3g)\n", name,
+                per_s * 1e-6, 1e9 / per_s, sink / double(n));
     return per_s;
   };
   std::printf("one thread:\n");
@@ -135,11 +135,10 @@ int Main(int argc, char** argv) {
     absl::StatusOr<storage::BrdfSample> s = (*q)->Sample(in[i], us[i][0], us[i][1], us[i][2]);
     return s.ok() ? s->pdf : 0.0;
   });
-  const double walter = rate("Walter-Beckmann (1 value)", [&](int i) {
-    return testing::WalterBrdf(in[i], out[i], 0.15, 1.3);
-  });
-  std::printf("ratios to the analytic model: Evaluate %.2f, Pdf %.2f, Sample %.2f\n",
-              eval / walter, pdf / walter, sample / walter);
+  const double walter = rate("Walter-Beckmann (1 value)",
+                             [&](int i) { return testing::WalterBrdf(in[i], out[i], 0.15, 1.3); });
+  std::printf("ratios to the analytic model: Evaluate %.2f, Pdf %.2f, Sample %.2f\n", eval / walter,
+              pdf / walter, sample / walter);
   std::printf("goal: >= 1 M evaluations/s/core: %s\n", eval >= 1e6 ? "met" : "NOT met");
   return 0;
 }

@@ -102,10 +102,11 @@ int main(int argc, char** argv) {
   const double isect_rate = img->paths / t->seconds;
   std::printf("Figure 6 scene, %dx%d, %d spp, 1 thread, %zu bins\n", width, height, spp,
               bins.size());
-  std::printf("  path samples:     %llu in %.3f s = %.4g per second per core "
-              "(%.2f closest-hit + %.2f shadow rays per path)\n",
-              static_cast<unsigned long long>(img->paths), img->seconds, path_rate,
-              double(img->segments) / img->paths, double(img->shadow_rays) / img->paths);
+  std::printf(
+      "  path samples:     %llu in %.3f s = %.4g per second per core "
+      "(%.2f closest-hit + %.2f shadow rays per path)\n",
+      static_cast<unsigned long long>(img->paths), img->seconds, path_rate,
+      double(img->segments) / img->paths, double(img->shadow_rays) / img->paths);
   std::printf("  rtcIntersect1:    %llu camera rays in %.4f s = %.4g per second (%.0f%% hit)\n",
               static_cast<unsigned long long>(img->paths), t->seconds, isect_rate,
               100.0 * t->hits / img->paths);

@@ -140,9 +140,10 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--theta")) theta = std::atof(argv[i + 1]);
   }
   const std::string dir = std::filesystem::temp_directory_path().string();
-  std::printf("material: clear layer (n %.2f, %.1f um) over a Lambertian (rho %.2f); theta_i %g; "
-              "%u bins; max level %u\n",
-              kIndex, kThicknessUm, kRho, theta, kBins, max_level);
+  std::printf(
+      "material: clear layer (n %.2f, %.1f um) over a Lambertian (rho %.2f); theta_i %g; "
+      "%u bins; max level %u\n",
+      kIndex, kThicknessUm, kRho, theta, kBins, max_level);
   const Run adaptive = Trace("adaptive", rays, theta, max_level, false, dir);
   const Run uniform = Trace("uniform", rays, theta, max_level, true, dir);
   const Run reference = Trace("reference", reference_rays, theta, max_level, true, dir);
@@ -188,8 +189,8 @@ int main(int argc, char** argv) {
     constexpr int kSteps = 20000;
     for (int k = 0; k < kSteps; ++k) {
       const double t = (k + 0.5) / kSteps * (kPi / 2);
-      sum += ClosedForm(Radians(theta), t) * std::cos(t) * std::sin(t) * 2 * kPi * (kPi / 2) /
-             kSteps;
+      sum +=
+          ClosedForm(Radians(theta), t) * std::cos(t) * std::sin(t) * 2 * kPi * (kPi / 2) / kSteps;
     }
     return sum + Fresnel(1.0, kIndex, Radians(theta));
   }();
@@ -203,8 +204,7 @@ int main(int argc, char** argv) {
                 r->records, r->deepest, r->seconds, static_cast<unsigned long long>(r->bytes),
                 a.reflectance[0]);
   }
-  std::printf("%-10s %10s %9s %8s %8s %14s %14.5f\n", "closed", "", "", "", "", "",
-              albedo_exact);
+  std::printf("%-10s %10s %9s %8s %8s %14s %14.5f\n", "closed", "", "", "", "", "", albedo_exact);
   std::printf("\nRMS BRDF error (1/sr) over %d direction-bins, mean BRDF %.4f 1/sr:\n", n, mean_f);
   std::printf("  %-10s %16s %20s\n", "", "vs closed form", "vs traced reference");
   std::printf("  %-10s %16.5f %20.5f\n", "adaptive", rms(sq[0][0]), rms(sq[0][1]));
@@ -214,25 +214,25 @@ int main(int argc, char** argv) {
   // direction) against Fresnel's reflectance plus the diffuse light through that cell.
   for (const Run* r : {&adaptive, &uniform}) {
     for (const proto::CellRecord& rec : r->sphere.incident(0).records()) {
-      if (rec.transmitted() || rec.key() != storage::LocateCell(Vec3(0, 0, 1),
-                                                                storage::KeyLevel(rec.key()))) {
+      if (rec.transmitted() ||
+          rec.key() != storage::LocateCell(Vec3(0, 0, 1), storage::KeyLevel(rec.key()))) {
         continue;
       }
       const double diffuse = ClosedForm(Radians(theta), Radians(theta)) *
-                             storage::CellProjectedSolidAngle(rec.key()) *
-                             std::cos(Radians(theta));
+                             storage::CellProjectedSolidAngle(rec.key()) * std::cos(Radians(theta));
       std::printf("%s pole cell (level %d): ratio %.5f; Fresnel %.5f + diffuse ~%.5f\n",
                   r->name.c_str(), storage::KeyLevel(rec.key()), rec.ratio(0),
                   Fresnel(1.0, kIndex, Radians(theta)), diffuse);
     }
   }
   const double size_ratio = double(uniform.bytes) / double(adaptive.bytes);
-  std::printf("\nuniform / adaptive: database %.1fx larger, records %.1fx; error ratio "
-              "adaptive / uniform %.3f (closed form), %.3f (traced reference)\n",
-              size_ratio, double(uniform.records) / double(adaptive.records),
-              rms(sq[0][0]) / rms(sq[1][0]), rms(sq[0][1]) / rms(sq[1][1]));
-  const bool ok = adaptive.deepest == uniform.deepest && size_ratio >= 10 &&
-                  sq[0][0] <= sq[1][0] && sq[0][1] <= sq[1][1];
+  std::printf(
+      "\nuniform / adaptive: database %.1fx larger, records %.1fx; error ratio "
+      "adaptive / uniform %.3f (closed form), %.3f (traced reference)\n",
+      size_ratio, double(uniform.records) / double(adaptive.records), rms(sq[0][0]) / rms(sq[1][0]),
+      rms(sq[0][1]) / rms(sq[1][1]));
+  const bool ok = adaptive.deepest == uniform.deepest && size_ratio >= 10 && sq[0][0] <= sq[1][0] &&
+                  sq[0][1] <= sq[1][1];
   std::printf("%s: the adaptive sphere (max depth %d) is %s10x smaller at %s error\n",
               ok ? "PASS" : "FAIL", adaptive.deepest, size_ratio >= 10 ? "at least " : "NOT ",
               sq[0][0] <= sq[1][0] && sq[0][1] <= sq[1][1] ? "equal or lower" : "HIGHER");

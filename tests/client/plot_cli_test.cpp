@@ -6,12 +6,12 @@
 // cache; bad input fails by name with a non-zero exit.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <pugixml.hpp>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <pugixml.hpp>
 #include <string>
 #include <vector>
 
@@ -51,10 +51,10 @@ class PlotCli : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir();
     dir_->Write("lambert.textproto", kLambertian);
-    const testing::CommandResult lambert = testing::Gonio(
-        {"run", "lambert.textproto", "--theta", "0,30,60", "--rays", "40000", "-o", "lambert.db",
-         "--quiet"},
-        dir_->path());
+    const testing::CommandResult lambert =
+        testing::Gonio({"run", "lambert.textproto", "--theta", "0,30,60", "--rays", "40000", "-o",
+                        "lambert.db", "--quiet"},
+                       dir_->path());
     ASSERT_EQ(lambert.exit_code, 0) << lambert.Describe();
     const testing::CommandResult pane = testing::Gonio(
         {"run", "glass-pane", "--theta", "0,30,60", "--rays", "500", "-o", "pane.db", "--quiet"},
@@ -104,8 +104,8 @@ class PlotCli : public ::testing::Test {
       for (size_t b = 0; b < f.size(); ++b) ExpectSame(v[b], f[b], db + " map " + out);
       ++compared;
     }
-    const testing::CommandResult a = testing::Gonio(
-        {"albedo", db, "--theta", theta, "--phi", "0", "--json"}, dir_->path());
+    const testing::CommandResult a =
+        testing::Gonio({"albedo", db, "--theta", theta, "--phi", "0", "--json"}, dir_->path());
     ASSERT_EQ(a.exit_code, 0) << a.Describe();
     const testing::Json aj = testing::ParseJson(a.out);
     for (const char* key : {"reflectance", "transmittance"}) {
@@ -123,8 +123,8 @@ testing::TempDir* PlotCli::dir_ = nullptr;
 
 TEST_F(PlotCli, JsonEqualsEvalAtSampledAndInterpolatedDirections) {
   for (const char* theta : {"30", "45"}) {
-    const testing::CommandResult r = Plot({"lambert.db", "--theta", theta, "-o", "l.png",
-                                           "--json", "--map-grid", "24"});
+    const testing::CommandResult r =
+        Plot({"lambert.db", "--theta", theta, "-o", "l.png", "--json", "--map-grid", "24"});
     ASSERT_EQ(r.exit_code, 0) << r.Describe();
     const testing::Json j = testing::ParseJson(r.out);
     EXPECT_EQ(j["material"].string, "ideal-lambertian-0.6");
@@ -186,8 +186,8 @@ TEST_F(PlotCli, PngDecodesToTheSizeWithTheLambertianSemicircle) {
   // Half way to the curve, between rings and spokes: background.
   for (int a : {-75, -45, -15, 45, 75}) {
     const double r = radius * 0.075 / r_max, t = a * kPi / 180;
-    EXPECT_EQ(img.Ink(int(std::lround(cx + r * std::sin(t))), int(std::lround(cy - r * std::cos(t)))),
-              0)
+    EXPECT_EQ(
+        img.Ink(int(std::lround(cx + r * std::sin(t))), int(std::lround(cy - r * std::cos(t)))), 0)
         << a;
   }
   // The map of a grey reflector is grey: equal channels, not black, near the centre.
@@ -223,8 +223,8 @@ TEST_F(PlotCli, AlbedoErrorBarsComeFromTheStoredVariance) {
         testing::ParseJson(r.out)["albedo"]["reflectance_sigma"].Numbers();
     ASSERT_EQ(sigma.size(), v30.size());
     for (size_t b = 0; b < sigma.size(); ++b) {
-      const double want = std::string(theta) == "30" ? std::sqrt(v30[b])
-                                                     : std::sqrt(0.25 * v30[b] + 0.25 * v60[b]);
+      const double want =
+          std::string(theta) == "30" ? std::sqrt(v30[b]) : std::sqrt(0.25 * v30[b] + 0.25 * v60[b]);
       EXPECT_GT(want, 0);
       EXPECT_NEAR(sigma[b], want, 1e-12 * want) << theta << " bin " << b;
     }
@@ -274,35 +274,34 @@ TEST(PlotJob, FetchesAFinishedJobIntoTheCacheAndNamesAnUnknownOne) {
   ::setenv("XDG_CACHE_HOME", dir.File("cache").c_str(), 1);  // children inherit it
   testing::Coordinator coordinator = testing::StartCoordinator(dir.File("data"), dir.path());
   testing::BackgroundProcess worker(
-      {testing::BinaryPath("gonio-worker"), "--coordinator", coordinator.address, "--threads",
-       "1"},
+      {testing::BinaryPath("gonio-worker"), "--coordinator", coordinator.address, "--threads", "1"},
       dir.path(), dir.File("worker"));
-  const testing::CommandResult unknown = testing::Gonio(
-      {"plot", "--job", "no-such-job", "--theta", "0", "-o", "j.png", "--coordinator",
-       coordinator.address},
-      dir.path());
+  const testing::CommandResult unknown =
+      testing::Gonio({"plot", "--job", "no-such-job", "--theta", "0", "-o", "j.png",
+                      "--coordinator", coordinator.address},
+                     dir.path());
   EXPECT_NE(unknown.exit_code, 0) << unknown.Describe();
   EXPECT_THAT(unknown.err, HasSubstr("no-such-job"));
 
-  const testing::CommandResult submit = testing::Gonio(
-      {"submit", "glass-pane", "--theta", "0,30", "--rays", "200", "--json", "--coordinator",
-       coordinator.address},
-      dir.path());
+  const testing::CommandResult submit =
+      testing::Gonio({"submit", "glass-pane", "--theta", "0,30", "--rays", "200", "--json",
+                      "--coordinator", coordinator.address},
+                     dir.path());
   ASSERT_EQ(submit.exit_code, 0) << submit.Describe();
   const std::string job = testing::ParseJson(submit.out)["job_id"].string;
   const testing::CommandResult watch =
       testing::Gonio({"watch", job, "--coordinator", coordinator.address}, dir.path());
   ASSERT_EQ(watch.exit_code, 0) << watch.Describe();
-  const testing::CommandResult plot = testing::Gonio(
-      {"plot", "--job", job, "--theta", "15", "-o", "j.png", "--json", "--map-grid", "8",
-       "--coordinator", coordinator.address},
-      dir.path());
+  const testing::CommandResult plot =
+      testing::Gonio({"plot", "--job", job, "--theta", "15", "-o", "j.png", "--json", "--map-grid",
+                      "8", "--coordinator", coordinator.address},
+                     dir.path());
   ASSERT_EQ(plot.exit_code, 0) << plot.Describe();
   const std::string cached = testing::ParseJson(plot.out)["database"].string;
   const testing::CommandResult info = testing::Gonio({"info", cached, "--json"}, dir.path());
   ASSERT_EQ(info.exit_code, 0) << info.Describe();
-  EXPECT_EQ(cached, dir.File("cache") + "/gonio/" + testing::ParseJson(info.out)["sha256"].string +
-                        ".db");
+  EXPECT_EQ(cached,
+            dir.File("cache") + "/gonio/" + testing::ParseJson(info.out)["sha256"].string + ".db");
   EXPECT_TRUE(testing::ReadPng(dir.File("j.png")).ok());
   ::unsetenv("XDG_CACHE_HOME");
 }

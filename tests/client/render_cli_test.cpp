@@ -40,8 +40,8 @@ class RenderCli : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir;
     const std::string m = dir_->Write("white.textproto", kWhite);
-    for (auto [name, theta] : {std::pair<const char*, const char*>{"white.db", "0,30,60"},
-                               {"oblique.db", "30,45"}}) {
+    for (auto [name, theta] :
+         {std::pair<const char*, const char*>{"white.db", "0,30,60"}, {"oblique.db", "30,45"}}) {
       const testing::CommandResult r = testing::Gonio(
           {"run", m, "--theta", theta, "--rays", "2000", "--wavelengths", "8", "-o", name},
           dir_->path());
@@ -55,10 +55,9 @@ testing::TempDir* RenderCli::dir_ = nullptr;
 
 TEST_F(RenderCli, RendersEachImageFormat) {
   for (const char* out : {"a.png", "a.exr", "a.pfm"}) {
-    const testing::CommandResult r =
-        testing::Gonio({"render", "white.db", "--scene", "sphere", "--size", "8x6", "--spp", "1",
-                        "-q", "-o", out},
-                       dir_->path());
+    const testing::CommandResult r = testing::Gonio(
+        {"render", "white.db", "--scene", "sphere", "--size", "8x6", "--spp", "1", "-q", "-o", out},
+        dir_->path());
     ASSERT_EQ(r.exit_code, 0) << r.Describe();
     EXPECT_THAT(r.out, HasSubstr(std::string("wrote ") + out));
     EXPECT_GT(std::filesystem::file_size(dir_->File(out)), 0u);
@@ -122,10 +121,10 @@ TEST_F(RenderCli, JobOverGrpcRendersTheSameBytesAsTheDownloadedFile) {
     args.insert(args.end(), remote.begin(), remote.end());
     return args;
   };
-  testing::CommandResult submit = testing::Gonio(
-      with_remote({"submit", m, "--theta", "0,30,60", "--rays", "2000", "--wavelengths", "8",
-                   "--json"}),
-      dir.path());
+  testing::CommandResult submit =
+      testing::Gonio(with_remote({"submit", m, "--theta", "0,30,60", "--rays", "2000",
+                                  "--wavelengths", "8", "--json"}),
+                     dir.path());
   ASSERT_EQ(submit.exit_code, 0) << submit.Describe();
   const std::string job = testing::ParseJson(submit.out)["job_id"].string;
 
@@ -136,17 +135,16 @@ TEST_F(RenderCli, JobOverGrpcRendersTheSameBytesAsTheDownloadedFile) {
   EXPECT_THAT(early.err, HasSubstr("job " + job + " is QUEUED"));
   EXPECT_THAT(early.err, HasSubstr("only a SUCCEEDED job has a database to render"));
 
-  testing::BackgroundProcess worker(
-      {testing::BinaryPath("gonio-worker"), "--coordinator", coordinator.address, "--threads",
-       "1", "--name", "w1"},
-      dir.path(), dir.File("w1"));
+  testing::BackgroundProcess worker({testing::BinaryPath("gonio-worker"), "--coordinator",
+                                     coordinator.address, "--threads", "1", "--name", "w1"},
+                                    dir.path(), dir.File("w1"));
   const testing::CommandResult watch = testing::Gonio(with_remote({"watch", job}), dir.path());
   ASSERT_EQ(watch.exit_code, 0) << watch.Describe();
 
-  const std::vector<std::string> flags = {"--scene", "sphere", "--size", "12x9", "--spp", "2",
-                                          "--seed", "5", "-q"};
-  std::vector<std::string> by_job = {"render", "--job", job, "--cache-dir", "cache", "-o",
-                                     "job.png"};
+  const std::vector<std::string> flags = {"--scene", "sphere", "--size", "12x9", "--spp",
+                                          "2",       "--seed", "5",      "-q"};
+  std::vector<std::string> by_job = {"render", "--job", job,      "--cache-dir",
+                                     "cache",  "-o",    "job.png"};
   by_job.insert(by_job.end(), flags.begin(), flags.end());
   testing::CommandResult r = testing::Gonio(with_remote(by_job), dir.path());
   ASSERT_EQ(r.exit_code, 0) << r.Describe();
@@ -197,8 +195,8 @@ void CheckGallery(const std::string& size_flag) {
     ++count;
   }
   EXPECT_EQ(count, 7) << html;  // Figures 6, 7, 8, 9, 10, 12 and 13
-  for (const char* caption : {"Figure 6", "Figure 9", "Figure 13", "paint-rough-1.5",
-                              "rays per direction"}) {
+  for (const char* caption :
+       {"Figure 6", "Figure 9", "Figure 13", "paint-rough-1.5", "rays per direction"}) {
     EXPECT_THAT(html, HasSubstr(caption));
   }
 }

@@ -74,8 +74,8 @@ TEST(GracefulStopTest, CoordinatorDrainsOnSigtermAndARestartFinishesTheJob) {
                                              {"--lease-seconds", "20", "--drain-seconds", "2"});
   coordinator->WaitForStdoutLine("listening on ");
   auto worker = StartWorkerProcess(address, "stayer", dir.File("w"));
-  const std::vector<std::string> plan = {"--theta", "0,10,20,30,40,50,60,70", "--phi",
-                                         "0,45,90", "--rays", "3000"};
+  const std::vector<std::string> plan = {
+      "--theta", "0,10,20,30,40,50,60,70", "--phi", "0,45,90", "--rays", "3000"};
   std::vector<std::string> submit = {"submit", "thin-film-310.5", "--coordinator", address};
   submit.insert(submit.end(), plan.begin(), plan.end());
   auto submitted = Gonio(submit);
@@ -99,8 +99,8 @@ TEST(GracefulStopTest, CoordinatorDrainsOnSigtermAndARestartFinishesTheJob) {
   EXPECT_TRUE(ec || wal == 0) << "WAL left with " << wal << " bytes";
 
   // The worker stayed up (backing off); a coordinator on the same store and address resumes.
-  auto restarted = StartCoordinatorProcess(address, data, dir.File("coord2"),
-                                           {"--lease-seconds", "20"});
+  auto restarted =
+      StartCoordinatorProcess(address, data, dir.File("coord2"), {"--lease-seconds", "20"});
   restarted->WaitForStdoutLine("listening on ");
   ASSERT_TRUE(WaitUntil([&] { return jobs.Get(job).state() == proto::SUCCEEDED; }, 120))
       << jobs.Get(job).error() << worker->Stderr() << restarted->Stderr();

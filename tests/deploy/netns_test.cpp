@@ -131,8 +131,8 @@ TEST_F(NetnsTest, AJobSurvivesACutLinkAndTheLateCompletionIsRefused) {
       Keep(StartCoordinatorProcess("0.0.0.0:50051", dir.File("data"), dir.File("coord"),
                                    {"--lease-seconds", "3", "--insecure"}, coord_ns_));
   coordinator->WaitForStdoutLine("listening on ");
-  BackgroundProcess* w1 = Keep(StartWorkerProcess("10.231.1.1:50051", "host-a", dir.File("a"),
-                                                  w1_ns_));
+  BackgroundProcess* w1 =
+      Keep(StartWorkerProcess("10.231.1.1:50051", "host-a", dir.File("a"), w1_ns_));
   // The plan: tasks shorter than the 3 s lease but long enough for the cut to land mid-task. A
   // rough interface is traced ray by ray (a flat film's task reuses one ray tree and ends at once).
   const std::string material = "rough-interface-1.5";
@@ -146,8 +146,8 @@ TEST_F(NetnsTest, AJobSurvivesACutLinkAndTheLateCompletionIsRefused) {
   // Host a has leased a task: cut its link while it traces.
   ASSERT_TRUE(w1->WaitForStderr("rays", 30)) << w1->Stderr() << coordinator->Stderr();
   ASSERT_EQ(Ip({"-n", w1_ns_, "link", "set", "vw1", "down"}).exit_code, 0);
-  BackgroundProcess* w2 = Keep(StartWorkerProcess("10.231.2.1:50051", "host-b", dir.File("b"),
-                                                  w2_ns_));
+  BackgroundProcess* w2 =
+      Keep(StartWorkerProcess("10.231.2.1:50051", "host-b", dir.File("b"), w2_ns_));
   // The coordinator gives up on host a's lease and host b takes the task over.
   ASSERT_TRUE(coordinator->WaitForStderr("lease expired", 30))
       << coordinator->Stderr() << w1->Stderr();

@@ -22,10 +22,9 @@ TEST(RecipesTest, ManifestsUnitsAndScriptUseOnlyWhatTheBinariesHave) {
   ASSERT_FALSE(python.empty()) << "python3 is missing (deploy/install-deps.sh installs it)";
   // Debian's python3 and python3-yaml, not whatever python3 comes first on PATH.
   const std::string interpreter = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : python;
-  test_common::CommandResult r =
-      RunCommand({interpreter, SourcePath("tests/deploy/check_recipes.py"), SourcePath(""),
-                  BinaryPath("")},
-                 60);
+  test_common::CommandResult r = RunCommand(
+      {interpreter, SourcePath("tests/deploy/check_recipes.py"), SourcePath(""), BinaryPath("")},
+      60);
   std::cout << r.out;
   EXPECT_EQ(r.exit_code, 0) << r.Describe();
   EXPECT_NE(r.out.find(" 0 problems"), std::string::npos) << r.Describe();
@@ -57,11 +56,11 @@ TEST(RecipesTest, SystemdUnitsPassSystemdAnalyzeVerify) {
   // The template is verified through an instance, as systemctl would start it.
   fs::copy_file(r / "etc/systemd/system/gonio-worker@.service",
                 r / "etc/systemd/system/gonio-worker@1.service");
-  test_common::CommandResult v = RunCommand(
-      {analyze, "verify", "--man=no", "--root=" + root.path(),
-       (r / "etc/systemd/system/gonio-coordinator.service").string(),
-       (r / "etc/systemd/system/gonio-worker@1.service").string()},
-      120, {"SYSTEMD_LOG_LEVEL=notice"});
+  test_common::CommandResult v =
+      RunCommand({analyze, "verify", "--man=no", "--root=" + root.path(),
+                  (r / "etc/systemd/system/gonio-coordinator.service").string(),
+                  (r / "etc/systemd/system/gonio-worker@1.service").string()},
+                 120, {"SYSTEMD_LOG_LEVEL=notice"});
   EXPECT_EQ(v.exit_code, 0) << v.Describe();
   // Unknown keys and bad values are warnings with exit code 0: any message is a failure.
   EXPECT_EQ(v.out + v.err, "") << v.Describe();

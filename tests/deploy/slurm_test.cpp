@@ -48,8 +48,8 @@ class SlurmTest : public ::testing::Test {
  protected:
   void SetUp() override {
     if (::geteuid() != 0) GTEST_SKIP() << "a private Slurm cluster needs root (SlurmUser root)";
-    for (const char* p : {"munged", "slurmctld", "slurmd", "sbatch", "scancel", "squeue",
-                          "sinfo"}) {
+    for (const char* p :
+         {"munged", "slurmctld", "slurmd", "sbatch", "scancel", "squeue", "sinfo"}) {
       if (FindProgram(p).empty()) {
         GTEST_SKIP() << p << " not installed (Debian packages slurm-wlm and munge)";
       }
@@ -68,11 +68,10 @@ class SlurmTest : public ::testing::Test {
     }
     munge_socket_ = d + "/munge.sock";
     munged_ = std::make_unique<BackgroundProcess>(
-        std::vector<std::string>{FindProgram("munged"), "--foreground", "--force",
-                                 "--socket=" + munge_socket_, "--key-file=" + d + "/munge.key",
-                                 "--pid-file=" + d + "/munged.pid",
-                                 "--log-file=" + d + "/munged.log",
-                                 "--seed-file=" + d + "/munged.seed"},
+        std::vector<std::string>{
+            FindProgram("munged"), "--foreground", "--force", "--socket=" + munge_socket_,
+            "--key-file=" + d + "/munge.key", "--pid-file=" + d + "/munged.pid",
+            "--log-file=" + d + "/munged.log", "--seed-file=" + d + "/munged.seed"},
         d + "/munged");
     if (!WaitUntil([&] { return fs::exists(munge_socket_); }, 15)) {
       GTEST_SKIP() << "munged does not start here:\n" << munged_->Stderr();
@@ -114,7 +113,10 @@ class SlurmTest : public ::testing::Test {
         std::vector<std::string>{FindProgram("slurmd"), "-D", "-f", conf_, "-N", node},
         d + "/slurmd", env_);
     const bool idle = WaitUntil(
-        [&] { return Trim(Slurm({"sinfo", "-h", "-o", "%T"}).out) == "idle"; }, 60);
+        [&] {
+          return Trim(Slurm({"sinfo", "-h", "-o", "%T"}).out) == "idle";
+        },
+        60);
     if (!idle) {
       GTEST_SKIP() << "the Slurm daemons do not come up here:\n--- slurmctld ---\n"
                    << test_common::ReadFile(d + "/slurmctld.log") << "\n--- slurmd ---\n"
@@ -156,13 +158,12 @@ class SlurmTest : public ::testing::Test {
   }
 
   std::string SubmitWorkers(int count) {
-    CommandResult r = Slurm(
-        {"sbatch", "--parsable", "--array=0-" + std::to_string(count - 1), "--cpus-per-task=1",
-         "--output=" + dir_->path() + "/worker-%A_%a.log",
-         "--export=ALL,GONIO_COORDINATOR=" + address_ +
-             ",GONIO_WORKER=" + test_common::BinaryPath("gonio-worker") +
-             ",GONIO_TEST_TAG=" + tag_,
-         test_common::SourcePath("deploy/slurm/gonio-workers.sbatch")});
+    CommandResult r = Slurm({"sbatch", "--parsable", "--array=0-" + std::to_string(count - 1),
+                             "--cpus-per-task=1", "--output=" + dir_->path() + "/worker-%A_%a.log",
+                             "--export=ALL,GONIO_COORDINATOR=" + address_ +
+                                 ",GONIO_WORKER=" + test_common::BinaryPath("gonio-worker") +
+                                 ",GONIO_TEST_TAG=" + tag_,
+                             test_common::SourcePath("deploy/slurm/gonio-workers.sbatch")});
     EXPECT_EQ(r.exit_code, 0) << r.Describe();
     return Trim(r.out);
   }
@@ -179,8 +180,8 @@ class SlurmTest : public ::testing::Test {
   std::string WorkerLogs(const std::string& array_job) {
     std::string all;
     for (int i = 0; i < 2; ++i) {
-      all += test_common::ReadFile(dir_->path() + "/worker-" + array_job + "_" +
-                                   std::to_string(i) + ".log");
+      all += test_common::ReadFile(dir_->path() + "/worker-" + array_job + "_" + std::to_string(i) +
+                                   ".log");
     }
     return all;
   }
@@ -228,7 +229,11 @@ TEST_F(SlurmTest, SbatchWorkersRunAJobAndScancelHandsTasksBack) {
       120))
       << WorkerLogs(array);
   ASSERT_EQ(Slurm({"scancel", array}).exit_code, 0);
-  ASSERT_TRUE(WaitUntil([&] { return Trim(Slurm({"squeue", "-h"}).out).empty(); }, 30))
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        return Trim(Slurm({"squeue", "-h"}).out).empty();
+      },
+      30))
       << Slurm({"squeue"}).out;
   // Handed back, not left to a 30 s lease: nothing runs, the job waits for a worker.
   proto::JobStatus st;

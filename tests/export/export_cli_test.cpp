@@ -11,8 +11,8 @@
 namespace gonio {
 namespace {
 
-using ::testing::HasSubstr;
 using testing::Gonio;
+using ::testing::HasSubstr;
 using testing::TempDir;
 
 TEST(ExportCli, HelpSaysWhatEachFormatKeepsAndLoses) {
@@ -28,9 +28,15 @@ TEST(ExportCli, HelpSaysWhatEachFormatKeepsAndLoses) {
 TEST(ExportCli, BadRequestsFailWithTheReason) {
   TempDir dir;
   ASSERT_EQ(Gonio({"run", "glass-pane", "--theta", "0", "--rays", "200", "--wavelengths", "2",
-                   "--quiet", "-o", "one.db"}, dir.path()).exit_code, 0);
+                   "--quiet", "-o", "one.db"},
+                  dir.path())
+                .exit_code,
+            0);
   ASSERT_EQ(Gonio({"run", "glass-pane", "--theta", "0,40", "--rays", "200", "--wavelengths", "2",
-                   "--quiet", "-o", "two.db"}, dir.path()).exit_code, 0);
+                   "--quiet", "-o", "two.db"},
+                  dir.path())
+                .exit_code,
+            0);
 
   testing::CommandResult r = Gonio({"export", "two.db", "--format", "obj", "-o", "x"}, dir.path());
   EXPECT_NE(r.exit_code, 0);

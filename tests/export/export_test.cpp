@@ -1,8 +1,8 @@
 // gonio::export against independent readers (readers.h) and storage::BrdfQuery (= gonio eval /
 // gonio albedo). Databases are traced by the real `gonio run` with small ray counts.
-#include <gtest/gtest.h>
+#include "export.h"
 
-#include <pugixml.hpp>
+#include <gtest/gtest.h>
 
 #include <array>
 #include <cmath>
@@ -10,12 +10,12 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <pugixml.hpp>
 #include <random>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include "export.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
 #include "gonio/storage/sphere.h"
@@ -107,9 +107,10 @@ void RglRoundTrip(const std::string& name, const Db& d, const TempDir& dir) {
     }
   }
   const double rms = std::sqrt(err2 / val2), rms_f = std::sqrt(err2_f / val2_f);
-  std::printf("%s: RGL vs BrdfQuery::Evaluate at 10000 random pairs: RMS error of f cos(theta_o) "
-              "%.2f%% of its RMS value; of f for theta_o < 70: %.2f%% (< 80: %.2f%%)\n",
-              name.c_str(), 100 * rms, 100 * rms_f, 100 * std::sqrt(err2_80 / val2_80));
+  std::printf(
+      "%s: RGL vs BrdfQuery::Evaluate at 10000 random pairs: RMS error of f cos(theta_o) "
+      "%.2f%% of its RMS value; of f for theta_o < 70: %.2f%% (< 80: %.2f%%)\n",
+      name.c_str(), 100 * rms, 100 * rms_f, 100 * std::sqrt(err2_80 / val2_80));
   EXPECT_LT(rms, 0.05) << name;
   EXPECT_LT(rms_f, 0.05) << name;
   // Directional albedo at the sampled thetas by quadrature over the reader's f (equal steps in
@@ -156,8 +157,9 @@ TEST(Export, RglRoundTripRoughInterfaceAndPaint) {
 
 TEST(Export, MerlKlemsAndCsvOfALambertian) {
   TempDir dir;
-  const Db d = Trace(dir, Lambertian(dir),
-                     {"--theta", "0,30,60,80", "--phi", "30", "--rays", "100000", "--wavelengths", "4"});
+  const Db d =
+      Trace(dir, Lambertian(dir),
+            {"--theta", "0,30,60,80", "--phi", "30", "--rays", "100000", "--wavelengths", "4"});
   // (phi 30: at phi 0, Tr is symmetric and a CSV writer applying it the wrong way round would
   // go unseen.)
   // MERL: the size, then 0.5 / pi in every channel.
@@ -203,12 +205,14 @@ TEST(Export, MerlKlemsAndCsvOfALambertian) {
   ASSERT_TRUE(doc.load_file(xml.c_str()));
   const pugi::xml_node layer = doc.child("WindowElement").child("Optical").child("Layer");
   std::vector<double> lambda;  // projected solid angles from the file's own basis
-  for (pugi::xml_node b : layer.child("DataDefinition").child("AngleBasis").children("AngleBasisBlock")) {
+  for (pugi::xml_node b :
+       layer.child("DataDefinition").child("AngleBasis").children("AngleBasisBlock")) {
     const double lo = b.child("ThetaBounds").child("LowerTheta").text().as_double();
     const double hi = b.child("ThetaBounds").child("UpperTheta").text().as_double();
     const int nphi = b.child("nPhis").text().as_int();
     for (int k = 0; k < nphi; ++k) {
-      lambda.push_back(kPi * (std::pow(std::sin(Radians(hi)), 2) - std::pow(std::sin(Radians(lo)), 2)) / nphi);
+      lambda.push_back(
+          kPi * (std::pow(std::sin(Radians(hi)), 2) - std::pow(std::sin(Radians(lo)), 2)) / nphi);
     }
   }
   ASSERT_EQ(lambda.size(), 145u);
@@ -245,19 +249,22 @@ TEST(Export, MerlKlemsAndCsvOfALambertian) {
 
 TEST(Export, KlemsGlassPaneTransmitsStraightThrough) {
   TempDir dir;
-  const Db d = Trace(dir, "glass-pane", {"--theta", "0,30,60", "--rays", "4000", "--wavelengths", "2"});
+  const Db d =
+      Trace(dir, "glass-pane", {"--theta", "0,30,60", "--rays", "4000", "--wavelengths", "2"});
   const std::string xml = dir.File("g.xml");
   ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kKlems, {}, xml).ok());
   pugi::xml_document doc;
   ASSERT_TRUE(doc.load_file(xml.c_str()));
   const pugi::xml_node layer = doc.child("WindowElement").child("Optical").child("Layer");
   std::vector<double> lambda, theta_c;
-  for (pugi::xml_node b : layer.child("DataDefinition").child("AngleBasis").children("AngleBasisBlock")) {
+  for (pugi::xml_node b :
+       layer.child("DataDefinition").child("AngleBasis").children("AngleBasisBlock")) {
     const double lo = b.child("ThetaBounds").child("LowerTheta").text().as_double();
     const double hi = b.child("ThetaBounds").child("UpperTheta").text().as_double();
     const int nphi = b.child("nPhis").text().as_int();
     for (int k = 0; k < nphi; ++k) {
-      lambda.push_back(kPi * (std::pow(std::sin(Radians(hi)), 2) - std::pow(std::sin(Radians(lo)), 2)) / nphi);
+      lambda.push_back(
+          kPi * (std::pow(std::sin(Radians(hi)), 2) - std::pow(std::sin(Radians(lo)), 2)) / nphi);
       theta_c.push_back(b.child("Theta").text().as_double());
     }
   }
@@ -347,7 +354,8 @@ TEST(Export, CsvMatchesTheQueryAtItsDirections) {
   TempDir dir;
   int transmitted = 0;
   // Transmitted rows (the Lambertian's many reflected cells are checked in its own test).
-  const Db g = Trace(dir, "glass-pane", {"--theta", "0,40", "--rays", "2000", "--wavelengths", "3"});
+  const Db g =
+      Trace(dir, "glass-pane", {"--theta", "0,40", "--rays", "2000", "--wavelengths", "3"});
   EXPECT_GT(CsvRoundTrip(dir, g, &transmitted), 0);
   EXPECT_GT(transmitted, 0);
 }

@@ -106,7 +106,8 @@ class RglReader {
       double integral = 0;
       for (int y = 0; y + 1 < h_; ++y)
         for (int x = 0; x + 1 < w_; ++x)
-          integral += 0.25 * (D(sl, x, y) + D(sl, x + 1, y) + D(sl, x, y + 1) + D(sl, x + 1, y + 1));
+          integral +=
+              0.25 * (D(sl, x, y) + D(sl, x + 1, y) + D(sl, x, y + 1) + D(sl, x + 1, y + 1));
       integral /= double(w_ - 1) * (h_ - 1);
       for (double& v : sl.d) v /= integral;
       sl.cond.assign(sl.d.size(), 0.0);
@@ -115,7 +116,8 @@ class RglReader {
         for (int x = 1; x < w_; ++x)
           sl.cond[y * w_ + x] = sl.cond[y * w_ + x - 1] + 0.5 * (D(sl, x - 1, y) + D(sl, x, y));
       for (int y = 1; y < h_; ++y)
-        sl.marg[y] = sl.marg[y - 1] + 0.5 * (sl.cond[(y - 1) * w_ + w_ - 1] + sl.cond[y * w_ + w_ - 1]);
+        sl.marg[y] =
+            sl.marg[y - 1] + 0.5 * (sl.cond[(y - 1) * w_ + w_ - 1] + sl.cond[y * w_ + w_ - 1]);
       slices_.push_back(std::move(sl));
     }
   }
@@ -159,8 +161,8 @@ class RglReader {
     const double sx = (base + c0 * fx + 0.5 * (c1 - c0) * fx * fx) / ((1 - fy) * r0 + fy * r1);
     // D(m) and sigma(wi) from their grids, bilinearly.
     const double ndf = Bilinear(t_.at("ndf"), um, vm);
-    const double sigma = Bilinear(t_.at("sigma"), std::sqrt(theta_i / (M_PI / 2)),
-                                  (phi_i + M_PI) / (2 * M_PI));
+    const double sigma =
+        Bilinear(t_.at("sigma"), std::sqrt(theta_i / (M_PI / 2)), (phi_i + M_PI) / (2 * M_PI));
     const Tensor& spectra = t_.at("spectra");
     for (int b = 0; b < bins_; ++b) {
       const double v0 = BilinearAt(spectra, (size_t(t0) * bins_ + b) * w_ * h_, sx, sy);

@@ -15,10 +15,10 @@ using ::testing::HasSubstr;
 class FitCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    const testing::CommandResult run = testing::Gonio(
-        {"run", "rough-interface-3", "--theta", "0,30", "--rays", "300", "--wavelengths", "1",
-         "--quiet", "-o", "small.db"},
-        dir_.path());
+    const testing::CommandResult run =
+        testing::Gonio({"run", "rough-interface-3", "--theta", "0,30", "--rays", "300",
+                        "--wavelengths", "1", "--quiet", "-o", "small.db"},
+                       dir_.path());
     ASSERT_EQ(run.exit_code, 0) << run.Describe();
   }
   testing::TempDir dir_;
@@ -49,10 +49,10 @@ TEST_F(FitCli, IncidentRangeOutsideTheDatabaseIsAnError) {
 // A database with transmitted records only (a glass pane's, its reflected records removed): the
 // models are BRDFs, so there is nothing to fit, and the message says why.
 TEST_F(FitCli, TransmissionOnlyDatabaseSaysSo) {
-  const testing::CommandResult run = testing::Gonio(
-      {"run", "glass-pane", "--theta", "0,30", "--rays", "200", "--wavelengths", "2", "--quiet",
-       "-o", "pane.db"},
-      dir_.path());
+  const testing::CommandResult run =
+      testing::Gonio({"run", "glass-pane", "--theta", "0,30", "--rays", "200", "--wavelengths", "2",
+                      "--quiet", "-o", "pane.db"},
+                     dir_.path());
   ASSERT_EQ(run.exit_code, 0) << run.Describe();
   absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(dir_.File("pane.db"));
   ASSERT_TRUE(db.ok()) << db.status();

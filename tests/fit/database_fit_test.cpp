@@ -51,10 +51,11 @@ double Mean(const std::vector<double>& v) {
 }
 
 void PrintFit(const FitResult& r) {
-  std::printf("%s: alpha %.4f index %.4f rms_error %.4f (%.4g /sr) chi2/dof %.3g, %d cells, "
-              "converged %d\n",
-              DistributionName(r.distribution).c_str(), r.alpha, r.index, r.rms_error,
-              r.rms_error_per_sr, r.chi2_per_dof, r.cells, r.converged);
+  std::printf(
+      "%s: alpha %.4f index %.4f rms_error %.4f (%.4g /sr) chi2/dof %.3g, %d cells, "
+      "converged %d\n",
+      DistributionName(r.distribution).c_str(), r.alpha, r.index, r.rms_error, r.rms_error_per_sr,
+      r.chi2_per_dof, r.cells, r.converged);
   for (const AlbedoComparison& a : r.albedo) {
     std::printf("  theta %2.0f: albedo database %.5f fit %.5f (%+.2f%%)\n", a.theta_deg,
                 Mean(a.database), Mean(a.fit), 100 * (Mean(a.fit) / Mean(a.database) - 1));
@@ -65,10 +66,10 @@ void PrintFit(const FitResult& r) {
 // and the index within 0.05 of 1.3; `gonio fit --json` prints the same fit.
 TEST(DatabaseFit, RoughInterfaceBeckmannRecoversAlphaAndIndex) {
   testing::TempDir dir;
-  const testing::CommandResult run = testing::Gonio(
-      {"run", "rough-interface-3", "--theta", "0,20,40,60", "--rays", "20000", "--wavelengths",
-       "2", "--quiet", "-o", "ri3.db"},
-      dir.path());
+  const testing::CommandResult run =
+      testing::Gonio({"run", "rough-interface-3", "--theta", "0,20,40,60", "--rays", "20000",
+                      "--wavelengths", "2", "--quiet", "-o", "ri3.db"},
+                     dir.path());
   ASSERT_EQ(run.exit_code, 0) << run.Describe();
   absl::StatusOr<FitResult> r = FitFile(dir.File("ri3.db"), Distribution::kBeckmann);
   ASSERT_TRUE(r.ok()) << r.status();
@@ -94,8 +95,8 @@ TEST(DatabaseFit, RoughInterfaceBeckmannRecoversAlphaAndIndex) {
       testing::Gonio({"fit", "ri3.db", "--model", "ggx", "--json"}, dir.path());
   ASSERT_EQ(ggx.exit_code, 0) << ggx.Describe();
   const testing::Json g = testing::ParseJson(ggx.out);
-  std::printf("ggx: alpha %.4f index %.4f rms_error %.4f\n", g["alpha"].number,
-              g["index"].number, g["rms_error"].number);
+  std::printf("ggx: alpha %.4f index %.4f rms_error %.4f\n", g["alpha"].number, g["index"].number,
+              g["rms_error"].number);
   EXPECT_EQ(g["model"].string, "ggx");
   EXPECT_GT(g["rms_error"].number, r->rms_error);  // the surface is Gaussian: Beckmann fits it
 }
@@ -111,10 +112,10 @@ TEST(DatabaseFit, RoughInterfaceBeckmannRecoversAlphaAndIndex) {
 // its fit). paint-rough-1.5 comes within 2.9%; paint-rough-3 within 6% (+4.4% at 0, -5.7% at 60).
 TEST(DatabaseFit, PaintFitReportsErrorAndMatchesAlbedo) {
   testing::TempDir dir;
-  const testing::CommandResult run = testing::Gonio(
-      {"run", "paint-rough-1.5", "--theta", "0,20,40,60", "--rays", "5000", "--quiet", "-o",
-       "paint.db"},
-      dir.path());
+  const testing::CommandResult run =
+      testing::Gonio({"run", "paint-rough-1.5", "--theta", "0,20,40,60", "--rays", "5000",
+                      "--quiet", "-o", "paint.db"},
+                     dir.path());
   ASSERT_EQ(run.exit_code, 0) << run.Describe();
   const testing::CommandResult fit = testing::Gonio({"fit", "paint.db", "--json"}, dir.path());
   ASSERT_EQ(fit.exit_code, 0) << fit.Describe();

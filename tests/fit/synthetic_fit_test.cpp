@@ -74,10 +74,10 @@ FitData SyntheticData(const BrdfFn& specular, Distribution d, double alpha, doub
 
 void ExpectRecovered(const FitResult& r, double alpha, double eta, const std::vector<double>& rho,
                      double tolerance) {
-  std::printf("%s: alpha %.5f (made with %.3f), index %.5f (%.3f), rms error %.2e, "
-              "%d cells\n",
-              DistributionName(r.distribution).c_str(), r.alpha, alpha, r.index, eta, r.rms_error,
-              r.cells);
+  std::printf(
+      "%s: alpha %.5f (made with %.3f), index %.5f (%.3f), rms error %.2e, "
+      "%d cells\n",
+      DistributionName(r.distribution).c_str(), r.alpha, alpha, r.index, eta, r.rms_error, r.cells);
   EXPECT_NEAR(r.alpha, alpha, tolerance * alpha);
   EXPECT_NEAR(r.index, eta, tolerance * eta);
   ASSERT_EQ(r.diffuse.size(), rho.size());

@@ -122,10 +122,9 @@ TEST(Colour, BadInputIsInvalidArgument) {
             absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(ReflectanceToXyz({{500.0, 500.0, 500.0}}, {1.0}).status().code(),
             absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(ReflectanceToXyz({{400.0, 500.0, 450.0}, {450.0, 550.0, 500.0}}, {1.0, 1.0})
-                .status()
-                .code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      ReflectanceToXyz({{400.0, 500.0, 450.0}, {450.0, 550.0, 500.0}}, {1.0, 1.0}).status().code(),
+      absl::StatusCode::kInvalidArgument);
   std::vector<double> r(20, 0.5);
   r[3] = std::nan("");
   const absl::Status s = ReflectanceToXyz(bins, r).status();
@@ -148,8 +147,8 @@ TEST(Colour, SrgbOfTheWhiteAndTheTransferCurve) {
   EXPECT_EQ(SrgbEncode(1.0), 1.0);
   EXPECT_EQ(SrgbEncode(-3.0), 0.0);
   EXPECT_EQ(SrgbEncode(std::nan("")), 0.0);
-  EXPECT_NEAR(SrgbEncode(0.002), 12.92 * 0.002, 1e-15);           // linear branch
-  EXPECT_NEAR(SrgbEncode(0.5), 0.735356983, 1e-8);                // 1.055 * 0.5^(1/2.4) - 0.055
+  EXPECT_NEAR(SrgbEncode(0.002), 12.92 * 0.002, 1e-15);  // linear branch
+  EXPECT_NEAR(SrgbEncode(0.5), 0.735356983, 1e-8);       // 1.055 * 0.5^(1/2.4) - 0.055
   EXPECT_NEAR(SrgbEncode(0.18), 0.461356129, 1e-8);
 }
 
@@ -158,7 +157,8 @@ TEST(Colour, XyzWeightsReproduceReflectanceToXyz) {
   absl::StatusOr<std::vector<Xyz>> w = XyzWeightsD65(bins);
   ASSERT_TRUE(w.ok()) << w.status();
   std::vector<double> r(bins.size());
-  for (size_t b = 0; b < r.size(); ++b) r[b] = 0.1 + 0.8 * std::sin(0.37 * double(b)) * std::sin(0.37 * double(b));
+  for (size_t b = 0; b < r.size(); ++b)
+    r[b] = 0.1 + 0.8 * std::sin(0.37 * double(b)) * std::sin(0.37 * double(b));
   absl::StatusOr<Xyz> want = ReflectanceToXyz(bins, r);
   ASSERT_TRUE(want.ok());
   Xyz got;

@@ -55,10 +55,11 @@ TEST(Depth, RaisingTheDepthBoundDoesNotChangeTheReflectance) {
         at = k;
       }
     }
-    std::printf("%s: max |R(depth %u) - R(depth %u)| / MC error %.3f (bin %d: R %.4f, error "
-                "%.4f); max |cut| %.2e\n",
-                name.c_str(), base.max_depth(), deep.max_depth(), worst, at,
-                a->energy().reflected(at), err[at], worst_cut);
+    std::printf(
+        "%s: max |R(depth %u) - R(depth %u)| / MC error %.3f (bin %d: R %.4f, error "
+        "%.4f); max |cut| %.2e\n",
+        name.c_str(), base.max_depth(), deep.max_depth(), worst, at, a->energy().reflected(at),
+        err[at], worst_cut);
   }
 }
 

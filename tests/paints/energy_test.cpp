@@ -39,13 +39,15 @@ TEST_P(EnergyBalance, ReflectedTransmittedAbsorbedCutOffAddUpToTheIncidentPower)
         worst_cut = std::abs(e.cut_off(b));
         worst_bin = b;
       }
-      EXPECT_LE(std::abs(e.cut_off(b)), 1e-3) << GetParam() << " at theta " << theta << " bin " << b;
+      EXPECT_LE(std::abs(e.cut_off(b)), 1e-3)
+          << GetParam() << " at theta " << theta << " bin " << b;
     }
-    std::printf("%s theta %2.0f: %.2f s; bin 0: R %.4f T %.4f A %.4f cut %.2e lost %.2e; "
-                "max |cut| %.2e (bin %d, R there %.4f); max |sum - 1| %.2e\n",
-                GetParam().c_str(), theta, SecondsSince(start), e.reflected(0), e.transmitted(0),
-                e.absorbed(0), e.cut_off(0), e.lost(0), worst_cut, worst_bin,
-                e.reflected(worst_bin), worst);
+    std::printf(
+        "%s theta %2.0f: %.2f s; bin 0: R %.4f T %.4f A %.4f cut %.2e lost %.2e; "
+        "max |cut| %.2e (bin %d, R there %.4f); max |sum - 1| %.2e\n",
+        GetParam().c_str(), theta, SecondsSince(start), e.reflected(0), e.transmitted(0),
+        e.absorbed(0), e.cut_off(0), e.lost(0), worst_cut, worst_bin, e.reflected(worst_bin),
+        worst);
     EXPECT_LE(worst, 1e-6) << GetParam() << " at theta " << theta;
     // And the captured records hold exactly the reflected and transmitted power.
     absl::StatusOr<std::vector<double>> r = Reflectance(*m, plan, *tree);

@@ -9,17 +9,24 @@
 namespace gonio::paints {
 
 const std::vector<std::string>& Section4Presets() {
-  static const std::vector<std::string> kNames = {
-      "paint-rough-0",     "paint-rough-1.5",     "paint-rough-3",     "paint-rough-6",
-      "paint-particle-80", "paint-particle-40",   "paint-particle-20", "paint-particle-10",
-      "sunglasses",        "iridescent-blue",     "pearl",             "rough-interface-1.5",
-      "rough-interface-3", "rough-interface-6"};
+  static const std::vector<std::string> kNames = {"paint-rough-0",
+                                                  "paint-rough-1.5",
+                                                  "paint-rough-3",
+                                                  "paint-rough-6",
+                                                  "paint-particle-80",
+                                                  "paint-particle-40",
+                                                  "paint-particle-20",
+                                                  "paint-particle-10",
+                                                  "sunglasses",
+                                                  "iridescent-blue",
+                                                  "pearl",
+                                                  "rough-interface-1.5",
+                                                  "rough-interface-3",
+                                                  "rough-interface-6"};
   return kNames;
 }
 
-absl::StatusOr<proto::Material> Preset(const std::string& name) {
-  return client::LoadPreset(name);
-}
+absl::StatusOr<proto::Material> Preset(const std::string& name) { return client::LoadPreset(name); }
 
 proto::SamplingPlan OnePlan(double theta_deg, uint64_t rays, uint32_t wavelengths, uint64_t seed,
                             double power_threshold) {
@@ -55,8 +62,7 @@ absl::StatusOr<std::vector<double>> Reflectance(const proto::Material& material,
   absl::StatusOr<proto::BrdfSphere> sphere = SphereOf(material, plan, tree);
   if (!sphere.ok()) return sphere.status();
   const proto::Direction in = proto::IncidentDirections(plan).at(0);
-  absl::StatusOr<storage::Albedo> a =
-      storage::ComputeAlbedo(*sphere, in.theta_deg(), in.phi_deg());
+  absl::StatusOr<storage::Albedo> a = storage::ComputeAlbedo(*sphere, in.theta_deg(), in.phi_deg());
   if (!a.ok()) return a.status();
   return a->reflectance;
 }
@@ -70,8 +76,7 @@ std::vector<double> EnergyResidual(const proto::EnergyBalance& e) {
 }
 
 double Now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 double SecondsSince(double start) { return Now() - start; }
 

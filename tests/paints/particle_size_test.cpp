@@ -52,9 +52,9 @@ Measured MeasureChroma(const std::string& name) {
   out.chroma = lab->Chroma();
   out.lightness = lab->l;
   out.noise = std::abs(half_chroma[0] - half_chroma[1]) / 2.0;
-  std::printf("%s: %.1f s; L* %.2f a* %.2f b* %.2f C* %.2f (halves %.2f, %.2f)\n  R:",
-              name.c_str(), SecondsSince(start), lab->l, lab->a, lab->b, out.chroma,
-              half_chroma[0], half_chroma[1]);
+  std::printf("%s: %.1f s; L* %.2f a* %.2f b* %.2f C* %.2f (halves %.2f, %.2f)\n  R:", name.c_str(),
+              SecondsSince(start), lab->l, lab->a, lab->b, out.chroma, half_chroma[0],
+              half_chroma[1]);
   for (size_t b = 0; b < bins.size(); b += 2) std::printf(" %.0f:%.3f", bins[b].center_nm, sum[b]);
   std::printf("\n");
   return out;

@@ -1,6 +1,8 @@
 // Unit tests of the section 4 presets (issue 4): they exist under their names, parse and
 // validate, carry the paper's parameters, document themselves, and their pigments are the blue
 // and the red their comments say (CIELAB of the light through one sphere, client/colour).
+#include "gonio/client/presets.h"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -12,7 +14,6 @@
 #include <vector>
 
 #include "colour.h"
-#include "gonio/client/presets.h"
 #include "gonio/proto/material_io.h"
 #include "paint_util.h"
 
@@ -43,9 +44,10 @@ TEST(Section4Presets, ParseValidateAndDocumentThemselves) {
 
 // Figure 6: 2 mm x 1.2 mm, 80 um spheres of index 2.0 in 1.3, l = 20 um, black undercoat.
 TEST(Section4Presets, RoughPaintsAreThoseOfFigure6) {
-  const std::vector<std::pair<std::string, double>> rms = {
-      {"paint-rough-0", 0.0}, {"paint-rough-1.5", 1.5}, {"paint-rough-3", 3.0},
-      {"paint-rough-6", 6.0}};
+  const std::vector<std::pair<std::string, double>> rms = {{"paint-rough-0", 0.0},
+                                                           {"paint-rough-1.5", 1.5},
+                                                           {"paint-rough-3", 3.0},
+                                                           {"paint-rough-6", 6.0}};
   for (const auto& [name, sigma] : rms) {
     absl::StatusOr<proto::Material> m = Preset(name);
     ASSERT_TRUE(m.ok()) << name << ": " << m.status();
@@ -99,7 +101,7 @@ TEST(Section4Presets, ParticlePaintsAreFigure6ScaledAsAWhole) {
 
 TEST(Section4Presets, RoughInterfacesAreTheFigure6TopsAlone) {
   for (double sigma : {1.5, 3.0, 6.0}) {
-    const std::string name = std::string("rough-interface-") + (sigma == 1.5 ? "1.5"
+    const std::string name = std::string("rough-interface-") + (sigma == 1.5   ? "1.5"
                                                                 : sigma == 3.0 ? "3"
                                                                                : "6");
     absl::StatusOr<proto::Material> m = Preset(name);
@@ -135,7 +137,7 @@ TEST(Section4Presets, InterferencePaintsAreThoseOfFigures11To13) {
     EXPECT_EQ(p.mica_index(), 1.58);
     EXPECT_EQ(p.mica_min_thickness_nm(), 10.0);
     EXPECT_EQ(p.mica_max_thickness_nm(), 300.0);
-    EXPECT_GT(p.tilt_sigma_deg(), 0.0);   // "slightly out of parallel"
+    EXPECT_GT(p.tilt_sigma_deg(), 0.0);  // "slightly out of parallel"
     EXPECT_LE(p.tilt_sigma_deg(), 10.0);
     EXPECT_EQ(m->backing().kind(), proto::Backing::BLACK);
   }
@@ -147,7 +149,7 @@ TEST(Section4Presets, SunglassesAreACoatedTintedLensSeenFromBothSides) {
   ASSERT_EQ(m->layers_size(), 2);
   EXPECT_TRUE(m->layers(0).has_optical_thickness_nm());  // the thin film
   EXPECT_LT(proto::LayerThicknessUm(m->layers(0)), 1.0);
-  EXPECT_GT(m->layers(1).absorption().value_size(), 0);  // the tint
+  EXPECT_GT(m->layers(1).absorption().value_size(), 0);         // the tint
   EXPECT_EQ(m->backing().kind(), proto::Backing::TRANSPARENT);  // transmission too
 }
 

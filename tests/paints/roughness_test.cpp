@@ -267,10 +267,10 @@ TEST(Roughness, RoughInterfaceLobeMatchesWalterBeckmann) {
     const int ring = static_cast<int>(k) / kSectors, sector = static_cast<int>(k) % kSectors;
     std::printf("  %3.0f-%-3.0f  %3.0f-%-3.0f  %4d   %.5f  %.5f  %+6.3f  %7.0f\n", ring * kRing,
                 (ring + 1) * kRing, ring == 0 ? 0.0 : sector * 360.0 / kSectors,
-                ring == 0 ? 360.0 : (sector + 1) * 360.0 / kSectors, g.cells, walter, captured,
-                rel, n);
-    EXPECT_NEAR(captured, walter, 0.15 * walter) << "group psi " << ring * kRing << ", chi "
-                                                 << sector * 360.0 / kSectors;
+                ring == 0 ? 360.0 : (sector + 1) * 360.0 / kSectors, g.cells, walter, captured, rel,
+                n);
+    EXPECT_NEAR(captured, walter, 0.15 * walter)
+        << "group psi " << ring * kRing << ", chi " << sector * 360.0 / kSectors;
     EXPECT_GT(n, 1000.0) << "too few exits for the stated margin";
   }
   std::printf("compared %d groups of cells above 10%% of the peak; max relative error %.3f\n",
@@ -280,9 +280,10 @@ TEST(Roughness, RoughInterfaceLobeMatchesWalterBeckmann) {
   const double walter = grazing.walter / grazing.projected;
   const double captured = grazing.captured / grazing.projected;
   const double n = rays * grazing.walter / walter_flux;
-  std::printf("grazing band (theta_o > %.0f, %d cells): walter %.5f captured %.5f rel %+6.3f "
-              "n %.0f\n",
-              kGrazingDeg, grazing.cells, walter, captured, captured / walter - 1.0, n);
+  std::printf(
+      "grazing band (theta_o > %.0f, %d cells): walter %.5f captured %.5f rel %+6.3f "
+      "n %.0f\n",
+      kGrazingDeg, grazing.cells, walter, captured, captured / walter - 1.0, n);
   for (const storage::IncidentBrdf::Cell& cell : brdf->common_cells()) {
     if (cell.transmitted) continue;
     Vec3 c;

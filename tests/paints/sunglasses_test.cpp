@@ -44,7 +44,8 @@ RT Lens(double theta, bool p, double nf, double ot_nm, double ng, double d_um, d
   const double s0 = std::sin(theta);
   const double cf = std::sqrt(1 - (s0 / nf) * (s0 / nf)), cg = std::sqrt(1 - (s0 / ng) * (s0 / ng));
   const double r01 = Amplitude(1.0, nf, s0, p), r12 = Amplitude(nf, ng, s0, p);
-  const std::complex<double> e = std::polar(1.0, 2 * 2 * kPi * sigma * ot_nm * cf);  // e^{2 i delta}
+  const std::complex<double> e =
+      std::polar(1.0, 2 * 2 * kPi * sigma * ot_nm * cf);                 // e^{2 i delta}
   const double rf = std::norm((r01 + r12 * e) / (1.0 + r01 * r12 * e));  // lossless: same both ways
   const double tf = 1 - rf;
   const double rb = std::pow(Amplitude(ng, 1.0, s0, p), 2), tb = 1 - rb;
@@ -89,9 +90,10 @@ TEST(Sunglasses, ReflectanceAndTransmittanceAreTheAiryCoatingTimesTheBouguerTint
       worst_r = std::max(worst_r, std::abs(got_r - r));
       worst_t = std::max(worst_t, std::abs(got_t - tt));
     }
-    std::printf("sunglasses at %2.0f deg: R(bin 0) %.5f T(bin 0) %.5f; max |R - closed form| "
-                "%.2g, max |T - closed form| %.2g\n",
-                theta_deg, t->energy().reflected(0), t->energy().transmitted(0), worst_r, worst_t);
+    std::printf(
+        "sunglasses at %2.0f deg: R(bin 0) %.5f T(bin 0) %.5f; max |R - closed form| "
+        "%.2g, max |T - closed form| %.2g\n",
+        theta_deg, t->energy().reflected(0), t->energy().transmitted(0), worst_r, worst_t);
   }
 }
 

@@ -5,9 +5,9 @@
 // with the drawing's elements. Bad sizes and extensions are refused by name.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <pugixml.hpp>
 
 #include <cmath>
+#include <pugixml.hpp>
 #include <string>
 
 #include "image_util.h"
@@ -106,10 +106,14 @@ TEST_P(PlotDraw, PngHasTheSemicircleWhereLambertSaysAndBackgroundElsewhere) {
   for (int a : {-50, -40, 40, 50}) {
     const double t = a * kPi / 180, rr = r + 0.5 * (A.radius - r);
     if (A.radius - r < 6) break;
-    EXPECT_LT(img.Ink(int(std::lround(A.cx + rr * std::sin(t))), int(std::lround(A.cy - rr * std::cos(t)))), 40) << a;
+    EXPECT_LT(img.Ink(int(std::lround(A.cx + rr * std::sin(t))),
+                      int(std::lround(A.cy - rr * std::cos(t)))),
+              40)
+        << a;
   }
   // The map: the cells' colour inside the disc, white outside it.
-  const uint8_t* c = img.At(int(L.map_cx + 0.35 * L.map_radius), int(L.map_cy + 0.2 * L.map_radius));
+  const uint8_t* c =
+      img.At(int(L.map_cx + 0.35 * L.map_radius), int(L.map_cy + 0.2 * L.map_radius));
   EXPECT_NEAR(c[0], 51, 2);
   EXPECT_NEAR(c[1], 153, 2);
   EXPECT_NEAR(c[2], 102, 2);

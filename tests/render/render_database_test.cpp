@@ -150,14 +150,15 @@ TEST(Figure9, FilmSpheresHaveTheClosedFormColoursAtNormalView) {
     std::vector<double> r;
     for (const proto::WavelengthBin& b : bins) r.push_back(BinAverage(ot, b.lo_nm, b.hi_nm));
     const client::Lab want = *client::ReflectanceToLab(bins, r);
-    const double de = std::sqrt((got.l - want.l) * (got.l - want.l) +
-                                (got.a - want.a) * (got.a - want.a) +
-                                (got.b - want.b) * (got.b - want.b));
+    const double de =
+        std::sqrt((got.l - want.l) * (got.l - want.l) + (got.a - want.a) * (got.a - want.a) +
+                  (got.b - want.b) * (got.b - want.b));
     hue[i] = std::fmod(Degrees(std::atan2(got.b, got.a)) + 360, 360);
     const double want_hue = std::fmod(Degrees(std::atan2(want.b, want.a)) + 360, 360);
-    std::printf("film %s nm: rendered L*a*b* (%.2f, %.2f, %.2f) h %.1f, closed form (%.2f, %.2f, "
-                "%.2f) h %.1f, Delta E*ab %.3f\n",
-                films[i], got.l, got.a, got.b, hue[i], want.l, want.a, want.b, want_hue, de);
+    std::printf(
+        "film %s nm: rendered L*a*b* (%.2f, %.2f, %.2f) h %.1f, closed form (%.2f, %.2f, "
+        "%.2f) h %.1f, Delta E*ab %.3f\n",
+        films[i], got.l, got.a, got.b, hue[i], want.l, want.a, want.b, want_hue, de);
     EXPECT_LT(de, 3.0) << films[i];
   }
   // The paper's hue order along each row (Figure 9: two orders of interference colours):

@@ -36,8 +36,8 @@ Scene OneSphere(std::shared_ptr<const Bsdf> material) {
 // environment and sampling of the database's cells are combined by MIS, both unbiased, so each
 // pixel's error must be within its own noise.
 TEST(WhiteFurnace, LambertianOfAlbedoOneRendersAsTheEnvironment) {
-  Scene s = OneSphere(testing::DatabaseMaterial(
-      testing::LambertianSphere(1.0, kBins, 3, {0, 30, 60, 85})));
+  Scene s = OneSphere(
+      testing::DatabaseMaterial(testing::LambertianSphere(1.0, kBins, 3, {0, 30, 60, 85})));
   s.environment = {Environment::Kind::kUniform, 1.0};
   RenderOptions o;
   o.width = 20, o.height = 20, o.spp = 8, o.seed = 7;
@@ -60,8 +60,10 @@ TEST(WhiteFurnace, LambertianOfAlbedoOneRendersAsTheEnvironment) {
     }
   }
   const double mean = sum / (o.width * o.height);
-  std::printf("white furnace: mean Y %.5f, worst |Y - 1| %.4f, worst z %.2f over %d pixels on "
-              "the sphere\n", mean, worst, worst_z, on_sphere);
+  std::printf(
+      "white furnace: mean Y %.5f, worst |Y - 1| %.4f, worst z %.2f over %d pixels on "
+      "the sphere\n",
+      mean, worst, worst_z, on_sphere);
   EXPECT_GT(on_sphere, 50);
   EXPECT_NEAR(mean, 1.0, 0.01);
 }
@@ -133,16 +135,17 @@ TEST(AnalyticImage, LambertianSphereUnderSmallLightMatchesClosedFormIrradiance) 
   }
   ASSERT_GT(lit, 80);
   const double mean = sum / lit, rms = std::sqrt(err2 / lit);
-  std::printf("analytic image: %d lit pixels, mean %.5g, RMS error %.3g = %.3f%% of the mean "
-              "(noise alone %.3f%%), mean ratio rendered / closed form %.4f\n",
-              lit, mean * kRadiance, rms * kRadiance, 100 * rms / mean,
-              100 * std::sqrt(var / lit) / mean, ratio / lit);
+  std::printf(
+      "analytic image: %d lit pixels, mean %.5g, RMS error %.3g = %.3f%% of the mean "
+      "(noise alone %.3f%%), mean ratio rendered / closed form %.4f\n",
+      lit, mean * kRadiance, rms * kRadiance, 100 * rms / mean, 100 * std::sqrt(var / lit) / mean,
+      ratio / lit);
   EXPECT_LT(rms / mean, 0.02);
 }
 
 TEST(Determinism, SameSeedSameImageWhateverTheThreads) {
-  Scene s = OneSphere(
-      testing::DatabaseMaterial(testing::LambertianSphere(0.7, kBins, 2, {0, 45, 85})));
+  Scene s =
+      OneSphere(testing::DatabaseMaterial(testing::LambertianSphere(0.7, kBins, 2, {0, 45, 85})));
   s.environment = {Environment::Kind::kSky, 1.0};
   RenderOptions o;
   o.width = 12, o.height = 10, o.spp = 3, o.seed = 11;

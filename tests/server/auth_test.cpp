@@ -9,9 +9,9 @@
 // when it changes and on SIGHUP; a job over TLS with tokens (coordinator + worker + CLI) gives a
 // database byte-identical to the embedded run; a non-loopback listen address without TLS and
 // tokens refuses to start unless --insecure.
+#include <fcntl.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -32,13 +32,13 @@
 namespace gonio {
 namespace {
 
-using ::testing::HasSubstr;
 using test_common::BackgroundProcess;
 using test_common::BinaryPath;
 using test_common::CommandResult;
 using test_common::RunCommand;
 using test_common::TempDir;
 using test_common::WaitUntil;
+using ::testing::HasSubstr;
 
 constexpr char kAlice[] = "a11ce0000000000000000000000000000000000000000000000000000000c11e";
 constexpr char kBob[] = "b0b0000000000000000000000000000000000000000000000000000000000c11e";
@@ -56,17 +56,17 @@ void OpenSsl(const TempDir& dir, std::vector<std::string> args) {
 
 // A CA (ca.pem, ca.key) and a certificate it signs for `name` with `ext` (an extfile line).
 void MakeCa(const TempDir& d, const std::string& ca) {
-  OpenSsl(d, {"req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1",
-              "-nodes", "-keyout", d.File(ca + ".key"), "-out", d.File(ca + ".pem"), "-days", "2",
-              "-subj", "/CN=gonio test " + ca, "-addext", "basicConstraints=critical,CA:TRUE",
-              "-addext", "keyUsage=critical,keyCertSign,cRLSign"});
+  OpenSsl(d, {"req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes",
+              "-keyout", d.File(ca + ".key"), "-out", d.File(ca + ".pem"), "-days", "2", "-subj",
+              "/CN=gonio test " + ca, "-addext", "basicConstraints=critical,CA:TRUE", "-addext",
+              "keyUsage=critical,keyCertSign,cRLSign"});
 }
 void MakeCert(const TempDir& d, const std::string& ca, const std::string& name,
               const std::string& ext) {
   test_common::WriteFile(d.File(name + ".ext"), ext + "\n");
-  OpenSsl(d, {"req", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes",
-              "-keyout", d.File(name + ".key"), "-out", d.File(name + ".csr"), "-subj",
-              "/CN=" + name});
+  OpenSsl(d,
+          {"req", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes", "-keyout",
+           d.File(name + ".key"), "-out", d.File(name + ".csr"), "-subj", "/CN=" + name});
   OpenSsl(d, {"x509", "-req", "-in", d.File(name + ".csr"), "-CA", d.File(ca + ".pem"), "-CAkey",
               d.File(ca + ".key"), "-CAcreateserial", "-out", d.File(name + ".pem"), "-days", "2",
               "-extfile", d.File(name + ".ext")});
@@ -83,10 +83,10 @@ class AuthTest : public ::testing::Test {
              "subjectAltName=DNS:localhost,IP:127.0.0.1\nextendedKeyUsage=serverAuth");
     MakeCert(d, "ca", "client", "extendedKeyUsage=clientAuth");
     if (HasFailure()) return;
-    test_common::WriteFile(d.File("tokens"),
-                           std::string("# token role name\n") + kAlice + " client alice\n" + kBob +
-                               " client bob\n" + kWorker + " worker w1\n\n" + kAdmin +
-                               "   admin  root\n");
+    test_common::WriteFile(d.File("tokens"), std::string("# token role name\n") + kAlice +
+                                                 " client alice\n" + kBob + " client bob\n" +
+                                                 kWorker + " worker w1\n\n" + kAdmin +
+                                                 "   admin  root\n");
     ::chmod(d.File("tokens").c_str(), 0600);
     for (const auto& [name, token] : std::vector<std::pair<std::string, std::string>>{
              {"alice", kAlice}, {"bob", kBob}, {"w1", kWorker}, {"root", kAdmin}}) {
@@ -97,10 +97,17 @@ class AuthTest : public ::testing::Test {
   // gonio-coordinator on 127.0.0.1 with TLS and the tokens, plus `extra` flags.
   void StartCoordinator(std::vector<std::string> extra = {}) {
     const TempDir& d = *dir_;
-    std::vector<std::string> argv = {BinaryPath("gonio-coordinator"), "--listen", "127.0.0.1:0",
-                                     "--data-dir", d.File("data"), "--tls-cert",
-                                     d.File("server.pem"), "--tls-key", d.File("server.key"),
-                                     "--tokens", d.File("tokens")};
+    std::vector<std::string> argv = {BinaryPath("gonio-coordinator"),
+                                     "--listen",
+                                     "127.0.0.1:0",
+                                     "--data-dir",
+                                     d.File("data"),
+                                     "--tls-cert",
+                                     d.File("server.pem"),
+                                     "--tls-key",
+                                     d.File("server.key"),
+                                     "--tokens",
+                                     d.File("tokens")};
     argv.insert(argv.end(), extra.begin(), extra.end());
     coordinator_ = std::make_unique<BackgroundProcess>(argv, d.File("coord"));
     address_ = coordinator_->WaitForStdoutLine("listening on ");
@@ -228,7 +235,9 @@ class AuthTest : public ::testing::Test {
     return st.state();
   }
 
-  std::string Log() const { return coordinator_ ? "\ncoordinator:\n" + coordinator_->Stderr() : ""; }
+  std::string Log() const {
+    return coordinator_ ? "\ncoordinator:\n" + coordinator_->Stderr() : "";
+  }
 
   std::unique_ptr<TempDir> dir_;
   std::unique_ptr<BackgroundProcess> coordinator_;
@@ -369,9 +378,9 @@ TEST_F(AuthTest, TlsWithAWrongCaFailsToConnect) {
   EXPECT_TRUE(List(Channel("alice", "ca")).ok()) << Log();
   // The CLI: the right CA and token work, a wrong CA fails with the coordinator named.
   const std::vector<std::string> env = {"GONIO_TOKEN=" + std::string(kAlice)};
-  CommandResult ok = RunCommand({BinaryPath("gonio"), "list", "--coordinator", address_,
-                                 "--tls-ca", dir_->File("ca.pem")},
-                                60, env);
+  CommandResult ok = RunCommand(
+      {BinaryPath("gonio"), "list", "--coordinator", address_, "--tls-ca", dir_->File("ca.pem")},
+      60, env);
   EXPECT_EQ(ok.exit_code, 0) << ok.Describe();
   CommandResult wrong = RunCommand({BinaryPath("gonio"), "list", "--coordinator", address_,
                                     "--tls-ca", dir_->File("wrong-ca.pem")},
@@ -385,8 +394,8 @@ TEST_F(AuthTest, TlsWithAWrongCaFailsToConnect) {
   EXPECT_THAT(none.err, HasSubstr("no token")) << none.Describe();
   // A token is never sent in clear off this machine: refused before any connection is made
   // (so nothing goes to this TEST-NET-1 address).
-  CommandResult clear = RunCommand({BinaryPath("gonio"), "list", "--coordinator", "192.0.2.1:50051"},
-                                   60, env);
+  CommandResult clear =
+      RunCommand({BinaryPath("gonio"), "list", "--coordinator", "192.0.2.1:50051"}, 60, env);
   EXPECT_EQ(clear.exit_code, 2) << clear.Describe();
   EXPECT_THAT(clear.err, HasSubstr("refusing to send a token in clear")) << clear.Describe();
 }
@@ -440,7 +449,7 @@ TEST_F(AuthTest, TokensAreReReadWhenTheFileChangesAndOnSighup) {
       },
       10))
       << Log();
-  struct stat before{};
+  struct stat before {};
   ASSERT_EQ(::stat(dir_->File("tokens").c_str(), &before), 0);
   {
     // Rewrite in place (same inode, same size): carol's line becomes dave's.
@@ -454,7 +463,7 @@ TEST_F(AuthTest, TokensAreReReadWhenTheFileChangesAndOnSighup) {
     ASSERT_EQ(::utimensat(AT_FDCWD, dir_->File("tokens").c_str(), times, 0), 0);
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // past a change check
-  EXPECT_CODE(List(Channel("dave")), UNAUTHENTICATED);  // unnoticed without the signal
+  EXPECT_CODE(List(Channel("dave")), UNAUTHENTICATED);           // unnoticed without the signal
   coordinator_->Signal(SIGHUP);
   EXPECT_TRUE(WaitUntil([&] { return List(Channel("dave")).ok(); }, 10)) << Log();
   EXPECT_CODE(List(Channel("carol")), UNAUTHENTICATED);
@@ -464,16 +473,16 @@ TEST_F(AuthTest, TokensAreReReadWhenTheFileChangesAndOnSighup) {
 TEST_F(AuthTest, AJobOverTlsWithTokensMatchesTheEmbeddedRunBitForBit) {
   StartCoordinator();
   const TempDir& d = *dir_;
-  BackgroundProcess worker({BinaryPath("gonio-worker"), "--coordinator", address_, "--threads",
-                            "1", "--name", "w1", "--tls-ca", d.File("ca.pem"), "--token-file",
-                            d.File("w1.token")},
-                           d.File("worker"));
+  BackgroundProcess worker(
+      {BinaryPath("gonio-worker"), "--coordinator", address_, "--threads", "1", "--name", "w1",
+       "--tls-ca", d.File("ca.pem"), "--token-file", d.File("w1.token")},
+      d.File("worker"));
   const std::vector<std::string> plan = {"--theta", "0,40", "--rays", "2000"};
   const std::vector<std::string> env = {"GONIO_TOKEN=" + std::string(kAlice)};
   auto gonio = [&](std::vector<std::string> args) {
     args.insert(args.begin(), BinaryPath("gonio"));
-    for (const std::string& a : {std::string("--coordinator"), address_, std::string("--tls-ca"),
-                                 d.File("ca.pem")}) {
+    for (const std::string& a :
+         {std::string("--coordinator"), address_, std::string("--tls-ca"), d.File("ca.pem")}) {
       args.push_back(a);
     }
     return RunCommand(args, 300, env);
@@ -494,7 +503,7 @@ TEST_F(AuthTest, AJobOverTlsWithTokensMatchesTheEmbeddedRunBitForBit) {
   const CommandResult download = gonio({"download", job, "-o", d.File("job.db")});
   ASSERT_EQ(download.exit_code, 0) << download.Describe();
 
-  std::vector<std::string> run = {BinaryPath("gonio"), "run", "thin-film-310.5", "-q", "-o",
+  std::vector<std::string> run = {BinaryPath("gonio"),  "run", "thin-film-310.5", "-q", "-o",
                                   d.File("embedded.db")};
   run.insert(run.end(), plan.begin(), plan.end());
   const CommandResult embedded = RunCommand(run, 300);  // no coordinator, no token, no TLS
@@ -560,9 +569,9 @@ TEST_F(AuthTest, ANonLoopbackListenWithoutTlsAndTokensRefusesToStartUnlessInsecu
     EXPECT_NO_THROW(p.WaitForStdoutLine("listening on 0.0.0.0:", 30)) << p.Stderr();
   }
   // And loopback stays the plain default.
-  BackgroundProcess plain({BinaryPath("gonio-coordinator"), "--listen", "127.0.0.1:0",
-                           "--data-dir", d.File("plain")},
-                          d.File("plain"));
+  BackgroundProcess plain(
+      {BinaryPath("gonio-coordinator"), "--listen", "127.0.0.1:0", "--data-dir", d.File("plain")},
+      d.File("plain"));
   const std::string addr = plain.WaitForStdoutLine("listening on ");
   const CommandResult list = RunCommand({BinaryPath("gonio"), "list", "--coordinator", addr}, 60);
   EXPECT_EQ(list.exit_code, 0) << list.Describe();

@@ -1,12 +1,11 @@
 // Unit: the pieces of server/auth.h and proto/channel.h that decide who may call what: the tokens
 // file's syntax, the method → role table, bearer headers and which listen addresses are loopback.
-#include "auth.h"
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <string>
 
+#include "auth.h"
 #include "gonio/proto/channel.h"
 
 namespace gonio::server {
@@ -43,12 +42,13 @@ TEST(ParseTokens, NamesTheFileAndLineOfABadEntry) {
   struct Case {
     std::string text, says;
   };
-  for (const Case& c : std::vector<Case>{
-           {std::string(kT1) + " client", "tokens.txt:1: expected `TOKEN ROLE NAME`"},
-           {"\n" + std::string(kT1) + " root alice", "tokens.txt:2: role 'root'"},
-           {"short client alice", "tokens.txt:1: token shorter than 16"},
-           {std::string(kT1) + " client a\n" + kT1 + " worker b", "tokens.txt:2: token given twice"},
-           {std::string(kT1) + " client a b", "expected `TOKEN ROLE NAME`"}}) {
+  for (const Case& c :
+       std::vector<Case>{{std::string(kT1) + " client", "tokens.txt:1: expected `TOKEN ROLE NAME`"},
+                         {"\n" + std::string(kT1) + " root alice", "tokens.txt:2: role 'root'"},
+                         {"short client alice", "tokens.txt:1: token shorter than 16"},
+                         {std::string(kT1) + " client a\n" + kT1 + " worker b",
+                          "tokens.txt:2: token given twice"},
+                         {std::string(kT1) + " client a b", "expected `TOKEN ROLE NAME`"}}) {
     absl::StatusOr<std::map<std::string, Caller>> t = ParseTokens(c.text, "tokens.txt");
     ASSERT_FALSE(t.ok()) << c.text;
     EXPECT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);

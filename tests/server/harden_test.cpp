@@ -9,7 +9,6 @@
 #include <sys/resource.h>
 
 #include <csignal>
-
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -101,7 +100,8 @@ TEST(HardenPlanTest, B1TheDirectionCountIsCheckedIn64Bits) {
   for (int j = 0; j < 65536; ++j) p.add_phi_deg(-360.0 + 720.0 * j / 65536);
   const absl::Status s = proto::ValidatePlan(proto::WithDefaults(p));
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_THAT(std::string(s.message()), StartsWith("plan.theta_deg: at most 16384 incident directions"));
+  EXPECT_THAT(std::string(s.message()),
+              StartsWith("plan.theta_deg: at most 16384 incident directions"));
   EXPECT_THAT(std::string(s.message()), HasSubstr("= 2147483648"));
 }
 
@@ -118,29 +118,22 @@ TEST_F(HardenTest, B2ForgedAndBrokenResultsFailTheAttemptNotTheJob) {
   const std::vector<Forgery> forgeries = {
       {"huge ratio", [](proto::CaptureTree& t) { t.mutable_records(0)->set_ratio(0, 1e300); },
        "records[0].ratio[0]: 1e+300 is outside [0, 1.5]"},
-      {"NaN ratio",
-       [](proto::CaptureTree& t) { t.mutable_records(0)->set_ratio(1, std::nan("")); },
+      {"NaN ratio", [](proto::CaptureTree& t) { t.mutable_records(0)->set_ratio(1, std::nan("")); },
        "records[0].ratio[1]: nan is outside"},
       {"no rays", [](proto::CaptureTree& t) { t.mutable_records(0)->set_ray_count(0); },
        "records[0].ray_count: a record needs at least one ray"},
-      {"energy 5",
-       [](proto::CaptureTree& t) { t.mutable_energy()->set_reflected(0, 5.0); },
+      {"energy 5", [](proto::CaptureTree& t) { t.mutable_energy()->set_reflected(0, 5.0); },
        "energy.reflected[0]: 5 is not a fraction of the incident power"},
-      {"unbalanced ledger",
-       [](proto::CaptureTree& t) { t.mutable_energy()->set_absorbed(2, 0.5); },
+      {"unbalanced ledger", [](proto::CaptureTree& t) { t.mutable_energy()->set_absorbed(2, 0.5); },
        "energy[2]: the ledger sums to"},
       {"ratios beyond the ledger",
-       [](proto::CaptureTree& t) {
-         t.mutable_records(0)->set_ratio(3, 0.9);
-       },
+       [](proto::CaptureTree& t) { t.mutable_records(0)->set_ratio(3, 0.9); },
        "records.ratio[3]: reflected ratios sum to 0.9"},
-      {"wrong incident",
-       [](proto::CaptureTree& t) { t.mutable_incident()->set_theta_deg(45); },
+      {"wrong incident", [](proto::CaptureTree& t) { t.mutable_incident()->set_theta_deg(45); },
        "incident: (45, 0) is not task 0's direction (0, 0)"},
       {"wrong bins", [](proto::CaptureTree& t) { t.set_wavelength_nm(2, 600.5); },
        "wavelength_nm[2]: 600.5 is not the plan's bin centre"},
-      {"wrong rays", [](proto::CaptureTree& t) { t.set_rays(1); },
-       "rays: 1, the plan traces 100"},
+      {"wrong rays", [](proto::CaptureTree& t) { t.set_rays(1); }, "rays: 1, the plan traces 100"},
       {"stray key bits",
        [](proto::CaptureTree& t) { t.mutable_records(0)->set_key(t.records(0).key() | (1 << 20)); },
        "records[0].key: "},
@@ -183,7 +176,8 @@ TEST_F(HardenTest, B2AForgedResultIsRetriedByAnotherWorker) {
   EXPECT_FALSE(*store->CompleteTask(mallory, t.lease_id(), forged));
   for (uint32_t i = 0; i < 3; ++i) {
     const proto::Task h = **store->LeaseTask(honest);
-    EXPECT_TRUE(*store->CompleteTask(honest, h.lease_id(), testing::FakeTree(plan, h.task_index())));
+    EXPECT_TRUE(
+        *store->CompleteTask(honest, h.lease_id(), testing::FakeTree(plan, h.task_index())));
   }
   EXPECT_EQ(store->GetJob(job)->state(), proto::SUCCEEDED);
   absl::StatusOr<JobArtifact> a = store->GetArtifact(job);
@@ -205,7 +199,7 @@ TEST_F(HardenTest, B5ARestartExtendsLiveLeasesByTheDowntime) {
     Advance(2);
     ASSERT_TRUE(store->SweepExpiredLeases().ok());  // the store records itself alive
     Advance(1);
-  }  // killed at +3 s; the lease (10 s) would run out at +10 s
+  }             // killed at +3 s; the lease (10 s) would run out at +10 s
   Advance(60);  // down for a minute
   auto store = Open();
   ASSERT_NE(store, nullptr);
@@ -329,7 +323,8 @@ TEST_F(HardenTest, B7ADamagedStoreIsRefusedAtStart) {
   absl::StatusOr<std::unique_ptr<JobStore>> store = TryOpen();
   ASSERT_FALSE(store.ok());
   EXPECT_EQ(store.status().code(), absl::StatusCode::kDataLoss);
-  EXPECT_THAT(std::string(store.status().message()), HasSubstr(path + " is damaged (PRAGMA quick_check: "));
+  EXPECT_THAT(std::string(store.status().message()),
+              HasSubstr(path + " is damaged (PRAGMA quick_check: "));
   EXPECT_THAT(std::string(store.status().message()), HasSubstr("restore it from a backup"));
 }
 
@@ -403,8 +398,10 @@ TEST_F(HardenTest, LimitsRefuseWhatOneRequestMayNotCost) {
               StartsWith("material: 51"));
   EXPECT_THAT(std::string(store->SubmitJob(big, testing::SmallPlan()).status().message()),
               HasSubstr("bytes, at most 4096 (the coordinator's --max-material-bytes)"));
-  EXPECT_THAT(std::string(store->SubmitJob(testing::FilmMaterial(), testing::SmallPlan()).status().message()),
-              StartsWith("plan.theta_deg: at most 2 incident directions (theta x phi), got 3"));
+  EXPECT_THAT(
+      std::string(
+          store->SubmitJob(testing::FilmMaterial(), testing::SmallPlan()).status().message()),
+      StartsWith("plan.theta_deg: at most 2 incident directions (theta x phi), got 3"));
   proto::SamplingPlan two = testing::SmallPlan();
   two.clear_theta_deg();
   two.add_theta_deg(0);
@@ -484,7 +481,6 @@ TEST(HardenServiceTest, WatchStreamsAreCapped) {
   EXPECT_TRUE(reopened);
 }
 
-
 // B3: a merge that cannot be written on a full disk, where even its failure cannot be recorded
 // at once, still ends the job (FAILED with the reason, watchers return); the failure is recorded
 // once the disk has room. The full disk is RLIMIT_FSIZE: every write past a file's first byte
@@ -531,7 +527,6 @@ TEST_F(HardenTest, B3AMergeThatCannotBeWrittenFailsTheJobEvenWhenTheStoreCannotR
                        job + "'"),
             1);
 }
-
 
 // The checks refuse no honest result: trees the tracer makes of every kind of shipped material
 // (thin film, glass pane, rough interface, pigment spheres, platelets, absorbing glass) pass.

@@ -406,7 +406,8 @@ TEST_F(JobStoreTest, ASchemaOneStoreIsMigrated) {
   {
     auto db = Database::Open(dir_.path() + "/jobs.sqlite");
     ASSERT_TRUE(db.ok()) << db.status();
-    ASSERT_TRUE((*db)->Exec(R"sql(
+    ASSERT_TRUE((*db)
+                    ->Exec(R"sql(
 CREATE TABLE jobs (id TEXT PRIMARY KEY, state TEXT NOT NULL, material BLOB NOT NULL,
   plan BLOB NOT NULL, material_name TEXT NOT NULL, error TEXT NOT NULL DEFAULT '',
   created_ms INTEGER NOT NULL, updated_ms INTEGER NOT NULL, database_path TEXT, sha256 TEXT,

@@ -261,8 +261,10 @@ TEST(Brdf, EvalOfOneRecordIsRatioOverProjectedSolidAngle) {
   // Eq. 9 with the centre's cosine agrees to second order in the cell's angular size.
   const double centre_form = r / (CellSolidAngle(k) * CellCenter(k).z);
   EXPECT_NEAR(mean / centre_form, 1.0, CellSolidAngle(k));
-  std::printf("level-4 cell: mean %.6f 1/sr (exact %.6f), centre %.6f, centre-cosine form "
-              "%.6f 1/sr\n", mean, r / CellProjectedSolidAngle(k), (*v)[0], centre_form);
+  std::printf(
+      "level-4 cell: mean %.6f 1/sr (exact %.6f), centre %.6f, centre-cosine form "
+      "%.6f 1/sr\n",
+      mean, r / CellProjectedSolidAngle(k), (*v)[0], centre_form);
   // Positive anywhere in the cell; elsewhere there is no record.
   const Triangle tri = CellTriangle(k);
   AnglesOf(Normalize(tri.a * 0.8 + tri.b * 0.1 + tri.c * 0.1), &theta, &phi);
@@ -276,8 +278,7 @@ TEST(Brdf, EvalOfOneRecordIsRatioOverProjectedSolidAngle) {
   EXPECT_NEAR(mean_t, rt / CellProjectedSolidAngle(kt), 1e-3 * mean_t);
   EXPECT_EQ((*EvaluateBrdf(s, Dir(20, 0), Dir(180 - theta, phi)))[0], 0.0);
   // Errors.
-  EXPECT_EQ(EvaluateBrdf(s, Dir(21, 0), Dir(10, 0)).status().code(),
-            absl::StatusCode::kOutOfRange);
+  EXPECT_EQ(EvaluateBrdf(s, Dir(21, 0), Dir(10, 0)).status().code(), absl::StatusCode::kOutOfRange);
   absl::Status bad = EvaluateBrdf(s, Dir(20, 0), Dir(181, 0)).status();
   EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(bad.message()), HasSubstr("out.theta_deg"));

@@ -125,8 +125,8 @@ TEST(CaptureTree, NoiseDoesNotDeepenTheTree) {
       }
       const auto sum = SumRatios(recs, kBins, false);
       for (int b = 0; b < kBins; ++b) EXPECT_NEAR(sum[b], total[b] / rays, 1e-12);
-      std::printf("%s, %d rays: %zu records, deepest level %d\n",
-                  cosine ? "cosine" : "isotropic", rays, recs.size(), deepest);
+      std::printf("%s, %d rays: %zu records, deepest level %d\n", cosine ? "cosine" : "isotropic",
+                  rays, recs.size(), deepest);
       deepest_at[k] = deepest;
       records_at[k] = recs.size();
     }
@@ -196,8 +196,7 @@ TEST(CaptureTree, SplitsExactlyWhenSignificantAndNoiseCorrectedRmsdExceedsTolera
   ASSERT_GT(x2, ChiSquareQuantile(3, kDefaultSubdivision.significance));
   ASSERT_GT(noise, 0.0);
   for (double factor : {0.999999, 1.000001}) {
-    const auto recs =
-        BuildCaptureRecords(s, kRays, {criterion * factor, 1, 1}, SurfaceFrame());
+    const auto recs = BuildCaptureRecords(s, kRays, {criterion * factor, 1, 1}, SurfaceFrame());
     EXPECT_EQ(recs.size(), factor < 1 ? 4u : 1u) << "criterion " << criterion;
   }
   std::printf("X^2 = %.1f (threshold %.2f), noise-corrected RMSD / g_ref = %.4f\n", x2,
@@ -209,8 +208,7 @@ TEST(CaptureTree, SplitsExactlyWhenSignificantAndNoiseCorrectedRmsdExceedsTolera
   // Nor does a lax significance split it: the noise correction leaves no RMSD.
   EXPECT_EQ(BuildCaptureRecords(sparse, kRays, {0.0, 1, 1, 0.9}, SurfaceFrame()).size(), 1u);
   // The ray guard: min_rays above the cell's exits keeps it whole.
-  EXPECT_EQ(BuildCaptureRecords(s, kRays, {0.0, 4 * kPerChild + 1, 1}, SurfaceFrame()).size(),
-            1u);
+  EXPECT_EQ(BuildCaptureRecords(s, kRays, {0.0, 4 * kPerChild + 1, 1}, SurfaceFrame()).size(), 1u);
 }
 
 TEST(CaptureTree, ChiSquareQuantilesMatchTables) {
@@ -365,8 +363,8 @@ TEST(CaptureTree, EveryDirectionFallsInExactlyOneLeaf) {
       ASSERT_EQ(holders, 1) << d.x << " " << d.y << " " << d.z;
     }
     std::printf("%s tree: %zu leaves (%zu with records), deepest level %d, %zu directions\n",
-                transmitted ? "transmitted" : "reflected", leaves.size(), records.size(),
-                deepest, dirs.size());
+                transmitted ? "transmitted" : "reflected", leaves.size(), records.size(), deepest,
+                dirs.size());
   }
 }
 
@@ -395,12 +393,11 @@ TEST(CaptureTree, MillionExitsTwentyBinsIsFast) {
   }
   const auto t0 = std::chrono::steady_clock::now();
   const auto recs = BuildCaptureRecords(s, kExits / 2, {}, SurfaceFrame());
-  const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   int deepest = 0;
   for (const auto& r : recs) deepest = std::max(deepest, KeyLevel(r.key()));
-  std::printf("10^6 exits x 20 bins: %zu records, deepest level %d, %.3f s\n", recs.size(),
-              deepest, secs);
+  std::printf("10^6 exits x 20 bins: %zu records, deepest level %d, %.3f s\n", recs.size(), deepest,
+              secs);
   const auto sum = SumRatios(recs, kBins, false);
   for (int b = 0; b < kBins; ++b) EXPECT_NEAR(sum[b], 2 * (0.5 + 0.02 * b), 1e-10);
   EXPECT_LT(secs, 10.0);  // about 0.5 s on one core; generous for a loaded CI machine

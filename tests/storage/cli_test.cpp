@@ -21,10 +21,10 @@ class GlassPaneCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir();
-    const testing::CommandResult run = testing::Gonio(
-        {"run", "glass-pane", "--theta", "0,10,20,30,40,50,60,70,80", "--rays", "500", "-o",
-         "pane.db", "--quiet"},
-        dir_->path());
+    const testing::CommandResult run =
+        testing::Gonio({"run", "glass-pane", "--theta", "0,10,20,30,40,50,60,70,80", "--rays",
+                        "500", "-o", "pane.db", "--quiet"},
+                       dir_->path());
     ASSERT_EQ(run.exit_code, 0) << run.Describe();
   }
   static void TearDownTestSuite() {
@@ -37,16 +37,14 @@ testing::TempDir* GlassPaneCli::dir_ = nullptr;
 
 TEST_F(GlassPaneCli, AlbedoBetweenSampledAnglesMatchesFresnel) {
   for (const char* theta : {"35", "30", "72.5"}) {
-    const testing::CommandResult r =
-        testing::Gonio({"albedo", "pane.db", "--theta", theta, "--phi", "15", "--json"},
-                       dir_->path());
+    const testing::CommandResult r = testing::Gonio(
+        {"albedo", "pane.db", "--theta", theta, "--phi", "15", "--json"}, dir_->path());
     ASSERT_EQ(r.exit_code, 0) << r.Describe();
     const testing::Json j = testing::ParseJson(r.out);
     const std::vector<double> refl = j["reflectance"].Numbers();
     ASSERT_EQ(refl.size(), 20u);
     const double fresnel = testing::SlabReflectance(1.5, std::stod(theta));
-    std::printf("gonio albedo --theta %s: R %.5f, slab Fresnel %.5f\n", theta, refl[10],
-                fresnel);
+    std::printf("gonio albedo --theta %s: R %.5f, slab Fresnel %.5f\n", theta, refl[10], fresnel);
     // Linear interpolation between 70 and 80 degrees misses the curvature by ~0.02 there.
     const double tol = std::string(theta) == "72.5" ? 0.03 : 0.005;
     for (double v : refl) EXPECT_NEAR(v, fresnel, tol) << theta;
@@ -73,8 +71,8 @@ TEST_F(GlassPaneCli, EvalAnywhereInTheRangeAndAClearErrorOutside) {
   ASSERT_EQ(off.exit_code, 0) << off.Describe();
   EXPECT_EQ(testing::ParseJson(off.out)["value"].Numbers()[0], 0.0);
 
-  const testing::CommandResult outside = testing::Gonio(
-      {"eval", "pane.db", "--in", "85,0", "--out", "85,180"}, dir_->path());
+  const testing::CommandResult outside =
+      testing::Gonio({"eval", "pane.db", "--in", "85,0", "--out", "85,180"}, dir_->path());
   EXPECT_EQ(outside.exit_code, 2) << outside.Describe();
   EXPECT_THAT(outside.err, HasSubstr("outside the sampled range: theta [0, 80] degrees"));
   const testing::CommandResult albedo_outside =

@@ -14,7 +14,6 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
-
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
 #include "gonio/storage/brdf.h"
@@ -169,8 +168,7 @@ TEST_F(Database, RefusesANewerFormatVersionNamingBoth) {
   const std::string path = (dir / "v3.db").string();
   ASSERT_TRUE(WriteBrdfDatabase(path, Sample()).ok());
   SetMeta(path, "UPDATE meta SET value = '3' WHERE key = 'format_version'");
-  for (absl::Status s :
-       {ReadBrdfDatabase(path).status(), InspectBrdfDatabase(path).status()}) {
+  for (absl::Status s : {ReadBrdfDatabase(path).status(), InspectBrdfDatabase(path).status()}) {
     EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition);
     EXPECT_THAT(std::string(s.message()), HasSubstr("format version 3"));
     EXPECT_THAT(std::string(s.message()), HasSubstr("reads up to 2"));
@@ -303,10 +301,10 @@ TEST_F(Database, ReadableFromAPlainSqliteShell) {
   // A record's spectrum, bin by bin, exactly (shortest round-trip decimals).
   const proto::CellRecord& r = db.sphere.incident(1).records(2);
   for (int b = 0; b < 5; ++b) {
-    const std::string q = absl::StrCat(
-        "SELECT json_extract(ratio, '$[", b, "]'), json_extract(variance, '$[", b,
-        "]') FROM records WHERE incident_idx = 1 AND cell_key = ", int64_t(r.key()),
-        " AND transmitted = ", r.transmitted() ? 1 : 0);
+    const std::string q =
+        absl::StrCat("SELECT json_extract(ratio, '$[", b, "]'), json_extract(variance, '$[", b,
+                     "]') FROM records WHERE incident_idx = 1 AND cell_key = ", int64_t(r.key()),
+                     " AND transmitted = ", r.transmitted() ? 1 : 0);
     const std::vector<double> v = sql.Numbers(q);
     ASSERT_EQ(v.size(), 2u);
     // SQLite's decimal reader is within an ulp; gonio's own reader is exact.

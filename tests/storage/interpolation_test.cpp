@@ -71,7 +71,8 @@ TEST(Interpolation, ExactAtSampledDirections) {
     for (const proto::CellRecord& r : sample.records()) {
       if (!r.transmitted()) recs.push_back(&r);
     }
-    std::sort(recs.begin(), recs.end(), [](auto* x, auto* y) { return x->ray_count() > y->ray_count(); });
+    std::sort(recs.begin(), recs.end(),
+              [](auto* x, auto* y) { return x->ray_count() > y->ray_count(); });
     recs.resize(std::min<size_t>(recs.size(), 30));
     const Rotation tr = ReflectionTransform(theta, 0);
     for (const proto::CellRecord* r : recs) {
@@ -144,8 +145,7 @@ TEST(Interpolation, ContinuousBetweenSamples) {
   for (double x : {0.1, 0.5, 0.83}) {
     const Albedo a = *ComputeAlbedo(s, 20 + 20 * x, 0);
     for (int b = 0; b < 4; ++b) {
-      EXPECT_NEAR(a.reflectance[b], (1 - x) * a20.reflectance[b] + x * a40.reflectance[b],
-                  1e-15);
+      EXPECT_NEAR(a.reflectance[b], (1 - x) * a20.reflectance[b] + x * a40.reflectance[b], 1e-15);
     }
   }
   std::printf("continuity checked along %d transformed directions\n", checked);
@@ -225,8 +225,7 @@ TEST(Interpolation, OutsideTheSampledRangeIsAClearError) {
     EXPECT_THAT(std::string(st.message()), HasSubstr("isotropic"));
     EXPECT_EQ(EvaluateBrdf(s, In(theta), Vec3(0, 0, 1)).status().code(),
               absl::StatusCode::kOutOfRange);
-    EXPECT_EQ(IncidentBrdf::Create(s, In(theta)).status().code(),
-              absl::StatusCode::kOutOfRange);
+    EXPECT_EQ(IncidentBrdf::Create(s, In(theta)).status().code(), absl::StatusCode::kOutOfRange);
   }
   EXPECT_TRUE(ComputeAlbedo(s, 40 + 1e-12, 0).ok());  // a rounding away from the end is in
   const proto::BrdfSphere grid = Grid({20, 40}, {0, 90});
@@ -245,8 +244,7 @@ TEST(Interpolation, OutsideTheSampledRangeIsAClearError) {
 TEST(Interpolation, TtWithoutIndicesIsAFailedPrecondition) {
   const proto::Material m = testing::Preset("glass-pane");
   const proto::SamplingPlan plan = testing::MakePlan({10}, 100, 2);
-  absl::StatusOr<proto::BrdfSphere> bare =
-      MergeCaptureTrees(plan, testing::TraceTrees(m, plan));
+  absl::StatusOr<proto::BrdfSphere> bare = MergeCaptureTrees(plan, testing::TraceTrees(m, plan));
   ASSERT_TRUE(bare.ok());
   const absl::Status st = EvaluateBrdf(*bare, In(10), DirectionFromAngles(170, 180)).status();
   EXPECT_EQ(st.code(), absl::StatusCode::kFailedPrecondition);
@@ -254,8 +252,7 @@ TEST(Interpolation, TtWithoutIndicesIsAFailedPrecondition) {
   EXPECT_EQ(IncidentBrdf::Create(*bare, In(10)).status().code(),
             absl::StatusCode::kFailedPrecondition);
   EXPECT_TRUE(ComputeAlbedo(*bare, 10, 0).ok());  // the albedo needs no transform
-  absl::StatusOr<proto::BrdfSphere> full =
-      MergeCaptureTrees(m, plan, testing::TraceTrees(m, plan));
+  absl::StatusOr<proto::BrdfSphere> full = MergeCaptureTrees(m, plan, testing::TraceTrees(m, plan));
   ASSERT_TRUE(full.ok());
   EXPECT_TRUE(EvaluateBrdf(*full, In(10), DirectionFromAngles(170, 180)).ok());
   EXPECT_EQ(full->ambient_index(), 1.0);

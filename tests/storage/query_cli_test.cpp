@@ -37,9 +37,9 @@ double RecordError(const proto::BrdfSphere& s, double theta_i, const Vec3& out) 
   for (const proto::IncidentSample& in : s.incident()) {
     const double tk = in.incident().theta_deg();
     if (std::abs(tk - theta_i) >= 30) continue;  // not bracketing
-    const storage::Rotation q = t ? storage::TransmissionTransform(theta_i, 0, s.ambient_index(),
-                                                          s.backing_index())
-                         : storage::ReflectionTransform(theta_i, 0);
+    const storage::Rotation q =
+        t ? storage::TransmissionTransform(theta_i, 0, s.ambient_index(), s.backing_index())
+          : storage::ReflectionTransform(theta_i, 0);
     const Vec3 v = storage::ToCaptureFrame(q, out);
     for (const proto::CellRecord& r : in.records()) {
       if (r.transmitted() != t || !storage::CellContains(r.key(), v) || !(r.ratio(0) > 0)) {
@@ -66,10 +66,10 @@ void EvalSweep(const testing::TempDir& dir, const std::string& db_file,
       for (double po = 0; po < 360; po += 45) {
         if (to == 0 && po > 0) continue;
         const double theta_o = btdf ? 180 - to : to;
-        const testing::CommandResult r = testing::Gonio(
-            {"eval", db_file, "--in", absl::StrCat(ti, ",0"), "--out",
-             absl::StrCat(theta_o, ",", po), "--json"},
-            dir.path());
+        const testing::CommandResult r =
+            testing::Gonio({"eval", db_file, "--in", absl::StrCat(ti, ",0"), "--out",
+                            absl::StrCat(theta_o, ",", po), "--json"},
+                           dir.path());
         ASSERT_EQ(r.exit_code, 0) << r.Describe();
         const std::vector<double> f = testing::ParseJson(r.out)["value"].Numbers();
         ASSERT_FALSE(f.empty());
@@ -107,8 +107,10 @@ TEST(QueryCli, LambertianEverywhere) {
   ASSERT_TRUE(db.ok()) << db.status();
   Sweep s;
   EvalSweep(dir, "lambertian.db", db->sphere, false, kRho / kPi, &s);
-  std::printf("Lambertian: %d points, largest |f pi / rho - 1| = %.4f (%d beyond 3%%), largest "
-              "record error %.4f\n", s.points, s.worst, s.beyond, s.worst_sigma);
+  std::printf(
+      "Lambertian: %d points, largest |f pi / rho - 1| = %.4f (%d beyond 3%%), largest "
+      "record error %.4f\n",
+      s.points, s.worst, s.beyond, s.worst_sigma);
   const testing::CommandResult grazing = testing::Gonio(
       {"eval", "lambertian.db", "--in", "15,0", "--out", "85,180", "--json"}, dir.path());
   ASSERT_EQ(grazing.exit_code, 0) << grazing.Describe();
@@ -140,16 +142,16 @@ TEST(QueryCli, DiffuseTransmitterEverywhere) {
     exits.bins = 1;
     for (uint64_t i = 0; i < plan.rays(); ++i) {
       const double r = std::sqrt(u(rng)), phi = 2 * kPi * u(rng);
-      exits.Add({r * std::cos(phi), r * std::sin(phi), -std::sqrt(std::max(0.0, 1 - r * r))},
-                true, i, &kTransmittance);
+      exits.Add({r * std::cos(phi), r * std::sin(phi), -std::sqrt(std::max(0.0, 1 - r * r))}, true,
+                i, &kTransmittance);
     }
     proto::CaptureTree tree;
     tree.set_task_index(k);
     *tree.mutable_incident() = dirs[k];
     tree.set_rays(plan.rays());
-    for (proto::CellRecord& rec : storage::BuildCaptureRecords(
-             exits, plan.rays(), storage::kDefaultSubdivision,
-             storage::CaptureFrameFor(m, dirs[k]))) {
+    for (proto::CellRecord& rec :
+         storage::BuildCaptureRecords(exits, plan.rays(), storage::kDefaultSubdivision,
+                                      storage::CaptureFrameFor(m, dirs[k]))) {
       *tree.add_records() = std::move(rec);
     }
     trees.push_back(std::move(tree));
@@ -158,12 +160,15 @@ TEST(QueryCli, DiffuseTransmitterEverywhere) {
   ASSERT_TRUE(sphere.ok()) << sphere.status();
   storage::BrdfDatabase db{m, plan, *sphere};
   ASSERT_TRUE(storage::WriteBrdfDatabase(dir.File("transmitter.db"), db).ok());
-  absl::StatusOr<storage::BrdfDatabase> back = storage::ReadBrdfDatabase(dir.File("transmitter.db"));
+  absl::StatusOr<storage::BrdfDatabase> back =
+      storage::ReadBrdfDatabase(dir.File("transmitter.db"));
   ASSERT_TRUE(back.ok()) << back.status();
   Sweep s;
   EvalSweep(dir, "transmitter.db", back->sphere, true, kTransmittance / kPi, &s);
-  std::printf("diffuse transmitter: %d points, largest |f pi / T - 1| = %.4f (%d beyond 3%%), "
-              "largest record error %.4f\n", s.points, s.worst, s.beyond, s.worst_sigma);
+  std::printf(
+      "diffuse transmitter: %d points, largest |f pi / T - 1| = %.4f (%d beyond 3%%), "
+      "largest record error %.4f\n",
+      s.points, s.worst, s.beyond, s.worst_sigma);
 }
 
 }  // namespace

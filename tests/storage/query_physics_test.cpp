@@ -53,9 +53,9 @@ proto::Material RoughOverClear(double rms_um) {
 double RecordError(const proto::BrdfSphere& s, const Vec3& in, const Vec3& out, double spacing) {
   const proto::Direction a = AnglesOf(in);
   const bool t = out.z < 0;
-  const Rotation q = t ? TransmissionTransform(a.theta_deg(), a.phi_deg(), s.ambient_index(),
-                                               s.backing_index())
-                       : ReflectionTransform(a.theta_deg(), a.phi_deg());
+  const Rotation q =
+      t ? TransmissionTransform(a.theta_deg(), a.phi_deg(), s.ambient_index(), s.backing_index())
+        : ReflectionTransform(a.theta_deg(), a.phi_deg());
   const Vec3 v = ToCaptureFrame(q, out);
   double worst = 0;
   for (const proto::IncidentSample& in_s : s.incident()) {
@@ -107,8 +107,10 @@ Comparison CompareGrid(const proto::BrdfSphere& sphere, const BrdfQuery& q, cons
     }
     EXPECT_NEAR(f, m, (tol + 3 * sigma) * m) << "theta_o " << t << " phi_o " << p;
   }
-  std::printf("%d grid points above 10%% of the peak: worst %.3f, %d beyond %.2f; largest "
-              "record error %.3f\n", c.compared, c.worst, c.beyond_tol, tol, c.worst_sigma);
+  std::printf(
+      "%d grid points above 10%% of the peak: worst %.3f, %d beyond %.2f; largest "
+      "record error %.3f\n",
+      c.compared, c.worst, c.beyond_tol, tol, c.worst_sigma);
   return c;
 }
 
@@ -151,8 +153,7 @@ TEST(QueryPhysics, TransmittedLobeMatchesWalterBtdf) {
     for (int b = 0; b < 360; ++b) {
       const double t = 90 + (a + 0.5) * 0.5;
       const Vec3 o = DirectionFromAngles(t, b + 0.5);
-      model_t += Btdf06(in, o) * std::abs(o.z) * std::sin(Radians(t)) * Radians(0.5) *
-                 Radians(1.0);
+      model_t += Btdf06(in, o) * std::abs(o.z) * std::sin(Radians(t)) * Radians(0.5) * Radians(1.0);
     }
   }
   absl::StatusOr<Albedo> a = q->AlbedoAt(in);
@@ -211,8 +212,8 @@ TEST(QueryPhysics, ReciprocityOnRoughInterface3) {
       for (double dphi : {180.0, 170.0, 160.0, 150.0, 140.0, 130.0, 120.0}) {
         const Vec3 wa = DirectionFromAngles(a, 0), wb = DirectionFromAngles(b, dphi);
         const double fab = Eval(*q, wa, wb), fba = Eval(*q, wb, wa);
-        const double sigma = std::hypot(RecordError(db.sphere, wa, wb, 1.0),
-                                        RecordError(db.sphere, wb, wa, 1.0));
+        const double sigma =
+            std::hypot(RecordError(db.sphere, wa, wb, 1.0), RecordError(db.sphere, wb, wa, 1.0));
         pairs.push_back({a, b, dphi, fab, fba, sigma});
         peak = std::max({peak, fab, fba});
       }

@@ -1,8 +1,6 @@
 // Importance sampling of the capture sphere (paper 3.5) on a diffuse-backed material traced with
 // the real tracer: Sample against Pdf by a chi-square test, the pdf's integral, and Sample's
 // value and pdf against Evaluate and Pdf.
-#include "gonio/storage/incident_brdf.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -13,6 +11,7 @@
 
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/capture_tree.h"
+#include "gonio/storage/incident_brdf.h"
 #include "gonio/storage/sphere.h"
 #include "traced.h"
 
@@ -160,9 +159,10 @@ TEST(Sampling, SampleMatchesPdfByChiSquareAndPdfIntegratesToOne) {
       ++dof;
     }
     const double p = ChiSquareSurvival(dof, x2);
-    std::printf("theta %g: %zu common cells; pdf integral %.6f; chi-square %.1f, %d dof, "
-                "p = %.3f; %d empty samples, %d pdf mismatches\n",
-                theta, f->common_cells().size(), integral, x2, dof, p, empty, mismatched);
+    std::printf(
+        "theta %g: %zu common cells; pdf integral %.6f; chi-square %.1f, %d dof, "
+        "p = %.3f; %d empty samples, %d pdf mismatches\n",
+        theta, f->common_cells().size(), integral, x2, dof, p, empty, mismatched);
     EXPECT_GT(p, 0.01) << "theta " << theta;
   }
 }

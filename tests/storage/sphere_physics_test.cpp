@@ -24,8 +24,8 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string TempPath(const std::string& name) {
-  return (fs::path(::testing::TempDir()) /
-          (name + "_" + std::to_string(::getpid()) + ".db")).string();
+  return (fs::path(::testing::TempDir()) / (name + "_" + std::to_string(::getpid()) + ".db"))
+      .string();
 }
 
 std::vector<double> Thetas(double lo, double hi, double step) {
@@ -53,8 +53,8 @@ TEST(GlassPane, EveryAngleLandsInAtMostFourCellsAtThePole) {
       const storage::Triangle t = storage::CellTriangle(r.key());
       const Vec3 pole(0, 0, 1);
       EXPECT_TRUE(t.a == pole || t.b == pole || t.c == pole)
-          << "theta " << in.incident().theta_deg() << ": record in cell " << r.key()
-          << " (level " << storage::KeyLevel(r.key()) << ") away from the pole";
+          << "theta " << in.incident().theta_deg() << ": record in cell " << r.key() << " (level "
+          << storage::KeyLevel(r.key()) << ") away from the pole";
     }
   }
   EXPECT_LE(keys.size(), 4u);
@@ -64,9 +64,10 @@ TEST(GlassPane, EveryAngleLandsInAtMostFourCellsAtThePole) {
   EXPECT_LT(bytes, 100u * 1024);
   int level = 0;
   for (storage::CellKey k : keys) level = std::max(level, storage::KeyLevel(k));
-  std::printf("glass pane, theta 0..80 step 10: %d records in %zu cells (level %d) at the pole, "
-              "database %llu bytes\n",
-              records, keys.size(), level, static_cast<unsigned long long>(bytes));
+  std::printf(
+      "glass pane, theta 0..80 step 10: %d records in %zu cells (level %d) at the pole, "
+      "database %llu bytes\n",
+      records, keys.size(), level, static_cast<unsigned long long>(bytes));
   fs::remove(path);
 }
 
@@ -94,10 +95,11 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
     ASSERT_TRUE(a.ok()) << a.status();
     const double fresnel = testing::SlabReflectance(n, theta);
     const double fresnel_t = testing::SlabTransmittance(n, theta);
-    std::printf("theta %5.1f: R interpolated %.5f, slab Fresnel %.5f (diff %+.5f); T %.5f vs "
-                "%.5f\n",
-                theta, a->reflectance[7], fresnel, a->reflectance[7] - fresnel,
-                a->transmittance[7], fresnel_t);
+    std::printf(
+        "theta %5.1f: R interpolated %.5f, slab Fresnel %.5f (diff %+.5f); T %.5f vs "
+        "%.5f\n",
+        theta, a->reflectance[7], fresnel, a->reflectance[7] - fresnel, a->transmittance[7],
+        fresnel_t);
     if (theta == 35.0) {
       for (int b = 0; b < 20; ++b) {
         EXPECT_NEAR(a->reflectance[b], fresnel, 0.005) << b;
@@ -123,9 +125,10 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
   absl::StatusOr<std::vector<double>> off =
       storage::EvaluateBrdf(db.sphere, in, DirectionFromAngles(30, 180));
   EXPECT_EQ((*off)[0], 0.0);
-  std::printf("35 degrees: BRDF at the mirror direction %.4g 1/sr, BTDF straight through %.4g "
-              "1/sr, 5 degrees off the mirror %g\n",
-              (*f)[0], (*t)[0], (*off)[0]);
+  std::printf(
+      "35 degrees: BRDF at the mirror direction %.4g 1/sr, BTDF straight through %.4g "
+      "1/sr, 5 degrees off the mirror %g\n",
+      (*f)[0], (*t)[0], (*off)[0]);
 }
 
 // Energy: per incident direction and wavelength, the records' ratios add up to the albedo the
@@ -156,7 +159,6 @@ TEST(Energy, RecordsSumToTheStoredAlbedo) {
     std::printf("%s: max |sum of ratios - stored albedo| = %.3g\n", m.name().c_str(), worst);
   }
 }
-
 
 // Merge (3.2): the same job's task results in any order -- and each tree's records in any order
 // -- give a byte-identical database.
@@ -202,15 +204,15 @@ TEST(Merge, AnyPermutationOfTaskResultsGivesAByteIdenticalDatabase) {
     }
   }
   EXPECT_GT(interior, 0);
-  std::printf("6 permutations of 8 task results: sha256 %s each time; %zu nodes, %d of them "
-              "below another direction's record\n",
-              want.c_str(), keys.size(), interior);
+  std::printf(
+      "6 permutations of 8 task results: sha256 %s each time; %zu nodes, %d of them "
+      "below another direction's record\n",
+      want.c_str(), keys.size(), interior);
 }
-
 
 struct TreeStats {
   size_t records = 0;
-  int deepest = 0;          // over all records
+  int deepest = 0;  // over all records
   // Over the records outside the specular spike's refinement: neither a cell at the pole nor a
   // child of one (the spike splits its pole cell down to the level cap, and the three siblings
   // of each level's pole cell come with it).
@@ -255,12 +257,13 @@ TEST(Noise, TenTimesTheRaysDoNotDeepenTheTree) {
     ASSERT_EQ(trees.size(), 1u);
     stats[k] = Stats(trees[0]);
     std::string levels;
-    for (auto [l, n] : stats[k].per_level) levels += " L" + std::to_string(l) + ":" +
-                                                      std::to_string(n);
-    std::printf("%8llu rays: %zu records (cells), deepest level %d, deepest outside the spike %d;"
-                "%s (%.1f s)\n",
-                static_cast<unsigned long long>(rays), stats[k].records, stats[k].deepest,
-                stats[k].deepest_diffuse, levels.c_str(), secs);
+    for (auto [l, n] : stats[k].per_level)
+      levels += " L" + std::to_string(l) + ":" + std::to_string(n);
+    std::printf(
+        "%8llu rays: %zu records (cells), deepest level %d, deepest outside the spike %d;"
+        "%s (%.1f s)\n",
+        static_cast<unsigned long long>(rays), stats[k].records, stats[k].deepest,
+        stats[k].deepest_diffuse, levels.c_str(), secs);
   }
   EXPECT_LE(stats[1].deepest_diffuse, stats[0].deepest_diffuse);
   EXPECT_LE(stats[1].deepest, stats[0].deepest);

@@ -222,8 +222,8 @@ void CheckLocate(const Vec3& d, double tol) {
     ASSERT_EQ(KeyLevel(k), level);
     ASSERT_TRUE(CellContains(k, d)) << "level " << level;
     const Triangle t = CellTriangle(k);
-    ASSERT_GE(Margin(t, d), -tol) << "level " << level << " d=(" << d.x << "," << d.y << ","
-                                  << d.z << ")";
+    ASSERT_GE(Margin(t, d), -tol) << "level " << level << " d=(" << d.x << "," << d.y << "," << d.z
+                                  << ")";
     if (level < kDeepest) {
       const CellKey below = LocateCell(d, level + 1);
       ASSERT_EQ(ChildContaining(t, d), KeyChildIndex(below));
@@ -257,8 +257,8 @@ TEST(Cells, RandomDirectionsFallInExactlyOneCellOfEveryLevel) {
   std::vector<std::array<Vec3, 3>> planes3;  // unit normals of each level-3 cell's edges
   for (CellKey k : level3) {
     const Triangle t = CellTriangle(k);
-    planes3.push_back({Normalize(Cross(t.a, t.b)), Normalize(Cross(t.b, t.c)),
-                       Normalize(Cross(t.c, t.a))});
+    planes3.push_back(
+        {Normalize(Cross(t.a, t.b)), Normalize(Cross(t.b, t.c)), Normalize(Cross(t.c, t.a))});
   }
   int interior = 0;
   for (const Vec3& d : dirs) {

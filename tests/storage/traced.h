@@ -10,19 +10,18 @@
 #include <string>
 #include <vector>
 
+#include "fresnel.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
 #include "gonio/worker/tracer.h"
-#include "fresnel.h"
 
 namespace gonio::testing {
 
 inline proto::Material Preset(const std::string& name) {
-  absl::StatusOr<proto::Material> m =
-      proto::LoadMaterialFile(std::string(GONIO_SOURCE_DIR) + "/client/presets/" + name +
-                              ".textproto");
+  absl::StatusOr<proto::Material> m = proto::LoadMaterialFile(
+      std::string(GONIO_SOURCE_DIR) + "/client/presets/" + name + ".textproto");
   EXPECT_TRUE(m.ok()) << m.status();
   return m.ok() ? *m : proto::Material();
 }

@@ -90,10 +90,11 @@ TEST(FlatStackTest, OneTreeServesEveryRayWithinRounding) {
       const proto::CaptureTree once = Trace(c.m, plan, theta, true);
       ASSERT_GT(once.records_size(), 0);
       const double d = Difference(every, once);
-      std::printf("%s at %2.0f deg: %d records, R(bin 0) %.9f, max |reused - traced| %.2g, "
-                  "%.3f s traced, %.4f s reused\n",
-                  c.name.c_str(), theta, once.records_size(), once.energy().reflected(0), d,
-                  every.trace_seconds(), once.trace_seconds());
+      std::printf(
+          "%s at %2.0f deg: %d records, R(bin 0) %.9f, max |reused - traced| %.2g, "
+          "%.3f s traced, %.4f s reused\n",
+          c.name.c_str(), theta, once.records_size(), once.energy().reflected(0), d,
+          every.trace_seconds(), once.trace_seconds());
       // Tracing every ray carries its own rounding: exit points of magnitude the tile width,
       // accumulated over the hundreds of bounces of a grazing film, put ~1e-12 of noise into the
       // phases of each ray's sums (the reused tree has that rounding once, not averaged).

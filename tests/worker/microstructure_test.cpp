@@ -360,8 +360,8 @@ TEST(PlateletPaintTest, ObliqueSinglePlateletStaysCoherent) {
     const proto::CaptureTree t = Trace(m, plan, theta_deg);
     const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
     const double th = theta_deg * kPi / 180.0;
-    const double incoherent =
-        0.5 * (IncoherentStackR(n0, th, false, nc, nmica) + IncoherentStackR(n0, th, true, nc, nmica));
+    const double incoherent = 0.5 * (IncoherentStackR(n0, th, false, nc, nmica) +
+                                     IncoherentStackR(n0, th, true, nc, nmica));
     std::vector<double> coherent(bins.size(), 0.0);
     double cc = 0, ci = 0, ii = 0, rc = 0, ri = 0;
     double worst_cut = 0.0;
@@ -396,10 +396,11 @@ TEST(PlateletPaintTest, ObliqueSinglePlateletStaysCoherent) {
       EXPECT_NEAR(measured, coherent[b], 0.005) << theta_deg << " deg, bin " << bins[b].center_nm;
       worst = std::max(worst, std::abs(measured - coherent[b]));
     }
-    std::printf("single 20 um platelet at %2.0f deg: fit a %.4f b %.4f, incoherent share %.2f%% "
-                "(<= 3%%); coverage %.4f (0.81); max |R / c - oblique stack| %.2g; max |cut| "
-                "%.2g\n",
-                theta_deg, a, bb, 100.0 * share, coverage, worst, worst_cut);
+    std::printf(
+        "single 20 um platelet at %2.0f deg: fit a %.4f b %.4f, incoherent share %.2f%% "
+        "(<= 3%%); coverage %.4f (0.81); max |R / c - oblique stack| %.2g; max |cut| "
+        "%.2g\n",
+        theta_deg, a, bb, 100.0 * share, coverage, worst, worst_cut);
     EXPECT_LE(std::abs(share), 0.03) << theta_deg;
     // The fitted coverage is the platelet's shadow: its face continued past the rim by the
     // thickness seen along the ray (platelet_optics.cpp), within 5 sigma of 3000 landings.

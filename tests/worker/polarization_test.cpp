@@ -43,7 +43,7 @@ InterfaceSplit FirstReflection(double n1, double n2, double theta, Vec3* d0) {
 double SecondReflectionPower(const InterfaceSplit& first, double n1, double n2, double theta,
                              double psi) {
   const Vec3 d1 = first.r_dir;
-  const Vec3 y(0, 1, 0);                    // the first reflection's s direction
+  const Vec3 y(0, 1, 0);                          // the first reflection's s direction
   const Vec3 in_plane = Normalize(Cross(y, d1));  // in the first plane, normal to d1
   const Vec3 t = in_plane * std::cos(psi) + y * std::sin(psi);
   const Vec3 normal = Normalize(d1 * -std::cos(theta) + t * std::sin(theta));
@@ -68,9 +68,10 @@ TEST(PolarizationTest, CrossedBrewsterReflectionsExtinguishParallelOnesKeepRsSqu
   EXPECT_NEAR(along_y / (Norm2(first.r1) + Norm2(first.r2)), 1.0, 1e-15);
   const double crossed = SecondReflectionPower(first, n1, n2, brewster, kPi / 2);
   const double parallel = SecondReflectionPower(first, n1, n2, brewster, 0.0);
-  std::printf("Brewster %.4f deg: first reflection %.6g; crossed planes %.3g of it, parallel "
-              "%.10f (R_s %.10f)\n",
-              brewster * 180 / kPi, p1, crossed / p1, parallel / p1, r.s);
+  std::printf(
+      "Brewster %.4f deg: first reflection %.6g; crossed planes %.3g of it, parallel "
+      "%.10f (R_s %.10f)\n",
+      brewster * 180 / kPi, p1, crossed / p1, parallel / p1, r.s);
   EXPECT_LE(crossed, 1e-12 * p1);
   EXPECT_NEAR(parallel, 0.5 * r.s * r.s, 1e-15);
 }
@@ -87,7 +88,8 @@ TEST(PolarizationTest, RotatedPlaneOfIncidenceMixesSAndPAsMalus) {
       const double psi = psi_deg * kPi / 180;
       const double got = SecondReflectionPower(first, n1, n2, theta_deg * kPi / 180, psi) / p1;
       // The field is s at the first surface; at the second, its s share is cos^2 psi.
-      const double expected = r.s * std::cos(psi) * std::cos(psi) + r.p * std::sin(psi) * std::sin(psi);
+      const double expected =
+          r.s * std::cos(psi) * std::cos(psi) + r.p * std::sin(psi) * std::sin(psi);
       EXPECT_NEAR(got, expected, 1e-13) << theta_deg << " deg, psi " << psi_deg;
       worst = std::max(worst, std::abs(got - expected));
     }
@@ -125,7 +127,7 @@ TEST(PolarizationTest, TiltedFacetThenFlatExitConservesPowerPerField) {
   const double theta_i = std::acos(ci);
   const RsRp rf = FresnelR(n1, n2, theta_i);
   const Vec3 d1 = in.t_dir;
-  const Vec3 s_in = Normalize(Cross(d1, facet));        // the entry's s, shared by d1
+  const Vec3 s_in = Normalize(Cross(d1, facet));            // the entry's s, shared by d1
   const Vec3 s_out = Normalize(Cross(d1, Vec3(0, 0, -1)));  // the exit's s
   const double c2 = Dot(s_in, s_out) * Dot(s_in, s_out);
   const double theta_e = std::acos(std::abs(d1.z));

@@ -120,7 +120,6 @@ TEST(TracerTest, ProgressReportsAndCancels) {
   EXPECT_EQ(t.status().code(), absl::StatusCode::kCancelled);
 }
 
-
 // Bad microstructures (issue 4's fields) are refused with INVALID_ARGUMENT whose message starts
 // with the field's path, by validation or, for what only placement can tell, by the tracer.
 TEST(TracerTest, BadMicrostructureIsInvalidArgumentNamingTheField) {

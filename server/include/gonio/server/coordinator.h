@@ -13,20 +13,20 @@
 namespace gonio::server {
 
 struct CoordinatorOptions {
-  std::string data_dir;             // jobs.sqlite and one BRDF database per finished job
-  std::string listen_address;       // e.g. "127.0.0.1:50051"; empty: in-process channels only
-  double lease_seconds = 30.0;      // a task lease expires this long after the last heartbeat
-  int max_task_attempts = 3;        // failures (or expiries) before the job fails
+  std::string data_dir;         // jobs.sqlite and one BRDF database per finished job
+  std::string listen_address;   // e.g. "127.0.0.1:50051"; empty: in-process channels only
+  double lease_seconds = 30.0;  // a task lease expires this long after the last heartbeat
+  int max_task_attempts = 3;    // failures (or expiries) before the job fails
   size_t max_message_bytes = 64 << 20;
-  double drain_seconds = 5.0;  // Shutdown waits this long for running calls, then cancels them
-  int max_batch = 1 << 16;          // directions per BrdfService Evaluate/Sample/Pdf call
-  size_t query_cache_entries = 8;   // finished jobs' BRDF queries kept loaded
+  double drain_seconds = 5.0;      // Shutdown waits this long for running calls, then cancels them
+  int max_batch = 1 << 16;         // directions per BrdfService Evaluate/Sample/Pdf call
+  size_t query_cache_entries = 8;  // finished jobs' BRDF queries kept loaded
   // Limits (issue 13), each a gonio-coordinator flag: what one request may cost.
-  proto::PlanLimits plan_limits;        // directions per job (checked in 64 bits), rays
+  proto::PlanLimits plan_limits;          // directions per job (checked in 64 bits), rays
   proto::MaterialLimits material_limits;  // layers, inclusions per layer and tile
-  size_t max_material_bytes = 1 << 20;  // a submitted material, serialized
-  int max_workers = 10000;              // registered workers seen lately
-  int max_watch_streams = 1000;         // Watch streams open at once (each holds a thread)
+  size_t max_material_bytes = 1 << 20;    // a submitted material, serialized
+  int max_workers = 10000;                // registered workers seen lately
+  int max_watch_streams = 1000;           // Watch streams open at once (each holds a thread)
   // Security (issue 13; server/auth.h has the rules): TLS certificate chain and key (PEM files),
   // the CA that client certificates must be signed by (mutual TLS), the tokens file, and whether
   // a non-loopback listen address may go without TLS and tokens. Empty: plaintext, no checks.
@@ -56,7 +56,8 @@ struct CoordinatorOptions {
 class CoordinatorServer {
  public:
   // Opens (or creates) the job store in data_dir, resumes unfinished jobs, starts serving.
-  static absl::StatusOr<std::unique_ptr<CoordinatorServer>> Start(const CoordinatorOptions& options);
+  static absl::StatusOr<std::unique_ptr<CoordinatorServer>> Start(
+      const CoordinatorOptions& options);
   virtual ~CoordinatorServer() = default;
 
   // The port actually bound (useful with port 0), or 0 when not listening.

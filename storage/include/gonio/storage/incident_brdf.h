@@ -58,7 +58,7 @@ class IncidentBrdf {
     double probability = 0;     // of Sample returning a direction in it
     std::vector<double> value;  // flux-weighted mean of f over the cell, 1/sr per bin
     bool transmitted = false;
-    int group = 0;              // which (rotation, flag) group of cells it belongs to
+    int group = 0;  // which (rotation, flag) group of cells it belongs to
   };
   const std::vector<Cell>& common_cells() const { return cells_; }
 

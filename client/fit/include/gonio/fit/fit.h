@@ -12,8 +12,9 @@
 // the flux's Monte Carlo standard error: the captured exits are counted as if each carried the
 // bin's mean exit power (reflectance / rays), a Poisson count, floored at `min_exits` exits;
 // first counted from the captured flux, then (reweight_passes times) from the fitted model's,
-// which removes the low bias of data-based weights. A bright specular peak is thus weighed by its own (relative) noise and does not swamp the
-// diffuse cells; a cell with one stray exit does not pull the fit either.
+// which removes the low bias of data-based weights. A bright specular peak is thus weighed by its
+// own (relative) noise and does not swamp the diffuse cells; a cell with one stray exit does not
+// pull the fit either.
 //
 // The solver is Ceres (Levenberg-Marquardt, bounds on every parameter), started from a few
 // roughnesses; the best solution is kept.
@@ -47,10 +48,10 @@ struct FitCell {
 };
 
 struct FitIncident {
-  proto::Direction direction;        // as sampled, degrees
-  Vec3 in;                           // unit, surface frame
+  proto::Direction direction;  // as sampled, degrees
+  Vec3 in;                     // unit, surface frame
   uint64_t rays = 0;
-  std::vector<double> reflectance;   // the database's albedo per bin (BrdfQuery::AlbedoAt)
+  std::vector<double> reflectance;  // the database's albedo per bin (BrdfQuery::AlbedoAt)
   std::vector<FitCell> cells;
 };
 
@@ -109,9 +110,9 @@ struct FitResult {
   // The weighted sum of squared residuals per degree of freedom (about 1 when the misfit is
   // the Monte Carlo noise the weights assume).
   double chi2_per_dof = 0;
-  int cells = 0;        // (incident, cell) pairs fitted
+  int cells = 0;  // (incident, cell) pairs fitted
   int residuals = 0;
-  int iterations = 0;   // of the kept solution's solve
+  int iterations = 0;  // of the kept solution's solve
   bool converged = false;
   bool alpha_at_bound = false, eta_at_bound = false;
   std::vector<AlbedoComparison> albedo;

@@ -35,7 +35,8 @@ std::string DistributionName(Distribution d);
 // Unpolarised Fresnel reflectance of a dielectric interface of relative index eta (> 1) at
 // incidence cosine c = |i.h| (Walter et al. eq. 22, equal to the mean of Born and Wolf's
 // |r_s|^2 and |r_p|^2):
-//   g = sqrt(eta^2 - 1 + c^2),  F = (g - c)^2 / (2 (g + c)^2) (1 + ((c (g + c) - 1) / (c (g - c) + 1))^2).
+//   g = sqrt(eta^2 - 1 + c^2),  F = (g - c)^2 / (2 (g + c)^2) (1 + ((c (g + c) - 1) / (c (g - c) +
+//   1))^2).
 template <typename T>
 T DielectricFresnel(double c, const T& eta) {
   using std::sqrt;

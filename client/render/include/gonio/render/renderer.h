@@ -61,8 +61,8 @@ struct IntersectTiming {
   double seconds = 0;
   uint64_t hits = 0;
 };
-absl::StatusOr<IntersectTiming> TimeCameraIntersections(const Scene& scene, int width,
-                                                        int height, uint64_t count);
+absl::StatusOr<IntersectTiming> TimeCameraIntersections(const Scene& scene, int width, int height,
+                                                        uint64_t count);
 
 }  // namespace gonio::render
 
