@@ -18,6 +18,8 @@ packages=(
   # deploy/format.sh and its check in the suite.
   clang-format-14
   libopenexr-dev
+  # the coordinator's /metrics page (issue 13): HTTP server (prometheus-cpp is not in Debian 12).
+  libcpp-httplib-dev
   # exports and fits (issue 11): Ceres and NLopt solvers.
   libceres-dev libnlopt-cxx-dev
   # the Python module (issue 12), built and tested with Debian's python3.

@@ -1,15 +1,23 @@
+# /metrics (issue 13): cpp-httplib from Debian (header plus a shared library, found by pkg-config).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(httplib REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(gonio_server
   sqlite_db.cpp
   job_store.cpp
   job_finish.cpp
+  job_attempts.cpp
   auth.cpp
+  metrics.cpp
+  metrics_http.cpp
+  rpc_metrics.cpp
   coordinator.cpp)
 add_library(gonio::server ALIAS gonio_server)
 target_include_directories(gonio_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_server
   PUBLIC gonio::storage gonio::proto gRPC::grpc++
-  PRIVATE gRPC::grpc++_reflection SQLite::SQLite3 spdlog::spdlog OpenSSL::Crypto gonio::warnings)
+  PRIVATE gRPC::grpc++_reflection SQLite::SQLite3 spdlog::spdlog OpenSSL::Crypto
+          PkgConfig::httplib gonio::warnings)
 
 add_executable(gonio-coordinator main.cpp)
 target_link_libraries(gonio-coordinator PRIVATE gonio::server CLI11::CLI11 spdlog::spdlog gonio::warnings)

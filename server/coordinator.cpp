@@ -15,6 +15,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "auth.h"
+#include "gonio/proto/channel.h"
 #include "gonio/proto/plan.h"
 #include "gonio/service.grpc.pb.h"
 #include "gonio/storage/brdf.h"
@@ -24,7 +25,10 @@
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
 #include "job_store.h"
+#include "metrics.h"
+#include "metrics_http.h"
 #include "query_cache.h"
+#include "rpc_metrics.h"
 #include "spdlog/spdlog.h"
 
 namespace gonio::server {
@@ -108,7 +112,8 @@ class JobServiceImpl final : public proto::JobService::Service {
       if (!caller) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "no valid token");
       owner = caller->name;
     }
-    absl::StatusOr<std::string> id = store_->SubmitJob(req->material(), req->plan(), owner);
+    absl::StatusOr<std::string> id =
+        store_->SubmitJob(req->material(), req->plan(), owner, req->priority());
     if (!id.ok()) return ToGrpc(id.status());
     resp->set_job_id(*id);
     return grpc::Status::OK;
@@ -173,24 +178,34 @@ class JobServiceImpl final : public proto::JobService::Service {
   grpc::Status Cancel(grpc::ServerContext* ctx, const proto::CancelJobRequest* req,
                       proto::JobStatus* resp) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
-    // A client cancels its own jobs only; an admin anyone's (server/auth.h).
-    if (tokens_ != nullptr) {
-      const std::optional<Caller> caller = CallerOf(*ctx, tokens_);
-      if (!caller) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "no valid token");
-      if (caller->role != Role::kAdmin) {
-        absl::StatusOr<std::string> owner = store_->JobOwner(req->job_id());
-        if (!owner.ok()) return ToGrpc(owner.status());
-        if (*owner != caller->name) {
-          return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
-                              absl::StrCat(caller->name, " may not cancel job ", req->job_id(),
-                                           " of ", owner->empty() ? "no one" : *owner,
-                                           ": a client cancels only its own jobs"));
-        }
-      }
-    }
+    if (grpc::Status s = CheckOwner(*ctx, req->job_id(), "cancel"); !s.ok()) return s;
     absl::StatusOr<proto::JobStatus> st = store_->CancelJob(req->job_id());
     if (!st.ok()) return ToGrpc(st.status());
     *resp = std::move(*st);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status SetPriority(grpc::ServerContext* ctx, const proto::SetPriorityRequest* req,
+                           proto::JobStatus* resp) override {
+    if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    if (grpc::Status s = CheckOwner(*ctx, req->job_id(), "change the priority of"); !s.ok()) {
+      return s;
+    }
+    absl::StatusOr<proto::JobStatus> st = store_->SetPriority(req->job_id(), req->priority());
+    if (!st.ok()) return ToGrpc(st.status());
+    AddOwner(&*st);
+    *resp = std::move(*st);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status GetJobLogs(grpc::ServerContext* ctx, const proto::GetJobLogsRequest* req,
+                          proto::JobLogs* resp) override {
+    if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    if (grpc::Status s = CheckOwner(*ctx, req->job_id(), "read the logs of"); !s.ok()) return s;
+    absl::StatusOr<proto::JobLogs> logs = store_->JobLogs(
+        req->job_id(), req->has_task() ? std::optional<uint32_t>(req->task()) : std::nullopt);
+    if (!logs.ok()) return ToGrpc(logs.status());
+    *resp = std::move(*logs);
     return grpc::Status::OK;
   }
 
@@ -203,6 +218,25 @@ class JobServiceImpl final : public proto::JobService::Service {
   }
 
  private:
+  // With tokens, a client acts on its own jobs only; an admin on anyone's (server/auth.h). An
+  // unknown job is NOT_FOUND naming it, whoever asks.
+  grpc::Status CheckOwner(const grpc::ServerContext& ctx, const std::string& job_id,
+                          const char* verb) {
+    if (tokens_ == nullptr) return grpc::Status::OK;
+    const std::optional<Caller> caller = CallerOf(ctx, tokens_);
+    if (!caller) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "no valid token");
+    if (caller->role == Role::kAdmin) return grpc::Status::OK;
+    absl::StatusOr<std::string> owner = store_->JobOwner(job_id);
+    if (!owner.ok()) return ToGrpc(owner.status());
+    if (*owner != caller->name) {
+      return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
+                          absl::StrCat(caller->name, " may not ", verb, " job ", job_id, " of ",
+                                       owner->empty() ? "no one" : *owner, ": a client may ", verb,
+                                       " only its own jobs"));
+    }
+    return grpc::Status::OK;
+  }
+
   // JobStatus.owner, from the job_owners table (issue 13).
   void AddOwner(proto::JobStatus* st) {
     if (absl::StatusOr<std::string> owner = store_->JobOwner(st->job_id()); owner.ok()) {
@@ -535,6 +569,7 @@ class CoordinatorImpl final : public CoordinatorServer {
     so.material_limits = options.material_limits;
     so.max_material_bytes = options.max_material_bytes;
     so.max_workers = options.max_workers;
+    so.metrics = &metrics_;
     if (options_.max_watch_streams < 1) {
       return absl::InvalidArgumentError("max_watch_streams: must be at least 1");
     }
@@ -575,6 +610,9 @@ class CoordinatorImpl final : public CoordinatorServer {
     builder.RegisterService(jobs_.get());
     builder.RegisterService(workers_.get());
     builder.RegisterService(brdf_.get());
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> hooks;
+    hooks.push_back(MakeRpcMetricsInterceptor(&metrics_));
+    builder.experimental().SetInterceptorCreators(std::move(hooks));
     server_ = builder.BuildAndStart();
     if (server_ == nullptr || (!options_.listen_address.empty() && selected_port == 0)) {
       server_.reset();
@@ -588,11 +626,34 @@ class CoordinatorImpl final : public CoordinatorServer {
         health->SetServingStatus(service, true);
       }
     }
+    if (!options_.metrics_listen.empty()) {
+      // Read-only counts, no data (server/metrics.h): loopback by default, elsewhere on purpose.
+      if (!proto::IsLoopbackAddress(options_.metrics_listen) && !options_.insecure) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            "--metrics-listen ", options_.metrics_listen,
+            " is not loopback: the metrics page is plain HTTP without tokens (counts only, no job "
+            "ids or data). Listen on 127.0.0.1 and scrape through a proxy, or pass --insecure"));
+      }
+      absl::StatusOr<std::unique_ptr<MetricsHttpServer>> http =
+          MetricsHttpServer::Start(options_.metrics_listen, [this] { return MetricsText(); });
+      if (!http.ok()) return http.status();
+      metrics_http_ = std::move(*http);
+    }
     sweeper_ = std::thread([this] { SweepLoop(); });
     return absl::OkStatus();
   }
 
   int port() const override { return port_; }
+  int metrics_port() const override { return metrics_http_ ? metrics_http_->port() : 0; }
+
+  std::string MetricsText() override {
+    absl::StatusOr<StoreGauges> gauges = store_->ReadGauges();
+    if (!gauges.ok()) {
+      spdlog::warn("metrics: cannot read the store's gauges: {}", gauges.status().ToString());
+      return metrics_.Render(StoreGauges());
+    }
+    return metrics_.Render(*gauges);
+  }
 
   absl::Status ReloadTokens() override {
     return tokens_ == nullptr ? absl::OkStatus() : tokens_->Reload();
@@ -613,6 +674,7 @@ class CoordinatorImpl final : public CoordinatorServer {
     }
     sweep_cv_.notify_all();
     if (sweeper_.joinable()) sweeper_.join();
+    if (metrics_http_ != nullptr) metrics_http_->Stop();
     if (server_ != nullptr) {
       if (grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService()) {
         health->Shutdown();
@@ -655,13 +717,15 @@ class CoordinatorImpl final : public CoordinatorServer {
 
   CoordinatorOptions options_;
   // Declaration order is destruction order reversed: the server goes before the services,
-  // the services before the store.
+  // the services before the store, the store before the metrics it feeds.
+  Metrics metrics_;
   std::unique_ptr<JobStore> store_;
   std::unique_ptr<TokenTable> tokens_;
   std::unique_ptr<JobServiceImpl> jobs_;
   std::unique_ptr<WorkerServiceImpl> workers_;
   std::unique_ptr<BrdfServiceImpl> brdf_;
   std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<MetricsHttpServer> metrics_http_;  // stopped before the store goes
   int port_ = 0;
   std::atomic<bool> stopping_{false};
   std::atomic<bool> shut_down_{false};

@@ -1,5 +1,6 @@
 // The end of a job's life in the store: merging its tasks' results into the BRDF database
 // (DATA_DIR/jobs/<id>.db) when the last one lands, and resuming jobs after a restart.
+#include <chrono>
 #include <filesystem>
 #include <system_error>
 
@@ -40,7 +41,13 @@ void JobStore::FinalizeJob(const std::string& job_id) {
     std::lock_guard lock(mu_);
     if (!finalizing_.insert(job_id).second) return;
   }
+  const auto merge_start = std::chrono::steady_clock::now();
   absl::Status s = MergeAndWrite(job_id);
+  if (options_.metrics != nullptr) {
+    options_.metrics->MergeDone(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - merge_start).count(),
+        s.ok());
+  }
   {
     std::lock_guard lock(mu_);
     if (!s.ok()) {

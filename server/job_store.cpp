@@ -51,7 +51,8 @@ CREATE TABLE IF NOT EXISTS jobs (
   tasks_total INTEGER NOT NULL DEFAULT 0,
   tasks_done INTEGER NOT NULL DEFAULT 0,
   tasks_leased INTEGER NOT NULL DEFAULT 0,
-  done_ms_total INTEGER NOT NULL DEFAULT 0
+  done_ms_total INTEGER NOT NULL DEFAULT 0,
+  priority INTEGER NOT NULL DEFAULT 0
 );
 CREATE TABLE IF NOT EXISTS tasks (
   job_id TEXT NOT NULL REFERENCES jobs(id),
@@ -82,6 +83,21 @@ CREATE TABLE IF NOT EXISTS meta (
   key TEXT PRIMARY KEY,
   value INTEGER NOT NULL
 );
+-- The attempt log (issue 13): one row per lease, ended with its outcome (server/job_store.h).
+CREATE TABLE IF NOT EXISTS task_attempts (
+  job_id TEXT NOT NULL REFERENCES jobs(id),
+  idx INTEGER NOT NULL,
+  attempt INTEGER NOT NULL,
+  lease_id TEXT NOT NULL,
+  worker_id TEXT NOT NULL,
+  worker_name TEXT NOT NULL DEFAULT '',
+  started_ms INTEGER NOT NULL,
+  ended_ms INTEGER,
+  outcome TEXT NOT NULL DEFAULT 'running',
+  message TEXT NOT NULL DEFAULT ''
+);
+CREATE INDEX IF NOT EXISTS task_attempts_by_task ON task_attempts(job_id, idx, attempt);
+CREATE INDEX IF NOT EXISTS task_attempts_by_lease ON task_attempts(lease_id);
 CREATE TABLE IF NOT EXISTS workers (
   id TEXT PRIMARY KEY,
   name TEXT NOT NULL,
@@ -101,7 +117,7 @@ CREATE TABLE IF NOT EXISTS job_owners (
 );
 )sql";
 
-constexpr int kSchemaVersion = 2;
+constexpr int kSchemaVersion = 3;
 
 // A store written by schema version 1 (results in tasks.result, no counters) brought to 2.
 constexpr char kMigrateFrom1[] = R"sql(
@@ -118,6 +134,22 @@ UPDATE jobs SET
 INSERT OR REPLACE INTO task_results (job_id, idx, result)
   SELECT job_id, idx, result FROM tasks WHERE state = 'DONE' AND result IS NOT NULL;
 UPDATE tasks SET result = NULL;
+)sql";
+
+// Schema 2 brought to 3 (issue 13): job priorities, and the attempt log (its table comes with
+// kSchema) seeded with the attempts running now, so their ends are logged too.
+constexpr char kMigrateFrom2[] = R"sql(
+ALTER TABLE jobs ADD COLUMN priority INTEGER NOT NULL DEFAULT 0;
+INSERT INTO task_attempts (job_id, idx, attempt, lease_id, worker_id, worker_name, started_ms)
+  SELECT t.job_id, t.idx, MAX(t.attempts, 1), t.lease_id, IFNULL(t.worker_id, ''),
+         IFNULL(w.name, ''), IFNULL(t.leased_ms, 0)
+  FROM tasks t LEFT JOIN workers w ON w.id = t.worker_id
+  WHERE t.state = 'LEASED' AND t.lease_id IS NOT NULL;
+)sql";
+
+// After any migration: the lease order (highest priority, then oldest job).
+constexpr char kIndexes[] = R"sql(
+CREATE INDEX IF NOT EXISTS jobs_lease_order ON jobs(priority DESC, created_ms);
 )sql";
 
 constexpr size_t kMaxWorkerName = 256;
@@ -314,10 +346,12 @@ absl::Status JobStore::CreateSchema() {
   GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
   GONIO_RETURN_IF_ERROR(db_->Exec(kSchema));
   GONIO_RETURN_IF_ERROR(db_->Exec(kOwnersSchema));
-  if (version == 1) {
-    GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom1));
-    spdlog::info("job store: migrated schema 1 to {}", kSchemaVersion);
+  if (version == 1) GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom1));
+  if (version == 1 || version == 2) {
+    GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom2));
+    spdlog::info("job store: migrated schema {} to {}", version, kSchemaVersion);
   }
+  GONIO_RETURN_IF_ERROR(db_->Exec(kIndexes));
   GONIO_RETURN_IF_ERROR(db_->Exec(absl::StrCat("PRAGMA user_version = ", kSchemaVersion)));
   return tx->Commit();
 }
@@ -366,7 +400,8 @@ uint64_t JobStore::WaitForChange(uint64_t seen, double timeout_seconds) const {
 
 absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
                                                 const proto::SamplingPlan& plan_in,
-                                                const std::string& owner) {
+                                                const std::string& owner, int priority) {
+  GONIO_RETURN_IF_ERROR(CheckPriority(priority));
   // The material is stored with the job and sent with every lease: bound it first.
   if (const size_t bytes = material.ByteSizeLong(); bytes > options_.max_material_bytes) {
     return absl::InvalidArgumentError(absl::StrCat("material: ", bytes, " bytes, at most ",
@@ -390,14 +425,15 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
         job,
         db_->Prepare(
             "INSERT INTO jobs (id, state, material, plan, material_name, created_ms, updated_ms, "
-            "tasks_total) VALUES (?, 'QUEUED', ?, ?, ?, ?, ?, ?)"));
+            "tasks_total, priority) VALUES (?, 'QUEUED', ?, ?, ?, ?, ?, ?, ?)"));
     job.Bind(1, id)
         .BindBlob(2, material.SerializeAsString())
         .BindBlob(3, plan.SerializeAsString())
         .Bind(4, material.name())
         .Bind(5, now)
         .Bind(6, now)
-        .Bind(7, int64_t(dirs.size()));
+        .Bind(7, int64_t(dirs.size()))
+        .Bind(8, int64_t(priority));
     GONIO_RETURN_IF_ERROR(job.Run());
     GONIO_ASSIGN_OR_RETURN(task, db_->Prepare("INSERT INTO tasks (job_id, idx, theta_deg, phi_deg, "
                                               "state) VALUES (?, ?, ?, ?, 'QUEUED')"));
@@ -413,8 +449,9 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
     GONIO_RETURN_IF_ERROR(tx->Commit());
   }
   Bump();
-  spdlog::info("job {} submitted: material '{}', {} task(s), {} rays each", id, material.name(),
-               dirs.size(), plan.rays());
+  if (options_.metrics != nullptr) options_.metrics->JobSubmitted();
+  spdlog::info("job submitted job={} material='{}' tasks={} rays={} priority={} owner='{}'", id,
+               material.name(), dirs.size(), plan.rays(), priority, owner);
   return id;
 }
 
@@ -422,9 +459,9 @@ absl::StatusOr<proto::JobStatus> JobStore::StatusLocked(const std::string& job_i
   (void)now;
   proto::JobStatus st;
   GONIO_ASSIGN_OR_RETURN(
-      q,
-      db_->Prepare("SELECT state, material_name, error, created_ms, updated_ms, database_bytes, "
-                   "tasks_total, tasks_done, tasks_leased, done_ms_total FROM jobs WHERE id = ?"));
+      q, db_->Prepare("SELECT state, material_name, error, created_ms, updated_ms, database_bytes, "
+                      "tasks_total, tasks_done, tasks_leased, done_ms_total, priority FROM jobs "
+                      "WHERE id = ?"));
   q.Bind(1, job_id);
   GONIO_ASSIGN_OR_RETURN(row, q.Step());
   if (!row) return absl::NotFoundError(absl::StrCat("job_id: no job ", job_id));
@@ -440,6 +477,7 @@ absl::StatusOr<proto::JobStatus> JobStore::StatusLocked(const std::string& job_i
   st.set_created_unix_ms(q.Int(3));
   st.set_updated_unix_ms(q.Int(4));
   st.set_database_bytes(static_cast<uint64_t>(q.Int(5)));
+  st.set_priority(static_cast<int32_t>(q.Int(10)));
   const int64_t total = q.Int(6), done = q.Int(7);
   const int64_t running = IsFinal(st.state()) ? 0 : q.Int(8);
   st.set_tasks_total(static_cast<uint32_t>(total));
@@ -508,6 +546,7 @@ absl::StatusOr<proto::JobStatus> JobStore::CancelJob(const std::string& job_id) 
         u, db_->Prepare("UPDATE jobs SET state = 'CANCELLED', updated_ms = ? WHERE id = ?"));
     u.Bind(1, now).Bind(2, job_id);
     GONIO_RETURN_IF_ERROR(u.Run());
+    GONIO_RETURN_IF_ERROR(EndJobAttemptsLocked(job_id, "job cancelled", now));
     out = StatusLocked(job_id, now);
     GONIO_RETURN_IF_ERROR(tx->Commit());
   }
@@ -590,19 +629,22 @@ absl::Status JobStore::FailJobLocked(const std::string& job_id, const std::strin
                                       "WHERE id = ? AND state IN ('QUEUED', 'RUNNING')"));
   q.Bind(1, error).Bind(2, now).Bind(3, job_id);
   GONIO_RETURN_IF_ERROR(q.Run());
-  if (db_->Changes() > 0) spdlog::warn("job {} FAILED: {}", job_id, error);
-  return absl::OkStatus();
+  if (db_->Changes() == 0) return absl::OkStatus();
+  spdlog::warn("job FAILED job={} error=\"{}\"", job_id, error);
+  return EndJobAttemptsLocked(job_id, "job failed: " + error, now);
 }
 
 absl::Status JobStore::FailAttemptLocked(const std::string& job_id, int idx,
-                                         const std::string& reason, int64_t now) {
+                                         const std::string& reason, const char* outcome,
+                                         int64_t now) {
   GONIO_ASSIGN_OR_RETURN(
-      q,
-      db_->Prepare("SELECT attempts, theta_deg, phi_deg FROM tasks WHERE job_id = ? AND idx = ?"));
+      q, db_->Prepare("SELECT attempts, theta_deg, phi_deg, IFNULL(lease_id, '') FROM tasks "
+                      "WHERE job_id = ? AND idx = ?"));
   q.Bind(1, job_id).Bind(2, int64_t(idx));
   GONIO_ASSIGN_OR_RETURN(row, q.Step());
   if (!row) return absl::InternalError(absl::StrCat("task ", idx, " of ", job_id, " vanished"));
   const int64_t attempts = q.Int(0);
+  GONIO_RETURN_IF_ERROR(EndAttemptLocked(q.Text(3), outcome, reason, now));
   const bool give_up = attempts >= options_.max_task_attempts;
   GONIO_ASSIGN_OR_RETURN(
       u, db_->Prepare(
@@ -621,8 +663,8 @@ absl::Status JobStore::FailAttemptLocked(const std::string& job_id, int idx,
         absl::StrCat("task ", idx, " (theta ", q.Double(1), ", phi ", q.Double(2), "): ", reason),
         now);
   }
-  spdlog::info("job {} task {}: attempt {} of {} ended: {}", job_id, idx, attempts,
-               options_.max_task_attempts, reason);
+  spdlog::info("task re-queued job={} task={} attempts_used={} max_attempts={}", job_id, idx,
+               attempts, options_.max_task_attempts);
   return absl::OkStatus();
 }
 
@@ -652,10 +694,11 @@ absl::StatusOr<int> JobStore::SweepLocked(int64_t now) {
                "UPDATE tasks SET expirations = expirations + 1 WHERE job_id = ? AND idx = ?"));
     u.Bind(1, e.job_id).Bind(2, int64_t(e.idx));
     GONIO_RETURN_IF_ERROR(u.Run());
+    if (options_.metrics != nullptr) options_.metrics->LeaseExpired();
     GONIO_RETURN_IF_ERROR(FailAttemptLocked(
         e.job_id, e.idx,
         absl::StrCat("lease expired ", e.expirations, e.expirations == 1 ? " time" : " times"),
-        now));
+        "expired", now));
   }
   return static_cast<int>(expired.size());
 }
@@ -690,7 +733,8 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
     std::optional<Statement> found;
     GONIO_ASSIGN_OR_RETURN(
         jq, db_->Prepare("SELECT id FROM jobs WHERE state IN ('QUEUED', 'RUNNING') AND "
-                         "tasks_total > tasks_done + tasks_leased ORDER BY created_ms, rowid"));
+                         "tasks_total > tasks_done + tasks_leased "
+                         "ORDER BY priority DESC, created_ms, rowid"));
     GONIO_ASSIGN_OR_RETURN(
         tq, db_->Prepare("SELECT t.job_id, t.idx, t.theta_deg, t.phi_deg, j.material, j.plan "
                          "FROM tasks t JOIN jobs j ON j.id = t.job_id "
@@ -740,6 +784,8 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
                         "WHERE id = ?"));
     j.Bind(1, now).Bind(2, t.job_id());
     GONIO_RETURN_IF_ERROR(j.Run());
+    GONIO_RETURN_IF_ERROR(
+        StartAttemptLocked(t.job_id(), int(t.task_index()), t.lease_id(), worker_id, now));
     GONIO_RETURN_IF_ERROR(tx->Commit());
     task = std::move(t);
   }
@@ -820,10 +866,11 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
       n.Bind(1, worker_id);
       GONIO_ASSIGN_OR_RETURN(nrow, n.Step());
       const std::string name = nrow ? n.Text(0) : std::string("?");
-      spdlog::warn("job {} task {}: rejected the result of worker {} ('{}'): {}", job_id, idx,
-                   worker_id, name, bad);
+      spdlog::warn("result rejected job={} task={} worker={} worker_name='{}' reason=\"{}\"",
+                   job_id, idx, worker_id, name, bad);
       GONIO_RETURN_IF_ERROR(FailAttemptLocked(
-          job_id, idx, absl::StrCat("invalid result: ", bad, " (worker '", name, "')"), now));
+          job_id, idx, absl::StrCat("invalid result: ", bad, " (worker '", name, "')"), "refused",
+          now));
     } else {
       GONIO_ASSIGN_OR_RETURN(
           u, db_->Prepare("UPDATE tasks SET state = 'DONE', done_ms = ?, lease_expiry_ms = NULL "
@@ -852,6 +899,7 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
       (void)crow;
       remaining = c.Int(0);
       accepted = true;
+      GONIO_RETURN_IF_ERROR(EndAttemptLocked(lease_id, "succeeded", "", now));
     }
     GONIO_RETURN_IF_ERROR(tx->Commit());
   }
@@ -890,9 +938,10 @@ absl::Status JobStore::FailTask(const std::string& worker_id, const std::string&
           c, db_->Prepare("UPDATE jobs SET tasks_leased = MAX(0, tasks_leased - 1) WHERE id = ?"));
       c.Bind(1, job_id);
       GONIO_RETURN_IF_ERROR(c.Run());
-      spdlog::info("job {} task {}: handed back by worker {}: {}", job_id, idx, worker_id, reason);
+      GONIO_RETURN_IF_ERROR(EndAttemptLocked(lease_id, "released", reason, now));
     } else if (row) {
-      GONIO_RETURN_IF_ERROR(FailAttemptLocked(q.Text(0), static_cast<int>(q.Int(1)), reason, now));
+      GONIO_RETURN_IF_ERROR(
+          FailAttemptLocked(q.Text(0), static_cast<int>(q.Int(1)), reason, "failed", now));
     }
     GONIO_RETURN_IF_ERROR(tx->Commit());
   }

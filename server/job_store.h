@@ -25,6 +25,18 @@
 // cannot be recorded, the failure is held in memory (GetJob and Watch report it) and recorded by
 // a later sweep.
 //
+// Priorities (issue 13): a job has a priority in [kMinPriority, kMaxPriority] (default 0, set at
+// Submit, changed by SetPriority while it is QUEUED or RUNNING); LeaseTask takes the highest
+// priority first, then the older job (FIFO within a priority), then the lowest task index.
+//
+// The attempt log (issue 13): every lease opens an attempt (task_attempts table: task, attempt
+// number, worker id and name, start) that ends exactly once, with its end time, an outcome and a
+// message: succeeded (result accepted), failed (Fail, with the worker's reason), expired (lease
+// ran out), refused (the result failed the checks; the message says why), cancelled (the job was
+// cancelled, or failed through another task, while it ran) or released (handed back on SIGTERM).
+// It is SQLite like the rest, so it survives restarts; JobLogs reads it. Attempt starts and ends
+// are logged as key=value lines (job=, task=, attempt=, worker=, outcome=).
+//
 // Thread-safe: one connection behind a mutex; the merge of a finished job runs outside it.
 #ifndef GONIO_SERVER_JOB_STORE_H_
 #define GONIO_SERVER_JOB_STORE_H_
@@ -47,12 +59,17 @@
 #include "gonio/material.pb.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
+#include "gonio/proto/priority.h"
 #include "gonio/sampling.pb.h"
 #include "gonio/service.pb.h"
+#include "metrics.h"
 
 namespace gonio::server {
 
 class Database;
+
+inline constexpr int kMinPriority = proto::kMinJobPriority;
+inline constexpr int kMaxPriority = proto::kMaxJobPriority;
 
 struct JobStoreOptions {
   std::string data_dir;  // created if missing
@@ -66,6 +83,8 @@ struct JobStoreOptions {
   proto::MaterialLimits material_limits;
   size_t max_material_bytes = 1 << 20;  // the serialized material, stored and sent with leases
   int max_workers = 10000;              // workers seen within the ListWorkers horizon
+  // Counters and histograms to feed (server/metrics.h); may be null. Must outlive the store.
+  Metrics* metrics = nullptr;
   // Fault injection for tests: called after a merge failed, just before its failure is recorded.
   std::function<void()> before_recording_merge_failure;
 };
@@ -92,9 +111,21 @@ class JobStore {
   // Validates (after proto::WithDefaults) and stores the job; returns its id ("j-" + 12 hex).
   // INVALID_ARGUMENT whose message starts with "material." or "plan." and the field's path.
   // `owner` is the submitting client's name (empty without tokens), kept for JobOwner.
+  // `priority` outside [kMinPriority, kMaxPriority] is INVALID_ARGUMENT naming "priority".
   absl::StatusOr<std::string> SubmitJob(const proto::Material& material,
                                         const proto::SamplingPlan& plan,
-                                        const std::string& owner = "");
+                                        const std::string& owner = "", int priority = 0);
+  // Changes a QUEUED or RUNNING job's priority; returns its status. NOT_FOUND, INVALID_ARGUMENT
+  // ("priority: ..."), FAILED_PRECONDITION for a finished job.
+  absl::StatusOr<proto::JobStatus> SetPriority(const std::string& job_id, int priority);
+  // The attempt log of a job (every task, in task order, with its attempts in the order they
+  // started), or of its task `task` only. NOT_FOUND naming the job id for an unknown job, or the
+  // task for an index past the job's tasks. This is the one call the CLI (`gonio logs`, through
+  // JobService.GetJobLogs) and any other view of the attempts use.
+  absl::StatusOr<proto::JobLogs> JobLogs(const std::string& job_id,
+                                         std::optional<uint32_t> task = std::nullopt);
+  // Jobs by state, queued tasks (the queue depth) and live leases, for the metrics page.
+  absl::StatusOr<StoreGauges> ReadGauges();
   // Who submitted the job ('' for a job submitted without tokens); NOT_FOUND.
   absl::StatusOr<std::string> JobOwner(const std::string& job_id);
   absl::StatusOr<proto::JobStatus> GetJob(const std::string& job_id);  // NOT_FOUND
@@ -160,8 +191,20 @@ class JobStore {
   absl::StatusOr<int> SweepLocked(int64_t now);
   absl::StatusOr<bool> TouchWorkerLocked(const std::string& worker_id, int64_t now);
   absl::StatusOr<proto::JobStatus> StatusLocked(const std::string& job_id, int64_t now);
+  // Ends the task's current attempt with `outcome` ("failed", "expired", "refused") and
+  // re-queues the task, or fails the job when it has used its attempts.
   absl::Status FailAttemptLocked(const std::string& job_id, int idx, const std::string& reason,
-                                 int64_t now);
+                                 const char* outcome, int64_t now);
+  // The attempt log (job_attempts.cpp).
+  absl::Status StartAttemptLocked(const std::string& job_id, int idx, const std::string& lease_id,
+                                  const std::string& worker_id, int64_t now);
+  // Ends the running attempt of `lease_id` (none: nothing to do).
+  absl::Status EndAttemptLocked(const std::string& lease_id, const char* outcome,
+                                const std::string& message, int64_t now);
+  // Ends every running attempt of the job as cancelled.
+  absl::Status EndJobAttemptsLocked(const std::string& job_id, const std::string& message,
+                                    int64_t now);
+  static absl::Status CheckPriority(int priority);
   absl::Status FailJobLocked(const std::string& job_id, const std::string& error, int64_t now);
 
   // Merges and writes a job whose tasks are all DONE; takes mu_ itself, not during the merge.

@@ -84,7 +84,12 @@ int main(int argc, char** argv) {
                  "when it changes and on SIGHUP")
       ->check(CLI::ExistingFile);
   app.add_flag("--insecure", options.insecure,
-               "allow a non-loopback --listen address without TLS and tokens");
+               "allow a non-loopback --listen (or --metrics-listen) address without TLS and "
+               "tokens");
+  app.add_option("--metrics-listen", options.metrics_listen,
+                 "serve Prometheus metrics at http://ADDR/metrics (HOST:PORT, port 0 picks one; "
+                 "off by default; plain HTTP, so loopback unless --insecure)")
+      ->type_name("ADDR");
   app.set_version_flag("--version", std::string("gonio-coordinator ") + GONIO_VERSION);
   CLI11_PARSE(app, argc, argv);
 
@@ -112,6 +117,11 @@ int main(int argc, char** argv) {
     const std::string actual = host + ":" + std::to_string((*server)->port());
     spdlog::info("gonio-coordinator {} serving, data in {}", GONIO_VERSION, options.data_dir);
     std::cout << "listening on " << actual << std::endl;
+  }
+  if (!options.metrics_listen.empty()) {
+    const std::string& a = options.metrics_listen;
+    const std::string host = a.substr(0, a.rfind(':'));
+    std::cout << "metrics on " << host << ":" << (*server)->metrics_port() << std::endl;
   }
 
   int sig = 0;

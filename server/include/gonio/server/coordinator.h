@@ -32,6 +32,10 @@ struct CoordinatorOptions {
   // a non-loopback listen address may go without TLS and tokens. Empty: plaintext, no checks.
   std::string tls_cert, tls_key, tls_ca, tokens_file;
   bool insecure = false;
+  // Prometheus text format at http://ADDR/metrics (issue 13; server/metrics.h lists what); empty:
+  // off. The page is read-only counts with no job ids, names or data, served without TLS or
+  // tokens; a non-loopback address still needs `insecure`, so it is never exposed by accident.
+  std::string metrics_listen;
 };
 
 // A running coordinator. Thread-safe. Destruction shuts the server down.
@@ -53,6 +57,7 @@ struct CoordinatorOptions {
 // (UNAUTHENTICATED / PERMISSION_DENIED); a job records its submitter, and a client role cancels
 // only its own jobs. InProcessChannel calls skip the token check; with tokens they cannot submit
 // or cancel.
+// JobService.SetPriority and GetJobLogs, like Cancel, serve the job's owner or an admin only.
 class CoordinatorServer {
  public:
   // Opens (or creates) the job store in data_dir, resumes unfinished jobs, starts serving.
@@ -62,6 +67,10 @@ class CoordinatorServer {
 
   // The port actually bound (useful with port 0), or 0 when not listening.
   virtual int port() const = 0;
+  // The port the metrics page is served on, or 0 without metrics_listen.
+  virtual int metrics_port() const = 0;
+  // The metrics page as /metrics serves it (Prometheus text format 0.0.4).
+  virtual std::string MetricsText() = 0;
   // A channel to this server that does not touch the network.
   virtual std::shared_ptr<grpc::Channel> InProcessChannel() = 0;
   // Stops accepting calls (health turns NOT_SERVING), waits up to drain_seconds for running ones,
