@@ -34,6 +34,9 @@ add_library(gonio_client
   gallery_command.cpp
   export_command.cpp
   fit_command.cpp
+  remote_command.cpp
+  logs_command.cpp
+  priority_command.cpp
   commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

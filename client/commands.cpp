@@ -26,7 +26,9 @@
 #include "gonio/storage/database.h"
 #include "google/protobuf/util/json_util.h"
 #include "json_writer.h"
+#include "logs_command.h"
 #include "plot_command.h"
+#include "priority_command.h"
 #include "progress.h"
 #include "render_command.h"
 #include "sampling_flags.h"
@@ -75,6 +77,7 @@ void PrintStatus(const proto::JobStatus& s) {
   std::printf("job       %s\n", s.job_id().c_str());
   std::printf("state     %s\n", proto::JobState_Name(s.state()).c_str());
   std::printf("material  %s\n", s.material_name().c_str());
+  std::printf("priority  %d\n", s.priority());
   std::printf("tasks     %u/%u done, %u running\n", s.tasks_done(), s.tasks_total(),
               s.tasks_running());
   if (s.state() == proto::RUNNING && s.eta_seconds() >= 0) {
@@ -121,6 +124,7 @@ struct Options {
   std::string material;
   // One set per command: each holds the CLI11 options that tell whether a flag was given.
   SamplingFlags run_sampling, submit_sampling;
+  std::string priority;  // submit; parsed there, so "-5" is a value
   std::string out;
   int threads = 0;
   bool quiet = false;
@@ -185,10 +189,17 @@ absl::Status CmdSubmit(const Options& o) {
   if (!material.ok()) return material.status();
   absl::StatusOr<proto::SamplingPlan> plan = internal::BuildPlan(o.submit_sampling);
   if (!plan.ok()) return plan.status();
+  int priority = 0;
+  if (!o.priority.empty()) {
+    absl::StatusOr<int> p = internal::ParsePriority("--priority", o.priority);
+    if (!p.ok()) return p.status();
+    priority = *p;
+  }
   auto jobs = proto::JobService::NewStub(MakeChannel(o.coordinator));
   proto::SubmitRequest request;
   *request.mutable_material() = *material;
   *request.mutable_plan() = *plan;
+  request.set_priority(priority);
   proto::SubmitResponse response;
   grpc::ClientContext context;
   SetDeadline(context, kCallSeconds);
@@ -598,6 +609,10 @@ int RunCommandLine(int argc, char** argv) {
   CLI::App* submit = add("submit", "submit a job to a coordinator; prints its id", CmdSubmit);
   submit->add_option("MATERIAL", o.material, material_help)->required();
   internal::AddSamplingFlags(submit, &o.submit_sampling);
+  submit
+      ->add_option("--priority", o.priority,
+                   "-100 to 100, default 0: higher leases first, then the older job")
+      ->type_name("N");
   add_coordinator(submit);
   add_json(submit);
 
@@ -678,6 +693,8 @@ int RunCommandLine(int argc, char** argv) {
   internal::AddGalleryCommand(&app, select);
   internal::AddExportCommand(&app, select);
   internal::AddFitCommand(&app, select);
+  internal::AddLogsCommand(&app, select);
+  internal::AddPriorityCommand(&app, select);
 
   try {
     app.parse(argc, argv);
