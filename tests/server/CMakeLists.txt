@@ -65,3 +65,16 @@ gonio_test(auth_unit_test LABEL unit
   SOURCES auth_unit_test.cpp
   LIBS gonio::server gonio::proto)
 target_include_directories(auth_unit_test PRIVATE ${CMAKE_SOURCE_DIR}/server)
+# Issue 13's operations items in the store: attempt log, priorities, metrics and their format.
+gonio_test(job_ops_test LABEL unit
+  SOURCES job_ops_test.cpp
+  LIBS gonio::server gonio::storage)
+target_include_directories(job_ops_test PRIVATE ${CMAKE_SOURCE_DIR}/server)
+# The same on real processes: /metrics through a job with a real worker, priorities, `gonio logs`
+# and `gonio priority`, and their role checks.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(httplib REQUIRED IMPORTED_TARGET cpp-httplib)
+gonio_test(ops_process_test LABEL integration
+  SOURCES ops_process_test.cpp
+  LIBS gonio::proto gonio_test_common PkgConfig::httplib)
+add_dependencies(ops_process_test gonio gonio-coordinator gonio-worker)
