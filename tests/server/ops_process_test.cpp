@@ -109,6 +109,8 @@ struct Scrape {
     auto it = values.find(series);
     return it == values.end() ? -1.0 : it->second;
   }
+  // A labelled counter shows up with its first increment: absent is 0.
+  double count(const std::string& series) const { return values.count(series) ? at(series) : 0; }
 };
 
 Scrape ScrapeMetrics(int port) {
@@ -172,16 +174,22 @@ TEST(OpsProcess, MetricsFollowAJobRunByARealWorker) {
   EXPECT_EQ(before.at("gonio_rpc_seconds_count{method=\"JobService/Submit\",code=\"OK\"}"), 1);
 
   auto worker = StartWorker(dir, c, "metrics-worker");
-  std::vector<double> depths;
-  std::vector<double> succeeded_counts;
+  std::vector<double> depths = {before.at("gonio_queued_tasks")};
+  std::vector<double> succeeded_counts = {0};
   bool saw_running = false;
   Scrape last;
   ASSERT_TRUE(WaitUntil(
       [&] {
         last = ScrapeMetrics(c.metrics_port);
         depths.push_back(last.at("gonio_queued_tasks"));
-        succeeded_counts.push_back(last.at("gonio_attempts_total{outcome=\"succeeded\"}"));
+        succeeded_counts.push_back(last.count("gonio_attempts_total{outcome=\"succeeded\"}"));
         if (last.at("gonio_jobs{state=\"RUNNING\"}") == 1) saw_running = true;
+        // Every task is queued, leased or done: the gauges come from one read of the store, and
+        // an accepted result is counted before the store shows it done.
+        const double open = last.at("gonio_queued_tasks") + last.at("gonio_leased_tasks");
+        EXPECT_LE(open, kTasks) << last.text;
+        EXPECT_GE(open + last.count("gonio_attempts_total{outcome=\"succeeded\"}"), kTasks)
+            << last.text;
         return last.at("gonio_jobs{state=\"SUCCEEDED\"}") == 1;
       },
       600))
