@@ -141,7 +141,8 @@ absl::Status JobStore::MergeAndWrite(const std::string& job_id) {
   GONIO_RETURN_IF_ERROR(tx->Commit());
   CheckpointLocked(true);
   if (succeeded) {
-    spdlog::info("job {} SUCCEEDED: {} ({} bytes, {} records)", job_id, path, bytes, records);
+    spdlog::info("job SUCCEEDED job={} database={} bytes={} records={}", job_id, path, bytes,
+                 records);
   } else {
     fs::remove(path, ec);  // cancelled while merging
   }

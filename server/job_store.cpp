@@ -551,7 +551,7 @@ absl::StatusOr<proto::JobStatus> JobStore::CancelJob(const std::string& job_id) 
     GONIO_RETURN_IF_ERROR(tx->Commit());
   }
   Bump();
-  spdlog::info("job {} cancelled", job_id);
+  spdlog::info("job cancelled job={}", job_id);
   return out;
 }
 
@@ -939,6 +939,9 @@ absl::Status JobStore::FailTask(const std::string& worker_id, const std::string&
       c.Bind(1, job_id);
       GONIO_RETURN_IF_ERROR(c.Run());
       GONIO_RETURN_IF_ERROR(EndAttemptLocked(lease_id, "released", reason, now));
+      // tests/deploy (graceful stop, Slurm) look for "handed back by worker".
+      spdlog::info("task handed back by worker job={} task={} worker={} reason=\"{}\"", job_id, idx,
+                   worker_id, reason);
     } else if (row) {
       GONIO_RETURN_IF_ERROR(
           FailAttemptLocked(q.Text(0), static_cast<int>(q.Int(1)), reason, "failed", now));
