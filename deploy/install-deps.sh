@@ -24,7 +24,12 @@ packages=(
   pybind11-dev python3-dev python3-numpy python3-matplotlib python3-protobuf python3-pytest
   # its chi-square test of sample against pdf (scipy.stats.chi2).
   python3-scipy
+  # the coordinator's web dashboard (issue 15): HTTP server, three.js (embedded at build time);
+  # its test: Chromium headless, JSON in the test, node for puppeteer-core (tests/dashboard).
+  libcpp-httplib-dev libjs-three chromium nlohmann-json3-dev nodejs
 )
+# npm comes with NodeSource's nodejs; Debian's nodejs needs Debian's npm beside it.
+command -v npm >/dev/null 2>&1 || packages+=(npm)
 # Only the one-node Slurm test needs these. munge's post-install script runs `su munge`, which
 # fails where an unprivileged user cannot run /bin/sh (a chroot whose root directory is 0700);
 # that must not stop the build, so they are installed apart and a failure is reported, not fatal

@@ -2,6 +2,7 @@ add_library(gonio_server
   sqlite_db.cpp
   job_store.cpp
   job_finish.cpp
+  job_detail.cpp
   auth.cpp
   coordinator.cpp)
 add_library(gonio::server ALIAS gonio_server)
@@ -11,5 +12,7 @@ target_link_libraries(gonio_server
   PUBLIC gonio::storage gonio::proto gRPC::grpc++
   PRIVATE gRPC::grpc++_reflection SQLite::SQLite3 spdlog::spdlog OpenSSL::Crypto gonio::warnings)
 
+add_subdirectory(dashboard)
+
 add_executable(gonio-coordinator main.cpp)
-target_link_libraries(gonio-coordinator PRIVATE gonio::server CLI11::CLI11 spdlog::spdlog gonio::warnings)
+target_link_libraries(gonio-coordinator PRIVATE gonio::server gonio::dashboard CLI11::CLI11 spdlog::spdlog gonio::warnings)

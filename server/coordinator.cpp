@@ -14,12 +14,14 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
 #include "auth.h"
 #include "gonio/proto/plan.h"
 #include "gonio/service.grpc.pb.h"
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
+#include "google/protobuf/text_format.h"
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
@@ -173,24 +175,32 @@ class JobServiceImpl final : public proto::JobService::Service {
   grpc::Status Cancel(grpc::ServerContext* ctx, const proto::CancelJobRequest* req,
                       proto::JobStatus* resp) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
-    // A client cancels its own jobs only; an admin anyone's (server/auth.h).
-    if (tokens_ != nullptr) {
-      const std::optional<Caller> caller = CallerOf(*ctx, tokens_);
-      if (!caller) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "no valid token");
-      if (caller->role != Role::kAdmin) {
-        absl::StatusOr<std::string> owner = store_->JobOwner(req->job_id());
-        if (!owner.ok()) return ToGrpc(owner.status());
-        if (*owner != caller->name) {
-          return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
-                              absl::StrCat(caller->name, " may not cancel job ", req->job_id(),
-                                           " of ", owner->empty() ? "no one" : *owner,
-                                           ": a client cancels only its own jobs"));
-        }
-      }
-    }
+    if (grpc::Status s = CheckOwner(*ctx, req->job_id(), "cancel", "cancels"); !s.ok()) return s;
     absl::StatusOr<proto::JobStatus> st = store_->CancelJob(req->job_id());
     if (!st.ok()) return ToGrpc(st.status());
     *resp = std::move(*st);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status Retry(grpc::ServerContext* ctx, const proto::RetryJobRequest* req,
+                     proto::JobStatus* resp) override {
+    if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    if (grpc::Status s = CheckOwner(*ctx, req->job_id(), "retry", "retries"); !s.ok()) return s;
+    absl::StatusOr<proto::JobStatus> st = store_->RetryJob(req->job_id());
+    if (!st.ok()) return ToGrpc(st.status());
+    AddOwner(&*st);
+    *resp = std::move(*st);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status Detail(grpc::ServerContext*, const proto::JobDetailRequest* req,
+                      proto::JobDetail* resp) override {
+    if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    absl::StatusOr<proto::JobDetail> d = store_->GetJobDetail(req->job_id());
+    if (!d.ok()) return ToGrpc(d.status());
+    AddOwner(d->mutable_status());
+    google::protobuf::TextFormat::PrintToString(d->material(), d->mutable_material_text());
+    *resp = std::move(*d);
     return grpc::Status::OK;
   }
 
@@ -203,6 +213,24 @@ class JobServiceImpl final : public proto::JobService::Service {
   }
 
  private:
+  // A client cancels or retries its own jobs only; an admin anyone's (server/auth.h).
+  grpc::Status CheckOwner(const grpc::ServerContext& ctx, const std::string& job_id,
+                          const char* verb, const char* verbs) {
+    if (tokens_ == nullptr) return grpc::Status::OK;
+    const std::optional<Caller> caller = CallerOf(ctx, tokens_);
+    if (!caller) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "no valid token");
+    if (caller->role == Role::kAdmin) return grpc::Status::OK;
+    absl::StatusOr<std::string> owner = store_->JobOwner(job_id);
+    if (!owner.ok()) return ToGrpc(owner.status());
+    if (*owner != caller->name) {
+      return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
+                          absl::StrCat(caller->name, " may not ", verb, " job ", job_id, " of ",
+                                       owner->empty() ? "no one" : *owner, ": a client ", verbs,
+                                       " only its own jobs"));
+    }
+    return grpc::Status::OK;
+  }
+
   // JobStatus.owner, from the job_owners table (issue 13).
   void AddOwner(proto::JobStatus* st) {
     if (absl::StatusOr<std::string> owner = store_->JobOwner(st->job_id()); owner.ok()) {
@@ -454,6 +482,46 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
     return grpc::Status::OK;
   }
 
+  grpc::Status Albedo(grpc::ServerContext*, const proto::AlbedoRequest* req,
+                      proto::AlbedoResponse* resp) override {
+    google::protobuf::RepeatedPtrField<proto::Direction> in;
+    *in.Add() = req->incident();
+    if (grpc::Status s = CheckDirection(req->incident(), "incident"); !s.ok()) return s;
+    if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    std::shared_ptr<const storage::BrdfQuery> q;
+    if (grpc::Status s = Prepare(req->job_id(), in, 8, &q); !s.ok()) {
+      // Prepare names the batch's item; a single direction is the request's `incident`.
+      return grpc::Status(s.error_code(),
+                          absl::StrReplaceAll(s.error_message(), {{"incoming[0]", "incident"}}));
+    }
+    absl::StatusOr<storage::Albedo> a = q->AlbedoAt(req->incident());
+    if (!a.ok()) return ToGrpc(a.status());
+    resp->mutable_wavelength_nm()->Add(a->wavelength_nm.begin(), a->wavelength_nm.end());
+    resp->mutable_reflectance()->Add(a->reflectance.begin(), a->reflectance.end());
+    resp->mutable_transmittance()->Add(a->transmittance.begin(), a->transmittance.end());
+    // Error bars: the records' Monte Carlo variances summed at the nearest sampled direction
+    // (the records are treated as independent; neighbouring cells' ratios are weakly correlated).
+    const Vec3 v = ToVec(req->incident());
+    const proto::IncidentSample* nearest = nullptr;
+    double best = -2;
+    for (const proto::IncidentSample& s : q->sphere().incident()) {
+      const Vec3 d = ToVec(s.incident());
+      const double c = d.x * v.x + d.y * v.y + d.z * v.z;
+      if (c > best) best = c, nearest = &s;
+    }
+    std::vector<double> var[2];
+    for (std::vector<double>& x : var) x.assign(a->wavelength_nm.size(), 0.0);
+    if (nearest != nullptr) {
+      for (const proto::CellRecord& r : nearest->records()) {
+        std::vector<double>& x = var[r.transmitted() ? 1 : 0];
+        for (int b = 0; b < r.variance_size() && b < int(x.size()); ++b) x[b] += r.variance(b);
+      }
+    }
+    for (double x : var[0]) resp->add_reflectance_stddev(std::sqrt(std::max(0.0, x)));
+    for (double x : var[1]) resp->add_transmittance_stddev(std::sqrt(std::max(0.0, x)));
+    return grpc::Status::OK;
+  }
+
  private:
   // The job's query, loaded once: the artifact's path from the store, then the file.
   absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> Query(const std::string& job_id) {
@@ -598,6 +666,15 @@ class CoordinatorImpl final : public CoordinatorServer {
     return tokens_ == nullptr ? absl::OkStatus() : tokens_->Reload();
   }
 
+  bool tokens_required() const override { return tokens_ != nullptr; }
+
+  std::optional<TokenHolder> Authenticate(const std::string& token) override {
+    if (tokens_ == nullptr || token.empty()) return std::nullopt;
+    const std::optional<Caller> c = tokens_->Find(token);
+    if (!c) return std::nullopt;
+    return TokenHolder{RoleName(c->role), c->name};
+  }
+
   std::shared_ptr<grpc::Channel> InProcessChannel() override {
     grpc::ChannelArguments args;
     args.SetMaxReceiveMessageSize(static_cast<int>(options_.max_message_bytes));
@@ -672,6 +749,20 @@ class CoordinatorImpl final : public CoordinatorServer {
 };
 
 }  // namespace
+
+bool CoordinatorServer::RoleMayCall(const std::string& role, const std::string& path) {
+  Role r;
+  if (role == "admin") {
+    r = Role::kAdmin;
+  } else if (role == "client") {
+    r = Role::kClient;
+  } else if (role == "worker") {
+    r = Role::kWorker;
+  } else {
+    return false;
+  }
+  return MethodAllowed(path, r);
+}
 
 absl::StatusOr<std::unique_ptr<CoordinatorServer>> CoordinatorServer::Start(
     const CoordinatorOptions& options) {

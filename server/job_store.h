@@ -102,6 +102,13 @@ class JobStore {
   // QUEUED/RUNNING -> CANCELLED; cancelling a CANCELLED job is a no-op; a SUCCEEDED or FAILED
   // job is FAILED_PRECONDITION.
   absl::StatusOr<proto::JobStatus> CancelJob(const std::string& job_id);
+  // The job's status, material, plan and tasks (server/job_detail.cpp); NOT_FOUND.
+  absl::StatusOr<proto::JobDetail> GetJobDetail(const std::string& job_id);
+  // FAILED/CANCELLED -> QUEUED (RUNNING when some tasks are DONE): every task not DONE is queued
+  // again with no attempts used, its lease dropped (a late completion of it is ignored); DONE
+  // results are kept and the error cleared. FAILED_PRECONDITION for a job in another state, or
+  // one whose tasks are all DONE (its merge failed: submit it again). NOT_FOUND.
+  absl::StatusOr<proto::JobStatus> RetryJob(const std::string& job_id);
   // The database of a SUCCEEDED job; NOT_FOUND, or FAILED_PRECONDITION naming the state.
   absl::StatusOr<JobArtifact> GetArtifact(const std::string& job_id);
 

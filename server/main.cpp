@@ -8,6 +8,7 @@
 #include <string>
 
 #include "CLI/CLI.hpp"
+#include "gonio/dashboard/dashboard.h"
 #include "gonio/server/coordinator.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
@@ -85,6 +86,14 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   app.add_flag("--insecure", options.insecure,
                "allow a non-loopback --listen address without TLS and tokens");
+  // The web dashboard (issue 15; README "Web dashboard").
+  gonio::dashboard::DashboardOptions dashboard;
+  app.add_option("--http-listen", dashboard.listen_address,
+                 "serve the web dashboard on HOST:PORT (HTTPS with --tls-cert); off by default");
+  app.add_option("--http-max-grid", dashboard.max_grid_points,
+                 "directions per dashboard grid request at most")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 20));
   app.set_version_flag("--version", std::string("gonio-coordinator ") + GONIO_VERSION);
   CLI11_PARSE(app, argc, argv);
 
@@ -104,6 +113,21 @@ int main(int argc, char** argv) {
   if (!server.ok()) {
     spdlog::error("{}", server.status().ToString());
     return 1;
+  }
+  std::unique_ptr<gonio::dashboard::Dashboard> web;
+  if (!dashboard.listen_address.empty()) {
+    dashboard.tls_cert = options.tls_cert;
+    dashboard.tls_key = options.tls_key;
+    dashboard.insecure = options.insecure;
+    absl::StatusOr<std::unique_ptr<gonio::dashboard::Dashboard>> d =
+        gonio::dashboard::Dashboard::Start(dashboard, server->get());
+    if (!d.ok()) {
+      spdlog::error("{}", d.status().ToString());
+      return 1;
+    }
+    web = std::move(*d);
+    const std::string& a = dashboard.listen_address;
+    std::cout << "dashboard on " << a.substr(0, a.rfind(':')) << ":" << web->port() << std::endl;
   }
   if (!options.listen_address.empty()) {
     const std::string& a = options.listen_address;
@@ -128,7 +152,9 @@ int main(int argc, char** argv) {
   // unfinished jobs resume on the next start.
   spdlog::info("signal {} ({}): draining for up to {} s", sig, strsignal(sig),
                options.drain_seconds);
+  if (web != nullptr) web->Stop();
   (*server)->Shutdown();
+  web.reset();
   server->reset();
   spdlog::info("stopped cleanly");
   return 0;

@@ -3,6 +3,7 @@
 #define GONIO_SERVER_COORDINATOR_H_
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -72,6 +73,20 @@ class CoordinatorServer {
   // Reads the tokens file again now (it is also re-read when it changes); the previous tokens
   // stay on error. OK without a tokens file.
   virtual absl::Status ReloadTokens() = 0;
+
+  // For front ends served beside gRPC (the dashboard, server/dashboard/), which call the services
+  // through InProcessChannel with the caller's token in `authorization` metadata: the same token
+  // check that network calls get (server/auth.h), done by the front end before it calls.
+  struct TokenHolder {
+    std::string role;  // client, worker or admin
+    std::string name;
+  };
+  // Whether calls need a token (--tokens given).
+  virtual bool tokens_required() const = 0;
+  // The holder of `token`; nullopt for an unknown one (or without --tokens).
+  virtual std::optional<TokenHolder> Authenticate(const std::string& token) = 0;
+  // Whether `role` may call the gRPC method `path` ("/gonio.proto.JobService/Cancel").
+  static bool RoleMayCall(const std::string& role, const std::string& path);
 };
 
 }  // namespace gonio::server

@@ -1,0 +1,65 @@
+// The coordinator's web dashboard (issue 15): HTML pages, a three.js lobe viewer and a small JSON
+// API, served over HTTP(S) by cpp-httplib beside the gRPC services.
+//
+// The API mirrors the gRPC services and calls them through the coordinator's InProcessChannel,
+// so every answer, error code and message is the service's own. The token check is the gRPC one
+// (CoordinatorServer::Authenticate and RoleMayCall), done here before each call: an
+// `Authorization: Bearer TOKEN` header, or the `gonio_token` cookie set by the login form
+// (POST /login). Without a valid token an API call is 401 JSON and a page is the login page.
+//
+//   GET  /api/whoami                        {name, role, tokens_required}
+//   GET  /api/jobs                          JobService.List        (ListJobsResponse)
+//   GET  /api/jobs/ID                       JobService.Detail      (JobDetail)
+//   POST /api/jobs/ID/cancel                JobService.Cancel      (JobStatus)
+//   POST /api/jobs/ID/retry                 JobService.Retry       (JobStatus)
+//   GET  /api/workers                       JobService.ListWorkers (ListWorkersResponse)
+//   GET  /api/jobs/ID/describe              BrdfService.Describe   (DescribeResponse)
+//   GET  /api/jobs/ID/albedo?theta=T&phi=P  BrdfService.Albedo     (AlbedoResponse)
+//   POST /api/jobs/ID/evaluate              BrdfService.Evaluate, body an EvaluateRequest in
+//                                           protobuf JSON (job_id from the path)
+//   GET  /api/jobs/ID/grid?theta_i=T&phi_i=P&n_theta=N&n_phi=M[&side=reflect|transmit]
+//        BrdfService.Evaluate on an N x M grid of outgoing directions (theta at cell centres of
+//        [0, 90] or [90, 180], phi at k * 360 / M): {wavelength_nm, theta_deg, phi_deg,
+//        value: [[per bin] per point, phi fastest], rgb: [[r, g, b] per point]}, the colour being
+//        the spectrum's sRGB chromaticity (client/colour, D65) at full brightness.
+//
+// Responses are protobuf JSON with the proto field names (64-bit integers as strings). Errors are
+// {"code": "NOT_FOUND", "code_number": 5, "message": "..."} with an HTTP status of the same sense
+// (400, 401, 403, 404, 409, 413, 429, 500, 503).
+#ifndef GONIO_DASHBOARD_DASHBOARD_H_
+#define GONIO_DASHBOARD_DASHBOARD_H_
+
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "gonio/server/coordinator.h"
+
+namespace gonio::dashboard {
+
+struct DashboardOptions {
+  std::string listen_address;     // HOST:PORT, port 0 picks a free one
+  std::string tls_cert, tls_key;  // PEM files: serve HTTPS (the coordinator's --tls-cert/--tls-key)
+  bool insecure = false;          // allow a non-loopback address without TLS
+  int max_grid_points = 32768;    // n_theta * n_phi of a grid request at most
+  size_t max_body_bytes = 1 << 20;
+  int threads = 32;  // request threads (each keep-alive connection holds one while it is open)
+};
+
+class Dashboard {
+ public:
+  // Binds and starts serving in a thread of its own. INVALID_ARGUMENT for a bad address or
+  // option; FAILED_PRECONDITION for a non-loopback address without TLS (tokens would travel in
+  // clear) unless insecure; UNAVAILABLE when the address cannot be bound. `coordinator` must
+  // outlive the dashboard.
+  static absl::StatusOr<std::unique_ptr<Dashboard>> Start(const DashboardOptions& options,
+                                                          server::CoordinatorServer* coordinator);
+  virtual ~Dashboard() = default;
+  virtual int port() const = 0;
+  // Stops serving and joins the thread (also done on destruction).
+  virtual void Stop() = 0;
+};
+
+}  // namespace gonio::dashboard
+
+#endif  // GONIO_DASHBOARD_DASHBOARD_H_

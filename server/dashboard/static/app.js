@@ -1,0 +1,223 @@
+// The dashboard's pages: job list, job detail, workers (a hash router over the JSON API of
+// server/dashboard/dashboard.h). No framework: DOM building with a tiny helper.
+'use strict';
+
+const FINAL = new Set(['SUCCEEDED', 'FAILED', 'CANCELLED']);
+let me = { name: '', role: 'admin', tokens_required: false };
+let timer = null;
+
+function el(tag, attrs = {}, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === 'class') e.className = v;
+    else if (k.startsWith('on')) e.addEventListener(k.slice(2), v);
+    else if (v !== undefined && v !== null && v !== false) e.setAttribute(k, v === true ? '' : v);
+  }
+  for (const c of children.flat()) {
+    if (c === null || c === undefined) continue;
+    e.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  }
+  return e;
+}
+
+async function api(path, options = {}) {
+  const r = await fetch(path, Object.assign({ credentials: 'same-origin' }, options));
+  let body = null;
+  try { body = await r.json(); } catch (e) { body = { code: 'UNKNOWN', message: `HTTP ${r.status}` }; }
+  if (!r.ok) {
+    if (r.status === 401) { location.reload(); }
+    const err = new Error(`${body.code}: ${body.message}`);
+    err.code = body.code;
+    throw err;
+  }
+  return body;
+}
+
+function toast(text) {
+  const t = document.getElementById('toast');
+  t.textContent = text;
+  clearTimeout(toast.t);
+  toast.t = setTimeout(() => { t.textContent = ''; }, 8000);
+}
+
+function fmtEta(s) {
+  if (s === undefined || s < 0) return '—';
+  if (s < 60) return `${Math.round(s)} s`;
+  if (s < 3600) return `${Math.floor(s / 60)} min ${Math.round(s % 60)} s`;
+  return `${Math.floor(s / 3600)} h ${Math.round((s % 3600) / 60)} min`;
+}
+function fmtTime(ms) {
+  const n = Number(ms);
+  return n > 0 ? new Date(n).toLocaleString() : '—';
+}
+function percent(j) {
+  return j.tasks_total > 0 ? Math.floor((100 * j.tasks_done) / j.tasks_total) : 0;
+}
+
+function progressBar(j) {
+  const p = percent(j);
+  const bar = el('div', { class: `bar ${j.state}`, role: 'progressbar', 'aria-valuemin': 0,
+                          'aria-valuemax': 100, 'aria-valuenow': p, 'data-job': j.job_id,
+                          'aria-label': `progress of ${j.job_id}` },
+                 el('span'), el('em', {}, `${p}% (${j.tasks_done}/${j.tasks_total})`));
+  bar.firstChild.style.width = `${p}%`;
+  return bar;
+}
+
+function mayChange(owner) {
+  return me.role === 'admin' || (me.role === 'client' && owner === me.name);
+}
+
+function schedule(fn, ms) {
+  clearTimeout(timer);
+  timer = setTimeout(fn, ms);
+}
+
+// ---- job list ------------------------------------------------------------------------------
+async function showJobs(main) {
+  main.replaceChildren(el('h1', {}, 'Jobs'), el('p', { class: 'muted' }, 'Loading…'));
+  const table = el('table', { class: 'jobs' });
+  const head = el('thead', {}, el('tr', {}, ['Job', 'Material', 'Owner', 'State', 'Progress',
+                                             'ETA', 'Created'].map((h) => el('th', { scope: 'col' }, h))));
+  const tbody = el('tbody');
+  table.append(head, tbody);
+  let first = true;
+  const tick = async () => {
+    if (location.hash !== '' && !location.hash.startsWith('#/jobs')) return;
+    try {
+      const r = await api('/api/jobs');
+      const jobs = (r.jobs || []).slice().reverse();  // newest first
+      tbody.replaceChildren(...jobs.map((j) => el('tr', { 'data-job': j.job_id },
+        el('td', {}, el('a', { href: `#/job/${j.job_id}` }, j.job_id)),
+        el('td', {}, j.material_name),
+        el('td', {}, j.owner || '—'),
+        el('td', { class: `state ${j.state}` }, j.state),
+        el('td', {}, progressBar(j)),
+        el('td', { class: 'num' }, fmtEta(j.eta_seconds)),
+        el('td', {}, fmtTime(j.created_unix_ms)))));
+      if (first) {
+        main.replaceChildren(el('h1', {}, 'Jobs'),
+                             jobs.length ? table : el('p', {}, 'No jobs yet: gonio submit MATERIAL'));
+        first = false;
+      }
+    } catch (e) { toast(e.message); }
+    schedule(tick, 1000);
+  };
+  tick();
+}
+
+// ---- workers -------------------------------------------------------------------------------
+async function showWorkers(main) {
+  main.replaceChildren(el('h1', {}, 'Workers'));
+  const tbody = el('tbody');
+  main.append(el('table', {}, el('thead', {}, el('tr', {},
+    ['Name', 'Id', 'Threads', 'Last seen', 'Current task', 'Completed'].map((h) => el('th', { scope: 'col' }, h)))), tbody));
+  const tick = async () => {
+    if (!location.hash.startsWith('#/workers')) return;
+    try {
+      const r = await api('/api/workers');
+      tbody.replaceChildren(...(r.workers || []).map((w) => el('tr', {},
+        el('td', {}, w.name), el('td', {}, w.worker_id), el('td', { class: 'num' }, w.threads),
+        el('td', {}, fmtTime(w.last_seen_unix_ms)),
+        el('td', {}, w.busy ? el('a', { href: `#/job/${w.current_job_id}` },
+                                 `${w.current_job_id} #${w.current_task_index}`) : 'idle'),
+        el('td', { class: 'num' }, w.tasks_completed))));
+    } catch (e) { toast(e.message); }
+    schedule(tick, 2000);
+  };
+  tick();
+}
+
+// ---- job detail ----------------------------------------------------------------------------
+async function showJob(main, id) {
+  main.replaceChildren(el('h1', {}, `Job ${id}`), el('p', { class: 'muted' }, 'Loading…'));
+  let viewerShown = false;
+  const summary = el('div');
+  const tasks = el('tbody');
+  const actions = el('div', { class: 'actions' });
+  const mat = el('pre', { id: 'material', tabindex: 0, 'aria-label': 'material' });
+  const plan = el('pre', { id: 'plan', tabindex: 0, 'aria-label': 'sampling plan' });
+  const viewerBox = el('section', { id: 'viewer-section', 'aria-label': 'BRDF viewer' });
+  let built = false;
+  const act = async (what) => {
+    try {
+      await api(`/api/jobs/${id}/${what}`, { method: 'POST' });
+      toast(`${what}: done`);
+      tick();
+    } catch (e) { toast(`${what}: ${e.message}`); document.getElementById('action-error').textContent = e.message; }
+  };
+  const tick = async () => {
+    if (location.hash !== `#/job/${id}`) return;
+    let d;
+    try { d = await api(`/api/jobs/${id}`); } catch (e) {
+      main.replaceChildren(el('h1', {}, `Job ${id}`), el('p', { class: 'error', role: 'alert' }, e.message));
+      return;
+    }
+    const s = d.status;
+    const canChange = mayChange(s.owner);
+    const why = canChange ? null : 'only its owner or an admin may';
+    summary.replaceChildren(el('p', {},
+      el('span', { class: `state ${s.state}`, id: 'job-state' }, s.state), ' · ',
+      `${s.material_name} · owner ${s.owner || '—'} · `, progressBar(s),
+      ` ETA ${fmtEta(s.eta_seconds)}`),
+      s.error ? el('p', { class: 'error' }, s.error) : null);
+    actions.replaceChildren(
+      el('button', { id: 'cancel', disabled: FINAL.has(s.state) || !canChange, title: why,
+                     onclick: () => act('cancel') }, 'Cancel job'), ' ',
+      el('button', { id: 'retry', disabled: !(s.state === 'FAILED' || s.state === 'CANCELLED') || !canChange,
+                     title: why, onclick: () => act('retry') }, 'Retry job'), ' ',
+      el('span', { id: 'action-error', class: 'error', role: 'alert' }),
+      canChange ? null : el('span', { class: 'muted' }, ` (${why} cancel or retry)`));
+    mat.textContent = d.material_text;
+    plan.textContent = JSON.stringify(d.plan, null, 1);
+    tasks.replaceChildren(...(d.tasks || []).map((t) => el('tr', {},
+      el('td', { class: 'num' }, t.index),
+      el('td', { class: 'num' }, `${t.incident.theta_deg}°, ${t.incident.phi_deg}°`),
+      el('td', { class: `state ${t.state}` }, t.state),
+      el('td', { class: 'num' }, t.attempts),
+      el('td', {}, t.worker_id || '—'),
+      el('td', {}, t.done_unix_ms > 0 ? fmtTime(t.done_unix_ms) : (t.leased_unix_ms > 0 ? `since ${fmtTime(t.leased_unix_ms)}` : '—')),
+      // The attempt log, when the store keeps one (TaskInfo.attempt_log); the last error until then.
+      el('td', {}, t.attempt_log ? t.attempt_log.map((a) => el('div', {}, `${a.worker} ${a.outcome}: ${a.message}`))
+                                 : (t.last_error || '')))));
+    if (!built) {
+      main.replaceChildren(el('h1', {}, `Job ${id}`), summary, actions,
+        viewerBox,
+        el('div', { class: 'grid2' },
+           el('section', {}, el('h2', {}, 'Material'), mat),
+           el('section', {}, el('h2', {}, 'Sampling plan'), plan)),
+        el('h2', {}, 'Tasks'),
+        el('table', {}, el('thead', {}, el('tr', {}, ['#', 'Incident θ, φ', 'State', 'Attempts', 'Worker', 'Time',
+                                                     'Last error / attempts'].map((h) => el('th', { scope: 'col' }, h)))), tasks));
+      built = true;
+    }
+    if (s.state === 'SUCCEEDED' && !viewerShown) {
+      viewerShown = true;
+      window.GonioViewer.mount(viewerBox, id, toast);
+    }
+    if (!FINAL.has(s.state)) schedule(tick, 1500);
+  };
+  tick();
+}
+
+async function route() {
+  clearTimeout(timer);
+  if (window.GonioViewer) window.GonioViewer.unmount();
+  const main = document.getElementById('main');
+  const h = location.hash || '#/jobs';
+  let m;
+  if ((m = h.match(/^#\/job\/([A-Za-z0-9_-]+)$/))) return showJob(main, m[1]);
+  if (h.startsWith('#/workers')) return showWorkers(main);
+  return showJobs(main);
+}
+
+window.addEventListener('hashchange', route);
+(async () => {
+  try {
+    me = await api('/api/whoami');
+    document.getElementById('whoami').textContent =
+      me.tokens_required ? `${me.name} (${me.role})` : 'no tokens: everyone is admin';
+    if (!me.tokens_required) document.getElementById('logout').hidden = true;
+  } catch (e) { toast(e.message); }
+  route();
+})();

@@ -1,0 +1,196 @@
+// Drives Debian's chromium headless (puppeteer-core) through the dashboard for
+// tests/dashboard/dashboard_test.cpp. Usage:
+//   node e2e.js watch  URL TOKEN JOB SHOTS_DIR   log in, watch JOB's bar reach 100% without a
+//                                                reload, open it, check the lobe, hover its peak
+//   node e2e.js roles  URL CLIENT_TOKEN ADMIN_TOKEN JOB SHOTS_DIR
+//                                                another client cannot cancel JOB, an admin can;
+//                                                no token gets the login page
+// Prints one line "RESULT {json}" on success; exits non-zero with the reason otherwise.
+'use strict';
+const puppeteer = require('puppeteer-core');
+const path = require('path');
+
+const TIMEOUT = 240000;  // a loaded 2-core CI machine: generous waits
+
+function chromiumPath() {
+  for (const p of [process.env.GONIO_CHROMIUM, '/usr/bin/chromium', '/usr/bin/chromium-browser']) {
+    if (p && require('fs').existsSync(p)) return p;
+  }
+  throw new Error('no chromium (apt-get install chromium)');
+}
+
+async function launch() {
+  return puppeteer.launch({
+    executablePath: chromiumPath(),
+    headless: true,
+    protocolTimeout: TIMEOUT,
+    args: ['--no-sandbox', '--disable-dev-shm-usage', '--use-angle=swiftshader', '--use-gl=angle',
+           '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist', '--no-first-run',
+           '--disable-extensions', '--window-size=1280,720'],
+    defaultViewport: { width: 1280, height: 720 },
+  });
+}
+
+async function login(page, url, token) {
+  await page.goto(url, { waitUntil: 'load', timeout: TIMEOUT });
+  await page.waitForSelector('form[action="/login"] input[name="token"]', { timeout: TIMEOUT });
+  await page.type('input[name="token"]', token);
+  await Promise.all([page.waitForNavigation({ timeout: TIMEOUT }), page.click('button[type="submit"]')]);
+  await page.waitForSelector('#main table.jobs, #main h1', { timeout: TIMEOUT });
+}
+
+// Non-background pixels of a PNG screenshot, counted by drawing it into a 2D canvas.
+async function drawnPixels(page, png, bg) {
+  return page.evaluate(async (b64, bg) => {
+    const img = new Image();
+    img.src = `data:image/png;base64,${b64}`;
+    await img.decode();
+    const c = document.createElement('canvas');
+    c.width = img.width; c.height = img.height;
+    const ctx = c.getContext('2d');
+    ctx.drawImage(img, 0, 0);
+    const d = ctx.getImageData(0, 0, c.width, c.height).data;
+    let n = 0, coloured = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      const diff = Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]);
+      if (diff > 40) ++n;
+      if (Math.max(d[i], d[i + 1], d[i + 2]) - Math.min(d[i], d[i + 1], d[i + 2]) > 40) ++coloured;
+    }
+    return { total: d.length / 4, drawn: n, coloured };
+  }, png.toString('base64'), bg);
+}
+
+async function watch(url, token, job, shots) {
+  const browser = await launch();
+  try {
+    const page = await browser.newPage();
+    page.setDefaultTimeout(TIMEOUT);
+    const errors = [];
+    page.on('pageerror', (e) => errors.push(String(e)));
+    await login(page, url, token);
+    await page.waitForSelector(`.bar[data-job="${job}"]`);
+    await page.evaluate(() => { window.__gonioSameDocument = true; });
+    const seen = new Set();
+    const start = Date.now();
+    for (;;) {
+      const v = await page.$eval(`.bar[data-job="${job}"]`, (b) => Number(b.getAttribute('aria-valuenow')));
+      seen.add(v);
+      if (v >= 100) break;
+      if (Date.now() - start > TIMEOUT) throw new Error(`bar stuck at ${v}%`);
+      await new Promise((r) => setTimeout(r, 200));
+    }
+    const same = await page.evaluate(() => window.__gonioSameDocument === true);
+    if (!same) throw new Error('the page reloaded while the job ran');
+    await page.waitForFunction((j) => {
+      const row = document.querySelector(`tr[data-job="${j}"] .state`);
+      return row && row.textContent === 'SUCCEEDED';
+    }, {}, job);
+    await page.screenshot({ path: path.join(shots, 'list.png') });
+
+    await page.click(`a[href="#/job/${job}"]`);
+    await page.waitForSelector('#lobe');
+    await page.waitForFunction(() => window.gonioViewer && window.gonioViewer.ready());
+    await new Promise((r) => setTimeout(r, 1500));  // a few frames
+    await page.waitForFunction(() => document.querySelector('#albedo circle') !== null);
+    const canvas = await page.$('#lobe');
+    const png = await canvas.screenshot({ path: path.join(shots, 'lobe.png') });
+    const pixels = await drawnPixels(page, png, [0x10, 0x12, 0x18]);
+
+    // The value under the cursor at the lobe's peak.
+    const peak = await page.evaluate(() => window.gonioViewer.peak());
+    const at = await page.evaluate((p) => window.gonioViewer.screenOf(p.theta, p.phi), peak);
+    await page.evaluate(() => { delete document.getElementById('probe').dataset.value; });
+    await page.mouse.move(at.x + 1, at.y + 1);
+    await page.mouse.move(at.x, at.y, { steps: 3 });
+    await page.waitForFunction(() => document.getElementById('probe').dataset.value !== undefined);
+    const probe = await page.$eval('#probe', (p) => ({
+      text: p.textContent, theta: Number(p.dataset.theta), phi: Number(p.dataset.phi),
+      incident_theta: Number(p.dataset.incidentTheta), incident_phi: Number(p.dataset.incidentPhi),
+      value: JSON.parse(p.dataset.value) }));
+    // Keyboard: the wavelength slider moves from "colour" to the first bin with an arrow key.
+    await page.focus('#wavelength');
+    await page.keyboard.press('ArrowRight');
+    const wl = await page.$eval('#wavelength-value', (o) => o.textContent);
+    await page.screenshot({ path: path.join(shots, 'job.png'), fullPage: true });
+    await page.$eval('#viewer-section', (e) => e.scrollIntoView());
+    const viewer = await page.$('#viewer-section');
+    await viewer.screenshot({ path: path.join(shots, 'viewer.png') });
+    // Narrow: the viewer stacks into one column and still fits.
+    await page.setViewport({ width: 420, height: 800 });
+    await new Promise((r) => setTimeout(r, 500));
+    const narrow = await page.evaluate(() => ({ scroll: document.documentElement.scrollWidth,
+                                                 width: window.innerWidth }));
+    await page.screenshot({ path: path.join(shots, 'narrow.png') });
+    console.log('RESULT ' + JSON.stringify({ seen: [...seen].sort((a, b) => a - b), pixels, peak, probe,
+                                              wavelength_after_key: wl, narrow, errors }));
+  } finally {
+    await browser.close();
+  }
+}
+
+async function roles(url, clientToken, adminToken, job, shots) {
+  const browser = await launch();
+  try {
+    const out = {};
+    // No token: the login page, and the API says 401 UNAUTHENTICATED.
+    {
+      const ctx = await browser.createBrowserContext();
+      const page = await ctx.newPage();
+      page.setDefaultTimeout(TIMEOUT);
+      await page.goto(url, { waitUntil: 'load' });
+      out.no_token_has_login_form = (await page.$('form[action="/login"] input[name="token"]')) !== null;
+      out.no_token_has_jobs = (await page.$('table.jobs')) !== null;
+      out.no_token_api = await page.evaluate(async () => {
+        const r = await fetch('/api/jobs');
+        return { status: r.status, body: await r.json() };
+      });
+      await page.screenshot({ path: path.join(shots, 'login.png') });
+      await ctx.close();
+    }
+    // Another client: the button is disabled, and the API refuses.
+    {
+      const ctx = await browser.createBrowserContext();
+      const page = await ctx.newPage();
+      page.setDefaultTimeout(TIMEOUT);
+      await login(page, url, clientToken);
+      await page.goto(`${url}#/job/${job}`, { waitUntil: 'load' });
+      await page.waitForSelector('#cancel');
+      out.client_cancel_disabled = await page.$eval('#cancel', (b) => b.disabled);
+      out.client_api_cancel = await page.evaluate(async (j) => {
+        const r = await fetch(`/api/jobs/${j}/cancel`, { method: 'POST' });
+        return { status: r.status, body: await r.json() };
+      }, job);
+      await page.reload({ waitUntil: 'load' });
+      await page.waitForSelector('#job-state');
+      out.state_after_client = await page.$eval('#job-state', (s) => s.textContent);
+      await ctx.close();
+    }
+    // An admin: clicking the button cancels; retry queues it again.
+    {
+      const ctx = await browser.createBrowserContext();
+      const page = await ctx.newPage();
+      page.setDefaultTimeout(TIMEOUT);
+      await login(page, url, adminToken);
+      await page.goto(`${url}#/job/${job}`, { waitUntil: 'load' });
+      await page.waitForSelector('#cancel:not([disabled])');
+      await page.click('#cancel');
+      await page.waitForFunction(() => document.getElementById('job-state').textContent === 'CANCELLED');
+      out.state_after_admin = 'CANCELLED';
+      await page.waitForSelector('#retry:not([disabled])');
+      await page.click('#retry');
+      await page.waitForFunction(() => ['QUEUED', 'RUNNING'].includes(document.getElementById('job-state').textContent));
+      out.state_after_retry = await page.$eval('#job-state', (s) => s.textContent);
+      await ctx.close();
+    }
+    console.log('RESULT ' + JSON.stringify(out));
+  } finally {
+    await browser.close();
+  }
+}
+
+(async () => {
+  const [mode, ...args] = process.argv.slice(2);
+  if (mode === 'watch') await watch(...args);
+  else if (mode === 'roles') await roles(...args);
+  else throw new Error(`unknown mode ${mode}`);
+})().catch((e) => { console.error(e && e.stack ? e.stack : String(e)); process.exit(1); });
