@@ -119,20 +119,30 @@ class DashboardTest : public ::testing::Test {
     return call(channel, ctx);
   }
 
-  // node e2e.js MODE ARGS...: the RESULT line's JSON.
-  json Browser(const std::vector<std::string>& args) {
+  std::vector<std::string> NodeArgv(const std::vector<std::string>& args) {
     std::vector<std::string> argv = {test_common::FindProgram("node"),
                                      std::string(GONIO_DASHBOARD_E2E)};
     argv.insert(argv.end(), args.begin(), args.end());
-    const CommandResult r = RunCommand(
-        argv, 900,
-        {"NODE_PATH=" + std::string(GONIO_DASHBOARD_NODE_MODULES), "HOME=" + dir_->path()});
-    const size_t at = r.out.find("RESULT ");
-    if (r.exit_code != 0 || at == std::string::npos) {
+    return argv;
+  }
+  std::vector<std::string> NodeEnv() {
+    return {"NODE_PATH=" + std::string(GONIO_DASHBOARD_NODE_MODULES), "HOME=" + dir_->path()};
+  }
+  static json ResultOf(const std::string& out) {
+    const size_t at = out.find("RESULT ");
+    if (at == std::string::npos) return json();
+    return json::parse(out.substr(at + 7, out.find('\n', at) - at - 7));
+  }
+
+  // node e2e.js MODE ARGS...: the RESULT line's JSON.
+  json Browser(const std::vector<std::string>& args) {
+    const std::vector<std::string> argv = NodeArgv(args);
+    const CommandResult r = RunCommand(argv, 900, NodeEnv());
+    const json j = ResultOf(r.out);
+    if (r.exit_code != 0 || !j.is_object()) {
       ADD_FAILURE() << "e2e.js failed: " << r.Describe() << Log();
-      return json();
     }
-    return json::parse(r.out.substr(at + 7, r.out.find('\n', at) - at - 7));
+    return j;
   }
 
   std::unique_ptr<TempDir> dir_;
@@ -195,29 +205,42 @@ struct Pollers {
 };
 
 TEST_F(DashboardTest, BrowserWatchesAJobToTheEndAndShowsItsLobeWithGonioEvalValues) {
-  StartWorker();
-  const std::string job = Submit();
+  const std::string job = Submit();  // QUEUED until the browser watches
   ASSERT_FALSE(job.empty());
   Pollers pollers;
   pollers.Start(50, web_port_, job);
-  const json r = Browser({"watch", url_, kAlice, job, shots_});
+  BackgroundProcess browser(NodeArgv({"watch", url_, kAlice, job, shots_}), dir_->File("node"),
+                            NodeEnv());
+  std::string before;
+  try {
+    before = browser.WaitForStdoutLine("WATCHING ", 600);
+  } catch (const std::exception& e) {
+    pollers.Stop();
+    FAIL() << e.what() << Log();
+  }
+  StartWorker();
+  const std::optional<int> exit = browser.WaitExit(900);
   pollers.Stop();
+  const json r = ResultOf(browser.Stdout());
+  ASSERT_TRUE(exit.has_value() && *exit == 0 && r.is_object())
+      << "e2e.js: " << browser.Stdout() << browser.Stderr() << Log();
+  EXPECT_EQ(before, "0") << "the bar before the worker started";
   std::printf("dashboard load: 50 pollers, %zu requests, %d errors, p50 %.1f ms, p99 %.1f ms\n",
               pollers.ms.size(), pollers.errors.load(), pollers.Percentile(0.5),
               pollers.Percentile(0.99));
   EXPECT_EQ(pollers.errors.load(), 0) << ::testing::PrintToString(pollers.first_errors);
   EXPECT_GT(pollers.ms.size(), 100u);
-  ASSERT_TRUE(r.is_object()) << Log();
   std::printf("browser: %s\n", r.dump().c_str());
 
   // The bar was seen below 100 and reached it without a reload (e2e.js checks the document).
   ASSERT_FALSE(r["seen"].empty());
+  EXPECT_LT(r["seen"].front().get<int>(), 100);
   EXPECT_EQ(r["seen"].back().get<int>(), 100);
   EXPECT_TRUE(r["errors"].empty()) << r["errors"].dump();
   // The lobe canvas is drawn: a good share of its screenshot is not the background, in colour.
   const double total = r["pixels"]["total"].get<double>();
   EXPECT_GT(r["pixels"]["drawn"].get<double>(), 0.02 * total) << r["pixels"].dump();
-  EXPECT_GT(r["pixels"]["coloured"].get<double>(), 0.001 * total) << r["pixels"].dump();
+  EXPECT_GT(r["pixels"]["coloured"].get<double>(), 0.01 * total) << r["pixels"].dump();
   EXPECT_EQ(r["wavelength_after_key"].get<std::string>(), "390 nm");
   EXPECT_LE(r["narrow"]["scroll"].get<int>(), r["narrow"]["width"].get<int>() + 1)
       << "the page scrolls sideways at 420 px";

@@ -1,7 +1,8 @@
 // Drives Debian's chromium headless (puppeteer-core) through the dashboard for
 // tests/dashboard/dashboard_test.cpp. Usage:
-//   node e2e.js watch  URL TOKEN JOB SHOTS_DIR   log in, watch JOB's bar reach 100% without a
-//                                                reload, open it, check the lobe, hover its peak
+//   node e2e.js watch  URL TOKEN JOB SHOTS_DIR   log in, print "WATCHING" once JOB's bar shows,
+//                                                watch it reach 100% without a reload, open the
+//                                                job, check the lobe, hover its peak
 //   node e2e.js roles  URL CLIENT_TOKEN ADMIN_TOKEN JOB SHOTS_DIR
 //                                                another client cannot cancel JOB, an admin can;
 //                                                no token gets the login page
@@ -70,6 +71,9 @@ async function watch(url, token, job, shots) {
     await login(page, url, token);
     await page.waitForSelector(`.bar[data-job="${job}"]`);
     await page.evaluate(() => { window.__gonioSameDocument = true; });
+    // The test starts the worker when it reads this line, so the bar is seen moving.
+    const before = await page.$eval(`.bar[data-job="${job}"]`, (b) => b.getAttribute('aria-valuenow'));
+    console.log(`WATCHING ${before}`);
     const seen = new Set();
     const start = Date.now();
     for (;;) {

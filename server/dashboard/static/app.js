@@ -97,7 +97,8 @@ async function showJobs(main) {
         el('td', {}, fmtTime(j.created_unix_ms)))));
       if (first) {
         main.replaceChildren(el('h1', {}, 'Jobs'),
-                             jobs.length ? table : el('p', {}, 'No jobs yet: gonio submit MATERIAL'));
+                             jobs.length ? el('div', { class: 'scroll' }, table)
+                                         : el('p', {}, 'No jobs yet: gonio submit MATERIAL'));
         first = false;
       }
     } catch (e) { toast(e.message); }
@@ -110,8 +111,8 @@ async function showJobs(main) {
 async function showWorkers(main) {
   main.replaceChildren(el('h1', {}, 'Workers'));
   const tbody = el('tbody');
-  main.append(el('table', {}, el('thead', {}, el('tr', {},
-    ['Name', 'Id', 'Threads', 'Last seen', 'Current task', 'Completed'].map((h) => el('th', { scope: 'col' }, h)))), tbody));
+  main.append(el('div', { class: 'scroll' }, el('table', {}, el('thead', {}, el('tr', {},
+    ['Name', 'Id', 'Threads', 'Last seen', 'Current task', 'Completed'].map((h) => el('th', { scope: 'col' }, h)))), tbody)));
   const tick = async () => {
     if (!location.hash.startsWith('#/workers')) return;
     try {
@@ -156,18 +157,18 @@ async function showJob(main, id) {
     const s = d.status;
     const canChange = mayChange(s.owner);
     const why = canChange ? null : 'only its owner or an admin may';
-    summary.replaceChildren(el('p', {},
+    summary.replaceChildren(...[el('p', {},
       el('span', { class: `state ${s.state}`, id: 'job-state' }, s.state), ' · ',
       `${s.material_name} · owner ${s.owner || '—'} · `, progressBar(s),
       ` ETA ${fmtEta(s.eta_seconds)}`),
-      s.error ? el('p', { class: 'error' }, s.error) : null);
-    actions.replaceChildren(
+      s.error ? el('p', { class: 'error' }, s.error) : null].filter((x) => x));
+    actions.replaceChildren(...[
       el('button', { id: 'cancel', disabled: FINAL.has(s.state) || !canChange, title: why,
                      onclick: () => act('cancel') }, 'Cancel job'), ' ',
       el('button', { id: 'retry', disabled: !(s.state === 'FAILED' || s.state === 'CANCELLED') || !canChange,
                      title: why, onclick: () => act('retry') }, 'Retry job'), ' ',
       el('span', { id: 'action-error', class: 'error', role: 'alert' }),
-      canChange ? null : el('span', { class: 'muted' }, ` (${why} cancel or retry)`));
+      canChange ? null : el('span', { class: 'muted' }, ` (${why} cancel or retry)`)].filter((x) => x));
     mat.textContent = d.material_text;
     plan.textContent = JSON.stringify(d.plan, null, 1);
     tasks.replaceChildren(...(d.tasks || []).map((t) => el('tr', {},
@@ -187,8 +188,9 @@ async function showJob(main, id) {
            el('section', {}, el('h2', {}, 'Material'), mat),
            el('section', {}, el('h2', {}, 'Sampling plan'), plan)),
         el('h2', {}, 'Tasks'),
-        el('table', {}, el('thead', {}, el('tr', {}, ['#', 'Incident θ, φ', 'State', 'Attempts', 'Worker', 'Time',
-                                                     'Last error / attempts'].map((h) => el('th', { scope: 'col' }, h)))), tasks));
+        el('div', { class: 'scroll' }, el('table', {}, el('thead', {}, el('tr', {},
+          ['#', 'Incident θ, φ', 'State', 'Attempts', 'Worker', 'Time', 'Last error / attempts']
+            .map((h) => el('th', { scope: 'col' }, h)))), tasks)));
       built = true;
     }
     if (s.state === 'SUCCEEDED' && !viewerShown) {

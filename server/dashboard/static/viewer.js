@@ -210,7 +210,8 @@ window.GonioViewer = (() => {
       };
       series(a.reflectance, a.reflectance_stddev, '#2456c9', 'reflectance');
       if (a.transmittance.some((v) => v > 0)) series(a.transmittance, a.transmittance_stddev, '#c96a24', 'transmittance');
-      s += `<text x="${L + 8}" y="${T + 10}" font-size="12" fill="#2456c9">reflectance</text><text x="${L + 90}" y="${T + 10}" font-size="12" fill="#c96a24">transmittance</text>`;
+      s += `<text x="${L + 8}" y="${T + 10}" font-size="12" fill="#2456c9">reflectance</text>`;
+      if (a.transmittance.some((v) => v > 0)) s += `<text x="${L + 90}" y="${T + 10}" font-size="12" fill="#c96a24">transmittance</text>`;
       s += `<text x="${W - Rr}" y="${T + 10}" font-size="11" text-anchor="end">error bars ±2σ; θi ${inc.theta_deg}°</text>`;
       svg.innerHTML = s;
     }

@@ -43,7 +43,7 @@ struct DashboardOptions {
   bool insecure = false;          // allow a non-loopback address without TLS
   int max_grid_points = 32768;    // n_theta * n_phi of a grid request at most
   size_t max_body_bytes = 1 << 20;
-  int threads = 32;  // request threads (each keep-alive connection holds one while it is open)
+  int threads = 64;  // request threads (each keep-alive connection holds one while it is open)
 };
 
 class Dashboard {
