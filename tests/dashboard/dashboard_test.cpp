@@ -289,9 +289,9 @@ TEST_F(DashboardTest, AClientCannotCancelAnotherClientsJobAnAdminCanAndNoTokenGe
   EXPECT_EQ(r["client_api_cancel"]["body"]["code"].get<std::string>(), "PERMISSION_DENIED");
   EXPECT_EQ(r["client_api_cancel"]["body"]["message"].get<std::string>(),
             "bob may not cancel job " + job + " of alice: a client cancels only its own jobs");
-  EXPECT_EQ(r["state_after_client"].get<std::string>(), "QUEUED");
-  EXPECT_EQ(r["state_after_admin"].get<std::string>(), "CANCELLED");
-  EXPECT_EQ(r["state_after_retry"].get<std::string>(), "QUEUED");
+  EXPECT_EQ(r.value("state_after_client", ""), "QUEUED");
+  EXPECT_EQ(r.value("state_after_admin", ""), "CANCELLED");
+  EXPECT_EQ(r.value("state_after_retry", ""), "QUEUED");
   const CommandResult status = Gonio({"status", job, "--json"});
   EXPECT_THAT(status.out, HasSubstr("QUEUED")) << status.Describe();
 }

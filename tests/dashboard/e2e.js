@@ -169,6 +169,10 @@ async function roles(url, clientToken, adminToken, job, shots) {
       out.state_after_client = await page.$eval('#job-state', (s) => s.textContent);
       await ctx.close();
     }
+    if (out.state_after_client !== 'QUEUED') {  // the client's cancel worked: say so now
+      console.log('RESULT ' + JSON.stringify(out));
+      return;
+    }
     // An admin: clicking the button cancels; retry queues it again.
     {
       const ctx = await browser.createBrowserContext();
