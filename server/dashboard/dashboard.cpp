@@ -367,8 +367,10 @@ class DashboardImpl final : public Dashboard {
           std::string(absl::StripAsciiWhitespace(req.get_param_value("token")));
       if (!coordinator_->tokens_required() || coordinator_->Authenticate(token)) {
         if (coordinator_->tokens_required()) {
+          // SameSite=Strict: another site's form cannot post with it (no CSRF on cancel, retry).
           res.set_header("Set-Cookie",
-                         absl::StrCat(kCookie, "=", token, "; Path=/; HttpOnly; SameSite=Strict"));
+                         absl::StrCat(kCookie, "=", token, "; Path=/; HttpOnly; SameSite=Strict",
+                                      options_.tls_cert.empty() ? "" : "; Secure"));
         }
         res.status = 303;
         res.set_header("Location", "/");
@@ -500,6 +502,9 @@ class DashboardImpl final : public Dashboard {
         res.status = 413;
       } else if (res.status == 404) {
         SendError(res, grpc::StatusCode::NOT_FOUND, absl::StrCat("no page or API ", req.path));
+      } else if (res.status == 400) {
+        SendError(res, grpc::StatusCode::INVALID_ARGUMENT,
+                  "malformed HTTP request (a POST needs a Content-Length: send an empty body)");
       } else {
         const int code = res.status;
         SendError(res,
