@@ -22,6 +22,10 @@ find_package(spdlog CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(PNG REQUIRED)
+# cpp-httplib (Debian's libcpp-httplib-dev ships a shared library and only a pkg-config file):
+# the coordinator's /metrics (issue 13) and web dashboard (issue 15), and their tests.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(httplib REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
 # Warnings as an interface target, linked by every gonio target.
 add_library(gonio_warnings INTERFACE)

@@ -1,11 +1,9 @@
-# /metrics (issue 13): cpp-httplib from Debian (header plus a shared library, found by pkg-config).
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(httplib REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(gonio_server
   sqlite_db.cpp
   job_store.cpp
   job_finish.cpp
   job_attempts.cpp
+  job_detail.cpp
   auth.cpp
   metrics.cpp
   metrics_http.cpp
@@ -19,5 +17,7 @@ target_link_libraries(gonio_server
   PRIVATE gRPC::grpc++_reflection SQLite::SQLite3 spdlog::spdlog OpenSSL::Crypto
           PkgConfig::httplib gonio::warnings)
 
+add_subdirectory(dashboard)
+
 add_executable(gonio-coordinator main.cpp)
-target_link_libraries(gonio-coordinator PRIVATE gonio::server CLI11::CLI11 spdlog::spdlog gonio::warnings)
+target_link_libraries(gonio-coordinator PRIVATE gonio::server gonio::dashboard CLI11::CLI11 spdlog::spdlog gonio::warnings)

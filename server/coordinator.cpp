@@ -14,6 +14,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
 #include "auth.h"
 #include "gonio/proto/channel.h"
 #include "gonio/proto/plan.h"
@@ -21,6 +22,7 @@
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
+#include "google/protobuf/text_format.h"
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
@@ -198,6 +200,17 @@ class JobServiceImpl final : public proto::JobService::Service {
     return grpc::Status::OK;
   }
 
+  grpc::Status Retry(grpc::ServerContext* ctx, const proto::RetryJobRequest* req,
+                     proto::JobStatus* resp) override {
+    if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    if (grpc::Status s = CheckOwner(*ctx, req->job_id(), "retry"); !s.ok()) return s;
+    absl::StatusOr<proto::JobStatus> st = store_->RetryJob(req->job_id());
+    if (!st.ok()) return ToGrpc(st.status());
+    AddOwner(&*st);
+    *resp = std::move(*st);
+    return grpc::Status::OK;
+  }
+
   grpc::Status GetJobLogs(grpc::ServerContext* ctx, const proto::GetJobLogsRequest* req,
                           proto::JobLogs* resp) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
@@ -206,6 +219,25 @@ class JobServiceImpl final : public proto::JobService::Service {
         req->job_id(), req->has_task() ? std::optional<uint32_t>(req->task()) : std::nullopt);
     if (!logs.ok()) return ToGrpc(logs.status());
     *resp = std::move(*logs);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status Detail(grpc::ServerContext*, const proto::JobDetailRequest* req,
+                      proto::JobDetail* resp) override {
+    if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    absl::StatusOr<proto::JobDetail> d = store_->GetJobDetail(req->job_id());
+    if (!d.ok()) return ToGrpc(d.status());
+    AddOwner(d->mutable_status());
+    google::protobuf::TextFormat::PrintToString(d->material(), d->mutable_material_text());
+    // Each task's attempts from the attempt log (issue 13), the one reader of it.
+    absl::StatusOr<proto::JobLogs> logs = store_->JobLogs(req->job_id());
+    if (!logs.ok()) return ToGrpc(logs.status());
+    for (proto::TaskLog& log : *logs->mutable_tasks()) {
+      if (log.task_index() >= uint32_t(d->tasks_size())) continue;
+      *d->mutable_tasks(int(log.task_index()))->mutable_attempt_log() =
+          std::move(*log.mutable_attempts());
+    }
+    *resp = std::move(*d);
     return grpc::Status::OK;
   }
 
@@ -488,6 +520,46 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
     return grpc::Status::OK;
   }
 
+  grpc::Status Albedo(grpc::ServerContext*, const proto::AlbedoRequest* req,
+                      proto::AlbedoResponse* resp) override {
+    google::protobuf::RepeatedPtrField<proto::Direction> in;
+    *in.Add() = req->incident();
+    if (grpc::Status s = CheckDirection(req->incident(), "incident"); !s.ok()) return s;
+    if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    std::shared_ptr<const storage::BrdfQuery> q;
+    if (grpc::Status s = Prepare(req->job_id(), in, 8, &q); !s.ok()) {
+      // Prepare names the batch's item; a single direction is the request's `incident`.
+      return grpc::Status(s.error_code(),
+                          absl::StrReplaceAll(s.error_message(), {{"incoming[0]", "incident"}}));
+    }
+    absl::StatusOr<storage::Albedo> a = q->AlbedoAt(req->incident());
+    if (!a.ok()) return ToGrpc(a.status());
+    resp->mutable_wavelength_nm()->Add(a->wavelength_nm.begin(), a->wavelength_nm.end());
+    resp->mutable_reflectance()->Add(a->reflectance.begin(), a->reflectance.end());
+    resp->mutable_transmittance()->Add(a->transmittance.begin(), a->transmittance.end());
+    // Error bars: the records' Monte Carlo variances summed at the nearest sampled direction
+    // (the records are treated as independent; neighbouring cells' ratios are weakly correlated).
+    const Vec3 v = ToVec(req->incident());
+    const proto::IncidentSample* nearest = nullptr;
+    double best = -2;
+    for (const proto::IncidentSample& s : q->sphere().incident()) {
+      const Vec3 d = ToVec(s.incident());
+      const double c = d.x * v.x + d.y * v.y + d.z * v.z;
+      if (c > best) best = c, nearest = &s;
+    }
+    std::vector<double> var[2];
+    for (std::vector<double>& x : var) x.assign(a->wavelength_nm.size(), 0.0);
+    if (nearest != nullptr) {
+      for (const proto::CellRecord& r : nearest->records()) {
+        std::vector<double>& x = var[r.transmitted() ? 1 : 0];
+        for (int b = 0; b < r.variance_size() && b < int(x.size()); ++b) x[b] += r.variance(b);
+      }
+    }
+    for (double x : var[0]) resp->add_reflectance_stddev(std::sqrt(std::max(0.0, x)));
+    for (double x : var[1]) resp->add_transmittance_stddev(std::sqrt(std::max(0.0, x)));
+    return grpc::Status::OK;
+  }
+
  private:
   // The job's query, loaded once: the artifact's path from the store, then the file.
   absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> Query(const std::string& job_id) {
@@ -659,6 +731,15 @@ class CoordinatorImpl final : public CoordinatorServer {
     return tokens_ == nullptr ? absl::OkStatus() : tokens_->Reload();
   }
 
+  bool tokens_required() const override { return tokens_ != nullptr; }
+
+  std::optional<TokenHolder> Authenticate(const std::string& token) override {
+    if (tokens_ == nullptr || token.empty()) return std::nullopt;
+    const std::optional<Caller> c = tokens_->Find(token);
+    if (!c) return std::nullopt;
+    return TokenHolder{RoleName(c->role), c->name};
+  }
+
   std::shared_ptr<grpc::Channel> InProcessChannel() override {
     grpc::ChannelArguments args;
     args.SetMaxReceiveMessageSize(static_cast<int>(options_.max_message_bytes));
@@ -736,6 +817,20 @@ class CoordinatorImpl final : public CoordinatorServer {
 };
 
 }  // namespace
+
+bool CoordinatorServer::RoleMayCall(const std::string& role, const std::string& path) {
+  Role r;
+  if (role == "admin") {
+    r = Role::kAdmin;
+  } else if (role == "client") {
+    r = Role::kClient;
+  } else if (role == "worker") {
+    r = Role::kWorker;
+  } else {
+    return false;
+  }
+  return MethodAllowed(path, r);
+}
 
 absl::StatusOr<std::unique_ptr<CoordinatorServer>> CoordinatorServer::Start(
     const CoordinatorOptions& options) {

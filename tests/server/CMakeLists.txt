@@ -72,8 +72,6 @@ gonio_test(job_ops_test LABEL unit
 target_include_directories(job_ops_test PRIVATE ${CMAKE_SOURCE_DIR}/server)
 # The same on real processes: /metrics through a job with a real worker, priorities, `gonio logs`
 # and `gonio priority`, and their role checks.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(httplib REQUIRED IMPORTED_TARGET cpp-httplib)
 gonio_test(ops_process_test LABEL integration
   SOURCES ops_process_test.cpp
   LIBS gonio::proto gonio_test_common PkgConfig::httplib)
