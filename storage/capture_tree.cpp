@@ -6,6 +6,7 @@
 #include <tuple>
 
 #include "gonio/storage/sphere.h"
+#include "interpolation.h"
 #include "sphere_split.h"
 
 namespace gonio::storage {
@@ -42,15 +43,20 @@ class TreeBuilder {
         max_level_(std::min<uint32_t>(options.max_level, kMaxLevel)),
         min_rays_(options.min_rays),
         tolerance_(options.tolerance),
+        local_tolerance_(options.local_factor * options.tolerance),
         raw_(options.significance >= 1),
         chi2_threshold_(raw_ ? 0.0
                         : options.significance > 0
                             ? ChiSquareQuantile(3, options.significance)
                             : ChiSquareQuantile(3, kDefaultSubdivision.significance)),
+        log_significance_(std::log(options.significance > 0 && options.significance < 1
+                                       ? options.significance
+                                       : kDefaultSubdivision.significance)),
         transmitted_(transmitted),
         cell_frame_(frame.cell_frame()),
-        out_(out) {
-    const Rotation rot = frame.ExitTransform(transmitted);
+        out_(out),
+        rot_(frame.ExitTransform(transmitted)) {
+    const Rotation& rot = rot_;
     for (size_t i = 0; i < s.size(); ++i) {
       if ((s.transmitted[i] != 0) == transmitted) idx_.push_back(i);
     }
@@ -81,7 +87,9 @@ class TreeBuilder {
     }
     double total = 0;
     for (double v : sums) total += v;
-    g_ref_ = bins_ > 0 ? total / bins_ * inv_rays_ / (2 * kPi) : 0.0;
+    // The same light spread evenly: over 2 pi sr of solid angle (the paper's flux density), or
+    // over pi sr of projected solid angle (a uniform BRDF) for the noise-aware tests.
+    g_ref_ = bins_ > 0 ? total / bins_ * inv_rays_ / (raw_ ? 2 * kPi : kPi) : 0.0;
     std::array<size_t, 9> begin{};
     for (int r = 0; r < 8; ++r) begin[r + 1] = begin[r] + count[r];
     Partition(0, idx_.size(), begin.data(), 8);
@@ -141,7 +149,7 @@ class TreeBuilder {
         sp.mean_q += mean_[e] * mean_[e];
       }
       std::array<double, 4> child_omega;
-      for (int c = 0; c < 4; ++c) child_omega[c] = SolidAngle(child[c]);
+      for (int c = 0; c < 4; ++c) child_omega[c] = Measure(key, c, child[c]);
       if (ShouldSplit(sum, child_omega, sp)) {
         std::array<size_t, 5> bounds{lo};
         for (int c = 0; c < 4; ++c) bounds[c + 1] = bounds[c] + sp.count[c];
@@ -155,6 +163,15 @@ class TreeBuilder {
     Emit(key, lo, hi, sum);
   }
 
+  // A child's measure in the split tests: its solid angle for the paper's criterion (raw_),
+  // else its projected solid angle in the surface frame on its side of the horizon, the
+  // measure eq. 9 divides a record's ratio by -- so "uniform" means a uniform BRDF, and a
+  // Lambertian's cosine falloff is not structure to resolve.
+  double Measure(CellKey key, int c, const Triangle& t) const {
+    if (raw_) return SolidAngle(t);
+    return PolygonProjectedSolidAngle(internal::SurfaceCell(ChildKey(key, c), rot_, transmitted_));
+  }
+
   // The two tests of capture_tree.h: significance (weighted Pearson X^2 of the wavelength-mean
   // powers against the solid-angle split) and relevance (noise-corrected RMSD of the spectral
   // flux densities, averaged over wavelength, against tolerance * g_ref).
@@ -162,36 +179,70 @@ class TreeBuilder {
                    const Split& sp) const {
     if (tolerance_ < 0) return true;
     const double omega = child_omega[0] + child_omega[1] + child_omega[2] + child_omega[3];
+    if (!(omega > 0)) return false;
+    // A child wholly beyond the horizon (measure 0) can hold no exits; it takes no part.
+    std::array<bool, 4> in;
+    for (int c = 0; c < 4; ++c) in[c] = child_omega[c] > 1e-12 * omega;
     std::array<double, 4> f;
-    for (int c = 0; c < 4; ++c) f[c] = child_omega[c] / omega;
+    int parts = 0;
+    for (int c = 0; c < 4; ++c) {
+      f[c] = in[c] ? child_omega[c] / omega : 0.0;
+      parts += in[c];
+    }
     if (!raw_) {
       if (!(sp.mean_q > 0)) return false;
       const double total = sp.mean_sum[0] + sp.mean_sum[1] + sp.mean_sum[2] + sp.mean_sum[3];
       double x2 = 0;
       for (int c = 0; c < 4; ++c) {
+        if (!in[c]) continue;
         const double dev = sp.mean_sum[c] - f[c] * total;
         x2 += dev * dev / (f[c] * sp.mean_q);
       }
-      if (!(x2 > chi2_threshold_)) return false;
+      // Pearson's X^2 understates the evidence when the exits avoid children that hold much of
+      // the measure (a delta in a child with 97% of a cell clipped by the horizon: 500 exits
+      // give X^2 = 15.5, below the threshold, though a uniform BRDF leaves the other 3% empty
+      // with probability 0.97^500 = 2e-7). So the exact tail of that event counts as well:
+      // significant when (1 - share of the empty children)^n_eff < significance, n_eff =
+      // S^2 / Q the effective number of exits (n for equal powers).
+      double empty = 0;
+      for (int c = 0; c < 4; ++c) {
+        if (in[c] && sp.count[c] == 0) empty += f[c];
+      }
+      const double n_eff = total * total / sp.mean_q;
+      const bool empty_significant =
+          empty > 0 && empty < 1 && n_eff * std::log1p(-empty) < log_significance_;
+      if (!(x2 > chi2_threshold_) && !empty_significant) return false;
     }
 
-    double noise_factor = 0;  // sum_c (1 - f_c) / f_c
-    for (int c = 0; c < 4; ++c) noise_factor += (1 - f[c]) / f[c];
+    // The paper's criterion (raw_): the plain RMSD of the four children's flux densities. Else
+    // the RMSD over the cell, each child weighted by its share f_c of the measure, less its
+    // expected Monte Carlo part: Var(g_c - g) = Q_b (1 - f_c) / (f_c (N P)^2) under a uniform
+    // BRDF, so sum_c f_c Var = (parts - 1) Q_b / (N P)^2. Weighted, a sliver of a child (a cell
+    // cut by the horizon) neither dominates the deviations nor, through its 1 / f_c variance,
+    // cancels the rest (an unweighted sum let a 0.06% sliver's noise term hide a delta).
     const double norm = inv_rays_ / omega;  // ratio per sr of unit power over the cell
     double excess = 0;  // sum over bins of (squared deviations - their expected noise part)
     for (int b = 0; b < bins_; ++b) {
       const double parent = sum[b] * norm;
       double sq = 0;
       for (int c = 0; c < 4; ++c) {
+        if (!in[c]) continue;
         const double dev = sp.sums[c * size_t(bins_) + b] * inv_rays_ / child_omega[c] - parent;
-        sq += dev * dev;
+        sq += raw_ ? dev * dev : f[c] * dev * dev;
       }
-      excess += raw_ ? sq : sq - noise_factor * sp.q[b] * norm * norm;
+      excess += raw_ ? sq : sq - (parts - 1) * sp.q[b] * norm * norm;
     }
     // Clipped after the average over bins, not per bin: the positive part of each bin's noisy
     // estimate would leave a bias that more bins do not average away.
-    const double rmsd = std::sqrt(std::max(0.0, excess / bins_) / 4);
-    return rmsd > tolerance_ * g_ref_;
+    const double rmsd = std::sqrt(std::max(0.0, excess / bins_) / (raw_ ? parts : 1));
+    if (rmsd > tolerance_ * g_ref_) return true;
+    // ... or relative to the cell's own BRDF, so a lobe's flanks, a tenth of its peak, are
+    // resolved too (issue 7); the X^2 gate above keeps noise from splitting them.
+    if (raw_ || !(local_tolerance_ > 0)) return false;
+    double mean = 0;
+    for (int b = 0; b < bins_; ++b) mean += sum[b];
+    mean *= norm / bins_;
+    return rmsd > local_tolerance_ * mean;
   }
 
   // A leaf's record (eq. 8). The variance treats the incident rays as independent trials: X_j is
@@ -230,11 +281,14 @@ class TreeBuilder {
   const uint64_t rays_;
   const uint32_t max_level_, min_rays_;
   const double tolerance_;
+  const double local_tolerance_;
   const bool raw_;  // significance >= 1: the paper's criterion without noise handling
   const double chi2_threshold_;
+  const double log_significance_;
   const bool transmitted_;
   const proto::CellFrame cell_frame_;
   std::vector<proto::CellRecord>* out_;
+  const Rotation rot_;
   double g_ref_ = 0;
   std::vector<size_t> idx_, scratch_;
   std::vector<Vec3> dir_;

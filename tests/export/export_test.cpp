@@ -241,9 +241,11 @@ TEST(Export, MerlKlemsAndCsvOfALambertian) {
   }
   EXPECT_EQ(blocks, 3);  // X, Y, Z of an opaque reflector
 
-  // CSV of the same: many small reflected cells away from the mirror direction.
+  // CSV of the same: every record above the horizon, each bin (CsvRoundTrip counts them). The
+  // subdivision tests a uniform BRDF, so a Lambertian's cells stay large: at least a row per
+  // sampled angle and bin, not the hundreds of small cells a flux-density test used to make.
   int transmitted = 0;
-  EXPECT_GT(CsvRoundTrip(dir, d, &transmitted), 500);
+  EXPECT_GE(CsvRoundTrip(dir, d, &transmitted), 4 * 4);
   EXPECT_EQ(transmitted, 0);
 }
 
@@ -342,10 +344,22 @@ int CsvRoundTrip(const TempDir& dir, const Db& d, int* transmitted_rows) {
     transmitted += c[2] == "transmission";
     ++rows;
   }
-  std::printf("CSV: %d rows for %zu records x %d bins (%d transmitted)\n", rows, records,
-              d.query->bins(), transmitted);
+  // One row per bin of every record whose cell centre, taken back to the surface frame, lies on
+  // its side of the horizon (csv.cpp), counted here independently.
+  size_t shown = 0;
+  for (const proto::IncidentSample& s : d.db.sphere.incident()) {
+    const storage::CaptureFrame frame = storage::CaptureFrameFor(d.db.material, s.incident());
+    for (const proto::CellRecord& r : s.records()) {
+      const Vec3 c =
+          frame.ExitTransform(r.transmitted()).ApplyInverse(storage::CellCenter(r.key()));
+      shown += r.transmitted() ? c.z < 0 : c.z > 0;
+    }
+  }
+  std::printf("CSV: %d rows for %zu records x %d bins (%d transmitted), %zu records shown\n", rows,
+              records, d.query->bins(), transmitted, shown);
   EXPECT_GT(rows, 0);
   EXPECT_LE(size_t(rows), records * d.query->bins());
+  EXPECT_EQ(size_t(rows), shown * d.query->bins());
   *transmitted_rows = transmitted;
   return rows;
 }

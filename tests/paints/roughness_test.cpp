@@ -183,7 +183,7 @@ double WalterCellAverage(const storage::SphericalPolygon& p, const Vec3& i, doub
 // capture. Cells whose analytic average is above 10% of the peak are compared in groups (by where
 // their centres lie about the mirror direction: rings kRing wide, kSectors sectors), as the
 // flux-weighted mean over whole cells, sum f_k P_k / sum P_k (P_k projected solid angles). Each
-// group holds at least ~2000 of the 1.2 * 10^6 exits (printed as n; checked against 1000): its
+// group holds at least ~1000 of the 1.6 * 10^6 exits (printed as n; checked against 1000): its
 // relative standard error is at most 1/sqrt(1000) = 3.2%, so 15% is ~5 sigma.
 //
 // Near the horizon the capture's cells are large and few (the forward band beyond kGrazingDeg
@@ -205,7 +205,7 @@ struct Group {
 
 TEST(Roughness, RoughInterfaceLobeMatchesWalterBeckmann) {
   const double alpha = 2.0 * 3.0 / kCorrelationUm;
-  const uint64_t rays = 1200000;
+  const uint64_t rays = 1600000;
   const Traced t = TraceRough("rough-interface-3", rays);
   ASSERT_GT(t.sphere.incident_size(), 0);
   absl::StatusOr<storage::IncidentBrdf> brdf = storage::IncidentBrdf::Create(t.sphere, t.in);

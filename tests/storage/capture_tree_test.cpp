@@ -42,16 +42,19 @@ std::string Serialize(const std::vector<proto::CellRecord>& recs) {
   return t.SerializeAsString();
 }
 
-// Isotropic (cosine = false) or cosine-weighted exits over the upper hemisphere, one per ray,
-// with a spectrum that varies over the bins.
-ExitSamples Diffuse(int rays, int bins, bool cosine, uint64_t seed) {
+// Exits over the upper hemisphere, one per ray, of a BRDF proportional to 1 + a cos theta
+// (a = 0: a uniform BRDF, cosine-distributed exits), with a spectrum that varies over the bins.
+// Drawn as a mixture: a cosine direction with probability pi / (pi + 2 pi a / 3), else one
+// with density cos^2 theta (z = u^(1/3)).
+ExitSamples Diffuse(int rays, int bins, double a, uint64_t seed) {
   ExitSamples s;
   s.bins = bins;
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
   std::vector<double> spec(bins);
+  const double p_cosine = 1 / (1 + 2 * a / 3);
   for (int i = 0; i < rays; ++i) {
-    const double z = cosine ? std::sqrt(u(rng)) : u(rng);
+    const double z = u(rng) < p_cosine ? std::sqrt(u(rng)) : std::cbrt(u(rng));
     const double phi = 2 * kPi * u(rng);
     const double r = std::sqrt(std::max(0.0, 1 - z * z));
     for (int b = 0; b < bins; ++b) spec[b] = 0.5 + 0.4 * u(rng) * (b + 1) / bins;
@@ -86,17 +89,18 @@ TEST(CaptureTree, DeltaGoesToOneCellAtMaxLevelWithAllThePower) {
   }
 }
 
-// Monte Carlo noise must not drive splitting: an isotropic distribution has no structure and
-// stays at the root octants; a cosine one has real structure, resolved to the depth the
-// tolerance asks for, and ten times the rays do not make the tree deeper or larger.
+// Monte Carlo noise must not drive splitting: exits of a uniform BRDF (cosine-distributed) have
+// no structure and stay at the root octants; a BRDF proportional to 1 + 4 cos theta has real
+// structure, resolved to the depth the tolerance asks for, and ten times the rays give the same
+// depth and a record count within 25% either way.
 TEST(CaptureTree, NoiseDoesNotDeepenTheTree) {
   constexpr int kBins = 20;
-  for (bool cosine : {false, true}) {
+  for (double k : {0.0, 4.0}) {
     int deepest_at[2] = {0, 0};
     size_t records_at[2] = {0, 0};
-    for (int k = 0; k < 2; ++k) {
-      const int rays = k ? 200000 : 20000;
-      const ExitSamples s = Diffuse(rays, kBins, cosine, 42);
+    for (int n = 0; n < 2; ++n) {
+      const int rays = n ? 200000 : 20000;
+      const ExitSamples s = Diffuse(rays, kBins, k, 42);
       SubdivisionOptions opt;
       opt.max_level = 10;
       const auto recs = BuildCaptureRecords(s, rays, opt, SurfaceFrame());
@@ -117,7 +121,7 @@ TEST(CaptureTree, NoiseDoesNotDeepenTheTree) {
       }
       EXPECT_EQ(exits, uint64_t(rays));
       // A cell only split if it held at least min_rays exits.
-      for (const auto& [key, n] : under) ASSERT_GE(n, opt.min_rays) << key;
+      for (const auto& [key, m] : under) ASSERT_GE(m, opt.min_rays) << key;
       // Conservation: the ratios sum to the captured power over the incident rays.
       std::vector<double> total(kBins, 0.0);
       for (size_t i = 0; i < s.size(); ++i) {
@@ -125,23 +129,28 @@ TEST(CaptureTree, NoiseDoesNotDeepenTheTree) {
       }
       const auto sum = SumRatios(recs, kBins, false);
       for (int b = 0; b < kBins; ++b) EXPECT_NEAR(sum[b], total[b] / rays, 1e-12);
-      std::printf("%s, %d rays: %zu records, deepest level %d\n", cosine ? "cosine" : "isotropic",
-                  rays, recs.size(), deepest);
-      deepest_at[k] = deepest;
-      records_at[k] = recs.size();
+      std::printf("BRDF ~ 1 + %g cos, %d rays: %zu records, deepest level %d\n", k, rays,
+                  recs.size(), deepest);
+      deepest_at[n] = deepest;
+      records_at[n] = recs.size();
     }
-    if (!cosine) {
+    if (k == 0) {
       EXPECT_EQ(records_at[0], 4u);  // the four upper octants, never split
       EXPECT_EQ(records_at[1], 4u);
+      continue;
     }
-    EXPECT_LE(deepest_at[1], deepest_at[0]);
-    EXPECT_LE(records_at[1], records_at[0]);
+    // Both ways (issue 10, item 2): a tree deeper or larger at the lower count means noise
+    // drove splits; one that never splits fails the depth.
+    EXPECT_GE(deepest_at[1], 1);
+    EXPECT_EQ(deepest_at[1], deepest_at[0]);
+    EXPECT_LE(double(records_at[1]), 1.25 * double(records_at[0]));
+    EXPECT_LE(double(records_at[0]), 1.25 * double(records_at[1]));
     EXPECT_LT(deepest_at[1], 5);
   }
 }
 
 TEST(CaptureTree, ToleranceAndLevelCapControlSplitting) {
-  const ExitSamples s = Diffuse(20000, 3, true, 5);
+  const ExitSamples s = Diffuse(20000, 3, 0, 5);
   SubdivisionOptions never{1e9, 1, 10};
   auto recs = BuildCaptureRecords(s, 20000, never, SurfaceFrame());
   EXPECT_EQ(recs.size(), 4u);  // the four upper roots
@@ -153,57 +162,101 @@ TEST(CaptureTree, ToleranceAndLevelCapControlSplitting) {
 }
 
 // The criterion in closed form: m exits at the centre of each child of root 0, with powers
-// giving flux densities g in the three corner children and f3 in the middle one.
-ExitSamples FourChildren(int per_child, uint64_t rays, const double (&flux)[4]) {
+// giving BRDFs (ratio over the child's projected solid angle) g in the three corner children and
+// g3 in the middle one.
+ExitSamples FourChildren(int per_child, uint64_t rays, const double (&brdf)[4], int root = 0,
+                         uint64_t first_source = 0) {
   ExitSamples s;
   s.bins = 1;
-  uint64_t source = 0;
+  uint64_t source = first_source;
   for (int c = 0; c < 4; ++c) {
-    const CellKey child = ChildKey(RootKey(0), c);
-    const double p = flux[c] * CellSolidAngle(child) * rays / per_child;
+    const CellKey child = ChildKey(RootKey(root), c);
+    const double p = brdf[c] * CellProjectedSolidAngle(child) * rays / per_child;
     for (int m = 0; m < per_child; ++m) s.Add(CellCenter(child), false, source++, &p);
   }
   return s;
 }
 
-TEST(CaptureTree, SplitsExactlyWhenSignificantAndNoiseCorrectedRmsdExceedsTolerance) {
+// The statistics of capture_tree.h for root 0's split, from the powers of its exits.
+struct Criterion {
+  double x2 = 0, noise = 0, rmsd = 0, mean = 0;  // mean: the cell's own BRDF
+};
+Criterion RootZeroCriterion(const ExitSamples& s, uint64_t rays) {
   const CellKey root = RootKey(0);
-  double child_omega[4], omega = 0;
-  for (int c = 0; c < 4; ++c) omega += child_omega[c] = CellSolidAngle(ChildKey(root, c));
-  constexpr uint64_t kRays = 100;
-  constexpr int kPerChild = 1000;
-  const double flux[4] = {0.3, 0.3, 0.3, 0.9};
-  const ExitSamples s = FourChildren(kPerChild, kRays, flux);
-  // The statistics of capture_tree.h, from the powers.
+  double child_p[4], p = 0;
+  for (int c = 0; c < 4; ++c) p += child_p[c] = CellProjectedSolidAngle(ChildKey(root, c));
   double sum_c[4] = {0, 0, 0, 0}, total = 0, q = 0;
   for (size_t i = 0; i < s.size(); ++i) {
-    sum_c[i / kPerChild] += s.power[i];
+    if (RootOf(s.direction[i]) != 0) continue;
+    const int c = ChildContaining(CellTriangle(root), s.direction[i]);
+    sum_c[c] += s.power[i];
     total += s.power[i];
     q += s.power[i] * s.power[i];
   }
-  double x2 = 0, sq = 0, noise_factor = 0;
-  const double parent = total / kRays / omega;
+  Criterion k;
+  // Squared deviations weighted by the children's shares, less their expected noise part,
+  // sum_c f_c (1 - f_c) / f_c = 3 times Q / (N P)^2.
+  double sq = 0;
+  k.mean = total / rays / p;
   for (int c = 0; c < 4; ++c) {
-    const double f = child_omega[c] / omega;
-    x2 += (sum_c[c] - f * total) * (sum_c[c] - f * total) / (f * q);
-    sq += std::pow(sum_c[c] / kRays / child_omega[c] - parent, 2);
-    noise_factor += (1 - f) / f;
+    const double f = child_p[c] / p;
+    k.x2 += (sum_c[c] - f * total) * (sum_c[c] - f * total) / (f * q);
+    sq += f * std::pow(sum_c[c] / rays / child_p[c] - k.mean, 2);
   }
-  const double noise = noise_factor * q / std::pow(kRays * omega, 2);
-  const double rmsd = std::sqrt((sq - noise) / 4);
-  const double g_ref = total / kRays / (2 * kPi);
-  const double criterion = rmsd / g_ref;
-  ASSERT_GT(x2, ChiSquareQuantile(3, kDefaultSubdivision.significance));
-  ASSERT_GT(noise, 0.0);
+  k.noise = 3 * q / std::pow(rays * p, 2);
+  k.rmsd = std::sqrt(sq - k.noise);
+  return k;
+}
+
+size_t Level1Records(const std::vector<proto::CellRecord>& recs) {
+  size_t n = 0;
+  for (const auto& r : recs) n += KeyRoot(r.key()) == 0 && KeyLevel(r.key()) == 1;
+  return n;
+}
+
+TEST(CaptureTree, SplitsExactlyWhenSignificantAndNoiseCorrectedRmsdExceedsTolerance) {
+  constexpr uint64_t kRays = 100;
+  constexpr int kPerChild = 1000;
+  const double brdf[4] = {0.3, 0.3, 0.3, 0.9};
+  const ExitSamples s = FourChildren(kPerChild, kRays, brdf);
+  const Criterion k = RootZeroCriterion(s, kRays);
+  // g_ref: the tree's whole ratio spread as a uniform BRDF over the hemisphere (pi sr
+  // projected); all of it is in root 0 here.
+  double total = 0;
+  for (double v : s.power) total += v;
+  const double g_ref = total / kRays / kPi;
+  const double criterion = k.rmsd / g_ref;
+  ASSERT_GT(k.x2, ChiSquareQuantile(3, kDefaultSubdivision.significance));
+  ASSERT_GT(k.noise, 0.0);
+  // The local test (rmsd > 1.5 tolerance x the cell's own BRDF, 4 g_ref here) is the weaker one.
+  ASSERT_GT(k.mean, 3 * g_ref);
   for (double factor : {0.999999, 1.000001}) {
     const auto recs = BuildCaptureRecords(s, kRays, {criterion * factor, 1, 1}, SurfaceFrame());
     EXPECT_EQ(recs.size(), factor < 1 ? 4u : 1u) << "criterion " << criterion;
   }
-  std::printf("X^2 = %.1f (threshold %.2f), noise-corrected RMSD / g_ref = %.4f\n", x2,
+  std::printf("X^2 = %.1f (threshold %.2f), noise-corrected RMSD / g_ref = %.4f\n", k.x2,
               ChiSquareQuantile(3, kDefaultSubdivision.significance), criterion);
+  // The local test binds where the rest of the tree carries most of the light: a uniform BRDF
+  // of 100 times the flux in root 1 (its exits at its children's centres in proportion to their
+  // projected solid angles: X^2 = 0, it never splits) makes g_ref 25 times larger, and root 0
+  // splits exactly when its RMSD exceeds local_factor x tolerance x its own mean BRDF.
+  ExitSamples with_bright = s;
+  const double bright[4] = {30, 30, 30, 30};
+  with_bright.Append(FourChildren(kPerChild, kRays, bright, 1, 4 * kPerChild));
+  const double local = k.rmsd / (kDefaultSubdivision.local_factor * k.mean);
+  for (double factor : {0.999999, 1.000001}) {
+    SubdivisionOptions o{local * factor, 1, 1};
+    const auto recs = BuildCaptureRecords(with_bright, kRays, o, SurfaceFrame());
+    EXPECT_EQ(Level1Records(recs), factor < 1 ? 4u : 0u) << "local criterion " << local;
+    EXPECT_EQ(recs.size(), factor < 1 ? 5u : 2u);
+    // Without the local test (local_factor 0) the global one, far from met, keeps it whole.
+    o.local_factor = 0;
+    EXPECT_EQ(BuildCaptureRecords(with_bright, kRays, o, SurfaceFrame()).size(), 2u);
+  }
+  std::printf("local criterion: RMSD / (1.5 x own BRDF) = %.4f\n", local);
   // The significance guard: the same flux in one exit per child is not distinguishable from a
   // uniform cell (X^2 is kPerChild times smaller), so it stays whole even at tolerance 0.
-  const ExitSamples sparse = FourChildren(1, kRays, flux);
+  const ExitSamples sparse = FourChildren(1, kRays, brdf);
   EXPECT_EQ(BuildCaptureRecords(sparse, kRays, {0.0, 1, 1}, SurfaceFrame()).size(), 1u);
   // Nor does a lax significance split it: the noise correction leaves no RMSD.
   EXPECT_EQ(BuildCaptureRecords(sparse, kRays, {0.0, 1, 1, 0.9}, SurfaceFrame()).size(), 1u);
@@ -263,7 +316,7 @@ TEST(CaptureTree, ReflectedAndTransmittedAreSeparateTreesOverOneKeySpace) {
 }
 
 TEST(CaptureTree, DeterministicAndAppendKeepsOrder) {
-  ExitSamples s = Diffuse(30000, 4, true, 9);
+  ExitSamples s = Diffuse(30000, 4, 0, 9);
   const ExitSamples lobe = [] {
     ExitSamples l;
     l.bins = 4;

@@ -2,8 +2,11 @@
 // Lambertian reflector of reflectance 0.6 sampled at theta 0, 30, 60 with 10^5 rays, and of a
 // diffuse transmitter (synthetic exits written through BuildCaptureRecords, MergeCaptureTrees
 // and WriteBrdfDatabase), at theta_i 5, 15, 45, 55 -- between the samples -- on a grid of
-// theta_o up to 89 degrees and all phi_o: rho / pi (T / pi) within 3% plus three times the
-// Monte Carlo error of the records the point is read from.
+// theta_o up to 89 degrees and all phi_o: rho / pi (T / pi) within 3% at every point, as issue
+// 7 states it. The subdivision tests a uniform BRDF (capture_tree.h), so a Lambertian's cells stay
+// large and each record holds thousands of exits: the largest relative Monte Carlo error of a
+// record read is printed (1.7% for the reflector at 10^5 rays; the transmitter, whose cells the
+// horizon cuts smaller, is captured with 10^6 rays to bring its records near 1%).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -74,7 +77,7 @@ void EvalSweep(const testing::TempDir& dir, const std::string& db_file,
         const std::vector<double> f = testing::ParseJson(r.out)["value"].Numbers();
         ASSERT_FALSE(f.empty());
         const double sigma = RecordError(sphere, ti, DirectionFromAngles(theta_o, po));
-        const double tol = 0.03 + 3 * sigma;
+        const double tol = 0.03;
         const double rel = f[0] / want - 1;
         ++sweep.points;
         if (std::abs(rel) > 0.03) {
@@ -130,7 +133,7 @@ TEST(QueryCli, DiffuseTransmitterEverywhere) {
   m.mutable_backing()->set_index(1.5);
   proto::SamplingPlan plan;
   for (double t : kSampled) plan.add_theta_deg(t);
-  plan.set_rays(100000);
+  plan.set_rays(1000000);
   plan.set_wavelengths(1);
   plan = proto::WithDefaults(plan);
   const std::vector<proto::Direction> dirs = proto::IncidentDirections(plan);

@@ -161,9 +161,10 @@ TEST(Energy, RecordsSumToTheStoredAlbedo) {
 }
 
 // Merge (3.2): the same job's task results in any order -- and each tree's records in any order
-// -- give a byte-identical database.
+// -- give a byte-identical database. A rough interface: its lobe has structure that each
+// direction resolves differently (a Lambertian is one uniform BRDF, whose trees coincide).
 TEST(Merge, AnyPermutationOfTaskResultsGivesAByteIdenticalDatabase) {
-  const proto::Material m = testing::ClearOverLambertian(1.5, 1.0, 0.6);
+  const proto::Material m = testing::Preset("rough-interface-3");
   proto::SamplingPlan plan = testing::MakePlan({0, 20, 40, 60}, 5000, 8, {0, 90});
   plan.set_power_threshold(1e-3);
   const std::vector<proto::CaptureTree> trees = testing::TraceTrees(m, plan);

@@ -36,30 +36,45 @@ struct ExitSamples {
 // children when all of these hold:
 //  - it holds at least `min_rays` exits and lies above `max_level` (a level cap);
 //  - the split is statistically significant: with p_i the power of exit i averaged over
-//    wavelength, S_c the sum over child c, S over the cell, f_c = Omega_c / Omega the child's
-//    share of the solid angle and Q = sum p_i^2 over the cell, the weighted Pearson statistic
+//    wavelength, S_c the sum over child c, S over the cell, f_c = P_c / P the child's share of
+//    the cell's projected solid angle (in the surface frame, on its side of the horizon: the
+//    measure eq. 9 divides a ratio by; children with no measure take no part) and Q = sum p_i^2
+//    over the cell, the weighted Pearson statistic
 //      X^2 = sum_c (S_c - f_c S)^2 / (f_c Q)
-//    exceeds the chi-square(3) quantile at 1 - `significance`. Under "the flux density is uniform
-//    over the cell" it is chi-square with 3 degrees of freedom (for unit powers it is Pearson's),
-//    so Monte Carlo noise splits a cell with probability `significance` only;
+//    exceeds the chi-square(3) quantile at 1 - `significance`, or the children holding no exit
+//    have a share e of the measure that a uniform BRDF would leave empty only with probability
+//    (1 - e)^(S^2 / Q) < `significance` (the exact tail that X^2 understates when the exits avoid
+//    a large part of the cell, as a delta does). Under "the BRDF is uniform over the cell" X^2
+//    is chi-square with 3 degrees of freedom (for unit powers it is Pearson's), so Monte Carlo
+//    noise splits a cell with probability about `significance` only, and a Lambertian's cosine
+//    falloff is not mistaken for structure;
 //  - the structure is worth a split (the paper's RMSD criterion): with, per wavelength bin, the
-//    squared RMSD of the children's flux densities g_c = S_c / (N Omega_c) about the cell's
-//    g = S / (N Omega) less its expected Monte Carlo part (1/4) sum_c (1 - f_c) / f_c Q_b /
-//    (N Omega)^2 (Q_b = sum of squared powers in bin b), the root of its mean over the bins
-//    (clipped at 0) exceeds `tolerance` * g_ref; g_ref is the tree's wavelength-mean total ratio
-//    over 2 pi, the flux density of the same light spread evenly over a hemisphere. Without the
-//    noise part the estimate converges to the true RMSD as rays are added instead of shrinking
-//    towards it from above, so more rays do not make the tree deeper.
+//    children's BRDFs g_c = S_c / (N P_c) and the cell's g = S / (N P), the mean square
+//    deviation over the cell sum_c f_c (g_c - g)^2 less its expected Monte Carlo part
+//    (parts - 1) Q_b / (N P)^2 (Q_b = sum of squared powers in bin b, parts the children with
+//    measure), the root of its mean over the bins (clipped at 0) exceeds `tolerance` * g_ref or
+//    `local_factor` * `tolerance` * (the cell's wavelength-mean g); g_ref is the tree's
+//    wavelength-mean total ratio over pi, the BRDF of the same light spread evenly over a
+//    hemisphere. Weighting by f_c keeps a sliver of a child (a cell cut by the horizon) from
+//    dominating the deviations or, through its noise part, cancelling them. Without the noise
+//    part the estimate converges to the true RMSD as rays are added instead of shrinking towards
+//    it from above, so more rays do not make the tree deeper. The local test resolves a lobe's
+//    flanks (issue 7).
+// With significance >= 1 (the paper's criterion as printed) the measures are solid angles, the
+// densities flux densities, the RMSD the plain one of the four children, g_ref the ratio over
+// 2 pi, and there is no local test.
 // N is the incident ray count; reflected and transmitted exits are separate trees. Defaults (what a
 // plan's zero fields mean): tolerance 0.2, min_rays 64, max_level 10, significance 1e-3 (an X^2
-// threshold of 16.27). significance >= 1 turns the noise handling off: no X^2 test and the raw RMSD
-// (the paper's criterion as printed). tolerance < 0 (API only; plans cannot say it) skips both
-// tests: every cell holding at least min_rays exits splits down to max_level.
+// threshold of 16.27), local_factor 1.5 (API only: the local test's tolerance is 0.3).
+// significance >= 1 turns the noise handling off: no X^2 test and the raw RMSD (the paper's
+// criterion as printed). tolerance < 0 (API only; plans cannot say it) skips both tests: every
+// cell holding at least min_rays exits splits down to max_level.
 struct SubdivisionOptions {
   double tolerance = 0.2;
   uint32_t min_rays = 64;
   uint32_t max_level = 10;
   double significance = 1e-3;
+  double local_factor = 1.5;
 };
 inline constexpr SubdivisionOptions kDefaultSubdivision{};
 
