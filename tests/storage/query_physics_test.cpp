@@ -77,9 +77,11 @@ struct Comparison {
 // where the model exceeds 10% of its peak over the grid: |captured / model - 1| <= tol plus
 // three times the Monte Carlo error of the records read (RecordError). Prints the points
 // beyond tol alone.
+// plain: |captured / model - 1| <= tol alone, as issue 7 states it.
 template <typename Model>
 Comparison CompareGrid(const proto::BrdfSphere& sphere, const BrdfQuery& q, const Vec3& in,
-                       bool transmitted, double tol, double spacing, const Model& model) {
+                       bool transmitted, double tol, double spacing, const Model& model,
+                       bool plain = false) {
   std::vector<std::array<double, 3>> pts;
   double peak = 0;
   for (int t = 0; t <= 60; t += 5) {
@@ -105,7 +107,7 @@ Comparison CompareGrid(const proto::BrdfSphere& sphere, const BrdfQuery& q, cons
       std::printf("  (%2.0f, %3.0f): model %.5f captured %.5f rel %+.3f (record error %.3f)\n", t,
                   p, m, f, rel, sigma);
     }
-    EXPECT_NEAR(f, m, (tol + 3 * sigma) * m) << "theta_o " << t << " phi_o " << p;
+    EXPECT_NEAR(f, m, (plain ? tol : tol + 3 * sigma) * m) << "theta_o " << t << " phi_o " << p;
   }
   std::printf(
       "%d grid points above 10%% of the peak: worst %.3f, %d beyond %.2f; largest "
@@ -120,16 +122,17 @@ double Brdf015(const Vec3& i, const Vec3& o) {
   return testing::WalterBrdf(i, o, 0.15, kMatrixIndex);
 }
 
-// Points in the flanks: rough-interface-3 (alpha 0.3) sampled at theta 30 with 2 * 10^5 rays,
-// eval from (30, 180) at every grid point above 10% of the model's peak within 10% plus three
-// times the Monte Carlo error of the record read. That error is not small: the subdivision's
-// significance test splits the flanks down to cells of one to three hundred exits (6-10%), and
-// the point value conserves each cell's flux, so it keeps that noise; the capture's systematic
-// part (double scattering, which the single-scattering model lacks) adds a few per cent near
-// the rim. The figures printed say how many points are beyond 10% alone.
+// Points in the flanks: rough-interface-3 (alpha 0.3) sampled at theta 30 with 10^6 rays, eval
+// from (30, 180) at every grid point above 10% of the model's peak within 10% plus three times
+// the Monte Carlo error of the record read (1.1-1.3% at the points beyond 10%, 4.3% at most).
+// Not the plain 10% of issue 7: at 10^6 rays 8 of 157 points stay 10-13% off (at 2 * 10^5 they
+// were 12, the worst 29% where a record held 10% noise), each 8-10 of its record's sigmas, so
+// systematic: the traced surface is one realisation of a 2 mm Gaussian height field, with
+// multiple scattering, and the single-scattering Walter model is not exact for it (the
+// Roughness test finds groups of cells holding thousands of exits 12% off the model).
 TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
   const proto::Material m = testing::Preset("rough-interface-3");
-  const BrdfDatabase db = testing::TraceJob(m, testing::MakePlan({30}, 200000, 1));
+  const BrdfDatabase db = testing::TraceJob(m, testing::MakePlan({30}, 1000000, 1));
   const auto q = Query(db.sphere);
   ASSERT_NE(q, nullptr);
   std::printf("rough-interface-3 BRDF at 30, eval from (30, 180):\n");
@@ -139,11 +142,12 @@ TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
 }
 
 // The transmitted lobe of a rough interface over a clear half-space of index 1.3, against
-// Walter's BTDF on the same grid (theta_o from -z), within 10% plus three record errors. The
+// Walter's BTDF on the same grid (theta_o from -z), within 10% at every point, as issue 7 states
+// it (10^6 rays: the worst point 7.8%, the records read within 8.8%). The
 // RMS height is 6 um (alpha 0.6): refraction into n = 1.3 narrows the lobe about fourfold, and
 // alpha 0.3 leaves only two grid points above a tenth of its peak.
 TEST(QueryPhysics, TransmittedLobeMatchesWalterBtdf) {
-  const BrdfDatabase db = testing::TraceJob(RoughOverClear(6), testing::MakePlan({30}, 200000, 1));
+  const BrdfDatabase db = testing::TraceJob(RoughOverClear(6), testing::MakePlan({30}, 1000000, 1));
   const auto q = Query(db.sphere);
   ASSERT_NE(q, nullptr);
   const Vec3 in = DirectionFromAngles(30, 180);
@@ -161,24 +165,25 @@ TEST(QueryPhysics, TransmittedLobeMatchesWalterBtdf) {
   std::printf("transmittance: model %.4f, captured %.4f\n", model_t, a->transmittance[0]);
   EXPECT_NEAR(a->transmittance[0], model_t, 0.03 * model_t);
   std::printf("rough interface over clear, BTDF at 30 from (30, 180):\n");
-  const Comparison c = CompareGrid(db.sphere, *q, in, true, 0.10, 1.0, Btdf06);
+  const Comparison c = CompareGrid(db.sphere, *q, in, true, 0.10, 1.0, Btdf06, /*plain=*/true);
   EXPECT_GT(c.compared, 10);
 }
 
-// Between samples: rough-interface-1.5 (alpha 0.15) sampled at 0, 10, ..., 60; the BRDF
+// Between samples: rough-interface-1.5 (alpha 0.15) sampled at 0, 10, ..., 60 (3 * 10^5 rays
+// each); the BRDF
 // interpolated at 35 against the model within 15% where it exceeds 10% of its peak (theta_o up
 // to 60), and the interpolated albedo within 5% of a run sampled at 35 directly.
 TEST(QueryPhysics, RoughInterfaceBetweenSamples) {
   const proto::Material m = testing::Preset("rough-interface-1.5");
   const BrdfDatabase db =
-      testing::TraceJob(m, testing::MakePlan({0, 10, 20, 30, 40, 50, 60}, 60000, 1));
+      testing::TraceJob(m, testing::MakePlan({0, 10, 20, 30, 40, 50, 60}, 300000, 1));
   const auto q = Query(db.sphere);
   ASSERT_NE(q, nullptr);
   const Vec3 in = DirectionFromAngles(35, 180);
   std::printf("rough-interface-1.5 BRDF interpolated at 35 from (35, 180):\n");
   const Comparison c = CompareGrid(db.sphere, *q, in, false, 0.15, 10.0, Brdf015);
   EXPECT_GT(c.compared, 10);
-  const BrdfDatabase direct = testing::TraceJob(m, testing::MakePlan({35}, 60000, 1));
+  const BrdfDatabase direct = testing::TraceJob(m, testing::MakePlan({35}, 300000, 1));
   absl::StatusOr<Albedo> interpolated = q->AlbedoAt(in);
   absl::StatusOr<Albedo> sampled = ComputeAlbedo(direct.sphere, 35, 0);
   ASSERT_TRUE(interpolated.ok() && sampled.ok());
