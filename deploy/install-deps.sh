@@ -17,6 +17,9 @@ packages=(
   libcairo2-dev fonts-dejavu-core libpugixml-dev
   # deploy/format.sh and its check in the suite.
   clang-format-14
+  # deploy/fuzz.sh and the Fuzz.* tests (issue 13): clang with libFuzzer and the ASan/UBSan
+  # runtimes (libclang_rt.fuzzer, .asan, .ubsan_standalone).
+  clang-14 libclang-rt-14-dev
   libopenexr-dev
   # exports and fits (issue 11): Ceres and NLopt solvers.
   libceres-dev libnlopt-cxx-dev

@@ -7,6 +7,8 @@
 
 namespace gonio::proto {
 namespace {
+constexpr double kMinWavelengthNm = 1.0;  // shortest min_nm
+constexpr double kMinBinWidthNm = 1e-3;   // narrowest wavelength bin
 absl::Status Invalid(const std::string& field, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat("plan.", field, ": ", what));
 }
@@ -73,9 +75,17 @@ absl::Status ValidatePlan(const SamplingPlan& p, const PlanLimits& limits) {
     return Invalid("wavelengths",
                    absl::StrCat("must be in [1, ", kMaxWavelengths, "], got ", p.wavelengths()));
   }
-  if (!(p.min_nm() > 0 && p.max_nm() > p.min_nm() && p.max_nm() < 1e5)) {
-    return Invalid("min_nm", absl::StrCat("need 0 < min_nm < max_nm, got [", p.min_nm(), ", ",
-                                          p.max_nm(), "]"));
+  // Found by the plan fuzzer (tests/fuzz, issue 13): 0 < min_nm let a 1e-320 nm band through,
+  // whose bins have infinite wavenumbers, and a band a few ulps wide has bins with lo == hi.
+  if (!(p.min_nm() >= kMinWavelengthNm && p.max_nm() > p.min_nm() && p.max_nm() < 1e5)) {
+    return Invalid("min_nm",
+                   absl::StrCat("need ", kMinWavelengthNm, " <= min_nm < max_nm < 100000 nm, got [",
+                                p.min_nm(), ", ", p.max_nm(), "]"));
+  }
+  if (!((p.max_nm() - p.min_nm()) / p.wavelengths() >= kMinBinWidthNm)) {
+    return Invalid("wavelengths",
+                   absl::StrCat(p.wavelengths(), " bins over [", p.min_nm(), ", ", p.max_nm(),
+                                "] nm are narrower than ", kMinBinWidthNm, " nm"));
   }
   if (!(p.subdivision_tolerance() >= 0 && std::isfinite(p.subdivision_tolerance()))) {
     return Invalid("subdivision_tolerance", "must be >= 0");
