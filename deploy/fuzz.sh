@@ -70,6 +70,7 @@ for t in "${targets[@]}"; do
   max_len=4096
   case "$t" in
     material) seeds+=("$root/client/presets") ;;
+    capture_tree) max_len=32768 ;;
     database) max_len=131072 ;;
   esac
   echo "deploy/fuzz.sh: $t for $seconds s"

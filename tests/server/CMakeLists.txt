@@ -65,3 +65,9 @@ gonio_test(auth_unit_test LABEL unit
   SOURCES auth_unit_test.cpp
   LIBS gonio::server gonio::proto)
 target_include_directories(auth_unit_test PRIVATE ${CMAKE_SOURCE_DIR}/server)
+# Issue 13: one job through three coordinator SIGKILLs, two SIGTERMs and a worker SIGKILL during
+# each; byte-identical to the embedded run, attempts no more than the kills explain.
+gonio_test(repeated_fault_test LABEL fault
+  SOURCES repeated_fault_test.cpp
+  LIBS gonio::proto gonio_test_common SQLite::SQLite3)
+add_dependencies(repeated_fault_test gonio-coordinator gonio-worker gonio)
