@@ -1,4 +1,5 @@
-# Benchmarks: programs that print figures, run by hand (never by ctest). Build with
+# Benchmarks: programs that print figures, run by hand (never by ctest, but for load_bench's short
+# zero-errors run at the end of this file). Build with
 #   cmake --build BUILD --target storage_size_accuracy_bench && BUILD/bin/storage_size_accuracy_bench
 add_executable(storage_size_accuracy_bench size_accuracy_bench.cpp)
 target_link_libraries(storage_size_accuracy_bench PRIVATE gonio::storage gonio::worker
@@ -44,3 +45,14 @@ target_compile_definitions(render_bench PRIVATE GONIO_SOURCE_DIR="${CMAKE_SOURCE
 # Python bindings (issue 12): db.eval through Python beside the C++ loop and the CLI, a script:
 #   cmake --build BUILD --target gonio gonio_python
 #   PYTHONPATH=BUILD/client/python GONIO_BIN_DIR=BUILD/bin /usr/bin/python3 tests/bench/python_eval_bench.py
+# Load on the coordinator (issue 13): 100 `gonio status` processes (then 100 gRPC channels)
+# polling and 50 Watch streams while 4 workers run a job; p50/p99 latency, the coordinator's
+# threads and RSS; exits non-zero on any error. The suite runs it briefly (LoadBench.ZeroErrors).
+#   cmake --build BUILD --target load_bench gonio gonio-coordinator gonio-worker
+#   BUILD/bin/load_bench [--pollers 100] [--watchers 50] [--workers 4] [--seconds 20]
+add_executable(load_bench load_bench.cpp)
+target_link_libraries(load_bench PRIVATE gonio::proto gonio_test_common gRPC::grpc++
+                      gonio::warnings)
+add_dependencies(load_bench gonio gonio-coordinator gonio-worker)
+add_test(NAME LoadBench.ZeroErrors COMMAND load_bench --seconds 8)
+set_tests_properties(LoadBench.ZeroErrors PROPERTIES LABELS integration TIMEOUT 600)
