@@ -32,14 +32,17 @@ using ::testing::StartsWith;
 std::unique_ptr<BackgroundProcess> StartCoordinator(const std::string& dir, int port,
                                                     std::vector<std::string> extra,
                                                     std::string* address) {
-  std::vector<std::string> argv = {"/bin/sh",
-                                   "-c",
-                                   "ulimit -v 2000000 && exec \"$0\" \"$@\"",
-                                   BinaryPath("gonio-coordinator"),
-                                   "--listen",
-                                   "127.0.0.1:" + std::to_string(port),
-                                   "--data-dir",
-                                   dir};
+#ifdef __SANITIZE_ADDRESS__
+  // AddressSanitizer reserves terabytes of address space for its shadow memory, so under
+  // deploy/sanitize.sh the limit would stop the coordinator from starting; the RSS check stays.
+  const char* limit = "exec \"$0\" \"$@\"";
+#else
+  const char* limit = "ulimit -v 2000000 && exec \"$0\" \"$@\"";
+#endif
+  std::vector<std::string> argv = {"/bin/sh",    "-c",
+                                   limit,        BinaryPath("gonio-coordinator"),
+                                   "--listen",   "127.0.0.1:" + std::to_string(port),
+                                   "--data-dir", dir};
   argv.insert(argv.end(), extra.begin(), extra.end());
   auto p = std::make_unique<BackgroundProcess>(argv, dir + "-coordinator");
   *address = p->WaitForStdoutLine("listening on ", 30);
