@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # The whole test suite under AddressSanitizer and UndefinedBehaviorSanitizer (issue 13), with g++:
 #
-#   deploy/sanitize.sh [--build-dir DIR] [--jobs N] [--no-build] [CTEST ARGS...]
+#   deploy/sanitize.sh [--build-dir DIR] [--jobs N] [--no-build] [--target T]... [CTEST ARGS...]
 #
 # configures DIR (default build-asan) with -fsanitize=address,undefined -fno-omit-frame-pointer
-# (a UBSan finding aborts its test: -fno-sanitize-recover), builds everything and runs ctest with
+# (a UBSan finding aborts its test: -fno-sanitize-recover), builds everything (or only the
+# --target's, for a quick look at a few test binaries) and runs ctest with
 # the given arguments (e.g. `-L unit`, `-R Harden`); with none, the whole suite but label fuzz
 # (those targets are their own ASan + UBSan build, deploy/fuzz.sh). Leaks are reported
 # (LeakSanitizer) and fail the test. The Python module's tests run in a second ctest pass with
@@ -16,12 +17,14 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 build_dir="$root/build-asan"
 jobs="$(nproc)"
 build=1
+targets=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --build-dir) build_dir="$2"; shift 2 ;;
     --jobs) jobs="$2"; shift 2 ;;
     --no-build) build=0; shift ;;
-    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+    --target) targets+=(--target "$2"); shift 2 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) break ;;
   esac
 done
@@ -35,7 +38,7 @@ if [ "$build" = 1 ]; then
   cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo "${launcher[@]}" \
     -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
     -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined"
-  cmake --build "$build_dir" -j"$jobs"
+  cmake --build "$build_dir" -j"$jobs" "${targets[@]}"
 fi
 
 # halt_on_error: the first report ends the process (and fails its test); detect_leaks: LSan.

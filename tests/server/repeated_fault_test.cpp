@@ -1,11 +1,11 @@
 // Issue 13, "faults any number of times": one job, during which the coordinator is killed with
-// SIGKILL and restarted three times and stopped with SIGTERM and restarted twice, and during each
-// of those outages the worker holding a lease is killed with SIGKILL (and started again). The
-// job still SUCCEEDS, its database is byte-identical to the embedded `gonio run` of the same
-// material and plan, and the attempts in the tasks table are no more than the kills explain:
-// one per task, plus one per killed worker's lease, plus one per lease that a SIGKILL of the
-// coordinator cut off between its commit and the worker's receipt (counted here, not assumed:
-// a lease in the store that its worker never logged starting).
+// SIGKILL and restarted three times and stopped with SIGTERM and restarted twice. Each outage
+// starts while both workers trace a task, lasts longer than a lease, and kills one of them with
+// SIGKILL (started again after). The job still SUCCEEDS, its database is byte-identical to the
+// embedded `gonio run` of the same material and plan, and the attempts in the tasks table are no
+// more than the kills explain: one per task, plus one per killed worker's lease, plus one per
+// lease that a SIGKILL of the coordinator cut off between its commit and the worker's receipt
+// (counted here, not assumed: a lease in the store that its worker never logged starting).
 #include <signal.h>
 #include <sqlite3.h>
 
@@ -199,20 +199,21 @@ TEST_F(RepeatedFaultTest, JobSurvivesThreeKillsAndTwoSigtermsOfTheCoordinatorAnd
   int worker_kills = 0, cut_off_leases = 0, explained = 0;
   for (size_t f = 0; f < faults.size(); ++f) {
     SCOPED_TRACE("fault " + std::to_string(f + 1) + " (" + strsignal(faults[f]) + ")");
-    // Wait for a worker that is tracing a task of the job: its lease is in the store and its log
-    // says it started that task.
-    int victim = -1;
+    // Wait until both workers are tracing tasks of the job (each one's lease in the store, its
+    // log naming the task), so the outage finds work in flight on the survivor too; the
+    // victims alternate.
+    const int victim = int(f % 2);
     ASSERT_TRUE(test_common::WaitUntil(
         [&] {
+          int tracing = 0;
           for (const LeasedTask& t : LeasedTasks(store_, job)) {
             for (int w = 0; w < 2; ++w) {
               if (workers_[w].Id() == t.worker_id && workers_[w].LastStarted(job) == t.idx) {
-                victim = w;
-                return true;
+                ++tracing;
               }
             }
           }
-          return false;
+          return tracing == 2;
         },
         90))
         << Logs();
@@ -253,6 +254,9 @@ TEST_F(RepeatedFaultTest, JobSurvivesThreeKillsAndTwoSigtermsOfTheCoordinatorAnd
     workers_[victim].process->Signal(SIGKILL);
     ASSERT_TRUE(workers_[victim].process->WaitExit(30).has_value());
     ++worker_kills;
+    // Down for longer than a lease (2 s), so the surviving worker's lease would have run out
+    // had the restart not given it the downtime back (B5).
+    std::this_thread::sleep_for(std::chrono::milliseconds(2500));
     StartCoordinator();
     const std::string base = victim == 0 ? "a-" : "b-";
     StartWorker(workers_[victim], base + std::to_string(++restarts[victim]));
