@@ -76,3 +76,9 @@ gonio_test(ops_process_test LABEL integration
   SOURCES ops_process_test.cpp
   LIBS gonio::proto gonio_test_common PkgConfig::httplib)
 add_dependencies(ops_process_test gonio gonio-coordinator gonio-worker)
+# Issue 13: one job through three coordinator SIGKILLs, two SIGTERMs and a worker SIGKILL during
+# each; byte-identical to the embedded run, attempts no more than the kills explain.
+gonio_test(repeated_fault_test LABEL fault
+  SOURCES repeated_fault_test.cpp
+  LIBS gonio::proto gonio_test_common SQLite::SQLite3)
+add_dependencies(repeated_fault_test gonio-coordinator gonio-worker gonio)
