@@ -229,15 +229,26 @@ TEST(Export, MerlKlemsAndCsvOfALambertian) {
     ++blocks;
     if (std::string(wd.child("Wavelength").text().get()) != "Visible") continue;
     ASSERT_EQ(std::string(wdb.child("WavelengthDataDirection").text().get()), "Reflection Front");
-    double worst_sum = 0;
+    double worst_sum = 0, worst_entry = 0, mean_entry = 0;
     for (int i = 0; i < 145; ++i) {
       double s = 0;
-      for (int j = 0; j < 145; ++j) s += v[j * 145 + i] * lambda[j];  // rows: outgoing
+      for (int j = 0; j < 145; ++j) {
+        s += v[j * 145 + i] * lambda[j];  // rows: outgoing
+        worst_entry = std::max(worst_entry, std::abs(v[j * 145 + i] * kPi / 0.5 - 1));
+        mean_entry += v[j * 145 + i] / (145.0 * 145.0);
+      }
       worst_sum = std::max(worst_sum, std::abs(s / 0.5 - 1));
     }
     std::printf("Klems: hemispherical sums of the Y block within %.3f%% of 0.5 (145 patches)\n",
                 100 * worst_sum);
     EXPECT_LT(worst_sum, 0.01);
+    // The sums are made the query's albedo; how each row divides among the patches is the
+    // writer's own estimate, and for a Lambertian every entry is 0.5/pi: this is what catches a
+    // wrong patch geometry or projected solid angle.
+    std::printf("Klems: entries' mean %.5f (0.5/pi = %.5f), largest deviation %.2f%%\n", mean_entry,
+                0.5 / kPi, 100 * worst_entry);
+    EXPECT_NEAR(mean_entry * kPi / 0.5, 1.0, 0.01);
+    EXPECT_LT(worst_entry, 0.3);  // 14.9% seen: Monte Carlo noise of the draws per patch
   }
   EXPECT_EQ(blocks, 3);  // X, Y, Z of an opaque reflector
 
