@@ -5,7 +5,7 @@ include(GoogleTest)
 # gonio_test(NAME LABEL label SOURCES ... LIBS ...): one GoogleTest binary, its tests discovered
 # into CTest with the label (unit, physics, integration, fault).
 function(gonio_test name)
-  cmake_parse_arguments(T "" "LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "LABEL;TIMEOUT" "SOURCES;LIBS;PROPERTIES" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main gonio::warnings)
   target_compile_definitions(${name} PRIVATE
@@ -13,7 +13,7 @@ function(gonio_test name)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS ${T_LABEL} TIMEOUT ${T_TIMEOUT}
+  gtest_discover_tests(${name} PROPERTIES LABELS ${T_LABEL} TIMEOUT ${T_TIMEOUT} ${T_PROPERTIES}
                        DISCOVERY_TIMEOUT 60)
 endfunction()
 

@@ -174,7 +174,8 @@ int Run(const Options& o) {
     proto::SubmitRequest req;
     *req.mutable_material() = *material;
     for (int i = 0; i < 32; ++i) req.mutable_plan()->add_theta_deg(2.5 * i);
-    req.mutable_plan()->set_rays(60000);
+    // Far more than the load lasts, even on a loaded machine; it is cancelled at the end.
+    req.mutable_plan()->set_rays(600000);
     req.mutable_plan()->set_wavelengths(4);
     proto::SubmitResponse resp;
     const grpc::Status s = jobs->Submit(&ctx, req, &resp);
@@ -213,6 +214,9 @@ int Run(const Options& o) {
   std::vector<std::unique_ptr<grpc::ClientContext>> watch_contexts(o.watchers);
   for (int i = 0; i < o.watchers; ++i) {
     watch_contexts[i] = std::make_unique<grpc::ClientContext>();
+    // A connect that fails on a machine under load is retried until the stream opens; a refusal
+    // by the coordinator (--max-watch-streams) still ends the stream with its error.
+    watch_contexts[i]->set_wait_for_ready(true);
     watchers.emplace_back([&, i] {
       auto stub = proto::JobService::NewStub(OwnChannel(address, 1000 + i));
       proto::WatchJobRequest req;

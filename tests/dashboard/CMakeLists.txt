@@ -5,25 +5,19 @@ find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_program(GONIO_NPM npm REQUIRED)
 
 set(DASH_NODE_DIR ${CMAKE_CURRENT_BINARY_DIR}/node)
-set(DASH_NODE_STAMP ${DASH_NODE_DIR}/node_modules/.gonio-npm-ci)
-add_custom_command(
-  OUTPUT ${DASH_NODE_STAMP}
-  COMMAND ${CMAKE_COMMAND} -E make_directory ${DASH_NODE_DIR}
-  COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/package.json
-          ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json ${DASH_NODE_DIR}
-  # The Chromium is Debian's: puppeteer-core downloads no browser.
-  COMMAND ${CMAKE_COMMAND} -E env PUPPETEER_SKIP_DOWNLOAD=1
-          ${GONIO_NPM} ci --no-audit --no-fund --loglevel=error --prefix ${DASH_NODE_DIR}
-  COMMAND ${CMAKE_COMMAND} -E touch ${DASH_NODE_STAMP}
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/package.json ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json
-  COMMENT "npm ci: puppeteer-core for the dashboard test"
-  VERBATIM)
-add_custom_target(dashboard_node_modules DEPENDS ${DASH_NODE_STAMP})
+# `npm ci` runs as the first test of the dashboard's (a CTest fixture), not in the build: building
+# and running gonio (the README's first command) must not need the npm registry.
+add_test(NAME DashboardSetup.NpmCi
+         COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR} -DDIR=${DASH_NODE_DIR}
+                 -DNPM=${GONIO_NPM} -P ${CMAKE_CURRENT_SOURCE_DIR}/npm_ci.cmake)
+set_tests_properties(DashboardSetup.NpmCi PROPERTIES
+  FIXTURES_SETUP dashboard_node LABELS integration TIMEOUT 900)
 
 gonio_test(dashboard_test LABEL integration TIMEOUT 1200
+  PROPERTIES FIXTURES_REQUIRED dashboard_node
   SOURCES dashboard_test.cpp
   LIBS gonio::proto gonio_test_common PkgConfig::httplib nlohmann_json::nlohmann_json gRPC::grpc++)
-add_dependencies(dashboard_test dashboard_node_modules gonio-coordinator gonio-worker gonio)
+add_dependencies(dashboard_test gonio-coordinator gonio-worker gonio)
 target_compile_definitions(dashboard_test PRIVATE
   GONIO_DASHBOARD_E2E="${CMAKE_CURRENT_SOURCE_DIR}/e2e.js"
   GONIO_DASHBOARD_NODE_MODULES="${DASH_NODE_DIR}/node_modules"

@@ -201,7 +201,19 @@ TEST(OpsProcess, MetricsFollowAJobRunByARealWorker) {
     EXPECT_GE(succeeded_counts[i], succeeded_counts[i - 1]) << "scrape " << i;
   }
   EXPECT_EQ(depths.back(), 0);
-  const Scrape after = ScrapeMetrics(c.metrics_port);
+  // The merge's and the last Complete call's timings are recorded just after the job shows
+  // SUCCEEDED (the call's interceptor ends after its response): wait for them, then check every
+  // figure exactly.
+  Scrape after;
+  test_common::WaitUntil(
+      [&] {
+        after = ScrapeMetrics(c.metrics_port);
+        return after.count("gonio_merge_seconds_count{result=\"ok\"}") >= 1 &&
+               after.count(
+                   "gonio_rpc_seconds_count{method=\"WorkerService/Complete\",code=\"OK\"}") >=
+                   kTasks;
+      },
+      30);
   EXPECT_EQ(after.at("gonio_queued_tasks"), 0) << after.text;
   EXPECT_EQ(after.at("gonio_leased_tasks"), 0);
   EXPECT_EQ(after.at("gonio_attempts_total{outcome=\"succeeded\"}"), kTasks) << after.text;

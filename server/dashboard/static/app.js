@@ -5,6 +5,9 @@
 const FINAL = new Set(['SUCCEEDED', 'FAILED', 'CANCELLED']);
 let me = { name: '', role: 'admin', tokens_required: false };
 let timer = null;
+// Bumped by every route change: a page's poll whose answer arrives after the user moved on must
+// neither draw over the new page nor reschedule (it would cancel the new page's own timer).
+let generation = 0;
 
 function el(tag, attrs = {}, ...children) {
   const e = document.createElement(tag);
@@ -82,10 +85,12 @@ async function showJobs(main) {
   const tbody = el('tbody');
   table.append(head, tbody);
   let first = true;
+  const gen = generation;
   const tick = async () => {
-    if (location.hash !== '' && !location.hash.startsWith('#/jobs')) return;
+    if (gen !== generation) return;
     try {
       const r = await api('/api/jobs');
+      if (gen !== generation) return;
       const jobs = (r.jobs || []).slice().reverse();  // newest first
       tbody.replaceChildren(...jobs.map((j) => el('tr', { 'data-job': j.job_id },
         el('td', {}, el('a', { href: `#/job/${j.job_id}` }, j.job_id)),
@@ -113,10 +118,12 @@ async function showWorkers(main) {
   const tbody = el('tbody');
   main.append(el('div', { class: 'scroll' }, el('table', {}, el('thead', {}, el('tr', {},
     ['Name', 'Id', 'Threads', 'Last seen', 'Current task', 'Completed'].map((h) => el('th', { scope: 'col' }, h)))), tbody)));
+  const gen = generation;
   const tick = async () => {
-    if (!location.hash.startsWith('#/workers')) return;
+    if (gen !== generation) return;
     try {
       const r = await api('/api/workers');
+      if (gen !== generation) return;
       tbody.replaceChildren(...(r.workers || []).map((w) => el('tr', {},
         el('td', {}, w.name), el('td', {}, w.worker_id), el('td', { class: 'num' }, w.threads),
         el('td', {}, fmtTime(w.last_seen_unix_ms)),
@@ -147,13 +154,16 @@ async function showJob(main, id) {
       tick();
     } catch (e) { toast(`${what}: ${e.message}`); document.getElementById('action-error').textContent = e.message; }
   };
+  const gen = generation;
   const tick = async () => {
-    if (location.hash !== `#/job/${id}`) return;
+    if (gen !== generation) return;
     let d;
     try { d = await api(`/api/jobs/${id}`); } catch (e) {
+      if (gen !== generation) return;
       main.replaceChildren(el('h1', {}, `Job ${id}`), el('p', { class: 'error', role: 'alert' }, e.message));
       return;
     }
+    if (gen !== generation) return;
     const s = d.status;
     const canChange = mayChange(s.owner);
     const why = canChange ? null : 'only its owner or an admin may';
@@ -206,6 +216,7 @@ async function showJob(main, id) {
 }
 
 async function route() {
+  ++generation;
   clearTimeout(timer);
   if (window.GonioViewer) window.GonioViewer.unmount();
   const main = document.getElementById('main');
