@@ -8,6 +8,8 @@ add_custom_command(
   DEPENDS ${GONIO_PRESET_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_presets.cmake
   COMMENT "Embedding client presets")
 
+# JSON for --json output and the dashboard (gonio::json).
+add_subdirectory(json)
 # Colorimetry (CIE 1931, D65, CIELAB, sRGB), shared by the CLI, plots and the renderer.
 add_subdirectory(colour)
 # `gonio plot`: cairo drawing of a database (gonio::plot).
@@ -26,7 +28,6 @@ add_library(gonio_client
   ${GONIO_PRESETS_CPP}
   embedded.cpp
   remote.cpp
-  json_writer.cpp
   progress.cpp
   sampling_flags.cpp
   plot_command.cpp
@@ -42,7 +43,7 @@ add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_client
-  PUBLIC gonio::storage gonio::proto gonio::colour gRPC::grpc++
+  PUBLIC gonio::storage gonio::proto gonio::colour gonio::json gRPC::grpc++
   PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::export gonio::fit
           PkgConfig::cairo CLI11::CLI11 spdlog::spdlog gonio::warnings)
 

@@ -8,6 +8,7 @@
 #include <map>
 #include <thread>
 
+#include "absl/status/status.h"
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
@@ -21,6 +22,7 @@
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
 #include "httplib.h"
+#include "json_writer.h"
 #include "spdlog/spdlog.h"
 
 namespace gonio::dashboard {
@@ -29,45 +31,10 @@ namespace {
 constexpr char kCookie[] = "gonio_token";
 constexpr double kCallSeconds = 60;
 
-const char* CodeName(grpc::StatusCode c) {
-  switch (c) {
-    case grpc::StatusCode::OK:
-      return "OK";
-    case grpc::StatusCode::CANCELLED:
-      return "CANCELLED";
-    case grpc::StatusCode::UNKNOWN:
-      return "UNKNOWN";
-    case grpc::StatusCode::INVALID_ARGUMENT:
-      return "INVALID_ARGUMENT";
-    case grpc::StatusCode::DEADLINE_EXCEEDED:
-      return "DEADLINE_EXCEEDED";
-    case grpc::StatusCode::NOT_FOUND:
-      return "NOT_FOUND";
-    case grpc::StatusCode::ALREADY_EXISTS:
-      return "ALREADY_EXISTS";
-    case grpc::StatusCode::PERMISSION_DENIED:
-      return "PERMISSION_DENIED";
-    case grpc::StatusCode::RESOURCE_EXHAUSTED:
-      return "RESOURCE_EXHAUSTED";
-    case grpc::StatusCode::FAILED_PRECONDITION:
-      return "FAILED_PRECONDITION";
-    case grpc::StatusCode::ABORTED:
-      return "ABORTED";
-    case grpc::StatusCode::OUT_OF_RANGE:
-      return "OUT_OF_RANGE";
-    case grpc::StatusCode::UNIMPLEMENTED:
-      return "UNIMPLEMENTED";
-    case grpc::StatusCode::INTERNAL:
-      return "INTERNAL";
-    case grpc::StatusCode::UNAVAILABLE:
-      return "UNAVAILABLE";
-    case grpc::StatusCode::DATA_LOSS:
-      return "DATA_LOSS";
-    case grpc::StatusCode::UNAUTHENTICATED:
-      return "UNAUTHENTICATED";
-    default:
-      return "UNKNOWN";
-  }
+// grpc::StatusCode and absl::StatusCode share their numbers (both are google.rpc.Code).
+std::string CodeName(grpc::StatusCode c) {
+  std::string name = absl::StatusCodeToString(static_cast<absl::StatusCode>(c));
+  return name.empty() ? "UNKNOWN" : name;
 }
 
 // The HTTP status that says the same as a gRPC code (google.rpc.Code's documented mapping).
@@ -103,51 +70,8 @@ int HttpStatus(grpc::StatusCode c) {
   }
 }
 
-std::string JsonString(absl::string_view s) {
-  std::string out = "\"";
-  for (unsigned char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (c < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
-          out += buf;
-        } else {
-          out += static_cast<char>(c);
-        }
-    }
-  }
-  return out + "\"";
-}
-
-// A finite double as JSON, shortest round-trip form (what protobuf's JSON printer writes too).
-std::string JsonNumber(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  double back = 0;
-  for (int p = 6; p <= 17; ++p) {
-    char shorter[32];
-    std::snprintf(shorter, sizeof shorter, "%.*g", p, v);
-    if (absl::SimpleAtod(shorter, &back) && back == v) return shorter;
-  }
-  return buf;
-}
+using client::internal::JsonNumber;
+using client::internal::JsonString;
 
 void SendError(httplib::Response& res, grpc::StatusCode code, const std::string& message) {
   res.status = HttpStatus(code);
