@@ -16,10 +16,12 @@
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "process.h"
+#include "sql_util.h"
 
 namespace gonio {
 namespace {
 
+using gonio::testing::SqlInt;
 using test_common::BackgroundProcess;
 using test_common::BinaryPath;
 using test_common::TempDir;
@@ -56,20 +58,6 @@ int64_t StatusKb(pid_t pid, const std::string& field) {
     if (line.rfind(field + ":", 0) == 0) return std::stoll(line.substr(field.size() + 1));
   }
   return -1;
-}
-
-int64_t SqlInt(const std::string& path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  sqlite3_stmt* st = nullptr;
-  int64_t v = -1;
-  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK &&
-      sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK &&
-      sqlite3_step(st) == SQLITE_ROW) {
-    v = sqlite3_column_int64(st, 0);
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return v;
 }
 
 proto::Material Preset(const std::string& name) {

@@ -25,12 +25,14 @@
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "job_store.h"
+#include "sql_util.h"
 #include "test_util.h"
 
 namespace gonio::server {
 namespace {
 
 namespace fs = std::filesystem;
+using gonio::testing::SqlInt;
 using ::testing::HasSubstr;
 using ::testing::Not;
 using ::testing::StartsWith;
@@ -77,20 +79,6 @@ void Sql(const std::string& path, const std::string& sql) {
   EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK) << (err ? err : "");
   sqlite3_free(err);
   sqlite3_close(db);
-}
-
-int64_t SqlInt(const std::string& path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  sqlite3_stmt* st = nullptr;
-  int64_t v = -1;
-  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK &&
-      sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK &&
-      sqlite3_step(st) == SQLITE_ROW) {
-    v = sqlite3_column_int64(st, 0);
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return v;
 }
 
 // B1: 32768 theta x 65536 phi is 2^31 directions, which wrapped an int negative and passed.

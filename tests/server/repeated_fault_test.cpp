@@ -24,10 +24,12 @@
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "process.h"
+#include "sql_util.h"
 
 namespace gonio {
 namespace {
 
+using gonio::testing::SqlInt;
 using test_common::BackgroundProcess;
 using test_common::BinaryPath;
 using test_common::CommandResult;
@@ -72,20 +74,6 @@ std::vector<LeasedTask> LeasedTasks(const std::string& store, const std::string&
   }
   sqlite3_close(db);
   return out;
-}
-
-int64_t SqlInt(const std::string& path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  sqlite3_stmt* st = nullptr;
-  int64_t v = -1;
-  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK &&
-      sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK &&
-      sqlite3_step(st) == SQLITE_ROW) {
-    v = sqlite3_column_int64(st, 0);
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return v;
 }
 
 // A gonio-worker process and what its log says about it.
