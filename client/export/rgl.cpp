@@ -265,18 +265,69 @@ absl::Status WriteRgl(const storage::BrdfDatabase& db, const storage::BrdfQuery&
       const size_t base = (a * ntheta + t) * cells;
       for (size_t k = 0; k < cells; ++k) vndf[base + k] = float(warp.data()[k]);
       std::vector<double> s_all(cells * bins, 0.0);
-      absl::Status failed;
+      // The exit's height wo.z at a point of the sample square: the warp's half vector there,
+      // wi reflected about it.
+      auto exit_z = [&](double sx, double sy) {
+        const auto [um, vm] = warp.Sample(sx, sy);
+        const Vec3 h = Spherical(UToTheta(um), VToPhi(vm) + phi_offset);
+        return Normalize(h * (2 * Dot(wi, h)) - wi).z;
+      };
+      std::vector<char> below(cells, 0);
       internal::ParallelFor(int(cells), [&](int k) {
         const int x = k % m, y = k / m;
         const auto [um, vm] = warp.Sample(double(x) / (m - 1), double(y) / (m - 1));
         const Vec3 h = Spherical(UToTheta(um), VToPhi(vm) + phi_offset);
         const Vec3 wo = h * (2 * Dot(wi, h)) - wi;
-        if (wo.z <= 1e-9) return;  // below the horizon: nothing reflected
+        if (wo.z <= 1e-9) {  // below the horizon: continued from its neighbours below
+          below[k] = 1;
+          return;
+        }
         std::vector<double> f(bins);
         if (!query.Evaluate(in, Normalize(wo), f.data()).ok()) return;
         const double scale = Normalize(wo).z * 4 * sigma_i / ndf.Eval(um, vm);
         for (int b = 0; b < bins; ++b) s_all[size_t(k) * bins + b] = std::max(0.0, f[b] * scale);
       });
+      // A vertex below the horizon stores the value that makes a reader's bilinear S, along each
+      // grid edge from an above-horizon neighbour A, reach zero exactly where that edge crosses
+      // the horizon (at t* from A, found by bisection on the warp): S = S_A (1 - 1 / t*),
+      // averaged over its above-horizon neighbours. S = f cos(theta_o) 4 sigma / D goes to zero
+      // at the horizon (masking ends every reflection there), so a cell the horizon cuts then
+      // interpolates S -- and the reader's f = S D / (4 sigma cos) -- like the cells above it,
+      // instead of holding S_A up to the horizon (zero stored below: f blows up as 1/cos) or
+      // following the warp's nonlinear reflection far below it (f cos continued: dominated by
+      // grazing lobes' vertices deep below the horizon). Readers query only wo.z > 0, so the
+      // negative values are never returned as such.
+      std::vector<double> continued(cells * bins, 0.0);
+      internal::ParallelFor(int(cells), [&](int k) {
+        if (!below[k]) return;
+        const int x = k % m, y = k / m;
+        const double sx = double(x) / (m - 1), sy = double(y) / (m - 1);
+        int used = 0;
+        const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+        for (int e = 0; e < 4; ++e) {
+          if (nx[e] < 0 || nx[e] >= m || ny[e] < 0 || ny[e] >= m) continue;
+          const int a = ny[e] * m + nx[e];
+          if (below[a]) continue;
+          const double ax = double(nx[e]) / (m - 1), ay = double(ny[e]) / (m - 1);
+          double lo = 0, hi = 1;  // exit_z > 0 at lo (A), <= 0 at hi (this vertex)
+          for (int it = 0; it < 40; ++it) {
+            const double t = 0.5 * (lo + hi);
+            (exit_z(ax + t * (sx - ax), ay + t * (sy - ay)) > 0 ? lo : hi) = t;
+          }
+          const double t_star = std::max(0.5 * (lo + hi), 1e-6);
+          for (int b = 0; b < bins; ++b) {
+            continued[size_t(k) * bins + b] += s_all[size_t(a) * bins + b] * (1 - 1 / t_star);
+          }
+          ++used;
+        }
+        if (used > 0) {
+          for (int b = 0; b < bins; ++b) continued[size_t(k) * bins + b] /= used;
+        }
+      });
+      for (size_t k = 0; k < cells; ++k) {
+        if (!below[k]) continue;
+        for (int b = 0; b < bins; ++b) s_all[k * bins + b] = continued[k * bins + b];
+      }
       for (size_t k = 0; k < cells; ++k) {
         lum[base + k] = float(std::max(0.0, luminance_of(&s_all[k * bins])));
         for (int b = 0; b < bins; ++b) {

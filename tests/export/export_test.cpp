@@ -80,10 +80,13 @@ void RglRoundTrip(const std::string& name, const Db& d, const TempDir& dir) {
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(0, 1);
   // Figures: f cos(theta_o) over all pairs (what the format stores and what Mitsuba's and
-  // pbrt's readers return: S D / (4 sigma)), and f itself for theta_o below 70 degrees and
-  // (printed, not asserted) below 80: a reader's division by cos(theta_o) magnifies the warped
-  // grid's interpolation error at grazing exit, where the horizon cuts the grid's cells.
-  double err2 = 0, val2 = 0, err2_f = 0, val2_f = 0, err2_80 = 0, val2_80 = 0;
+  // pbrt's readers return: S D / (4 sigma)), and f itself for theta_o below 70 and 85 degrees
+  // (below 80 and over all pairs printed, not asserted): a reader's division by cos(theta_o)
+  // magnifies whatever the warped grid's bilinear S leaves at the horizon, where the horizon
+  // cuts the grid's cells, and a handful of pairs within 0.1 degree of it (cos < 2e-3) carry
+  // nearly all of the all-pairs figure.
+  double err2 = 0, val2 = 0, err2_f = 0, val2_f = 0, err2_80 = 0, val2_80 = 0, err2_85 = 0,
+         val2_85 = 0, err2_all = 0, val2_all = 0;
   std::vector<double> fr(bins), fq(bins);
   const double tmax = d.query->max_theta_deg();
   for (int k = 0; k < 10000; ++k) {
@@ -96,6 +99,8 @@ void RglRoundTrip(const std::string& name, const Db& d, const TempDir& dir) {
       const double e = fr[b] - fq[b];
       err2 += e * e * wo.z * wo.z;
       val2 += fq[b] * fq[b] * wo.z * wo.z;
+      err2_all += e * e;
+      val2_all += fq[b] * fq[b];
       if (wo.z > std::cos(Radians(70))) {
         err2_f += e * e;
         val2_f += fq[b] * fq[b];
@@ -104,15 +109,23 @@ void RglRoundTrip(const std::string& name, const Db& d, const TempDir& dir) {
         err2_80 += e * e;
         val2_80 += fq[b] * fq[b];
       }
+      if (wo.z > std::cos(Radians(85))) {
+        err2_85 += e * e;
+        val2_85 += fq[b] * fq[b];
+      }
     }
   }
-  const double rms = std::sqrt(err2 / val2), rms_f = std::sqrt(err2_f / val2_f);
+  const double rms = std::sqrt(err2 / val2), rms_f = std::sqrt(err2_f / val2_f),
+               rms_85 = std::sqrt(err2_85 / val2_85);
   std::printf(
       "%s: RGL vs BrdfQuery::Evaluate at 10000 random pairs: RMS error of f cos(theta_o) "
-      "%.2f%% of its RMS value; of f for theta_o < 70: %.2f%% (< 80: %.2f%%)\n",
-      name.c_str(), 100 * rms, 100 * rms_f, 100 * std::sqrt(err2_80 / val2_80));
+      "%.2f%% of its RMS value; of f for theta_o < 70: %.2f%%, < 80: %.2f%%, < 85: %.2f%% (all: "
+      "%.2f%%)\n",
+      name.c_str(), 100 * rms, 100 * rms_f, 100 * std::sqrt(err2_80 / val2_80), 100 * rms_85,
+      100 * std::sqrt(err2_all / val2_all));
   EXPECT_LT(rms, 0.05) << name;
   EXPECT_LT(rms_f, 0.05) << name;
+  EXPECT_LT(rms_85, 0.05) << name;
   // Directional albedo at the sampled thetas by quadrature over the reader's f (equal steps in
   // sin^2 theta_o and phi_o: equal projected solid angle).
   const int nt = 64, np = 128;
