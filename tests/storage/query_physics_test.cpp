@@ -116,6 +116,68 @@ Comparison CompareGrid(const proto::BrdfSphere& sphere, const BrdfQuery& q, cons
   return c;
 }
 
+// The records themselves against the model: each reflected record's ratio (the fraction of the
+// incident power its cell caught, eq. 9) against the integral of the model's f cos(theta_o)
+// over the cell (taken to the surface frame, clipped to the upper hemisphere; 16 x 16
+// stratified points per fan triangle, Arvo's map). This is the tracer's physics alone: no point
+// value, no interpolation. The cells are grouped by their mean model BRDF as a fraction of the
+// largest (bands from the peak down to 10% of it, the flanks), and per band the records' summed
+// ratio is compared with the model's summed integral. Returns the worst band's relative error.
+template <typename Model>
+double CompareRecordBands(const proto::IncidentSample& sample, const Vec3& in, const Model& model) {
+  const Rotation q =
+      ReflectionTransform(sample.incident().theta_deg(), sample.incident().phi_deg());
+  struct Rec {
+    double mean_model, ratio, model, variance;
+  };
+  std::vector<Rec> recs;
+  double peak = 0;
+  for (const proto::CellRecord& r : sample.records()) {
+    if (r.transmitted()) continue;
+    const Triangle t = CellTriangle(r.key());
+    const Triangle s{q.ApplyInverse(t.a), q.ApplyInverse(t.b), q.ApplyInverse(t.c)};
+    const SphericalPolygon poly = ClipToHemisphere(s, true);
+    double integral = 0, projected = 0;
+    for (int k = 1; k + 1 < poly.n; ++k) {
+      const Triangle fan{poly.v[0], poly.v[k], poly.v[k + 1]};
+      const double omega = SolidAngle(fan);
+      constexpr int kN = 16;
+      for (int a = 0; a < kN; ++a) {
+        for (int b = 0; b < kN; ++b) {
+          const Vec3 o = SampleSphericalTriangle(fan, (a + 0.5) / kN, (b + 0.5) / kN);
+          integral += model(in, o) * o.z * omega / (kN * kN);
+          projected += o.z * omega / (kN * kN);
+        }
+      }
+    }
+    if (!(projected > 0)) continue;
+    recs.push_back({integral / projected, r.ratio(0), integral, r.variance(0)});
+    peak = std::max(peak, integral / projected);
+  }
+  double worst = 0;
+  const double edges[] = {2.0, 0.8, 0.6, 0.4, 0.25, 0.15, 0.1};
+  for (int band = 0; band + 1 < 7; ++band) {
+    double ratio = 0, model_sum = 0, variance = 0;
+    int n = 0;
+    for (const Rec& r : recs) {
+      if (r.mean_model < edges[band + 1] * peak || r.mean_model >= edges[band] * peak) continue;
+      ratio += r.ratio;
+      model_sum += r.model;
+      variance += r.variance;
+      ++n;
+    }
+    if (n == 0) continue;
+    const double rel = ratio / model_sum - 1.0;
+    worst = std::max(worst, std::abs(rel));
+    std::printf(
+        "  cells with mean model %.2f-%.2f of the peak: %3d records, summed ratio %.5e vs model "
+        "%.5e: %+.4f (Monte Carlo error %.4f)\n",
+        edges[band + 1], std::min(edges[band], 1.0), n, ratio, model_sum, rel,
+        std::sqrt(variance) / ratio);
+  }
+  return worst;
+}
+
 double Brdf03(const Vec3& i, const Vec3& o) { return testing::WalterBrdf(i, o, 0.3, kMatrixIndex); }
 double Btdf06(const Vec3& i, const Vec3& o) { return testing::WalterBtdf(i, o, 0.6, kMatrixIndex); }
 double Brdf015(const Vec3& i, const Vec3& o) {
@@ -127,9 +189,11 @@ double Brdf015(const Vec3& i, const Vec3& o) {
 // the Monte Carlo error of the record read (1.1-1.3% at the points beyond 10%, 4.3% at most).
 // Not the plain 10% of issue 7: at 10^6 rays 8 of 157 points stay 10-13% off (at 2 * 10^5 they
 // were 12, the worst 29% where a record held 10% noise), each 8-10 of its record's sigmas, so
-// systematic: the traced surface is one realisation of a 2 mm Gaussian height field, with
-// multiple scattering, and the single-scattering Walter model is not exact for it (the
-// Roughness test finds groups of cells holding thousands of exits 12% off the model).
+// systematic. Not the tracer's: the records summed by band of the model's value match Walter
+// within 2% (below), and the realised height field's facet slopes are Beckmann's (alpha 0.2995
+// against 0.3; the tail beyond tan^2 = 3 alpha^2 0.0497 against 0.0498). It is the point value
+// inside the flanks' coarse cells (levels 3-5), which the query reconstructs from neighbouring
+// cells' means (query_index.h).
 TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
   const proto::Material m = testing::Preset("rough-interface-3");
   const BrdfDatabase db = testing::TraceJob(m, testing::MakePlan({30}, 1000000, 1));
@@ -139,6 +203,13 @@ TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
   const Comparison c =
       CompareGrid(db.sphere, *q, DirectionFromAngles(30, 180), false, 0.10, 1.0, Brdf03);
   EXPECT_GT(c.compared, 100);
+  // The tracer itself is right there: the records of the flanks, summed per band of the model's
+  // value, match Walter within 3% (1.9% seen at 10^6 rays, the largest in the band at the peak;
+  // Walter with alpha 0.31 instead of 0.3 fails it: 8.9% off in the lowest band, 4.6% in 0.6-0.8);
+  // what stays off at single points is the query's reconstruction inside the coarse cells of the
+  // flanks.
+  std::printf("rough-interface-3 records at 30 against Walter's integral over each cell:\n");
+  EXPECT_LT(CompareRecordBands(db.sphere.incident(0), DirectionFromAngles(30, 0), Brdf03), 0.03);
 }
 
 // The transmitted lobe of a rough interface over a clear half-space of index 1.3, against
