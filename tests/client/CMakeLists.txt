@@ -1,7 +1,8 @@
 # tests for client/: they drive the real binaries (gonio, gonio-coordinator, gonio-worker) from
 # GONIO_BIN_DIR, each in its own temporary directory.
 add_library(gonio_client_test_util STATIC test_util.cpp)
-target_include_directories(gonio_client_test_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(gonio_client_test_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                           ${CMAKE_SOURCE_DIR}/tests/common)
 target_compile_definitions(gonio_client_test_util PRIVATE GONIO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 target_link_libraries(gonio_client_test_util PRIVATE gonio::warnings)
 

@@ -17,6 +17,8 @@
 #include <sstream>
 #include <thread>
 
+#include "time_scale.h"
+
 namespace gonio::testing {
 namespace {
 
@@ -103,7 +105,8 @@ CommandResult RunCommand(const std::vector<std::string>& argv, const std::string
   const std::string out_path = base + ".out", err_path = base + ".err";
   const pid_t pid = Spawn(argv, cwd, out_path, err_path);
   const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::milliseconds(int64_t(timeout_seconds * 1000));
+      std::chrono::steady_clock::now() +
+      std::chrono::milliseconds(int64_t(test_common::Scaled(timeout_seconds) * 1000));
   int status = 0;
   CommandResult result;
   for (;;) {
@@ -116,7 +119,8 @@ CommandResult RunCommand(const std::vector<std::string>& argv, const std::string
       ::kill(-pid, SIGKILL);
       ::waitpid(pid, &status, 0);
       result.exit_code = -1;
-      result.err = "(killed after " + std::to_string(timeout_seconds) + " s)\n";
+      result.err =
+          "(killed after " + std::to_string(test_common::Scaled(timeout_seconds)) + " s)\n";
       break;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -159,7 +163,8 @@ void BackgroundProcess::Kill() {
   if (pid_ < 0) return;
   ::kill(-pid_, SIGTERM);
   int status = 0;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  const auto deadline =
+      std::chrono::steady_clock::now() + test_common::Scaled(std::chrono::seconds(5));
   while (::waitpid(pid_, &status, WNOHANG) != pid_) {
     if (std::chrono::steady_clock::now() > deadline) {
       ::kill(-pid_, SIGKILL);
@@ -178,7 +183,8 @@ std::string BackgroundProcess::Stderr() const { return ReadFile(err_path_); }
 std::string BackgroundProcess::WaitForStdoutLine(const std::string& prefix,
                                                  double timeout_seconds) {
   const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::milliseconds(int64_t(timeout_seconds * 1000));
+      std::chrono::steady_clock::now() +
+      std::chrono::milliseconds(int64_t(test_common::Scaled(timeout_seconds) * 1000));
   for (;;) {
     std::istringstream lines(Stdout());
     std::string line;

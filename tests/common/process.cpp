@@ -19,6 +19,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "time_scale.h"
+
 extern char** environ;
 
 namespace gonio::test_common {
@@ -26,8 +28,10 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// A deadline `seconds` from now, scaled by GONIO_TEST_TIME_SCALE (time_scale.h): every wait of
+// these helpers goes through it.
 Clock::time_point After(double seconds) {
-  return Clock::now() + std::chrono::milliseconds(int64_t(seconds * 1000));
+  return Clock::now() + std::chrono::milliseconds(int64_t(Scaled(seconds) * 1000));
 }
 
 // fork + exec with stdout/stderr redirected to files; the child leads its own process group (so
@@ -150,7 +154,7 @@ CommandResult RunCommand(const std::vector<std::string>& argv, double timeout_se
     if (Clock::now() > deadline) {
       ::kill(-pid, SIGKILL);
       ::waitpid(pid, &status, 0);
-      result.err = "(killed after " + std::to_string(timeout_seconds) + " s)\n";
+      result.err = "(killed after " + std::to_string(Scaled(timeout_seconds)) + " s)\n";
       break;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));

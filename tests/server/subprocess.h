@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "time_scale.h"
+
 namespace gonio::testing {
 
 class Subprocess {
@@ -52,8 +54,9 @@ class Subprocess {
 
   // The next line of stdout (without the newline), or nothing on EOF or timeout.
   std::optional<std::string> ReadLine(double timeout_seconds) {
-    const auto end = std::chrono::steady_clock::now() +
-                     std::chrono::milliseconds(int64_t(timeout_seconds * 1000));
+    const auto end =
+        std::chrono::steady_clock::now() +
+        std::chrono::milliseconds(int64_t(test_common::Scaled(timeout_seconds) * 1000));
     for (;;) {
       if (size_t nl = buffer_.find('\n'); nl != std::string::npos) {
         std::string line = buffer_.substr(0, nl);
@@ -75,8 +78,9 @@ class Subprocess {
 
   // Exit code (128 + signal when killed), waiting up to timeout; nothing on timeout.
   std::optional<int> Wait(double timeout_seconds = 30) {
-    const auto end = std::chrono::steady_clock::now() +
-                     std::chrono::milliseconds(int64_t(timeout_seconds * 1000));
+    const auto end =
+        std::chrono::steady_clock::now() +
+        std::chrono::milliseconds(int64_t(test_common::Scaled(timeout_seconds) * 1000));
     for (;;) {
       int status = 0;
       const pid_t r = ::waitpid(pid_, &status, WNOHANG);
