@@ -11,6 +11,7 @@
 #include <set>
 
 #include "gonio/storage/sphere.h"
+#include "time_scale.h"
 
 namespace gonio::storage {
 namespace {
@@ -453,7 +454,9 @@ TEST(CaptureTree, MillionExitsTwentyBinsIsFast) {
               secs);
   const auto sum = SumRatios(recs, kBins, false);
   for (int b = 0; b < kBins; ++b) EXPECT_NEAR(sum[b], 2 * (0.5 + 0.02 * b), 1e-10);
-  EXPECT_LT(secs, 10.0);  // about 0.5 s on one core; generous for a loaded CI machine
+  // About 0.5 s on one core; generous for a loaded CI machine (20 s seen under ASan + UBSan,
+  // where deploy/sanitize.sh scales the budget).
+  EXPECT_LT(secs, test_common::Scaled(10.0));
 }
 
 }  // namespace
