@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """gonio.Database.eval through Python against the C++ loop underneath and against one CLI call
 per pair (issue 12): evaluations per second of each and their ratios, on the same pairs of a
-20-bin paint database. Run by hand (never by ctest):
+20-bin paint database; exits 1 when Python is less than 50 times the CLI's rate. Run by hand
+(never by ctest):
 
     cmake --build BUILD --target gonio gonio_python
     PYTHONPATH=BUILD/client/python GONIO_BIN_DIR=BUILD/bin /usr/bin/python3 \\
@@ -11,6 +12,7 @@ per pair (issue 12): evaluations per second of each and their ratios, on the sam
 import argparse
 import os
 import subprocess
+import sys
 import tempfile
 import time
 
@@ -71,7 +73,9 @@ def main():
           f"{serial_cpu / python_cpu:.2f} per CPU second")
     print(f"ratio Python / CLI per pair:   {py_rate / cli_rate:.0f} (goal >= 50: "
           f"{'met' if py_rate / cli_rate >= 50 else 'NOT met'})")
+    # The printed goal is enforced (issue 10 item 9): exit 1 below it.
+    return 0 if py_rate / cli_rate >= 50 else 1
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

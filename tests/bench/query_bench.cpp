@@ -3,7 +3,7 @@
 // beside an analytic Walter-Beckmann evaluation (one wavelength) timed in the same run. The
 // database is traced with few rays (the query cost depends on the records, not on their noise)
 // and cached beside the binary. Rates are per second of the thread's CPU time, so a loaded
-// machine does not understate them.
+// machine does not understate them. Exits 1 when Evaluate misses its goal of 1 M/s per core.
 //   cmake --build BUILD --target storage_query_bench && BUILD/bin/storage_query_bench [rays]
 #include <time.h>
 
@@ -140,7 +140,8 @@ int Main(int argc, char** argv) {
   std::printf("ratios to the analytic model: Evaluate %.2f, Pdf %.2f, Sample %.2f\n", eval / walter,
               pdf / walter, sample / walter);
   std::printf("goal: >= 1 M evaluations/s/core: %s\n", eval >= 1e6 ? "met" : "NOT met");
-  return 0;
+  // The printed goal is enforced (issue 10 item 9): exit 1 below it.
+  return eval >= 1e6 ? 0 : 1;
 }
 
 }  // namespace
