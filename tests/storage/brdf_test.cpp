@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "gonio/proto/plan.h"
@@ -316,6 +317,60 @@ TEST(Brdf, LambertianSphereHasClosedFormAlbedoAndBrdf) {
     ASSERT_TRUE(v.ok());
     ASSERT_NEAR((*v)[0], kRho / kPi, 1e-12) << theta << " " << phi;
   }
+}
+
+// The same Lambertian with each cell's share computed here, independently of
+// CellProjectedSolidAngle (issue 10 item 7: records built with it and divided by it again would
+// hide an error in it): rho / pi times int_cell cos theta dw by the midpoint rule on the cell
+// subdivided kLevels times. The albedo is then rho within the quadrature's error and the BRDF
+// rho / pi everywhere within it (each cell's value is its ratio over the library's own
+// projected solid angle).
+TEST(Brdf, LambertianFromAnIndependentQuadratureHasAlbedoRhoAndBrdfRhoOverPi) {
+  constexpr double kRho = 0.7;
+  constexpr int kLevels = 5;
+  proto::BrdfSphere s = OneIncident(45, 0, 1);
+  double worst_cell = 0;  // the largest |quadrature / library - 1| over the cells
+  for (int r = 0; r < 4; ++r) {
+    std::vector<CellKey> frontier = {RootKey(r)};
+    for (int l = 0; l < 2 + r; ++l) {
+      std::vector<CellKey> next;
+      for (CellKey k : frontier) {
+        for (int c = 0; c < 4; ++c) next.push_back(ChildKey(k, c));
+      }
+      frontier = next;
+    }
+    for (CellKey k : frontier) {
+      std::vector<Triangle> tris = {CellTriangle(k)};
+      for (int l = 0; l < kLevels; ++l) {
+        std::vector<Triangle> next;
+        for (const Triangle& t : tris) {
+          for (const Triangle& c : Subdivide(t)) next.push_back(c);
+        }
+        tris = std::move(next);
+      }
+      double projected = 0;
+      for (const Triangle& t : tris) projected += SolidAngle(t) * Normalize(t.a + t.b + t.c).z;
+      worst_cell = std::max(worst_cell, std::abs(projected / CellProjectedSolidAngle(k) - 1));
+      *s.mutable_incident(0)->add_records() = Record(k, false, {kRho * projected / kPi});
+    }
+  }
+  const double albedo = ComputeAlbedo(s, 45, 0)->reflectance[0];
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  double worst = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const double theta = Degrees(std::acos(u(rng))), phi = 360 * u(rng) - 180;
+    absl::StatusOr<std::vector<double>> v = EvaluateBrdf(s, Dir(45, 0), Dir(theta, phi));
+    ASSERT_TRUE(v.ok());
+    worst = std::max(worst, std::abs((*v)[0] * kPi / kRho - 1));
+  }
+  std::printf(
+      "Lambertian from a level-%d midpoint quadrature: albedo %.9f (rho %.1f), max |f pi / rho "
+      "- 1| %.3g, max cell |quadrature / library - 1| %.3g\n",
+      kLevels, albedo, kRho, worst, worst_cell);
+  // The hemisphere's projected solid angle is pi (the root octants pi / 4 each).
+  EXPECT_NEAR(albedo, kRho, 1e-5);  // 2.4e-6 seen
+  EXPECT_LT(worst, 5e-5);           // 1.6e-5 seen
 }
 
 }  // namespace

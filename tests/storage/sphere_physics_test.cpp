@@ -13,6 +13,7 @@
 #include <set>
 #include <string>
 
+#include "fresnel.h"
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/sphere.h"
@@ -95,11 +96,33 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
     ASSERT_TRUE(a.ok()) << a.status();
     const double fresnel = testing::SlabReflectance(n, theta);
     const double fresnel_t = testing::SlabTransmittance(n, theta);
+    // Issue 10 item 3: at every angle, within 1.5 times the error of a correct bilinear scheme
+    // (3.4), measured here: the two bracketing samples' albedos (exact at sampled directions,
+    // checked above) weighted linearly in theta. A neighbouring sample instead of the
+    // interpolation is off by the slab reflectance's change over 5 degrees (at 35: 0.0024 and
+    // 0.0041 against 0.0009).
+    const double lo = 10.0 * std::floor(theta / 10.0), w = (theta - lo) / 10.0;
+    absl::StatusOr<storage::Albedo> a0 = storage::ComputeAlbedo(db.sphere, lo, 0);
+    absl::StatusOr<storage::Albedo> a1 = storage::ComputeAlbedo(db.sphere, lo + 10.0, 0);
+    ASSERT_TRUE(a0.ok() && a1.ok());
+    double bilinear_r = 0, bilinear_t = 0, err_r = 0, err_t = 0;
+    for (int b = 0; b < 20; ++b) {
+      const double r = (1 - w) * a0->reflectance[b] + w * a1->reflectance[b];
+      const double t = (1 - w) * a0->transmittance[b] + w * a1->transmittance[b];
+      bilinear_r = std::max(bilinear_r, std::abs(r - fresnel));
+      bilinear_t = std::max(bilinear_t, std::abs(t - fresnel_t));
+      err_r = std::max(err_r, std::abs(a->reflectance[b] - fresnel));
+      err_t = std::max(err_t, std::abs(a->transmittance[b] - fresnel_t));
+    }
+    for (int b = 0; b < 20; ++b) {
+      EXPECT_NEAR(a->reflectance[b], fresnel, 1.5 * bilinear_r) << theta << " bin " << b;
+      EXPECT_NEAR(a->transmittance[b], fresnel_t, 1.5 * bilinear_t) << theta << " bin " << b;
+    }
     std::printf(
         "theta %5.1f: R interpolated %.5f, slab Fresnel %.5f (diff %+.5f); T %.5f vs "
-        "%.5f\n",
+        "%.5f; max |R - slab| %.5f (bilinear of the samples %.5f), |T - slab| %.5f (%.5f)\n",
         theta, a->reflectance[7], fresnel, a->reflectance[7] - fresnel, a->transmittance[7],
-        fresnel_t);
+        fresnel_t, err_r, bilinear_r, err_t, bilinear_t);
     if (theta == 35.0) {
       for (int b = 0; b < 20; ++b) {
         EXPECT_NEAR(a->reflectance[b], fresnel, 0.005) << b;
@@ -131,14 +154,41 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
       (*f)[0], (*t)[0], (*off)[0]);
 }
 
+// Closed form of a clear layer of index n over a Lambertian of albedo rho, lit from air at theta:
+// the top's Fresnel reflection, plus what enters and comes back out after any number of diffuse
+// bounces, each escaping with the cosine-weighted mean transmittance of the top seen from inside
+// (1 - Rbar, Rbar = int_0^{pi/2} R_{n->1}(t) 2 sin t cos t dt, total internal reflection
+// included): R = R_F + (1 - R_F) rho (1 - Rbar) / (1 - rho Rbar).
+double ClearOverLambertianReflectance(double n, double rho, double theta_deg) {
+  constexpr int kSteps = 200000;
+  double rbar = 0;
+  for (int k = 0; k < kSteps; ++k) {  // midpoint rule in t
+    const double t = (k + 0.5) * (3.14159265358979323846 / 2) / kSteps;
+    double rs, rp;
+    testing::Fresnel(n, 1.0, t * 180 / 3.14159265358979323846, &rs, &rp);
+    rbar += 0.5 * (rs + rp) * 2 * std::sin(t) * std::cos(t) * (3.14159265358979323846 / 2) / kSteps;
+  }
+  double rs, rp;
+  testing::Fresnel(1.0, n, theta_deg, &rs, &rp);
+  const double rf = 0.5 * (rs + rp);
+  return rf + (1 - rf) * rho * (1 - rbar) / (1 - rho * rbar);
+}
+
 // Energy: per incident direction and wavelength, the records' ratios add up to the albedo the
-// tracer accounted (EnergyBalance reflected and transmitted), for specular and diffuse light.
+// tracer accounted (EnergyBalance reflected and transmitted), for specular and diffuse light;
+// and (issue 10 item 7: that sum is bookkeeping, the tracer checked against itself) to the
+// closed forms of what the materials reflect and transmit: the pane's incoherent slab within
+// 1e-3 (its fringes, as above; 1.4e-4 seen), the Lambertian under its clear layer within
+// kDiffuseTolerance (the Monte Carlo noise of 20000 rays).
+constexpr double kDiffuseTolerance = 0.004;  // 0.0012 seen
+
 TEST(Energy, RecordsSumToTheStoredAlbedo) {
   for (const proto::Material& m :
        {testing::Preset("glass-pane"), testing::ClearOverLambertian(1.5, 1.0, 0.7)}) {
     const proto::SamplingPlan plan = testing::MakePlan({0, 30, 60}, 20000, 20);
     const storage::BrdfDatabase db = testing::TraceJob(m, plan);
-    double worst = 0;
+    const bool pane = m.name() == "glass-pane";
+    double worst = 0, worst_closed = 0;
     for (const proto::IncidentSample& in : db.sphere.incident()) {
       std::vector<double> r(20, 0.0), t(20, 0.0);
       for (const proto::CellRecord& rec : in.records()) {
@@ -154,9 +204,18 @@ TEST(Energy, RecordsSumToTheStoredAlbedo) {
         EXPECT_EQ(a->reflectance[b], r[b]);  // at a sampled direction, exactly that direction's
         EXPECT_EQ(a->transmittance[b], t[b]);
         worst = std::max({worst, std::abs(r[b] - er), std::abs(t[b] - et)});
+        const double theta = in.incident().theta_deg();
+        const double want_r = pane ? testing::SlabReflectance(m.layers(0).index(), theta)
+                                   : ClearOverLambertianReflectance(1.5, 0.7, theta);
+        const double want_t = pane ? testing::SlabTransmittance(m.layers(0).index(), theta) : 0.0;
+        const double tol = pane ? 1e-3 : kDiffuseTolerance;
+        EXPECT_NEAR(r[b], want_r, tol) << m.name() << " theta " << theta << " bin " << b;
+        EXPECT_NEAR(t[b], want_t, tol) << m.name() << " theta " << theta << " bin " << b;
+        worst_closed = std::max({worst_closed, std::abs(r[b] - want_r), std::abs(t[b] - want_t)});
       }
     }
-    std::printf("%s: max |sum of ratios - stored albedo| = %.3g\n", m.name().c_str(), worst);
+    std::printf("%s: max |sum of ratios - stored albedo| = %.3g, max |sum - closed form| = %.3g\n",
+                m.name().c_str(), worst, worst_closed);
   }
 }
 
@@ -269,6 +328,12 @@ TEST(Noise, TenTimesTheRaysDoNotDeepenTheTree) {
   EXPECT_LE(stats[1].deepest_diffuse, stats[0].deepest_diffuse);
   EXPECT_LE(stats[1].deepest, stats[0].deepest);
   EXPECT_LE(double(stats[1].records), 1.25 * double(stats[0].records));
+  // Both ways (issue 10 item 2): a tree shallower or smaller at the higher count means noise drove
+  // splits at the lower one: the same diffuse depth at both counts, record counts within 25%
+  // either way. (The issue's diffuse depth >= 2 is not asserted: at this plan's tolerance the
+  // cosine is resolved at level 0 at both counts.)
+  EXPECT_EQ(stats[1].deepest_diffuse, stats[0].deepest_diffuse);
+  EXPECT_LE(double(stats[0].records), 1.25 * double(stats[1].records));
 }
 
 }  // namespace
