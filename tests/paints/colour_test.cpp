@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include "gonio/proto/plan.h"
@@ -65,6 +66,63 @@ TEST(Colour, PerfectWhiteIsLStar100AndNeutral) {
   const Chromaticity c = ChromaticityOf(*ReflectanceToXyz(bins, std::vector<double>(20, 1.0)));
   EXPECT_NEAR(c.x, 0.31272, 2e-4);
   EXPECT_NEAR(c.y, 0.32903, 2e-4);
+}
+
+// Issue 10 item 7: L* = 100 for the perfect white holds by construction (it is divided by the
+// same white). This checks what the division hides: X, Y, Z and L*a*b* of a spectrum with
+// structure against CIE 015:2018 eqs. 7.1-7.3 and 8.1-8.3 evaluated here on their own, the
+// tables read through ColourMatchAt and integrated by the trapezoidal rule on a 0.01 nm grid
+// (error ~1e-9 relative), independently of the library's Simpson pieces and normalisation.
+double TrapezoidWeight(double lo, double hi, int which) {
+  const int n = static_cast<int>(std::lround((hi - lo) / 0.01));
+  const double h = (hi - lo) / n;
+  auto f = [&](double nm) {
+    const ColourMatch m = ColourMatchAt(nm);
+    return m.d65 * (which == 0 ? m.x_bar : which == 1 ? m.y_bar : m.z_bar);
+  };
+  double sum = 0.5 * (f(lo) + f(hi));
+  for (int k = 1; k < n; ++k) sum += f(lo + k * h);
+  return sum * h;
+}
+
+double CieF(double t) {  // CIE 015:2018 eq. 8.3
+  const double d = 6.0 / 29.0;
+  return t > d * d * d ? std::cbrt(t) : t / (3 * d * d) + 4.0 / 29.0;
+}
+
+TEST(Colour, StructuredSpectrumMatchesTheTablesIntegratedIndependently) {
+  const auto bins = PaperBins();
+  std::vector<double> r(bins.size());
+  for (size_t b = 0; b < r.size(); ++b) r[b] = b < 10 ? 0.05 + 0.01 * b : 0.6 - 0.02 * b;
+  double xyz[3] = {0, 0, 0}, white[3] = {0, 0, 0};
+  for (size_t b = 0; b < bins.size(); ++b) {
+    for (int c = 0; c < 3; ++c) {
+      const double w = TrapezoidWeight(bins[b].lo_nm, bins[b].hi_nm, c);
+      xyz[c] += r[b] * w;
+      white[c] += w;
+    }
+  }
+  const double k = 100.0 / white[1];  // eq. 7.3: Y of the perfect white is 100
+  for (int c = 0; c < 3; ++c) xyz[c] *= k, white[c] *= k;
+  const absl::StatusOr<Xyz> got = ReflectanceToXyz(bins, r);
+  const absl::StatusOr<Xyz> got_white = ReflectanceToXyz(bins, std::vector<double>(20, 1.0));
+  ASSERT_TRUE(got.ok() && got_white.ok());
+  EXPECT_NEAR(got->x, xyz[0], 1e-6);
+  EXPECT_NEAR(got->y, xyz[1], 1e-6);
+  EXPECT_NEAR(got->z, xyz[2], 1e-6);
+  EXPECT_NEAR(got_white->x, white[0], 1e-6);
+  EXPECT_NEAR(got_white->z, white[2], 1e-6);
+  const double fx = CieF(xyz[0] / white[0]), fy = CieF(xyz[1] / white[1]),
+               fz = CieF(xyz[2] / white[2]);
+  const absl::StatusOr<Lab> lab = ReflectanceToLab(bins, r);
+  ASSERT_TRUE(lab.ok());
+  EXPECT_NEAR(lab->l, 116 * fy - 16, 1e-6);  // eq. 8.1
+  EXPECT_NEAR(lab->a, 500 * (fx - fy), 1e-6);
+  EXPECT_NEAR(lab->b, 200 * (fy - fz), 1e-6);
+  std::printf(
+      "structured spectrum: XYZ %.6f %.6f %.6f (independent %.6f %.6f %.6f), white X %.4f Z "
+      "%.4f; L*a*b* %.4f %.4f %.4f\n",
+      got->x, got->y, got->z, xyz[0], xyz[1], xyz[2], white[0], white[2], lab->l, lab->a, lab->b);
 }
 
 TEST(Colour, EighteenPercentGreyIsMidGrey) {

@@ -95,8 +95,12 @@ TEST(SingleInterfaceTest, ReflectanceIsTheFresnelAverageAtBrewsterAndElsewhere) 
       EXPECT_NEAR(R[b] + T[b], 1.0, 1e-12) << theta;
     }
     if (theta == brewster) {
-      EXPECT_NEAR(R[0], 0.5 * r.s, 1e-12);
-    }  // r_p = 0: only s reflects
+      // Issue 10 item 7: not 0.5 r.s (the line above with r.p = 0), but the closed form at
+      // Brewster's angle, theta_i + theta_t = 90 deg: r_s = -cos(2 theta_B) = (1 - n^2) / (1 + n^2)
+      // and r_p = 0 (Born and Wolf 1.5.3), so R = ((n^2 - 1) / (n^2 + 1))^2 / 2 = 0.0739645.
+      const double rs = (1.5 * 1.5 - 1) / (1.5 * 1.5 + 1);
+      for (int b = 0; b < t.wavelength_nm_size(); ++b) EXPECT_NEAR(R[b], 0.5 * rs * rs, 1e-12);
+    }
   }
 }
 
@@ -238,6 +242,7 @@ TEST(EnergyTest, LosslessSlabsConserveEnergy) {
         EXPECT_NEAR(e.reflected(b) + e.transmitted(b), 1.0, 1e-4) << c.name << " " << theta;
         EXPECT_EQ(e.absorbed(b), 0.0);
         EXPECT_EQ(e.lost(b), 0.0);
+        EXPECT_LE(std::abs(e.cut_off(b)), 1e-3) << c.name << " " << theta;  // issue 10 item 1
         worst_records = std::max(worst_records, std::abs(R[b] + T[b] - 1));
         worst_energy = std::max(worst_energy, std::abs(e.reflected(b) + e.transmitted(b) - 1));
       }
@@ -281,6 +286,7 @@ TEST(AbsorptionTest, BouguerAttenuationAndFullBalance) {
       EXPECT_NEAR(T[b], (1 - rb) * std::exp(-alpha * path), 1e-12) << theta << " " << b;
       EXPECT_NEAR(Balance(t.energy(), static_cast<int>(b)), 1.0, 1e-12);
       EXPECT_GT(t.energy().absorbed(b), 0.1);
+      EXPECT_LE(std::abs(t.energy().cut_off(b)), 1e-3) << theta << " " << b;  // issue 10 item 1
     }
   }
 }
@@ -300,6 +306,7 @@ TEST(AbsorptionTest, AbsorbingLayerOverLambertianBalances) {
   for (int b = 0; b < t.wavelength_nm_size(); ++b) {
     EXPECT_NEAR(Balance(t.energy(), b), 1.0, 1e-6) << b;
     EXPECT_GT(t.energy().absorbed(b), 0.05);
+    EXPECT_LE(std::abs(t.energy().cut_off(b)), 1e-3) << b;  // issue 10 item 1
     worst = std::max(worst, std::abs(Balance(t.energy(), b) - 1));
   }
   EXPECT_GT(t.records_size(), 1);
