@@ -109,6 +109,11 @@ TEST(RoughInterfaceTest, EnergyBalancesWithinOnePartPerMillion) {
     EXPECT_LT(WorstBalance(t), 1e-6) << theta;
     EXPECT_GT(t.energy().reflected(0), 0.01);
     EXPECT_EQ(t.energy().lost(0), 0.0);
+    // Issue 10 item 1: the balance holds by construction (cut_off is what roulette and the
+    // bounds took); the cut itself is bounded, both signs.
+    for (int b = 0; b < t.wavelength_nm_size(); ++b) {
+      EXPECT_LE(std::abs(t.energy().cut_off(b)), 1e-3) << theta << " bin " << b;
+    }
     std::printf(
         "rough interface (rms 3, l 20) at %g deg: R %.4f A %.4f cut %.2g, "
         "max |R+T+A+cut+lost - 1| = %.3g, %.1f segments/ray\n",
@@ -151,6 +156,9 @@ TEST(SpherePaintTest, EnergyBalancesWithinOnePartPerMillionAndStaysBounded) {
       const proto::CaptureTree t = Trace(SpherePaint(transparent), Plan(theta, 3000), theta);
       EXPECT_LT(WorstBalance(t), 1e-6) << transparent << " " << theta;
       EXPECT_EQ(t.energy().lost(0), 0.0);
+      for (int b = 0; b < t.wavelength_nm_size(); ++b) {  // issue 10 item 1: the cut bounded
+        EXPECT_LE(std::abs(t.energy().cut_off(b)), 1e-3) << transparent << " " << theta << " " << b;
+      }
       // Russian roulette keeps a ray's tree small: a path plus a few branches.
       const double per_ray = static_cast<double>(t.segments()) / t.rays();
       EXPECT_LT(per_ray, 2000.0);
