@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "gonio/storage/brdf.h"
@@ -130,17 +131,62 @@ double LobeSecondMoment(const Traced& t) {
   return den > 0 ? num / den : 0.0;
 }
 
+double WalterCellAverage(const storage::SphericalPolygon& p, const Vec3& i, double alpha);
+
+// The lobe's angular second moment about the mirror direction over the capture's own cells,
+//   <psi^2> = sum_k f_k P_k psi_k^2 / sum_k f_k P_k
+// (psi_k the angle of cell k's centre from the mirror, P_k its projected solid angle), for the
+// captured BRDF and for Walter's averaged over each cell as eq. 9 averages the capture, so that
+// the two differ only by what the cells hold.
+struct CellMoments {
+  double captured = 0, walter = 0;
+};
+CellMoments LobeCellMoments(const Traced& t, double alpha) {
+  CellMoments out;
+  absl::StatusOr<storage::IncidentBrdf> brdf = storage::IncidentBrdf::Create(t.sphere, t.in);
+  EXPECT_TRUE(brdf.ok()) << brdf.status();
+  if (!brdf.ok()) return out;
+  const Vec3 i = DirectionFromAngles(kThetaIn, 0.0), mirror = DirectionFromAngles(kThetaIn, 180.0);
+  double num[2] = {0, 0}, den[2] = {0, 0};
+  for (const storage::IncidentBrdf::Cell& cell : brdf->common_cells()) {
+    if (cell.transmitted) continue;
+    Vec3 c;
+    for (int k = 0; k < cell.polygon.n; ++k) c += cell.polygon.v[k];
+    const double psi = std::acos(std::clamp(Dot(Normalize(c), mirror), -1.0, 1.0));
+    double captured = 0;
+    for (double v : cell.value) captured += v / cell.value.size();
+    const double f[2] = {captured, WalterCellAverage(cell.polygon, i, alpha)};
+    for (int k = 0; k < 2; ++k) {
+      num[k] += f[k] * cell.projected * psi * psi;
+      den[k] += f[k] * cell.projected;
+    }
+  }
+  out.captured = den[0] > 0 ? num[0] / den[0] : 0.0;
+  out.walter = den[1] > 0 ? num[1] / den[1] : 0.0;
+  return out;
+}
+
 // The specular lobe widens with the RMS height: for alpha = 0.15, 0.3, 0.6 the rms angle about
 // the mirror comes out at about 16, 32 and 49 degrees (the capture's cells included; the widest
 // clipped by the horizon). The test asks for steps of 30% and 20%, far above the noise of the
-// moment with 4 * 10^4 rays (four seeds agree within 0.4%).
+// moment with 4 * 10^4 rays (four seeds agree within 0.4%); and (issue 10 item 6: an ordering
+// alone passes a lobe growing as sqrt(RMS)) each rms angle within 5% of Walter's over the same
+// cells (alpha = 2 rms / l).
 TEST(Roughness, SpecularLobeWidensMonotonicallyWithRmsHeight) {
   std::vector<double> rms_angle;
-  for (const std::string name : {"rough-interface-1.5", "rough-interface-3", "rough-interface-6"}) {
+  for (const auto& [name, rms] : std::vector<std::pair<std::string, double>>{
+           {"rough-interface-1.5", 1.5}, {"rough-interface-3", 3.0}, {"rough-interface-6", 6.0}}) {
     const Traced t = TraceRough(name, 40000);
     const double m2 = LobeSecondMoment(t);
     rms_angle.push_back(Degrees(std::sqrt(m2)));
-    std::printf("%s: rms angle about the mirror %.2f deg\n", name.c_str(), rms_angle.back());
+    const CellMoments cm = LobeCellMoments(t, 2.0 * rms / kCorrelationUm);
+    const double captured = Degrees(std::sqrt(cm.captured)), walter = Degrees(std::sqrt(cm.walter));
+    std::printf(
+        "%s: rms angle about the mirror %.2f deg; over the cells %.2f deg, Walter alpha %.2f "
+        "%.2f deg (%+.2f%%)\n",
+        name.c_str(), rms_angle.back(), captured, 2.0 * rms / kCorrelationUm, walter,
+        100.0 * (captured / walter - 1.0));
+    EXPECT_NEAR(captured, walter, 0.05 * walter) << name;
   }
   ASSERT_EQ(rms_angle.size(), 3u);
   EXPECT_GT(rms_angle[1], 1.3 * rms_angle[0]);
