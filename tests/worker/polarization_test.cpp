@@ -7,9 +7,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
 #include <cstdio>
+#include <vector>
 
 #include "fields.h"
+#include "inclusions.h"
+#include "platelet_optics.h"
 
 namespace gonio::worker {
 namespace {
@@ -140,6 +144,125 @@ TEST(PolarizationTest, TiltedFacetThenFlatExitConservesPowerPerField) {
               expected, c2);
   EXPECT_GT(1 - c2, 1e-3);  // the planes of incidence really differ
   EXPECT_NEAR(got, expected, 1e-13);
+}
+
+// Oblique reflectance of a coating / mica / coating stack in a medium of index n0, met at angle
+// theta (rad) in it, one polarization: characteristic matrices with the tilted admittances
+// eta_s = n cos, eta_p = n / cos (Born and Wolf 1.6.2), at wavenumber sigma in 1/nm.
+double StackR(double n0, double theta, bool p_pol, double nc, double dc_nm, double nm, double dm_nm,
+              double sigma) {
+  const double s0 = n0 * std::sin(theta);
+  auto cosine = [&](double n) { return std::sqrt(1.0 - (s0 / n) * (s0 / n)); };
+  auto eta = [&](double n) { return p_pol ? n / cosine(n) : n * cosine(n); };
+  Complex m11 = 1, m12 = 0, m21 = 0, m22 = 1;
+  const double ns[3] = {nc, nm, nc}, ds[3] = {dc_nm, dm_nm, dc_nm};
+  for (int k = 0; k < 3; ++k) {
+    const double delta = 2 * kPi * ns[k] * ds[k] * cosine(ns[k]) * sigma, e = eta(ns[k]);
+    const Complex a = std::cos(delta), b = Complex(0, std::sin(delta) / e),
+                  c = Complex(0, e * std::sin(delta));
+    const Complex n11 = m11 * a + m12 * c, n12 = m11 * b + m12 * a;
+    const Complex n21 = m21 * a + m22 * c, n22 = m21 * b + m22 * a;
+    m11 = n11, m12 = n12, m21 = n21, m22 = n22;
+  }
+  const double e0 = eta(n0);
+  const Complex num = e0 * m11 + e0 * e0 * m12 - m21 - e0 * m22;
+  const Complex den = e0 * m11 + e0 * e0 * m12 + m21 + e0 * m22;
+  return std::norm(num / den);
+}
+
+// A tilted platelet then a flat exit, through the worker's own platelet optics (PlateletTracer,
+// paper 4.2) and SplitAtInterface. A platelet's faces are parallel, so its stack does not couple
+// s and p (of its own plane of incidence): light that arrives purely s-polarized must be
+// reflected with the stack's R_s and transmitted with T_s = 1 - R_s, and leave still purely s;
+// likewise for p, with R_p. The platelet's normal is tilted out of the plane of the ray and the
+// exit's normal (+z), so at the flat exit (matrix to air) the planes of incidence differ by an
+// angle chi and the platelet's s light leaves with T_s,plt (T_s,exit cos^2 chi + T_p,exit
+// sin^2 chi), its p light with T_p,plt (T_p,exit cos^2 chi + T_s,exit sin^2 chi). Swapping s and
+// p, or a wrong rotation between the platelet's frame and the world, fails these.
+TEST(PolarizationTest, TiltedPlateletPassesSAndPSeparatelyThenFlatExitMixesThem) {
+  const double n0 = 1.3, nc = 2.3, nmica = 1.58, dc_nm = 310.0 / 2.3, dm_nm = 200.0;
+  PlateletInclusion plt;
+  plt.center = Vec3(0, 0, 0);
+  plt.n = Normalize(Vec3(std::tan(Radians(15.0)), std::tan(Radians(-20.0)), 1.0));
+  plt.u = Normalize(Cross(plt.n, Vec3(1, 0, 0)));
+  plt.v = Cross(plt.n, plt.u);
+  plt.half_width = 50.0;
+  const double t_um = (2 * dc_nm + dm_nm) / 1000.0;
+  plt.z[0] = -0.5 * t_um;
+  plt.z[1] = plt.z[0] + dc_nm / 1000.0;
+  plt.z[2] = plt.z[1] + dm_nm / 1000.0;
+  plt.z[3] = 0.5 * t_um;
+  const PlateletIndices indices{n0, nc, nmica};
+  std::vector<SigmaBin> bins;
+  for (int b = 0; b < 20; ++b) bins.push_back({1.0 / (400.0 + 20 * b), 1.0 / (380.0 + 20 * b)});
+  const std::vector<char> active(bins.size(), 1);
+  const Vec3 d = Normalize(Vec3(0.5, 0.1, -1.0));  // in the matrix, downwards
+  const Vec3 entry = plt.center + plt.n * plt.z[3];
+  const double cos_i = -Dot(d, plt.n), theta = std::acos(cos_i);
+  const Vec3 s_plt = Normalize(Cross(d, plt.n));  // the platelet's s (shared by every beam)
+  const Vec3 p_plt = Cross(s_plt, d);             // its incident p
+  // The flat exit, normal +z, matrix to air, met along d (the platelet's faces are parallel).
+  const Vec3 up(0, 0, 1);
+  const Vec3 s_exit = Normalize(Cross(d, up));
+  const double c2 = Dot(s_plt, s_exit) * Dot(s_plt, s_exit);  // cos^2 chi
+  ASSERT_GT(1 - c2, 0.05);  // the two planes of incidence really differ
+  const RsRp exit = FresnelR(n0, 1.0, std::acos(-Dot(d, up)));
+  double worst_r = 0, worst_sum = 0, worst_mix = 0, worst_exit = 0;
+  for (bool p_pol : {false, true}) {
+    const Vec3 e = p_pol ? p_plt : s_plt;
+    PlateletTracer tracer(bins, 1e-14);
+    Rng rng(1);
+    std::vector<PlateletBeam> beams;
+    const double cut = tracer.Trace(plt, indices, entry, d, Scaled(e, Complex(1, 0)),
+                                    Scaled(e, Complex(1, 0)), 2, 1, active, rng, &beams);
+    ASSERT_EQ(beams.size(), 2u) << "one reflected and one transmitted beam";
+    const PlateletBeam& r = Dot(beams[0].dir, plt.n) > 0 ? beams[0] : beams[1];
+    const PlateletBeam& t = Dot(beams[0].dir, plt.n) > 0 ? beams[1] : beams[0];
+    EXPECT_NEAR(Length(t.dir - d), 0.0, 1e-12);
+    EXPECT_LT(cut, 1e-9);
+    // The transmitted beam stays in the polarization it came in: no share in the other one.
+    const Vec3 other = p_pol ? s_plt : Cross(s_plt, t.dir);
+    const Vec3 same = p_pol ? Cross(s_plt, t.dir) : s_plt;
+    const double mix = (std::norm(Project(t.e1, other)) + std::norm(Project(t.e2, other))) /
+                       (Norm2(t.e1) + Norm2(t.e2));
+    EXPECT_LT(mix, 1e-24) << (p_pol ? "p" : "s");
+    worst_mix = std::max(worst_mix, mix);
+    EXPECT_NEAR(std::norm(Project(t.e1, same)) + std::norm(Project(t.e2, same)), 2.0, 1e-12);
+    for (size_t b = 0; b < bins.size(); ++b) {
+      // The stack's R for this polarization, averaged over the bin in wavenumber (Simpson).
+      double expected = 0;
+      const int steps = 2000;
+      for (int k = 0; k <= steps; ++k) {
+        const double w = (k == 0 || k == steps) ? 1 : (k % 2 ? 4 : 2);
+        const double sigma = bins[b].lo + (bins[b].hi - bins[b].lo) * k / steps;
+        expected += w * StackR(n0, theta, p_pol, nc, dc_nm, nmica, dm_nm, sigma);
+      }
+      expected /= 3.0 * steps;
+      // The tracer averages its coherent sums over a bin by Simpson's rule on at most 8
+      // intervals (platelet_optics.cpp): 3e-6 achieved against 2000 here; R_s and R_p differ by
+      // 0.02-0.4 at this angle.
+      EXPECT_NEAR(r.power[b], expected, 1e-5) << (p_pol ? "p" : "s") << " bin " << b;
+      worst_r = std::max(worst_r, std::abs(r.power[b] - expected));
+      // Lossless, per polarization, up to the same rule's error (1.8e-6 achieved).
+      EXPECT_NEAR(r.power[b] + t.power[b] + cut, 1.0, 5e-6) << (p_pol ? "p" : "s") << " bin " << b;
+      worst_sum = std::max(worst_sum, std::abs(r.power[b] + t.power[b] + cut - 1.0));
+      // The flat exit: the transmitted beam's fields, scaled to its power in this bin.
+      const double a = std::sqrt(t.power[b]);
+      InterfaceSplit out;
+      SplitAtInterface(t.dir, up, n0, 1.0, t.e1 * a, t.e2 * a, &out);
+      ASSERT_FALSE(out.tir);
+      const double ts = 1 - exit.s, tp = 1 - exit.p;
+      const double want = t.power[b] * (p_pol ? tp * c2 + ts * (1 - c2) : ts * c2 + tp * (1 - c2));
+      EXPECT_NEAR(FieldPower(out.t1, out.t2), want, 1e-13) << (p_pol ? "p" : "s") << " bin " << b;
+      worst_exit = std::max(worst_exit, std::abs(FieldPower(out.t1, out.t2) - want));
+    }
+    std::printf("tilted platelet, %s in at %.2f deg: R(bin 0) %.5f R(bin 19) %.5f, cut %.2g\n",
+                p_pol ? "p" : "s", Degrees(theta), r.power[0], r.power[19], cut);
+  }
+  std::printf(
+      "tilted platelet then flat exit (cos^2 chi %.4f): max |R - stack R_s/R_p| %.2g, max |R + T "
+      "+ cut - 1| %.2g, max other-polarization share %.2g, max |T exit - closed form| %.2g\n",
+      c2, worst_r, worst_sum, worst_mix, worst_exit);
 }
 
 }  // namespace
