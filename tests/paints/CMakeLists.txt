@@ -25,3 +25,9 @@ gonio_test(paints_determinism_test LABEL unit SOURCES determinism_test.cpp
            LIBS gonio_paints_test_util)
 gonio_test(paints_depth_test LABEL physics SOURCES depth_test.cpp LIBS gonio_paints_test_util)
 gonio_test(paints_sunglasses_test LABEL physics SOURCES sunglasses_test.cpp LIBS gonio_paints_test_util)
+# Issue 10: the preset figures against closed forms (iridescent-blue's colour shift against the
+# oblique transfer matrices of its platelets, paint-rough-* gloss against Walter's microfacet BRDF).
+gonio_test(paints_figures_closed_form_test LABEL physics SOURCES figures_closed_form_test.cpp
+           LIBS gonio_paints_test_util gonio::client)
+target_include_directories(paints_figures_closed_form_test PRIVATE ${PROJECT_SOURCE_DIR}/client
+                           ${PROJECT_SOURCE_DIR}/tests/storage)
