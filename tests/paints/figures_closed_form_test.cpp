@@ -452,27 +452,35 @@ TEST(Gloss, FlatTopMirrorCellHoldsTheFresnelReflectance) {
   EXPECT_NEAR(g.mirror_flux, g.fresnel, 5e-7);
 }
 
-// paint-rough-1.5 (alpha = 2 * 1.5 / 20 = 0.15) at 30 degrees, 3000 rays: the core of the
-// specular peak (cells where Walter's BRDF is above half its peak) holds ~900 of the specular
-// exits, a relative standard error of ~3.3%, so its height is held to 10% (-0.5% achieved); the
-// lobe's RMS angle about the mirror (cells above 5% of the peak) to 5% (-1.2% achieved). The
-// diffuse light under the peak is 5% of it in these bins (0.0025 /sr against 0.052).
-// paint-rough-3 and -6 are not checked here: at ray counts that keep the test short their
-// captures hold 6 and 12 cells, too coarse to resolve a lobe or to find cells away from it.
+// paint-rough-1.5 (alpha = 2 * 1.5 / 20 = 0.15; 3000 rays) and paint-rough-3 (alpha 0.3; 20000
+// rays, which its capture needs to split the wider lobe into 36 cells) at 30 degrees. The core
+// of the specular peak (cells where Walter's BRDF is above half its peak) holds ~900 and ~6000
+// of the specular exits, relative standard errors of ~3.3% and ~1.3%, so its height is held to
+// 10% (-0.5% and -1.9% achieved); the lobe's RMS angle about the mirror (cells above 5% of the
+// peak) to 5% (-1.2% and -0.4% achieved). The diffuse light under the peak is 5% and 20% of it
+// in these bins (0.0025 and 0.0029 /sr). paint-rough-6 is not checked: its peak (~0.006 /sr) is
+// twice the diffuse light under it, and resolving it takes more rays than a short test traces.
 TEST(Gloss, RoughTopPeakHeightAndWidthAreWalters) {
-  const char* name = "paint-rough-1.5";
-  const Gloss g = MeasureGloss(name, 3000);
-  std::printf(
-      "%s: core (%d cells): captured - diffuse %.5f, Walter %.5f (rel %+.3f); lobe (%d cells) "
-      "rms angle captured %.2f Walter %.2f deg (rel %+.3f)\n",
-      name, g.core_cells, g.core_captured, g.core_walter, g.core_captured / g.core_walter - 1,
-      g.lobe_cells, g.rms_captured, g.rms_walter, g.rms_captured / g.rms_walter - 1);
-  ASSERT_GE(g.core_cells, 3);
-  ASSERT_GE(g.lobe_cells, 8);
-  ASSERT_GE(g.diffuse_cells, 5);
-  EXPECT_LT(g.diffuse, 0.1 * g.core_walter);  // the gloss stands well above the pigment's light
-  EXPECT_NEAR(g.core_captured, g.core_walter, 0.10 * g.core_walter);
-  EXPECT_NEAR(g.rms_captured, g.rms_walter, 0.05 * g.rms_walter);
+  const struct {
+    const char* name;
+    uint64_t rays;
+  } kPaints[] = {{"paint-rough-1.5", 3000}, {"paint-rough-3", 20000}};
+  for (const auto& paint : kPaints) {
+    const Gloss g = MeasureGloss(paint.name, paint.rays);
+    std::printf(
+        "%s: core (%d cells): captured - diffuse %.5f, Walter %.5f (rel %+.3f); lobe (%d "
+        "cells) rms angle captured %.2f Walter %.2f deg (rel %+.3f)\n",
+        paint.name, g.core_cells, g.core_captured, g.core_walter,
+        g.core_captured / g.core_walter - 1, g.lobe_cells, g.rms_captured, g.rms_walter,
+        g.rms_captured / g.rms_walter - 1);
+    ASSERT_GE(g.core_cells, 3) << paint.name;
+    ASSERT_GE(g.lobe_cells, 8) << paint.name;
+    ASSERT_GE(g.diffuse_cells, 5) << paint.name;
+    // The gloss stands well above the pigment's light.
+    EXPECT_LT(g.diffuse, 0.25 * g.core_walter) << paint.name;
+    EXPECT_NEAR(g.core_captured, g.core_walter, 0.10 * g.core_walter) << paint.name;
+    EXPECT_NEAR(g.rms_captured, g.rms_walter, 0.05 * g.rms_walter) << paint.name;
+  }
 }
 
 }  // namespace
