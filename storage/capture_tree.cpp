@@ -49,6 +49,12 @@ class TreeBuilder {
                         : options.significance > 0
                             ? ChiSquareQuantile(3, options.significance)
                             : ChiSquareQuantile(3, kDefaultSubdivision.significance)),
+        chi2_bin_threshold_(raw_ || s.bins < 2
+                                ? chi2_threshold_
+                                : ChiSquareQuantile(3, (options.significance > 0
+                                                            ? options.significance
+                                                            : kDefaultSubdivision.significance) /
+                                                           s.bins)),
         log_significance_(std::log(options.significance > 0 && options.significance < 1
                                        ? options.significance
                                        : kDefaultSubdivision.significance)),
@@ -211,7 +217,9 @@ class TreeBuilder {
       const double n_eff = total * total / sp.mean_q;
       const bool empty_significant =
           empty > 0 && empty < 1 && n_eff * std::log1p(-empty) < log_significance_;
-      if (!(x2 > chi2_threshold_) && !empty_significant) return false;
+      if (!(x2 > chi2_threshold_) && !empty_significant && !AnyBinSignificant(in, f, sp)) {
+        return false;
+      }
     }
 
     // The paper's criterion (raw_): the plain RMSD of the four children's flux densities. Else
@@ -243,6 +251,33 @@ class TreeBuilder {
     for (int b = 0; b < bins_; ++b) mean += sum[b];
     mean *= norm / bins_;
     return rmsd > local_tolerance_ * mean;
+  }
+
+  // The colour guard (issue 9 item 3): the wavelength-mean X^2 above cannot see structure in hue
+  // alone -- exits whose spectrum shifts with direction at constant brightness have the same
+  // mean power everywhere, so the per-wavelength RMSD it gates never ran and interference colours
+  // were flattened. So the same weighted Pearson statistic is also taken in every bin b, X^2_b =
+  // sum_c (S_cb - f_c S_b)^2 / (f_c Q_b), chi-square(3) under a uniform BRDF in that bin like the
+  // mean's. Bonferroni over the bins (each at significance / bins) bounds the chance that noise
+  // in any of them splits a cell by `significance` whatever the correlation between bins (they
+  // share their exits), so with the mean's test noise splits a cell with probability at most
+  // 2 x significance. A brightness change shows in the mean at the full significance as before.
+  bool AnyBinSignificant(const std::array<bool, 4>& in, const std::array<double, 4>& f,
+                         const Split& sp) const {
+    if (bins_ < 2) return false;  // one bin: the mean's test is the bin's
+    for (int b = 0; b < bins_; ++b) {
+      if (!(sp.q[b] > 0)) continue;
+      double total = 0;
+      for (int c = 0; c < 4; ++c) total += sp.sums[c * size_t(bins_) + b];
+      double x2 = 0;
+      for (int c = 0; c < 4; ++c) {
+        if (!in[c]) continue;
+        const double dev = sp.sums[c * size_t(bins_) + b] - f[c] * total;
+        x2 += dev * dev / (f[c] * sp.q[b]);
+      }
+      if (x2 > chi2_bin_threshold_) return true;
+    }
+    return false;
   }
 
   // A leaf's record (eq. 8). The variance treats the incident rays as independent trials: X_j is
@@ -284,6 +319,7 @@ class TreeBuilder {
   const double local_tolerance_;
   const bool raw_;  // significance >= 1: the paper's criterion without noise handling
   const double chi2_threshold_;
+  const double chi2_bin_threshold_;  // each bin's X^2, Bonferroni over the bins (ShouldSplit)
   const double log_significance_;
   const bool transmitted_;
   const proto::CellFrame cell_frame_;

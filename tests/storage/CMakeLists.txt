@@ -23,3 +23,5 @@ gonio_test(storage_query_physics_test LABEL physics SOURCES query_physics_test.c
 gonio_test(storage_query_cli_test LABEL physics SOURCES query_cli_test.cpp
   LIBS gonio_client_test_util gonio::storage)
 add_dependencies(storage_query_cli_test gonio)
+# Issue 9 item 3: the subdivision's significance test sees structure in hue alone.
+gonio_test(storage_colour_guard_test LABEL unit SOURCES colour_guard_test.cpp LIBS gonio::storage)

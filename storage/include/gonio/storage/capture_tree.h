@@ -44,9 +44,13 @@ struct ExitSamples {
 //    exceeds the chi-square(3) quantile at 1 - `significance`, or the children holding no exit
 //    have a share e of the measure that a uniform BRDF would leave empty only with probability
 //    (1 - e)^(S^2 / Q) < `significance` (the exact tail that X^2 understates when the exits avoid
-//    a large part of the cell, as a delta does). Under "the BRDF is uniform over the cell" X^2
-//    is chi-square with 3 degrees of freedom (for unit powers it is Pearson's), so Monte Carlo
-//    noise splits a cell with probability about `significance` only, and a Lambertian's cosine
+//    a large part of the cell, as a delta does), or the same statistic taken in any one bin b
+//    (S_cb, S_b, Q_b in place of the wavelength means) exceeds the chi-square(3) quantile at
+//    1 - `significance` / bins (Bonferroni over the bins: structure in hue alone, at constant
+//    brightness, leaves the mean's X^2 at noise level). Under "the BRDF is uniform over the
+//    cell" X^2 is chi-square with 3 degrees of freedom (for unit powers it is Pearson's), so
+//    Monte Carlo noise splits a cell with probability at most 2 x `significance` (the mean's
+//    test and the bins' together, whatever the bins' correlation), and a Lambertian's cosine
 //    falloff is not mistaken for structure;
 //  - the structure is worth a split (the paper's RMSD criterion): with, per wavelength bin, the
 //    children's BRDFs g_c = S_c / (N P_c) and the cell's g = S / (N P), the mean square
