@@ -14,3 +14,6 @@ target_include_directories(worker_inclusions_test PRIVATE ${PROJECT_SOURCE_DIR}/
 gonio_test(worker_flat_stack_test LABEL physics SOURCES flat_stack_test.cpp LIBS gonio::worker)
 gonio_test(worker_polarization_test LABEL physics SOURCES polarization_test.cpp LIBS gonio::worker)
 target_include_directories(worker_polarization_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)
+# Issue 9 item 4: a rouletted survivor's scaled field never enters a cross term.
+gonio_test(worker_roulette_coherence_test LABEL physics SOURCES roulette_coherence_test.cpp
+           LIBS gonio::worker)
