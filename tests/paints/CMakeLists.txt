@@ -24,4 +24,7 @@ gonio_test(paints_energy_test LABEL physics SOURCES energy_test.cpp LIBS gonio_p
 gonio_test(paints_determinism_test LABEL unit SOURCES determinism_test.cpp
            LIBS gonio_paints_test_util)
 gonio_test(paints_depth_test LABEL physics SOURCES depth_test.cpp LIBS gonio_paints_test_util)
+# Issue 9 item 2 on every paint preset at theta 0 and 60.
+gonio_test(paints_depth_convergence_test LABEL physics SOURCES depth_convergence_test.cpp
+           LIBS gonio_paints_test_util)
 gonio_test(paints_sunglasses_test LABEL physics SOURCES sunglasses_test.cpp LIBS gonio_paints_test_util)
