@@ -16,17 +16,6 @@
 namespace gonio::paints {
 namespace {
 
-// Monte Carlo standard error of R per bin from the records' variances (independent cells).
-std::vector<double> ReflectanceError(const proto::CaptureTree& t) {
-  std::vector<double> var(t.wavelength_nm_size(), 0.0);
-  for (const proto::CellRecord& r : t.records()) {
-    if (r.transmitted()) continue;
-    for (int b = 0; b < r.variance_size(); ++b) var[b] += r.variance(b);
-  }
-  for (double& v : var) v = std::sqrt(v);
-  return var;
-}
-
 TEST(Depth, RaisingTheDepthBoundDoesNotChangeTheReflectance) {
   for (const std::string name : {"paint-particle-10", "paint-rough-0", "paint-rough-6"}) {
     absl::StatusOr<proto::Material> m = Preset(name);

@@ -1,6 +1,7 @@
 #include "paint_util.h"
 
 #include <chrono>
+#include <cmath>
 
 #include "gonio/client/presets.h"
 #include "gonio/storage/brdf.h"
@@ -79,5 +80,15 @@ double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 double SecondsSince(double start) { return Now() - start; }
+
+std::vector<double> ReflectanceError(const proto::CaptureTree& t) {
+  std::vector<double> var(t.wavelength_nm_size(), 0.0);
+  for (const proto::CellRecord& r : t.records()) {
+    if (r.transmitted()) continue;
+    for (int b = 0; b < r.variance_size(); ++b) var[b] += r.variance(b);
+  }
+  for (double& v : var) v = std::sqrt(v);
+  return var;
+}
 
 }  // namespace gonio::paints

@@ -46,6 +46,9 @@ absl::StatusOr<std::vector<double>> Reflectance(const proto::Material& material,
 std::vector<double> EnergyResidual(const proto::EnergyBalance& e);
 
 // Wall-clock seconds since `start` (std::chrono::steady_clock).
+// Monte Carlo standard error of R per bin from the records' variances (independent cells).
+std::vector<double> ReflectanceError(const proto::CaptureTree& t);
+
 double SecondsSince(double start);
 double Now();
 
