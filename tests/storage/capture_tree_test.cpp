@@ -6,9 +6,11 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <random>
 #include <set>
+#include <string>
 
 #include "gonio/storage/sphere.h"
 #include "time_scale.h"
@@ -148,6 +150,60 @@ TEST(CaptureTree, NoiseDoesNotDeepenTheTree) {
     EXPECT_LE(double(records_at[0]), 1.25 * double(records_at[1]));
     EXPECT_LT(deepest_at[1], 5);
   }
+}
+
+// Exits of a BRDF that is constant inside each level-2 cell and steps between them, a factor
+// kStep[i] for the child index i taken at level 1 times kStep[j] for the one at level 2
+// (relative RMSD ~0.45 among the children of every cell of levels 0 and 1, above both the
+// tolerance 0.2 of the mean and the local 1.5 x 0.2 of the cell's own value),
+// cosine-distributed, so the flux density is exactly constant over each level-2 cell: the
+// structure ends at level 2, and a cell of level 3 or deeper is a split only noise could drive.
+constexpr double kStep[4] = {0.4, 0.8, 1.2, 1.6};
+
+ExitSamples Steps(int rays, int bins, uint64_t seed) {
+  ExitSamples s;
+  s.bins = bins;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> spec(bins);
+  for (int i = 0; i < rays; ++i) {
+    const double z = std::sqrt(u(rng)), phi = 2 * 3.14159265358979323846 * u(rng);
+    const double r = std::sqrt(std::max(0.0, 1 - z * z));
+    const Vec3 d(r * std::cos(phi), r * std::sin(phi), z);
+    const CellKey k2 = LocateCell(d, 2);
+    const double g = kStep[KeyChildIndex(ParentKey(k2))] * kStep[KeyChildIndex(k2)];
+    for (int b = 0; b < bins; ++b) spec[b] = g * (0.5 + 0.4 * u(rng) * (b + 1) / bins);
+    s.Add(d, false, uint64_t(i), spec.data());
+  }
+  return s;
+}
+
+// Issue 10 item 2 with a diffuse depth of at least 2: the step BRDF above is resolved to level 2
+// at 2 10^4 exits (~310 per level-2 cell) and at ten times as many, never deeper (the significance
+// test holds noise back: each level-2 cell splits by chance with probability ~2 10^-3), with the
+// same depth and record counts within 25% both ways. A criterion that never splits, or one that
+// lets noise split, fails it.
+TEST(CaptureTree, NoiseDoesNotDeepenAStepBrdfResolvedAtLevelTwo) {
+  constexpr int kBins = 20;
+  int deepest_at[2] = {0, 0};
+  size_t records_at[2] = {0, 0};
+  for (int n = 0; n < 2; ++n) {
+    const int rays = n ? 200000 : 20000;
+    const ExitSamples s = Steps(rays, kBins, 7);
+    const auto recs = BuildCaptureRecords(s, rays, SubdivisionOptions{}, SurfaceFrame());
+    std::map<int, int> per_level;
+    for (const auto& r : recs) ++per_level[KeyLevel(r.key())];
+    deepest_at[n] = per_level.rbegin()->first;
+    records_at[n] = recs.size();
+    std::string levels;
+    for (auto [l, k] : per_level) levels += " L" + std::to_string(l) + ":" + std::to_string(k);
+    std::printf("step BRDF, %d rays: %zu records, deepest level %d;%s\n", rays, recs.size(),
+                deepest_at[n], levels.c_str());
+  }
+  EXPECT_EQ(deepest_at[0], 2);
+  EXPECT_EQ(deepest_at[1], 2);
+  EXPECT_LE(double(records_at[1]), 1.25 * double(records_at[0]));
+  EXPECT_LE(double(records_at[0]), 1.25 * double(records_at[1]));
 }
 
 TEST(CaptureTree, ToleranceAndLevelCapControlSplitting) {

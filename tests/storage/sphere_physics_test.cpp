@@ -15,6 +15,7 @@
 
 #include "fresnel.h"
 #include "gonio/storage/brdf.h"
+#include "gonio/storage/capture_tree.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/sphere.h"
 #include "traced.h"
@@ -330,10 +331,18 @@ TEST(Noise, TenTimesTheRaysDoNotDeepenTheTree) {
   EXPECT_LE(double(stats[1].records), 1.25 * double(stats[0].records));
   // Both ways (issue 10 item 2): a tree shallower or smaller at the higher count means noise drove
   // splits at the lower one: the same diffuse depth at both counts, record counts within 25%
-  // either way. (The issue's diffuse depth >= 2 is not asserted: at this plan's tolerance the
-  // cosine is resolved at level 0 at both counts.)
+  // either way. A criterion that never splits would pass those; it fails on the top's specular
+  // spike, real structure that both counts resolve down to the level cap.
   EXPECT_EQ(stats[1].deepest_diffuse, stats[0].deepest_diffuse);
   EXPECT_LE(double(stats[0].records), 1.25 * double(stats[1].records));
+  const int cap = int(storage::SubdivisionFromPlan(testing::MakePlan({30}, 1, 4)).max_level);
+  EXPECT_EQ(stats[0].deepest, cap);
+  EXPECT_EQ(stats[1].deepest, cap);
+  // The issue's diffuse depth >= 2 is asserted on the step BRDF of
+  // CaptureTree.NoiseDoesNotDeepenAStepBrdfResolvedAtLevelTwo, whose structure ends at level 2.
+  // This diffuse light is smooth: its structure halves with each level and never ends, so at a
+  // tolerance that resolves it past level 0 the 10^6-ray tree legitimately goes deeper where the
+  // 10^5-ray one cannot yet tell structure from noise (at tolerance 0.1: diffuse depth 2 and 4).
 }
 
 }  // namespace
