@@ -322,7 +322,10 @@ struct Gloss {
 // <= 20%), where the diffuse light under the gloss is weakest. The diffuse part is taken as the
 // flux-weighted mean of the captured BRDF over the cells where Walter's is below 1% of its peak
 // (theta_o < 70 degrees), and subtracted; its spread over those cells is reported.
-Gloss MeasureGloss(const std::string& name, uint64_t rays) {
+// `tolerance` (if > 0) is the plan's subdivision tolerance; `diffuse` (if >= 0) is the diffuse
+// level to subtract, measured elsewhere, for a lobe that leaves no cell below 1% of its peak.
+Gloss MeasureGloss(const std::string& name, uint64_t rays, double tolerance = 0,
+                   double diffuse = -1) {
   Gloss g;
   absl::StatusOr<proto::Material> m = Preset(name);
   EXPECT_TRUE(m.ok()) << name << ": " << m.status();
@@ -333,7 +336,8 @@ Gloss MeasureGloss(const std::string& name, uint64_t rays) {
                            ? 2.0 * layer.top().gaussian().rms_height_um() /
                                  layer.top().gaussian().correlation_length_um()
                            : 0.0;
-  const proto::SamplingPlan plan = OnePlan(kGlossThetaIn, rays, 20);
+  proto::SamplingPlan plan = OnePlan(kGlossThetaIn, rays, 20);
+  if (tolerance > 0) plan.set_subdivision_tolerance(tolerance);
   const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
   std::vector<size_t> dark;
   for (size_t b = 0; b < bins.size(); ++b) {
@@ -394,6 +398,7 @@ Gloss MeasureGloss(const std::string& name, uint64_t rays) {
   }
   g.diffuse = dp > 0 ? dsum / dp : 0.0;
   g.diffuse_spread = dp > 0 ? std::sqrt(std::max(0.0, dsum2 / dp - g.diffuse * g.diffuse)) : 0.0;
+  if (diffuse >= 0) g.diffuse = diffuse;
   if (alpha == 0) {
     const double s = std::sin(Radians(kGlossThetaIn)), ci = std::cos(Radians(kGlossThetaIn));
     const double ct = std::sqrt(1 - s * s / (n * n));
@@ -458,8 +463,7 @@ TEST(Gloss, FlatTopMirrorCellHoldsTheFresnelReflectance) {
 // of the specular exits, relative standard errors of ~3.3% and ~1.3%, so its height is held to
 // 10% (-0.5% and -1.9% achieved); the lobe's RMS angle about the mirror (cells above 5% of the
 // peak) to 5% (-1.2% and -0.4% achieved). The diffuse light under the peak is 5% and 20% of it
-// in these bins (0.0025 and 0.0029 /sr). paint-rough-6 is not checked: its peak (~0.006 /sr) is
-// twice the diffuse light under it, and resolving it takes more rays than a short test traces.
+// in these bins (0.0025 and 0.0029 /sr). paint-rough-6 has a test of its own below.
 TEST(Gloss, RoughTopPeakHeightAndWidthAreWalters) {
   const struct {
     const char* name;
@@ -481,6 +485,35 @@ TEST(Gloss, RoughTopPeakHeightAndWidthAreWalters) {
     EXPECT_NEAR(g.core_captured, g.core_walter, 0.10 * g.core_walter) << paint.name;
     EXPECT_NEAR(g.rms_captured, g.rms_walter, 0.05 * g.rms_walter) << paint.name;
   }
+}
+
+// paint-rough-6 (alpha 0.6): the lobe covers the hemisphere, so no cell lies below 1% of Walter's
+// peak to measure the pigment's light under it; that is taken from paint-rough-0, the same
+// pigment under a flat top (cells more than 20 degrees off the mirror, theta_o < 70). Traced
+// with 4 10^4 rays and the subdivision tolerance at 0.1 to resolve the lobe (~80 cells).
+// The lobe's RMS angle about the mirror is Walter's within 5% (+0.7% achieved). Its core (cells
+// above half of Walter's peak, which lies near grazing, theta_o 60-85) is held only to 20%: it
+// stands 10-17% above Walter plus the flat top's diffuse light (at 4 10^4 and 10^5 rays, and
+// for cores limited to theta_o < 60, 70 or 80), growing with theta_o from ~0% below 20 degrees,
+// while the diffuse light is 40-60% of Walter there. That excess is the pigment's light, not
+// the gloss: through a rough top it also leaves at angles a flat top traps by total internal
+// reflection (the diffuse share, captured minus Walter, rises from 0.0027 at theta_o < 20 to
+// 0.0035 beyond 70 under this top, and falls from 0.0028 to 0.0017 under the flat one).
+TEST(Gloss, RoughestTopLobeWidthIsWalters) {
+  const Gloss flat = MeasureGloss("paint-rough-0", 3000);
+  ASSERT_GE(flat.diffuse_cells, 5);
+  const Gloss g = MeasureGloss("paint-rough-6", 40000, 0.1, flat.diffuse);
+  std::printf(
+      "paint-rough-6: flat-top diffuse %.5f /sr; core (%d cells): captured - diffuse %.5f, "
+      "Walter %.5f (rel %+.3f); lobe (%d cells) rms angle captured %.2f Walter %.2f deg (rel "
+      "%+.3f)\n",
+      flat.diffuse, g.core_cells, g.core_captured, g.core_walter,
+      g.core_captured / g.core_walter - 1, g.lobe_cells, g.rms_captured, g.rms_walter,
+      g.rms_captured / g.rms_walter - 1);
+  ASSERT_GE(g.core_cells, 3);
+  ASSERT_GE(g.lobe_cells, 30);
+  EXPECT_NEAR(g.rms_captured, g.rms_walter, 0.05 * g.rms_walter);
+  EXPECT_NEAR(g.core_captured, g.core_walter, 0.20 * g.core_walter);
 }
 
 }  // namespace
