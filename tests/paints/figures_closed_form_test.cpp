@@ -24,6 +24,7 @@
 #include "gonio/storage/sphere.h"
 #include "gonio/storage/vec3.h"
 #include "paint_util.h"
+#include "platelet_stack.h"
 #include "walter.h"
 
 namespace gonio::paints {
@@ -31,30 +32,6 @@ namespace {
 
 // ---------------------------------------------------------------------------------------------
 // iridescent-blue
-
-// Reflectance of the coating / mica / coating stack in a medium of index n0, met at angle
-// theta (rad) in it, for one polarization: characteristic matrices with the tilted admittances
-// eta_s = n cos, eta_p = n / cos (Born and Wolf 1.6.2), at wavenumber sigma in 1/nm.
-double PlateletR(double n0, double theta, bool p_pol, double nc, double dc_nm, double nm,
-                 double dm_nm, double sigma) {
-  using C = std::complex<double>;
-  const double s0 = n0 * std::sin(theta);
-  auto cosine = [&](double n) { return std::sqrt(1.0 - (s0 / n) * (s0 / n)); };
-  auto eta = [&](double n) { return p_pol ? n / cosine(n) : n * cosine(n); };
-  C m11 = 1, m12 = 0, m21 = 0, m22 = 1;
-  const double ns[3] = {nc, nm, nc}, ds[3] = {dc_nm, dm_nm, dc_nm};
-  for (int k = 0; k < 3; ++k) {
-    const double delta = 2 * kPi * ns[k] * ds[k] * cosine(ns[k]) * sigma, e = eta(ns[k]);
-    const C a = std::cos(delta), b = C(0, std::sin(delta) / e), c = C(0, e * std::sin(delta));
-    const C n11 = m11 * a + m12 * c, n12 = m11 * b + m12 * a;
-    const C n21 = m21 * a + m22 * c, n22 = m21 * b + m22 * a;
-    m11 = n11, m12 = n12, m21 = n21, m22 = n22;
-  }
-  const double e0 = eta(n0);
-  const C num = e0 * m11 + e0 * e0 * m12 - m21 - e0 * m22;
-  const C den = e0 * m11 + e0 * e0 * m12 + m21 + e0 * m22;
-  return std::norm(num / den);
-}
 
 // Fresnel power reflectance from n1 into n2 at angle theta1 (rad) in n1, one polarization.
 double FresnelR(double n1, double n2, double theta1, bool p_pol) {
@@ -127,7 +104,9 @@ std::vector<double> IridescentClosedForm(const proto::Material& m,
           const double w = (k == 0 || k == steps) ? 1 : (k % 2 ? 4 : 2);
           const double sigma = lo + (hi - lo) * k / steps;
           for (const Node& t : tilts) {
-            r += w * t.w * PlateletR(n0, std::acos(t.cos_i), pol == 1, nc, dc, nmica, dm, sigma);
+            r +=
+                w * t.w *
+                testing::PlateletStackR(n0, std::acos(t.cos_i), pol == 1, nc, dc, nmica, dm, sigma);
           }
         }
         r /= 3.0 * steps;

@@ -15,6 +15,7 @@
 #include "gonio/storage/transform.h"
 #include "gonio/storage/vec3.h"
 #include "gonio/worker/tracer.h"
+#include "platelet_stack.h"
 
 namespace gonio::worker {
 namespace {
@@ -291,33 +292,6 @@ TEST(PlateletPaintTest, SinglePlateletReflectsLikeTheThreeFilmStack) {
   }
 }
 
-// Oblique reflectance of the coating / mica / coating stack in a medium of index n0 at angle
-// theta0 (rad) in it, for one polarization (characteristic matrices with the tilted admittances
-// eta_s = n cos, eta_p = n / cos; Born and Wolf 1.6.2), at wavenumber sigma in 1/nm.
-double ObliqueStackR(double n0, double theta0, bool p_pol, double nc, double dc_nm, double nm,
-                     double dm_nm, double sigma) {
-  using C = std::complex<double>;
-  const double s0 = n0 * std::sin(theta0);
-  auto eta = [&](double n) {
-    const double c = std::sqrt(1.0 - (s0 / n) * (s0 / n));
-    return p_pol ? n / c : n * c;
-  };
-  C m11 = 1, m12 = 0, m21 = 0, m22 = 1;
-  const double ns[3] = {nc, nm, nc}, ds[3] = {dc_nm, dm_nm, dc_nm};
-  for (int k = 0; k < 3; ++k) {
-    const double c = std::sqrt(1.0 - (s0 / ns[k]) * (s0 / ns[k]));
-    const double delta = 2 * kPi * ns[k] * ds[k] * c * sigma, e = eta(ns[k]);
-    const C a = std::cos(delta), b = C(0, std::sin(delta) / e), cc = C(0, e * std::sin(delta));
-    const C n11 = m11 * a + m12 * cc, n12 = m11 * b + m12 * a;
-    const C n21 = m21 * a + m22 * cc, n22 = m21 * b + m22 * a;
-    m11 = n11, m12 = n12, m21 = n21, m22 = n22;
-  }
-  const double e0 = eta(n0);
-  const C num = e0 * m11 + e0 * e0 * m12 - m21 - e0 * m22;
-  const C den = e0 * m11 + e0 * e0 * m12 + m21 + e0 * m22;
-  return std::norm(num / den);
-}
-
 // The same stack with its layers added in power (every interference dropped): interfaces
 // combined pairwise, R = R1 + T1^2 R2 / (1 - R1 R2), per polarization.
 double IncoherentStackR(double n0, double theta0, bool p_pol, double nc, double nm) {
@@ -380,8 +354,8 @@ TEST(PlateletPaintTest, ObliqueSinglePlateletStaysCoherent) {
         const double w = (k == 0 || k == steps) ? 1 : (k % 2 ? 4 : 2);
         const double sigma = lo + (hi - lo) * k / steps;
         coherent[b] += w * 0.5 *
-                       (ObliqueStackR(n0, th, false, nc, dc, nmica, dm, sigma) +
-                        ObliqueStackR(n0, th, true, nc, dc, nmica, dm, sigma));
+                       (testing::PlateletStackR(n0, th, false, nc, dc, nmica, dm, sigma) +
+                        testing::PlateletStackR(n0, th, true, nc, dc, nmica, dm, sigma));
       }
       coherent[b] /= 3.0 * steps;
       const double r = t.energy().reflected(b);

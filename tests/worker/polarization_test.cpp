@@ -14,6 +14,7 @@
 #include "fields.h"
 #include "inclusions.h"
 #include "platelet_optics.h"
+#include "platelet_stack.h"
 
 namespace gonio::worker {
 namespace {
@@ -146,30 +147,6 @@ TEST(PolarizationTest, TiltedFacetThenFlatExitConservesPowerPerField) {
   EXPECT_NEAR(got, expected, 1e-13);
 }
 
-// Oblique reflectance of a coating / mica / coating stack in a medium of index n0, met at angle
-// theta (rad) in it, one polarization: characteristic matrices with the tilted admittances
-// eta_s = n cos, eta_p = n / cos (Born and Wolf 1.6.2), at wavenumber sigma in 1/nm.
-double StackR(double n0, double theta, bool p_pol, double nc, double dc_nm, double nm, double dm_nm,
-              double sigma) {
-  const double s0 = n0 * std::sin(theta);
-  auto cosine = [&](double n) { return std::sqrt(1.0 - (s0 / n) * (s0 / n)); };
-  auto eta = [&](double n) { return p_pol ? n / cosine(n) : n * cosine(n); };
-  Complex m11 = 1, m12 = 0, m21 = 0, m22 = 1;
-  const double ns[3] = {nc, nm, nc}, ds[3] = {dc_nm, dm_nm, dc_nm};
-  for (int k = 0; k < 3; ++k) {
-    const double delta = 2 * kPi * ns[k] * ds[k] * cosine(ns[k]) * sigma, e = eta(ns[k]);
-    const Complex a = std::cos(delta), b = Complex(0, std::sin(delta) / e),
-                  c = Complex(0, e * std::sin(delta));
-    const Complex n11 = m11 * a + m12 * c, n12 = m11 * b + m12 * a;
-    const Complex n21 = m21 * a + m22 * c, n22 = m21 * b + m22 * a;
-    m11 = n11, m12 = n12, m21 = n21, m22 = n22;
-  }
-  const double e0 = eta(n0);
-  const Complex num = e0 * m11 + e0 * e0 * m12 - m21 - e0 * m22;
-  const Complex den = e0 * m11 + e0 * e0 * m12 + m21 + e0 * m22;
-  return std::norm(num / den);
-}
-
 // A tilted platelet then a flat exit, through the worker's own platelet optics (PlateletTracer,
 // paper 4.2) and SplitAtInterface. A platelet's faces are parallel, so its stack does not couple
 // s and p (of its own plane of incidence): light that arrives purely s-polarized must be
@@ -235,7 +212,7 @@ TEST(PolarizationTest, TiltedPlateletPassesSAndPSeparatelyThenFlatExitMixesThem)
       for (int k = 0; k <= steps; ++k) {
         const double w = (k == 0 || k == steps) ? 1 : (k % 2 ? 4 : 2);
         const double sigma = bins[b].lo + (bins[b].hi - bins[b].lo) * k / steps;
-        expected += w * StackR(n0, theta, p_pol, nc, dc_nm, nmica, dm_nm, sigma);
+        expected += w * testing::PlateletStackR(n0, theta, p_pol, nc, dc_nm, nmica, dm_nm, sigma);
       }
       expected /= 3.0 * steps;
       // The tracer averages its coherent sums over a bin by Simpson's rule on at most 8
