@@ -16,6 +16,7 @@ target_include_directories(paints_presets_test PRIVATE ${PROJECT_SOURCE_DIR}/cli
 # Physics, each with the real tracer; ray counts keep every test under ~60 s on 2 cores.
 gonio_test(paints_roughness_test LABEL physics SOURCES roughness_test.cpp
            LIBS gonio_paints_test_util)
+target_include_directories(paints_roughness_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/storage)
 gonio_test(paints_particle_size_test LABEL physics SOURCES particle_size_test.cpp
            LIBS gonio_paints_test_util)
 target_include_directories(paints_particle_size_test PRIVATE ${PROJECT_SOURCE_DIR}/client)

@@ -252,30 +252,10 @@ TEST(Iridescent, DominantWavelengthShiftsWithAngleAsTheObliqueStackSays) {
 constexpr double kGlossThetaIn = 30.0;
 
 // Walter et al.'s BRDF of the top interface averaged over a captured cell as eq. 9 averages the
-// capture, int_cell f cos dw / int_cell cos dw (midpoint rule on the cell's fan triangles
-// subdivided 4 times).
-void AccumulateWalter(const storage::Triangle& t, int levels, const Vec3& i, double alpha, double n,
-                      double* fc, double* c) {
-  if (levels == 0) {
-    const Vec3 m = Normalize(t.a + t.b + t.c);
-    if (m.z <= 0) return;
-    const double w = storage::SolidAngle(t) * m.z;
-    *fc += testing::WalterBrdf(i, m, alpha, n) * w;
-    *c += w;
-    return;
-  }
-  for (const storage::Triangle& sub : storage::Subdivide(t)) {
-    AccumulateWalter(sub, levels - 1, i, alpha, n, fc, c);
-  }
-}
-
+// capture (tests/storage/walter.h), its fan triangles subdivided 4 times.
 double WalterCellAverage(const storage::SphericalPolygon& p, const Vec3& i, double alpha,
                          double n) {
-  double fc = 0, c = 0;
-  for (int k = 1; k + 1 < p.n; ++k) {
-    AccumulateWalter({p.v[0], p.v[k], p.v[k + 1]}, 4, i, alpha, n, &fc, &c);
-  }
-  return c > 0 ? fc / c : 0.0;
+  return testing::WalterCellAverage(p, i, alpha, n, 4);
 }
 
 Vec3 Centre(const storage::SphericalPolygon& p) {

@@ -24,6 +24,7 @@
 #include "gonio/storage/sphere.h"
 #include "gonio/storage/vec3.h"
 #include "paint_util.h"
+#include "walter.h"
 
 namespace gonio::paints {
 namespace {
@@ -32,39 +33,9 @@ constexpr double kMatrixIndex = 1.3;
 constexpr double kCorrelationUm = 20.0;
 constexpr double kThetaIn = 30.0;
 
-// Unpolarised Fresnel reflectance from index 1 into n at incidence cosine c (Born and Wolf 1.5.3).
-double Fresnel(double c, double n) {
-  const double s2 = std::max(0.0, 1.0 - c * c);
-  const double ct = std::sqrt(std::max(0.0, 1.0 - s2 / (n * n)));
-  const double rs = (c - n * ct) / (c + n * ct);
-  const double rp = (n * c - ct) / (n * c + ct);
-  return 0.5 * (rs * rs + rp * rp);
-}
-
-// Beckmann normal distribution, Walter et al. 2007 eq. 25:
-//   D(h) = exp(-tan^2 / a^2) / (pi a^2 cos^4).
-double Beckmann(double cos_h, double alpha) {
-  if (cos_h <= 0) return 0.0;
-  const double c2 = cos_h * cos_h, tan2 = (1.0 - c2) / c2;
-  return std::exp(-tan2 / (alpha * alpha)) / (kPi * alpha * alpha * c2 * c2);
-}
-
-// Smith masking of the Beckmann distribution, Walter et al. 2007 eq. 27 (the exact form):
-// G1 = 2 / (1 + erf(a) + exp(-a^2) / (a sqrt(pi))), a = 1 / (alpha tan theta_v).
-double SmithG1(const Vec3& v, const Vec3& h, double alpha) {
-  if (Dot(v, h) * v.z <= 0) return 0.0;
-  const double c = v.z, t = std::sqrt(std::max(0.0, 1.0 - c * c)) / c;
-  if (t == 0) return 1.0;
-  const double a = 1.0 / (alpha * t);
-  return 2.0 / (1.0 + std::erf(a) + std::exp(-a * a) / (a * std::sqrt(kPi)));
-}
-
-// Walter et al. 2007 eq. 20: f_r = F(i.h) G(i, o) D(h) / (4 |i.n| |o.n|), G = G1(i) G1(o).
+// Walter et al. 2007 eq. 20 for the top (tests/storage/walter.h).
 double WalterBrdf(const Vec3& i, const Vec3& o, double alpha) {
-  if (o.z <= 0 || i.z <= 0) return 0.0;
-  const Vec3 h = Normalize(i + o);
-  return Fresnel(Dot(i, h), kMatrixIndex) * SmithG1(i, h, alpha) * SmithG1(o, h, alpha) *
-         Beckmann(h.z, alpha) / (4.0 * i.z * o.z);
+  return testing::WalterBrdf(i, o, alpha, kMatrixIndex);
 }
 
 proto::Direction Angles(const Vec3& d) {
@@ -198,27 +169,8 @@ TEST(Roughness, SpecularLobeWidensMonotonicallyWithRmsHeight) {
 // by midpoint quadrature over the cell's fan triangles subdivided kQuadratureLevels times.
 constexpr int kQuadratureLevels = 5;  // 4^5 = 1024 triangles per fan triangle
 
-void Accumulate(const storage::Triangle& t, int levels, const Vec3& i, double alpha, double* fc,
-                double* c) {
-  if (levels == 0) {
-    const Vec3 m = Normalize(t.a + t.b + t.c);
-    if (m.z <= 0) return;
-    const double w = storage::SolidAngle(t) * m.z;
-    *fc += WalterBrdf(i, m, alpha) * w;
-    *c += w;
-    return;
-  }
-  for (const storage::Triangle& sub : storage::Subdivide(t)) {
-    Accumulate(sub, levels - 1, i, alpha, fc, c);
-  }
-}
-
 double WalterCellAverage(const storage::SphericalPolygon& p, const Vec3& i, double alpha) {
-  double fc = 0, c = 0;
-  for (int k = 1; k + 1 < p.n; ++k) {
-    Accumulate({p.v[0], p.v[k], p.v[k + 1]}, kQuadratureLevels, i, alpha, &fc, &c);
-  }
-  return c > 0 ? fc / c : 0.0;
+  return testing::WalterCellAverage(p, i, alpha, kMatrixIndex, kQuadratureLevels);
 }
 
 // Issue 4: on rough-interface-3 at theta_i = 30 the reflected lobe agrees with Walter et al.'s

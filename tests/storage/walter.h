@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "gonio/storage/sphere.h"
 #include "gonio/storage/vec3.h"
 
 namespace gonio::testing {
@@ -62,6 +63,33 @@ inline double WalterBtdf(const Vec3& i, const Vec3& o, double alpha, double n) {
   return std::abs(ih) * std::abs(oh) / (i.z * std::abs(o.z)) * n * n *
          (1.0 - WalterFresnel(ih, n)) * BeckmannG1(i, h, alpha) * BeckmannG1(o, h, alpha) *
          BeckmannD(h.z, alpha) / (denom * denom);
+}
+
+// Walter's BRDF averaged over a captured cell (a spherical polygon) as eq. 9 of the paper averages
+// the capture, int_cell f cos dw / int_cell cos dw: the midpoint rule on the cell's fan triangles,
+// each subdivided `levels` times (4^levels triangles).
+inline void AccumulateWalter(const storage::Triangle& t, int levels, const Vec3& i, double alpha,
+                             double n, double* fc, double* c) {
+  if (levels == 0) {
+    const Vec3 m = Normalize(t.a + t.b + t.c);
+    if (m.z <= 0) return;
+    const double w = storage::SolidAngle(t) * m.z;
+    *fc += WalterBrdf(i, m, alpha, n) * w;
+    *c += w;
+    return;
+  }
+  for (const storage::Triangle& sub : storage::Subdivide(t)) {
+    AccumulateWalter(sub, levels - 1, i, alpha, n, fc, c);
+  }
+}
+
+inline double WalterCellAverage(const storage::SphericalPolygon& p, const Vec3& i, double alpha,
+                                double n, int levels) {
+  double fc = 0, c = 0;
+  for (int k = 1; k + 1 < p.n; ++k) {
+    AccumulateWalter({p.v[0], p.v[k], p.v[k + 1]}, levels, i, alpha, n, &fc, &c);
+  }
+  return c > 0 ? fc / c : 0.0;
 }
 
 }  // namespace gonio::testing
