@@ -285,14 +285,10 @@ TEST(Brdf, EvalOfOneRecordIsRatioOverProjectedSolidAngle) {
   EXPECT_THAT(std::string(bad.message()), HasSubstr("out.theta_deg"));
 }
 
-// A Lambertian reflector of albedo rho puts rho P_k / pi into cell k (P_k its projected solid
-// angle): its albedo is rho and its BRDF rho / pi everywhere, exactly, at any cell size.
-TEST(Brdf, LambertianSphereHasClosedFormAlbedoAndBrdf) {
-  constexpr double kRho = 0.7;
-  proto::BrdfSphere s = OneIncident(45, 0, 1);
+// The upper hemisphere tiled with mixed levels: root r's cells at level 2 + r.
+std::vector<CellKey> MixedLevelCells() {
   std::vector<CellKey> cells;
   for (int r = 0; r < 4; ++r) {
-    // Mixed levels: root r's cells at level 2 + r.
     std::vector<CellKey> frontier = {RootKey(r)};
     for (int l = 0; l < 2 + r; ++l) {
       std::vector<CellKey> next;
@@ -303,7 +299,15 @@ TEST(Brdf, LambertianSphereHasClosedFormAlbedoAndBrdf) {
     }
     cells.insert(cells.end(), frontier.begin(), frontier.end());
   }
-  for (CellKey k : cells) {
+  return cells;
+}
+
+// A Lambertian reflector of albedo rho puts rho P_k / pi into cell k (P_k its projected solid
+// angle): its albedo is rho and its BRDF rho / pi everywhere, exactly, at any cell size.
+TEST(Brdf, LambertianSphereHasClosedFormAlbedoAndBrdf) {
+  constexpr double kRho = 0.7;
+  proto::BrdfSphere s = OneIncident(45, 0, 1);
+  for (CellKey k : MixedLevelCells()) {
     *s.mutable_incident(0)->add_records() =
         Record(k, false, {kRho * CellProjectedSolidAngle(k) / kPi});
   }
@@ -330,29 +334,19 @@ TEST(Brdf, LambertianFromAnIndependentQuadratureHasAlbedoRhoAndBrdfRhoOverPi) {
   constexpr int kLevels = 5;
   proto::BrdfSphere s = OneIncident(45, 0, 1);
   double worst_cell = 0;  // the largest |quadrature / library - 1| over the cells
-  for (int r = 0; r < 4; ++r) {
-    std::vector<CellKey> frontier = {RootKey(r)};
-    for (int l = 0; l < 2 + r; ++l) {
-      std::vector<CellKey> next;
-      for (CellKey k : frontier) {
-        for (int c = 0; c < 4; ++c) next.push_back(ChildKey(k, c));
+  for (CellKey k : MixedLevelCells()) {
+    std::vector<Triangle> tris = {CellTriangle(k)};
+    for (int l = 0; l < kLevels; ++l) {
+      std::vector<Triangle> next;
+      for (const Triangle& t : tris) {
+        for (const Triangle& c : Subdivide(t)) next.push_back(c);
       }
-      frontier = next;
+      tris = std::move(next);
     }
-    for (CellKey k : frontier) {
-      std::vector<Triangle> tris = {CellTriangle(k)};
-      for (int l = 0; l < kLevels; ++l) {
-        std::vector<Triangle> next;
-        for (const Triangle& t : tris) {
-          for (const Triangle& c : Subdivide(t)) next.push_back(c);
-        }
-        tris = std::move(next);
-      }
-      double projected = 0;
-      for (const Triangle& t : tris) projected += SolidAngle(t) * Normalize(t.a + t.b + t.c).z;
-      worst_cell = std::max(worst_cell, std::abs(projected / CellProjectedSolidAngle(k) - 1));
-      *s.mutable_incident(0)->add_records() = Record(k, false, {kRho * projected / kPi});
-    }
+    double projected = 0;
+    for (const Triangle& t : tris) projected += SolidAngle(t) * Normalize(t.a + t.b + t.c).z;
+    worst_cell = std::max(worst_cell, std::abs(projected / CellProjectedSolidAngle(k) - 1));
+    *s.mutable_incident(0)->add_records() = Record(k, false, {kRho * projected / kPi});
   }
   const double albedo = ComputeAlbedo(s, 45, 0)->reflectance[0];
   std::mt19937_64 rng(5);
