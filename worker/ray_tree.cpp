@@ -22,6 +22,39 @@ constexpr double kStartHeightUm = 1.0;
 constexpr double kSameWave = 1e-9;
 // Branches below this power (of an incident ray's 1) are cut in any case.
 constexpr double kNegligiblePower = 1e-200;
+// LatticeSum takes its lag sums by FFT from this many members (below it the direct pair loop is
+// as fast), and its per-lag phase factors by recurrence, re-seeded exactly every kPhaseReseed
+// lags (the recurrence's error grows by ~1e-16 per step).
+constexpr size_t kFftMembers = 64;
+constexpr size_t kPhaseReseed = 32;
+
+// a * b without std::complex's NaN recovery (__muldc3), which keeps the loops below inlined.
+inline Complex Mul(Complex a, Complex b) {
+  return {a.real() * b.real() - a.imag() * b.imag(), a.real() * b.imag() + a.imag() * b.real()};
+}
+
+// In-place radix-2 DFT of a[0, n), n a power of two: a_f = sum_k a_k exp(-+2 pi i k f / n)
+// (minus forward, plus inverse; unnormalised). twiddle[k] = exp(-2 pi i k / n) for k < n / 2,
+// each from std::polar, so the transform's rounding is ~1e-16 log2(n) of its input's norm.
+void Fft(Complex* a, size_t n, const std::vector<Complex>& twiddle, bool inverse) {
+  for (size_t i = 1, j = 0; i < n; ++i) {
+    size_t bit = n >> 1;
+    for (; j & bit; bit >>= 1) j ^= bit;
+    j ^= bit;
+    if (i < j) std::swap(a[i], a[j]);
+  }
+  for (size_t len = 2; len <= n; len <<= 1) {
+    const size_t half = len / 2, stride = n / len;
+    for (size_t i = 0; i < n; i += len) {
+      for (size_t k = 0; k < half; ++k) {
+        const Complex w = inverse ? std::conj(twiddle[k * stride]) : twiddle[k * stride];
+        const Complex u = a[i + k], v = Mul(a[i + k + half], w);
+        a[i + k] = u + v;
+        a[i + k + half] = u - v;
+      }
+    }
+  }
+}
 
 }  // namespace
 
@@ -527,7 +560,9 @@ void RayTreeTracer::TraceIncident(uint64_t ray_index) {
 // the bins only through the lag l = k_j - k_k, so C_l = sum over pairs of a_j a_k E_j . conj(E_k)
 // is summed once and each bin adds sum_l Re(C_l exp(i 2 pi sigma_c l D)) sinc(pi d_sigma l D):
 // O(m^2) field products plus O(bins x lags) phases instead of O(m^2 x bins) (issue 9 item 5: a
-// film near grazing incidence has hundreds of members). Returns false (nothing written) when the
+// film near grazing incidence has hundreds of members); from kFftMembers members on a dense
+// lattice the C_l come by FFT, O(lags log lags), and the phases by recurrence: a film at 89
+// degrees then costs 3x, not 13x, what it costs at 30. Returns false (nothing written) when the
 // members do not qualify.
 bool RayTreeTracer::LatticeSum(const std::vector<Exit>& list, const std::vector<double>& amps,
                                const std::vector<size_t>& members, std::vector<double>& power) {
@@ -565,23 +600,60 @@ bool RayTreeTracer::LatticeSum(const std::vector<Exit>& list, const std::vector<
   const size_t lags = static_cast<size_t>(hi - lo) + 1;
   lagsum_.assign(lags, Complex(0.0, 0.0));
   double self = 0.0;
-  for (size_t jj = 0; jj < nm; ++jj) {
-    const Exit& ej = list[members[jj]];
-    const double aj = amps[members[jj] * bins_];
-    self += 0.5 * aj * aj * (Norm2(ej.e1) + Norm2(ej.e2));
-    for (size_t kk = jj + 1; kk < nm; ++kk) {
-      const Exit& ek = list[members[kk]];
-      const double w = aj * amps[members[kk] * bins_];
-      const Complex cross = (Hermitian(ej.e1, ek.e1) + Hermitian(ej.e2, ek.e2)) * w;
-      const int64_t l = lag_[jj] - lag_[kk];
-      if (l >= 0) {
-        lagsum_[static_cast<size_t>(l)] += cross;
-      } else {
-        lagsum_[static_cast<size_t>(-l)] += std::conj(cross);
+  // Dense: the members fill their lags (a film's round trips). A sparse lattice (members far
+  // apart in path, up to 10^6 lags) keeps the pair loop and takes its phases one by one.
+  const bool dense = lags <= 4 * nm;
+  if (dense && nm >= kFftMembers) {
+    // C_l is the autocorrelation of G_k = sum over members of lag k of a_j E_j (E1 and E2, three
+    // components each: six sequences), sum_k G_{k+l} . conj(G_k), and the lag-0 term with the
+    // self terms is |G|^2 / 2: zero-padded to n >= 2 lags (no wrap-around), it is the inverse
+    // DFT of sum over the six sequences of |DFT(G)|^2. O(n log n) instead of O(m^2): a film near
+    // grazing incidence has hundreds of members on one lattice.
+    size_t n = 1;
+    while (n < 2 * lags) n <<= 1;
+    if (twiddle_.size() != n / 2) {
+      twiddle_.resize(n / 2);
+      for (size_t k = 0; k < n / 2; ++k) {
+        twiddle_[k] = std::polar(1.0, -2.0 * kPi * static_cast<double>(k) / static_cast<double>(n));
+      }
+    }
+    fft_.assign(6 * n, Complex(0.0, 0.0));
+    for (size_t jj = 0; jj < nm; ++jj) {
+      const Exit& e = list[members[jj]];
+      const double a = amps[members[jj] * bins_];
+      const size_t k = static_cast<size_t>(lag_[jj] - lo);
+      const Complex c[6] = {e.e1.x, e.e1.y, e.e1.z, e.e2.x, e.e2.y, e.e2.z};
+      for (int q = 0; q < 6; ++q) fft_[q * n + k] += c[q] * a;
+    }
+    for (int q = 0; q < 6; ++q) Fft(&fft_[q * n], n, twiddle_, false);
+    for (size_t f = 0; f < n; ++f) {
+      double s = 0.0;
+      for (int q = 0; q < 6; ++q) s += std::norm(fft_[q * n + f]);
+      fft_[f] = Complex(s, 0.0);
+    }
+    Fft(fft_.data(), n, twiddle_, true);
+    const double inv = 1.0 / static_cast<double>(n);
+    self = 0.5 * fft_[0].real() * inv;
+    for (size_t l = 1; l < lags; ++l) lagsum_[l] = fft_[l] * inv;
+  } else {
+    for (size_t jj = 0; jj < nm; ++jj) {
+      const Exit& ej = list[members[jj]];
+      const double aj = amps[members[jj] * bins_];
+      self += 0.5 * aj * aj * (Norm2(ej.e1) + Norm2(ej.e2));
+      for (size_t kk = jj + 1; kk < nm; ++kk) {
+        const Exit& ek = list[members[kk]];
+        const double w = aj * amps[members[kk] * bins_];
+        const Complex cross = (Hermitian(ej.e1, ek.e1) + Hermitian(ej.e2, ek.e2)) * w;
+        const int64_t l = lag_[jj] - lag_[kk];
+        if (l >= 0) {
+          lagsum_[static_cast<size_t>(l)] += cross;
+        } else {
+          lagsum_[static_cast<size_t>(-l)] += std::conj(cross);
+        }
       }
     }
   }
-  for (int b = 0; b < bins_; ++b) {
+  for (int b = 0; b < bins_ && !dense; ++b) {
     double p = self + lagsum_[0].real();
     for (size_t l = 1; l < lags; ++l) {
       if (lagsum_[l] == Complex(0.0, 0.0)) continue;
@@ -591,6 +663,38 @@ bool RayTreeTracer::LatticeSum(const std::vector<Exit>& list, const std::vector<
       const double sinc =
           std::abs(x) < 1e-3 ? 1.0 - x * x / 6.0 + x * x * x * x / 120.0 : std::sin(x) / x;
       p += (lagsum_[l] * z).real() * sinc;
+    }
+    power[b] = p;
+  }
+  for (int b = 0; b < bins_ && dense; ++b) {
+    double p = self + lagsum_[0].real();
+    // exp(i 2 pi sigma_c l D) and exp(i pi d_sigma l D) by recurrence in l (re-seeded exactly
+    // every kPhaseReseed lags): the sine of the latter over x is the sinc, with a relative error
+    // of ~1e-16 / x_1 whatever l.
+    const double x1 = kPi * step * t_.sigma_width[b];
+    const double a1 = 2.0 * kPi * t_.sigma_center[b] * step;
+    const Complex z1 = std::polar(1.0, a1), y1 = std::polar(1.0, x1);
+    Complex z(1.0, 0.0), y(1.0, 0.0);
+    for (size_t l = 1; l < lags; ++l) {
+      if (l % kPhaseReseed == 0) {
+        const double dl = static_cast<double>(l);
+        z = std::polar(1.0, a1 * dl);
+        y = std::polar(1.0, x1 * dl);
+      } else {
+        z = Mul(z, z1);
+        y = Mul(y, y1);
+      }
+      const Complex c = lagsum_[l];
+      if (c == Complex(0.0, 0.0)) continue;
+      const double x = x1 * static_cast<double>(l);
+      double sinc;
+      if (x < 1e-3) {
+        const double x2 = x * x;
+        sinc = 1.0 - x2 / 6.0 + x2 * x2 / 120.0;
+      } else {
+        sinc = y.imag() / x;
+      }
+      p += (c.real() * z.real() - c.imag() * z.imag()) * sinc;
     }
     power[b] = p;
   }

@@ -180,7 +180,7 @@ class RayTreeTracer {
   std::vector<int> cluster_;
   std::vector<size_t> heads_, members_;
   std::vector<double> power_;
-  std::vector<Complex> phase_, half_, lagsum_;
+  std::vector<Complex> phase_, half_, lagsum_, fft_, twiddle_;
   std::vector<double> dpath_;
   std::vector<int64_t> lag_;
 };

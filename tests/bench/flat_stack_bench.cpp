@@ -78,7 +78,7 @@ double MedianCpu(const std::vector<Cost>& v) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  long repeats = 3, profile = 0;
+  long repeats = 3, profile = 0, profile_grazing = 0;
   double min_speedup = 50.0, max_grazing = 10.0;
   for (int i = 1; i < argc; ++i) {
     const bool has_value = i + 1 < argc;
@@ -86,6 +86,8 @@ int main(int argc, char** argv) {
       repeats = std::max(1L, std::atol(argv[++i]));
     } else if (!std::strcmp(argv[i], "--profile-reuse") && has_value) {
       profile = std::atol(argv[++i]);  // only the reused default task, this many times
+    } else if (!std::strcmp(argv[i], "--profile-grazing") && has_value) {
+      profile_grazing = std::atol(argv[++i]);  // only theta 89, 10 rays x 10 azimuths
     } else if (!std::strcmp(argv[i], "--min-speedup") && has_value) {
       min_speedup = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--max-grazing") && has_value) {
@@ -100,6 +102,14 @@ int main(int argc, char** argv) {
   bool ok = true;
   if (profile > 0) {
     for (long r = 0; r < profile; ++r) TimePlan(film, gonio::proto::SamplingPlan(), true, nullptr);
+    return 0;
+  }
+  if (profile_grazing > 0) {
+    gonio::proto::SamplingPlan p89;
+    p89.set_rays(10);
+    for (int k = 0; k < 10; ++k) p89.add_phi_deg(36.0 * k);
+    p89.add_theta_deg(89);
+    for (long r = 0; r < profile_grazing; ++r) TimePlan(film, p89, true, nullptr);
     return 0;
   }
 

@@ -193,6 +193,39 @@ TEST(ThinFilmTest, ObliqueFilmMatchesAiryAcrossTileWraps) {
   }
 }
 
+// The same film near grazing incidence (issue 9 item 5), one traced tree reused for every ray:
+// inside the film the rays run at the critical angle (sin theta_1 = sin 89 deg / 2.3), so R
+// is near 1 at every internal bounce and each exit direction gathers hundreds of parallel exits
+// on one path lattice -- the cluster sums that take their lag sums by FFT (LatticeSum). Against
+// the bin-averaged Airy formula per polarization, and R + T = 1.
+TEST(ThinFilmTest, GrazingFilmMatchesAiry) {
+  const double n = 2.3, ot = 310.5;
+  for (double theta : {85.0, 88.0, 89.0}) {
+    const double c0 = std::cos(Radians(theta)), s1 = std::sin(Radians(theta)) / n;
+    const double c1 = std::sqrt(1 - s1 * s1);
+    const double rs01 = (c0 - n * c1) / (c0 + n * c1), rp01 = (n * c0 - c1) / (n * c0 + c1);
+    const proto::SamplingPlan plan = Plan(theta, 4);
+    const proto::CaptureTree t = Trace(Film(n, ot, proto::Backing::TRANSPARENT), plan, theta);
+    const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
+    const std::vector<double> R = Albedo(t, false), T = Albedo(t, true);
+    ASSERT_EQ(R.size(), bins.size());
+    double worst = 0.0, worst_sum = 0.0;
+    for (size_t b = 0; b < bins.size(); ++b) {
+      const double expected = BinAverage(bins[b], [&](double sigma) {
+        const Complex e = std::exp(Complex(0, 2 * 2 * kPi * ot * c1 * sigma));
+        const auto airy = [&](double r) { return std::norm((r - r * e) / (1.0 - r * r * e)); };
+        return 0.5 * (airy(rs01) + airy(rp01));
+      });
+      EXPECT_NEAR(R[b], expected, 5e-8) << "theta " << theta << " bin " << b;
+      EXPECT_NEAR(R[b] + T[b], 1.0, 5e-8) << "theta " << theta << " bin " << b;
+      worst = std::max(worst, std::abs(R[b] - expected));
+      worst_sum = std::max(worst_sum, std::abs(R[b] + T[b] - 1.0));
+    }
+    std::printf("film at %g deg: max |R - Airy| = %.3g, max |R + T - 1| = %.3g\n", theta, worst,
+                worst_sum);
+  }
+}
+
 TEST(CoherenceTest, ThickGlassPaneAddsInPowerWithoutFringes) {
   const proto::CaptureTree t = Trace(Slab(1.5, 3000), Plan(0, 64), 0);
   const double r1 = 0.04, expected = SlabR(r1);
