@@ -107,15 +107,23 @@ inline void SplitAtInterface(const Vec3& d, const Vec3& facing, double n1, doubl
   const Complex e2s = Project(e2, s), e2p = Project(e2, p_i);
   out->r_dir = Normalize(d + facing * (2.0 * ci));
   const Vec3 p_r = Cross(s, out->r_dir);
-  out->r1 = Scaled(s, f.rs * e1s) + Scaled(p_r, f.rp * e1p);
-  out->r2 = Scaled(s, f.rs * e2s) + Scaled(p_r, f.rp * e2p);
   out->tir = f.total_internal_reflection;
-  if (out->tir) return;
+  if (out->tir) {
+    out->r1 = Scaled(s, f.rs * e1s) + Scaled(p_r, f.rp * e1p);
+    out->r2 = Scaled(s, f.rs * e2s) + Scaled(p_r, f.rp * e2p);
+    return;
+  }
+  // Below the critical angle every coefficient is real (FresnelCoefficients): real times
+  // complex, the same values as the complex products but a third of the work at every split.
+  const double rs = f.rs.real(), rp = f.rp.real();
+  out->r1 = Scaled(s, e1s * rs) + Scaled(p_r, e1p * rp);
+  out->r2 = Scaled(s, e2s * rs) + Scaled(p_r, e2p * rp);
   const double eta = n1 / n2, ct = f.cos_t.real();
   out->t_dir = Normalize(d * eta + facing * (eta * ci - ct));
   const Vec3 p_t = Cross(s, out->t_dir);
-  out->t1 = Scaled(s, f.ts_power * e1s) + Scaled(p_t, f.tp_power * e1p);
-  out->t2 = Scaled(s, f.ts_power * e2s) + Scaled(p_t, f.tp_power * e2p);
+  const double ts = f.ts_power.real(), tp = f.tp_power.real();
+  out->t1 = Scaled(s, e1s * ts) + Scaled(p_t, e1p * tp);
+  out->t2 = Scaled(s, e2s * ts) + Scaled(p_t, e2p * tp);
 }
 
 // Power of a ray's two incoherent fields (natural light: their mean).

@@ -117,11 +117,10 @@ RayTreeTracer::RayTreeTracer(const Task& task, ChunkResult* out, std::vector<flo
       top_z_(task.geometry->top_z()),
       platelets_(task.sigma_bins, task.platelet_cut) {}
 
-double RayTreeTracer::Power(const Ray& r, const double* amp) const {
-  const double s = FieldPower(r.e1, r.e2);
-  double power = 0.0;
-  for (int b = 0; b < bins_; ++b) power = std::max(power, amp[b] * amp[b] * s);
-  return power;
+double RayTreeTracer::Peak(const double* amp) const {
+  double peak = 0.0;
+  for (int b = 0; b < bins_; ++b) peak = std::max(peak, amp[b] * amp[b]);
+  return peak;
 }
 
 void RayTreeTracer::AddPower(std::vector<double>& sink, const Ray& r, const double* amp) const {
@@ -129,10 +128,11 @@ void RayTreeTracer::AddPower(std::vector<double>& sink, const Ray& r, const doub
   for (int b = 0; b < bins_; ++b) sink[b] += amp[b] * amp[b] * s;
 }
 
-void RayTreeTracer::Spawn(const Ray& child, const double* amp, double cut_below, Rng* rng) {
+void RayTreeTracer::Spawn(const Ray& child, const double* amp, double peak, double cut_below,
+                          Rng* rng) {
   const uint32_t max_depth =
       child.scattered ? t_.max_depth * kScatterDepthFactor : t_.max_depth * kCoherentDepthFactor;
-  const double power = Power(child, amp);
+  const double power = peak * FieldPower(child.e1, child.e2);
   if (power == 0.0) return;  // e.g. the reflection off an index-matched backing
   // Below kNegligiblePower a branch is cut whatever the event: it cannot matter, and its fields
   // would run into denormals.
@@ -172,20 +172,23 @@ void RayTreeTracer::Absorb(const Ray& r, double* amp, double distance) {
   const Medium& m = t_.media[r.medium];
   if (m.alpha.empty() || distance <= 0.0) return;
   const double s = FieldPower(r.e1, r.e2);
+  if (r.scattered) {  // booked at once, in one pass over the bins
+    for (int b = 0; b < bins_; ++b) {
+      if (m.alpha[b] == 0.0) continue;
+      const double before = amp[b] * amp[b] * s;
+      amp[b] *= std::exp(-0.5 * m.alpha[b] * distance);
+      out_->absorbed[b] += before - amp[b] * amp[b] * s;
+    }
+    return;
+  }
   scratch2_.resize(bins_);
   double* kept = scratch2_.data();  // amplitude factor per bin
   for (int b = 0; b < bins_; ++b)
     kept[b] = m.alpha[b] == 0.0 ? 1.0 : std::exp(-0.5 * m.alpha[b] * distance);
-  if (!r.scattered) {
-    scratch3_.resize(bins_);
-    for (int b = 0; b < bins_; ++b) scratch3_[b] = 1.0 - kept[b] * kept[b];
-    Sink(r, amp, scratch3_.data());
-  }
-  for (int b = 0; b < bins_; ++b) {
-    const double before = amp[b] * amp[b] * s;
-    amp[b] *= kept[b];
-    if (r.scattered) out_->absorbed[b] += before - amp[b] * amp[b] * s;
-  }
+  scratch3_.resize(bins_);
+  for (int b = 0; b < bins_; ++b) scratch3_[b] = 1.0 - kept[b] * kept[b];
+  Sink(r, amp, scratch3_.data());
+  for (int b = 0; b < bins_; ++b) amp[b] *= kept[b];
 }
 
 // `r` at the start of its segment (or where it enters a black backing), absorbing `fraction`.
@@ -225,7 +228,7 @@ void RayTreeTracer::Lambertian(const Ray& r, const double* amp, Rng& rng) {
     out_->absorbed[b] += amp[b] * amp[b] * s * (1.0 - rho);
     scratch_[b] = amp[b] * std::sqrt(rho);
   }
-  Spawn(c, scratch_.data(), 0.0, &rng);
+  Spawn(c, scratch_.data(), Peak(scratch_.data()), 0.0, &rng);
 }
 
 // Fresnel at a two-media surface (section 2.1). Planar surfaces met by a ray of a planar tree
@@ -234,7 +237,8 @@ void RayTreeTracer::Lambertian(const Ray& r, const double* amp, Rng& rng) {
 // incident ray has splits left; otherwise one child is chosen with probability proportional to
 // its power and scaled so that it carries its parent's: power-conserving per event, so the
 // energy ledger stays exact ray by ray (Fresnel is wavelength independent, so every bin agrees).
-void RayTreeTracer::Interact(const Ray& r, const double* amp, const Event& ev, Rng& rng) {
+void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const Event& ev,
+                             Rng& rng) {
   if (ev.lambertian) {
     Lambertian(r, amp, rng);
     return;
@@ -243,7 +247,7 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, const Event& ev, R
   const int other = from_upper ? ev.lower : ev.upper;
   const int other_instance = from_upper ? ev.lower_instance : ev.upper_instance;
   const Vec3 facing = Dot(r.dir, ev.normal) < 0.0 ? ev.normal : -ev.normal;
-  InterfaceSplit split;
+  InterfaceSplit& split = split_;  // a member: constructing one zeroes 250 bytes per event
   SplitAtInterface(r.dir, facing, t_.media[r.medium].index, t_.media[other].index, r.e1, r.e2,
                    &split);
   Ray refl = r;
@@ -273,23 +277,22 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, const Event& ev, R
     }
   }
   if (ev.planar && !r.scattered) {
-    Spawn(refl, amp, t_.coherent_cut);
-    if (has_trans) Spawn(trans, amp, t_.coherent_cut);
+    Spawn(refl, amp, peak, t_.coherent_cut);
+    if (has_trans) Spawn(trans, amp, peak, t_.coherent_cut);
     return;
   }
   refl.scattered = trans.scattered = true;
   if (!has_trans) {
-    Spawn(refl, amp, 0.0, &rng);
-    return;
-  }
-  const double pr = Power(refl, amp), pt = Power(trans, amp);
-  if (splits_left_ > 0 && pr >= t_.power_threshold && pt >= t_.power_threshold) {
-    --splits_left_;
-    Spawn(refl, amp, 0.0, &rng);
-    Spawn(trans, amp, 0.0, &rng);
+    Spawn(refl, amp, peak, 0.0, &rng);
     return;
   }
   const double fr = FieldPower(refl.e1, refl.e2), ft = FieldPower(trans.e1, trans.e2);
+  if (splits_left_ > 0 && peak * fr >= t_.power_threshold && peak * ft >= t_.power_threshold) {
+    --splits_left_;
+    Spawn(refl, amp, peak, 0.0, &rng);
+    Spawn(trans, amp, peak, 0.0, &rng);
+    return;
+  }
   if (!(fr + ft > 0.0)) return;
   const bool pick_r = rng.Uniform() * (fr + ft) < fr;
   Ray& c = pick_r ? refl : trans;
@@ -307,7 +310,7 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, const Event& ev, R
   // When the other child carries nothing (an index-matched interface, r = 0) there was no
   // choice and no scaling, and the ray stays in its group.
   if (fr > 0.0 && ft > 0.0) c.group = ++next_group_;
-  Spawn(c, amp, 0.0, &rng);
+  Spawn(c, amp, peak, 0.0, &rng);
 }
 
 // A platelet: its internal tree (platelet_optics.h) returns one beam per exit direction, each
@@ -360,7 +363,7 @@ void RayTreeTracer::InteractPlatelet(const Ray& r, const double* amp, const Even
     --platelet_splits_left_;
     for (const PlateletBeam& beam : beams_) {
       for (int b = 0; b < bins_; ++b) scratch_[b] = amp[b] * std::sqrt(beam.power[b]);
-      Spawn(child_of(beam), scratch_.data(), 0.0, &rng);
+      Spawn(child_of(beam), scratch_.data(), Peak(scratch_.data()), 0.0, &rng);
     }
     return;
   }
@@ -388,7 +391,7 @@ void RayTreeTracer::InteractPlatelet(const Ray& r, const double* amp, const Even
       a[b] = amp[b] * std::sqrt(scratch_[b]);
       any = true;
     }
-    if (any) Spawn(child_of(beams_[c]), a.data(), 0.0, &rng);
+    if (any) Spawn(child_of(beams_[c]), a.data(), Peak(a.data()), 0.0, &rng);
   }
 }
 
@@ -409,8 +412,8 @@ void RayTreeTracer::Record(const Ray& r, const double* amp) {
 // One traversal of a medium, from the ray's last interaction to its next (through any number of
 // side walls), then the interaction. Absorption is applied once for the whole traversal, so the
 // parallel members of a planar tree absorb equal fractions and their sinks can interfere.
-void RayTreeTracer::Propagate(Ray ray, double* amp, Rng& rng) {
-  const Ray start = ray;
+void RayTreeTracer::Propagate(const Ray& start, double* amp, Rng& rng) {
+  Ray ray = start;
   double travelled = 0.0;
   for (;;) {
     const Event ev = t_.geometry->Next(ray.pos, ray.dir, ray.medium, ray.instance);
@@ -450,7 +453,7 @@ void RayTreeTracer::Propagate(Ray ray, double* amp, Rng& rng) {
         InteractPlatelet(ray, amp, ev, rng);
         return;
       default:
-        Interact(ray, amp, ev, rng);
+        Interact(ray, amp, Peak(amp), ev, rng);
         return;
     }
   }

@@ -134,14 +134,19 @@ class RayTreeTracer {
     CVec3 e1, e2;
   };
 
-  double Power(const Ray& r, const double* amp) const;
+  // max over bins of amp^2: a ray's power in its brightest bin is Peak(amp) FieldPower(e1, e2)
+  // (Fresnel splits are wavelength independent, so children inherit their parent's peak).
+  double Peak(const double* amp) const;
   void AddPower(std::vector<double>& sink, const Ray& r, const double* amp) const;
   // Queues `child` for the next level, or cuts it (counted) at the depth bound or below
   // `cut_below`.
   // Scattered children may be terminated by Russian roulette (kScatterRoulette), drawing on `rng`.
-  void Spawn(const Ray& child, const double* amp, double cut_below, Rng* rng = nullptr);
-  void Propagate(Ray ray, double* amp, Rng& rng);
-  void Interact(const Ray& r, const double* amp, const Event& ev, Rng& rng);
+  // `peak` is Peak(amp).
+  void Spawn(const Ray& child, const double* amp, double peak, double cut_below,
+             Rng* rng = nullptr);
+  // `start` must stay put while it runs (it is a member of level_, and children go to next_).
+  void Propagate(const Ray& start, double* amp, Rng& rng);
+  void Interact(const Ray& r, const double* amp, double peak, const Event& ev, Rng& rng);
   void Lambertian(const Ray& r, const double* amp, Rng& rng);
   void InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng);
   void Absorb(const Ray& r, double* amp, double distance);
@@ -173,6 +178,7 @@ class RayTreeTracer {
   std::vector<double> exit_amp_, sink_amp_, sink_fraction_;
   std::vector<double> scratch_, scratch2_, scratch3_;
   std::vector<PlateletBeam> beams_;
+  InterfaceSplit split_;  // Interact's
   std::vector<char> active_;
   // MergeLevel's and SumCoherently's buffers, kept to avoid allocations per incident ray.
   std::vector<size_t> order_;

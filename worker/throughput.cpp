@@ -1,5 +1,7 @@
 #include "gonio/worker/throughput.h"
 
+#include <time.h>
+
 #include <algorithm>
 #include <chrono>
 #include <limits>
@@ -34,20 +36,32 @@ absl::StatusOr<ThroughputReport> MeasureThroughput(const proto::Material& materi
   }
   report.segments = segments.size() / 6;
   using Clock = std::chrono::steady_clock;
+  const auto cpu = [] {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  };
+  const auto wall = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double>(b - a).count();
+  };
   report.tracer_seconds = report.embree_seconds = std::numeric_limits<double>::infinity();
+  report.tracer_wall_seconds = report.embree_wall_seconds = report.tracer_seconds;
   for (int k = 0; k < std::max(1, repeats); ++k) {
     ChunkResult out;
     out.Reset(task.bins);
     RayTreeTracer tracer(task, &out);
     const auto t0 = Clock::now();
+    const double c0 = cpu();
     for (uint64_t r = 0; r < report.rays; ++r) tracer.TraceIncident(r);
+    const double c1 = cpu();
     const auto t1 = Clock::now();
     report.raw_hits = (*geometry)->CastRaw(segments);
+    const double c2 = cpu();
     const auto t2 = Clock::now();
-    report.tracer_seconds =
-        std::min(report.tracer_seconds, std::chrono::duration<double>(t1 - t0).count());
-    report.embree_seconds =
-        std::min(report.embree_seconds, std::chrono::duration<double>(t2 - t1).count());
+    report.tracer_seconds = std::min(report.tracer_seconds, c1 - c0);
+    report.embree_seconds = std::min(report.embree_seconds, c2 - c1);
+    report.tracer_wall_seconds = std::min(report.tracer_wall_seconds, wall(t0, t1));
+    report.embree_wall_seconds = std::min(report.embree_wall_seconds, wall(t1, t2));
   }
   if (absl::Status s = (*geometry)->status(); !s.ok()) return s;
   return report;

@@ -100,10 +100,10 @@ int main(int argc, char** argv) {
       material.name().c_str(), theta, static_cast<unsigned long long>(r->rays),
       static_cast<unsigned long long>(r->segments), static_cast<double>(r->segments) / r->rays,
       static_cast<unsigned long long>(r->raw_hits));
-  std::printf("tracer     %.3g segments/s per core (%.3f s)\n", r->tracer_rate(),
-              r->tracer_seconds);
-  std::printf("raw Embree %.3g segments/s per core (%.3f s)\n", r->embree_rate(),
-              r->embree_seconds);
+  std::printf("tracer     %.3g segments/s per core (%.3f s CPU, %.3f s wall)\n", r->tracer_rate(),
+              r->tracer_seconds, r->tracer_wall_seconds);
+  std::printf("raw Embree %.3g segments/s per core (%.3f s CPU, %.3f s wall)\n", r->embree_rate(),
+              r->embree_seconds, r->embree_wall_seconds);
   std::printf("ratio      %.3f (target >= %.2g)\n", r->ratio(), min_ratio);
   if (r->segments <= r->rays || r->raw_hits == 0 || !(r->ratio() >= min_ratio)) {
     std::fprintf(stderr, "implausible figures (or ratio below --min-ratio %g)\n", min_ratio);

@@ -16,8 +16,12 @@ struct ThroughputReport {
   uint64_t rays = 0;      // incident rays traced per pass
   uint64_t segments = 0;  // the tracer's BVH-query segments per pass, all replayed through Embree
   uint64_t raw_hits = 0;  // how many of them plain Embree found a hit for
-  double tracer_seconds = 0.0;  // best of the repeats, one thread, tracing only
-  double embree_seconds = 0.0;  // best of the repeats, one thread, rtcIntersect1 only
+  // Best of the repeats, one thread, in CPU seconds of that thread (CLOCK_THREAD_CPUTIME_ID):
+  // "per core" -- on a shared machine wall time also counts the waits for a core, which made
+  // the same-run ratio swing from 0.6 to 0.9 between runs of one binary. Wall seconds beside.
+  double tracer_seconds = 0.0;  // tracing only
+  double embree_seconds = 0.0;  // rtcIntersect1 only
+  double tracer_wall_seconds = 0.0, embree_wall_seconds = 0.0;
 
   double tracer_rate() const { return segments / tracer_seconds; }  // segments/s per core
   double embree_rate() const { return segments / embree_seconds; }
