@@ -130,8 +130,29 @@ class TreeBuilder {
     std::array<size_t, 4> count{};
   };
 
-  // `sum` is the node's power summed over its exits, per bin.
-  void Node(CellKey key, const Triangle& t, size_t lo, size_t hi, const double* sum) {
+  // The split statistics of a node whose exits all have one direction (bit for bit): they all
+  // fall into one child, level after level, so its sums are the node's and q, mean_sum and
+  // mean_q -- the same sums over the same exits in the same order -- are the same at every
+  // level. A flat stack's exits are such nodes all the way down (issue 9 item 5: the capture
+  // tree was two thirds of a reused thin-film task, each level rescanning 10^4 spectra).
+  struct Uniform {
+    std::vector<double> q;
+    double mean_sum = 0, mean_q = 0;
+  };
+
+  bool SameDirection(size_t lo, size_t hi) const {
+    const Vec3& d = dir_[idx_[lo]];
+    for (size_t i = lo + 1; i < hi; ++i) {
+      const Vec3& e = dir_[idx_[i]];
+      if (!(e.x == d.x && e.y == d.y && e.z == d.z)) return false;
+    }
+    return true;
+  }
+
+  // `sum` is the node's power summed over its exits, per bin (in their order in idx_);
+  // `uniform`, when given, the node's statistics as above.
+  void Node(CellKey key, const Triangle& t, size_t lo, size_t hi, const double* sum,
+            const Uniform* uniform = nullptr) {
     const size_t n = hi - lo;
     if (n == 0) return;
     if (uint32_t(KeyLevel(key)) < max_level_ && n >= min_rays_ && bins_ > 0) {
@@ -139,6 +160,34 @@ class TreeBuilder {
       const internal::ChildSplitter split(child);
       Split sp;
       sp.sums.assign(4 * size_t(bins_), 0.0);
+      Uniform local;
+      if (!uniform && n >= 2 && SameDirection(lo, hi)) {
+        local.q.assign(bins_, 0.0);
+        for (size_t i = lo; i < hi; ++i) {
+          const size_t e = idx_[i];
+          const double* p = &s_.power[e * size_t(bins_)];
+          for (int b = 0; b < bins_; ++b) local.q[b] += p[b] * p[b];
+          local.mean_sum += mean_[e];
+          local.mean_q += mean_[e] * mean_[e];
+        }
+        uniform = &local;
+      }
+      if (uniform) {  // every exit into child c: the loop below would give exactly these
+        const int c = split(dir_[idx_[lo]]);
+        std::copy(sum, sum + bins_, sp.sums.begin() + c * size_t(bins_));
+        sp.q = uniform->q;
+        sp.mean_sum[c] = uniform->mean_sum;
+        sp.mean_q = uniform->mean_q;
+        sp.count[c] = n;
+        std::array<double, 4> child_omega;
+        for (int k = 0; k < 4; ++k) child_omega[k] = Measure(key, k, child[k]);
+        if (ShouldSplit(sum, child_omega, sp)) {
+          Node(ChildKey(key, c), child[c], lo, hi, &sp.sums[c * size_t(bins_)], uniform);
+          return;
+        }
+        Emit(key, lo, hi, sum);
+        return;
+      }
       sp.q.assign(bins_, 0.0);
       for (size_t i = lo; i < hi; ++i) {
         const size_t e = idx_[i];

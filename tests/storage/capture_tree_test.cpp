@@ -90,6 +90,49 @@ TEST(CaptureTree, DeltaGoesToOneCellAtMaxLevelWithAllThePower) {
   }
 }
 
+// Exits sharing one direction bit for bit (a flat stack's) take a shortcut down the tree: all of
+// them fall into one child at every level, so the split statistics are carried down instead of
+// recomputed (issue 9 item 5). The shortcut must give exactly the records of the general path,
+// which the same exits take when one of each group is moved by 1e-12 (the same cells down to
+// level 10, but no node with a single direction). Four groups: two in one root octant that part
+// a few levels down (the shortcut starts there), one in another octant, one transmitted; random
+// spectra, and sources shared by pairs of exits (the variance adds them first).
+TEST(CaptureTree, OneDirectionShortcutGivesTheGeneralPathsRecords) {
+  constexpr int kBins = 6, kRays = 2000;
+  const Vec3 up[] = {DirectionFromAngles(30, 180), DirectionFromAngles(31.5, 183),
+                     DirectionFromAngles(55, 20)};
+  const Vec3 down = -DirectionFromAngles(40, 100);  // not on an octant's edge (phi 90: x = 0)
+  const auto build = [&](bool nudge) {
+    ExitSamples s;
+    s.bins = kBins;
+    std::mt19937_64 rng(9);
+    std::uniform_real_distribution<double> u(0, 1);
+    double spec[kBins];
+    for (int g = 0; g < 4; ++g) {
+      const Vec3 d = g < 3 ? up[g] : down;
+      for (int i = 0; i < kRays; ++i) {
+        for (double& v : spec) v = 0.01 + 0.02 * u(rng);
+        const Vec3 e = nudge && i == kRays / 2 ? Normalize(d + Vec3(1e-12, 0, 0)) : d;
+        s.Add(e, g == 3, uint64_t(i / 2), spec);
+      }
+    }
+    return BuildCaptureRecords(s, kRays, SubdivisionOptions(), SurfaceFrame());
+  };
+  const std::vector<proto::CellRecord> shortcut = build(false), general = build(true);
+  ASSERT_EQ(shortcut.size(), general.size());
+  EXPECT_EQ(shortcut.size(), 4u);  // one leaf per group, at the level cap
+  for (size_t k = 0; k < shortcut.size(); ++k) {
+    EXPECT_EQ(KeyLevel(shortcut[k].key()), 10);
+    EXPECT_EQ(shortcut[k].key(), general[k].key());
+    EXPECT_EQ(shortcut[k].ray_count(), general[k].ray_count());
+    for (int b = 0; b < kBins; ++b) {
+      EXPECT_EQ(shortcut[k].ratio(b), general[k].ratio(b)) << k << " " << b;
+      EXPECT_EQ(shortcut[k].variance(b), general[k].variance(b)) << k << " " << b;
+    }
+  }
+  EXPECT_EQ(Serialize(shortcut), Serialize(general));
+}
+
 // Monte Carlo noise must not drive splitting: exits of a uniform BRDF (cosine-distributed) have
 // no structure and stay at the root octants; a BRDF proportional to 1 + 4 cos theta has real
 // structure, resolved to the depth the tolerance asks for, and ten times the rays give the same
