@@ -154,6 +154,7 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
     const std::array<Vec3, 3> v = {t.a, t.b, t.c};
     const double edge = std::min({Length(t.a - t.b), Length(t.b - t.c), Length(t.c - t.a)});
     const double* own_flat = &flat[i * bins];
+    bool isolated = true;
     for (int j = 0; j < 3; ++j) {
       double* fv = &vertex[j * size_t(bins)];
       std::fill(fv, fv + bins, 0.0);
@@ -178,6 +179,7 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
         weight += w;
         ++valid;
         if (other < 0) continue;
+        if (size_t(other) != i && mean[size_t(other)] > 0) isolated = false;
         for (int b = 0; b < bins; ++b) fv[b] += w * flat[size_t(other) * bins + b];
       }
       if (valid == 0) {
@@ -185,6 +187,12 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
       } else {
         for (int b = 0; b < bins; ++b) fv[b] /= weight;
       }
+    }
+    // A record none of whose vertex probes reaches another lit cell (a delta: a smooth pane's
+    // pole cell) has no neighbour information; the vertex values above would depend on the
+    // vertices' valence alone (a tent). It stays flat, its mean.
+    if (isolated) {
+      for (int j = 0; j < 3; ++j) std::copy(own_flat, own_flat + bins, &vertex[j * size_t(bins)]);
     }
     // I_j = integral of lambda_j |cos theta_own| dw over the clipped cell.
     std::array<double, 3> integral = {0, 0, 0};

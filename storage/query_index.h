@@ -15,7 +15,9 @@
 //    equals the record's ratio: each cell's flux is conserved exactly, and a constant BRDF (a
 //    Lambertian) stays exactly constant. The scale makes the value continuous across an edge
 //    only up to the difference of the two cells' scales, which vanishes where the vertex
-//    values are a good estimate.
+//    values are a good estimate. A record none of whose vertex probes reaches another lit cell
+//    (a delta, like a smooth pane's pole cell) has no neighbour to estimate a shape from and
+//    stays flat, its cell average.
 //  - what importance sampling needs (3.5): the cell clipped to its own hemisphere, in the
 //    capture frame, its solid angle and its probability (wavelength-mean ratio over the flag's
 //    total), with a cumulative table.

@@ -11,7 +11,8 @@ gonio_test(storage_interpolation_test LABEL physics SOURCES interpolation_test.c
 gonio_test(storage_sampling_test LABEL physics SOURCES sampling_test.cpp
   LIBS gonio::storage gonio::worker)
 # The sphere through the real CLI (`gonio run`, `albedo`, `eval`, `info`) and a sqlite3 shell.
-gonio_test(storage_cli_test LABEL integration SOURCES cli_test.cpp LIBS gonio_client_test_util)
+gonio_test(storage_cli_test LABEL integration SOURCES cli_test.cpp
+  LIBS gonio_client_test_util gonio::storage)
 add_dependencies(storage_cli_test gonio)
 # storage::BrdfQuery, the renderer's interface, against the sphere's own evaluation.
 gonio_test(storage_query_test LABEL unit SOURCES query_test.cpp LIBS gonio::storage gonio::worker)

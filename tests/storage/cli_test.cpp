@@ -5,11 +5,16 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "fresnel.h"
+#include "gonio/storage/sphere.h"
+#include "gonio/storage/transform.h"
 #include "test_util.h"
 
 namespace gonio {
@@ -70,6 +75,39 @@ TEST_F(GlassPaneCli, EvalAnywhereInTheRangeAndAClearErrorOutside) {
       {"eval", "pane.db", "--in", "35,20", "--out", "20,200", "--json"}, dir_->path());
   ASSERT_EQ(off.exit_code, 0) << off.Describe();
   EXPECT_EQ(testing::ParseJson(off.out)["value"].Numbers()[0], 0.0);
+
+  // Issue 10 item 3: the delta's height at a sampled angle. The pane's record is alone in its
+  // pole cell, so `gonio eval` at the mirror direction (straight through) times that cell's
+  // projected solid angle in the sample's own frame (eq. 9) is the slab's reflectance
+  // (transmittance).
+  const testing::CommandResult info = testing::Gonio({"info", "pane.db", "--json"}, dir_->path());
+  ASSERT_EQ(info.exit_code, 0) << info.Describe();
+  const int level = int(testing::ParseJson(info.out)["cells_per_level"].Numbers().size()) - 1;
+  for (const bool through : {false, true}) {
+    const testing::CommandResult at30 = testing::Gonio(
+        {"eval", "pane.db", "--in", "30,20", "--out", through ? "150,200" : "30,200", "--json"},
+        dir_->path());
+    ASSERT_EQ(at30.exit_code, 0) << at30.Describe();
+    const std::vector<double> v = testing::ParseJson(at30.out)["value"].Numbers();
+    ASSERT_EQ(v.size(), 20u);
+    // The pane's ambient and backing are air.
+    const storage::Rotation own = through ? storage::TransmissionTransform(30, 20, 1.0, 1.0)
+                                          : storage::ReflectionTransform(30, 20);
+    const storage::Triangle c =
+        storage::CellTriangle(storage::LocateCell({0, 0, 1}, level));  // Tr and Tt: to +z
+    const double p = storage::PolygonProjectedSolidAngle(storage::ClipToHemisphere(
+        storage::Triangle{own.ApplyInverse(c.a), own.ApplyInverse(c.b), own.ApplyInverse(c.c)},
+        !through));
+    const double slab =
+        through ? testing::SlabTransmittance(1.5, 30) : testing::SlabReflectance(1.5, 30);
+    double worst = 0;
+    for (double x : v) {
+      worst = std::max(worst, std::abs(x * p - slab));
+      EXPECT_NEAR(x * p, slab, 2e-4) << (through ? "T" : "R");  // 5.6e-5 seen
+    }
+    std::printf("eval at 30 %s: f x P %.6f, slab %.6f; worst bin off by %.1e\n",
+                through ? "straight through" : "mirror", v[10] * p, slab, worst);
+  }
 
   const testing::CommandResult outside =
       testing::Gonio({"eval", "pane.db", "--in", "85,0", "--out", "85,180"}, dir_->path());

@@ -17,6 +17,7 @@
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/sphere.h"
+#include "gonio/storage/transform.h"
 #include "traced.h"
 
 namespace gonio {
@@ -152,6 +153,81 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
       "35 degrees: BRDF at the mirror direction %.4g 1/sr, BTDF straight through %.4g "
       "1/sr, 5 degrees off the mirror %g\n",
       (*f)[0], (*t)[0], (*off)[0]);
+
+  // Issue 10 item 3: the delta's height. The pane's record at each sampled angle is alone in its
+  // pole cell, so its BRDF there is the record's ratio over the cell's projected solid angle in
+  // the sample's own frame (eq. 9), flat over the cell: f at the mirror direction (and the BTDF
+  // straight through) times that projected solid angle is the slab's reflectance (and
+  // transmittance). A reconstruction from neighbours (a tent whose vertex values depend only on
+  // the vertices' valence) puts tens of percent more or less at the cell's vertex.
+  const auto own_projected = [&](const proto::IncidentSample& s, bool transmitted) {
+    const double th = s.incident().theta_deg(), ph = s.incident().phi_deg();
+    const storage::Rotation own =
+        transmitted ? storage::TransmissionTransform(th, ph, db.sphere.ambient_index(),
+                                                     db.sphere.backing_index())
+                    : storage::ReflectionTransform(th, ph);
+    double p = 0;
+    for (const proto::CellRecord& r : s.records()) {
+      if (r.transmitted() != transmitted) continue;
+      const storage::Triangle c = storage::CellTriangle(r.key());
+      p = storage::PolygonProjectedSolidAngle(storage::ClipToHemisphere(
+          storage::Triangle{own.ApplyInverse(c.a), own.ApplyInverse(c.b), own.ApplyInverse(c.c)},
+          !transmitted));
+    }
+    return p;
+  };
+  double delta_r = 0, delta_t = 0;
+  double between_r = 0, between_t = 0;  // at 35: ½ (R(30) / P_30 + R(40) / P_40) expected
+  for (const proto::IncidentSample& s : db.sphere.incident()) {
+    const double th = s.incident().theta_deg();
+    absl::StatusOr<std::vector<double>> fr =
+        storage::EvaluateBrdf(db.sphere, s.incident(), DirectionFromAngles(th, 180));
+    absl::StatusOr<std::vector<double>> ft =
+        storage::EvaluateBrdf(db.sphere, s.incident(), DirectionFromAngles(180 - th, 180));
+    ASSERT_TRUE(fr.ok() && ft.ok());
+    const double pr = own_projected(s, false), pt = own_projected(s, true);
+    ASSERT_GT(pr, 0);
+    ASSERT_GT(pt, 0);
+    for (int b = 0; b < 20; ++b) {
+      delta_r = std::max(delta_r, std::abs((*fr)[b] * pr - testing::SlabReflectance(n, th)));
+      delta_t = std::max(delta_t, std::abs((*ft)[b] * pt - testing::SlabTransmittance(n, th)));
+      // 3.1e-4 seen (at 60-80 degrees: the 3 mm pane's fringes over a 20 nm bin, as above)
+      EXPECT_NEAR((*fr)[b] * pr, testing::SlabReflectance(n, th), 1e-3) << th << " bin " << b;
+      EXPECT_NEAR((*ft)[b] * pt, testing::SlabTransmittance(n, th), 1e-3) << th << " bin " << b;
+    }
+    if (th == 30 || th == 40) {
+      between_r += 0.5 * testing::SlabReflectance(n, th) / pr;
+      between_t += 0.5 * testing::SlabTransmittance(n, th) / pt;
+    }
+    std::printf("theta %4.1f: f x P %.6f (slab R %.6f), BTDF x P %.6f (slab T %.6f)\n", th,
+                (*fr)[7] * pr, testing::SlabReflectance(n, th), (*ft)[7] * pt,
+                testing::SlabTransmittance(n, th));
+  }
+  // Between samples the BRDF values are interpolated (issue 7 item 1), so at 35 degrees the
+  // delta is the mean of the 30 and 40 degree ones, each the slab's over its own pole cell. In
+  // units of reflectance (times the pole cell's projected solid angle at 35) that is not the
+  // slab's R(35): 1 / cos is convex, and a delta's height interpolated linearly in theta_i
+  // differs by about 2e-3 (printed).
+  ASSERT_EQ(db.sphere.incident(3).incident().theta_deg(), 30);  // its one pole cell, both flags
+  ASSERT_EQ(db.sphere.incident(3).records_size(), 2);
+  proto::IncidentSample at35;
+  at35.mutable_incident()->set_theta_deg(35);
+  *at35.add_records() = db.sphere.incident(3).records(0);
+  *at35.add_records() = db.sphere.incident(3).records(1);
+  const double p35 = own_projected(at35, false), p35t = own_projected(at35, true);
+  double worst35 = 0;
+  for (int b = 0; b < 20; ++b) {
+    EXPECT_NEAR((*f)[b] * p35, between_r * p35, 2e-4) << b;  // 6.2e-5 seen
+    EXPECT_NEAR((*t)[b] * p35t, between_t * p35t, 2e-4) << b;
+    worst35 = std::max(
+        {worst35, std::abs((*f)[b] - between_r) * p35, std::abs((*t)[b] - between_t) * p35t});
+  }
+  std::printf(
+      "35 degrees: f x P_35 %.6f (interpolated BRDF values %.6f, slab R(35) %.6f), BTDF x "
+      "P_35 %.6f (%.6f, slab T(35) %.6f); max difference %.2e\n",
+      (*f)[7] * p35, between_r * p35, testing::SlabReflectance(n, 35), (*t)[7] * p35t,
+      between_t * p35t, testing::SlabTransmittance(n, 35), worst35);
+  std::printf("delta height: max |f P - R_slab| %.2e, |f P - T_slab| %.2e\n", delta_r, delta_t);
 }
 
 // Closed form of a clear layer of index n over a Lambertian of albedo rho, lit from air at theta:
