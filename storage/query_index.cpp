@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "absl/container/inlined_vector.h"
+
 namespace gonio::storage::internal {
 namespace {
 
@@ -10,10 +12,12 @@ namespace {
 // shortest edge.
 constexpr int kVertexProbes = 8;
 constexpr double kProbeDistance = 1e-3;
+// Nodes of the quadratic point value: three vertices, three edge midpoints.
+constexpr int kNodes = 6;
 // Levels of subdivision of each fan triangle for the flux-conserving normalisation: down to
-// triangles of level kQuadratureDepth (at least one level), the midpoint rule on each; the rule
-// is then rescaled to the exact projected solid angle, so only the shape of the linear part is
-// integrated approximately (to ~1e-4 of the flux).
+// triangles of level kQuadratureDepth (at least one level), the edge-midpoint rule on each; the
+// rule is then rescaled to the exact projected solid angle, so only the shape of the quadratic
+// is integrated approximately.
 constexpr int kQuadratureDepth = 8;
 int QuadratureLevels(CellKey key) { return std::clamp(kQuadratureDepth - KeyLevel(key), 1, 6); }
 
@@ -30,7 +34,11 @@ std::array<double, 3> Barycentric(const std::array<Vec3, 3>& inv, const Vec3& v)
 template <typename F>
 void Quadrature(const Triangle& t, int levels, const F& f) {
   if (levels == 0) {
-    f(Normalize(t.a + t.b + t.c), SolidAngle(t));
+    // The edge-midpoint rule, exact for quadratics on a flat triangle.
+    const double w = SolidAngle(t) / 3;
+    f(Normalize(t.a + t.b), w);
+    f(Normalize(t.b + t.c), w);
+    f(Normalize(t.c + t.a), w);
     return;
   }
   for (const Triangle& s : Subdivide(t)) Quadrature(s, levels - 1, f);
@@ -135,9 +143,10 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
     }
   }
 
-  // Point values: vertex estimates from the neighbouring cells, then a per-bin scale that
-  // conserves the cell's flux (query_index.h).
-  coef_.assign(cells_.size() * 3 * size_t(bins), 0.0);
+  // Point values (query_index.h): per cell a quadratic fitted by least squares to the cell
+  // averages of the cell and of those meeting it at its vertices, read at the six nodes of a
+  // quadratic triangle, then a per-bin scale that conserves the cell's flux.
+  coef_.assign(cells_.size() * kNodes * size_t(bins), 0.0);
   std::vector<Vec3> centre(cells_.size());
   for (size_t i = 0; i < cells_.size(); ++i) {
     Vec3 sum;
@@ -146,78 +155,171 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
                     ? Normalize(sum)
                     : Normalize(tri[node_of[i]].a + tri[node_of[i]].b + tri[node_of[i]].c);
   }
-  std::vector<double> vertex(3 * size_t(bins));
+  struct Neighbour {
+    int32_t leaf;  // a record's cell or an empty leaf
+    int cell;      // the record, or -1: no light there, a zero
+    Vec3 centre;
+  };
+  std::vector<double> node(kNodes * size_t(bins));
   for (size_t i = 0; i < cells_.size(); ++i) {
     Cell& c = cells_[i];
-    c.coef = i * 3 * size_t(bins);
+    c.coef = i * kNodes * size_t(bins);
     const Triangle& t = tri[node_of[i]];
     const std::array<Vec3, 3> v = {t.a, t.b, t.c};
     const double edge = std::min({Length(t.a - t.b), Length(t.b - t.c), Length(t.c - t.a)});
     const double* own_flat = &flat[i * bins];
+    // The stencil: the own cell and every leaf met by probes around its vertices.
+    absl::InlinedVector<Neighbour, 3 * kVertexProbes + 1> nb;
+    nb.push_back({node_of[i], int(i), centre[i]});
     bool isolated = true;
     for (int j = 0; j < 3; ++j) {
-      double* fv = &vertex[j * size_t(bins)];
-      std::fill(fv, fv + bins, 0.0);
       const Vec3 e1 =
           Normalize(Cross(v[j], std::abs(v[j].x) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0)));
       const Vec3 e2 = Cross(v[j], e1);
-      int valid = 0;
-      double weight = 0;
-      const double own_dist = Length(centre[i] - v[j]);
       for (int m = 0; m < kVertexProbes; ++m) {
         const double a = 2 * kPi * (m + 0.5) / kVertexProbes;
         const Vec3 p =
             Normalize(v[j] + (e1 * std::cos(a) + e2 * std::sin(a)) * (kProbeDistance * edge));
         if (!OnOwnSide(p)) continue;  // no data below the own horizon
-        const int other = Find(p);
-        // A cell's mean stands for its value near its centre: weighted by the inverse square
-        // of the distance from the vertex to that centre, a large neighbour (whose mean lies
-        // far away) does not drown the small ones at the vertex. No record: no light there,
-        // standing for a cell of this one's size.
-        const double dist = other < 0 ? own_dist : Length(centre[other] - v[j]);
-        const double w = 1.0 / (dist * dist);
-        weight += w;
-        ++valid;
-        if (other < 0) continue;
-        if (size_t(other) != i && mean[size_t(other)] > 0) isolated = false;
-        for (int b = 0; b < bins; ++b) fv[b] += w * flat[size_t(other) * bins + b];
-      }
-      if (valid == 0) {
-        std::copy(own_flat, own_flat + bins, fv);
-      } else {
-        for (int b = 0; b < bins; ++b) fv[b] /= weight;
+        const int32_t leaf = Leaf(p);
+        bool seen = false;
+        for (const Neighbour& n : nb) seen |= n.leaf == leaf;
+        if (seen) continue;
+        const int other = nodes_[leaf].cell;
+        if (other >= 0 && mean[size_t(other)] > 0) isolated = false;
+        const Triangle& lt = tri[size_t(leaf)];
+        nb.push_back(
+            {leaf, other, other >= 0 ? centre[size_t(other)] : Normalize(lt.a + lt.b + lt.c)});
       }
     }
-    // A record none of whose vertex probes reaches another lit cell (a delta: a smooth pane's
-    // pole cell) has no neighbour information; the vertex values above would depend on the
-    // vertices' valence alone (a tent). It stays flat, its mean.
+    // The nodes: vertices a, b, c, then the midpoints of ab, bc, ca.
+    const std::array<Vec3, kNodes> at = {
+        v[0], v[1], v[2], Normalize(v[0] + v[1]), Normalize(v[1] + v[2]), Normalize(v[2] + v[0])};
+    std::fill(node.begin(), node.end(), 0.0);
     if (isolated) {
-      for (int j = 0; j < 3; ++j) std::copy(own_flat, own_flat + bins, &vertex[j * size_t(bins)]);
+      // No neighbour information (a delta, like a smooth pane's pole cell): flat, its mean.
+      for (int j = 0; j < kNodes; ++j)
+        std::copy(own_flat, own_flat + bins, &node[j * size_t(bins)]);
+    } else {
+      // Gnomonic coordinates about the own centre in units of the edge; weights fall off with
+      // the distance from the centre so that the fit is local.
+      const Vec3 o = centre[i];
+      const Vec3 e1 = Normalize(Cross(o, std::abs(o.x) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0)));
+      const Vec3 e2 = Cross(o, e1);
+      auto coords = [&](const Vec3& x) {
+        const double z = std::max(Dot(x, o), 1e-6);
+        return std::array<double, 2>{Dot(x, e1) / (z * edge), Dot(x, e2) / (z * edge)};
+      };
+      auto basis = [](const std::array<double, 2>& u, int k, double* out) {
+        const double all[6] = {1.0, u[0], u[1], u[0] * u[0], u[0] * u[1], u[1] * u[1]};
+        std::copy(all, all + k, out);
+      };
+      // Quadratic where the stencil determines one, else linear, else the mean.
+      for (int k : {6, 3, 1}) {
+        if (int(nb.size()) < k + (k > 1 ? 1 : 0)) continue;
+        double ata[6][12] = {};
+        absl::InlinedVector<std::array<double, 7>, 3 * kVertexProbes + 1> rows;
+        for (const Neighbour& n : nb) {
+          std::array<double, 7> r{};
+          basis(coords(n.centre), k, r.data());
+          const double d2 = Dot(n.centre - o, n.centre - o) / (edge * edge);
+          r[6] = 1.0 / (d2 + 0.25);
+          for (int a = 0; a < k; ++a) {
+            for (int b = 0; b < k; ++b) ata[a][b] += r[6] * r[a] * r[b];
+          }
+          rows.push_back(r);
+        }
+        // Gauss-Jordan with partial pivoting on [A^T W A | I].
+        for (int a = 0; a < k; ++a) ata[a][k + a] = 1.0;
+        const double scale0 = ata[0][0];
+        bool ok = true;
+        for (int col = 0; col < k && ok; ++col) {
+          int piv = col;
+          for (int r = col + 1; r < k; ++r) {
+            if (std::abs(ata[r][col]) > std::abs(ata[piv][col])) piv = r;
+          }
+          if (!(std::abs(ata[piv][col]) > 1e-9 * scale0)) {
+            ok = false;
+            break;
+          }
+          for (int x = 0; x < 2 * k; ++x) std::swap(ata[col][x], ata[piv][x]);
+          const double inv = 1.0 / ata[col][col];
+          for (int x = 0; x < 2 * k; ++x) ata[col][x] *= inv;
+          for (int r = 0; r < k; ++r) {
+            if (r == col || ata[r][col] == 0) continue;
+            const double f = ata[r][col];
+            for (int x = 0; x < 2 * k; ++x) ata[r][x] -= f * ata[col][x];
+          }
+        }
+        if (!ok) continue;
+        for (int j = 0; j < kNodes; ++j) {
+          double bj[6], mb[6] = {};
+          basis(coords(at[j]), k, bj);
+          for (int a = 0; a < k; ++a) {
+            for (int b = 0; b < k; ++b) mb[a] += bj[b] * ata[b][k + a];
+          }
+          double* fj = &node[j * size_t(bins)];
+          for (size_t n = 0; n < nb.size(); ++n) {
+            if (nb[n].cell < 0) continue;
+            double w = 0;
+            for (int a = 0; a < k; ++a) w += mb[a] * rows[n][a];
+            w *= rows[n][6];
+            const double* f = &flat[size_t(nb[n].cell) * bins];
+            for (int b = 0; b < bins; ++b) fj[b] += w * f[b];
+          }
+        }
+        break;
+      }
+      // Non-negative nodes, and midpoints at least a quarter of the sum of their edge's
+      // vertices: with f = sum_j F_j l_j^2 + sum_{i<j} (4 F_ij - F_i - F_j) l_i l_j the
+      // quadratic is then non-negative over the whole cell.
+      for (int b = 0; b < bins; ++b) {
+        for (int j = 0; j < kNodes; ++j)
+          node[j * size_t(bins) + b] = std::max(0.0, node[j * size_t(bins) + b]);
+        for (int e = 0; e < 3; ++e) {
+          double& m = node[(3 + e) * size_t(bins) + b];
+          m = std::max(
+              m, 0.25 * (node[e * size_t(bins) + b] + node[((e + 1) % 3) * size_t(bins) + b]));
+        }
+      }
     }
-    // I_j = integral of lambda_j |cos theta_own| dw over the clipped cell.
-    std::array<double, 3> integral = {0, 0, 0};
+    // I_k = integral of basis_k |cos theta_own| dw over the clipped cell, basis l_j^2 (j = a,
+    // b, c) and l_a l_b, l_b l_c, l_c l_a.
+    std::array<double, kNodes> integral{};
     double sum = 0;
     for (int k = 1; k + 1 < c.clipped.n; ++k) {
       Quadrature({c.clipped.v[0], c.clipped.v[k], c.clipped.v[k + 1]}, QuadratureLevels(c.key),
                  [&](const Vec3& m, double omega) {
                    const double w = omega * std::abs(OwnZ(m));
                    const std::array<double, 3> l = Barycentric(c.inv, m);
-                   for (int j = 0; j < 3; ++j) integral[j] += l[j] * w;
+                   integral[0] += l[0] * l[0] * w;
+                   integral[1] += l[1] * l[1] * w;
+                   integral[2] += l[2] * l[2] * w;
+                   integral[3] += l[0] * l[1] * w;
+                   integral[4] += l[1] * l[2] * w;
+                   integral[5] += l[2] * l[0] * w;
                    sum += w;
                  });
     }
     double* g = &coef_[c.coef];
     for (int b = 0; b < bins; ++b) {
+      std::array<double, kNodes> h;  // coefficients of the basis
+      for (int j = 0; j < 3; ++j) h[j] = node[j * size_t(bins) + b];
+      for (int e = 0; e < 3; ++e) {
+        h[3 + e] = 4 * node[(3 + e) * size_t(bins) + b] - node[e * size_t(bins) + b] -
+                   node[((e + 1) % 3) * size_t(bins) + b];
+      }
       double denom = 0;
-      for (int j = 0; j < 3; ++j) denom += vertex[j * size_t(bins) + b] * integral[j];
-      // With I_j rescaled to sum to the exact projected solid angle P, flux = flat * P =
-      // (flat * sum) * (P / sum); so G_j = F_j * flat * sum / denom conserves it and a constant
-      // F gives G = flat exactly up to rounding.
+      for (int j = 0; j < kNodes; ++j) denom += h[j] * integral[j];
+      // With the integrals rescaled to the exact projected solid angle P, flux = flat * P =
+      // (flat * sum) * (P / sum); so scaling by flat * sum / denom conserves it, and constant
+      // nodes F give f = F (sum l_j)^2 = F, hence flat exactly up to rounding.
       if (denom > 0 && sum > 0 && own_flat[b] > 0) {
         const double scale = own_flat[b] * sum / denom;
-        for (int j = 0; j < 3; ++j) g[j * size_t(bins) + b] = vertex[j * size_t(bins) + b] * scale;
+        for (int j = 0; j < kNodes; ++j) g[j * size_t(bins) + b] = h[j] * scale;
       } else {
         for (int j = 0; j < 3; ++j) g[j * size_t(bins) + b] = own_flat[b];
+        for (int j = 3; j < kNodes; ++j) g[j * size_t(bins) + b] = 2 * own_flat[b];
       }
     }
   }
@@ -237,10 +339,14 @@ int SampleIndex::Find(const Vec3& v) const {
 void SampleIndex::AddPointValue(int cell, const Vec3& v, double w, double* acc) const {
   const Cell& c = cells_[cell];
   const std::array<double, 3> l = Barycentric(c.inv, v);
-  const double* g0 = &coef_[c.coef];
-  const double* g1 = g0 + bins_;
-  const double* g2 = g1 + bins_;
-  for (int b = 0; b < bins_; ++b) acc[b] += w * (l[0] * g0[b] + l[1] * g1[b] + l[2] * g2[b]);
+  const double q[kNodes] = {l[0] * l[0], l[1] * l[1], l[2] * l[2],
+                            l[0] * l[1], l[1] * l[2], l[2] * l[0]};
+  const double* g = &coef_[c.coef];
+  const size_t n = size_t(bins_);
+  for (size_t b = 0; b < n; ++b) {
+    acc[b] += w * (q[0] * g[b] + q[1] * g[n + b] + q[2] * g[2 * n + b] + q[3] * g[3 * n + b] +
+                   q[4] * g[4 * n + b] + q[5] * g[5 * n + b]);
+  }
 }
 
 double SampleIndex::Density(const Vec3& v) const {

@@ -5,19 +5,23 @@
 // cells (point location by three dot products per level, the arithmetic of the capture's own
 // partition), and per record:
 //  - a point value that is smooth over the cell (item "point values, not only cell averages"):
-//    the BRDF at each cell vertex is estimated from the cell-average BRDFs (eq. 9, ratio /
-//    projected solid angle in the sample's own frame) of the cells that meet at the vertex,
-//    probed at 8 directions around it, each weighted by the inverse square distance from the
-//    vertex to its cell's centre (a large neighbour's mean stands for its far-away centre, not
-//    for the vertex; probes below the own horizon are skipped); inside the cell it is the linear
-//    (gnomonic barycentric) interpolation of the three vertex values, scaled per wavelength bin
-//    so that its integral of f |cos theta| dw over the cell, clipped to its own hemisphere,
-//    equals the record's ratio: each cell's flux is conserved exactly, and a constant BRDF (a
-//    Lambertian) stays exactly constant. The scale makes the value continuous across an edge
-//    only up to the difference of the two cells' scales, which vanishes where the vertex
-//    values are a good estimate. A record none of whose vertex probes reaches another lit cell
-//    (a delta, like a smooth pane's pole cell) has no neighbour to estimate a shape from and
-//    stays flat, its cell average.
+//    a quadratic in the cell's gnomonic tangent coordinates, fitted by weighted least squares
+//    to the cell-average BRDFs (eq. 9, ratio / projected solid angle in the sample's own frame)
+//    of the cell and of every cell that meets it at a vertex (probed at 8 directions around
+//    each vertex; probes below the own horizon skipped; an empty leaf is a zero at its centre),
+//    each at its centre, weighted by 1 / (d^2 + 1/4) with d the distance from the cell's centre
+//    in edges; linear, then flat, where the stencil does not determine a quadratic. The fit is
+//    read at the six nodes of a quadratic triangle (vertices, edge midpoints), kept
+//    non-negative, and the cell holds f = sum_j F_j l_j^2 + sum_{i<j} (4 F_ij - F_i - F_j) l_i
+//    l_j in its barycentric coordinates l, scaled per wavelength bin so that its integral of
+//    f |cos theta| dw over the cell, clipped to its own hemisphere, equals the record's ratio:
+//    each cell's flux is conserved exactly, and a constant BRDF (a Lambertian) stays exactly
+//    constant. Against linear interpolation of vertex values this follows a lobe's curvature
+//    inside the coarse cells of its flanks (on Walter's exact cell integrals, 3.2% against 8.6%
+//    worst on the grid). The value is continuous across an edge only up to the two
+//    cells' fits and scales. A record none of whose vertex probes reaches another lit cell (a
+//    delta, like a smooth pane's pole cell) has no neighbour to estimate a shape from and stays
+//    flat, its cell average.
 //  - what importance sampling needs (3.5): the cell clipped to its own hemisphere, in the
 //    capture frame, its solid angle and its probability (wavelength-mean ratio over the flag's
 //    total), with a cumulative table.
@@ -74,7 +78,8 @@ class SampleIndex {
     SphericalPolygon clipped;  // capture frame, clipped to the own hemisphere
     double omega = 0;          // its solid angle
     double probability = 0;
-    size_t coef = 0;  // G[j * bins + b] at coef_[coef + ...]
+    size_t coef = 0;  // coefficient k (l_a^2, l_b^2, l_c^2, l_a l_b, l_b l_c, l_c l_a) of bin
+                      // b at coef_[coef + k * bins + b]
   };
   const std::vector<Cell>& cells() const { return cells_; }
 

@@ -123,6 +123,30 @@ Comparison CompareGrid(const proto::BrdfSphere& sphere, const BrdfQuery& q, cons
 // value, no interpolation. The cells are grouped by their mean model BRDF as a fraction of the
 // largest (bands from the peak down to 10% of it, the flanks), and per band the records' summed
 // ratio is compared with the model's summed integral. Returns the worst band's relative error.
+// The integral of the model's f cos(theta_o) over reflected cell `key` of a sample whose Tr is
+// q (taken to the surface frame, clipped to the upper hemisphere; 16 x 16 stratified points per
+// fan triangle, Arvo's map), and the cell's projected solid angle.
+template <typename Model>
+void ModelOverCell(CellKey key, const Rotation& q, const Vec3& in, const Model& model,
+                   double* integral, double* projected) {
+  const Triangle t = CellTriangle(key);
+  const Triangle s{q.ApplyInverse(t.a), q.ApplyInverse(t.b), q.ApplyInverse(t.c)};
+  const SphericalPolygon poly = ClipToHemisphere(s, true);
+  *integral = *projected = 0;
+  for (int k = 1; k + 1 < poly.n; ++k) {
+    const Triangle fan{poly.v[0], poly.v[k], poly.v[k + 1]};
+    const double omega = SolidAngle(fan);
+    constexpr int kN = 16;
+    for (int a = 0; a < kN; ++a) {
+      for (int b = 0; b < kN; ++b) {
+        const Vec3 o = SampleSphericalTriangle(fan, (a + 0.5) / kN, (b + 0.5) / kN);
+        *integral += model(in, o) * o.z * omega / (kN * kN);
+        *projected += o.z * omega / (kN * kN);
+      }
+    }
+  }
+}
+
 template <typename Model>
 double CompareRecordBands(const proto::IncidentSample& sample, const Vec3& in, const Model& model) {
   const Rotation q =
@@ -134,22 +158,8 @@ double CompareRecordBands(const proto::IncidentSample& sample, const Vec3& in, c
   double peak = 0;
   for (const proto::CellRecord& r : sample.records()) {
     if (r.transmitted()) continue;
-    const Triangle t = CellTriangle(r.key());
-    const Triangle s{q.ApplyInverse(t.a), q.ApplyInverse(t.b), q.ApplyInverse(t.c)};
-    const SphericalPolygon poly = ClipToHemisphere(s, true);
     double integral = 0, projected = 0;
-    for (int k = 1; k + 1 < poly.n; ++k) {
-      const Triangle fan{poly.v[0], poly.v[k], poly.v[k + 1]};
-      const double omega = SolidAngle(fan);
-      constexpr int kN = 16;
-      for (int a = 0; a < kN; ++a) {
-        for (int b = 0; b < kN; ++b) {
-          const Vec3 o = SampleSphericalTriangle(fan, (a + 0.5) / kN, (b + 0.5) / kN);
-          integral += model(in, o) * o.z * omega / (kN * kN);
-          projected += o.z * omega / (kN * kN);
-        }
-      }
-    }
+    ModelOverCell(r.key(), q, in, model, &integral, &projected);
     if (!(projected > 0)) continue;
     recs.push_back({integral / projected, r.ratio(0), integral, r.variance(0)});
     peak = std::max(peak, integral / projected);
@@ -187,13 +197,16 @@ double Brdf015(const Vec3& i, const Vec3& o) {
 // Points in the flanks: rough-interface-3 (alpha 0.3) sampled at theta 30 with 10^6 rays, eval
 // from (30, 180) at every grid point above 10% of the model's peak within 10% plus three times
 // the Monte Carlo error of the record read (1.1-1.3% at the points beyond 10%, 4.3% at most).
-// Not the plain 10% of issue 7: at 10^6 rays 8 of 157 points stay 10-13% off (at 2 * 10^5 they
-// were 12, the worst 29% where a record held 10% noise), each 8-10 of its record's sigmas, so
-// systematic. Not the tracer's: the records summed by band of the model's value match Walter
-// within 2% (below), and the realised height field's facet slopes are Beckmann's (alpha 0.2995
-// against 0.3; the tail beyond tan^2 = 3 alpha^2 0.0497 against 0.0498). It is the point value
-// inside the flanks' coarse cells (levels 3-5), which the query reconstructs from neighbouring
-// cells' means (query_index.h).
+// Not the plain 10% of issue 7: at 10^6 rays 3 of 157 points stay 10-11.5% off (8 at 10-13%
+// with the former linear point value), each 8-9 of its record's sigmas. What is left is the
+// records', not the point value's: the worst point, (30, 280), reads a level-3 cell whose
+// ratio is 10.3% below Walter's integral over it (Monte Carlo error 1.2%), and with the
+// records replaced by those integrals the grid is within 3.2% (checked below). The records
+// summed by band of the model's value match Walter within 2% (below), but cell by cell the
+// one realised height field deviates: with seeds 1995, 1996, 1997 that cell is -1.2%, -2.2%,
+// +0.2% off, and the level-3 cells of the flanks scatter by 3-8% between seeds, 3-6 times
+// the rays' error, which more rays do not reduce (roughly: the 2 mm tile holds ~10^4
+// correlation areas, and a cell that catches ~1% of the facets sees a few hundred of them).
 TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
   const proto::Material m = testing::Preset("rough-interface-3");
   const BrdfDatabase db = testing::TraceJob(m, testing::MakePlan({30}, 1000000, 1));
@@ -210,6 +223,24 @@ TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
   // flanks.
   std::printf("rough-interface-3 records at 30 against Walter's integral over each cell:\n");
   EXPECT_LT(CompareRecordBands(db.sphere.incident(0), DirectionFromAngles(30, 0), Brdf03), 0.03);
+
+  // The reconstruction alone: the same cells, each record's ratio replaced by Walter's exact
+  // integral over the cell, so the point value's error is the only one left. Within 5% at
+  // every grid point (3.2% seen with the quadratic point value; the former linear one from
+  // inverse-distance vertex values is 8.6% off there, 9.4% on a 1-degree grid).
+  proto::BrdfSphere exact = db.sphere;
+  const Rotation tr = ReflectionTransform(30, 0);
+  for (proto::CellRecord& r : *exact.mutable_incident(0)->mutable_records()) {
+    if (r.transmitted()) continue;
+    double integral = 0, projected = 0;
+    ModelOverCell(r.key(), tr, DirectionFromAngles(30, 0), Brdf03, &integral, &projected);
+    r.set_ratio(0, integral);
+    r.set_variance(0, 0);
+  }
+  const auto qe = Query(exact);
+  ASSERT_NE(qe, nullptr);
+  std::printf("the same cells holding Walter's exact cell integrals:\n");
+  CompareGrid(exact, *qe, DirectionFromAngles(30, 180), false, 0.05, 1.0, Brdf03, /*plain=*/true);
 }
 
 // The transmitted lobe of a rough interface over a clear half-space of index 1.3, against
