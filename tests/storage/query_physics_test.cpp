@@ -243,6 +243,39 @@ TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
   CompareGrid(exact, *qe, DirectionFromAngles(30, 180), false, 0.05, 1.0, Brdf03, /*plain=*/true);
 }
 
+// Issue 7's plain tolerances where one realised height field stands for Walter's ensemble: the
+// same two surfaces (Gaussian, l 20 um, RMS 3 and 1.5 um) on a 5 mm tile instead of the
+// presets' 2 mm (6.25 times the correlation areas; 5.12 mm is the height field's limit at
+// l 20). rough-interface-3 at 30 with 10^6 rays: every grid point above 10% of the peak within
+// 10% (worst 5.3% seen, 6.5% with the former linear point value, 53% with cell averages alone);
+// rough-interface-1.5 sampled at 0, 10, ..., 60 with 3 * 10^5 rays, interpolated at 35:
+// within 15% (worst 11.4% seen, 13.0% linear, 18.9% cell averages; at (55, 0), where Walter's
+// own values at 30 and 40 taken through Tr average 11.7% above its value at 35: the paper's
+// 3.4 line-up). The records' scatter about Walter cell by cell falls from 11% rms (2 mm) to
+// 6% (5 mm) against 5% of ray noise.
+TEST(QueryPhysics, FlanksAndBetweenSamplesOnAFiveMillimetreTileMatchWalter) {
+  proto::Material m3 = testing::Preset("rough-interface-3");
+  m3.set_tile_width_um(5000);
+  const BrdfDatabase db3 = testing::TraceJob(m3, testing::MakePlan({30}, 1000000, 1));
+  const auto q3 = Query(db3.sphere);
+  ASSERT_NE(q3, nullptr);
+  std::printf("rough-interface-3 on a 5 mm tile, BRDF at 30 from (30, 180):\n");
+  const Comparison c3 = CompareGrid(db3.sphere, *q3, DirectionFromAngles(30, 180), false, 0.10, 1.0,
+                                    Brdf03, /*plain=*/true);
+  EXPECT_GT(c3.compared, 100);
+
+  proto::Material m15 = testing::Preset("rough-interface-1.5");
+  m15.set_tile_width_um(5000);
+  const BrdfDatabase db15 =
+      testing::TraceJob(m15, testing::MakePlan({0, 10, 20, 30, 40, 50, 60}, 300000, 1));
+  const auto q15 = Query(db15.sphere);
+  ASSERT_NE(q15, nullptr);
+  std::printf("rough-interface-1.5 on a 5 mm tile, BRDF interpolated at 35 from (35, 180):\n");
+  const Comparison c15 = CompareGrid(db15.sphere, *q15, DirectionFromAngles(35, 180), false, 0.15,
+                                     10.0, Brdf015, /*plain=*/true);
+  EXPECT_GT(c15.compared, 10);
+}
+
 // The transmitted lobe of a rough interface over a clear half-space of index 1.3, against
 // Walter's BTDF on the same grid (theta_o from -z), within 10% at every point, as issue 7 states
 // it (10^6 rays: the worst point 7.8%, the records read within 8.8%). The
