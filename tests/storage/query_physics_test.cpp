@@ -372,6 +372,34 @@ TEST(QueryPhysics, ReciprocityOnRoughInterface3) {
   }
   std::printf("reciprocity: %d pairs above 10%% of the peak, worst %.3f\n", compared, worst);
   EXPECT_GE(compared, 6);
+
+  // The query's own share: the same cells holding Walter's exact integrals (a reciprocal
+  // model), the same pairs within 5% (2.8% seen). The traced pairs' excess over 10% is the
+  // records': neither 4 times the rays (worst 0.169) nor a 5 mm tile (0.223) brings them
+  // within 10%.
+  proto::BrdfSphere exact = db.sphere;
+  for (proto::IncidentSample& s : *exact.mutable_incident()) {
+    const double th = s.incident().theta_deg();
+    const Rotation tr = ReflectionTransform(th, s.incident().phi_deg());
+    for (proto::CellRecord& r : *s.mutable_records()) {
+      if (r.transmitted()) continue;
+      double integral = 0, projected = 0;
+      ModelOverCell(r.key(), tr, DirectionFromAngles(th, s.incident().phi_deg()), Brdf03, &integral,
+                    &projected);
+      r.set_ratio(0, integral);
+    }
+  }
+  const auto qe = Query(exact);
+  ASSERT_NE(qe, nullptr);
+  double worst_exact = 0;
+  for (const Pair& p : pairs) {
+    if (p.fab < 0.1 * peak || p.fba < 0.1 * peak) continue;
+    const Vec3 wa = DirectionFromAngles(p.a, 0), wb = DirectionFromAngles(p.b, p.dphi);
+    const double fab = Eval(*qe, wa, wb), fba = Eval(*qe, wb, wa);
+    worst_exact = std::max(worst_exact, std::abs(fab / fba - 1));
+    EXPECT_NEAR(fab, fba, 0.05 * std::max(fab, fba)) << "exact " << p.a << " " << p.b;
+  }
+  std::printf("reciprocity of Walter's exact cell integrals: worst %.3f\n", worst_exact);
 }
 
 // Continuity: a sphere sampled at theta 0, 10, 20 and phi 0, 90, 180, 270 (the plan does not
