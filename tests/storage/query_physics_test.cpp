@@ -123,6 +123,30 @@ Comparison CompareGrid(const proto::BrdfSphere& sphere, const BrdfQuery& q, cons
 // value, no interpolation. The cells are grouped by their mean model BRDF as a fraction of the
 // largest (bands from the peak down to 10% of it, the flanks), and per band the records' summed
 // ratio is compared with the model's summed integral. Returns the worst band's relative error.
+// The integral of the model's f cos(theta_o) over reflected cell `key` of a sample whose Tr is
+// q (taken to the surface frame, clipped to the upper hemisphere; 16 x 16 stratified points per
+// fan triangle, Arvo's map), and the cell's projected solid angle.
+template <typename Model>
+void ModelOverCell(CellKey key, const Rotation& q, const Vec3& in, const Model& model,
+                   double* integral, double* projected) {
+  const Triangle t = CellTriangle(key);
+  const Triangle s{q.ApplyInverse(t.a), q.ApplyInverse(t.b), q.ApplyInverse(t.c)};
+  const SphericalPolygon poly = ClipToHemisphere(s, true);
+  *integral = *projected = 0;
+  for (int k = 1; k + 1 < poly.n; ++k) {
+    const Triangle fan{poly.v[0], poly.v[k], poly.v[k + 1]};
+    const double omega = SolidAngle(fan);
+    constexpr int kN = 16;
+    for (int a = 0; a < kN; ++a) {
+      for (int b = 0; b < kN; ++b) {
+        const Vec3 o = SampleSphericalTriangle(fan, (a + 0.5) / kN, (b + 0.5) / kN);
+        *integral += model(in, o) * o.z * omega / (kN * kN);
+        *projected += o.z * omega / (kN * kN);
+      }
+    }
+  }
+}
+
 template <typename Model>
 double CompareRecordBands(const proto::IncidentSample& sample, const Vec3& in, const Model& model) {
   const Rotation q =
@@ -134,22 +158,8 @@ double CompareRecordBands(const proto::IncidentSample& sample, const Vec3& in, c
   double peak = 0;
   for (const proto::CellRecord& r : sample.records()) {
     if (r.transmitted()) continue;
-    const Triangle t = CellTriangle(r.key());
-    const Triangle s{q.ApplyInverse(t.a), q.ApplyInverse(t.b), q.ApplyInverse(t.c)};
-    const SphericalPolygon poly = ClipToHemisphere(s, true);
     double integral = 0, projected = 0;
-    for (int k = 1; k + 1 < poly.n; ++k) {
-      const Triangle fan{poly.v[0], poly.v[k], poly.v[k + 1]};
-      const double omega = SolidAngle(fan);
-      constexpr int kN = 16;
-      for (int a = 0; a < kN; ++a) {
-        for (int b = 0; b < kN; ++b) {
-          const Vec3 o = SampleSphericalTriangle(fan, (a + 0.5) / kN, (b + 0.5) / kN);
-          integral += model(in, o) * o.z * omega / (kN * kN);
-          projected += o.z * omega / (kN * kN);
-        }
-      }
-    }
+    ModelOverCell(r.key(), q, in, model, &integral, &projected);
     if (!(projected > 0)) continue;
     recs.push_back({integral / projected, r.ratio(0), integral, r.variance(0)});
     peak = std::max(peak, integral / projected);
@@ -187,13 +197,16 @@ double Brdf015(const Vec3& i, const Vec3& o) {
 // Points in the flanks: rough-interface-3 (alpha 0.3) sampled at theta 30 with 10^6 rays, eval
 // from (30, 180) at every grid point above 10% of the model's peak within 10% plus three times
 // the Monte Carlo error of the record read (1.1-1.3% at the points beyond 10%, 4.3% at most).
-// Not the plain 10% of issue 7: at 10^6 rays 8 of 157 points stay 10-13% off (at 2 * 10^5 they
-// were 12, the worst 29% where a record held 10% noise), each 8-10 of its record's sigmas, so
-// systematic. Not the tracer's: the records summed by band of the model's value match Walter
-// within 2% (below), and the realised height field's facet slopes are Beckmann's (alpha 0.2995
-// against 0.3; the tail beyond tan^2 = 3 alpha^2 0.0497 against 0.0498). It is the point value
-// inside the flanks' coarse cells (levels 3-5), which the query reconstructs from neighbouring
-// cells' means (query_index.h).
+// Not the plain 10% of issue 7: at 10^6 rays 3 of 157 points stay 10-11.5% off (8 at 10-13%
+// with the former linear point value), each 8-9 of its record's sigmas. What is left is the
+// records', not the point value's: the worst point, (30, 280), reads a level-3 cell whose
+// ratio is 10.3% below Walter's integral over it (Monte Carlo error 1.2%), and with the
+// records replaced by those integrals the grid is within 3.2% (checked below). The records
+// summed by band of the model's value match Walter within 2% (below), but cell by cell the
+// one realised height field deviates: with seeds 1995, 1996, 1997 that cell is -1.2%, -2.2%,
+// +0.2% off, and the level-3 cells of the flanks scatter by 3-8% between seeds, 3-6 times
+// the rays' error, which more rays do not reduce (roughly: the 2 mm tile holds ~10^4
+// correlation areas, and a cell that catches ~1% of the facets sees a few hundred of them).
 TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
   const proto::Material m = testing::Preset("rough-interface-3");
   const BrdfDatabase db = testing::TraceJob(m, testing::MakePlan({30}, 1000000, 1));
@@ -210,6 +223,57 @@ TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
   // flanks.
   std::printf("rough-interface-3 records at 30 against Walter's integral over each cell:\n");
   EXPECT_LT(CompareRecordBands(db.sphere.incident(0), DirectionFromAngles(30, 0), Brdf03), 0.03);
+
+  // The reconstruction alone: the same cells, each record's ratio replaced by Walter's exact
+  // integral over the cell, so the point value's error is the only one left. Within 5% at
+  // every grid point (3.2% seen with the quadratic point value; the former linear one from
+  // inverse-distance vertex values is 8.6% off there, 9.4% on a 1-degree grid).
+  proto::BrdfSphere exact = db.sphere;
+  const Rotation tr = ReflectionTransform(30, 0);
+  for (proto::CellRecord& r : *exact.mutable_incident(0)->mutable_records()) {
+    if (r.transmitted()) continue;
+    double integral = 0, projected = 0;
+    ModelOverCell(r.key(), tr, DirectionFromAngles(30, 0), Brdf03, &integral, &projected);
+    r.set_ratio(0, integral);
+    r.set_variance(0, 0);
+  }
+  const auto qe = Query(exact);
+  ASSERT_NE(qe, nullptr);
+  std::printf("the same cells holding Walter's exact cell integrals:\n");
+  CompareGrid(exact, *qe, DirectionFromAngles(30, 180), false, 0.05, 1.0, Brdf03, /*plain=*/true);
+}
+
+// Issue 7's plain tolerances where one realised height field stands for Walter's ensemble: the
+// same two surfaces (Gaussian, l 20 um, RMS 3 and 1.5 um) on a 5 mm tile instead of the
+// presets' 2 mm (6.25 times the correlation areas; 5.12 mm is the height field's limit at
+// l 20). rough-interface-3 at 30 with 10^6 rays: every grid point above 10% of the peak within
+// 10% (worst 5.3% seen, 6.5% with the former linear point value, 53% with cell averages alone);
+// rough-interface-1.5 sampled at 0, 10, ..., 60 with 3 * 10^5 rays, interpolated at 35:
+// within 15% (worst 11.4% seen, 13.0% linear, 18.9% cell averages; at (55, 0), where Walter's
+// own values at 30 and 40 taken through Tr average 11.7% above its value at 35: the paper's
+// 3.4 line-up). The records' scatter about Walter cell by cell falls from 11% rms (2 mm) to
+// 6% (5 mm) against 5% of ray noise.
+TEST(QueryPhysics, FlanksAndBetweenSamplesOnAFiveMillimetreTileMatchWalter) {
+  proto::Material m3 = testing::Preset("rough-interface-3");
+  m3.set_tile_width_um(5000);
+  const BrdfDatabase db3 = testing::TraceJob(m3, testing::MakePlan({30}, 1000000, 1));
+  const auto q3 = Query(db3.sphere);
+  ASSERT_NE(q3, nullptr);
+  std::printf("rough-interface-3 on a 5 mm tile, BRDF at 30 from (30, 180):\n");
+  const Comparison c3 = CompareGrid(db3.sphere, *q3, DirectionFromAngles(30, 180), false, 0.10, 1.0,
+                                    Brdf03, /*plain=*/true);
+  EXPECT_GT(c3.compared, 100);
+
+  proto::Material m15 = testing::Preset("rough-interface-1.5");
+  m15.set_tile_width_um(5000);
+  const BrdfDatabase db15 =
+      testing::TraceJob(m15, testing::MakePlan({0, 10, 20, 30, 40, 50, 60}, 300000, 1));
+  const auto q15 = Query(db15.sphere);
+  ASSERT_NE(q15, nullptr);
+  std::printf("rough-interface-1.5 on a 5 mm tile, BRDF interpolated at 35 from (35, 180):\n");
+  const Comparison c15 = CompareGrid(db15.sphere, *q15, DirectionFromAngles(35, 180), false, 0.15,
+                                     10.0, Brdf015, /*plain=*/true);
+  EXPECT_GT(c15.compared, 10);
 }
 
 // The transmitted lobe of a rough interface over a clear half-space of index 1.3, against
@@ -308,6 +372,34 @@ TEST(QueryPhysics, ReciprocityOnRoughInterface3) {
   }
   std::printf("reciprocity: %d pairs above 10%% of the peak, worst %.3f\n", compared, worst);
   EXPECT_GE(compared, 6);
+
+  // The query's own share: the same cells holding Walter's exact integrals (a reciprocal
+  // model), the same pairs within 5% (2.8% seen). The traced pairs' excess over 10% is the
+  // records': neither 4 times the rays (worst 0.169) nor a 5 mm tile (0.223) brings them
+  // within 10%.
+  proto::BrdfSphere exact = db.sphere;
+  for (proto::IncidentSample& s : *exact.mutable_incident()) {
+    const double th = s.incident().theta_deg();
+    const Rotation tr = ReflectionTransform(th, s.incident().phi_deg());
+    for (proto::CellRecord& r : *s.mutable_records()) {
+      if (r.transmitted()) continue;
+      double integral = 0, projected = 0;
+      ModelOverCell(r.key(), tr, DirectionFromAngles(th, s.incident().phi_deg()), Brdf03, &integral,
+                    &projected);
+      r.set_ratio(0, integral);
+    }
+  }
+  const auto qe = Query(exact);
+  ASSERT_NE(qe, nullptr);
+  double worst_exact = 0;
+  for (const Pair& p : pairs) {
+    if (p.fab < 0.1 * peak || p.fba < 0.1 * peak) continue;
+    const Vec3 wa = DirectionFromAngles(p.a, 0), wb = DirectionFromAngles(p.b, p.dphi);
+    const double fab = Eval(*qe, wa, wb), fba = Eval(*qe, wb, wa);
+    worst_exact = std::max(worst_exact, std::abs(fab / fba - 1));
+    EXPECT_NEAR(fab, fba, 0.05 * std::max(fab, fba)) << "exact " << p.a << " " << p.b;
+  }
+  std::printf("reciprocity of Walter's exact cell integrals: worst %.3f\n", worst_exact);
 }
 
 // Continuity: a sphere sampled at theta 0, 10, 20 and phi 0, 90, 180, 270 (the plan does not
