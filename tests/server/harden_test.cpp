@@ -295,7 +295,9 @@ TEST(HardenServiceTest, B6AChangedJobDatabaseIsDataLoss) {
 TEST_F(HardenTest, B7ADamagedStoreIsRefusedAtStart) {
   {
     auto store = Open();
-    for (int i = 0; i < 40; ++i) store->SubmitJob(testing::FilmMaterial(), testing::SmallPlan());
+    for (int i = 0; i < 40; ++i) {
+      ASSERT_TRUE(store->SubmitJob(testing::FilmMaterial(), testing::SmallPlan()).ok());
+    }
   }
   const std::string path = dir_.path() + "/jobs.sqlite";
   const int64_t page = SqlInt(path, "PRAGMA page_size");
