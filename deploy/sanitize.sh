@@ -51,6 +51,8 @@ fi
 # halt_on_error: the first report ends the process (and fails its test); detect_leaks: LSan.
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=0:detect_stack_use_after_return=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+# Third-party caches that live until exit (each argued in the file).
+export LSAN_OPTIONS="suppressions=$root/deploy/lsan.supp:print_suppressions=0"
 export GONIO_TEST_TIME_SCALE="$time_scale"
 status=0
 filtered=0
