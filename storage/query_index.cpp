@@ -229,7 +229,9 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
           }
           rows.push_back(r);
         }
-        // Gauss-Jordan with partial pivoting on [A^T W A | I].
+        // Gauss-Jordan with partial pivoting on [A^T W A | I], by hand: a 6 x 6 system per cell,
+        // solved once when the index is built. Eigen would do it (it is in the build as Ceres's
+        // dependency, for client/fit) but storage does not depend on it yet.
         for (int a = 0; a < k; ++a) ata[a][k + a] = 1.0;
         const double scale0 = ata[0][0];
         bool ok = true;
