@@ -99,6 +99,9 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
     flat &= s.kind == Surface::Kind::kFresnel && s.rough == nullptr;
   }
   task.translation_invariant = flat;
+  const bool one_azimuth = plan.phi_deg_size() <= 1;
+  task.azimuth_average =
+      !flat && (plan.has_azimuth_average() ? plan.azimuth_average() : one_azimuth);
   return task;
 }
 
@@ -520,6 +523,13 @@ void RayTreeTracer::TraceIncident(uint64_t ray_index) {
   Ray r;
   r.pos = {w * rng.Uniform(), w * rng.Uniform(), top_z_ + kStartHeightUm};
   r.dir = t_.incident_dir;
+  if (t_.azimuth_average) {  // the tile turned by -psi: the ray turned by +psi in its frame
+    const double psi = 2.0 * kPi * rng.Uniform();
+    turn_cos_ = std::cos(psi);
+    turn_sin_ = std::sin(psi);
+    r.dir = {turn_cos_ * r.dir.x - turn_sin_ * r.dir.y, turn_sin_ * r.dir.x + turn_cos_ * r.dir.y,
+             r.dir.z};
+  }
   r.medium = 0;
   // P is referenced to the incident wavefront plane through the ray's start, and P' to planes
   // through it too: only differences between the exits of one incident ray matter (2.2), and
@@ -811,7 +821,12 @@ void RayTreeTracer::SumCoherently(uint64_t ray_index) {
   Clusters(exits_, exit_amp_, nullptr, [&](size_t head, const std::vector<double>& power) {
     const Exit& h = exits_[head];
     const bool transmitted = h.dir.z < 0.0;
-    out_->samples.Add(h.dir, transmitted, ray_index, power.data());
+    Vec3 d = h.dir;
+    if (t_.azimuth_average) {  // turned back by -psi into the sample's own frame
+      d = {turn_cos_ * h.dir.x + turn_sin_ * h.dir.y, -turn_sin_ * h.dir.x + turn_cos_ * h.dir.y,
+           h.dir.z};
+    }
+    out_->samples.Add(d, transmitted, ray_index, power.data());
     std::vector<double>& sink = transmitted ? out_->transmitted : out_->reflected;
     for (int b = 0; b < bins_; ++b) sink[b] += power[b];
   });

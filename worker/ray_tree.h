@@ -79,6 +79,10 @@ struct Task {
   // n d_t, so P' differs between rays by one constant shared by all exits) and the same energy
   // -- so TraceTask traces one tree and reuses it for every ray (issue 9 item 5).
   bool translation_invariant = false;
+  // Each incident ray meets the tile turned by its own random azimuth psi (its direction turned
+  // by +psi in tile coordinates, its exits turned back by -psi): the BRDF averaged over the
+  // sample's orientations (SamplingPlan.azimuth_average). Never for a translation-invariant task.
+  bool azimuth_average = false;
 };
 
 // The task's media and bins for a validated material, plan (after WithDefaults) and incident
@@ -170,6 +174,8 @@ class RayTreeTracer {
   double top_z_;
   PlateletTracer platelets_;
   Vec3 origin_;  // the current incident ray's start: the reference point of P and P'
+  double turn_cos_ = 1.0,
+         turn_sin_ = 0.0;  // the current ray's azimuth turn (Task::azimuth_average)
   int splits_left_ = 0, platelet_splits_left_ = 0;
   uint32_t next_group_ = 0;
   std::vector<Ray> level_, next_;

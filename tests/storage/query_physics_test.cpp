@@ -74,14 +74,12 @@ struct Comparison {
 };
 
 // Every point of the grid theta_o 0..60 step 5, phi_o every 20 (theta from -z for the BTDF)
-// where the model exceeds 10% of its peak over the grid: |captured / model - 1| <= tol plus
-// three times the Monte Carlo error of the records read (RecordError). Prints the points
-// beyond tol alone.
-// plain: |captured / model - 1| <= tol alone, as issue 7 states it.
+// where the model exceeds 10% of its peak over the grid: |captured / model - 1| <= tol, as
+// issue 7 states it. Prints the points beyond tol, with the Monte Carlo error of the records
+// read (RecordError).
 template <typename Model>
 Comparison CompareGrid(const proto::BrdfSphere& sphere, const BrdfQuery& q, const Vec3& in,
-                       bool transmitted, double tol, double spacing, const Model& model,
-                       bool plain = false) {
+                       bool transmitted, double tol, double spacing, const Model& model) {
   std::vector<std::array<double, 3>> pts;
   double peak = 0;
   for (int t = 0; t <= 60; t += 5) {
@@ -107,7 +105,7 @@ Comparison CompareGrid(const proto::BrdfSphere& sphere, const BrdfQuery& q, cons
       std::printf("  (%2.0f, %3.0f): model %.5f captured %.5f rel %+.3f (record error %.3f)\n", t,
                   p, m, f, rel, sigma);
     }
-    EXPECT_NEAR(f, m, (plain ? tol : tol + 3 * sigma) * m) << "theta_o " << t << " phi_o " << p;
+    EXPECT_NEAR(f, m, tol * m) << "theta_o " << t << " phi_o " << p;
   }
   std::printf(
       "%d grid points above 10%% of the peak: worst %.3f, %d beyond %.2f; largest "
@@ -195,18 +193,14 @@ double Brdf015(const Vec3& i, const Vec3& o) {
 }
 
 // Points in the flanks: rough-interface-3 (alpha 0.3) sampled at theta 30 with 10^6 rays, eval
-// from (30, 180) at every grid point above 10% of the model's peak within 10% plus three times
-// the Monte Carlo error of the record read (1.1-1.3% at the points beyond 10%, 4.3% at most).
-// Not the plain 10% of issue 7: at 10^6 rays 3 of 157 points stay 10-11.5% off (8 at 10-13%
-// with the former linear point value), each 8-9 of its record's sigmas. What is left is the
-// records', not the point value's: the worst point, (30, 280), reads a level-3 cell whose
-// ratio is 10.3% below Walter's integral over it (Monte Carlo error 1.2%), and with the
-// records replaced by those integrals the grid is within 3.2% (checked below). The records
-// summed by band of the model's value match Walter within 2% (below), but cell by cell the
-// one realised height field deviates: with seeds 1995, 1996, 1997 that cell is -1.2%, -2.2%,
-// +0.2% off, and the level-3 cells of the flanks scatter by 3-8% between seeds, 3-6 times
-// the rays' error, which more rays do not reduce (roughly: the 2 mm tile holds ~10^4
-// correlation areas, and a cell that catches ~1% of the facets sees a few hundred of them).
+// from (30, 180) within 10% of Walter at every grid point above 10% of the model's peak, as
+// issue 7 states it (5.3% seen). The plan has one azimuth, so every ray meets the 2 mm tile
+// turned by its own random azimuth (SamplingPlan.azimuth_average): the records hold the BRDF
+// averaged over the tile's orientations. Without that the one realised height field shows
+// through: 3 of 157 points 10-11.5% off, the worst cell's record 10.3% below Walter's integral
+// over it at 1.2% ray error (the tile holds ~10^4 correlation areas, and a flank cell that
+// catches ~1% of the facets sees a few hundred of them; other height-field seeds move that
+// cell by several percent).
 TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
   const proto::Material m = testing::Preset("rough-interface-3");
   const BrdfDatabase db = testing::TraceJob(m, testing::MakePlan({30}, 1000000, 1));
@@ -240,40 +234,7 @@ TEST(QueryPhysics, RoughInterfaceFlanksMatchWalter) {
   const auto qe = Query(exact);
   ASSERT_NE(qe, nullptr);
   std::printf("the same cells holding Walter's exact cell integrals:\n");
-  CompareGrid(exact, *qe, DirectionFromAngles(30, 180), false, 0.05, 1.0, Brdf03, /*plain=*/true);
-}
-
-// Issue 7's plain tolerances where one realised height field stands for Walter's ensemble: the
-// same two surfaces (Gaussian, l 20 um, RMS 3 and 1.5 um) on a 5 mm tile instead of the
-// presets' 2 mm (6.25 times the correlation areas; 5.12 mm is the height field's limit at
-// l 20). rough-interface-3 at 30 with 10^6 rays: every grid point above 10% of the peak within
-// 10% (worst 5.3% seen, 6.5% with the former linear point value, 53% with cell averages alone);
-// rough-interface-1.5 sampled at 0, 10, ..., 60 with 3 * 10^5 rays, interpolated at 35:
-// within 15% (worst 11.4% seen, 13.0% linear, 18.9% cell averages; at (55, 0), where Walter's
-// own values at 30 and 40 taken through Tr average 11.7% above its value at 35: the paper's
-// 3.4 line-up). The records' scatter about Walter cell by cell falls from 11% rms (2 mm) to
-// 6% (5 mm) against 5% of ray noise.
-TEST(QueryPhysics, FlanksAndBetweenSamplesOnAFiveMillimetreTileMatchWalter) {
-  proto::Material m3 = testing::Preset("rough-interface-3");
-  m3.set_tile_width_um(5000);
-  const BrdfDatabase db3 = testing::TraceJob(m3, testing::MakePlan({30}, 1000000, 1));
-  const auto q3 = Query(db3.sphere);
-  ASSERT_NE(q3, nullptr);
-  std::printf("rough-interface-3 on a 5 mm tile, BRDF at 30 from (30, 180):\n");
-  const Comparison c3 = CompareGrid(db3.sphere, *q3, DirectionFromAngles(30, 180), false, 0.10, 1.0,
-                                    Brdf03, /*plain=*/true);
-  EXPECT_GT(c3.compared, 100);
-
-  proto::Material m15 = testing::Preset("rough-interface-1.5");
-  m15.set_tile_width_um(5000);
-  const BrdfDatabase db15 =
-      testing::TraceJob(m15, testing::MakePlan({0, 10, 20, 30, 40, 50, 60}, 300000, 1));
-  const auto q15 = Query(db15.sphere);
-  ASSERT_NE(q15, nullptr);
-  std::printf("rough-interface-1.5 on a 5 mm tile, BRDF interpolated at 35 from (35, 180):\n");
-  const Comparison c15 = CompareGrid(db15.sphere, *q15, DirectionFromAngles(35, 180), false, 0.15,
-                                     10.0, Brdf015, /*plain=*/true);
-  EXPECT_GT(c15.compared, 10);
+  CompareGrid(exact, *qe, DirectionFromAngles(30, 180), false, 0.05, 1.0, Brdf03);
 }
 
 // The transmitted lobe of a rough interface over a clear half-space of index 1.3, against
@@ -300,14 +261,17 @@ TEST(QueryPhysics, TransmittedLobeMatchesWalterBtdf) {
   std::printf("transmittance: model %.4f, captured %.4f\n", model_t, a->transmittance[0]);
   EXPECT_NEAR(a->transmittance[0], model_t, 0.03 * model_t);
   std::printf("rough interface over clear, BTDF at 30 from (30, 180):\n");
-  const Comparison c = CompareGrid(db.sphere, *q, in, true, 0.10, 1.0, Btdf06, /*plain=*/true);
+  const Comparison c = CompareGrid(db.sphere, *q, in, true, 0.10, 1.0, Btdf06);
   EXPECT_GT(c.compared, 10);
 }
 
 // Between samples: rough-interface-1.5 (alpha 0.15) sampled at 0, 10, ..., 60 (3 * 10^5 rays
-// each); the BRDF
-// interpolated at 35 against the model within 15% where it exceeds 10% of its peak (theta_o up
-// to 60), and the interpolated albedo within 5% of a run sampled at 35 directly.
+// each); the BRDF interpolated at 35 against the model within 15% where it exceeds 10% of its
+// peak (theta_o up to 60), as issue 7 states it (11.8% seen, at a point where Walter's own
+// values at 30 and 40 taken through Tr average well above its value at 35: the paper's 3.4
+// line-up; 19.1% without orientation averaging, where the two bracketing samples' records were
+// already 15% and 19.5% off Walter there), and the interpolated albedo within 5% of a run
+// sampled at 35 directly.
 TEST(QueryPhysics, RoughInterfaceBetweenSamples) {
   const proto::Material m = testing::Preset("rough-interface-1.5");
   const BrdfDatabase db =
@@ -328,17 +292,27 @@ TEST(QueryPhysics, RoughInterfaceBetweenSamples) {
               0.05 * sampled->reflectance[0]);
 }
 
-// Reciprocity: rough-interface-3 sampled at 0, 10, ..., 80; for every pair of sampled thetas
-// (relative azimuths 180 down to 120 in steps of 10) where both values exceed 10% of the
-// largest, f(a -> b) and f(b -> a) agree within 10% plus three times the Monte Carlo error of
-// the two records read (added in quadrature). Both are read at sampled directions (no
-// interpolation over incident direction); the largest values are the forward-grazing ones, so
-// the pairs compared are the grazing ones.
+// Reciprocity: rough-interface-3 sampled at 0, 10, ..., 80 with 10^6 rays; for every pair of
+// sampled thetas (relative azimuths 180 down to 120 in steps of 5) where both values exceed 10%
+// of the largest, f(a -> b) and f(b -> a) agree within 10%, as issue 7 states it (4.3% seen at the
+// default seed, 4.8-6.6% at seeds 1-3). Both are read at sampled directions (no interpolation over
+// incident direction); the largest values are the forward-grazing ones, so the pairs compared are
+// the grazing ones, where the records stand 10-25% above Walter (light reflected twice, which
+// Walter's single-scattering model leaves out) -- reciprocally: on uniform level-4 cells the
+// two directions' records over Walter's cell integrals agree within 3%.
+// The plan caps the cells at level 5 (~3 degrees): the noise-aware subdivision would take the
+// peak near grazing to level 6, whose records carry 3-5% ray error each and, chosen for
+// splitting partly by their own noise, stand up to 2.5 sigma off their neighbours, which puts
+// the worst pair at 12-15% (seeds 1-3). Without orientation averaging the worst is 6.5-10%
+// at level 5 and 16-20% at the default levels (a 2 mm tile is one realisation, and the query
+// reads the reverse pair from the tile turned by the pair's azimuth).
 TEST(QueryPhysics, ReciprocityOnRoughInterface3) {
   const proto::Material m = testing::Preset("rough-interface-3");
   std::vector<double> thetas;
   for (int t = 0; t <= 80; t += 10) thetas.push_back(t);
-  const BrdfDatabase db = testing::TraceJob(m, testing::MakePlan(thetas, 50000, 1));
+  proto::SamplingPlan plan = testing::MakePlan(thetas, 1000000, 1);
+  plan.set_max_level(5);
+  const BrdfDatabase db = testing::TraceJob(m, plan);
   const auto q = Query(db.sphere);
   ASSERT_NE(q, nullptr);
   struct Pair {
@@ -349,7 +323,7 @@ TEST(QueryPhysics, ReciprocityOnRoughInterface3) {
   for (double a : thetas) {
     for (double b : thetas) {
       if (b <= a) continue;
-      for (double dphi : {180.0, 170.0, 160.0, 150.0, 140.0, 130.0, 120.0}) {
+      for (double dphi = 180; dphi >= 120; dphi -= 5) {
         const Vec3 wa = DirectionFromAngles(a, 0), wb = DirectionFromAngles(b, dphi);
         const double fab = Eval(*q, wa, wb), fba = Eval(*q, wb, wa);
         const double sigma =
@@ -368,15 +342,13 @@ TEST(QueryPhysics, ReciprocityOnRoughInterface3) {
     worst = std::max(worst, std::abs(rel));
     std::printf("  %2.0f <-> %2.0f (dphi %3.0f): %.5f %.5f rel %+.3f (record errors %.3f)\n", p.a,
                 p.b, p.dphi, p.fab, p.fba, rel, p.sigma);
-    EXPECT_NEAR(p.fab, p.fba, (0.10 + 3 * p.sigma) * std::max(p.fab, p.fba)) << p.a << " " << p.b;
+    EXPECT_NEAR(p.fab, p.fba, 0.10 * std::max(p.fab, p.fba)) << p.a << " " << p.b << " " << p.dphi;
   }
   std::printf("reciprocity: %d pairs above 10%% of the peak, worst %.3f\n", compared, worst);
-  EXPECT_GE(compared, 6);
+  EXPECT_GE(compared, 8);
 
   // The query's own share: the same cells holding Walter's exact integrals (a reciprocal
-  // model), the same pairs within 5% (2.8% seen). The traced pairs' excess over 10% is the
-  // records': neither 4 times the rays (worst 0.169) nor a 5 mm tile (0.223) brings them
-  // within 10%.
+  // model), the same pairs within 3% (0.6% seen).
   proto::BrdfSphere exact = db.sphere;
   for (proto::IncidentSample& s : *exact.mutable_incident()) {
     const double th = s.incident().theta_deg();
@@ -397,7 +369,7 @@ TEST(QueryPhysics, ReciprocityOnRoughInterface3) {
     const Vec3 wa = DirectionFromAngles(p.a, 0), wb = DirectionFromAngles(p.b, p.dphi);
     const double fab = Eval(*qe, wa, wb), fba = Eval(*qe, wb, wa);
     worst_exact = std::max(worst_exact, std::abs(fab / fba - 1));
-    EXPECT_NEAR(fab, fba, 0.05 * std::max(fab, fba)) << "exact " << p.a << " " << p.b;
+    EXPECT_NEAR(fab, fba, 0.03 * std::max(fab, fba)) << "exact " << p.a << " " << p.b;
   }
   std::printf("reciprocity of Walter's exact cell integrals: worst %.3f\n", worst_exact);
 }

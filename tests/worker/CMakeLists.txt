@@ -17,3 +17,6 @@ target_include_directories(worker_polarization_test PRIVATE ${PROJECT_SOURCE_DIR
 # Issue 9 item 4: a rouletted survivor's scaled field never enters a cross term.
 gonio_test(worker_roulette_coherence_test LABEL physics SOURCES roulette_coherence_test.cpp
            LIBS gonio::worker)
+# Issue 7: orientation averaging of one tile (SamplingPlan.azimuth_average).
+gonio_test(worker_azimuth_average_test LABEL physics SOURCES azimuth_average_test.cpp
+           LIBS gonio::worker)

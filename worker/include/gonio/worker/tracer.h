@@ -44,6 +44,9 @@ struct TraceOptions {
 // below 1e-4 of the incident power they play Russian roulette for termination, and only
 // 64 x plan.max_depth bounds them. A flat periodic stack is translation invariant: its tree is
 // traced once and reused for every ray (TraceOptions::reuse_flat_trees).
+// Any other sample is turned by a random azimuth per incident ray, its exits turned back, when
+// the plan asks for orientation averaging (SamplingPlan.azimuth_average; by default for a plan
+// of one azimuth): the BRDF averaged over the sample's orientations.
 //
 // `energy` accounts for the incident power per bin, exactly ray by ray: coherent exits
 // (reflected, transmitted); absorbed (Bouguer in layers and spheres, BLACK backing, Lambertian
