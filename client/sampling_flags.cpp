@@ -70,6 +70,12 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
   f->seed_opt =
       cmd->add_option("--seed", f->seed, "random seed (default: a fixed seed, so two runs agree)")
           ->type_name("S");
+  f->orientation_opt =
+      cmd->add_option("--orientation", f->orientation,
+                      "averaged: each ray meets the sample turned by a random azimuth, the BRDF "
+                      "of the isotropic material (default with one --phi); fixed: the tile as "
+                      "placed (default with several)")
+          ->type_name("averaged|fixed");
 }
 
 absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
@@ -99,6 +105,14 @@ absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
     absl::StatusOr<uint64_t> v = ParseCount("--seed", f.seed);
     if (!v.ok()) return v.status();
     plan.set_seed(*v);
+  }
+  if (f.orientation_opt->count()) {
+    const std::string o = absl::AsciiStrToLower(absl::StripAsciiWhitespace(f.orientation));
+    if (o != "averaged" && o != "fixed") {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--orientation: '", f.orientation, "' is neither averaged nor fixed"));
+    }
+    plan.set_azimuth_average(o == "averaged");
   }
   // The coordinator checks again; this spares a round trip and names the flag's field.
   if (absl::Status s = proto::ValidatePlan(proto::WithDefaults(plan)); !s.ok()) return s;

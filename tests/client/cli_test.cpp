@@ -83,6 +83,31 @@ TEST(CliSmoke, RunWritesMaterialNameDbByDefault) {
             static_cast<double>(std::filesystem::file_size(dir.File("thin-film-218.5.db"))));
 }
 
+// --orientation: a plan of one azimuth averages the sample over its orientations by default
+// (SamplingPlan.azimuth_average); "fixed" traces the tile as placed, "averaged" says the default
+// aloud, and anything else is a usage error naming the flag.
+TEST(CliSmoke, OrientationFlagChoosesAveragedOrFixedTiles) {
+  TempDir dir;
+  auto eval = [&](const std::vector<std::string>& extra, const std::string& name) {
+    std::vector<std::string> args = {"run",  "rough-interface-3", "--theta", "30", "--rays",
+                                     "3000", "--wavelengths",     "1",       "-o", name};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const testing::CommandResult run = Gonio(args, dir.path());
+    EXPECT_EQ(run.exit_code, 0) << run.Describe();
+    const testing::CommandResult e =
+        Gonio({"eval", name, "--in", "30,0", "--out", "25,200", "--json"}, dir.path());
+    EXPECT_EQ(e.exit_code, 0) << e.Describe();
+    return e.out;
+  };
+  const std::string by_default = eval({}, "default.db");
+  EXPECT_EQ(eval({"--orientation", "averaged"}, "averaged.db"), by_default);
+  EXPECT_NE(eval({"--orientation", "fixed"}, "fixed.db"), by_default);
+  const testing::CommandResult bad =
+      Gonio({"run", "rough-interface-3", "--orientation", "sideways"}, dir.path());
+  EXPECT_EQ(bad.exit_code, 2) << bad.Describe();
+  EXPECT_THAT(bad.err, HasSubstr("--orientation: 'sideways' is neither averaged nor fixed"));
+}
+
 const std::vector<double> kFigure9OpticalThicknessNm = {218.5, 264.5, 310.5, 345.0,
                                                         448.5, 517.5, 586.5, 667.0};
 const std::vector<std::string> kFigure9Names = {
