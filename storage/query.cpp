@@ -22,13 +22,15 @@ namespace {
 // made smooth over the cell (query_index.h) -- never a ratio spread over a projected solid
 // angle of the query's frame. Near the horizon the transformed direction can fall below sample
 // k's own horizon, where sample k has no data at all (not a zero: it never saw that
-// direction). Such a sample is dropped and the bilinear weights are renormalised over the
-// samples that have data there; to keep the result continuous as a direction crosses a
-// sample's horizon, a sample's weight is also tapered linearly to zero over the last
-// kHorizonTaper of its own cos theta. A Lambertian then gives rho / pi up to the horizon at
-// every incident direction. At least one bracketing sample always has data when the bracket
-// is in theta (the rotations between them tilt a direction up for one side and down for the
-// other); should none have (phi-only brackets of a strongly tilted frame), the value is zero.
+// direction). There sample k gives instead its own BRDF at the query's outgoing direction
+// itself, in its own frame, without the line-up (the same direction over the surface, which
+// it did see); over the last kHorizonTaper of its own cos theta the two are blended linearly,
+// so the value stays continuous as a direction crosses a sample's horizon, and the bilinear
+// weights stay whole. A Lambertian then gives rho / pi up to the horizon at every incident
+// direction. A glossy lobe between samples keeps its forward-grazing tail: dropping the
+// sample instead (as before) left the other sample's value alone there, which for
+// rough-interface-3 sampled every 10 degrees halves the BRDF at theta_i 35, theta_o 85 (Walter
+// at 30, 80 against 35, 85), where the fixed-frame value of the sample at 40 lies within 25%.
 constexpr double kHorizonTaper = 0.05;
 
 Vec3 Flip(const Vec3& d) { return {d.x, d.y, -d.z}; }
@@ -60,6 +62,15 @@ struct BrdfQuery::Impl {
     return internal::Compose(
         Transform(0, s.phi, t),
         internal::Compose(internal::Transpose(Transform(0, q.phi_deg, t)), tq));
+  }
+  // The rotation taking the query's outgoing directions into entry e's capture frame without
+  // lining the lobes up: the same direction over the surface (turned to the sample's azimuth
+  // when the sphere is isotropic), as the sample saw it.
+  Rotation Fixed(const internal::Bracket& q, const internal::BracketEntry& e, bool t) const {
+    const Sample& s = samples[e.incident];
+    const Rotation turn = grid.isotropic() ? internal::AboutZ(s.phi - q.phi_deg) : Rotation();
+    if (!s.specular) return turn;
+    return internal::Compose(Transform(s.theta, s.phi, t), turn);
   }
   Rotation Transform(double theta, double phi, bool t) const {
     return t ? TransmissionTransform(theta, phi, n_ambient, n_backing)
@@ -159,14 +170,42 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, do
     const internal::SampleIndex& idx = impl_->index[t][e.incident];
     const Vec3 v = ToCaptureFrame(impl_->Lookup(*q, e, t, tq), d);
     const double z = t ? -idx.OwnZ(v) : idx.OwnZ(v);
-    if (!(z >= 0)) continue;  // below the sample's own horizon: no data
-    const double w = e.weight * std::clamp(z / kHorizonTaper, 1e-12, 1.0);
-    total += w;
-    hits.push_back({w, idx.Find(v), &idx, v});
+    const double s = std::isfinite(z) ? std::clamp(z / kHorizonTaper, 0.0, 1.0) : 0.0;
+    total += e.weight;
+    if (s > 0) hits.push_back({e.weight * s, idx.Find(v), &idx, v});
+    if (s < 1) {  // near or below its horizon the sample gives its own BRDF at d
+      const Vec3 u = ToCaptureFrame(impl_->Fixed(*q, e, t), d);
+      hits.push_back({e.weight * (1 - s), idx.Find(u), &idx, u});
+    }
   }
   std::fill(value, value + impl_->bins, 0.0);
+  // The samples' values are mixed log-linearly in brightness (their bin means) and linearly in
+  // spectral shape: value = c * sum_k w_k f_k with c = prod_k m_k^w_k / sum_k w_k m_k. A
+  // microfacet lobe falls off exponentially in the angle from its peak (Beckmann's
+  // exp(-tan^2 theta_h / alpha^2)), so where the lined-up lobes of two samples differ in
+  // width or height the geometric mean follows the lobe between them: for rough-interface-3
+  // sampled at 30 and 40 the linear mean stands 15% above Walter's BRDF at 35 at theta_o 60 and
+  // 39% at 80, the geometric one 5.6% and 8%. Equal values (a Lambertian) are unchanged; where
+  // a sample has no light (a lobe's edge) the mix stays linear.
+  double linear = 0, log_mean = 0;
+  bool geometric = hits.size() > 1;
   for (const Hit& h : hits) {
-    if (h.cell >= 0) h.index->AddPointValue(h.cell, h.v, h.w / total, value);
+    const double w = h.w / total;
+    if (h.cell < 0) {
+      geometric = false;
+      continue;
+    }
+    const double m = h.index->AddPointValue(h.cell, h.v, w, value);
+    if (!(m > 0)) {
+      geometric = false;
+      continue;
+    }
+    linear += w * m;
+    log_mean += w * std::log(m);
+  }
+  if (geometric && linear > 0) {
+    const double c = std::exp(log_mean) / linear;
+    for (int b = 0; b < impl_->bins; ++b) value[b] *= c;
   }
   return absl::OkStatus();
 }

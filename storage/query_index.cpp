@@ -338,17 +338,21 @@ int SampleIndex::Find(const Vec3& v) const {
   return nodes_[Leaf(v)].cell;
 }
 
-void SampleIndex::AddPointValue(int cell, const Vec3& v, double w, double* acc) const {
+double SampleIndex::AddPointValue(int cell, const Vec3& v, double w, double* acc) const {
   const Cell& c = cells_[cell];
   const std::array<double, 3> l = Barycentric(c.inv, v);
   const double q[kNodes] = {l[0] * l[0], l[1] * l[1], l[2] * l[2],
                             l[0] * l[1], l[1] * l[2], l[2] * l[0]};
   const double* g = &coef_[c.coef];
   const size_t n = size_t(bins_);
+  double sum = 0;
   for (size_t b = 0; b < n; ++b) {
-    acc[b] += w * (q[0] * g[b] + q[1] * g[n + b] + q[2] * g[2 * n + b] + q[3] * g[3 * n + b] +
-                   q[4] * g[4 * n + b] + q[5] * g[5 * n + b]);
+    const double f = q[0] * g[b] + q[1] * g[n + b] + q[2] * g[2 * n + b] + q[3] * g[3 * n + b] +
+                     q[4] * g[4 * n + b] + q[5] * g[5 * n + b];
+    sum += f;
+    acc[b] += w * f;
   }
+  return sum;
 }
 
 double SampleIndex::Density(const Vec3& v) const {

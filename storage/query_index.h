@@ -59,7 +59,8 @@ class SampleIndex {
   // The cell holding capture-frame direction v, or -1.
   int Find(const Vec3& v) const;
   // acc[b] += w * f_b(v) for v inside cell `cell`.
-  void AddPointValue(int cell, const Vec3& v, double w, double* acc) const;
+  // Returns the point value's sum over the bins (unweighted).
+  double AddPointValue(int cell, const Vec3& v, double w, double* acc) const;
 
   // Wavelength-mean sum of the ratios (the flag's albedo averaged over the bins).
   double flux() const { return flux_; }

@@ -73,16 +73,17 @@ struct Comparison {
   double worst = 0, worst_sigma = 0;
 };
 
-// Every point of the grid theta_o 0..60 step 5, phi_o every 20 (theta from -z for the BTDF)
+// Every point of the grid theta_o 0..theta_max step 5, phi_o every 20 (theta from -z for the BTDF)
 // where the model exceeds 10% of its peak over the grid: |captured / model - 1| <= tol, as
 // issue 7 states it. Prints the points beyond tol, with the Monte Carlo error of the records
 // read (RecordError).
 template <typename Model>
 Comparison CompareGrid(const proto::BrdfSphere& sphere, const BrdfQuery& q, const Vec3& in,
-                       bool transmitted, double tol, double spacing, const Model& model) {
+                       bool transmitted, double tol, double spacing, const Model& model,
+                       int theta_max = 60) {
   std::vector<std::array<double, 3>> pts;
   double peak = 0;
-  for (int t = 0; t <= 60; t += 5) {
+  for (int t = 0; t <= theta_max; t += 5) {
     for (int p = 0; p < 360; p += 20) {
       const Vec3 o = DirectionFromAngles(transmitted ? 180.0 - t : t, p);
       const double m = model(in, o);
@@ -266,12 +267,13 @@ TEST(QueryPhysics, TransmittedLobeMatchesWalterBtdf) {
 }
 
 // Between samples: rough-interface-1.5 (alpha 0.15) sampled at 0, 10, ..., 60 (3 * 10^5 rays
-// each); the BRDF interpolated at 35 against the model within 15% where it exceeds 10% of its
-// peak (theta_o up to 60), as issue 7 states it (11.8% seen, at a point where Walter's own
-// values at 30 and 40 taken through Tr average well above its value at 35: the paper's 3.4
-// line-up; 19.1% without orientation averaging, where the two bracketing samples' records were
-// already 15% and 19.5% off Walter there), and the interpolated albedo within 5% of a run
-// sampled at 35 directly.
+// each); the BRDF interpolated at 35 against the model within 15% wherever it exceeds 10% of
+// its peak (theta_o up to 85), as issue 7 states it: 11.0% seen. With the samples mixed
+// linearly instead of log-linearly in brightness (query.cpp) 14.1%, at theta_o 65 beyond the
+// former grid's 60, where Walter's own values at 30 and 40 taken through Tr average ~20% above
+// its value at 35; 19.1% without orientation averaging, where the two bracketing samples'
+// records were already 15% and 19.5% off Walter. And the interpolated albedo within 5% of a
+// run sampled at 35 directly.
 TEST(QueryPhysics, RoughInterfaceBetweenSamples) {
   const proto::Material m = testing::Preset("rough-interface-1.5");
   const BrdfDatabase db =
@@ -280,7 +282,7 @@ TEST(QueryPhysics, RoughInterfaceBetweenSamples) {
   ASSERT_NE(q, nullptr);
   const Vec3 in = DirectionFromAngles(35, 180);
   std::printf("rough-interface-1.5 BRDF interpolated at 35 from (35, 180):\n");
-  const Comparison c = CompareGrid(db.sphere, *q, in, false, 0.15, 10.0, Brdf015);
+  const Comparison c = CompareGrid(db.sphere, *q, in, false, 0.15, 10.0, Brdf015, 85);
   EXPECT_GT(c.compared, 10);
   const BrdfDatabase direct = testing::TraceJob(m, testing::MakePlan({35}, 300000, 1));
   absl::StatusOr<Albedo> interpolated = q->AlbedoAt(in);
@@ -290,6 +292,55 @@ TEST(QueryPhysics, RoughInterfaceBetweenSamples) {
               sampled->reflectance[0]);
   EXPECT_NEAR(interpolated->reflectance[0], sampled->reflectance[0],
               0.05 * sampled->reflectance[0]);
+}
+
+// Between samples up to the horizon: rough-interface-3 sampled at 30 and 40, interpolated at 35,
+// against the same surface sampled at 35 directly (10^6 rays each, cells capped at level 5), at
+// every grid point theta_o 0..80 step 5, phi_o every 20, where the direct value exceeds 10% of
+// its largest: within 15% (13.0% seen, at (80, 160)). This is the interpolation's own error,
+// the tracer's multiple scattering (10-25% above Walter near grazing) being in both. The
+// paper's line-up with a linear mix fails it from theta_o 60 on (19-37% above the direct
+// run in the plane at 60-80: with Walter's own values through Tr it stands 15% above at 60 and
+// 39% at 80), and dropping the sample whose lined-up direction falls below its horizon, as
+// the query did, gave -56% at (85, 180). The 85 degree row is left out: there the direct run's
+// own mirror pairs (85, 160) and (85, 200) differ by 30% (horizon cells).
+TEST(QueryPhysics, RoughInterfaceBetweenSamplesUpToTheHorizon) {
+  const proto::Material m = testing::Preset("rough-interface-3");
+  proto::SamplingPlan plan = testing::MakePlan({30, 40}, 1000000, 1);
+  plan.set_max_level(5);
+  proto::SamplingPlan direct_plan = testing::MakePlan({35}, 1000000, 1);
+  direct_plan.set_max_level(5);
+  const BrdfDatabase db = testing::TraceJob(m, plan);
+  const BrdfDatabase direct = testing::TraceJob(m, direct_plan);
+  const auto q = Query(db.sphere);
+  const auto qd = Query(direct.sphere);
+  ASSERT_NE(q, nullptr);
+  ASSERT_NE(qd, nullptr);
+  const Vec3 in = DirectionFromAngles(35, 0);
+  std::vector<std::array<double, 3>> pts;
+  double peak = 0;
+  for (int t = 0; t <= 80; t += 5) {
+    for (int p = 0; p < 360; p += 20) {
+      const double d = Eval(*qd, in, DirectionFromAngles(t, p));
+      peak = std::max(peak, d);
+      pts.push_back({double(t), double(p), d});
+    }
+  }
+  int compared = 0;
+  double worst = 0;
+  for (const auto& [t, p, d] : pts) {
+    if (d < 0.1 * peak) continue;
+    const double f = Eval(*q, in, DirectionFromAngles(t, p));
+    const double rel = f / d - 1;
+    ++compared;
+    worst = std::max(worst, std::abs(rel));
+    if (std::abs(rel) > 0.05) {
+      std::printf("  (%2.0f, %3.0f): direct %.5f interpolated %.5f rel %+.3f\n", t, p, d, f, rel);
+    }
+    EXPECT_NEAR(f, d, 0.15 * d) << "theta_o " << t << " phi_o " << p;
+  }
+  std::printf("%d grid points above 10%% of the direct peak: worst %.3f\n", compared, worst);
+  EXPECT_GT(compared, 90);
 }
 
 // Reciprocity: rough-interface-3 sampled at 0, 10, ..., 80 with 10^6 rays; for every pair of

@@ -178,7 +178,9 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
     return p;
   };
   double delta_r = 0, delta_t = 0;
-  double between_r = 0, between_t = 0;  // at 35: ½ (R(30) / P_30 + R(40) / P_40) expected
+  // At 35: the geometric mean of R(30) / P_30 and R(40) / P_40 expected (the samples are mixed
+  // log-linearly in brightness, storage/query.cpp), summed here as logarithms.
+  double between_r = 0, between_t = 0;
   for (const proto::IncidentSample& s : db.sphere.incident()) {
     const double th = s.incident().theta_deg();
     absl::StatusOr<std::vector<double>> fr =
@@ -197,18 +199,21 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
       EXPECT_NEAR((*ft)[b] * pt, testing::SlabTransmittance(n, th), 1e-3) << th << " bin " << b;
     }
     if (th == 30 || th == 40) {
-      between_r += 0.5 * testing::SlabReflectance(n, th) / pr;
-      between_t += 0.5 * testing::SlabTransmittance(n, th) / pt;
+      between_r += 0.5 * std::log(testing::SlabReflectance(n, th) / pr);
+      between_t += 0.5 * std::log(testing::SlabTransmittance(n, th) / pt);
     }
     std::printf("theta %4.1f: f x P %.6f (slab R %.6f), BTDF x P %.6f (slab T %.6f)\n", th,
                 (*fr)[7] * pr, testing::SlabReflectance(n, th), (*ft)[7] * pt,
                 testing::SlabTransmittance(n, th));
   }
   // Between samples the BRDF values are interpolated (issue 7 item 1), so at 35 degrees the
-  // delta is the mean of the 30 and 40 degree ones, each the slab's over its own pole cell. In
-  // units of reflectance (times the pole cell's projected solid angle at 35) that is not the
-  // slab's R(35): 1 / cos is convex, and a delta's height interpolated linearly in theta_i
-  // differs by about 2e-3 (printed).
+  // delta is the geometric mean of the 30 and 40 degree ones, each the slab's over its own pole
+  // cell. In units of reflectance (times the pole cell's projected solid angle at 35) that is
+  // not the slab's R(35): 1 / cos is convex, and a delta's height interpolated in theta_i
+  // differs by about 1.3e-3 for R and 4e-3 for T (printed; the linear mean the query used
+  // before stood 1.7e-3 and 5.9e-3 off).
+  between_r = std::exp(between_r);
+  between_t = std::exp(between_t);
   ASSERT_EQ(db.sphere.incident(3).incident().theta_deg(), 30);  // its one pole cell, both flags
   ASSERT_EQ(db.sphere.incident(3).records_size(), 2);
   proto::IncidentSample at35;
