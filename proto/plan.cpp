@@ -97,6 +97,10 @@ absl::Status ValidatePlan(const SamplingPlan& p, const PlanLimits& limits) {
     return Invalid("power_threshold", absl::StrCat("must be in (0, 1), got ", p.power_threshold()));
   }
   if (p.max_depth() > 10000) return Invalid("max_depth", "at most 10000");
+  if (p.scatter_splits() > kMaxScatterSplits) {
+    return Invalid("scatter_splits",
+                   absl::StrCat("at most ", kMaxScatterSplits, ", got ", p.scatter_splits()));
+  }
   return absl::OkStatus();
 }
 

@@ -91,6 +91,8 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
   task.coherent_cut = std::min(plan.power_threshold(), kCoherentCut);
   task.platelet_cut = std::min(plan.power_threshold(), kPlateletCut);
   task.max_depth = plan.max_depth();
+  if (plan.has_scatter_splits()) task.scatter_splits = static_cast<int>(plan.scatter_splits());
+  task.surface_splits = plan.surface_splits();
   task.task_seed = proto::TaskSeed(plan.seed(), task_index);
   task.incident_dir = -DirectionFromAngles(incident.theta_deg(), incident.phi_deg());
   bool flat = geometry->periodic() && geometry->spheres().empty() &&
@@ -287,8 +289,17 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
     return;
   }
   const double fr = FieldPower(refl.e1, refl.e2), ft = FieldPower(trans.e1, trans.e2);
-  if (splits_left_ > 0 && peak * fr >= t_.power_threshold && peak * ft >= t_.power_threshold) {
-    --splits_left_;
+  // plan.surface_splits: a ray met from the ambient (the incident ray at a rough top, or an exit
+  // that meets the rough top again) splits whatever the budget. Its reflection stays in the
+  // ambient and leaves in a segment or two, so the split costs almost nothing, while roulette
+  // would draw the weak specular reflection (a few % of the power) once in ~30 rays at ~30x its
+  // weight: the specular lobe's variance, for free. The reverse (from inside) is not split: there
+  // the weak child is the internal reflection, a whole path through the paint for a few % of
+  // the power, which roulette follows in proportion at no variance worth its cost.
+  const bool surface = t_.surface_splits && r.medium == 0;
+  if ((surface || splits_left_ > 0) && peak * fr >= t_.power_threshold &&
+      peak * ft >= t_.power_threshold) {
+    if (!surface) --splits_left_;
     Spawn(refl, amp, peak, 0.0, &rng);
     Spawn(trans, amp, peak, 0.0, &rng);
     return;
@@ -532,7 +543,7 @@ void RayTreeTracer::TraceIncident(uint64_t ray_index) {
   r.e1 = Scaled(b1, Complex(1.0, 0.0));  // natural light: two orthogonal fields of amplitude 1
   r.e2 = Scaled(b2, Complex(1.0, 0.0));
   next_group_ = 0;
-  splits_left_ = kScatterSplits;
+  splits_left_ = t_.scatter_splits;
   platelet_splits_left_ = kPlateletSplits;
   exits_.clear();
   exit_amp_.clear();

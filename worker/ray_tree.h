@@ -71,6 +71,11 @@ struct Task {
   double coherent_cut = 0.0;
   double platelet_cut = 0.0;
   uint32_t max_depth = 0;
+  // Deterministic splits at scattering events per incident ray (plan.scatter_splits, unset:
+  // kScatterSplits), and whether events met from the ambient split outside that budget
+  // (plan.surface_splits; Interact says why).
+  int scatter_splits = kScatterSplits;
+  bool surface_splits = false;
   uint64_t task_seed = 0;
   Vec3 incident_dir;  // propagation direction, z < 0
   // A periodic stack of flat Fresnel boundaries (thin films, glass): no spheres, platelets,

@@ -28,6 +28,10 @@ gonio_test(paints_depth_test LABEL physics SOURCES depth_test.cpp LIBS gonio_pai
 # Issue 9 item 2 on every paint preset at theta 0 and 60.
 gonio_test(paints_depth_convergence_test LABEL physics SOURCES depth_convergence_test.cpp
            LIBS gonio_paints_test_util)
+# Issue 9, time to accuracy: the opt-in ray tree (plan.scatter_splits, surface_splits) against
+# the default one.
+gonio_test(paints_scatter_splits_test LABEL physics SOURCES scatter_splits_test.cpp
+           LIBS gonio_paints_test_util)
 gonio_test(paints_sunglasses_test LABEL physics SOURCES sunglasses_test.cpp LIBS gonio_paints_test_util)
 # Issue 10: the preset figures against closed forms (iridescent-blue's colour shift against the
 # oblique transfer matrices of its platelets, paint-rough-* gloss against Walter's microfacet BRDF).

@@ -86,6 +86,12 @@ TEST(TracerTest, BadPlanAndIncidentAreInvalidArgument) {
   ASSERT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(std::string(t.status().message()).rfind("plan.rays", 0), 0u) << t.status();
 
+  proto::SamplingPlan splits = Plan(10);
+  splits.set_scatter_splits(65);
+  t = TraceTask(m, splits, 0, Incident(0));
+  ASSERT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(std::string(t.status().message()).rfind("plan.scatter_splits", 0), 0u) << t.status();
+
   t = TraceTask(m, Plan(10), 0, Incident(90));
   ASSERT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(std::string(t.status().message()).rfind("incident.theta_deg", 0), 0u) << t.status();

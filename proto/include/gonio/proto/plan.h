@@ -24,6 +24,7 @@ inline constexpr uint64_t kMaxRays = 100'000'000;
 inline constexpr int kMaxDirections = 16384;
 inline constexpr uint32_t kMaxWavelengths = 400;
 inline constexpr uint32_t kMaxLevelCap = 20;
+inline constexpr uint32_t kMaxScatterSplits = 64;
 
 // Fills unset or zero fields with defaults (an explicit `rays: 0` stays 0 and fails validation).
 SamplingPlan WithDefaults(const SamplingPlan& plan);
