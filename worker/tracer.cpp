@@ -12,6 +12,8 @@
 #include <cmath>
 #include <exception>
 #include <memory>
+#include <mutex>
+#include <string>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -99,6 +101,44 @@ bool Replay(const ChunkResult& one, uint64_t rays, int bins_in, ChunkResult* tot
   return true;
 }
 
+// The geometry of the last material traced in this process (issue 9, time to accuracy): a
+// paint's height field, sphere placement and Embree scene cost ~0.3 s of one core per task, the
+// same for every incident direction of a job (they depend on the material only), so a worker
+// tracing a job's tasks one after another builds them once. The entry owns a copy of its
+// material (MediumSpec points into it) and is keyed by the material's bytes; a build that fails
+// is not kept, nor is a geometry whose Embree device has reported an error. Concurrent tasks of
+// one material share it (SampleGeometry::Next is thread-safe).
+struct OwnedGeometry {
+  proto::Material material;  // what geometry's MediumSpecs point into: dies with it
+  std::unique_ptr<SampleGeometry> geometry;
+};
+struct GeometryCache {
+  std::mutex mu;
+  std::string key;
+  std::shared_ptr<const SampleGeometry> geometry;  // aliases an OwnedGeometry
+};
+
+absl::StatusOr<std::shared_ptr<const SampleGeometry>> GeometryFor(const proto::Material& material) {
+  static GeometryCache* cache = new GeometryCache;  // never destroyed: no exit-order hazard
+  std::string key;
+  if (!material.SerializeToString(&key)) {
+    return absl::InvalidArgumentError("material: cannot be serialised");
+  }
+  std::lock_guard<std::mutex> lock(cache->mu);
+  if (cache->geometry && cache->key == key && cache->geometry->status().ok()) {
+    return cache->geometry;
+  }
+  auto owned = std::make_shared<OwnedGeometry>();
+  owned->material = material;
+  absl::StatusOr<std::unique_ptr<SampleGeometry>> built = SampleGeometry::Build(owned->material);
+  if (!built.ok()) return built.status();
+  owned->geometry = *std::move(built);
+  const SampleGeometry* g = owned->geometry.get();
+  cache->geometry = std::shared_ptr<const SampleGeometry>(std::move(owned), g);
+  cache->key = std::move(key);
+  return cache->geometry;
+}
+
 void AddInto(std::vector<double>& total, const std::vector<double>& part) {
   for (size_t b = 0; b < total.size(); ++b) total[b] += part[b];
 }
@@ -115,7 +155,7 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
   if (absl::Status s = proto::ValidatePlan(plan); !s.ok()) return s;
   if (absl::Status s = ValidateIncident(incident); !s.ok()) return s;
 
-  absl::StatusOr<std::unique_ptr<SampleGeometry>> geometry = SampleGeometry::Build(material);
+  absl::StatusOr<std::shared_ptr<const SampleGeometry>> geometry = GeometryFor(material);
   if (!geometry.ok()) return geometry.status();
 
   const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);

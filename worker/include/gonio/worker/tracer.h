@@ -36,14 +36,17 @@ struct TraceOptions {
 // min(plan.power_threshold, 1e-15) and up to 16 x plan.max_depth, and coinciding waves merge, so
 // interference comes out complete. Everywhere else (rough facets, spheres, platelets, anything
 // after them) both children are traced while both carry plan.power_threshold and the incident
-// ray has splits left (8 at Fresnel events, 1 at platelets); otherwise Russian roulette picks
+// ray has splits left (8 at Fresnel events, or plan.scatter_splits; 1 at platelets; with
+// plan.surface_splits also at every event met from the ambient); otherwise Russian roulette picks
 // one child with probability proportional to its power and scales it to carry its parent's
 // power (for platelet beams, whose spectra differ, bin by bin with one random number), so no
 // power is created or lost by it; the survivor starts a new coherence group (a rouletted
 // amplitude never enters a cross term). Such scattered rays are not cut for depth while bright:
 // below 1e-4 of the incident power they play Russian roulette for termination, and only
 // 64 x plan.max_depth bounds them. A flat periodic stack is translation invariant: its tree is
-// traced once and reused for every ray (TraceOptions::reuse_flat_trees).
+// traced once and reused for every ray (TraceOptions::reuse_flat_trees). The geometry of the
+// last material traced is kept for the next task of the same material (it does not depend on
+// the incident direction), so a job's tasks build it once per process.
 //
 // `energy` accounts for the incident power per bin, exactly ray by ray: coherent exits
 // (reflected, transmitted); absorbed (Bouguer in layers and spheres, BLACK backing, Lambertian
