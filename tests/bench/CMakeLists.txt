@@ -14,6 +14,13 @@ target_link_libraries(worker_throughput_bench PRIVATE gonio::worker gonio::proto
 #   cmake --build BUILD --target flat_stack_bench && BUILD/bin/flat_stack_bench
 add_executable(flat_stack_bench flat_stack_bench.cpp)
 target_link_libraries(flat_stack_bench PRIVATE gonio::worker gonio::proto gonio::warnings)
+# Time to accuracy (issue 9): full isotropic BRDFs of paint-rough-3 and pearl, today's tracer
+# beside plan.scatter_splits / plan.surface_splits: wall time, rays, reference-free RMS error.
+#   cmake --build BUILD --target time_to_accuracy_bench && BUILD/bin/time_to_accuracy_bench
+add_executable(time_to_accuracy_bench time_to_accuracy_bench.cpp)
+target_link_libraries(time_to_accuracy_bench PRIVATE gonio::storage gonio::worker gonio::proto
+                      gonio::warnings)
+target_compile_definitions(time_to_accuracy_bench PRIVATE GONIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The coordinator's cost per task at 1,000 and 10,000 tasks (issue 14): ms per task and the ratio.
 #   cmake --build BUILD --target coordinator_cost_bench && BUILD/bin/coordinator_cost_bench
 add_executable(coordinator_cost_bench coordinator_cost_bench.cpp)

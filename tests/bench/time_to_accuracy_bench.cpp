@@ -1,0 +1,324 @@
+// Time to accuracy (issue 9): a full isotropic BRDF (theta 0..85 step 5, 20 bins, 2 threads) of
+// paint-rough-3 and of pearl, today's tracer beside an opt-in faster one (plan.scatter_splits,
+// plan.surface_splits), in one run. Prints per method the wall time (median of its runs), the
+// rays and the RMS BRDF error, and the speed-up at equal error.
+//
+// The error needs no reference database (a 10^7-ray one costs hours here). Runs of one method
+// with independent seeds A and B are independent draws of the same estimator, so per query
+// value E|A - B|^2 = 2 Var(A): the sample variance over K runs estimates one run's variance.
+// That is the whole error when the estimator is unbiased. Both methods are: splitting and
+// power-proportional Russian roulette are each exact in expectation (section 2, "below that,
+// choose one branch"), and so is any mix of the two. What is not unbiased is the capture tree:
+// a cell reports its mean over its solid angle, and a tree with other cells has another
+// expectation. So the bench also checks the two methods' means against each other: with
+// d = mean_new - mean_today per query value, E d^2 = Var_new / K_new + Var_today / K_today
+// when their expectations agree, and the ratio of the two sides (summed over query values,
+// relative per bin) must stay below --max-bias-ratio (a ratio of 1 is no bias at all).
+//
+// The BRDFs are compared as storage::BrdfQuery evaluates them (its point values, 3.4) at a
+// fixed set of directions, since the two methods' capture trees differ: at every sampled theta_i,
+// theta_o 2.5..87.5 step 5 and phi_o 0..345 step 15 (7776 directions x 20 bins). The error is,
+// per bin, the RMS over those values of one run's error divided by their mean, then RMS over
+// the bins. The values are f cos(theta_o), what a renderer reads, not f: a cell's f is its power
+// over its projected solid angle, so its noise grows as 1 / cos(theta_o) towards the horizon,
+// and an RMS of f is then set by the few values nearest it (issue 11 found the RMS of f over
+// the hemisphere has no finite value at all); the first trial of this bench saw two seeds of
+// one method disagree by a factor 1.7 on it. The time is TraceTask's (tracing and the capture
+// tree); merging and indexing for the comparison are not timed.
+//
+// Exits 1 when a target is missed: paint-rough-3 new error <= today's and median wall below
+// --max-paint-seconds (60); pearl speed-up at equal error >= --min-pearl-speedup (5), with
+// speed-up at equal error = (wall_today / wall_new) (err_today / err_new)^2 (Monte Carlo error
+// falls as 1 / sqrt(time)); and the bias ratio below --max-bias-ratio (1.5) for both.
+//
+//   time_to_accuracy_bench [--only NAME] [--runs-today K] [--runs-new K]
+//     [--paint-today-rays N] [--paint-new-rays N] [--pearl-today-rays N] [--pearl-new-rays N]
+//     [--new-splits S] [--new-surface 0|1] [--thetas "30 60"]
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "gonio/proto/material_io.h"
+#include "gonio/proto/plan.h"
+#include "gonio/storage/brdf.h"
+#include "gonio/storage/query.h"
+#include "gonio/storage/vec3.h"
+#include "gonio/worker/tracer.h"
+
+namespace gonio {
+namespace {
+
+constexpr int kBins = 20;
+
+struct Method {
+  std::string name;
+  uint64_t rays = 0;
+  std::optional<uint32_t> splits;  // unset: the tracer's default
+  bool surface = false;
+};
+
+struct Run {
+  double wall = 0, cpu = 0;
+  std::vector<double> f;  // query values f cos(theta_o): direction-major, kBins each
+};
+
+struct Summary {
+  double wall = 0, cpu = 0;      // medians
+  double error = 0;              // relative RMS error of one run
+  double worst_bin = 0;          // the largest per-bin relative error
+  std::vector<double> mean;      // per query value, over the runs
+  std::vector<double> var;       // per query value: one run's variance (sample variance)
+  std::vector<double> bin_mean;  // the mean BRDF per bin
+};
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double CpuSeconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
+
+proto::SamplingPlan PlanFor(const Method& m, uint64_t seed, const std::vector<double>& thetas) {
+  proto::SamplingPlan p;
+  for (double t : thetas) p.add_theta_deg(t);
+  p.set_rays(m.rays);
+  p.set_wavelengths(kBins);
+  p.set_seed(seed);
+  if (m.splits) p.set_scatter_splits(*m.splits);
+  p.set_surface_splits(m.surface);
+  return proto::WithDefaults(p);
+}
+
+// The fixed query directions: theta_o 2.5..87.5 step 5, phi_o 0..345 step 15, reflected.
+std::vector<Vec3> QueryDirections() {
+  std::vector<Vec3> out;
+  for (double t = 2.5; t < 90; t += 5) {
+    for (double f = 0; f < 360; f += 15) out.push_back(DirectionFromAngles(t, f));
+  }
+  return out;
+}
+
+Run TraceRun(const proto::Material& material, const Method& m, uint64_t seed,
+             const std::vector<double>& thetas) {
+  const proto::SamplingPlan plan = PlanFor(m, seed, thetas);
+  worker::TraceOptions opts;
+  opts.threads = 2;
+  std::vector<proto::CaptureTree> trees;
+  const std::vector<proto::Direction> dirs = proto::IncidentDirections(plan);
+  Run run;
+  const auto start = std::chrono::steady_clock::now();
+  const double cpu0 = CpuSeconds();
+  for (uint32_t i = 0; i < dirs.size(); ++i) {
+    absl::StatusOr<proto::CaptureTree> t = worker::TraceTask(material, plan, i, dirs[i], opts);
+    if (!t.ok()) {
+      std::fprintf(stderr, "trace: %s\n", t.status().ToString().c_str());
+      std::exit(2);
+    }
+    trees.push_back(*std::move(t));
+  }
+  run.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  run.cpu = CpuSeconds() - cpu0;
+  absl::StatusOr<proto::BrdfSphere> sphere =
+      storage::MergeCaptureTrees(material, plan, std::move(trees));
+  if (!sphere.ok()) {
+    std::fprintf(stderr, "merge: %s\n", sphere.status().ToString().c_str());
+    std::exit(2);
+  }
+  absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> q =
+      storage::BrdfQuery::Create(*std::move(sphere));
+  if (!q.ok()) {
+    std::fprintf(stderr, "query: %s\n", q.status().ToString().c_str());
+    std::exit(2);
+  }
+  const std::vector<Vec3> outs = QueryDirections();
+  run.f.assign(thetas.size() * outs.size() * kBins, 0.0);
+  for (size_t i = 0; i < thetas.size(); ++i) {
+    proto::Direction in;
+    in.set_theta_deg(thetas[i]);
+    in.set_phi_deg(0);
+    for (size_t o = 0; o < outs.size(); ++o) {
+      double* v = &run.f[(i * outs.size() + o) * kBins];
+      if (absl::Status s = (*q)->Evaluate(in, outs[o], v); !s.ok()) {
+        std::fprintf(stderr, "evaluate: %s\n", s.ToString().c_str());
+        std::exit(2);
+      }
+      for (int b = 0; b < kBins; ++b) v[b] *= outs[o].z;  // f cos(theta_o): see the top
+    }
+  }
+  return run;
+}
+
+Summary Summarise(const std::vector<Run>& runs) {
+  Summary s;
+  std::vector<double> walls, cpus;
+  for (const Run& r : runs) {
+    walls.push_back(r.wall);
+    cpus.push_back(r.cpu);
+  }
+  s.wall = Median(walls);
+  s.cpu = Median(cpus);
+  const size_t n = runs[0].f.size(), k = runs.size();
+  s.mean.assign(n, 0.0);
+  s.var.assign(n, 0.0);
+  for (size_t i = 0; i < n; ++i) {
+    double sum = 0;
+    for (const Run& r : runs) sum += r.f[i];
+    const double mean = sum / k;
+    double ss = 0;
+    for (const Run& r : runs) ss += (r.f[i] - mean) * (r.f[i] - mean);
+    s.mean[i] = mean;
+    s.var[i] = k > 1 ? ss / (k - 1) : 0.0;  // for K = 2: (A - B)^2 / 2
+  }
+  s.bin_mean.assign(kBins, 0.0);
+  std::vector<double> bin_var(kBins, 0.0);
+  const size_t values = n / kBins;
+  for (size_t i = 0; i < n; ++i) {
+    s.bin_mean[i % kBins] += s.mean[i] / values;
+    bin_var[i % kBins] += s.var[i] / values;
+  }
+  double sum = 0;
+  for (int b = 0; b < kBins; ++b) {
+    const double rel = std::sqrt(bin_var[b]) / s.bin_mean[b];
+    s.worst_bin = std::max(s.worst_bin, rel);
+    sum += rel * rel;
+  }
+  s.error = std::sqrt(sum / kBins);
+  return s;
+}
+
+// sum_i d_i^2 / sum_i (Var_new / K_new + Var_today / K_today), each value divided by its bin's
+// mean BRDF squared: about 1 when the two methods have the same expectation.
+double BiasRatio(const Summary& today, size_t k_today, const Summary& fresh, size_t k_new) {
+  double num = 0, den = 0;
+  for (size_t i = 0; i < today.mean.size(); ++i) {
+    const double m = 0.5 * (today.bin_mean[i % kBins] + fresh.bin_mean[i % kBins]);
+    const double d = fresh.mean[i] - today.mean[i];
+    num += d * d / (m * m);
+    den += (fresh.var[i] / k_new + today.var[i] / k_today) / (m * m);
+  }
+  return num / den;
+}
+
+struct Options {
+  std::string only;
+  int runs_today = 2, runs_new = 3;
+  uint64_t paint_today = 100000, paint_new = 20000, pearl_today = 2000, pearl_new = 2000;
+  std::optional<uint32_t> new_splits = 0;
+  bool new_surface = true;
+  std::vector<double> thetas;
+  double max_paint_seconds = 60, min_pearl_speedup = 5, max_bias = 1.5;
+};
+
+bool Bench(const std::string& name, const Method& today, const Method& fresh, const Options& o) {
+  absl::StatusOr<proto::Material> material = proto::LoadMaterialFile(
+      std::string(GONIO_SOURCE_DIR) + "/client/presets/" + name + ".textproto");
+  if (!material.ok()) {
+    std::fprintf(stderr, "%s\n", material.status().ToString().c_str());
+    std::exit(2);
+  }
+  std::printf("\n%s: %zu incident directions, %d bins, 2 threads\n", name.c_str(), o.thetas.size(),
+              kBins);
+  std::vector<Run> a, b;
+  // Interleaved, so a change of load on the machine falls on both methods alike.
+  for (int i = 0; i < std::max(o.runs_today, o.runs_new); ++i) {
+    if (i < o.runs_today) {
+      a.push_back(TraceRun(*material, today, 1000 + i, o.thetas));
+      std::printf("  %-6s run %d: %.1f s wall, %.1f s CPU\n", today.name.c_str(), i + 1,
+                  a.back().wall, a.back().cpu);
+      std::fflush(stdout);
+    }
+    if (i < o.runs_new) {
+      b.push_back(TraceRun(*material, fresh, 2000 + i, o.thetas));
+      std::printf("  %-6s run %d: %.1f s wall, %.1f s CPU\n", fresh.name.c_str(), i + 1,
+                  b.back().wall, b.back().cpu);
+      std::fflush(stdout);
+    }
+  }
+  const Summary st = Summarise(a), sn = Summarise(b);
+  const uint64_t dirs = o.thetas.size();
+  auto print = [&](const Method& m, const Summary& s, size_t k) {
+    std::printf(
+        "  %-6s splits %s%s: %llu rays (%llu per direction), median wall %.1f s (CPU %.1f s) "
+        "over %zu runs, RMS BRDF error %.4f of the mean (worst bin %.4f)\n",
+        m.name.c_str(), m.splits ? std::to_string(*m.splits).c_str() : "default",
+        m.surface ? " + surface" : "", static_cast<unsigned long long>(m.rays * dirs),
+        static_cast<unsigned long long>(m.rays), s.wall, s.cpu, k, s.error, s.worst_bin);
+  };
+  print(today, st, a.size());
+  print(fresh, sn, b.size());
+  const double bias = BiasRatio(st, a.size(), sn, b.size());
+  const double speedup = st.wall / sn.wall;
+  const double equal = speedup * (st.error / sn.error) * (st.error / sn.error);
+  std::printf(
+      "  wall ratio today/new %.2fx; error ratio new/today %.3f; speed-up at equal error %.2fx; "
+      "bias ratio %.3f (1 = none; target < %.2f)\n",
+      speedup, sn.error / st.error, equal, bias, o.max_bias);
+  bool pass = bias < o.max_bias;
+  if (name == "paint-rough-3") {
+    const bool ok = sn.error <= st.error && sn.wall < o.max_paint_seconds;
+    std::printf("  target: new error <= today's and median wall < %.0f s: %s\n",
+                o.max_paint_seconds, ok ? "met" : "NOT met");
+    pass &= ok;
+  } else {
+    const bool ok = equal >= o.min_pearl_speedup;
+    std::printf("  target: speed-up at equal error >= %.1fx: %s\n", o.min_pearl_speedup,
+                ok ? "met" : "NOT met");
+    pass &= ok;
+  }
+  return pass;
+}
+
+}  // namespace
+}  // namespace gonio
+
+int main(int argc, char** argv) {
+  using namespace gonio;
+  Options o;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string k = argv[i];
+    const char* v = argv[i + 1];
+    if (k == "--only") o.only = v;
+    if (k == "--runs-today") o.runs_today = std::atoi(v);
+    if (k == "--runs-new") o.runs_new = std::atoi(v);
+    if (k == "--paint-today-rays") o.paint_today = std::strtoull(v, nullptr, 10);
+    if (k == "--paint-new-rays") o.paint_new = std::strtoull(v, nullptr, 10);
+    if (k == "--pearl-today-rays") o.pearl_today = std::strtoull(v, nullptr, 10);
+    if (k == "--pearl-new-rays") o.pearl_new = std::strtoull(v, nullptr, 10);
+    if (k == "--new-splits") o.new_splits = static_cast<uint32_t>(std::atoi(v));
+    if (k == "--new-surface") o.new_surface = std::atoi(v) != 0;
+    if (k == "--max-paint-seconds") o.max_paint_seconds = std::atof(v);
+    if (k == "--min-pearl-speedup") o.min_pearl_speedup = std::atof(v);
+    if (k == "--max-bias-ratio") o.max_bias = std::atof(v);
+    if (k == "--thetas") {
+      std::istringstream in(v);
+      for (double t; in >> t;) o.thetas.push_back(t);
+    }
+  }
+  if (o.runs_today < 2 || o.runs_new < 2) {
+    std::fprintf(stderr, "need at least 2 runs per method (the error is their spread)\n");
+    return 2;
+  }
+  if (o.thetas.empty()) {
+    for (int t = 0; t <= 85; t += 5) o.thetas.push_back(t);
+  }
+  bool pass = true;
+  if (o.only.empty() || o.only == "paint-rough-3") {
+    pass &= Bench("paint-rough-3", {"today", o.paint_today, std::nullopt, false},
+                  {"new", o.paint_new, o.new_splits, o.new_surface}, o);
+  }
+  if (o.only.empty() || o.only == "pearl") {
+    pass &= Bench("pearl", {"today", o.pearl_today, std::nullopt, false},
+                  {"new", o.pearl_new, o.new_splits, o.new_surface}, o);
+  }
+  std::printf("\n%s\n", pass ? "PASS" : "FAIL");
+  return pass ? 0 : 1;
+}
