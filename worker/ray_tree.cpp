@@ -93,6 +93,7 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
   task.max_depth = plan.max_depth();
   if (plan.has_scatter_splits()) task.scatter_splits = static_cast<int>(plan.scatter_splits());
   task.surface_splits = plan.surface_splits();
+  if (plan.has_platelet_splits()) task.platelet_splits = static_cast<int>(plan.platelet_splits());
   task.task_seed = proto::TaskSeed(plan.seed(), task_index);
   task.incident_dir = -DirectionFromAngles(incident.theta_deg(), incident.phi_deg());
   bool flat = geometry->periodic() && geometry->spheres().empty() &&
@@ -544,7 +545,7 @@ void RayTreeTracer::TraceIncident(uint64_t ray_index) {
   r.e2 = Scaled(b2, Complex(1.0, 0.0));
   next_group_ = 0;
   splits_left_ = t_.scatter_splits;
-  platelet_splits_left_ = kPlateletSplits;
+  platelet_splits_left_ = t_.platelet_splits;
   exits_.clear();
   exit_amp_.clear();
   sinks_.clear();

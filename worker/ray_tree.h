@@ -76,6 +76,7 @@ struct Task {
   // (plan.surface_splits; Interact says why).
   int scatter_splits = kScatterSplits;
   bool surface_splits = false;
+  int platelet_splits = kPlateletSplits;  // plan.platelet_splits, unset: kPlateletSplits
   uint64_t task_seed = 0;
   Vec3 incident_dir;  // propagation direction, z < 0
   // A periodic stack of flat Fresnel boundaries (thin films, glass): no spheres, platelets,

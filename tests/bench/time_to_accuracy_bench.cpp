@@ -33,7 +33,7 @@
 //
 //   time_to_accuracy_bench [--only NAME] [--runs-today K] [--runs-new K]
 //     [--paint-today-rays N] [--paint-new-rays N] [--pearl-today-rays N] [--pearl-new-rays N]
-//     [--new-splits S] [--new-surface 0|1] [--thetas "30 60"]
+//     [--new-splits S] [--new-surface 0|1] [--new-platelet-splits S] [--thetas "30 60"]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -63,6 +63,7 @@ struct Method {
   uint64_t rays = 0;
   std::optional<uint32_t> splits;  // unset: the tracer's default
   bool surface = false;
+  std::optional<uint32_t> platelet_splits;  // unset: the tracer's default
 };
 
 struct Run {
@@ -95,6 +96,7 @@ proto::SamplingPlan PlanFor(const Method& m, uint64_t seed, const std::vector<do
   p.set_seed(seed);
   if (m.splits) p.set_scatter_splits(*m.splits);
   p.set_surface_splits(m.surface);
+  if (m.platelet_splits) p.set_platelet_splits(*m.platelet_splits);
   return proto::WithDefaults(p);
 }
 
@@ -214,6 +216,7 @@ struct Options {
   uint64_t paint_today = 100000, paint_new = 20000, pearl_today = 2000, pearl_new = 2000;
   std::optional<uint32_t> new_splits = 0;
   bool new_surface = true;
+  std::optional<uint32_t> new_platelet_splits;  // unset: the default (1)
   std::vector<double> thetas;
   double max_paint_seconds = 60, min_pearl_speedup = 5, max_bias = 1.5;
 };
@@ -247,11 +250,13 @@ bool Bench(const std::string& name, const Method& today, const Method& fresh, co
   const uint64_t dirs = o.thetas.size();
   auto print = [&](const Method& m, const Summary& s, size_t k) {
     std::printf(
-        "  %-6s splits %s%s: %llu rays (%llu per direction), median wall %.1f s (CPU %.1f s) "
+        "  %-6s splits %s%s%s: %llu rays (%llu per direction), median wall %.1f s (CPU %.1f s) "
         "over %zu runs, RMS BRDF error %.4f of the mean (worst bin %.4f)\n",
         m.name.c_str(), m.splits ? std::to_string(*m.splits).c_str() : "default",
-        m.surface ? " + surface" : "", static_cast<unsigned long long>(m.rays * dirs),
-        static_cast<unsigned long long>(m.rays), s.wall, s.cpu, k, s.error, s.worst_bin);
+        m.surface ? " + surface" : "",
+        m.platelet_splits ? (", platelet " + std::to_string(*m.platelet_splits)).c_str() : "",
+        static_cast<unsigned long long>(m.rays * dirs), static_cast<unsigned long long>(m.rays),
+        s.wall, s.cpu, k, s.error, s.worst_bin);
   };
   print(today, st, a.size());
   print(fresh, sn, b.size());
@@ -295,6 +300,7 @@ int main(int argc, char** argv) {
     if (k == "--pearl-new-rays") o.pearl_new = std::strtoull(v, nullptr, 10);
     if (k == "--new-splits") o.new_splits = static_cast<uint32_t>(std::atoi(v));
     if (k == "--new-surface") o.new_surface = std::atoi(v) != 0;
+    if (k == "--new-platelet-splits") o.new_platelet_splits = static_cast<uint32_t>(std::atoi(v));
     if (k == "--max-paint-seconds") o.max_paint_seconds = std::atof(v);
     if (k == "--min-pearl-speedup") o.min_pearl_speedup = std::atof(v);
     if (k == "--max-bias-ratio") o.max_bias = std::atof(v);
@@ -312,12 +318,12 @@ int main(int argc, char** argv) {
   }
   bool pass = true;
   if (o.only.empty() || o.only == "paint-rough-3") {
-    pass &= Bench("paint-rough-3", {"today", o.paint_today, std::nullopt, false},
-                  {"new", o.paint_new, o.new_splits, o.new_surface}, o);
+    pass &= Bench("paint-rough-3", {"today", o.paint_today, std::nullopt, false, std::nullopt},
+                  {"new", o.paint_new, o.new_splits, o.new_surface, o.new_platelet_splits}, o);
   }
   if (o.only.empty() || o.only == "pearl") {
-    pass &= Bench("pearl", {"today", o.pearl_today, std::nullopt, false},
-                  {"new", o.pearl_new, o.new_splits, o.new_surface}, o);
+    pass &= Bench("pearl", {"today", o.pearl_today, std::nullopt, false, std::nullopt},
+                  {"new", o.pearl_new, o.new_splits, o.new_surface, o.new_platelet_splits}, o);
   }
   std::printf("\n%s\n", pass ? "PASS" : "FAIL");
   return pass ? 0 : 1;

@@ -1,9 +1,9 @@
-// Physics: the opt-in ray tree of issue 9's time to accuracy (plan.scatter_splits and
-// plan.surface_splits) is the same estimator in expectation as the default one. Deterministic
-// splits and power-proportional Russian roulette are each exact in expectation (section 2:
-// "below that, choose one branch"), so fewer splits may only change the noise: per bin, R must
-// agree with the default tree's within 4 combined standard errors, the ledger must balance as
-// energy_test asks, and the point of it -- fewer segments per ray -- must hold.
+// Physics: the opt-in ray tree of issue 9's time to accuracy (plan.scatter_splits 0,
+// plan.surface_splits, plan.platelet_splits 0) is the same estimator in expectation as the default
+// one. Deterministic splits and power-proportional Russian roulette are each exact in expectation
+// (section 2: "below that, choose one branch"), so fewer splits may only change the noise: per bin,
+// R must agree with the default tree's within 4 combined standard errors, the ledger must balance
+// as energy_test asks, and the point of it -- fewer segments per ray -- must hold.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -32,6 +32,7 @@ TEST_P(ScatterSplits, FewerSplitsKeepReflectanceAndEnergyAndCostLess) {
     proto::SamplingPlan fresh = OnePlan(theta, c.rays, 20, 12);
     fresh.set_scatter_splits(0);
     fresh.set_surface_splits(true);
+    fresh.set_platelet_splits(0);
     absl::StatusOr<proto::CaptureTree> a = Trace(*m, today), b = Trace(*m, fresh);
     ASSERT_TRUE(a.ok()) << a.status();
     ASSERT_TRUE(b.ok()) << b.status();
@@ -44,7 +45,7 @@ TEST_P(ScatterSplits, FewerSplitsKeepReflectanceAndEnergyAndCostLess) {
       ASSERT_GT(sigma, 0.0) << c.preset << " theta " << theta << " bin " << k;
       EXPECT_LE(std::abs(ra - rb), 4 * sigma)
           << c.preset << " theta " << theta << " bin " << k << ": R " << ra << " (8 splits) vs "
-          << rb << " (0 + surface)";
+          << rb << " (0 + surface, platelet 0)";
       worst = std::max(worst, std::abs(ra - rb) / sigma);
       EXPECT_LE(std::abs(residual[k]), 1e-6) << c.preset << " theta " << theta << " bin " << k;
       EXPECT_LE(std::abs(b->energy().cut_off(k)), 1e-3) << c.preset << " bin " << k;

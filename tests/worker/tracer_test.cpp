@@ -91,6 +91,11 @@ TEST(TracerTest, BadPlanAndIncidentAreInvalidArgument) {
   t = TraceTask(m, splits, 0, Incident(0));
   ASSERT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(std::string(t.status().message()).rfind("plan.scatter_splits", 0), 0u) << t.status();
+  splits = Plan(10);
+  splits.set_platelet_splits(65);
+  t = TraceTask(m, splits, 0, Incident(0));
+  ASSERT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(std::string(t.status().message()).rfind("plan.platelet_splits", 0), 0u) << t.status();
 
   t = TraceTask(m, Plan(10), 0, Incident(90));
   ASSERT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
