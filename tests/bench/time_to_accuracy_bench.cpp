@@ -1,7 +1,11 @@
 // Time to accuracy (issue 9): a full isotropic BRDF (theta 0..85 step 5, 20 bins, 2 threads) of
-// paint-rough-3 and of pearl, today's tracer beside an opt-in faster one (plan.scatter_splits,
-// plan.surface_splits), in one run. Prints per method the wall time (median of its runs), the
-// rays and the RMS BRDF error, and the speed-up at equal error.
+// paint-rough-3 and of pearl, today's tracer beside an opt-in faster one, in one run: the new
+// tree is plan.scatter_splits 0 (no deterministic splits inside the paint: one path per ray, by
+// power-proportional roulette), plan.surface_splits (but every event met from the ambient still
+// splits, so the specular lobe is not left to roulette) and plan.platelet_splits 0. Prints per
+// method the wall time (median of its runs), the rays and the RMS BRDF error, and the speed-up
+// at equal error. Default rays: paint-rough-3 10^5 today (the issue's yardstick) against
+// 2 x 10^5 new; pearl 2000 for both (today's 10^4 would cost ~10 min a run here).
 //
 // The error needs no reference database (a 10^7-ray one costs hours here). Runs of one method
 // with independent seeds A and B are independent draws of the same estimator, so per query
@@ -14,6 +18,12 @@
 // d = mean_new - mean_today per query value, E d^2 = Var_new / K_new + Var_today / K_today
 // when their expectations agree, and the ratio of the two sides (summed over query values,
 // relative per bin) must stay below --max-bias-ratio (a ratio of 1 is no bias at all).
+// The error estimate is itself noisy: where one run's tree splits a cell and another's does not,
+// the point values differ by the cell's structure, so a few values carry much of the sum. Runs
+// of today's tracer at theta 85 (10^5 rays) gave 0.195 from seeds 1000-1001 and 0.283 from
+// seeds 2000-2002; hence three runs a method by default, and more rays for the new one. The
+// bias ratio suffers the same way (0.25 and 2.7 have been seen), so it is a coarse check.
+// The geometry is built once per material (TraceTask keeps it), so only the first run pays it.
 //
 // The BRDFs are compared as storage::BrdfQuery evaluates them (its point values, 3.4) at a
 // fixed set of directions, since the two methods' capture trees differ: at every sampled theta_i,
@@ -212,11 +222,11 @@ double BiasRatio(const Summary& today, size_t k_today, const Summary& fresh, siz
 
 struct Options {
   std::string only;
-  int runs_today = 2, runs_new = 3;
-  uint64_t paint_today = 100000, paint_new = 20000, pearl_today = 2000, pearl_new = 2000;
+  int runs_today = 3, runs_new = 3;
+  uint64_t paint_today = 100000, paint_new = 200000, pearl_today = 2000, pearl_new = 2000;
   std::optional<uint32_t> new_splits = 0;
   bool new_surface = true;
-  std::optional<uint32_t> new_platelet_splits;  // unset: the default (1)
+  std::optional<uint32_t> new_platelet_splits = 0;
   std::vector<double> thetas;
   double max_paint_seconds = 60, min_pearl_speedup = 5, max_bias = 1.5;
 };
