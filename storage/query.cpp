@@ -30,7 +30,8 @@ namespace {
 // direction. A glossy lobe between samples keeps its forward-grazing tail: dropping the
 // sample instead (as before) left the other sample's value alone there, which for
 // rough-interface-3 sampled every 10 degrees halves the BRDF at theta_i 35, theta_o 85 (Walter
-// at 30, 80 against 35, 85), where the fixed-frame value of the sample at 40 lies within 25%.
+// at 30, 80 against 35, 85); with the fixed-frame value of the sample at 40 mixed in, Walter's
+// values stand 23% above instead.
 constexpr double kHorizonTaper = 0.05;
 
 Vec3 Flip(const Vec3& d) { return {d.x, d.y, -d.z}; }
