@@ -564,8 +564,9 @@ TEST_F(AuthTest, ANonLoopbackListenWithoutTlsAndTokensRefusesToStartUnlessInsecu
            {"--tls-cert", tls_cert, "--tls-key", tls_key, "--tokens", d.File("tokens")},
            {"--tls-cert", tls_cert, "--tls-key", tls_key, "--tls-ca", d.File("ca.pem")}}) {
     SCOPED_TRACE(::testing::PrintToString(flags));
-    BackgroundProcess p(InOwnNetns(coordinator("ok" + std::to_string(n++), flags)),
-                        d.File("netns" + std::to_string(n)));
+    const int k = n++;  // one index for both names: argument order is unspecified
+    BackgroundProcess p(InOwnNetns(coordinator("ok" + std::to_string(k), flags)),
+                        d.File("netns" + std::to_string(k)));
     EXPECT_NO_THROW(p.WaitForStdoutLine("listening on 0.0.0.0:", 30)) << p.Stderr();
   }
   // And loopback stays the plain default.
