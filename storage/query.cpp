@@ -202,7 +202,7 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, do
       continue;
     }
     linear += w * m;
-    log_mean += w * std::log(m);
+    if (geometric) log_mean += w * std::log(m);  // one hit (a sampled direction): no mix
   }
   if (geometric && linear > 0) {
     const double c = std::exp(log_mean) / linear;

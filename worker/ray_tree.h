@@ -180,8 +180,8 @@ class RayTreeTracer {
   double top_z_;
   PlateletTracer platelets_;
   Vec3 origin_;  // the current incident ray's start: the reference point of P and P'
-  double turn_cos_ = 1.0,
-         turn_sin_ = 0.0;  // the current ray's azimuth turn (Task::azimuth_average)
+  // The current ray's azimuth turn (Task::azimuth_average).
+  double turn_cos_ = 1.0, turn_sin_ = 0.0;
   int splits_left_ = 0, platelet_splits_left_ = 0;
   uint32_t next_group_ = 0;
   std::vector<Ray> level_, next_;
