@@ -45,7 +45,10 @@ class PlateletTracer {
   // Children whose power falls below `relative_cut` of the incoming power are cut (and counted):
   // the cross terms a cut branch would have added are of order 2 sqrt(cut), so a small value
   // keeps the energy of the coherent sums balanced.
-  PlateletTracer(std::vector<SigmaBin> bins, double relative_cut);
+  // `face_trees`: trace hits through a face as a ray tree (the method before issue 9, kept as
+  // the reference the closed form is tested against; SamplingPlan.platelet_trees) instead of in
+  // closed form.
+  PlateletTracer(std::vector<SigmaBin> bins, double relative_cut, bool face_trees = false);
 
   // Traces a ray of fields (e1, e2) arriving from the matrix at `point` on the box of `p` along
   // `dir`, entering through face `axis` (0: x, 1: y, 2: z, platelet-local) on `side` (+1, -1).
@@ -74,11 +77,17 @@ class PlateletTracer {
     CVec3 e1, e2;
   };
   void Merge(std::vector<State>* level);
+  // A hit through a face in closed form (see platelet_optics.cpp): `lp` on the face, `ld`, `e1`
+  // and `e2` platelet-local.
+  void FaceHit(const PlateletInclusion& p, const PlateletIndices& n, const Vec3& lp, const Vec3& ld,
+               int side, const CVec3& e1, const CVec3& e2, double in_power,
+               const std::vector<char>& active, std::vector<PlateletBeam>* beams);
   void Collapse(const PlateletInclusion& p, double in_power, bool coherent,
                 const std::vector<char>& active, std::vector<PlateletBeam>* beams);
 
   std::vector<SigmaBin> bins_;
   double relative_cut_;
+  bool face_trees_;
   uint64_t segments_ = 0;
   std::vector<State> level_, next_;
   std::vector<Member> members_;

@@ -94,6 +94,7 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
   if (plan.has_scatter_splits()) task.scatter_splits = static_cast<int>(plan.scatter_splits());
   task.surface_splits = plan.surface_splits();
   if (plan.has_platelet_splits()) task.platelet_splits = static_cast<int>(plan.platelet_splits());
+  task.platelet_trees = plan.platelet_trees();
   task.task_seed = proto::TaskSeed(plan.seed(), task_index);
   task.incident_dir = -DirectionFromAngles(incident.theta_deg(), incident.phi_deg());
   bool flat = geometry->periodic() && geometry->spheres().empty() &&
@@ -121,7 +122,7 @@ RayTreeTracer::RayTreeTracer(const Task& task, ChunkResult* out, std::vector<flo
       segments_(segments),
       bins_(task.bins),
       top_z_(task.geometry->top_z()),
-      platelets_(task.sigma_bins, task.platelet_cut) {}
+      platelets_(task.sigma_bins, task.platelet_cut, task.platelet_trees) {}
 
 double RayTreeTracer::Peak(const double* amp) const {
   double peak = 0.0;

@@ -77,6 +77,7 @@ struct Task {
   int scatter_splits = kScatterSplits;
   bool surface_splits = false;
   int platelet_splits = kPlateletSplits;  // plan.platelet_splits, unset: kPlateletSplits
+  bool platelet_trees = false;            // plan.platelet_trees (platelet_optics.h)
   uint64_t task_seed = 0;
   Vec3 incident_dir;  // propagation direction, z < 0
   // A periodic stack of flat Fresnel boundaries (thin films, glass): no spheres, platelets,

@@ -20,3 +20,7 @@ gonio_test(worker_roulette_coherence_test LABEL physics SOURCES roulette_coheren
 # Issue 7: orientation averaging of one tile (SamplingPlan.azimuth_average).
 gonio_test(worker_azimuth_average_test LABEL physics SOURCES azimuth_average_test.cpp
            LIBS gonio::worker)
+# Issue 9: a platelet's face hit in closed form against its ray tree (SamplingPlan.platelet_trees).
+gonio_test(worker_platelet_closed_form_test LABEL physics SOURCES platelet_closed_form_test.cpp
+           LIBS gonio::worker)
+target_include_directories(worker_platelet_closed_form_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)

@@ -215,13 +215,13 @@ TEST(PolarizationTest, TiltedPlateletPassesSAndPSeparatelyThenFlatExitMixesThem)
         expected += w * testing::PlateletStackR(n0, theta, p_pol, nc, dc_nm, nmica, dm_nm, sigma);
       }
       expected /= 3.0 * steps;
-      // The tracer averages its coherent sums over a bin by Simpson's rule on at most 8
-      // intervals (platelet_optics.cpp): 3e-6 achieved against 2000 here; R_s and R_p differ by
+      // The tracer's closed form refines its nodes until a bin's average settles within 1e-8
+      // (platelet_optics.cpp): 6e-10 achieved against 2000 here; R_s and R_p differ by
       // 0.02-0.4 at this angle.
-      EXPECT_NEAR(r.power[b], expected, 1e-5) << (p_pol ? "p" : "s") << " bin " << b;
+      EXPECT_NEAR(r.power[b], expected, 3e-9) << (p_pol ? "p" : "s") << " bin " << b;
       worst_r = std::max(worst_r, std::abs(r.power[b] - expected));
-      // Lossless, per polarization, up to the same rule's error (1.8e-6 achieved).
-      EXPECT_NEAR(r.power[b] + t.power[b] + cut, 1.0, 5e-6) << (p_pol ? "p" : "s") << " bin " << b;
+      // Lossless, per polarization, at every node (1e-15 achieved).
+      EXPECT_NEAR(r.power[b] + t.power[b] + cut, 1.0, 1e-12) << (p_pol ? "p" : "s") << " bin " << b;
       worst_sum = std::max(worst_sum, std::abs(r.power[b] + t.power[b] + cut - 1.0));
       // The flat exit: the transmitted beam's fields, scaled to its power in this bin.
       const double a = std::sqrt(t.power[b]);
