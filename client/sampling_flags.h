@@ -28,8 +28,10 @@ absl::StatusOr<proto::Direction> ParseDirection(const std::string& flag, const s
 struct SamplingFlags {
   std::string theta, phi, rays, wavelengths, seed;  // parsed here: CLI11 would wrap "-5" around
   std::string orientation;                          // "averaged" or "fixed"
+  std::string branching;                            // "split" or "roulette"
   CLI::Option *theta_opt = nullptr, *phi_opt = nullptr, *rays_opt = nullptr,
-              *wavelengths_opt = nullptr, *seed_opt = nullptr, *orientation_opt = nullptr;
+              *wavelengths_opt = nullptr, *seed_opt = nullptr, *orientation_opt = nullptr,
+              *branching_opt = nullptr;
 };
 // `f` must outlive the parse.
 void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f);

@@ -166,6 +166,8 @@ Run TraceRun(const proto::Material& material, const Method& m, uint64_t seed,
     }
     trees.push_back(*std::move(t));
   }
+  run.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  run.cpu = CpuSeconds() - cpu0;
   run.g.assign(dirs.size() * kRegions * kBins, 0.0);
   for (size_t i = 0; i < trees.size(); ++i) {
     for (const proto::CellRecord& r : trees[i].records()) {
@@ -174,8 +176,6 @@ Run TraceRun(const proto::Material& material, const Method& m, uint64_t seed,
     }
   }
   if (m.uniform_level > 0) return run;  // for BiasRatio: no query values
-  run.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  run.cpu = CpuSeconds() - cpu0;
   absl::StatusOr<proto::BrdfSphere> sphere =
       storage::MergeCaptureTrees(material, plan, std::move(trees));
   if (!sphere.ok()) {

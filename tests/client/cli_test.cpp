@@ -108,6 +108,30 @@ TEST(CliSmoke, OrientationFlagChoosesAveragedOrFixedTiles) {
   EXPECT_THAT(bad.err, HasSubstr("--orientation: 'sideways' is neither averaged nor fixed"));
 }
 
+// --branching roulette is the opt-in tree of time_to_accuracy_bench: another estimate of the
+// same BRDF (its own noise), split is the default's; a bad value is named.
+TEST(CliSmoke, BranchingFlagChoosesSplitOrRouletteTrees) {
+  TempDir dir;
+  auto eval = [&](const std::vector<std::string>& extra, const std::string& name) {
+    std::vector<std::string> args = {"run", "paint-rough-3", "--theta", "30", "--rays",
+                                     "400", "--wavelengths", "1",       "-o", name};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const testing::CommandResult run = Gonio(args, dir.path());
+    EXPECT_EQ(run.exit_code, 0) << run.Describe();
+    const testing::CommandResult e =
+        Gonio({"eval", name, "--in", "30,0", "--out", "25,200", "--json"}, dir.path());
+    EXPECT_EQ(e.exit_code, 0) << e.Describe();
+    return e.out;
+  };
+  const std::string by_default = eval({}, "default.db");
+  EXPECT_EQ(eval({"--branching", "split"}, "split.db"), by_default);
+  EXPECT_NE(eval({"--branching", "roulette"}, "roulette.db"), by_default);
+  const testing::CommandResult bad =
+      Gonio({"run", "paint-rough-3", "--branching", "sometimes"}, dir.path());
+  EXPECT_EQ(bad.exit_code, 2) << bad.Describe();
+  EXPECT_THAT(bad.err, HasSubstr("--branching: 'sometimes' is neither split nor roulette"));
+}
+
 const std::vector<double> kFigure9OpticalThicknessNm = {218.5, 264.5, 310.5, 345.0,
                                                         448.5, 517.5, 586.5, 667.0};
 const std::vector<std::string> kFigure9Names = {
