@@ -77,11 +77,12 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
                       "placed (default with several)")
           ->type_name("averaged|fixed");
   f->branching_opt =
-      cmd->add_option("--branching", f->branching,
-                      "split (default): a scattered ray splits at its first 8 events and first "
-                      "platelet; roulette: one path per ray inside the paint (Russian roulette, "
-                      "exact in expectation), splitting only where light meets the surface from "
-                      "outside -- cheaper per ray, ~6x faster at equal error on paint-rough-3")
+      cmd->add_option(
+             "--branching", f->branching,
+             "split (default): a scattered ray splits at its first 8 events and first "
+             "platelet; roulette: one path per ray inside the paint (Russian roulette, "
+             "exact in expectation), splitting only where light meets the surface from "
+             "outside -- about the same noise per ray at a sixth of the cost on paint-rough-3")
           ->type_name("split|roulette");
 }
 
