@@ -78,6 +78,26 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
       for (const proto::WavelengthBin& b : bins) {
         m.alpha.push_back(SpectrumAt(*spec.absorption, b.center_nm, 0.0));
       }
+      // Runs: extended while the next bin's alpha is the progression's within 1e-14 of the
+      // largest alpha (the amplitude then errs by at most 1e-14 alpha s / 2 relative: 1e-13 at
+      // alpha s = 20, where it is e^-10), so a run's factors stand for the bins' own.
+      double top = 0.0;
+      for (double a : m.alpha) top = std::max(top, std::abs(a));
+      const double tolerance = 1e-14 * top;
+      for (int b = 0; b < static_cast<int>(m.alpha.size());) {
+        Medium::Run run{b, 1, m.alpha[b], 0.0};
+        if (b + 1 < static_cast<int>(m.alpha.size())) {
+          run.step = m.alpha[b + 1] - m.alpha[b];
+          run.count = 2;
+          while (b + run.count < static_cast<int>(m.alpha.size()) &&
+                 std::abs(m.alpha[b + run.count] - (run.alpha0 + run.count * run.step)) <=
+                     tolerance) {
+            ++run.count;
+          }
+        }
+        m.runs.push_back(run);
+        b += run.count;
+      }
     }
     task.media.push_back(std::move(m));
   }
@@ -172,6 +192,20 @@ void RayTreeTracer::Spawn(const Ray& child, const double* amp, double peak, doub
   next_amp_.insert(next_amp_.end(), amp, amp + bins_);
 }
 
+void RayTreeTracer::Kept(const Medium& m, double distance, double* kept) const {
+  for (const Medium::Run& run : m.runs) {
+    double* k = kept + run.first;
+    if (run.alpha0 == 0.0 && run.step == 0.0) {
+      std::fill(k, k + run.count, 1.0);
+      continue;
+    }
+    k[0] = std::exp(-0.5 * run.alpha0 * distance);
+    if (run.count == 1) continue;
+    const double ratio = std::exp(-0.5 * run.step * distance);
+    for (int i = 1; i < run.count; ++i) k[i] = k[i - 1] * ratio;
+  }
+}
+
 // Bouguer's law: intensity falls as exp(-alpha s), the amplitude as exp(-alpha s / 2). A ray of a
 // planar tree leaves a sink (its parallel partners absorb coherently); any other ray's absorbed
 // power is booked at once.
@@ -179,19 +213,18 @@ void RayTreeTracer::Absorb(const Ray& r, double* amp, double distance) {
   const Medium& m = t_.media[r.medium];
   if (m.alpha.empty() || distance <= 0.0) return;
   const double s = FieldPower(r.e1, r.e2);
+  scratch2_.resize(bins_);
+  double* kept = scratch2_.data();  // amplitude factor per bin
+  Kept(m, distance, kept);
   if (r.scattered) {  // booked at once, in one pass over the bins
     for (int b = 0; b < bins_; ++b) {
-      if (m.alpha[b] == 0.0) continue;
+      if (kept[b] == 1.0) continue;
       const double before = amp[b] * amp[b] * s;
-      amp[b] *= std::exp(-0.5 * m.alpha[b] * distance);
+      amp[b] *= kept[b];
       out_->absorbed[b] += before - amp[b] * amp[b] * s;
     }
     return;
   }
-  scratch2_.resize(bins_);
-  double* kept = scratch2_.data();  // amplitude factor per bin
-  for (int b = 0; b < bins_; ++b)
-    kept[b] = m.alpha[b] == 0.0 ? 1.0 : std::exp(-0.5 * m.alpha[b] * distance);
   scratch3_.resize(bins_);
   for (int b = 0; b < bins_; ++b) scratch3_[b] = 1.0 - kept[b] * kept[b];
   Sink(r, amp, scratch3_.data());

@@ -57,6 +57,14 @@ struct Medium {
   double index = 1.0;
   std::vector<double> alpha;  // per bin, 1/um of intensity; empty when clear
   bool black = false;         // an ideal absorber: whatever enters is absorbed
+  // alpha as runs of bins over which it is an arithmetic progression (a spectrum is linear
+  // between its knots, and bins are equal): Bouguer's factors exp(-alpha_b s / 2) of a run are
+  // then a geometric progression, two exp calls instead of one per bin (Absorb).
+  struct Run {
+    int first = 0, count = 0;
+    double alpha0 = 0.0, step = 0.0;
+  };
+  std::vector<Run> runs;
 };
 
 // Read-only state shared by every chunk of a task.
@@ -161,6 +169,8 @@ class RayTreeTracer {
   void Lambertian(const Ray& r, const double* amp, Rng& rng);
   void InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng);
   void Absorb(const Ray& r, double* amp, double distance);
+  // exp(-alpha_b distance / 2) per bin of `m` into kept[0, bins).
+  void Kept(const Medium& m, double distance, double* kept) const;
   void Record(const Ray& r, const double* amp);
   void MergeLevel();
   void SumCoherently(uint64_t ray_index);

@@ -324,6 +324,37 @@ TEST(AbsorptionTest, BouguerAttenuationAndFullBalance) {
   }
 }
 
+// The same slab with a spectrum of six knots (Figure 6's blue pigment, scaled): alpha is linear
+// between knots, so the tracer takes Bouguer's factors run by run as geometric progressions
+// (Medium::runs, ray_tree.h), and every bin must still give exp(-alpha(lambda_b) s) exactly.
+TEST(AbsorptionTest, PiecewiseLinearSpectrumAttenuatesEveryBinByItsOwnAlpha) {
+  proto::Material m = Slab(1.5, 100);
+  m.set_ambient_index(1.5);
+  const double nm[] = {380, 460, 530, 600, 700, 780};
+  const double alpha[] = {0.006, 0.001, 0.02, 0.035, 0.03, 0.015};
+  proto::Spectrum* a = m.mutable_layers(0)->mutable_absorption();
+  for (int i = 0; i < 6; ++i) {
+    a->add_wavelength_nm(nm[i]);
+    a->add_value(alpha[i]);
+  }
+  const proto::SamplingPlan plan = Plan(0.0, 16);
+  const proto::CaptureTree t = Trace(m, plan, 0.0);
+  const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
+  const std::vector<double> T = Albedo(t, true);
+  double worst = 0;
+  for (size_t b = 0; b < bins.size(); ++b) {
+    const double c = bins[b].center_nm;
+    int k = 0;
+    while (nm[k + 1] < c) ++k;
+    const double al = alpha[k] + (alpha[k + 1] - alpha[k]) * (c - nm[k]) / (nm[k + 1] - nm[k]);
+    const double want = 0.96 * std::exp(-al * 100);
+    EXPECT_NEAR(T[b] / want, 1.0, 1e-12) << b;
+    worst = std::max(worst, std::abs(T[b] / want - 1.0));
+    EXPECT_NEAR(Balance(t.energy(), static_cast<int>(b)), 1.0, 1e-12);
+  }
+  std::printf("six-knot absorption spectrum: max |T / closed form - 1| %.2g\n", worst);
+}
+
 // An absorbing clear-coat over a coloured Lambertian reflector: every exit of a Lambertian
 // bounce is its own coherence group, so the per-ray ledger balances exactly.
 TEST(AbsorptionTest, AbsorbingLayerOverLambertianBalances) {
