@@ -40,6 +40,8 @@ class TreeBuilder {
         bins_(s.bins),
         inv_rays_(1.0 / double(incident_rays)),
         rays_(incident_rays),
+        repeat_(std::max<uint64_t>(1, s.repeat)),
+        weight_(double(repeat_)),
         max_level_(std::min<uint32_t>(options.max_level, kMaxLevel)),
         min_rays_(options.min_rays),
         tolerance_(options.tolerance),
@@ -89,7 +91,7 @@ class TreeBuilder {
       const int r = RootOf(dir_[idx_[i]]);
       child_of_[i] = uint8_t(r);
       ++count[r];
-      Accumulate(idx_[i], &sums[r * size_t(bins_)]);
+      Accumulate(idx_[i], weight_, &sums[r * size_t(bins_)]);
     }
     double total = 0;
     for (double v : sums) total += v;
@@ -107,9 +109,14 @@ class TreeBuilder {
   }
 
  private:
-  void Accumulate(size_t exit, double* sum) const {
+  // sum += w p (w: the exit's multiplicity, ExitSamples::repeat, or 1).
+  void Accumulate(size_t exit, double w, double* sum) const {
     const double* p = &s_.power[exit * size_t(bins_)];
-    for (int b = 0; b < bins_; ++b) sum[b] += p[b];
+    if (w == 1.0) {
+      for (int b = 0; b < bins_; ++b) sum[b] += p[b];
+    } else {
+      for (int b = 0; b < bins_; ++b) sum[b] += w * p[b];
+    }
   }
 
   // Stable scatter of idx_[lo, hi) into `parts` buckets by child_of_; bounds[c] are absolute
@@ -155,7 +162,7 @@ class TreeBuilder {
             const Uniform* uniform = nullptr) {
     const size_t n = hi - lo;
     if (n == 0) return;
-    if (uint32_t(KeyLevel(key)) < max_level_ && n >= min_rays_ && bins_ > 0) {
+    if (uint32_t(KeyLevel(key)) < max_level_ && n * repeat_ >= min_rays_ && bins_ > 0) {
       const std::array<Triangle, 4> child = Subdivide(t);
       const internal::ChildSplitter split(child);
       Split sp;
@@ -166,9 +173,9 @@ class TreeBuilder {
         for (size_t i = lo; i < hi; ++i) {
           const size_t e = idx_[i];
           const double* p = &s_.power[e * size_t(bins_)];
-          for (int b = 0; b < bins_; ++b) local.q[b] += p[b] * p[b];
-          local.mean_sum += mean_[e];
-          local.mean_q += mean_[e] * mean_[e];
+          for (int b = 0; b < bins_; ++b) local.q[b] += weight_ * p[b] * p[b];
+          local.mean_sum += weight_ * mean_[e];
+          local.mean_q += weight_ * mean_[e] * mean_[e];
         }
         uniform = &local;
       }
@@ -197,11 +204,11 @@ class TreeBuilder {
         const double* p = &s_.power[e * size_t(bins_)];
         double* cs = &sp.sums[c * size_t(bins_)];
         for (int b = 0; b < bins_; ++b) {
-          cs[b] += p[b];
-          sp.q[b] += p[b] * p[b];
+          cs[b] += weight_ * p[b];
+          sp.q[b] += weight_ * p[b] * p[b];
         }
-        sp.mean_sum[c] += mean_[e];
-        sp.mean_q += mean_[e] * mean_[e];
+        sp.mean_sum[c] += weight_ * mean_[e];
+        sp.mean_q += weight_ * mean_[e] * mean_[e];
       }
       std::array<double, 4> child_omega;
       for (int c = 0; c < 4; ++c) child_omega[c] = Measure(key, c, child[c]);
@@ -337,15 +344,16 @@ class TreeBuilder {
     proto::CellRecord& rec = out_->emplace_back();
     rec.set_key(key);
     rec.set_transmitted(transmitted_);
-    rec.set_ray_count(hi - lo);
+    rec.set_ray_count((hi - lo) * repeat_);
     rec.set_frame(cell_frame_);
     std::vector<double> sq(bins_, 0.0);
     size_t i = lo;
     while (i < hi) {
       const uint64_t src = s_.source[idx_[i]];
       std::fill(run_.begin(), run_.end(), 0.0);
-      for (; i < hi && s_.source[idx_[i]] == src; ++i) Accumulate(idx_[i], run_.data());
-      for (int b = 0; b < bins_; ++b) sq[b] += run_[b] * run_[b];
+      for (; i < hi && s_.source[idx_[i]] == src; ++i) Accumulate(idx_[i], 1.0, run_.data());
+      // Every ray of a repeated set has this run (ExitSamples::repeat).
+      for (int b = 0; b < bins_; ++b) sq[b] += weight_ * run_[b] * run_[b];
     }
     rec.mutable_ratio()->Reserve(bins_);
     rec.mutable_variance()->Reserve(bins_);
@@ -363,6 +371,8 @@ class TreeBuilder {
   const int bins_;
   const double inv_rays_;
   const uint64_t rays_;
+  const uint64_t repeat_;  // ExitSamples::repeat (at least 1)
+  const double weight_;    // the same as a double: each exit's multiplicity in the sums
   const uint32_t max_level_, min_rays_;
   const double tolerance_;
   const double local_tolerance_;

@@ -51,22 +51,22 @@ void TraceChunk(const Task& task, uint64_t c, uint64_t rays, ChunkResult* out) {
   for (uint64_t r = c * kChunkRays; r < end; ++r) tracer.TraceIncident(r);
 }
 
-// Every ray of a translation-invariant task repeats `one` (the result of one incident ray):
-// its exits go straight into `total` in ray order, and the energy is summed as TraceChunk and
-// the chunk loop sum it (per chunk in ray order, then chunks in order), so the result differs
-// from tracing every ray by rounding only. Writing into `total` directly, with its final size
-// reserved, avoids copying megabytes of samples (on this kind of task, the page faults of those
-// copies cost more than everything else).
+// Every ray of a translation-invariant task repeats `one` (the result of one incident ray): its
+// exits go into `total` once, marked as standing for every ray (storage::ExitSamples::repeat),
+// and the energy is summed as TraceChunk and the chunk loop sum it (per chunk in ray order, then
+// chunks in order), so the result differs from tracing every ray by rounding only. Holding the
+// copies instead cost as much as the rest of the task (their page faults and memcpy, and the
+// capture tree's passes over 10^4 identical spectra).
 // `progress` is called every 256 chunks as the traced path calls it after each wave, so a
 // long replay can still be cancelled (a worker told to stop, a lease gone); false stops it.
 bool Replay(const ChunkResult& one, uint64_t rays, int bins_in, ChunkResult* total,
             const std::function<bool(double)>& progress) {
   const storage::ExitSamples& s = one.samples;
-  const size_t bins = static_cast<size_t>(bins_in), n = s.size() * rays;
-  total->samples.direction.reserve(n);
-  total->samples.transmitted.reserve(n);
-  total->samples.source.reserve(n);
-  total->samples.power.reserve(n * bins);
+  const size_t bins = static_cast<size_t>(bins_in);
+  // The samples once, standing for every ray (ExitSamples::repeat): the capture tree counts them
+  // `rays` times without the copies (which cost as much as the rest of the task).
+  total->samples = s;
+  total->samples.repeat = rays;
   ChunkResult chunk;
   uint64_t chunk_index = 0;
   for (uint64_t first = 0; first < rays; first += kChunkRays) {
@@ -78,7 +78,6 @@ bool Replay(const ChunkResult& one, uint64_t rays, int bins_in, ChunkResult* tot
     for (uint64_t r = first; r < end; ++r) {
       for (size_t i = 0; i < s.size(); ++i) {
         const double* p = &s.power[i * bins];
-        total->samples.Add(s.direction[i], s.transmitted[i] != 0, r, p);
         std::vector<double>& sink = s.transmitted[i] ? chunk.transmitted : chunk.reflected;
         for (size_t b = 0; b < bins; ++b) sink[b] += p[b];
       }
@@ -177,7 +176,7 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
     RayTreeTracer tracer(task, &one);
     tracer.TraceIncident(0);
     bool replayed = false;
-    try {  // the samples of every ray are held at once: a huge plan may not fit
+    try {
       replayed = Replay(one, rays, task.bins, &total, options.progress);
     } catch (const std::exception& e) {
       return absl::ResourceExhaustedError(absl::StrCat("task ", task_index, ": ", e.what()));

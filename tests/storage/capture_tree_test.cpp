@@ -135,6 +135,96 @@ TEST(CaptureTree, OneDirectionShortcutGivesTheGeneralPathsRecords) {
   EXPECT_EQ(Serialize(shortcut), Serialize(general));
 }
 
+struct RepeatCase {
+  int exits;
+  uint64_t copies;
+  bool discrete;     // few directions over both hemispheres, else a uniform BRDF's exits
+  double var_bound;  // of variance / ratio^2: rounding (many exits a cell sum theirs exactly)
+};
+
+void CompareRepeated(const RepeatCase& c, size_t* records, int* deep, double* worst,
+                     double* worst_var) {
+  constexpr int kBins = 5;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  ExitSamples one;
+  one.bins = kBins;
+  for (int i = 0; i < c.exits; ++i) {
+    const bool down = c.discrete && i % 5 == 4;
+    Vec3 d;
+    if (c.discrete) {
+      d = i == 1 ? one.direction[0]
+                 : DirectionFromAngles(5 + 80 * u(rng), 360 * u(rng)) * (down ? -1.0 : 1.0);
+    } else {  // cosine-distributed
+      const double r = std::sqrt(u(rng)), phi = 2 * 3.14159265358979323846 * u(rng);
+      d = Vec3(r * std::cos(phi), r * std::sin(phi), std::sqrt(std::max(0.0, 1 - r * r)));
+    }
+    double spec[kBins];
+    for (double& v : spec) v = c.discrete ? 0.001 + 0.02 * u(rng) : 0.01;
+    one.Add(d, down, 0, spec);
+  }
+  ExitSamples copies;
+  copies.bins = kBins;
+  for (uint64_t r = 0; r < c.copies; ++r) {
+    for (size_t i = 0; i < one.size(); ++i) {
+      copies.Add(one.direction[i], one.transmitted[i] != 0, r, &one.power[i * kBins]);
+    }
+  }
+  ExitSamples repeated = one;
+  repeated.repeat = c.copies;
+  SubdivisionOptions o;
+  o.min_rays = 8;
+  const std::vector<proto::CellRecord> a = BuildCaptureRecords(copies, c.copies, o, SurfaceFrame()),
+                                       b = BuildCaptureRecords(repeated, c.copies, o,
+                                                               SurfaceFrame());
+  ASSERT_EQ(a.size(), b.size());
+  *records = a.size();
+  for (size_t k = 0; k < a.size(); ++k) {
+    EXPECT_EQ(a[k].key(), b[k].key()) << k;
+    EXPECT_EQ(a[k].transmitted(), b[k].transmitted()) << k;
+    EXPECT_EQ(a[k].ray_count(), b[k].ray_count()) << k;
+    *deep += KeyLevel(a[k].key()) >= 3;
+    for (int bin = 0; bin < kBins; ++bin) {
+      const double rel = std::abs(a[k].ratio(bin) / b[k].ratio(bin) - 1);
+      EXPECT_LT(rel, 1e-13) << k << " " << bin;
+      *worst = std::max(*worst, rel);
+      // Identical rays: no spread, up to the rounding of the variance's difference (6.7e-17 and
+      // 8.1e-15 of ratio^2 seen; one ray in a thousand off by 1% would give 1e-7).
+      const double r2 = b[k].ratio(bin) * b[k].ratio(bin);
+      EXPECT_LT(a[k].variance(bin), c.var_bound * r2) << k << " " << bin;
+      EXPECT_LT(b[k].variance(bin), c.var_bound * r2) << k << " " << bin;
+      *worst_var = std::max({*worst_var, a[k].variance(bin) / r2, b[k].variance(bin) / r2});
+    }
+  }
+}
+
+// ExitSamples::repeat (a translation-invariant task: every ray gives the same exits): one ray's
+// exits marked as standing for m rays give the tree of the m copies written out, sources
+// 0 .. m - 1 -- the same cells and ray counts, ratios and variances within rounding (w p against
+// p summed w times). Two cases: 40 exits over both hemispheres with random spectra, two of them
+// in one direction, resolved deep (every split decided by the data's deltas); and 400 exits of a
+// uniform BRDF in 50 copies, where the split tests weigh the power against its noise (sum p^2):
+// scaled wrongly, that noise splits cells the copies do not.
+TEST(CaptureTree, RepeatedSamplesGiveTheTreeOfTheirCopies) {
+  for (const RepeatCase& c :
+       {RepeatCase{40, 500, true, 3e-16}, RepeatCase{400, 50, false, 3e-14}}) {
+    size_t records = 0;
+    int deep = 0;
+    double worst = 0, worst_var = 0;
+    CompareRepeated(c, &records, &deep, &worst, &worst_var);
+    if (c.discrete) {
+      EXPECT_GT(records, 30u);  // the exits are resolved, not lumped
+      EXPECT_GT(deep, 10);
+    } else {
+      EXPECT_LE(records, 8u);  // a uniform BRDF stays at the roots
+    }
+    std::printf(
+        "repeated samples (%d exits x %llu): %zu records (%d at level 3 or deeper) as the "
+        "copies give; max relative ratio difference %.2g, largest variance / ratio^2 %.2g\n",
+        c.exits, static_cast<unsigned long long>(c.copies), records, deep, worst, worst_var);
+  }
+}
+
 // Monte Carlo noise must not drive splitting: exits of a uniform BRDF (cosine-distributed) have
 // no structure and stay at the root octants; a BRDF proportional to 1 + 4 cos theta has real
 // structure, resolved to the depth the tolerance asks for, and ten times the rays give the same

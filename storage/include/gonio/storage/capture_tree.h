@@ -24,6 +24,12 @@ struct ExitSamples {
   std::vector<uint8_t> transmitted;
   std::vector<uint64_t> source;
   std::vector<double> power;
+  // Above 1: these are the exits of one ray (every source 0) standing for `repeat` rays, sources
+  // 0 .. repeat - 1, with exactly these exits each: a translation-invariant task's, whose rays
+  // all give the same exits (worker/tracer.cpp). BuildCaptureRecords counts them `repeat` times
+  // -- sums, ray counts, the split tests and the variance -- without holding the copies.
+  // Append needs 1 on both sides.
+  uint64_t repeat = 1;
 
   size_t size() const { return direction.size(); }
   void Add(const Vec3& dir, bool is_transmitted, uint64_t source_ray, const double* spectrum);
