@@ -94,10 +94,20 @@ TEST(WorkerFaultTest, AbandonsATaskWhoseJobIsCancelled) {
   ASSERT_TRUE(coordinator.ok()) << coordinator.status();
   auto channel = (*coordinator)->InProcessChannel();
   auto jobs = proto::JobService::NewStub(channel);
+  // The big job's film has a slightly rough top, so its rays are traced one by one: a flat
+  // film's single ray tree stands for all 10^6 rays and finishes in 10 ms (worker/tracer.cpp).
   auto submit = [&](uint64_t rays) {
     grpc::ClientContext ctx;
     proto::SubmitRequest req;
     *req.mutable_material() = testing::FilmMaterial();
+    if (rays > 1000) {
+      req.mutable_material()->set_tile_width_um(200);
+      proto::GaussianRough* g =
+          req.mutable_material()->mutable_layers(0)->mutable_top()->mutable_gaussian();
+      g->set_rms_height_um(0.01);
+      g->set_correlation_length_um(20);
+      g->set_seed(3);
+    }
     req.mutable_plan()->add_theta_deg(0);
     req.mutable_plan()->set_wavelengths(4);
     req.mutable_plan()->set_rays(rays);
@@ -113,7 +123,7 @@ TEST(WorkerFaultTest, AbandonsATaskWhoseJobIsCancelled) {
     EXPECT_TRUE(jobs->Get(&ctx, req, &st).ok());
     return st;
   };
-  const std::string big = submit(1'000'000);  // about 5 s on one thread
+  const std::string big = submit(1'000'000);  // tens of seconds on one thread
   std::atomic<bool> stop{false};
   worker::WorkerOptions wo;
   wo.threads = 1;
