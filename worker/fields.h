@@ -81,6 +81,17 @@ inline void TransverseBasis(const Vec3& d, Vec3* e1, Vec3* e2) {
   *e2 = Cross(d, *e1);
 }
 
+// The s direction of the plane of incidence of `d` on a surface of normal `facing`: d x facing,
+// normalised, or at normal incidence (where any s will do) TransverseBasis's first vector.
+inline Vec3 SDirection(const Vec3& d, const Vec3& facing) {
+  const Vec3 s = Cross(d, facing);
+  const double sl = Length(s);
+  if (sl >= 1e-12) return s / sl;
+  Vec3 any, unused;
+  TransverseBasis(d, &any, &unused);
+  return any;
+}
+
 // The reflected and transmitted waves of two incoherent fields at an interface (section 2.1):
 // the fields re-expressed in the s/p basis of the plane of incidence (optics.h's convention),
 // multiplied by the Fresnel amplitude coefficients (transmission power-scaled, so |E|^2 stays the
@@ -94,14 +105,7 @@ inline void SplitAtInterface(const Vec3& d, const Vec3& facing, double n1, doubl
                              const CVec3& e1, const CVec3& e2, InterfaceSplit* out) {
   const double ci = std::clamp(-Dot(d, facing), 1e-300, 1.0);
   const Fresnel f = FresnelCoefficients(n1, n2, ci);
-  Vec3 s = Cross(d, facing);
-  const double sl = Length(s);
-  if (sl < 1e-12) {
-    Vec3 unused;
-    TransverseBasis(d, &s, &unused);
-  } else {
-    s = s / sl;
-  }
+  const Vec3 s = SDirection(d, facing);
   const Vec3 p_i = Cross(s, d);
   const Complex e1s = Project(e1, s), e1p = Project(e1, p_i);
   const Complex e2s = Project(e2, s), e2p = Project(e2, p_i);

@@ -251,14 +251,7 @@ void PlateletTracer::FaceHit(const PlateletInclusion& p, const PlateletIndices& 
   ++segments_;
   const Vec3 facing(0.0, 0.0, static_cast<double>(side));  // Dot(ld, facing) < 0
   const double ci = std::clamp(-Dot(ld, facing), 0.0, 1.0);
-  Vec3 s = Cross(ld, facing);
-  const double sl = Length(s);
-  if (sl < 1e-12) {
-    Vec3 unused;
-    TransverseBasis(ld, &s, &unused);
-  } else {
-    s = s / sl;
-  }
+  const Vec3 s = SDirection(ld, facing);
   const Vec3 p_i = Cross(s, ld);
   const Vec3 r_dir(ld.x, ld.y, -ld.z);
   const Vec3 p_r = Cross(s, r_dir);

@@ -206,21 +206,27 @@ Run TraceRun(const proto::Material& material, const Method& m, uint64_t seed,
   return run;
 }
 
+// Per value of the runs' `field`: the mean over the runs and one run's sample variance (for K = 2
+// runs: (A - B)^2 / 2).
+void MeanAndVariance(const std::vector<Run>& runs, std::vector<double> Run::*field,
+                     std::vector<double>* mean, std::vector<double>* var) {
+  const size_t k = runs.size(), n = (runs[0].*field).size();
+  mean->assign(n, 0.0);
+  var->assign(n, 0.0);
+  for (size_t i = 0; i < n; ++i) {
+    double sum = 0;
+    for (const Run& r : runs) sum += (r.*field)[i];
+    const double m = sum / k;
+    double ss = 0;
+    for (const Run& r : runs) ss += ((r.*field)[i] - m) * ((r.*field)[i] - m);
+    (*mean)[i] = m;
+    (*var)[i] = k > 1 ? ss / (k - 1) : 0.0;
+  }
+}
+
 Summary Summarise(const std::vector<Run>& runs) {
   Summary s;
-  const size_t k = runs.size();
-  const size_t regions = runs[0].g.size();
-  s.region_mean.assign(regions, 0.0);
-  s.region_var.assign(regions, 0.0);
-  for (size_t i = 0; i < regions; ++i) {
-    double sum_g = 0;
-    for (const Run& r : runs) sum_g += r.g[i];
-    const double mean = sum_g / k;
-    double ss = 0;
-    for (const Run& r : runs) ss += (r.g[i] - mean) * (r.g[i] - mean);
-    s.region_mean[i] = mean;
-    s.region_var[i] = k > 1 ? ss / (k - 1) : 0.0;
-  }
+  MeanAndVariance(runs, &Run::g, &s.region_mean, &s.region_var);
   if (runs[0].f.empty()) return s;  // bias runs
   std::vector<double> walls, cpus;
   for (const Run& r : runs) {
@@ -229,18 +235,8 @@ Summary Summarise(const std::vector<Run>& runs) {
   }
   s.wall = Median(walls);
   s.cpu = Median(cpus);
-  const size_t n = runs[0].f.size();
-  s.mean.assign(n, 0.0);
-  s.var.assign(n, 0.0);
-  for (size_t i = 0; i < n; ++i) {
-    double sum = 0;
-    for (const Run& r : runs) sum += r.f[i];
-    const double mean = sum / k;
-    double ss = 0;
-    for (const Run& r : runs) ss += (r.f[i] - mean) * (r.f[i] - mean);
-    s.mean[i] = mean;
-    s.var[i] = k > 1 ? ss / (k - 1) : 0.0;  // for K = 2: (A - B)^2 / 2
-  }
+  MeanAndVariance(runs, &Run::f, &s.mean, &s.var);
+  const size_t n = s.mean.size();
   s.bin_mean.assign(kBins, 0.0);
   std::vector<double> bin_var(kBins, 0.0);
   const size_t values = n / kBins;

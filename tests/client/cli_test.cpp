@@ -83,21 +83,28 @@ TEST(CliSmoke, RunWritesMaterialNameDbByDefault) {
             static_cast<double>(std::filesystem::file_size(dir.File("thin-film-218.5.db"))));
 }
 
+// `gonio run PRESET --theta 30 --rays RAYS --wavelengths 1 -o NAME EXTRA...` in `dir`, then the
+// --json of `gonio eval NAME --in 30,0 --out 25,200`.
+std::string RunThenEval(const TempDir& dir, const std::string& preset, const std::string& rays,
+                        const std::vector<std::string>& extra, const std::string& name) {
+  std::vector<std::string> args = {"run", preset,          "--theta", "30", "--rays",
+                                   rays,  "--wavelengths", "1",       "-o", name};
+  args.insert(args.end(), extra.begin(), extra.end());
+  const testing::CommandResult run = Gonio(args, dir.path());
+  EXPECT_EQ(run.exit_code, 0) << run.Describe();
+  const testing::CommandResult e =
+      Gonio({"eval", name, "--in", "30,0", "--out", "25,200", "--json"}, dir.path());
+  EXPECT_EQ(e.exit_code, 0) << e.Describe();
+  return e.out;
+}
+
 // --orientation: a plan of one azimuth averages the sample over its orientations by default
 // (SamplingPlan.azimuth_average); "fixed" traces the tile as placed, "averaged" says the default
 // aloud, and anything else is a usage error naming the flag.
 TEST(CliSmoke, OrientationFlagChoosesAveragedOrFixedTiles) {
   TempDir dir;
   auto eval = [&](const std::vector<std::string>& extra, const std::string& name) {
-    std::vector<std::string> args = {"run",  "rough-interface-3", "--theta", "30", "--rays",
-                                     "3000", "--wavelengths",     "1",       "-o", name};
-    args.insert(args.end(), extra.begin(), extra.end());
-    const testing::CommandResult run = Gonio(args, dir.path());
-    EXPECT_EQ(run.exit_code, 0) << run.Describe();
-    const testing::CommandResult e =
-        Gonio({"eval", name, "--in", "30,0", "--out", "25,200", "--json"}, dir.path());
-    EXPECT_EQ(e.exit_code, 0) << e.Describe();
-    return e.out;
+    return RunThenEval(dir, "rough-interface-3", "3000", extra, name);
   };
   const std::string by_default = eval({}, "default.db");
   EXPECT_EQ(eval({"--orientation", "averaged"}, "averaged.db"), by_default);
@@ -113,15 +120,7 @@ TEST(CliSmoke, OrientationFlagChoosesAveragedOrFixedTiles) {
 TEST(CliSmoke, BranchingFlagChoosesSplitOrRouletteTrees) {
   TempDir dir;
   auto eval = [&](const std::vector<std::string>& extra, const std::string& name) {
-    std::vector<std::string> args = {"run", "paint-rough-3", "--theta", "30", "--rays",
-                                     "400", "--wavelengths", "1",       "-o", name};
-    args.insert(args.end(), extra.begin(), extra.end());
-    const testing::CommandResult run = Gonio(args, dir.path());
-    EXPECT_EQ(run.exit_code, 0) << run.Describe();
-    const testing::CommandResult e =
-        Gonio({"eval", name, "--in", "30,0", "--out", "25,200", "--json"}, dir.path());
-    EXPECT_EQ(e.exit_code, 0) << e.Describe();
-    return e.out;
+    return RunThenEval(dir, "paint-rough-3", "400", extra, name);
   };
   const std::string by_default = eval({}, "default.db");
   EXPECT_EQ(eval({"--branching", "split"}, "split.db"), by_default);

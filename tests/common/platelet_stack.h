@@ -34,6 +34,18 @@ inline double PlateletStackR(double n0, double theta, bool p_pol, double nc, dou
   return std::norm(num / den);
 }
 
+// PlateletStackR averaged over the wavenumbers [lo, hi] (1/nm), as the tracer averages a bin:
+// composite Simpson on `steps` intervals (even).
+inline double PlateletStackBinR(double n0, double theta, bool p_pol, double nc, double dc_nm,
+                                double nm, double dm_nm, double lo, double hi, int steps = 2000) {
+  double sum = 0;
+  for (int k = 0; k <= steps; ++k) {
+    const double w = (k == 0 || k == steps) ? 1 : (k % 2 ? 4 : 2);
+    sum += w * PlateletStackR(n0, theta, p_pol, nc, dc_nm, nm, dm_nm, lo + (hi - lo) * k / steps);
+  }
+  return sum / (3.0 * steps);
+}
+
 }  // namespace gonio::testing
 
 #endif  // GONIO_TESTS_COMMON_PLATELET_STACK_H_

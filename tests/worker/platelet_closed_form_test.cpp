@@ -99,17 +99,11 @@ double MixedStackR(const PlateletInclusion& p, const PlateletIndices& n, const V
   const double ws = std::norm(Project(e1, s)) + std::norm(Project(e2, s));
   const double wp = std::norm(Project(e1, pp)) + std::norm(Project(e2, pp));
   const double dc = 1000.0 * (p.z[1] - p.z[0]), dm = 1000.0 * (p.z[2] - p.z[1]);
-  double rs = 0, rp = 0;
-  const int steps = 4000;
-  for (int k = 0; k <= steps; ++k) {
-    const double w = (k == 0 || k == steps) ? 1 : (k % 2 ? 4 : 2);
-    const double sigma = bin.lo + (bin.hi - bin.lo) * k / steps;
-    rs += w * testing::PlateletStackR(n.matrix, Radians(theta), false, n.coating, dc, n.mica, dm,
-                                      sigma);
-    rp += w *
-          testing::PlateletStackR(n.matrix, Radians(theta), true, n.coating, dc, n.mica, dm, sigma);
-  }
-  return (ws * rs + wp * rp) / (3.0 * steps) / (ws + wp);
+  const double rs = testing::PlateletStackBinR(n.matrix, Radians(theta), false, n.coating, dc,
+                                               n.mica, dm, bin.lo, bin.hi, 4000);
+  const double rp = testing::PlateletStackBinR(n.matrix, Radians(theta), true, n.coating, dc,
+                                               n.mica, dm, bin.lo, bin.hi, 4000);
+  return (ws * rs + wp * rp) / (ws + wp);
 }
 
 // Mixed, elliptical, unequal fields through a tilted platelet from either face, thin to thick
@@ -187,15 +181,8 @@ TEST(PlateletClosedForm, PureSAndPMatchTheObliqueStack) {
         ASSERT_EQ(beams.size(), 2u);
         const PlateletBeam& r = Dot(beams[0].dir, p.n) > 0 ? beams[0] : beams[1];
         for (size_t b = 0; b < bins.size(); ++b) {
-          double expected = 0;
-          const int steps = 2000;
-          for (int k = 0; k <= steps; ++k) {
-            const double w = (k == 0 || k == steps) ? 1 : (k % 2 ? 4 : 2);
-            const double sigma = bins[b].lo + (bins[b].hi - bins[b].lo) * k / steps;
-            expected +=
-                w * testing::PlateletStackR(n0, Radians(theta), p_pol, nc, dc, nm, mica, sigma);
-          }
-          expected /= 3.0 * steps;
+          const double expected = testing::PlateletStackBinR(n0, Radians(theta), p_pol, nc, dc, nm,
+                                                             mica, bins[b].lo, bins[b].hi);
           EXPECT_NEAR(r.power[b], expected, 3e-9)
               << (p_pol ? "p" : "s") << " mica " << mica << " theta " << theta << " bin " << b;
           worst = std::max(worst, std::abs(r.power[b] - expected));
@@ -252,16 +239,9 @@ TEST(PlateletClosedForm, FrustratedTotalReflectionThroughAThinMica) {
                    rng, &beams);
       const PlateletBeam& r = Dot(beams[0].dir, p.n) > 0 ? beams[0] : beams[1];
       for (size_t b = 0; b < bins.size(); ++b) {
-        double expected = 0;
-        const int steps = 2000;
-        for (int k = 0; k <= steps; ++k) {
-          const double w = (k == 0 || k == steps) ? 1 : (k % 2 ? 4 : 2);
-          const double sigma = bins[b].lo + (bins[b].hi - bins[b].lo) * k / steps;
-          // coating / (no mica) / coating: one film of 2 dc.
-          expected +=
-              w * testing::PlateletStackR(n0, Radians(theta), p_pol, nc, dc, nc, 0.0, sigma);
-        }
-        expected /= 3.0 * steps;
+        // coating / (no mica) / coating: one film of 2 dc.
+        const double expected = testing::PlateletStackBinR(n0, Radians(theta), p_pol, nc, dc, nc,
+                                                           0.0, bins[b].lo, bins[b].hi);
         EXPECT_NEAR(r.power[b], expected, 1e-6) << (p_pol ? "p" : "s") << " bin " << b;
         worst = std::max(worst, std::abs(r.power[b] - expected));
       }

@@ -207,14 +207,8 @@ TEST(PolarizationTest, TiltedPlateletPassesSAndPSeparatelyThenFlatExitMixesThem)
     EXPECT_NEAR(std::norm(Project(t.e1, same)) + std::norm(Project(t.e2, same)), 2.0, 1e-12);
     for (size_t b = 0; b < bins.size(); ++b) {
       // The stack's R for this polarization, averaged over the bin in wavenumber (Simpson).
-      double expected = 0;
-      const int steps = 2000;
-      for (int k = 0; k <= steps; ++k) {
-        const double w = (k == 0 || k == steps) ? 1 : (k % 2 ? 4 : 2);
-        const double sigma = bins[b].lo + (bins[b].hi - bins[b].lo) * k / steps;
-        expected += w * testing::PlateletStackR(n0, theta, p_pol, nc, dc_nm, nmica, dm_nm, sigma);
-      }
-      expected /= 3.0 * steps;
+      const double expected = testing::PlateletStackBinR(n0, theta, p_pol, nc, dc_nm, nmica, dm_nm,
+                                                         bins[b].lo, bins[b].hi);
       // The tracer's closed form refines its nodes until a bin's average settles within 1e-8
       // (platelet_optics.cpp): 6e-10 achieved against 2000 here; R_s and R_p differ by
       // 0.02-0.4 at this angle.
