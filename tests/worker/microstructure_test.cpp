@@ -236,7 +236,9 @@ double StackReflectance(double n0, double nc, double dc_nm, double nm, double dm
 // backing: at normal incidence the only reflection is the platelet's, which must be the closed
 // form of its three films averaged over each bin (in wavenumber) times the covered fraction c.
 // c is fitted (rays land at random, so it is 0.81 only within sampling error) and checked
-// against 0.81; the spectrum R / c must match the closed form bin by bin within 0.005.
+// against 0.81; the spectrum R / c must match the closed form bin by bin within 2e-9 (the
+// tracer's closed form of a face hit, 6.7e-10 seen; its ray tree of internal waves, the tracer
+// before issue 9, was 2.6e-5 off).
 TEST(PlateletPaintTest, SinglePlateletReflectsLikeTheThreeFilmStack) {
   const double n0 = 1.3, nc = 2.3, nmica = 1.58, dc = 310.0 / 2.3;
   for (double dm : {40.0, 200.0}) {
@@ -282,7 +284,7 @@ TEST(PlateletPaintTest, SinglePlateletReflectsLikeTheThreeFilmStack) {
     double worst = 0.0;
     for (size_t b = 0; b < bins.size(); ++b) {
       const double measured = t.energy().reflected(b) / coverage;
-      EXPECT_NEAR(measured, expected[b], 0.005) << "mica " << dm << " bin " << bins[b].center_nm;
+      EXPECT_NEAR(measured, expected[b], 2e-9) << "mica " << dm << " bin " << bins[b].center_nm;
       worst = std::max(worst, std::abs(measured - expected[b]));
     }
     std::printf(
@@ -317,7 +319,7 @@ double IncoherentStackR(double n0, double theta0, bool p_pol, double nc, double 
 // over the bins (R_coherent the oblique transfer-matrix stack, R_incoherent its power sum), the
 // incoherent share b / (a + b) must stay within 3% (it was 9.9%, 26.7% and 43.5% when hits
 // whose waves reached a side wall were summed in power), and the coherent fit R / c must match
-// the oblique stack bin by bin within 0.005.
+// the oblique stack bin by bin within 2e-9 (5e-10 seen; the ray tree was 2.4e-5 to 8.1e-5 off).
 TEST(PlateletPaintTest, ObliqueSinglePlateletStaysCoherent) {
   const double n0 = 1.3, nc = 2.3, nmica = 1.58, dc = 310.0 / 2.3, dm = 200.0;
   for (double theta_deg : {20.0, 45.0, 60.0}) {
@@ -375,7 +377,7 @@ TEST(PlateletPaintTest, ObliqueSinglePlateletStaysCoherent) {
     double worst = 0.0;
     for (size_t b = 0; b < bins.size(); ++b) {
       const double measured = t.energy().reflected(b) / coverage;
-      EXPECT_NEAR(measured, coherent[b], 0.005) << theta_deg << " deg, bin " << bins[b].center_nm;
+      EXPECT_NEAR(measured, coherent[b], 2e-9) << theta_deg << " deg, bin " << bins[b].center_nm;
       worst = std::max(worst, std::abs(measured - coherent[b]));
     }
     std::printf(
