@@ -62,6 +62,21 @@ void Fields(const Vec3& d, CVec3* e1, CVec3* e2) {
   *e2 = Scaled(b1, Complex(-0.1, 0.4)) + Scaled(b2, Complex(0.7, 0.1));
 }
 
+// The beams of a hit on the top face (closed form) by light purely s- or p-polarized in the
+// platelet's plane of incidence, both incoherent fields alike.
+std::vector<PlateletBeam> PurelyPolarized(const PlateletInclusion& p, const PlateletIndices& n,
+                                          const Vec3& d, bool p_pol) {
+  const Vec3 s = Normalize(Cross(d, p.n)), pp = Cross(s, d);
+  const CVec3 e = Scaled(p_pol ? pp : s, Complex(1, 0));
+  const std::vector<SigmaBin> bins = Bins();
+  PlateletTracer tracer(bins, 1e-14);
+  Rng rng(1);
+  std::vector<PlateletBeam> beams;
+  tracer.Trace(p, n, p.center + p.n * p.z[3], d, e, e, 2, 1, std::vector<char>(bins.size(), 1), rng,
+               &beams);
+  return beams;
+}
+
 struct Hit {
   std::vector<PlateletBeam> beams;
   double cut = 0.0;
@@ -170,14 +185,8 @@ TEST(PlateletClosedForm, PureSAndPMatchTheObliqueStack) {
     const PlateletInclusion p = Platelet(dc, mica);
     for (double theta : {10.0, 45.0, 80.0}) {
       const Vec3 d = Arriving(p, theta, 1);
-      const Vec3 s = Normalize(Cross(d, p.n)), pp = Cross(s, d);
       for (bool p_pol : {false, true}) {
-        const CVec3 e = Scaled(p_pol ? pp : s, Complex(1, 0));
-        PlateletTracer tracer(bins, 1e-14);
-        Rng rng(1);
-        std::vector<PlateletBeam> beams;
-        tracer.Trace(p, n, p.center + p.n * p.z[3], d, e, e, 2, 1,
-                     std::vector<char>(bins.size(), 1), rng, &beams);
+        const std::vector<PlateletBeam> beams = PurelyPolarized(p, n, d, p_pol);
         ASSERT_EQ(beams.size(), 2u);
         const PlateletBeam& r = Dot(beams[0].dir, p.n) > 0 ? beams[0] : beams[1];
         for (size_t b = 0; b < bins.size(); ++b) {
@@ -229,14 +238,9 @@ TEST(PlateletClosedForm, FrustratedTotalReflectionThroughAThinMica) {
   {
     const PlateletInclusion p = Platelet(dc, 1e-5);
     const Vec3 d = Arriving(p, theta, 1);
-    const Vec3 s = Normalize(Cross(d, p.n)), pp = Cross(s, d);
     for (bool p_pol : {false, true}) {
-      const CVec3 e = Scaled(p_pol ? pp : s, Complex(1, 0));
-      PlateletTracer tracer(bins, 1e-14);
-      Rng rng(1);
-      std::vector<PlateletBeam> beams;
-      tracer.Trace(p, n, p.center + p.n * p.z[3], d, e, e, 2, 1, std::vector<char>(bins.size(), 1),
-                   rng, &beams);
+      const std::vector<PlateletBeam> beams = PurelyPolarized(p, n, d, p_pol);
+      ASSERT_FALSE(beams.empty());
       const PlateletBeam& r = Dot(beams[0].dir, p.n) > 0 ? beams[0] : beams[1];
       for (size_t b = 0; b < bins.size(); ++b) {
         // coating / (no mica) / coating: one film of 2 dc.
