@@ -76,7 +76,9 @@ TEST(GracefulStopTest, CoordinatorDrainsOnSigtermAndARestartFinishesTheJob) {
   auto worker = StartWorkerProcess(address, "stayer", dir.File("w"));
   const std::vector<std::string> plan = {
       "--theta", "0,10,20,30,40,50,60,70", "--phi", "0,45,90", "--rays", "3000"};
-  std::vector<std::string> submit = {"submit", "thin-film-310.5", "--coordinator", address};
+  // A rough interface, traced ray by ray: a thin film's tasks (one ray tree standing for all
+  // its rays) finish in milliseconds, all 24 before the stop.
+  std::vector<std::string> submit = {"submit", "rough-interface-1.5", "--coordinator", address};
   submit.insert(submit.end(), plan.begin(), plan.end());
   auto submitted = Gonio(submit);
   ASSERT_EQ(submitted.exit_code, 0) << submitted.Describe();
@@ -106,7 +108,8 @@ TEST(GracefulStopTest, CoordinatorDrainsOnSigtermAndARestartFinishesTheJob) {
       << jobs.Get(job).error() << worker->Stderr() << restarted->Stderr();
   auto downloaded = Gonio({"download", job, "-o", dir.File("job.db"), "--coordinator", address});
   ASSERT_EQ(downloaded.exit_code, 0) << downloaded.Describe();
-  std::vector<std::string> run = {"run", "thin-film-310.5", "-q", "-o", dir.File("embedded.db")};
+  std::vector<std::string> run = {"run", "rough-interface-1.5", "-q", "-o",
+                                  dir.File("embedded.db")};
   run.insert(run.end(), plan.begin(), plan.end());
   auto embedded = Gonio(run);
   ASSERT_EQ(embedded.exit_code, 0) << embedded.Describe();
