@@ -88,6 +88,12 @@ struct GeomInfo {
   Kind kind = Kind::kNone;
   int index = 0;       // surface index (kFlat, kRough) or first sphere / platelet
   int grid_cells = 0;  // kRough: cells per side of the Embree grid (n + 2, one overhang each way)
+  // kRough and kSpheres (FloatDecides): the media either side (a sphere's outside is upper, and
+  // no ray meets it from its inside through Embree), and the |cosine| between ray and float
+  // normal above which float accepts an arrival from `upper`'s side or (kSpheres) rejects a back
+  // hit; above 1: never.
+  int upper = -1, lower = -1;
+  double accept_cosine = 2.0, reject_cosine = 2.0;
 };
 
 // The scene's description the Embree callbacks read (they cannot see SampleGeometry's privates).
@@ -112,12 +118,16 @@ struct Refined {
 struct QueryContext {
   RTCIntersectContext base;
   uint64_t magic = kContextMagic;
-  bool raw = false;  // CastRaw: accept everything, as plain Embree would
+  bool raw = false;     // CastRaw: accept everything, as plain Embree would
+  bool strict = false;  // refine every candidate (FloatDecides off): Next's second attempt
   const SceneData* scene = nullptr;
   Vec3 origin, dir;  // in double: the true origin (the float ray starts `backup` behind it)
   double backup = 0.0;
   int medium = 0;
-  Refined best;  // the last candidate accepted (Embree's closest so far)
+  int left_sphere = -1;  // Next's argument
+  // The last candidate accepted (Embree's closest so far), refined; geom is
+  // RTC_INVALID_GEOMETRY_ID when float decided it and Next refines it afterwards.
+  Refined best;
 };
 
 unsigned MediumBit(int medium) { return medium < 0 ? 0u : 1u << (medium & 31); }
@@ -208,14 +218,70 @@ bool Refine(const QueryContext& q, unsigned geom, unsigned prim, float u, float 
   }
 }
 
+// Whether float alone decides a sphere or rough-surface candidate, and how (*accept). Most
+// candidates of a query are Embree's closer-so-far hits that a closer one replaces later, and
+// refining each in double cost the tracer ~13% of its time (worker_throughput_bench). Float
+// decides a candidate only far from what it cannot tell: the surface the ray starts on (met
+// again within float's error of the backup distance), grazing incidence (the side, and whether
+// the exact sphere inside the padded float one is met at all, turn on rounding), and a back hit
+// of a sphere whose exact entry might lie just ahead of the origin (BuildScene's thresholds).
+// Everywhere else Refine's double test decides, as it does for every candidate of a strict
+// query. Float only rejects what Refine would reject; a candidate it accepts is refined once
+// Embree has chosen it (Next), by the same Refine, so the result is the strict filter's bit for
+// bit -- or, should that refinement reject it, Next asks again, strictly.
+bool FloatDecides(const QueryContext& q, const GeomInfo& g, const RTCFilterFunctionNArguments* a,
+                  unsigned i, bool* accept) {
+  *accept = false;
+  if (g.kind != GeomInfo::Kind::kSpheres && g.kind != GeomInfo::Kind::kRough) return false;
+  if (q.medium != g.upper && q.medium != g.lower) return true;  // Refine's first test, exactly
+  const unsigned n = a->N;
+  // The float normal, oriented like the exact one: outwards for a sphere (Embree's sphere Ng is
+  // the hit point minus the centre), upwards for a height field (whose every facet faces up
+  // whatever Embree's winding).
+  Vec3 ng(RTCHitN_Ng_x(a->hit, n, i), RTCHitN_Ng_y(a->hit, n, i), RTCHitN_Ng_z(a->hit, n, i));
+  if (g.kind == GeomInfo::Kind::kRough && ng.z < 0.0) ng = -ng;
+  const double len = Length(ng);
+  if (!(len > 0.0)) return false;
+  const double cosine = Dot(q.dir, ng) / len;
+  // The ray arrives from upper's side against the normal, from lower's along it (Crosses).
+  const bool from_its_side = q.medium == g.upper ? cosine < 0.0 : cosine > 0.0;
+  if (std::abs(cosine) < (from_its_side ? g.accept_cosine : g.reject_cosine)) return false;
+  // The distance from the true origin errs by about backup's float error over |cosine|: decided
+  // only beyond twice backup from it, so the surface the ray starts on never is.
+  const double t = static_cast<double>(RTCRayN_tfar(a->ray, n, i)) - q.backup;
+  if (!(t > 2.0 * q.backup * (1.0 + 1.0 / std::abs(cosine)))) return false;
+  *accept = from_its_side;
+  return true;
+}
+
 void Filter(const RTCFilterFunctionNArguments* args) {
   auto* q = reinterpret_cast<QueryContext*>(args->context);
   if (q->magic != kContextMagic || q->raw) return;
   for (unsigned i = 0; i < args->N; ++i) {
     if (args->valid[i] == 0) continue;
+    const unsigned geom = RTCHitN_geomID(args->hit, args->N, i);
+    if (geom >= q->scene->geoms.size()) {
+      args->valid[i] = 0;
+      continue;
+    }
+    const GeomInfo& g = q->scene->geoms[geom];
+    if (g.kind == GeomInfo::Kind::kSpheres &&
+        g.index + static_cast<int>(RTCHitN_primID(args->hit, args->N, i)) == q->left_sphere) {
+      args->valid[i] = 0;  // exactly: a sphere left outwards is not met again
+      continue;
+    }
+    bool accept = false;
+    if (!q->strict && FloatDecides(*q, g, args, i, &accept)) {
+      if (accept) {
+        q->best.geom = RTC_INVALID_GEOMETRY_ID;  // refined by Next once Embree has chosen
+      } else {
+        args->valid[i] = 0;
+      }
+      continue;
+    }
     Refined r;
-    if (!Refine(*q, RTCHitN_geomID(args->hit, args->N, i), RTCHitN_primID(args->hit, args->N, i),
-                RTCHitN_u(args->hit, args->N, i), RTCHitN_v(args->hit, args->N, i), &r)) {
+    if (!Refine(*q, geom, RTCHitN_primID(args->hit, args->N, i), RTCHitN_u(args->hit, args->N, i),
+                RTCHitN_v(args->hit, args->N, i), &r)) {
       args->valid[i] = 0;
       continue;
     }
@@ -489,9 +555,12 @@ absl::Status SampleGeometry::BuildScene() {
     grid->stride = static_cast<unsigned>(side);
     grid->width = static_cast<unsigned short>(side);
     grid->height = static_cast<unsigned short>(side);
-    if (!attach(std::move(geom), {GeomInfo::Kind::kRough, static_cast<int>(i), side - 1}, mask)) {
-      break;
-    }
+    GeomInfo info{GeomInfo::Kind::kRough, static_cast<int>(i), side - 1, s.upper, s.lower};
+    // The float facet's normal errs by ~a float ulp of the tile (1e-4 um at 2 mm) over a grid
+    // spacing (~2 um): 5e-5 rad, 200 times less than this. Float never rejects a facet
+    // (FloatDecides): near a cell's edge the exact hit may lie in the next cell, facing otherwise.
+    info.accept_cosine = 1e-2;
+    if (!attach(std::move(geom), info, mask)) break;
   }
 
   // Spheres: one native Embree point geometry per layer, radii padded a little so float never
@@ -512,10 +581,25 @@ absl::Status SampleGeometry::BuildScene() {
       p[2] = static_cast<float>(s.center.z);
       p[3] = static_cast<float>(s.radius * (1.0 + 1e-6) + 1e-3);
     }
-    if (!attach(std::move(geom), {GeomInfo::Kind::kSpheres, static_cast<int>(first), 0},
-                MediumBit(spheres_[first].outside))) {
-      break;
+    // FloatDecides's thresholds. The float sphere is the exact one padded by pad = r 1e-6 + 1e-3
+    // (and float's rounding, ~1e-7 r): a ray meeting it at |cosine| c passes the centre at
+    // r_pad sqrt(1 - c^2), inside the exact sphere (less 2e-3 um for rounding) for c above
+    // accept; the smallest sphere decides. A back hit means the padded entry lies behind the
+    // float origin; the exact entry is then at most pad / c - backup ahead of the true origin,
+    // behind it for c above reject = 2 pad / backup; the largest sphere decides.
+    double r_min = kInf, r_max = 0.0;
+    for (size_t i = first; i < last; ++i) {
+      r_min = std::min(r_min, spheres_[i].shape.radius);
+      r_max = std::max(r_max, spheres_[i].shape.radius);
     }
+    GeomInfo info{GeomInfo::Kind::kSpheres, static_cast<int>(first), 0, spheres_[first].outside};
+    const double pad_min = r_min * 2e-6 + 1e-3, inner = r_min - 2e-3;
+    if (inner > 0.0) {
+      const double ratio = inner / (r_min + pad_min);
+      info.accept_cosine = std::sqrt(std::max(0.0, 1.0 - ratio * ratio)) + 1e-2;
+    }
+    info.reject_cosine = 2.0 * (r_max * 2e-6 + 1e-3) / backup_;
+    if (!attach(std::move(geom), info, MediumBit(spheres_[first].outside))) break;
     first = last;
   }
 
@@ -551,7 +635,8 @@ void SampleGeometry::Wrap(Vec3* p, Vec3* shift) const {
   p->y = std::clamp(p->y, 0.0, w);
 }
 
-Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium, int instance) const {
+Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium, int instance,
+                           int left_sphere) const {
   Event ev;
   const double w = tile_width_;
   if (instance >= 0) {
@@ -598,14 +683,18 @@ Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium, int instanc
   }
   const double t_limit = std::min(t_side, t_escape);
 
-  if (t_limit > 0.0) {
+  // Float decides most candidates (FloatDecides); should the refinement of the one Embree chose
+  // reject it, the query runs again with every candidate refined.
+  for (int attempt = strict_queries_ ? 1 : 0; attempt < 2 && t_limit > 0.0; ++attempt) {
     QueryContext ctx;
     rtcInitIntersectContext(&ctx.base);
+    ctx.strict = attempt == 1;
     ctx.base.filter = &Filter;
     ctx.scene = &embree_->data;
     ctx.origin = o;
     ctx.dir = d;
     ctx.medium = medium;
+    ctx.left_sphere = strict_queries_ ? -1 : left_sphere;
     ctx.backup = backup_;
     RTCRayHit rh;
     rh.ray.org_x = static_cast<float>(o.x - backup_ * d.x);
@@ -629,6 +718,7 @@ Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium, int instanc
       Refined r = ctx.best;
       const bool stale = r.geom != rh.hit.geomID || r.prim != rh.hit.primID;
       if (stale && !Refine(ctx, rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v, &r)) {
+        if (!ctx.strict) continue;
         r.t = kInf;
       }
       const GeomInfo::Kind kind = embree_->data.geoms[rh.hit.geomID].kind;
@@ -664,6 +754,7 @@ Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium, int instanc
         return ev;
       }
     }
+    break;
   }
   if (t_escape <= t_side) {
     ev.kind = Event::Kind::kEscape;

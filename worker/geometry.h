@@ -104,8 +104,16 @@ class SampleGeometry {
   // `dir` in medium `medium`, inside sphere `instance` (or -1 outside any). Surfaces that do not
   // bound the medium are ignored, and so is a hit that the ray would cross from the wrong side
   // (its medium is not the one on the side it arrives from) -- which also rejects the surface a
-  // ray starts on. Thread-safe.
-  Event Next(const Vec3& origin, const Vec3& dir, int medium, int instance) const;
+  // ray starts on. `left_sphere`, if not -1, is a sphere the ray has just left outwards from its
+  // surface (refracted out of it or reflected off its outside), in this frame: a convex surface
+  // left outwards is never met again, so its candidates are rejected untested. Thread-safe.
+  Event Next(const Vec3& origin, const Vec3& dir, int medium, int instance,
+             int left_sphere = -1) const;
+
+  // Off by default. On, Next takes no shortcut: it refines every Embree candidate in double and
+  // tests the sphere a ray has left like any other. The shortcuts must give the same events bit
+  // for bit (tests/worker/query_shortcuts_test.cpp). Set before tracing.
+  void set_strict_queries(bool on) { strict_queries_ = on; }
 
   // Brings a point back into the tile, adding the lattice vector taken off to `shift`.
   void Wrap(Vec3* point, Vec3* shift) const;
@@ -141,6 +149,7 @@ class SampleGeometry {
   double top_z_ = 0.0;     // highest point of the top surface: above it the ambient is empty
   double bottom_z_ = 0.0;  // lowest point of the bottom surface
   int backing_medium_ = -1;
+  bool strict_queries_ = false;
   double backup_ = 0.0;  // Embree rays start this far behind the true origin (um)
   std::unique_ptr<Embree> embree_;
 };

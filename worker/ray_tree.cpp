@@ -296,6 +296,8 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
   refl.dir = split.r_dir;
   refl.e1 = split.r1;
   refl.e2 = split.r2;
+  // Off a sphere's outside: the reflection leaves it outwards.
+  if (from_upper && r.instance < 0 && other_instance >= 0) refl.left_sphere = other_instance;
   Ray trans = refl;
   bool has_trans = !split.tir;
   if (has_trans) {
@@ -304,8 +306,14 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
     trans.dir = split.t_dir;
     trans.e1 = split.t1;
     trans.e2 = split.t2;
-    // Leaving a sphere image beyond the tile: back into the tile.
-    if (r.instance >= 0 && other_instance < 0) t_.geometry->Wrap(&trans.pos, &trans.shift);
+    trans.left_sphere = -1;
+    if (r.instance >= 0 && other_instance < 0) {
+      // Out of a sphere, which the ray then skips -- unless it left an image beyond the tile and
+      // is brought back into the tile, where that sphere is another image.
+      const Vec3 shift = trans.shift;
+      t_.geometry->Wrap(&trans.pos, &trans.shift);
+      if (trans.shift.x == shift.x && trans.shift.y == shift.y) trans.left_sphere = r.instance;
+    }
     if (t_.media[other].black) {
       if (r.scattered) {
         AddPower(out_->absorbed, trans, amp);
@@ -465,7 +473,8 @@ void RayTreeTracer::Propagate(const Ray& start, double* amp, Rng& rng) {
   Ray ray = start;
   double travelled = 0.0;
   for (;;) {
-    const Event ev = t_.geometry->Next(ray.pos, ray.dir, ray.medium, ray.instance);
+    const Event ev = t_.geometry->Next(ray.pos, ray.dir, ray.medium, ray.instance, ray.left_sphere);
+    ray.left_sphere = -1;  // past its first query (or wrapped): the children set their own
     ++out_->segments;
     if (segments_) {
       const float seg[6] = {static_cast<float>(ray.pos.x), static_cast<float>(ray.pos.y),

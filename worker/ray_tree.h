@@ -138,8 +138,11 @@ class RayTreeTracer {
     uint32_t group = 0;  // coherence group: rays of different groups never interfere
     uint32_t wraps = 0;
     bool scattered = false;  // met a non-planar event: no longer part of a planar coherent tree
-    double path = 0.0;       // optical path length P (um) from the incident wavefront through 0
-    CVec3 e1, e2;            // the two incoherent fields of natural light, power-scaled
+    // The sphere this ray has just left outwards from its surface, in this frame, or -1: its next
+    // query skips it (SampleGeometry::Next). Propagate clears it after that query.
+    int left_sphere = -1;
+    double path = 0.0;  // optical path length P (um) from the incident wavefront through 0
+    CVec3 e1, e2;       // the two incoherent fields of natural light, power-scaled
   };
   // An exit (leaves the sample) or, for rays of planar trees, a sink: a segment through an
   // absorbing medium, or a wave entering a black backing. Parallel sinks of one incident ray

@@ -24,3 +24,7 @@ gonio_test(worker_azimuth_average_test LABEL physics SOURCES azimuth_average_tes
 gonio_test(worker_platelet_closed_form_test LABEL physics SOURCES platelet_closed_form_test.cpp
            LIBS gonio::worker)
 target_include_directories(worker_platelet_closed_form_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)
+# Issue 9 (throughput): SampleGeometry::Next's shortcuts give the plain method's events bit for bit.
+gonio_test(worker_query_shortcuts_test LABEL physics SOURCES query_shortcuts_test.cpp
+           LIBS gonio::worker gonio::client)
+target_include_directories(worker_query_shortcuts_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)
