@@ -17,3 +17,8 @@ target_link_libraries(gonio_worker
 
 add_executable(gonio-worker main.cpp)
 target_link_libraries(gonio-worker PRIVATE gonio::worker CLI11::CLI11 spdlog::spdlog gonio::warnings)
+# The tracer's inner loop at -O3 whatever the build type (RelWithDebInfo's -O2 inlines less):
+# ~3% of worker_throughput_bench. The same instruction set as -O2 and no reassociation, so the
+# results are the same bit for bit.
+set_source_files_properties(geometry.cpp ray_tree.cpp optics.cpp inclusions.cpp height_field.cpp
+                            PROPERTIES COMPILE_OPTIONS "-O3")

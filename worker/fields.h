@@ -73,6 +73,10 @@ inline double SpectrumAt(const proto::Spectrum& s, double nm, double fallback) {
   return s.value(i - 1) + f * (s.value(i) - s.value(i - 1));
 }
 
+// v / |v| with one division instead of Normalize's three: the tracer's every split normalises
+// two or three vectors.
+inline Vec3 Unit(const Vec3& v) { return v * (1.0 / Length(v)); }
+
 // A fixed transverse basis of a direction (used where a ray is born: the incident ray and a
 // Lambertian reflection, and for s at exactly normal incidence, where any s will do).
 inline void TransverseBasis(const Vec3& d, Vec3* e1, Vec3* e2) {
@@ -86,16 +90,76 @@ inline void TransverseBasis(const Vec3& d, Vec3* e1, Vec3* e2) {
 inline Vec3 SDirection(const Vec3& d, const Vec3& facing) {
   const Vec3 s = Cross(d, facing);
   const double sl = Length(s);
-  if (sl >= 1e-12) return s / sl;
+  if (sl >= 1e-12) return s * (1.0 / sl);
   Vec3 any, unused;
   TransverseBasis(d, &any, &unused);
   return any;
 }
 
-// The reflected and transmitted waves of two incoherent fields at an interface (section 2.1):
-// the fields re-expressed in the s/p basis of the plane of incidence (optics.h's convention),
-// multiplied by the Fresnel amplitude coefficients (transmission power-scaled, so |E|^2 stays the
-// power a wave carries). `facing` is the unit normal on the incoming side (Dot(d, facing) < 0).
+// Two incoherent fields at an interface (section 2.1), resolved into the s/p basis of the plane
+// of incidence (optics.h's convention) with the Fresnel coefficients, before either wave is
+// formed: a roulette that follows one child needs only the children's powers and that child's
+// fields. `facing` is the unit normal on the incoming side (Dot(d, facing) < 0).
+struct InterfaceFrame {
+  Vec3 d, facing;
+  double n1 = 1.0, n2 = 1.0, ci = 1.0;
+  Fresnel f;
+  Vec3 s, p_i;
+  Complex e1s, e1p, e2s, e2p;
+  // The mean over the two fields of |E_s|^2 and of |E_p|^2: a child's power is its coefficients'
+  // |.|^2 weighted by these (transmission power-scaled, so |E|^2 stays the power a wave carries).
+  double mean_s2 = 0.0, mean_p2 = 0.0;
+
+  double ReflectedPower() const { return std::norm(f.rs) * mean_s2 + std::norm(f.rp) * mean_p2; }
+  double TransmittedPower() const {
+    if (f.total_internal_reflection) return 0.0;
+    const double ts = f.ts_power.real(), tp = f.tp_power.real();
+    return ts * ts * mean_s2 + tp * tp * mean_p2;
+  }
+};
+inline void ResolveAtInterface(const Vec3& d, const Vec3& facing, double n1, double n2,
+                               const CVec3& e1, const CVec3& e2, InterfaceFrame* out) {
+  out->d = d;
+  out->facing = facing;
+  out->n1 = n1;
+  out->n2 = n2;
+  out->ci = std::clamp(-Dot(d, facing), 1e-300, 1.0);
+  out->f = FresnelCoefficients(n1, n2, out->ci);
+  out->s = SDirection(d, facing);
+  out->p_i = Cross(out->s, d);
+  out->e1s = Project(e1, out->s);
+  out->e1p = Project(e1, out->p_i);
+  out->e2s = Project(e2, out->s);
+  out->e2p = Project(e2, out->p_i);
+  out->mean_s2 = 0.5 * (std::norm(out->e1s) + std::norm(out->e2s));
+  out->mean_p2 = 0.5 * (std::norm(out->e1p) + std::norm(out->e2p));
+}
+// The reflected wave: its direction and two fields.
+inline void ReflectAtInterface(const InterfaceFrame& fr, Vec3* dir, CVec3* r1, CVec3* r2) {
+  *dir = Unit(fr.d + fr.facing * (2.0 * fr.ci));
+  const Vec3 p_r = Cross(fr.s, *dir);
+  if (fr.f.total_internal_reflection) {
+    *r1 = Scaled(fr.s, fr.f.rs * fr.e1s) + Scaled(p_r, fr.f.rp * fr.e1p);
+    *r2 = Scaled(fr.s, fr.f.rs * fr.e2s) + Scaled(p_r, fr.f.rp * fr.e2p);
+    return;
+  }
+  // Below the critical angle every coefficient is real (FresnelCoefficients): real times
+  // complex, the same values as the complex products but a third of the work at every split.
+  const double rs = fr.f.rs.real(), rp = fr.f.rp.real();
+  *r1 = Scaled(fr.s, fr.e1s * rs) + Scaled(p_r, fr.e1p * rp);
+  *r2 = Scaled(fr.s, fr.e2s * rs) + Scaled(p_r, fr.e2p * rp);
+}
+// The transmitted wave; only below the critical angle.
+inline void TransmitAtInterface(const InterfaceFrame& fr, Vec3* dir, CVec3* t1, CVec3* t2) {
+  const double eta = fr.n1 / fr.n2, ct = fr.f.cos_t.real();
+  *dir = Unit(fr.d * eta + fr.facing * (eta * fr.ci - ct));
+  const Vec3 p_t = Cross(fr.s, *dir);
+  const double ts = fr.f.ts_power.real(), tp = fr.f.tp_power.real();
+  *t1 = Scaled(fr.s, fr.e1s * ts) + Scaled(p_t, fr.e1p * tp);
+  *t2 = Scaled(fr.s, fr.e2s * ts) + Scaled(p_t, fr.e2p * tp);
+}
+
+// Both waves at once.
 struct InterfaceSplit {
   Vec3 r_dir, t_dir;
   CVec3 r1, r2, t1, t2;
@@ -103,31 +167,11 @@ struct InterfaceSplit {
 };
 inline void SplitAtInterface(const Vec3& d, const Vec3& facing, double n1, double n2,
                              const CVec3& e1, const CVec3& e2, InterfaceSplit* out) {
-  const double ci = std::clamp(-Dot(d, facing), 1e-300, 1.0);
-  const Fresnel f = FresnelCoefficients(n1, n2, ci);
-  const Vec3 s = SDirection(d, facing);
-  const Vec3 p_i = Cross(s, d);
-  const Complex e1s = Project(e1, s), e1p = Project(e1, p_i);
-  const Complex e2s = Project(e2, s), e2p = Project(e2, p_i);
-  out->r_dir = Normalize(d + facing * (2.0 * ci));
-  const Vec3 p_r = Cross(s, out->r_dir);
-  out->tir = f.total_internal_reflection;
-  if (out->tir) {
-    out->r1 = Scaled(s, f.rs * e1s) + Scaled(p_r, f.rp * e1p);
-    out->r2 = Scaled(s, f.rs * e2s) + Scaled(p_r, f.rp * e2p);
-    return;
-  }
-  // Below the critical angle every coefficient is real (FresnelCoefficients): real times
-  // complex, the same values as the complex products but a third of the work at every split.
-  const double rs = f.rs.real(), rp = f.rp.real();
-  out->r1 = Scaled(s, e1s * rs) + Scaled(p_r, e1p * rp);
-  out->r2 = Scaled(s, e2s * rs) + Scaled(p_r, e2p * rp);
-  const double eta = n1 / n2, ct = f.cos_t.real();
-  out->t_dir = Normalize(d * eta + facing * (eta * ci - ct));
-  const Vec3 p_t = Cross(s, out->t_dir);
-  const double ts = f.ts_power.real(), tp = f.tp_power.real();
-  out->t1 = Scaled(s, e1s * ts) + Scaled(p_t, e1p * tp);
-  out->t2 = Scaled(s, e2s * ts) + Scaled(p_t, e2p * tp);
+  InterfaceFrame fr;
+  ResolveAtInterface(d, facing, n1, n2, e1, e2, &fr);
+  ReflectAtInterface(fr, &out->r_dir, &out->r1, &out->r2);
+  out->tir = fr.f.total_internal_reflection;
+  if (!out->tir) TransmitAtInterface(fr, &out->t_dir, &out->t1, &out->t2);
 }
 
 // Power of a ray's two incoherent fields (natural light: their mean).

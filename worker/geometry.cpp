@@ -146,9 +146,10 @@ bool Crosses(int upper, int lower, const Vec3& normal, const Vec3& d, int medium
 bool RefineRoughCell(const Surface& s, int i, int j, const QueryContext& q, double tolerance,
                      Refined* r, bool* met) {
   bool found = false;
+  Vec3 v[4];
+  s.rough->Corners(i, j, s.z_um, v);
   for (int half = 0; half < 2; ++half) {
-    Vec3 a, b, c;
-    s.rough->Triangle(i, j, half, s.z_um, &a, &b, &c);
+    const Vec3 &a = v[half], &b = v[half == 0 ? 1 : 3], &c = v[2];
     double t, b1, b2;
     if (!RayTriangle(q.origin, q.dir, a, b, c, tolerance, &t, &b1, &b2)) continue;
     *met = true;
@@ -209,7 +210,7 @@ bool Refine(const QueryContext& q, unsigned geom, unsigned prim, float u, float 
       if (!SphereRoots(q.origin, q.dir, sp.shape.center, sp.shape.radius, &t1, &t2)) return false;
       if (!(t1 > 1e-12)) return false;  // from outside only the entry counts
       r->t = t1;
-      r->normal = (q.origin + q.dir * t1 - sp.shape.center) / sp.shape.radius;
+      r->normal = (q.origin + q.dir * t1 - sp.shape.center) * (1.0 / sp.shape.radius);
       r->index = index;
       return true;
     }
@@ -240,16 +241,16 @@ bool FloatDecides(const QueryContext& q, const GeomInfo& g, const RTCFilterFunct
   // whatever Embree's winding).
   Vec3 ng(RTCHitN_Ng_x(a->hit, n, i), RTCHitN_Ng_y(a->hit, n, i), RTCHitN_Ng_z(a->hit, n, i));
   if (g.kind == GeomInfo::Kind::kRough && ng.z < 0.0) ng = -ng;
-  const double len = Length(ng);
+  // The cosine is dot / len; the tests below are multiplied through by len (no division).
+  const double len = Length(ng), dot = Dot(q.dir, ng), abs_dot = std::abs(dot);
   if (!(len > 0.0)) return false;
-  const double cosine = Dot(q.dir, ng) / len;
   // The ray arrives from upper's side against the normal, from lower's along it (Crosses).
-  const bool from_its_side = q.medium == g.upper ? cosine < 0.0 : cosine > 0.0;
-  if (std::abs(cosine) < (from_its_side ? g.accept_cosine : g.reject_cosine)) return false;
+  const bool from_its_side = q.medium == g.upper ? dot < 0.0 : dot > 0.0;
+  if (abs_dot < (from_its_side ? g.accept_cosine : g.reject_cosine) * len) return false;
   // The distance from the true origin errs by about backup's float error over |cosine|: decided
-  // only beyond twice backup from it, so the surface the ray starts on never is.
+  // only beyond twice backup (1 + 1 / |cosine|) from it, so the surface the ray starts on never is.
   const double t = static_cast<double>(RTCRayN_tfar(a->ray, n, i)) - q.backup;
-  if (!(t > 2.0 * q.backup * (1.0 + 1.0 / std::abs(cosine)))) return false;
+  if (!(t * abs_dot > 2.0 * q.backup * (abs_dot + len))) return false;
   *accept = from_its_side;
   return true;
 }
@@ -274,6 +275,11 @@ void Filter(const RTCFilterFunctionNArguments* args) {
     if (!q->strict && FloatDecides(*q, g, args, i, &accept)) {
       if (accept) {
         q->best.geom = RTC_INVALID_GEOMETRY_ID;  // refined by Next once Embree has chosen
+        // Most likely it will be: start loading the sphere's double record meanwhile.
+        if (g.kind == GeomInfo::Kind::kSpheres) {
+          __builtin_prefetch(
+              &(*q->scene->spheres)[g.index + RTCHitN_primID(args->hit, args->N, i)]);
+        }
       } else {
         args->valid[i] = 0;
       }
@@ -649,7 +655,7 @@ Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium, int instanc
     ev.kind = Event::Kind::kSurface;
     ev.distance = t2;
     ev.point = o + d * t2;
-    ev.normal = (ev.point - sp.shape.center) / sp.shape.radius;
+    ev.normal = (ev.point - sp.shape.center) * (1.0 / sp.shape.radius);
     ev.upper = sp.outside;
     ev.lower = sp.inside;
     ev.lower_instance = instance;
@@ -660,9 +666,10 @@ Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium, int instanc
   int side_axis = -1;
   const double oc[2] = {o.x, o.y}, dc[2] = {d.x, d.y};
   for (int a = 0; a < 2; ++a) {
-    double t = kInf;
-    if (dc[a] > 0.0) t = (w - oc[a]) / dc[a];
-    if (dc[a] < 0.0) t = -oc[a] / dc[a];
+    // The wall ahead, chosen without a branch: the sign of a scattered ray's direction is a coin
+    // toss, and the mispredicted branches cost a third of this function's own time.
+    const double wall = w * static_cast<double>(dc[a] > 0.0);
+    double t = dc[a] != 0.0 ? (wall - oc[a]) / dc[a] : kInf;
     t = std::max(t, 0.0);
     if (t < t_side) {
       t_side = t;

@@ -113,15 +113,12 @@ double HeightField::MaxOver(double x0, double x1, double y0, double y1) const {
   return Extreme(x0, x1, y0, y1, false);
 }
 
-void HeightField::Triangle(int i, int j, int half, double z0, Vec3* a, Vec3* b, Vec3* c) const {
+void HeightField::Corners(int i, int j, double z0, Vec3 v[4]) const {
   const double x = i * spacing_, y = j * spacing_, s = spacing_;
-  const Vec3 v00(x, y, z0 + at(i, j)), v10(x + s, y, z0 + at(i + 1, j));
-  const Vec3 v01(x, y + s, z0 + at(i, j + 1)), v11(x + s, y + s, z0 + at(i + 1, j + 1));
-  if (half == 0) {
-    *a = v00, *b = v10, *c = v01;
-  } else {
-    *a = v10, *b = v11, *c = v01;
-  }
+  v[0] = Vec3(x, y, z0 + at(i, j));
+  v[1] = Vec3(x + s, y, z0 + at(i + 1, j));
+  v[2] = Vec3(x, y + s, z0 + at(i, j + 1));
+  v[3] = Vec3(x + s, y + s, z0 + at(i + 1, j + 1));
 }
 
 double HeightField::HeightAt(double x, double y) const {

@@ -45,9 +45,10 @@ class HeightField {
   double MinOver(double x0, double x1, double y0, double y1) const;
   double MaxOver(double x0, double x1, double y0, double y1) const;
 
-  // Vertices of triangle `half` (0 or 1) of cell (i, j), i and j in any range (cells outside
-  // [0, n) are periodic images, at their own positions), heights offset by z0.
-  void Triangle(int i, int j, int half, double z0, Vec3* a, Vec3* b, Vec3* c) const;
+  // The corners v00, v10, v01, v11 of cell (i, j), i and j in any range (cells outside [0, n)
+  // are periodic images, at their own positions), heights offset by z0. Its triangles are
+  // (v[0], v[1], v[2]) and (v[1], v[3], v[2]).
+  void Corners(int i, int j, double z0, Vec3 v[4]) const;
 
   // Height of the triangulated surface at (x, y) (periodic).
   double HeightAt(double x, double y) const;

@@ -21,15 +21,17 @@ Fresnel FresnelCoefficients(double n1, double n2, double cos_i) {
   }
   if (!f.total_internal_reflection) {
     // Real coefficients (the common case): real arithmetic, no complex division.
+    // Two divisions and one square root besides cos_t's (every split of the tracer calls this).
     const double ct = f.cos_t.real();
-    const double ds = n1 * ci + n2 * ct, dp = n2 * ci + n1 * ct;
-    f.rs = (n1 * ci - n2 * ct) / ds;
-    f.rp = (n2 * ci - n1 * ct) / dp;
-    f.ts = 2.0 * n1 * ci / ds;
-    f.tp = 2.0 * n1 * ci / dp;
-    const double scale = std::sqrt(n2 * ct / (n1 * ci));
-    f.ts_power = f.ts * scale;
-    f.tp_power = f.tp * scale;
+    const double inv_s = 1.0 / (n1 * ci + n2 * ct), inv_p = 1.0 / (n2 * ci + n1 * ct);
+    f.rs = (n1 * ci - n2 * ct) * inv_s;
+    f.rp = (n2 * ci - n1 * ct) * inv_p;
+    f.ts = 2.0 * n1 * ci * inv_s;
+    f.tp = 2.0 * n1 * ci * inv_p;
+    // t sqrt(n2 cos_t / (n1 cos_i)) = 2 sqrt(n1 cos_i n2 cos_t) / d.
+    const double root = 2.0 * std::sqrt(n1 * ci * n2 * ct);
+    f.ts_power = root * inv_s;
+    f.tp_power = root * inv_p;
     return f;
   }
   const Complex ct = f.cos_t;

@@ -186,9 +186,11 @@ void RayTreeTracer::Spawn(const Ray& child, const double* amp, double peak, doub
       next_amp_[at + b] = amp[b] * grow;
       out_->cut_off[b] -= before / q - before;
     }
+    next_.back().peak = Peak(&next_amp_[at]);
     return;
   }
   next_.push_back(child);
+  next_.back().peak = peak;
   next_amp_.insert(next_amp_.end(), amp, amp + bins_);
 }
 
@@ -209,26 +211,29 @@ void RayTreeTracer::Kept(const Medium& m, double distance, double* kept) const {
 // Bouguer's law: intensity falls as exp(-alpha s), the amplitude as exp(-alpha s / 2). A ray of a
 // planar tree leaves a sink (its parallel partners absorb coherently); any other ray's absorbed
 // power is booked at once.
-void RayTreeTracer::Absorb(const Ray& r, double* amp, double distance) {
+double RayTreeTracer::Absorb(const Ray& r, double* amp, double distance) {
   const Medium& m = t_.media[r.medium];
-  if (m.alpha.empty() || distance <= 0.0) return;
+  if (m.alpha.empty() || distance <= 0.0) return r.peak;
   const double s = FieldPower(r.e1, r.e2);
   scratch2_.resize(bins_);
   double* kept = scratch2_.data();  // amplitude factor per bin
   Kept(m, distance, kept);
-  if (r.scattered) {  // booked at once, in one pass over the bins
-    for (int b = 0; b < bins_; ++b) {
-      if (kept[b] == 1.0) continue;
+  double peak = 0.0;
+  if (r.scattered) {                   // booked at once, in one pass over the bins
+    for (int b = 0; b < bins_; ++b) {  // branch-free (a clear bin books before - before = 0)
       const double before = amp[b] * amp[b] * s;
       amp[b] *= kept[b];
-      out_->absorbed[b] += before - amp[b] * amp[b] * s;
+      const double after = amp[b] * amp[b];
+      peak = std::max(peak, after);
+      out_->absorbed[b] += before - after * s;
     }
-    return;
+    return peak;
   }
   scratch3_.resize(bins_);
   for (int b = 0; b < bins_; ++b) scratch3_[b] = 1.0 - kept[b] * kept[b];
   Sink(r, amp, scratch3_.data());
   for (int b = 0; b < bins_; ++b) amp[b] *= kept[b];
+  return Peak(amp);
 }
 
 // `r` at the start of its segment (or where it enters a black backing), absorbing `fraction`.
@@ -287,54 +292,60 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
   const int other = from_upper ? ev.lower : ev.upper;
   const int other_instance = from_upper ? ev.lower_instance : ev.upper_instance;
   const Vec3 facing = Dot(r.dir, ev.normal) < 0.0 ? ev.normal : -ev.normal;
-  InterfaceSplit& split = split_;  // a member: constructing one zeroes 250 bytes per event
-  SplitAtInterface(r.dir, facing, t_.media[r.medium].index, t_.media[other].index, r.e1, r.e2,
-                   &split);
-  Ray refl = r;
-  refl.depth = r.depth + 1;
-  refl.wraps = 0;
-  refl.dir = split.r_dir;
-  refl.e1 = split.r1;
-  refl.e2 = split.r2;
-  // Off a sphere's outside: the reflection leaves it outwards.
-  if (from_upper && r.instance < 0 && other_instance >= 0) refl.left_sphere = other_instance;
-  Ray trans = refl;
-  bool has_trans = !split.tir;
-  if (has_trans) {
-    trans.medium = other;
-    trans.instance = other_instance;
-    trans.dir = split.t_dir;
-    trans.e1 = split.t1;
-    trans.e2 = split.t2;
-    trans.left_sphere = -1;
+  InterfaceFrame& frame = frame_;  // a member: constructing one zeroes ~250 bytes per event
+  ResolveAtInterface(r.dir, facing, t_.media[r.medium].index, t_.media[other].index, r.e1, r.e2,
+                     &frame);
+  const bool tir = frame.f.total_internal_reflection;
+  // The children, formed only where they are traced: a roulette between them needs their
+  // powers, from the frame, and the survivor's fields.
+  auto reflected = [&] {
+    Ray c = r;
+    c.depth = r.depth + 1;
+    c.wraps = 0;
+    ReflectAtInterface(frame, &c.dir, &c.e1, &c.e2);
+    // Off a sphere's outside: the reflection leaves it outwards.
+    if (from_upper && r.instance < 0 && other_instance >= 0) c.left_sphere = other_instance;
+    return c;
+  };
+  auto transmitted = [&] {
+    Ray c = r;
+    c.depth = r.depth + 1;
+    c.wraps = 0;
+    c.medium = other;
+    c.instance = other_instance;
+    TransmitAtInterface(frame, &c.dir, &c.e1, &c.e2);
     if (r.instance >= 0 && other_instance < 0) {
       // Out of a sphere, which the ray then skips -- unless it left an image beyond the tile and
       // is brought back into the tile, where that sphere is another image.
-      const Vec3 shift = trans.shift;
-      t_.geometry->Wrap(&trans.pos, &trans.shift);
-      if (trans.shift.x == shift.x && trans.shift.y == shift.y) trans.left_sphere = r.instance;
+      const Vec3 shift = c.shift;
+      t_.geometry->Wrap(&c.pos, &c.shift);
+      if (c.shift.x == shift.x && c.shift.y == shift.y) c.left_sphere = r.instance;
     }
-    if (t_.media[other].black) {
-      if (r.scattered) {
-        AddPower(out_->absorbed, trans, amp);
-      } else {
-        scratch2_.assign(bins_, 1.0);
-        Sink(trans, amp, scratch2_.data());
-      }
-      has_trans = false;
+    return c;
+  };
+  bool has_trans = !tir;
+  if (has_trans && t_.media[other].black) {
+    const Ray trans = transmitted();
+    if (r.scattered) {
+      AddPower(out_->absorbed, trans, amp);
+    } else {
+      scratch2_.assign(bins_, 1.0);
+      Sink(trans, amp, scratch2_.data());
     }
+    has_trans = false;
   }
   if (ev.planar && !r.scattered) {
-    Spawn(refl, amp, peak, t_.coherent_cut);
-    if (has_trans) Spawn(trans, amp, peak, t_.coherent_cut);
+    Spawn(reflected(), amp, peak, t_.coherent_cut);
+    if (has_trans) Spawn(transmitted(), amp, peak, t_.coherent_cut);
     return;
   }
-  refl.scattered = trans.scattered = true;
   if (!has_trans) {
+    Ray refl = reflected();
+    refl.scattered = true;
     Spawn(refl, amp, peak, 0.0, &rng);
     return;
   }
-  const double fr = FieldPower(refl.e1, refl.e2), ft = FieldPower(trans.e1, trans.e2);
+  const double fr = frame.ReflectedPower(), ft = frame.TransmittedPower();
   // plan.surface_splits: a ray met from the ambient (the incident ray at a rough top, or an exit
   // that meets the rough top again) splits whatever the budget. Its reflection stays in the
   // ambient and leaves in a segment or two, so the split costs almost nothing, while roulette
@@ -346,13 +357,16 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
   if ((surface || splits_left_ > 0) && peak * fr >= t_.power_threshold &&
       peak * ft >= t_.power_threshold) {
     if (!surface) --splits_left_;
+    Ray refl = reflected(), trans = transmitted();
+    refl.scattered = trans.scattered = true;
     Spawn(refl, amp, peak, 0.0, &rng);
     Spawn(trans, amp, peak, 0.0, &rng);
     return;
   }
   if (!(fr + ft > 0.0)) return;
   const bool pick_r = rng.Uniform() * (fr + ft) < fr;
-  Ray& c = pick_r ? refl : trans;
+  Ray c = pick_r ? reflected() : transmitted();
+  c.scattered = true;
   const double scale = std::sqrt((fr + ft) / (pick_r ? fr : ft));
   c.e1 = c.e1 * scale;
   c.e2 = c.e2 * scale;
@@ -502,7 +516,7 @@ void RayTreeTracer::Propagate(const Ray& start, double* amp, Rng& rng) {
       }
       continue;
     }
-    Absorb(start, amp, travelled);
+    const double peak = Absorb(start, amp, travelled);
     switch (ev.kind) {
       case Event::Kind::kEscape:
         Record(ray, amp);
@@ -511,7 +525,7 @@ void RayTreeTracer::Propagate(const Ray& start, double* amp, Rng& rng) {
         InteractPlatelet(ray, amp, ev, rng);
         return;
       default:
-        Interact(ray, amp, Peak(amp), ev, rng);
+        Interact(ray, amp, peak, ev, rng);
         return;
     }
   }
@@ -606,6 +620,7 @@ void RayTreeTracer::TraceIncident(uint64_t ray_index) {
   sink_fraction_.clear();
   level_.clear();
   level_amp_.clear();
+  r.peak = 1.0;
   level_.push_back(r);
   level_amp_.assign(bins_, 1.0);
   const uint64_t platelet_segments = platelets_.segments();
@@ -825,7 +840,8 @@ void RayTreeTracer::Clusters(const std::vector<Exit>& list, const std::vector<do
     phase_.resize(nm * bins_);
     half_.resize(nm * bins_);
     dpath_.resize(nm);
-    for (size_t jj = 0; jj < nm; ++jj) {
+    // A lone member (a scattered path's exit, most often) has no pair: no phase to compute.
+    for (size_t jj = 0; jj < nm && nm > 1; ++jj) {
       const double d = (list[members[jj]].path_ref - list[members[0]].path_ref) * 1000.0;
       dpath_[jj] = d;
       for (int b = 0; b < bins_; ++b) {

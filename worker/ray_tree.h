@@ -141,6 +141,8 @@ class RayTreeTracer {
     // The sphere this ray has just left outwards from its surface, in this frame, or -1: its next
     // query skips it (SampleGeometry::Next). Propagate clears it after that query.
     int left_sphere = -1;
+    // Peak of its amplitudes as queued (Spawn), so Propagate need not scan them again.
+    double peak = 0.0;
     double path = 0.0;  // optical path length P (um) from the incident wavefront through 0
     CVec3 e1, e2;       // the two incoherent fields of natural light, power-scaled
   };
@@ -171,7 +173,8 @@ class RayTreeTracer {
   void Interact(const Ray& r, const double* amp, double peak, const Event& ev, Rng& rng);
   void Lambertian(const Ray& r, const double* amp, Rng& rng);
   void InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng);
-  void Absorb(const Ray& r, double* amp, double distance);
+  // Returns Peak(amp) after it (the ray's own peak when nothing is absorbed).
+  double Absorb(const Ray& r, double* amp, double distance);
   // exp(-alpha_b distance / 2) per bin of `m` into kept[0, bins).
   void Kept(const Medium& m, double distance, double* kept) const;
   void Record(const Ray& r, const double* amp);
@@ -204,7 +207,7 @@ class RayTreeTracer {
   std::vector<double> exit_amp_, sink_amp_, sink_fraction_;
   std::vector<double> scratch_, scratch2_, scratch3_;
   std::vector<PlateletBeam> beams_;
-  InterfaceSplit split_;  // Interact's
+  InterfaceFrame frame_;  // Interact's
   std::vector<char> active_;
   // MergeLevel's and SumCoherently's buffers, kept to avoid allocations per incident ray.
   std::vector<size_t> order_;
