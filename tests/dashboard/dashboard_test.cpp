@@ -248,11 +248,17 @@ TEST_F(DashboardTest, BrowserWatchesAJobToTheEndAndShowsItsLobeWithGonioEvalValu
   EXPECT_LE(r["narrow"]["scroll"].get<int>(), r["narrow"]["width"].get<int>() + 1)
       << "the page scrolls sideways at 420 px";
 
-  // The value under the cursor at the lobe's peak is `gonio eval`'s there: remote (the same
-  // BrdfService.Evaluate) exactly, and the downloaded database's to rounding.
+  // The value under the cursor at the lobe's brightest visible point is `gonio eval`'s there:
+  // remote (the same BrdfService.Evaluate) exactly, and the downloaded database's to rounding.
+  // Hovering lands on it (the view ray meets no other part of the lobe first), and it is a real
+  // part of the lobe: paint-rough-3's peak lies at grazing forward scatter, edge-on to the camera
+  // and often hidden behind the lobe's body, whose brightest visible point is still within a
+  // factor two of it.
   const json& probe = r["probe"];
   const double theta = probe["theta"], phi = probe["phi"];
   EXPECT_NEAR(theta, r["peak"]["theta"].get<double>(), 5.0) << probe.dump();
+  EXPECT_GT(r["peak"]["value"].get<double>(), 0.5 * r["top"]["value"].get<double>())
+      << r["peak"].dump() << " against the peak " << r["top"].dump();
   char in[64], out[64];
   std::snprintf(in, sizeof in, "%.17g,%.17g", probe["incident_theta"].get<double>(),
                 probe["incident_phi"].get<double>());

@@ -2,7 +2,8 @@
 // tests/dashboard/dashboard_test.cpp. Usage:
 //   node e2e.js watch  URL TOKEN JOB SHOTS_DIR   log in, print "WATCHING" once JOB's bar shows,
 //                                                watch it reach 100% without a reload, open the
-//                                                job, check the lobe, hover its peak
+//                                                job, check the lobe, hover its brightest
+//                                                visible point
 //   node e2e.js roles  URL CLIENT_TOKEN ADMIN_TOKEN JOB SHOTS_DIR
 //                                                another client cannot cancel JOB, an admin can;
 //                                                no token gets the login page
@@ -100,8 +101,11 @@ async function watch(url, token, job, shots) {
     const png = await canvas.screenshot({ path: path.join(shots, 'lobe.png') });
     const pixels = await drawnPixels(page, png, [0x10, 0x12, 0x18]);
 
-    // The value under the cursor at the lobe's peak.
-    const peak = await page.evaluate(() => window.gonioViewer.peak());
+    // The value under the cursor at the lobe's brightest visible point (its peak may lie near the
+    // horizon behind the rest of the lobe, where no pointer reaches it).
+    const top = await page.evaluate(() => window.gonioViewer.peak());
+    const peak = await page.evaluate(() => window.gonioViewer.visiblePeak());
+    if (!peak) throw new Error('no point of the lobe is visible at its own screen position');
     const at = await page.evaluate((p) => window.gonioViewer.screenOf(p.theta, p.phi), peak);
     await page.evaluate(() => { delete document.getElementById('probe').dataset.value; });
     await page.mouse.move(at.x + 1, at.y + 1);
@@ -126,7 +130,7 @@ async function watch(url, token, job, shots) {
     const narrow = await page.evaluate(() => ({ scroll: document.documentElement.scrollWidth,
                                                  width: window.innerWidth }));
     await page.screenshot({ path: path.join(shots, 'narrow.png') });
-    console.log('RESULT ' + JSON.stringify({ seen: [...seen].sort((a, b) => a - b), pixels, peak, probe,
+    console.log('RESULT ' + JSON.stringify({ seen: [...seen].sort((a, b) => a - b), pixels, top, peak, probe,
                                               wavelength_after_key: wl, narrow, attempts, errors }));
   } finally {
     await browser.close();

@@ -248,21 +248,28 @@ window.GonioViewer = (() => {
       probe.textContent = `θo ${theta.toFixed(2)}°, φo ${phi.toFixed(2)}°: f = ${shown}`;
     }
 
+    // The direction of the lobe's surface under a page point (the nearest surface the view ray
+    // meets), or null where the ray misses the lobe.
     const ray = new THREE.Raycaster();
-    let hoverPending = null;
-    canvas.addEventListener('mousemove', (ev) => {
-      if (!lobe) return;
+    state.directionAt = (clientX, clientY) => {
+      if (!lobe) return null;
       const rect = canvas.getBoundingClientRect();
-      const m = new THREE.Vector2(((ev.clientX - rect.left) / rect.width) * 2 - 1, -((ev.clientY - rect.top) / rect.height) * 2 + 1);
+      const m = new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1);
       ray.setFromCamera(m, camera);
       const hit = ray.intersectObject(lobe)[0];
-      if (!hit) return;
+      if (!hit) return null;
       const p = hit.point.clone().normalize();
       const theta = Math.acos(Math.max(-1, Math.min(1, p.z))) / deg;
       let phi = Math.atan2(p.y, p.x) / deg;
       if (phi < 0) phi += 360;
+      return { theta, phi };
+    };
+    let hoverPending = null;
+    canvas.addEventListener('mousemove', (ev) => {
+      const d = state.directionAt(ev.clientX, ev.clientY);
+      if (!d) return;
       clearTimeout(hoverPending);
-      hoverPending = setTimeout(() => showValue(theta, phi), 60);
+      hoverPending = setTimeout(() => showValue(d.theta, d.phi), 60);
     });
     probeBtn.addEventListener('click', () => showValue(Number(probeT.value), Number(probeP.value)));
     for (const i of [probeT, probeP]) i.addEventListener('keydown', (e) => { if (e.key === 'Enter') probeBtn.click(); });
@@ -304,16 +311,36 @@ window.GonioViewer = (() => {
     }
   }
 
-  // For tests and scripting: where on the page a direction's lobe point is, and the lobe's peak.
+  // The grid's points by decreasing value (at the chosen wavelength, or the mean over bins).
+  function byValue() {
+    const g = state.grid, np = g.phi_deg.length;
+    const bin = Number(document.getElementById('wavelength').value) - 1;
+    return g.value.map((v, k) => ({ theta: g.theta_deg[Math.floor(k / np)], phi: g.phi_deg[k % np],
+                                    value: bin >= 0 ? v[bin] : v.reduce((a, y) => a + y, 0) / v.length }))
+      .sort((a, b) => b.value - a.value);
+  }
+  // Angle between two directions given in degrees.
+  function degreesApart(a, b) {
+    const u = dir(a.theta, a.phi), v = dir(b.theta, b.phi);
+    return Math.acos(Math.max(-1, Math.min(1, u.dot(v)))) / deg;
+  }
+
+  // For tests and scripting: where on the page a direction's lobe point is, what lies under a
+  // page point, and the lobe's peak.
   window.gonioViewer = {
     ready: () => !!(state && state.ready && state.lobe),
-    peak: () => {
-      const g = state.grid; let best = 0, bv = -1;
-      const bin = Number(document.getElementById('wavelength').value) - 1;
-      g.value.forEach((v, k) => { const x = bin >= 0 ? v[bin] : v.reduce((a, y) => a + y, 0) / v.length; if (x > bv) { bv = x; best = k; } });
-      const np = g.phi_deg.length;
-      return { theta: g.theta_deg[Math.floor(best / np)], phi: g.phi_deg[best % np], value: bv };
+    peak: () => byValue()[0],
+    // The brightest point that is not hidden from the camera behind another part of the lobe
+    // (a peak near the horizon often is): the one a pointer can reach.
+    visiblePeak: () => {
+      for (const p of byValue()) {
+        const at = window.gonioViewer.screenOf(p.theta, p.phi);
+        const d = state.directionAt(at.x, at.y);
+        if (d && degreesApart(d, p) < 2) return p;
+      }
+      return null;
     },
+    directionAt: (x, y) => state.directionAt(x, y),
     screenOf: (theta, phi) => {
       const g = state.grid, np = g.phi_deg.length;
       const i = g.theta_deg.reduce((b, t, k) => (Math.abs(t - theta) < Math.abs(g.theta_deg[b] - theta) ? k : b), 0);
