@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <tuple>
+#include <utility>
 
 #include "gonio/storage/sphere.h"
 #include "interpolation.h"
@@ -19,7 +20,32 @@ void ExitSamples::Add(const Vec3& dir, bool is_transmitted, uint64_t source_ray,
   power.insert(power.end(), spectrum, spectrum + bins);
 }
 
+void ExitSamples::Expand() {
+  if (repeat == 1) return;
+  ExitSamples out;
+  out.bins = bins;
+  const size_t n = size();
+  out.direction.reserve(n * repeat);
+  out.transmitted.reserve(n * repeat);
+  out.source.reserve(n * repeat);
+  out.power.reserve(n * repeat * bins);
+  for (uint64_t r = 0; r < repeat; ++r) {
+    for (size_t i = 0; i < n; ++i) {
+      out.Add(direction[i], transmitted[i] != 0, source[i] + r, &power[i * bins]);
+    }
+  }
+  *this = std::move(out);
+}
+
 void ExitSamples::Append(const ExitSamples& other) {
+  // A repeated set's exits stand for copies the concatenation would lose: write them out.
+  if (other.repeat != 1) {
+    ExitSamples copies = other;
+    copies.Expand();
+    Append(copies);
+    return;
+  }
+  Expand();
   if (size() == 0 && power.empty()) bins = other.bins;
   direction.insert(direction.end(), other.direction.begin(), other.direction.end());
   transmitted.insert(transmitted.end(), other.transmitted.begin(), other.transmitted.end());

@@ -225,6 +225,50 @@ TEST(CaptureTree, RepeatedSamplesGiveTheTreeOfTheirCopies) {
   }
 }
 
+// Append with a repeated set on either side keeps every copy it stands for: the concatenation's
+// samples are the plain set's and the written-out copies', in order, and so is its tree.
+TEST(CaptureTree, AppendWritesOutARepeatedSetsCopies) {
+  constexpr int kBins = 3;
+  constexpr uint64_t kCopies = 40;
+  ExitSamples one;
+  one.bins = kBins;
+  const double p1[kBins] = {0.1, 0.2, 0.3}, p2[kBins] = {0.05, 0.05, 0.4};
+  one.Add(DirectionFromAngles(30, 180), false, 0, p1);
+  one.Add(DirectionFromAngles(140, 0), true, 0, p2);
+  ExitSamples repeated = one;
+  repeated.repeat = kCopies;
+  ExitSamples copies;
+  copies.bins = kBins;
+  for (uint64_t r = 0; r < kCopies; ++r) {
+    for (size_t i = 0; i < one.size(); ++i) {
+      copies.Add(one.direction[i], one.transmitted[i] != 0, r, &one.power[i * kBins]);
+    }
+  }
+  const ExitSamples plain = Diffuse(500, kBins, 0, 5);
+  auto same = [](const ExitSamples& a, const ExitSamples& b) {
+    return a.bins == b.bins && a.repeat == 1 && b.repeat == 1 && a.direction == b.direction &&
+           a.transmitted == b.transmitted && a.source == b.source && a.power == b.power;
+  };
+  // Plain then repeated, repeated then plain, and a repeated set into an empty one.
+  ExitSamples a = plain, want_a = plain;
+  a.Append(repeated);
+  want_a.Append(copies);
+  EXPECT_TRUE(same(a, want_a)) << a.size() << " samples against " << want_a.size();
+  ExitSamples b = repeated, want_b = copies;
+  b.Append(plain);
+  want_b.Append(plain);
+  EXPECT_TRUE(same(b, want_b)) << b.size() << " samples against " << want_b.size();
+  ExitSamples c;
+  c.Append(repeated);
+  EXPECT_TRUE(same(c, copies)) << c.size() << " samples against " << copies.size();
+  const uint64_t rays = 500 + kCopies;
+  EXPECT_EQ(Serialize(BuildCaptureRecords(b, rays, {}, SurfaceFrame())),
+            Serialize(BuildCaptureRecords(want_b, rays, {}, SurfaceFrame())));
+  std::printf("append: %zu + %zu samples standing for %llu copies -> %zu and %zu samples\n",
+              plain.size(), one.size(), static_cast<unsigned long long>(kCopies), a.size(),
+              b.size());
+}
+
 // Monte Carlo noise must not drive splitting: exits of a uniform BRDF (cosine-distributed) have
 // no structure and stay at the root octants; a BRDF proportional to 1 + 4 cos theta has real
 // structure, resolved to the depth the tolerance asks for, and ten times the rays give the same

@@ -28,7 +28,7 @@ struct ExitSamples {
   // 0 .. repeat - 1, with exactly these exits each: a translation-invariant task's, whose rays
   // all give the same exits (worker/tracer.cpp). BuildCaptureRecords counts them `repeat` times
   // -- sums, ray counts, the split tests and the variance -- without holding the copies.
-  // Append needs 1 on both sides.
+  // Append writes the copies out first (Expand).
   uint64_t repeat = 1;
 
   size_t size() const { return direction.size(); }
@@ -36,6 +36,9 @@ struct ExitSamples {
   // Keeps order (deterministic concatenation). Both must have the same `bins`; an empty
   // ExitSamples with bins == 0 takes other's.
   void Append(const ExitSamples& other);
+  // Writes out the copies a repeated set stands for -- copy r of each exit from ray source + r
+  // -- and sets repeat to 1: the same exits, held explicitly (repeat times the memory).
+  void Expand();
 };
 
 // Subdivision (3.2). The root octants always split; below them a cell splits into its four
