@@ -79,11 +79,12 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
   f->branching_opt =
       cmd->add_option(
              "--branching", f->branching,
-             "split (default): a scattered ray splits at its first 8 events and first "
-             "platelet; roulette: one path per ray inside the paint (Russian roulette, "
-             "exact in expectation), splitting only where light meets the surface from "
-             "outside -- about the same noise per ray at a sixth of the cost on paint-rough-3")
-          ->type_name("split|roulette");
+             "roulette (default): one path per ray inside the paint (Russian roulette, exact "
+             "in expectation), splitting only where light meets the surface from outside; "
+             "split: a scattered ray also splits at its first 8 events and first platelet "
+             "(the tracer before issue 9) -- about the same BRDF noise per ray at 3 to 20 "
+             "times the cost")
+          ->type_name("roulette|split");
 }
 
 absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
@@ -128,12 +129,12 @@ absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
       return absl::InvalidArgumentError(
           absl::StrCat("--branching: '", f.branching, "' is neither split nor roulette"));
     }
-    // tests/bench/time_to_accuracy_bench.cpp's new tree (sampling.proto, fields 15-17).
-    if (b == "roulette") {
-      plan.set_scatter_splits(0);
-      plan.set_surface_splits(true);
-      plan.set_platelet_splits(0);
-    }
+    // sampling.proto, fields 15-17: roulette is the default tree, split the one before issue 9
+    // (time_to_accuracy_bench's "today"). Both explicit, so a plan says which it ran.
+    const bool split = b == "split";
+    plan.set_scatter_splits(split ? 8 : 0);
+    plan.set_surface_splits(!split);
+    plan.set_platelet_splits(split ? 1 : 0);
   }
   // The coordinator checks again; this spares a round trip and names the flag's field.
   if (absl::Status s = proto::ValidatePlan(proto::WithDefaults(plan)); !s.ok()) return s;

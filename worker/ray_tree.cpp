@@ -112,7 +112,7 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
   task.platelet_cut = std::min(plan.power_threshold(), kPlateletCut);
   task.max_depth = plan.max_depth();
   if (plan.has_scatter_splits()) task.scatter_splits = static_cast<int>(plan.scatter_splits());
-  task.surface_splits = plan.surface_splits();
+  if (plan.has_surface_splits()) task.surface_splits = plan.surface_splits();
   if (plan.has_platelet_splits()) task.platelet_splits = static_cast<int>(plan.platelet_splits());
   task.platelet_trees = plan.platelet_trees();
   task.task_seed = proto::TaskSeed(plan.seed(), task_index);

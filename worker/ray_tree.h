@@ -20,13 +20,17 @@
 
 namespace gonio::worker {
 
-// Deterministic two-way splits at scattering (non-planar) events per incident ray; beyond them
-// every such event plays Russian roulette, so a ray in a pigmented paint costs one path plus a
-// few branches near its entry, not 2^depth (section 2: "below that, choose one branch").
-inline constexpr int kScatterSplits = 8;
-// The same for platelets, whose every hit costs a whole thin-film tree: the first hit of an
-// incident ray traces all its beams, later ones play roulette.
-inline constexpr int kPlateletSplits = 1;
+// Deterministic two-way splits at scattering (non-planar) events per incident ray, by default;
+// beyond them every such event plays Russian roulette (section 2: "below that, choose one
+// branch"). None by default since issue 9: one path per ray inside a paint, with the events met
+// from the ambient split (kSurfaceSplits) -- the same BRDF noise per ray as 8 splits at a sixth
+// to a twentieth of the cost (tests/bench/time_to_accuracy_bench.cpp), and 1.2 times less
+// albedo noise per CPU second. The tracer before it split 8 times, and the first platelet hit.
+inline constexpr int kScatterSplits = 0;
+inline constexpr bool kSurfaceSplits = true;
+// The same for platelets, whose every hit costs a whole thin-film tree: 1 would trace all the
+// beams of an incident ray's first hit.
+inline constexpr int kPlateletSplits = 0;
 // Planar (flat-layer and platelet) trees are cut at min(plan threshold, this), relative to the
 // incident power: a cut branch drops the interference cross terms it would have added, which
 // are of order 2 sqrt(cut), so the coherent sums balance to ~1e-7 (paths with the same film
@@ -83,7 +87,7 @@ struct Task {
   // kScatterSplits), and whether events met from the ambient split outside that budget
   // (plan.surface_splits; Interact says why).
   int scatter_splits = kScatterSplits;
-  bool surface_splits = false;
+  bool surface_splits = kSurfaceSplits;
   int platelet_splits = kPlateletSplits;  // plan.platelet_splits, unset: kPlateletSplits
   bool platelet_trees = false;            // plan.platelet_trees (platelet_optics.h)
   uint64_t task_seed = 0;

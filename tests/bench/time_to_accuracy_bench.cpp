@@ -1,13 +1,14 @@
 // Time to accuracy (issue 9): a full isotropic BRDF (theta 0..85 step 5, 20 bins, 2 threads) of
-// paint-rough-3 and of pearl, today's tracer beside an opt-in faster one, in one run: the new
-// tree is plan.scatter_splits 0 (no deterministic splits inside the paint: one path per ray, by
-// power-proportional roulette), plan.surface_splits (but every event met from the ambient still
-// splits, so the specular lobe is not left to roulette) and plan.platelet_splits 0, with platelet
-// face hits in closed form; today's pearl traces them as ray trees (plan.platelet_trees, the
-// tracer when the issue was filed; the paint has no platelets). Prints per
-// method the wall time (median of its runs), the rays and the RMS BRDF error, and the speed-up
-// at equal error. Default rays: paint-rough-3 10^5 today (the issue's yardstick) against
-// 2 x 10^5 new; pearl 2000 for both (today's 10^4 would cost ~10 min a run here).
+// paint-rough-3 and of pearl, today's tracer (as the issue was filed: 8 splits, 1 at platelets,
+// no surface splits -- `--branching split`) beside the faster one, in one run. The new tree, the
+// default since, is plan.scatter_splits 0 (no deterministic splits inside the paint: one path per
+// ray, by power-proportional roulette), plan.surface_splits (but every event met from the ambient
+// still splits, so the specular lobe is not left to roulette) and plan.platelet_splits 0, with
+// platelet face hits in closed form; today's pearl traces them as ray trees (plan.platelet_trees,
+// the tracer when the issue was filed; the paint has no platelets). Prints per method the wall time
+// (median of its runs), the rays and the RMS BRDF error, and the speed-up at equal error. Default
+// rays: paint-rough-3 10^5 today (the issue's yardstick) against 2 x 10^5 new; pearl 2000 for both
+// (today's 10^4 would cost ~10 min a run here).
 //
 // The error needs no reference database (a 10^7-ray one costs hours here). Runs of one method
 // with independent seeds A and B are independent draws of the same estimator, so per query
@@ -406,14 +407,12 @@ int main(int argc, char** argv) {
   }
   bool pass = true;
   if (o.only.empty() || o.only == "paint-rough-3") {
-    pass &= Bench("paint-rough-3", {"today", o.paint_today, std::nullopt, false, std::nullopt},
+    pass &= Bench("paint-rough-3", {"today", o.paint_today, 8u, false, 1u},
                   {"new", o.paint_new, o.new_splits, o.new_surface, o.new_platelet_splits}, o);
   }
   if (o.only.empty() || o.only == "pearl") {
-    pass &=
-        Bench("pearl",
-              {"today", o.pearl_today, std::nullopt, false, std::nullopt, o.today_platelet_trees},
-              {"new", o.pearl_new, o.new_splits, o.new_surface, o.new_platelet_splits}, o);
+    pass &= Bench("pearl", {"today", o.pearl_today, 8u, false, 1u, o.today_platelet_trees},
+                  {"new", o.pearl_new, o.new_splits, o.new_surface, o.new_platelet_splits}, o);
   }
   std::printf("\n%s\n", pass ? "PASS" : "FAIL");
   return pass ? 0 : 1;

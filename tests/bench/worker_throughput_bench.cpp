@@ -86,6 +86,12 @@ int main(int argc, char** argv) {
   gonio::proto::SamplingPlan plan;
   plan.add_theta_deg(theta);
   plan.set_rays(static_cast<uint64_t>(rays));
+  // The tree every figure of issues 4 and 9 was measured on (`--branching split`: 8 splits, 178
+  // segments a ray). The default tree since (one path a ray, 29 segments) spreads the per-ray
+  // costs over fewer segments: its ratio is ~0.03 lower.
+  plan.set_scatter_splits(8);
+  plan.set_surface_splits(false);
+  plan.set_platelet_splits(1);
   gonio::proto::Direction incident;
   incident.set_theta_deg(theta);
   absl::StatusOr<gonio::worker::ThroughputReport> r =

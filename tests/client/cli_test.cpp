@@ -115,16 +115,16 @@ TEST(CliSmoke, OrientationFlagChoosesAveragedOrFixedTiles) {
   EXPECT_THAT(bad.err, HasSubstr("--orientation: 'sideways' is neither averaged nor fixed"));
 }
 
-// --branching roulette is the opt-in tree of time_to_accuracy_bench: another estimate of the
-// same BRDF (its own noise), split is the default's; a bad value is named.
+// --branching roulette is the default tree (time_to_accuracy_bench's new one), split the tree
+// before issue 9: another estimate of the same BRDF (its own noise); a bad value is named.
 TEST(CliSmoke, BranchingFlagChoosesSplitOrRouletteTrees) {
   TempDir dir;
   auto eval = [&](const std::vector<std::string>& extra, const std::string& name) {
     return RunThenEval(dir, "paint-rough-3", "400", extra, name);
   };
   const std::string by_default = eval({}, "default.db");
-  EXPECT_EQ(eval({"--branching", "split"}, "split.db"), by_default);
-  EXPECT_NE(eval({"--branching", "roulette"}, "roulette.db"), by_default);
+  EXPECT_EQ(eval({"--branching", "roulette"}, "roulette.db"), by_default);
+  EXPECT_NE(eval({"--branching", "split"}, "split.db"), by_default);
   const testing::CommandResult bad =
       Gonio({"run", "paint-rough-3", "--branching", "sometimes"}, dir.path());
   EXPECT_EQ(bad.exit_code, 2) << bad.Describe();

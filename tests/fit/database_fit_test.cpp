@@ -110,10 +110,12 @@ TEST(DatabaseFit, RoughInterfaceBeckmannRecoversAlphaAndIndex) {
 // and Walter's single-scattering lobe drops the light a facet sends below the horizon that the
 // traced surface reflects again (the bare rough-interface-3 reflects 7% more at 60 degrees than
 // its fit). paint-rough-1.5 comes within 2.9%; paint-rough-3 within 6% (+4.4% at 0, -5.7% at 60).
+// 80000 rays: the default tree (one path a ray inside the paint) leaves ~0.5% of albedo noise
+// (2% at 5000 rays and 1% at 20000 reached the limit: +4.4% and +3.5% at 0 degrees).
 TEST(DatabaseFit, PaintFitReportsErrorAndMatchesAlbedo) {
   testing::TempDir dir;
   const testing::CommandResult run =
-      testing::Gonio({"run", "paint-rough-1.5", "--theta", "0,20,40,60", "--rays", "5000",
+      testing::Gonio({"run", "paint-rough-1.5", "--theta", "0,20,40,60", "--rays", "80000",
                       "--quiet", "-o", "paint.db"},
                      dir.path());
   ASSERT_EQ(run.exit_code, 0) << run.Describe();

@@ -1,9 +1,10 @@
-// Physics: the opt-in ray tree of issue 9's time to accuracy (plan.scatter_splits 0,
-// plan.surface_splits, plan.platelet_splits 0) is the same estimator in expectation as the default
-// one. Deterministic splits and power-proportional Russian roulette are each exact in expectation
-// (section 2: "below that, choose one branch"), so fewer splits may only change the noise: per bin,
-// R must agree with the default tree's within 4 combined standard errors, the ledger must balance
-// as energy_test asks, and the point of it -- fewer segments per ray -- must hold.
+// Physics: the ray tree of issue 9's time to accuracy (plan.scatter_splits 0,
+// plan.surface_splits, plan.platelet_splits 0; the default since) is the same estimator in
+// expectation as the one before it (8 splits, 1 at platelets, no surface splits). Deterministic
+// splits and power-proportional Russian roulette are each exact in expectation (section 2: "below
+// that, choose one branch"), so fewer splits may only change the noise: per bin, R must agree with
+// the default tree's within 4 combined standard errors, the ledger must balance as energy_test
+// asks, and the point of it -- fewer segments per ray -- must hold.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -28,7 +29,10 @@ TEST_P(ScatterSplits, FewerSplitsKeepReflectanceAndEnergyAndCostLess) {
   absl::StatusOr<proto::Material> m = Preset(c.preset);
   ASSERT_TRUE(m.ok()) << m.status();
   for (double theta : {0.0, 60.0}) {
-    const proto::SamplingPlan today = OnePlan(theta, c.rays, 20, 11);
+    proto::SamplingPlan today = OnePlan(theta, c.rays, 20, 11);
+    today.set_scatter_splits(8);  // the tree before issue 9 (`--branching split`)
+    today.set_surface_splits(false);
+    today.set_platelet_splits(1);
     proto::SamplingPlan fresh = OnePlan(theta, c.rays, 20, 12);
     fresh.set_scatter_splits(0);
     fresh.set_surface_splits(true);

@@ -259,7 +259,10 @@ TEST(PlateletPaintTest, SinglePlateletReflectsLikeTheThreeFilmStack) {
     p->set_count(1);
     m.mutable_backing()->set_kind(proto::Backing::TRANSPARENT);
     m.mutable_backing()->set_index(n0);
-    const proto::SamplingPlan plan = Plan(0, 4000);
+    // Every beam of the hit traced (platelet_splits 1), not one per bin by roulette: R per ray
+    // is then the closed form's, and only where rays land is random.
+    proto::SamplingPlan plan = Plan(0, 4000);
+    plan.set_platelet_splits(1);
     const proto::CaptureTree t = Trace(m, plan, 0);
     const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
     std::vector<double> expected(bins.size());
@@ -340,7 +343,8 @@ TEST(PlateletPaintTest, ObliqueSinglePlateletStaysCoherent) {
     p->set_count(1);
     m.mutable_backing()->set_kind(proto::Backing::TRANSPARENT);
     m.mutable_backing()->set_index(n0);
-    const proto::SamplingPlan plan = Plan(theta_deg, 3000);
+    proto::SamplingPlan plan = Plan(theta_deg, 3000);
+    plan.set_platelet_splits(1);  // every beam traced (as in SinglePlatelet... above)
     const proto::CaptureTree t = Trace(m, plan, theta_deg);
     const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
     const double th = theta_deg * kPi / 180.0;

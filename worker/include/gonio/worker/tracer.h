@@ -36,8 +36,9 @@ struct TraceOptions {
 // min(plan.power_threshold, 1e-15) and up to 16 x plan.max_depth, and coinciding waves merge, so
 // interference comes out complete. Everywhere else (rough facets, spheres, platelets, anything
 // after them) both children are traced while both carry plan.power_threshold and the incident
-// ray has splits left (8 at Fresnel events, or plan.scatter_splits; 1 at platelets; with
-// plan.surface_splits also at every event met from the ambient); otherwise Russian roulette picks
+// ray has splits left (plan.scatter_splits at Fresnel events and plan.platelet_splits at
+// platelets, none by default; and, with plan.surface_splits, the default, at every event met from
+// the ambient whatever the budget); otherwise Russian roulette picks
 // one child with probability proportional to its power and scales it to carry its parent's
 // power (for platelet beams, whose spectra differ, bin by bin with one random number), so no
 // power is created or lost by it; the survivor starts a new coherence group (a rouletted
