@@ -373,8 +373,95 @@ struct SampleGeometry::Embree {
   std::unique_ptr<ErrorSink> errors = std::make_unique<ErrorSink>();
   SceneData data;
   Device device;
-  Scene scene;
+  // The geometries in two parts: the rough height fields, and the body -- everything else. Next
+  // asks the body first, then the rough fields only if the segment up to the body's hit reaches
+  // their height range (Next says why). Null when the material has no rough field, or nothing
+  // else: then `whole` is the one scene.
+  Scene body, rough;
+  unsigned body_mask = 0, rough_mask = 0;  // OR of the parts' geometry masks
+  // Every geometry in one scene, by the same ids (so the filter's lookup holds in every scene):
+  // for strict queries and CastRaw. Built on first use when the parts exist (Whole), since no
+  // worker needs it and it would double the BVHs' memory and build time.
+  std::vector<GeometryHandle> geometries;  // by id
+  Scene whole;
+  std::once_flag whole_once;
+
+  static Scene NewScene(RTCDevice device) {
+    Scene scene(rtcNewScene(device));
+    if (scene) {
+      rtcSetSceneFlags(scene.get(),
+                       static_cast<RTCSceneFlags>(RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION |
+                                                  RTC_SCENE_FLAG_ROBUST));
+    }
+    return scene;
+  }
+  RTCScene Whole() {
+    std::call_once(whole_once, [this] {
+      if (whole) return;
+      whole = NewScene(device.get());
+      if (!whole) return;  // the error callback has recorded why
+      for (size_t id = 0; id < geometries.size(); ++id) {
+        if (geometries[id]) {
+          rtcAttachGeometryByID(whole.get(), geometries[id].get(), static_cast<unsigned>(id));
+        }
+      }
+      rtcCommitScene(whole.get());
+    });
+    return whole.get();
+  }
 };
+
+namespace {
+
+// The closest candidate of `scene` the filter accepts, refined in double (its geom and prim
+// Embree's), among distances up to `t_to` from the true origin (generous in float; the caller
+// compares in double); false if none. Float decides what it can (FloatDecides) unless `strict`;
+// should the refinement of the candidate Embree chose then reject it, the query runs again with
+// every candidate refined.
+bool Closest(RTCScene scene, const SceneData& data, const Vec3& o, const Vec3& d, int medium,
+             int left_sphere, double backup, bool strict, double t_to, Refined* out) {
+  for (int attempt = strict ? 1 : 0; attempt < 2; ++attempt) {
+    QueryContext ctx;
+    rtcInitIntersectContext(&ctx.base);
+    ctx.strict = attempt == 1;
+    ctx.base.filter = &Filter;
+    ctx.scene = &data;
+    ctx.origin = o;
+    ctx.dir = d;
+    ctx.medium = medium;
+    ctx.left_sphere = left_sphere;
+    ctx.backup = backup;
+    RTCRayHit rh;
+    rh.ray.org_x = static_cast<float>(o.x - backup * d.x);
+    rh.ray.org_y = static_cast<float>(o.y - backup * d.y);
+    rh.ray.org_z = static_cast<float>(o.z - backup * d.z);
+    rh.ray.dir_x = static_cast<float>(d.x);
+    rh.ray.dir_y = static_cast<float>(d.y);
+    rh.ray.dir_z = static_cast<float>(d.z);
+    rh.ray.tnear = 0.0f;
+    rh.ray.tfar = t_to == kInf ? std::numeric_limits<float>::infinity()
+                               : static_cast<float>((t_to + backup) * (1.0 + 1e-5) + 1e-3);
+    rh.ray.time = 0.0f;
+    rh.ray.mask = MediumBit(medium);
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(scene, &ctx.base, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+    Refined r = ctx.best;
+    const bool stale = r.geom != rh.hit.geomID || r.prim != rh.hit.primID;
+    if (stale && !Refine(ctx, rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v, &r)) {
+      if (!ctx.strict) continue;
+      return false;
+    }
+    *out = r;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
 
 SampleGeometry::~SampleGeometry() = default;
 
@@ -497,20 +584,35 @@ absl::Status SampleGeometry::BuildScene() {
   if (!rtcGetDeviceProperty(e.device.get(), RTC_DEVICE_PROPERTY_FILTER_FUNCTION_SUPPORTED)) {
     return absl::FailedPreconditionError("embree: built without filter function support");
   }
-  e.scene = Scene(rtcNewScene(e.device.get()));
-  if (!e.scene)
-    return e.errors->status().ok() ? absl::InternalError("embree: no scene") : e.errors->status();
-  rtcSetSceneFlags(
-      e.scene.get(),
-      static_cast<RTCSceneFlags>(RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION | RTC_SCENE_FLAG_ROBUST));
-
+  // The parts Next queries (SampleGeometry::Embree), when the material has both; else the
+  // whole scene at once.
+  const bool any_rough = std::any_of(surfaces_.begin(), surfaces_.end(),
+                                     [](const Surface& s) { return s.rough != nullptr; });
+  const bool any_body = !spheres_.empty() || !platelets_.empty() ||
+                        std::any_of(surfaces_.begin(), surfaces_.end(),
+                                    [](const Surface& s) { return s.rough == nullptr; });
+  std::vector<Scene*> scenes = {&e.whole};
+  if (any_rough && any_body) scenes = {&e.body, &e.rough};
+  for (Scene* scene : scenes) {
+    *scene = Embree::NewScene(e.device.get());
+    if (!*scene) {
+      return e.errors->status().ok() ? absl::InternalError("embree: no scene") : e.errors->status();
+    }
+  }
   auto attach = [&](GeometryHandle geom, GeomInfo info, unsigned mask) -> bool {
     rtcSetGeometryMask(geom.get(), mask);
     rtcCommitGeometry(geom.get());
-    const unsigned id = rtcAttachGeometry(e.scene.get(), geom.get());
-    if (id == RTC_INVALID_GEOMETRY_ID) return false;
-    if (e.data.geoms.size() <= id) e.data.geoms.resize(id + 1);
-    e.data.geoms[id] = info;
+    const unsigned id = static_cast<unsigned>(e.geometries.size());
+    if (e.body) {
+      const bool rough = info.kind == GeomInfo::Kind::kRough;
+      rtcAttachGeometryByID(rough ? e.rough.get() : e.body.get(), geom.get(), id);
+      (rough ? e.rough_mask : e.body_mask) |= mask;
+    } else {
+      rtcAttachGeometryByID(e.whole.get(), geom.get(), id);
+    }
+    if (!e.errors->status().ok()) return false;
+    e.geometries.push_back(std::move(geom));
+    e.data.geoms.push_back(info);
     return true;
   };
 
@@ -621,7 +723,9 @@ absl::Status SampleGeometry::BuildScene() {
       attach(std::move(geom), {GeomInfo::Kind::kPlatelets, 0, 0}, mask);
     }
   }
-  rtcCommitScene(e.scene.get());
+  for (const Scene* scene : {&e.whole, &e.body, &e.rough}) {
+    if (*scene) rtcCommitScene(scene->get());
+  }
   return e.errors->status();
 }
 
@@ -690,78 +794,78 @@ Event SampleGeometry::Next(const Vec3& o, const Vec3& d, int medium, int instanc
   }
   const double t_limit = std::min(t_side, t_escape);
 
-  // Float decides most candidates (FloatDecides); should the refinement of the one Embree chose
-  // reject it, the query runs again with every candidate refined.
-  for (int attempt = strict_queries_ ? 1 : 0; attempt < 2 && t_limit > 0.0; ++attempt) {
-    QueryContext ctx;
-    rtcInitIntersectContext(&ctx.base);
-    ctx.strict = attempt == 1;
-    ctx.base.filter = &Filter;
-    ctx.scene = &embree_->data;
-    ctx.origin = o;
-    ctx.dir = d;
-    ctx.medium = medium;
-    ctx.left_sphere = strict_queries_ ? -1 : left_sphere;
-    ctx.backup = backup_;
-    RTCRayHit rh;
-    rh.ray.org_x = static_cast<float>(o.x - backup_ * d.x);
-    rh.ray.org_y = static_cast<float>(o.y - backup_ * d.y);
-    rh.ray.org_z = static_cast<float>(o.z - backup_ * d.z);
-    rh.ray.dir_x = static_cast<float>(d.x);
-    rh.ray.dir_y = static_cast<float>(d.y);
-    rh.ray.dir_z = static_cast<float>(d.z);
-    rh.ray.tnear = 0.0f;
-    // Generous in float; the double comparison below decides.
-    rh.ray.tfar = t_limit == kInf ? std::numeric_limits<float>::infinity()
-                                  : static_cast<float>((t_limit + backup_) * (1.0 + 1e-5) + 1e-3);
-    rh.ray.time = 0.0f;
-    rh.ray.mask = MediumBit(medium);
-    rh.ray.id = 0;
-    rh.ray.flags = 0;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(embree_->scene.get(), &ctx.base, &rh);
-    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
-      Refined r = ctx.best;
-      const bool stale = r.geom != rh.hit.geomID || r.prim != rh.hit.primID;
-      if (stale && !Refine(ctx, rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v, &r)) {
-        if (!ctx.strict) continue;
-        r.t = kInf;
-      }
-      const GeomInfo::Kind kind = embree_->data.geoms[rh.hit.geomID].kind;
-      if (r.t <= t_limit) {
-        ev.distance = r.t;
-        ev.point = o + d * r.t;
-        ev.point.x = std::clamp(ev.point.x, 0.0, w);
-        ev.point.y = std::clamp(ev.point.y, 0.0, w);
-        if (kind == GeomInfo::Kind::kPlatelets) {
-          ev.kind = Event::Kind::kPlatelet;
-          ev.platelet = r.index;
-          ev.axis = r.axis;
-          ev.side = r.side;
-          ev.point = o + d * r.t;  // on the box; the platelet tracer snaps it to the face
-          return ev;
-        }
-        ev.kind = Event::Kind::kSurface;
-        ev.normal = r.normal;
-        if (kind == GeomInfo::Kind::kSpheres) {
-          const SphereSurface& sp = spheres_[r.index];
-          ev.upper = sp.outside;
-          ev.lower = sp.inside;
-          ev.lower_instance = r.index;
-          return ev;
-        }
-        const Surface& s = surfaces_[r.index];
-        ev.surface = r.index;
-        ev.upper = s.upper;
-        ev.lower = s.lower;
-        ev.lambertian = s.kind == Surface::Kind::kLambertian;
-        ev.planar = s.rough == nullptr;
-        if (ev.planar) ev.point.z = s.z_um;  // exactly on the plane: the next query starts there
-        return ev;
+  // The closest surface, sphere or platelet within t_limit. Float decides most candidates
+  // (FloatDecides, unless strict_queries_); the query runs again strictly should it misjudge.
+  const Embree& e = *embree_;
+  Refined hit;
+  bool found = false;
+  if (t_limit > 0.0 && (strict_queries_ || !e.body)) {
+    found = Closest(embree_->Whole(), e.data, o, d, medium, strict_queries_ ? -1 : left_sphere,
+                    backup_, strict_queries_, t_limit, &hit);
+  } else if (t_limit > 0.0) {
+    // In two parts, the body (spheres, platelets, flat boundaries) and then the rough fields
+    // (issue 9: the height fields were ~45% of raw Embree's time on worker_throughput_bench's
+    // segments). Most segments in a paint run from one sphere to the next, far below or above
+    // the band of heights a rough field spans, where no facet can be met: the fields are asked
+    // only when the segment up to the body's hit (exactly, in double) reaches such a band, and
+    // then no farther than that hit. The exact facets lie within the field's height range (the
+    // convex hull of its grid heights), and inclusions keep kInclusionGapUm from interfaces, so
+    // the closer of the two answers is the one query's of the whole scene.
+    const unsigned bit = MediumBit(medium);
+    if (bit & e.body_mask) {
+      found =
+          Closest(e.body.get(), e.data, o, d, medium, left_sphere, backup_, false, t_limit, &hit);
+    }
+    const double t_end = found ? std::min(hit.t, t_limit) : t_limit;
+    bool reaches = false;
+    if (bit & e.rough_mask) {
+      const double z_end = d.z == 0.0 ? o.z : o.z + d.z * t_end;  // t_end may be infinite
+      const double z_lo = std::min(o.z, z_end) - backup_, z_hi = std::max(o.z, z_end) + backup_;
+      for (const Surface& s : surfaces_) {
+        reaches |= s.rough != nullptr && (s.upper == medium || s.lower == medium) &&
+                   z_lo <= s.z_um + s.rough->max() && z_hi >= s.z_um + s.rough->min();
       }
     }
-    break;
+    Refined facet;
+    if (reaches &&
+        Closest(e.rough.get(), e.data, o, d, medium, -1, backup_, false, t_end, &facet) &&
+        (!found || facet.t < hit.t)) {
+      hit = facet;
+      found = true;
+    }
+  }
+  if (found && hit.t <= t_limit) {
+    const GeomInfo::Kind kind = e.data.geoms[hit.geom].kind;
+    const Refined& r = hit;
+    ev.distance = r.t;
+    ev.point = o + d * r.t;
+    ev.point.x = std::clamp(ev.point.x, 0.0, w);
+    ev.point.y = std::clamp(ev.point.y, 0.0, w);
+    if (kind == GeomInfo::Kind::kPlatelets) {
+      ev.kind = Event::Kind::kPlatelet;
+      ev.platelet = r.index;
+      ev.axis = r.axis;
+      ev.side = r.side;
+      ev.point = o + d * r.t;  // on the box; the platelet tracer snaps it to the face
+      return ev;
+    }
+    ev.kind = Event::Kind::kSurface;
+    ev.normal = r.normal;
+    if (kind == GeomInfo::Kind::kSpheres) {
+      const SphereSurface& sp = spheres_[r.index];
+      ev.upper = sp.outside;
+      ev.lower = sp.inside;
+      ev.lower_instance = r.index;
+      return ev;
+    }
+    const Surface& s = surfaces_[r.index];
+    ev.surface = r.index;
+    ev.upper = s.upper;
+    ev.lower = s.lower;
+    ev.lambertian = s.kind == Surface::Kind::kLambertian;
+    ev.planar = s.rough == nullptr;
+    if (ev.planar) ev.point.z = s.z_um;  // exactly on the plane: the next query starts there
+    return ev;
   }
   if (t_escape <= t_side) {
     ev.kind = Event::Kind::kEscape;
@@ -799,6 +903,7 @@ uint64_t SampleGeometry::CastRaw(const std::vector<float>& rays) const {
   rtcInitIntersectContext(&ctx.base);
   ctx.raw = true;
   ctx.scene = &embree_->data;
+  const RTCScene whole = embree_->Whole();
   uint64_t hits = 0;
   for (size_t i = 0; i + 6 <= rays.size(); i += 6) {
     RTCRayHit rh;
@@ -816,7 +921,7 @@ uint64_t SampleGeometry::CastRaw(const std::vector<float>& rays) const {
     rh.ray.flags = 0;
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(embree_->scene.get(), &ctx.base, &rh);
+    rtcIntersect1(whole, &ctx.base, &rh);
     hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
   }
   return hits;

@@ -110,8 +110,9 @@ class SampleGeometry {
   Event Next(const Vec3& origin, const Vec3& dir, int medium, int instance,
              int left_sphere = -1) const;
 
-  // Off by default. On, Next takes no shortcut: it refines every Embree candidate in double and
-  // tests the sphere a ray has left like any other. The shortcuts must give the same events bit
+  // Off by default. On, Next takes no shortcut: one query of the whole scene (not the body and
+  // then the rough fields), every Embree candidate refined in double, and the sphere a ray has
+  // left tested like any other. The shortcuts must give the same events bit
   // for bit (tests/worker/query_shortcuts_test.cpp). Set before tracing.
   void set_strict_queries(bool on) { strict_queries_ = on; }
 
@@ -127,8 +128,9 @@ class SampleGeometry {
   double top_z() const { return top_z_; }  // highest point of the top surface
 
   // For the throughput benchmark: casts `rays` (origin x, y, z, direction x, y, z as floats)
-  // through the same Embree scene with plain rtcIntersect1 -- no filter, no medium test, no
-  // refinement -- and returns how many hit something. Thread-compatible.
+  // with plain rtcIntersect1 -- no filter, no medium test, no refinement -- through one Embree
+  // scene of every geometry Next queries (Next asks it in two parts), and returns how many hit
+  // something. Thread-compatible.
   uint64_t CastRaw(const std::vector<float>& rays) const;
 
   // OK unless Embree reported an error since construction (e.g. while tracing).

@@ -1,7 +1,11 @@
 // Throughput of the tracer against raw Embree (issue 4): traces the Figure 6 paint scene and, in
 // the same run, casts the same number of ray segments with the same origins and directions (the
-// tracer's own, recorded) through plain rtcIntersect1 on the same Embree scene; prints segments
-// per second per core for both and their ratio.
+// tracer's own, recorded) through plain rtcIntersect1 on one Embree scene of the same geometries;
+// prints segments per second per core for both and their ratio. The tracer asks less of Embree
+// than a plain query does: no BVH query inside a sphere (its far side is analytic), and the rough
+// top's height field only for segments that reach its band of heights (SampleGeometry::Next).
+// The ratio is the tracer's whole cost per segment against Embree's alone, so above 1 would mean
+// those savings outweigh everything else the tracer does.
 //
 //   worker_throughput_bench [--material FILE] [--theta T] [--rays N] [--repeats K]
 //                           [--min-ratio R]

@@ -1,8 +1,9 @@
 // SampleGeometry::Next's shortcuts against the plain method: float deciding the candidates far
-// from the ray's origin and from grazing (FloatDecides), and skipping the sphere a ray has just
-// left outwards. They only save the double refinement of candidates whose fate float already
-// knows, so every task must trace to the same exits, energies and segment count, bit for bit, as
-// with set_strict_queries(true).
+// from the ray's origin and from grazing (FloatDecides), skipping the sphere a ray has just left
+// outwards, and asking the rough height fields only for segments that reach their heights, no
+// farther than the rest of the scene's hit. They only save work whose outcome is already known,
+// so every task must trace to the same exits, energies and segment count, bit for bit, as with
+// set_strict_queries(true).
 #include <gtest/gtest.h>
 
 #include <string>
