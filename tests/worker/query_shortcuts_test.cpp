@@ -11,6 +11,7 @@
 
 #include "geometry.h"
 #include "gonio/client/presets.h"
+#include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
 #include "ray_tree.h"
 
@@ -75,6 +76,64 @@ TEST(QueryShortcuts, TraceEveryGeometryKindBitForBitLikeThePlainMethod) {
       std::printf("%s at %g deg: %llu segments, %zu exits, identical\n", name.c_str(), theta,
                   static_cast<unsigned long long>(plain.segments), plain.samples.size());
     }
+  }
+}
+
+// What no preset has: two rough fields (a rough top over a rough boundary between two layers),
+// spheres in both layers, platelets under a rough top, and a Lambertian backing. Each field is
+// asked only by the media it bounds, and a segment may reach one field's heights and not the
+// other's.
+TEST(QueryShortcuts, TwoRoughFieldsOverSpheresAndPlateletsBitForBitLikeThePlainMethod) {
+  const absl::StatusOr<proto::Material> material = proto::ParseMaterialText(
+      R"pb(
+        name: "two-rough-fields"
+        tile_width_um: 300
+        layers {
+          index: 1.4
+          thickness_um: 60
+          top { gaussian { rms_height_um: 2 correlation_length_um: 15 seed: 7 } }
+          spheres { diameter_um: 12 index: 2.0 volume_fraction: 0.1 seed: 3 }
+          platelets {
+            width_um: 15
+            coating_optical_thickness_nm: 122
+            coating_index: 2.3
+            mica_index: 1.58
+            mica_min_thickness_nm: 100
+            mica_max_thickness_nm: 200
+            tilt_sigma_deg: 10
+            count: 40
+            seed: 5
+          }
+        }
+        layers {
+          index: 1.6
+          thickness_um: 40
+          top { gaussian { rms_height_um: 1.5 correlation_length_um: 10 seed: 11 } }
+          spheres {
+            diameter_um: 8
+            index: 1.3
+            volume_fraction: 0.15
+            seed: 13
+            absorption { wavelength_nm: 380 wavelength_nm: 780 value: 0.02 value: 0.001 }
+          }
+        }
+        backing {
+          kind: LAMBERTIAN
+          reflectance { wavelength_nm: 380 wavelength_nm: 780 value: 0.8 value: 0.4 }
+        }
+      )pb",
+      "two-rough-fields");
+  ASSERT_TRUE(material.ok()) << material.status();
+  ASSERT_TRUE(proto::ValidateMaterial(*material).ok()) << proto::ValidateMaterial(*material);
+  for (double theta : {0.0, 50.0, 80.0}) {
+    const ChunkResult fast = Trace(*material, theta, 300, false);
+    const ChunkResult plain = Trace(*material, theta, 300, true);
+    ASSERT_GT(plain.segments, 3000u) << theta;
+    EXPECT_EQ(Differences(fast, plain), 0)
+        << theta << " deg: " << fast.segments << " segments against " << plain.segments << ", "
+        << fast.samples.size() << " exits against " << plain.samples.size();
+    std::printf("two rough fields at %g deg: %llu segments, %zu exits, identical\n", theta,
+                static_cast<unsigned long long>(plain.segments), plain.samples.size());
   }
 }
 
