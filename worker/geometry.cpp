@@ -2,11 +2,13 @@
 //
 // Precision: Embree intersects in float, where a 2 mm tile resolves ~1e-4 um -- far too coarse
 // for a 50 nm film or for telling which side of a facet a ray starts on. So Embree only proposes
-// candidates: every candidate is re-intersected in double against its exact primitive (plane,
+// candidates: the one Embree chooses, and every candidate whose fate float cannot tell safely
+// (FloatDecides), is re-intersected in double against its exact primitive (plane,
 // Moller-Trumbore triangle, sphere, platelet box) from the ray's double origin, and accepted only
 // if the surface bounds the ray's medium and the ray arrives from that medium's side. The float
 // ray starts a little behind the true origin (backup_), so a hit just ahead of the origin is
-// never lost to float rounding; the double test discards what lies behind.
+// never lost to float rounding; the double test discards what lies behind. Next asks the rough
+// height fields apart from the rest of the scene, and only where a segment reaches them.
 #include "geometry.h"
 
 #include <embree3/rtcore.h>

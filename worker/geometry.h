@@ -2,8 +2,8 @@
 // layer boundaries (flat planes or Gaussian rough height fields), pigment microspheres and coated
 // mica platelets over the periodic square tile [0, W]^2. Every surface knows the media on its two
 // sides; a ray carries its medium, and surfaces that do not bound it are ignored. Embree finds
-// the candidates in float; each is refined in double against its exact primitive (plane,
-// triangle, sphere, platelet box). Private to gonio_worker; the only file that includes
+// the candidates in float; the one accepted is refined in double against its exact primitive
+// (plane, triangle, sphere, platelet box). Private to gonio_worker; the only file that includes
 // embree3/rtcore.h is geometry.cpp.
 #ifndef GONIO_WORKER_GEOMETRY_H_
 #define GONIO_WORKER_GEOMETRY_H_
