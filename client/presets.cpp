@@ -1,5 +1,6 @@
 #include "gonio/client/presets.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <system_error>
 
@@ -30,6 +31,8 @@ absl::Status UnknownPreset(const std::string& name) {
 std::vector<std::string> ListPresets() {
   std::vector<std::string> names;
   for (const internal::EmbeddedPreset& p : internal::EmbeddedPresets()) names.push_back(p.name);
+  // By name: the files' order puts "pearl-3coat.textproto" before "pearl.textproto".
+  std::sort(names.begin(), names.end());
   return names;
 }
 

@@ -3,6 +3,8 @@ add_library(gonio_worker
   height_field.cpp
   inclusions.cpp
   platelet_optics.cpp
+  stack_optics.cpp
+  coherence.cpp
   geometry.cpp
   ray_tree.cpp
   tracer.cpp
@@ -22,3 +24,6 @@ target_link_libraries(gonio-worker PRIVATE gonio::worker CLI11::CLI11 spdlog::sp
 # results are the same bit for bit.
 set_source_files_properties(geometry.cpp ray_tree.cpp optics.cpp inclusions.cpp height_field.cpp
                             PROPERTIES COMPILE_OPTIONS "-O3")
+# The stacks' closed form (issue 25) is complex arithmetic on finite values only: Fortran's rules
+# (no NaN recovery in products, __muldc3) keep its node loop inline.
+set_source_files_properties(stack_optics.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fcx-fortran-rules")

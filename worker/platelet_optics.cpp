@@ -5,6 +5,8 @@
 #include <limits>
 #include <numeric>
 
+#include "stack_optics.h"
+
 namespace gonio::worker {
 namespace {
 
@@ -19,12 +21,6 @@ constexpr double kSameState = 1e-9;
 // terms.
 constexpr double kMaxPhaseStep = 0.5;
 constexpr int kMinIntervals = 2, kMaxIntervals = 8;
-// The closed form's rule (FaceHit): the first node spacing lets the round-trip phase of the
-// whole stack advance by at most this (rad); nodes are then doubled until the bin average settles
-// within kClosedTolerance of the power, up to kMaxClosedIntervals.
-constexpr double kClosedPhaseStep = 0.5;
-constexpr double kClosedTolerance = 1e-8;
-constexpr int kMaxClosedIntervals = 1024;
 // Members weaker than this fraction of the strongest do not set the node spacing.
 constexpr double kStrong = 1e-6;
 // A hit whose tree grows past this many segments (rays walking along a platelet towards an
@@ -233,17 +229,14 @@ double PlateletTracer::Trace(const PlateletInclusion& p, const PlateletIndices& 
 // A hit through a face, in closed form (issue 9, cheaper platelet hits). Its waves see the faces
 // only (the film continued past the side walls, see Trace), so the platelet is a plane-parallel
 // coating / mica / coating stack in the matrix, and the complete Airy series of the tree -- summed
-// to infinite depth, nothing cut -- is the characteristic-matrix result (Born and Wolf 1.6.2,
-// tilted admittances eta_s = n cos, eta_p = n / cos). s and p are the stack's
-// eigenpolarizations, so a beam's power for the two incoherent fields is
-// sum_k (|r_s|^2 |E_ks|^2 + |r_p|^2 |E_kp|^2) / 2, bin-averaged by composite Simpson in sigma as
-// Collapse does; R + T = 1 at every node, so the ledger balances to rounding. One beam reflects
-// from the entry point, one leaves the far face, shifted by the refracted walk through the
-// layers. Each carries the polarization of its coefficients at the centre of the middle active
-// bin, scaled to their spectral mean powers (a beam's polarization varies with wavelength; the
-// tree carried its strongest member's instead). Against the tree the powers agree to its cut
-// (tests/worker/platelet_closed_form_test.cpp) at a hundredth of the cost: the tree spent ~95%
-// of a pearl paint's time in its members' merges and Simpson sums.
+// to infinite depth, nothing cut -- is the characteristic-matrix result of stack_optics.h,
+// bin-averaged; R + T = 1 at every node, so the ledger balances to rounding. s and p are the
+// stack's eigenpolarizations, and their powers differ from bin to bin, so the hit leaves as four
+// beams (issue 25 item 2): reflected s and p from the entry point, transmitted s and p from the
+// far face, shifted by the refracted walk through the layers; each carries its own polarization
+// and its own spectrum, so the next Fresnel event sees every bin's s/p split (one beam of the
+// spectral mean polarization, before, lost it). Against the tree the powers agree to its cut
+// (tests/worker/platelet_closed_form_test.cpp) at a hundredth of the cost.
 void PlateletTracer::FaceHit(const PlateletInclusion& p, const PlateletIndices& n, const Vec3& lp,
                              const Vec3& ld, int side, const CVec3& e1, const CVec3& e2,
                              double in_power, const std::vector<char>& active,
@@ -260,160 +253,44 @@ void PlateletTracer::FaceHit(const PlateletInclusion& p, const PlateletIndices& 
   const double ws = 0.5 * (std::norm(es[0]) + std::norm(es[1])) / in_power;
   const double wp = 0.5 * (std::norm(ep[0]) + std::norm(ep[1])) / in_power;
 
-  // The layers in the order the ray meets them: index, thickness (nm), cosine in the layer
-  // (complex beyond its critical angle: the evanescent wave of frustrated total reflection; the
-  // matrices are even in the cosine, so its branch does not matter), tilted admittances.
-  const double sin0 = n.matrix * std::sqrt(std::max(0.0, 1.0 - ci * ci));
-  struct Film {
-    double index, nm;
-    Complex cos, eta_s, eta_p;
-  } films[3];
+  // The layers in the order the ray meets them.
   const double top[3] = {p.z[3] - p.z[2], p.z[2] - p.z[1], p.z[1] - p.z[0]};
   const double fi[3] = {n.coating, n.mica, n.coating};
-  double walk = 0.0;       // um sideways along the plane of incidence, entry to exit
-  double thickness = 0.0;  // sum of n d Re(cos), nm: the phase a bin's width sweeps
+  StackFilm films[3];
   for (int j = 0; j < 3; ++j) {
     const int k = side > 0 ? j : 2 - j;
-    Film& f = films[j];
-    f.index = fi[k];
-    f.nm = 1000.0 * top[k];
-    const double sj = sin0 / f.index;
-    f.cos = std::sqrt(Complex(1.0 - sj * sj, 0.0));
-    if (std::abs(f.cos) < 1e-12) f.cos = 1e-12;  // at the critical angle itself
-    f.eta_s = f.index * f.cos;
-    f.eta_p = f.index / f.cos;
-    if (f.cos.imag() == 0.0) {
-      walk += top[k] * sj / f.cos.real();
-      thickness += f.index * f.nm * f.cos.real();
-    }
+    films[j] = {Complex(fi[k], 0.0), 1000.0 * top[k]};
   }
-  const double eta0_s = n.matrix * ci, eta0_p = ci > 0.0 ? n.matrix / ci : 0.0;
-
-  // |r_s|^2, |r_p|^2, |t_s|^2 and |t_p|^2 summed over `count` nodes sigma = start + i step, with
-  // exp(i delta_j) by recurrence from the first node; `coef`, when given, receives r_s, r_p, t_s,
-  // t_p at the last node.
-  const auto sum_nodes = [&](double start, double step, int count, double acc[4], Complex* coef) {
-    Complex z[3], zi[3], w[3], wi[3];
-    for (int j = 0; j < 3; ++j) {
-      const Complex d0 = Complex(0.0, 2.0 * kPi * films[j].index * films[j].nm) * films[j].cos;
-      z[j] = std::exp(d0 * start);
-      w[j] = std::exp(d0 * step);
-      zi[j] = 1.0 / z[j];
-      wi[j] = 1.0 / w[j];
-    }
-    for (int q = 0; q < count; ++q) {
-      for (int pol = 0; pol < 2; ++pol) {
-        Complex m11 = 1.0, m12 = 0.0, m21 = 0.0, m22 = 1.0;
-        for (int j = 0; j < 3; ++j) {
-          const Complex c = 0.5 * (z[j] + zi[j]), sn = Complex(0.0, -0.5) * (z[j] - zi[j]);
-          const Complex eta = pol == 0 ? films[j].eta_s : films[j].eta_p;
-          const Complex bb = Complex(0.0, 1.0) * sn / eta, cc = Complex(0.0, 1.0) * eta * sn;
-          const Complex n11 = m11 * c + m12 * cc, n12 = m11 * bb + m12 * c;
-          const Complex n21 = m21 * c + m22 * cc, n22 = m21 * bb + m22 * c;
-          m11 = n11, m12 = n12, m21 = n21, m22 = n22;
-        }
-        const double e0 = pol == 0 ? eta0_s : eta0_p;
-        const Complex den = e0 * m11 + e0 * e0 * m12 + m21 + e0 * m22;
-        const Complex r = (e0 * m11 + e0 * e0 * m12 - m21 - e0 * m22) / den;
-        const Complex t = 2.0 * e0 / den;
-        acc[pol] += std::norm(r);
-        acc[2 + pol] += std::norm(t);
-        if (coef != nullptr && q + 1 == count) {
-          // The tracer's p basis (fields.h) reflects with the opposite sign of the matrices'
-          // tangential-field convention.
-          coef[pol] = pol == 0 ? r : -r;
-          coef[2 + pol] = t;
-        }
-      }
-      for (int j = 0; j < 3; ++j) z[j] *= w[j], zi[j] *= wi[j];
-    }
-  };
-  // Bin averages by the trapezoid rule on nodes doubled until its Richardson (Simpson) value
-  // settles within kClosedTolerance: the round-trip phase 4 pi sigma sum(n d cos) sets the first
-  // spacing (kClosedPhaseStep), and the faces' finesse -- how many round trips matter, many at
-  // grazing angles -- how often it halves.
   const size_t nb = bins_.size();
   sums_.assign(4 * nb, 0.0);  // <R_s>, <R_p>, <T_s>, <T_p> per bin
-  size_t first = nb, last = 0;
-  for (size_t b = 0; b < nb; ++b) {
-    if (active[b]) first = std::min(first, b), last = b;
-  }
-  Complex centre[4] = {1.0, 1.0, 1.0, 1.0};  // r_s, r_p, t_s, t_p mid-spectrum
-  if (first < nb && ci > 1e-12) {
-    const size_t b = (first + last) / 2;
-    double unused[4] = {0, 0, 0, 0};
-    sum_nodes(0.5 * (bins_[b].lo + bins_[b].hi), 0.0, 1, unused, centre);
-  }
   for (size_t b = 0; b < nb; ++b) {
     if (!active[b]) continue;
+    const StackPowers pw =
+        stack_.Average(n.matrix, n.matrix, ci, films, 3, bins_[b].lo, bins_[b].hi);
     double* out = &sums_[4 * b];
-    if (ci <= 1e-12) {  // grazing: the face reflects everything
-      out[0] = out[1] = 1.0;
-      continue;
-    }
-    const double lo = bins_[b].lo, width = bins_[b].hi - lo;
-    int k =
-        std::max(1, static_cast<int>(std::ceil(4.0 * kPi * width * thickness / kClosedPhaseStep)));
-    double h = width / k;
-    double ends[4] = {0, 0, 0, 0}, inner[4] = {0, 0, 0, 0};
-    sum_nodes(lo, width, 2, ends, nullptr);
-    if (k > 1) sum_nodes(lo + h, h, k - 1, inner, nullptr);
-    double trap[4], simpson[4];
-    for (int i = 0; i < 4; ++i) trap[i] = h * (0.5 * ends[i] + inner[i]);
-    for (bool settled = false, have_simpson = false; !settled;) {
-      double mid[4] = {0, 0, 0, 0};
-      sum_nodes(lo + 0.5 * h, h, k, mid, nullptr);
-      settled = true;
-      for (int i = 0; i < 4; ++i) {
-        const double finer = 0.5 * trap[i] + 0.5 * h * mid[i];
-        const double s = (4.0 * finer - trap[i]) / 3.0;
-        // The first level compares Simpson with the finer trapezoid (a bound on the latter's
-        // error), later ones two Simpson values.
-        const double change = std::abs(s - (have_simpson ? simpson[i] : finer));
-        settled &= change <= kClosedTolerance * width;
-        trap[i] = finer;
-        simpson[i] = s;
-      }
-      have_simpson = true;
-      k *= 2;
-      h *= 0.5;
-      if (k >= kMaxClosedIntervals) settled = true;
-    }
-    for (int i = 0; i < 4; ++i) out[i] = simpson[i] / width;
+    out[0] = pw.rs, out[1] = pw.rp, out[2] = pw.ts, out[3] = pw.tp;
   }
-  // The beams: reflected first, as the tree found them.
-  for (int which = 0; which < 2; ++which) {
-    const bool refl = which == 0;
-    double mean_s = 0.0, mean_p = 0.0;
-    int count = 0;
+  const double walk = StackWalkUm(n.matrix, ci, films, 3);
+  // The beams: reflected s, reflected p, transmitted s, transmitted p.
+  for (int which = 0; which < 4; ++which) {
+    const bool refl = which < 2, is_s = which % 2 == 0;
+    const double w = is_s ? ws : wp;
+    // A polarization carrying nothing (or ~1e-32 of rounding in a purely s or p wave) makes no
+    // beam; what it would carry is booked as cut off (InteractPlatelet: in minus out).
+    if (!(w > 1e-15)) continue;
     PlateletBeam out;
     out.power.assign(nb, 0.0);
     bool any = false;
     for (size_t b = 0; b < nb; ++b) {
       if (!active[b]) continue;
-      const double ps = sums_[4 * b + (refl ? 0 : 2)], pp = sums_[4 * b + (refl ? 1 : 3)];
-      out.power[b] = ws * ps + wp * pp;
+      out.power[b] = w * sums_[4 * b + which];
       any |= out.power[b] > 0.0;
-      mean_s += ps;
-      mean_p += pp;
-      ++count;
     }
     if (!any) continue;
-    mean_s /= count;
-    mean_p /= count;
-    const Complex* cc = refl ? centre : centre + 2;
-    const auto coefficient = [](Complex c, double mean) {
-      const double a = std::abs(c);
-      return (a > 0.0 ? c / a : Complex(1.0, 0.0)) * std::sqrt(mean);
-    };
-    const Complex cs = coefficient(cc[0], mean_s), cp = coefficient(cc[1], mean_p);
     const Vec3 dir = refl ? r_dir : ld;
-    const Vec3 pb = refl ? p_r : p_i;
-    CVec3 f1 = Scaled(s, cs * es[0]) + Scaled(pb, cp * ep[0]);
-    CVec3 f2 = Scaled(s, cs * es[1]) + Scaled(pb, cp * ep[1]);
-    const double fp = FieldPower(f1, f2);
-    if (!(fp > 0.0)) continue;
-    const double norm = 1.0 / std::sqrt(fp);
+    const Vec3 basis = is_s ? s : (refl ? p_r : p_i);
+    const Complex* c = is_s ? es : ep;
+    const double norm = 1.0 / std::sqrt(w * in_power);  // FieldPower 1
     Vec3 exit = lp;
     if (!refl) {
       const double h = std::sqrt(ld.x * ld.x + ld.y * ld.y);
@@ -422,8 +299,9 @@ void PlateletTracer::FaceHit(const PlateletInclusion& p, const PlateletIndices& 
     }
     out.point = p.center + ToWorld(p, exit);
     out.dir = Normalize(ToWorld(p, dir));
-    out.e1 = WorldField(p, f1 * norm);
-    out.e2 = WorldField(p, f2 * norm);
+    out.e1 = WorldField(p, Scaled(basis, c[0] * norm));
+    out.e2 = WorldField(p, Scaled(basis, c[1] * norm));
+    out.transmitted = !refl;
     beams->push_back(std::move(out));
   }
 }

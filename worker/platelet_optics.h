@@ -8,9 +8,9 @@
 // as summing far away, but lets the rest of the tracer carry one ray per beam instead of the
 // hundreds of members a three-film stack produces -- otherwise every further platelet the beam
 // meets would multiply the tree again. The beam's members are a few um apart at most; the beam
-// is carried on from its strongest member's exit point and with its polarization (an
-// approximation: the polarization of a beam varies slightly with wavelength) and starts a new
-// coherence group.
+// is carried on from its strongest member's exit point and starts a new coherence group. A face
+// hit (closed form, stack_optics.h) leaves as separate s and p beams, each with its own spectrum;
+// a tree's beam carries its strongest member's polarization.
 #ifndef GONIO_WORKER_PLATELET_OPTICS_H_
 #define GONIO_WORKER_PLATELET_OPTICS_H_
 
@@ -18,6 +18,7 @@
 
 #include "fields.h"
 #include "inclusions.h"
+#include "stack_optics.h"
 
 namespace gonio::worker {
 
@@ -31,6 +32,7 @@ struct PlateletBeam {
   Vec3 dir;                   // world, unit
   CVec3 e1, e2;               // the strongest member's fields, scaled to FieldPower(e1, e2) = 1
   std::vector<double> power;  // per bin: bin-averaged coherent power / incoming field power
+  bool transmitted = false;   // through the stack (a coherent flat stack's beams: ray_tree.cpp)
 };
 
 // Spectral bins as wavenumber intervals [lo, hi] in 1/nm (proto::WavelengthBin's sigma range).
@@ -97,6 +99,7 @@ class PlateletTracer {
   std::vector<double> sums_;
   std::vector<char> dead_;
   std::vector<Complex> z_, w_;
+  StackAverager stack_;  // FaceHit's closed form
 };
 
 }  // namespace gonio::worker

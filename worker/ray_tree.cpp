@@ -5,6 +5,7 @@
 #include <numeric>
 
 #include "gonio/proto/material_io.h"
+#include "gonio/worker/coherence.h"
 
 namespace gonio::worker {
 namespace {
@@ -26,6 +27,11 @@ constexpr double kNegligiblePower = 1e-200;
 // as fast), and its per-lag phase factors by recurrence, re-seeded exactly every kPhaseReseed
 // lags (the recurrence's error grows by ~1e-16 per step).
 constexpr size_t kFftMembers = 64;
+// A coherent stack's bin averages settle within this (absolute, on every power): far below any
+// Monte Carlo error, and the ledger balances whatever it is (R + T + A = 1 at every node), at
+// half the nodes of the platelets' 1e-8 (a film on a spacer over a Lambertian: 2.7 s against
+// 3.9 s for 5 x 10^4 rays).
+constexpr double kStackTolerance = 1e-6;
 constexpr size_t kPhaseReseed = 32;
 
 // a * b without std::complex's NaN recovery (__muldc3), which keeps the loops below inlined.
@@ -123,6 +129,42 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
     flat &= s.kind == Surface::Kind::kFresnel && s.rough == nullptr;
   }
   task.translation_invariant = flat;
+  // Coherent flat stacks: maximal runs of coherent layers k0..k1, between surfaces k0 and k1 + 1
+  // (geometry.h numbering: layer k is medium k + 1, below surface k).
+  task.stack_of_surface.assign(geometry->surfaces().size(), -1);
+  if (!flat) {
+    const std::vector<LayerCoherence> layers = ClassifyLayers(material, bins);
+    const int n = static_cast<int>(layers.size());
+    for (int k0 = 0; k0 < n;) {
+      if (layers[k0].trace != LayerCoherence::Trace::kCoherentStack) {
+        ++k0;
+        continue;
+      }
+      int k1 = k0;
+      while (k1 + 1 < n && layers[k1 + 1].trace == LayerCoherence::Trace::kCoherentStack) ++k1;
+      CoherentStack st;
+      st.top_surface = k0;
+      st.bottom_surface = k1 + 1;
+      st.upper = geometry->surfaces()[k0].upper;
+      st.lower = geometry->surfaces()[k1 + 1].lower;
+      st.films = k1 - k0 + 1;
+      for (size_t b = 0; b < bins.size(); ++b) {
+        for (int k = k0; k <= k1; ++k) {
+          // Bouguer's alpha (1/um of intensity) as an extinction coefficient: alpha = 4 pi k /
+          // lambda, lambda in um; N = n - i k in stack_optics.h's convention.
+          const Medium& m = task.media[k + 1];
+          const double alpha = m.alpha.empty() ? 0.0 : m.alpha[b];
+          const double kappa = alpha * bins[b].center_nm * 1e-3 / (4.0 * kPi);
+          st.film.push_back(
+              {Complex(m.index, -kappa), proto::LayerThicknessUm(material.layers(k)) * 1000.0});
+        }
+      }
+      const int id = static_cast<int>(task.stacks.size());
+      for (int sfc = k0; sfc <= k1 + 1; ++sfc) task.stack_of_surface[sfc] = id;
+      task.stacks.push_back(std::move(st));
+      k0 = k1 + 1;
+    }
+  }
   const bool one_azimuth = plan.phi_deg_size() <= 1;
   task.azimuth_average =
       !flat && (plan.has_azimuth_average() ? plan.azimuth_average() : one_azimuth);
@@ -288,6 +330,10 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
     Lambertian(r, amp, rng);
     return;
   }
+  if (ev.surface >= 0 && t_.stack_of_surface[ev.surface] >= 0) {
+    InteractStack(r, amp, t_.stacks[t_.stack_of_surface[ev.surface]], ev, rng);
+    return;
+  }
   const bool from_upper = r.medium == ev.upper;
   const int other = from_upper ? ev.lower : ev.upper;
   const int other_instance = from_upper ? ev.lower_instance : ev.upper_instance;
@@ -334,7 +380,10 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
     }
     has_trans = false;
   }
-  if (ev.planar && !r.scattered) {
+  // Planar trees are a translation-invariant task's (its one tree is exact); elsewhere coherence
+  // lives in the coherent stacks (InteractStack), and a flat boundary outside them -- of a layer
+  // too thick to be coherent, or of a single interface -- is a Fresnel event like any other.
+  if (ev.planar && !r.scattered && t_.translation_invariant) {
     Spawn(reflected(), amp, peak, t_.coherent_cut);
     if (has_trans) Spawn(transmitted(), amp, peak, t_.coherent_cut);
     return;
@@ -359,6 +408,14 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
     if (!surface) --splits_left_;
     Ray refl = reflected(), trans = transmitted();
     refl.scattered = trans.scattered = true;
+    if (ev.planar) {
+      // Children of a flat boundary may leave parallel to their relatives (a specular exit and
+      // the light reflected below it), and across a layer too thick to be coherent they add in
+      // power, as their relatives that meet a scatterer do: new groups keep the ledger's two
+      // sides alike (issue 25).
+      refl.group = ++next_group_;
+      trans.group = ++next_group_;
+    }
     Spawn(refl, amp, peak, 0.0, &rng);
     Spawn(trans, amp, peak, 0.0, &rng);
     return;
@@ -384,15 +441,50 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
   Spawn(c, amp, peak, 0.0, &rng);
 }
 
-// A platelet: its internal tree (platelet_optics.h) returns one beam per exit direction, each
-// with its own spectrum. What the truncated tree did not return -- the power of its cut
-// branches and the interference they would have added, so possibly a little negative -- is
-// counted as cut off: the platelet is lossless, so in minus out is exactly what truncation took.
-// Beams are traced deterministically for the first platelet an incident ray meets (if all carry
-// at least the threshold); after that Russian roulette per bin with one common random number:
-// bin b follows beam c with probability P_cb / sum_c P_cb and carries all of the bin's power, so
-// the ledger stays exact in every bin, and the bins follow one beam together wherever their
-// spectra allow.
+template <typename ChildOf>
+void RayTreeTracer::SpawnBeams(const double* amp, bool split, Rng& rng, ChildOf child_of) {
+  scratch_.resize(bins_);
+  if (split) {
+    for (const PlateletBeam& beam : beams_) {
+      for (int b = 0; b < bins_; ++b) scratch_[b] = amp[b] * std::sqrt(beam.power[b]);
+      Spawn(child_of(beam), scratch_.data(), Peak(scratch_.data()), 0.0, &rng);
+    }
+    return;
+  }
+  const double u = rng.Uniform();
+  scratch2_.assign(bins_, -1.0);  // chosen beam per bin
+  for (int b = 0; b < bins_; ++b) {
+    double total = 0.0;
+    for (const PlateletBeam& beam : beams_) total += beam.power[b];
+    double acc = 0.0;
+    for (size_t c = 0; c < beams_.size(); ++c) {
+      acc += beams_[c].power[b];
+      if (u * total < acc || c + 1 == beams_.size()) {
+        scratch2_[b] = static_cast<double>(c);
+        break;
+      }
+    }
+    scratch_[b] = total;
+  }
+  for (size_t c = 0; c < beams_.size(); ++c) {
+    std::vector<double>& a = scratch3_;
+    a.assign(bins_, 0.0);
+    bool any = false;
+    for (int b = 0; b < bins_; ++b) {
+      if (scratch2_[b] != static_cast<double>(c) || !(scratch_[b] > 0.0)) continue;
+      a[b] = amp[b] * std::sqrt(scratch_[b]);
+      any = true;
+    }
+    if (any) Spawn(child_of(beams_[c]), a.data(), Peak(a.data()), 0.0, &rng);
+  }
+}
+
+// A platelet: its internal tree (platelet_optics.h) returns one beam per exit direction and
+// polarization, each with its own spectrum. What the truncated tree did not return -- the power
+// of its cut branches and the interference they would have added, so possibly a little negative
+// -- is counted as cut off: the platelet is lossless, so in minus out is exactly what truncation
+// took. Beams are traced deterministically for the first platelet an incident ray meets (if all
+// carry at least the threshold); after that Russian roulette per bin (SpawnBeams).
 void RayTreeTracer::InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng) {
   const PlateletBody& body = t_.geometry->platelets()[ev.platelet];
   active_.resize(bins_);
@@ -429,41 +521,127 @@ void RayTreeTracer::InteractPlatelet(const Ray& r, const double* amp, const Even
     for (int b = 0; b < bins_; ++b) p = std::max(p, amp[b] * amp[b] * in_power * beam.power[b]);
     all_above &= p >= t_.power_threshold;
   }
-  scratch_.resize(bins_);
-  if (platelet_splits_left_ > 0 && all_above) {
-    --platelet_splits_left_;
-    for (const PlateletBeam& beam : beams_) {
-      for (int b = 0; b < bins_; ++b) scratch_[b] = amp[b] * std::sqrt(beam.power[b]);
-      Spawn(child_of(beam), scratch_.data(), Peak(scratch_.data()), 0.0, &rng);
-    }
-    return;
-  }
-  const double u = rng.Uniform();
-  scratch2_.assign(bins_, -1.0);  // chosen beam per bin
+  const bool split = platelet_splits_left_ > 0 && all_above;
+  if (split) --platelet_splits_left_;
+  SpawnBeams(amp, split, rng, child_of);
+}
+
+// A coherent flat stack met from outside (issue 25 item 1): the whole stack's Airy series in
+// closed form per bin (stack_optics.h), for the ray's s and p powers in its plane of incidence,
+// so whatever meets it -- the incident ray, light scattered below it, a ray refracted by a rough
+// interface above it, split or rouletted -- sees its interference. It leaves as up to four beams,
+// reflected and transmitted, s and p (item 2: each with its own spectrum, so the next Fresnel
+// event sees every bin's split), each a new coherence group; the films' absorption is booked at
+// once, and so is what a black half-space below takes. The beams split as a Fresnel event does
+// (Interact): every one from the ambient (plan.surface_splits) or within the incident ray's
+// split budget, else Russian roulette per bin (SpawnBeams).
+void RayTreeTracer::InteractStack(const Ray& r, const double* amp, const CoherentStack& st,
+                                  const Event& ev, Rng& rng) {
+  const bool down = r.medium == st.upper;
+  const int exit_medium = down ? st.lower : st.upper;
+  const Vec3 facing = Dot(r.dir, ev.normal) < 0.0 ? ev.normal : -ev.normal;
+  const double ci = std::clamp(-Dot(r.dir, facing), 0.0, 1.0);
+  const Vec3 s = SDirection(r.dir, facing);
+  const Vec3 p_i = Cross(s, r.dir);
+  const double in_power = FieldPower(r.e1, r.e2);
+  if (!(in_power > 0.0)) return;
+  const Complex es[2] = {Project(r.e1, s), Project(r.e2, s)};
+  const Complex ep[2] = {Project(r.e1, p_i), Project(r.e2, p_i)};
+  const double ws = 0.5 * (std::norm(es[0]) + std::norm(es[1])) / in_power;
+  const double wp = 0.5 * (std::norm(ep[0]) + std::norm(ep[1])) / in_power;
+  const double n0 = t_.media[r.medium].index, ne = t_.media[exit_medium].index;
+  const bool black = t_.media[exit_medium].black;
+  // Per bin: <R_s>, <R_p>, <T_s>, <T_p>, with the films in the order the ray meets them.
+  static_assert(kMaxStackFilms >= proto::kMaxLayers, "a stack may hold every layer");
+  const int count = st.films;
+  stack_films_.resize(count);
+  StackFilm* films = stack_films_.data();
+  std::vector<double>& sums = power_;
+  sums.assign(4 * bins_, 0.0);
   for (int b = 0; b < bins_; ++b) {
-    double total = 0.0;
-    for (const PlateletBeam& beam : beams_) total += beam.power[b];
-    double acc = 0.0;
-    for (size_t c = 0; c < beams_.size(); ++c) {
-      acc += beams_[c].power[b];
-      if (u * total < acc || c + 1 == beams_.size()) {
-        scratch2_[b] = static_cast<double>(c);
-        break;
-      }
+    if (!(amp[b] > 0.0)) continue;
+    for (int j = 0; j < count; ++j) {
+      films[j] = st.film[b * st.films + (down ? j : st.films - 1 - j)];
     }
-    scratch_[b] = total;
+    const StackPowers pw = stack_.Average(n0, ne, ci, films, count, t_.sigma_bins[b].lo,
+                                          t_.sigma_bins[b].hi, kStackTolerance);
+    double* o = &sums[4 * b];
+    o[0] = pw.rs, o[1] = pw.rp, o[2] = pw.ts, o[3] = pw.tp;
   }
-  for (size_t c = 0; c < beams_.size(); ++c) {
-    std::vector<double>& a = scratch3_;
-    a.assign(bins_, 0.0);
+  // The transmitted direction (Snell between the outer media) and where it leaves the stack:
+  // the far surface, shifted by the refracted walk through the films.
+  const double eta = n0 / ne, sin2t = eta * eta * (1.0 - ci * ci);
+  const bool through = sin2t < 1.0;
+  Vec3 t_dir, t_point = ev.point;
+  if (through) {
+    const double ct = std::sqrt(1.0 - sin2t);
+    t_dir = Unit(r.dir * eta + facing * (eta * ci - ct));
+    const double h = std::sqrt(r.dir.x * r.dir.x + r.dir.y * r.dir.y);
+    const double walk = StackWalkUm(n0, ci, films, count);
+    if (h > 0.0) t_point = t_point + Vec3(r.dir.x / h, r.dir.y / h, 0.0) * walk;
+    t_point.z = t_.geometry->surfaces()[down ? st.bottom_surface : st.top_surface].z_um;
+  }
+  const Vec3 r_dir = Unit(r.dir + facing * (2.0 * ci));
+  beams_.clear();
+  for (int which = 0; which < 4; ++which) {
+    const bool refl = which < 2, is_s = which % 2 == 0;
+    const double w = is_s ? ws : wp;
+    if (!(w > 1e-15) || (!refl && (!through || black))) continue;
+    PlateletBeam beam;
+    beam.power.assign(bins_, 0.0);
     bool any = false;
     for (int b = 0; b < bins_; ++b) {
-      if (scratch2_[b] != static_cast<double>(c) || !(scratch_[b] > 0.0)) continue;
-      a[b] = amp[b] * std::sqrt(scratch_[b]);
-      any = true;
+      beam.power[b] = w * sums[4 * b + which];
+      any |= beam.power[b] > 0.0;
     }
-    if (any) Spawn(child_of(beams_[c]), a.data(), Peak(a.data()), 0.0, &rng);
+    if (!any) continue;
+    const Vec3 dir = refl ? r_dir : t_dir;
+    const Vec3 basis = is_s ? s : Cross(s, dir);
+    const Complex* c = is_s ? es : ep;
+    const double norm = 1.0 / std::sqrt(w * in_power);  // FieldPower 1
+    beam.point = refl ? ev.point : t_point;
+    beam.dir = dir;
+    beam.e1 = Scaled(basis, c[0] * norm);
+    beam.e2 = Scaled(basis, c[1] * norm);
+    beam.transmitted = !refl;
+    beams_.push_back(std::move(beam));
   }
+  // The ledger: the films' absorption, what the black half-space takes, and the rounding of a
+  // polarization too weak to form a beam -- in minus the beams' power, bin by bin.
+  for (int b = 0; b < bins_; ++b) {
+    if (!(amp[b] > 0.0)) continue;
+    double out = 0.0;
+    for (const PlateletBeam& beam : beams_) out += beam.power[b];
+    out_->absorbed[b] += amp[b] * amp[b] * in_power * (1.0 - out);
+  }
+  if (beams_.empty()) return;
+  const double scale = std::sqrt(in_power);
+  auto child_of = [&](const PlateletBeam& beam) {
+    Ray c = r;
+    c.pos = beam.point;
+    c.dir = beam.dir;
+    c.e1 = beam.e1 * scale;
+    c.e2 = beam.e2 * scale;
+    c.depth = r.depth + 1;
+    c.wraps = 0;
+    c.instance = -1;
+    c.left_sphere = -1;
+    c.medium = beam.transmitted ? exit_medium : r.medium;
+    c.group = ++next_group_;  // the stack's interference is summed already
+    c.scattered = true;
+    if (beam.transmitted) t_.geometry->Wrap(&c.pos, &c.shift);
+    return c;
+  };
+  const bool surface = t_.surface_splits && r.medium == 0;
+  bool all_above = true;
+  for (const PlateletBeam& beam : beams_) {
+    double p = 0.0;
+    for (int b = 0; b < bins_; ++b) p = std::max(p, amp[b] * amp[b] * in_power * beam.power[b]);
+    all_above &= p >= t_.power_threshold;
+  }
+  const bool split = (surface || splits_left_ > 0) && all_above;
+  if (split && !surface) --splits_left_;
+  SpawnBeams(amp, split, rng, child_of);
 }
 
 void RayTreeTracer::Record(const Ray& r, const double* amp) {

@@ -17,6 +17,7 @@
 #include "gonio/sampling.pb.h"
 #include "gonio/storage/capture_tree.h"
 #include "platelet_optics.h"
+#include "stack_optics.h"
 
 namespace gonio::worker {
 
@@ -71,6 +72,17 @@ struct Medium {
   std::vector<Run> runs;
 };
 
+// A coherent flat stack of a material that is not translation invariant (issue 25;
+// gonio/worker/coherence.h says which layers): a ray meeting its top from above or its bottom
+// from below gets the closed-form reflection and transmission of the whole stack per bin and
+// polarization (stack_optics.h), as one optical element; no ray is traced inside it.
+struct CoherentStack {
+  int top_surface = 0, bottom_surface = 0;  // geometry surfaces
+  int upper = 0, lower = 0;                 // the media outside it, above and below
+  int films = 0;                            // layers in it
+  std::vector<StackFilm> film;              // bin-major, top to bottom: film[b * films + j]
+};
+
 // Read-only state shared by every chunk of a task.
 struct Task {
   const SampleGeometry* geometry = nullptr;
@@ -102,6 +114,10 @@ struct Task {
   // by +psi in tile coordinates, its exits turned back by -psi): the BRDF averaged over the
   // sample's orientations (SamplingPlan.azimuth_average). Never for a translation-invariant task.
   bool azimuth_average = false;
+  // The coherent flat stacks (none in a translation-invariant task, whose single ray tree is
+  // exact), and per geometry surface the stack it bounds, or -1.
+  std::vector<CoherentStack> stacks;
+  std::vector<int> stack_of_surface;
 };
 
 // The task's media and bins for a validated material, plan (after WithDefaults) and incident
@@ -177,6 +193,16 @@ class RayTreeTracer {
   void Interact(const Ray& r, const double* amp, double peak, const Event& ev, Rng& rng);
   void Lambertian(const Ray& r, const double* amp, Rng& rng);
   void InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng);
+  // A coherent flat stack met from outside (CoherentStack).
+  void InteractStack(const Ray& r, const double* amp, const CoherentStack& st, const Event& ev,
+                     Rng& rng);
+  // The children of `r` along beams_ (powers per bin relative to its field power): every beam
+  // when `split`, else Russian roulette per bin with one common random number -- bin b follows
+  // beam c with probability P_cb / sum_c P_cb and carries all of the bin's power, so the ledger
+  // stays exact in every bin and the bins follow one beam together wherever their spectra allow.
+  // child_of(beam) forms a beam's ray.
+  template <typename ChildOf>
+  void SpawnBeams(const double* amp, bool split, Rng& rng, ChildOf child_of);
   // Returns Peak(amp) after it (the ray's own peak when nothing is absorbed).
   double Absorb(const Ray& r, double* amp, double distance);
   // exp(-alpha_b distance / 2) per bin of `m` into kept[0, bins).
@@ -200,6 +226,8 @@ class RayTreeTracer {
   int bins_;
   double top_z_;
   PlateletTracer platelets_;
+  StackAverager stack_;  // InteractStack's closed form
+  std::vector<StackFilm> stack_films_;
   Vec3 origin_;  // the current incident ray's start: the reference point of P and P'
   // The current ray's azimuth turn (Task::azimuth_average).
   double turn_cos_ = 1.0, turn_sin_ = 0.0;

@@ -39,3 +39,8 @@ gonio_test(paints_figures_closed_form_test LABEL physics SOURCES figures_closed_
            LIBS gonio_paints_test_util gonio::client)
 target_include_directories(paints_figures_closed_form_test PRIVATE ${PROJECT_SOURCE_DIR}/client
                            ${PROJECT_SOURCE_DIR}/tests/storage)
+# Issue 25: coated systems -- films and clear coats over and under scatterers -- against closed
+# forms (tests/common/thin_stack.h) and the ledger.
+gonio_test(paints_coated_systems_test LABEL physics SOURCES coated_systems_test.cpp
+           LIBS gonio_paints_test_util)
+target_include_directories(paints_coated_systems_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)

@@ -28,3 +28,7 @@ target_include_directories(worker_platelet_closed_form_test PRIVATE ${PROJECT_SO
 gonio_test(worker_query_shortcuts_test LABEL physics SOURCES query_shortcuts_test.cpp
            LIBS gonio::worker gonio::client)
 target_include_directories(worker_query_shortcuts_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)
+# Issue 25: the coherent stacks' closed form against Rouard's recursion.
+gonio_test(worker_stack_optics_test LABEL physics SOURCES stack_optics_test.cpp LIBS gonio::worker)
+target_include_directories(worker_stack_optics_test PRIVATE ${PROJECT_SOURCE_DIR}/worker
+                                                            ${PROJECT_SOURCE_DIR}/tests/common)

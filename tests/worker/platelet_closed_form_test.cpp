@@ -80,8 +80,11 @@ std::vector<PlateletBeam> PurelyPolarized(const PlateletInclusion& p, const Plat
 struct Hit {
   std::vector<PlateletBeam> beams;
   double cut = 0.0;
+  // The first beam of each side (the closed form's s beam; the tree's only one), and per bin the
+  // power of all the side's beams (the closed form leaves as s and p beams, issue 25 item 2).
   const PlateletBeam* reflected = nullptr;
   const PlateletBeam* transmitted = nullptr;
+  std::vector<double> r, t;
 };
 
 Hit Trace(bool trees, const PlateletInclusion& p, const PlateletIndices& n, const Vec3& d,
@@ -95,8 +98,13 @@ Hit Trace(bool trees, const PlateletInclusion& p, const PlateletIndices& n, cons
   Hit h;
   h.cut = tracer.Trace(p, n, entry, d, e1, e2, 2, side, std::vector<char>(bins.size(), 1), rng,
                        &h.beams);
+  h.r.assign(bins.size(), 0.0);
+  h.t.assign(bins.size(), 0.0);
   for (const PlateletBeam& b : h.beams) {
-    (Dot(b.dir, d) > 1.0 - 1e-12 ? h.transmitted : h.reflected) = &b;
+    const bool through = Dot(b.dir, d) > 1.0 - 1e-12;
+    const PlateletBeam*& first = through ? h.transmitted : h.reflected;
+    if (first == nullptr) first = &b;
+    for (size_t k = 0; k < bins.size(); ++k) (through ? h.t : h.r)[k] += b.power[k];
   }
   return h;
 }
@@ -138,7 +146,7 @@ TEST(PlateletClosedForm, BeamsMatchTheObliqueStackAndTheTree) {
         const Hit closed = Trace(false, p, n, d, side), tree = Trace(true, p, n, d, side);
         const std::string what = "mica " + std::to_string(mica) + " side " + std::to_string(side) +
                                  " theta " + std::to_string(theta);
-        ASSERT_EQ(closed.beams.size(), 2u) << what;
+        ASSERT_EQ(closed.beams.size(), 4u) << what << ": reflected and transmitted, s and p";
         ASSERT_TRUE(closed.reflected && closed.transmitted) << what;
         ASSERT_TRUE(tree.reflected && tree.transmitted) << what;
         EXPECT_EQ(closed.cut, 0.0) << what;
@@ -151,14 +159,14 @@ TEST(PlateletClosedForm, BeamsMatchTheObliqueStackAndTheTree) {
         EXPECT_LT(dp, 2e-8) << what;
         worst_point = std::max(worst_point, dp);
         for (size_t b = 0; b < bins.size(); ++b) {
-          const double r = closed.reflected->power[b], t = closed.transmitted->power[b];
+          const double r = closed.r[b], t = closed.t[b];
           const double err = std::abs(r - MixedStackR(p, n, d, theta, bins[b]));
           EXPECT_LT(err, 3e-9) << what << " bin " << b;
           worst = std::max(worst, err);
           EXPECT_LT(std::abs(r + t - 1.0), 1e-12) << what << " bin " << b;
           worst_balance = std::max(worst_balance, std::abs(r + t - 1.0));
           if (theta <= 75.0) {
-            const double dt = std::abs(r - tree.reflected->power[b]);
+            const double dt = std::abs(r - tree.r[b]);
             EXPECT_LT(dt, 3e-5) << what << " bin " << b;
             worst_tree = std::max(worst_tree, dt);
           }
@@ -219,7 +227,7 @@ TEST(PlateletClosedForm, FrustratedTotalReflectionThroughAThinMica) {
     ASSERT_TRUE(closed.reflected != nullptr);
     ASSERT_TRUE(tree.reflected != nullptr);
     for (size_t b = 0; b < bins.size(); ++b) {
-      EXPECT_NEAR(closed.reflected->power[b], tree.reflected->power[b], 1e-6) << "bin " << b;
+      EXPECT_NEAR(closed.r[b], tree.r[b], 1e-6) << "bin " << b;
     }
   }
   double thin_t = 0;
@@ -229,8 +237,8 @@ TEST(PlateletClosedForm, FrustratedTotalReflectionThroughAThinMica) {
     const Hit closed = Trace(false, p, n, d, 1);
     ASSERT_TRUE(closed.reflected && closed.transmitted);
     for (size_t b = 0; b < bins.size(); ++b) {
-      EXPECT_NEAR(closed.reflected->power[b] + closed.transmitted->power[b], 1.0, 1e-12);
-      thin_t = std::max(thin_t, closed.transmitted->power[b]);
+      EXPECT_NEAR(closed.r[b] + closed.t[b], 1.0, 1e-12);
+      thin_t = std::max(thin_t, closed.t[b]);
     }
     EXPECT_GT(thin_t, 0.1);  // a 10 nm gap at kappa ~ 3e-3 / nm tunnels most of the light
   }

@@ -5,12 +5,15 @@
 //
 // The scene makes that choice visible in closed form. Scattered rays (an index-matched top with a
 // vanishing roughness: no optical effect, but every ray behind it is "scattered" and follows the
-// scattered rules) meet a flat, thin, high-index film between two media of index 1.5 at normal
-// incidence. Face reflectance R = ((4 - 1.5) / 5.5)^2, T = 1 - R. The plan's power threshold lies
-// between R T and R, so the film's first face splits deterministically (the reflection r0 is
-// kept) and every later event inside the film plays roulette, its survivor carrying T. Then, with
-// rouletted children in new groups, every incident ray reflects exactly R + T B, B = 1 when the
-// survivor leaves upwards (probability R T / (1 - R^2) = R / (1 + R)), so
+// scattered rules) meet a thin, high-index film between two media of index 1.5 at normal
+// incidence. Its top is rough by 1e-12 um too: a film between flat faces is a coherent stack,
+// traced in closed form (issue 25, tests/paints/coated_systems_test.cpp), while this one is traced
+// ray by ray, which is what this test is about. Face reflectance R = ((4 - 1.5) / 5.5)^2, T = 1 -
+// R. The plan's power threshold lies between R T and R, so the film's first face splits
+// deterministically (the reflection r0 is kept) and every later event inside the film plays
+// roulette, its survivor carrying T. Then, with rouletted children in new groups, every incident
+// ray reflects exactly R + T B, B = 1 when the survivor leaves upwards (probability R T / (1 - R^2)
+// = R / (1 + R)), so
 //   E[R] = R + T R / (1 + R) = 2 R / (1 + R)   in every bin, and R + T = 1 ray by ray.
 // A survivor that kept its group would enter r0's cluster with its scaled field: R would vary
 // with wavelength by the biased cross term (~0.1 here) and the ledger would not balance.
@@ -41,6 +44,10 @@ TEST(RouletteCoherence, RoulettedSurvivorsAddInPowerToTheirRelatives) {
   proto::Layer* film = m.add_layers();
   film->set_index(kFilm);
   film->set_optical_thickness_nm(250);  // thin: the cross terms survive the bin average
+  proto::GaussianRough* fg = film->mutable_top()->mutable_gaussian();
+  fg->set_rms_height_um(1e-12);  // not a coherent stack: its waves are traced as rays
+  fg->set_correlation_length_um(1);
+  fg->set_seed(4);
   m.mutable_backing()->set_kind(proto::Backing::TRANSPARENT);
   m.mutable_backing()->set_index(kMatrix);
 
