@@ -24,6 +24,7 @@
 #include "gonio/proto/plan.h"
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
+#include "gonio/worker/coherence.h"
 #include "google/protobuf/util/json_util.h"
 #include "json_writer.h"
 #include "logs_command.h"
@@ -352,7 +353,30 @@ absl::Status CmdInfo(const Options& o) {
   if (!sha256.ok()) return sha256.status();
   const proto::BrdfSphere& sphere = db->sphere;
   const std::vector<double> nm(sphere.wavelength_nm().begin(), sphere.wavelength_nm().end());
+  // Where coherence ends (issue 25): how the tracer treated each layer for this job's bins.
+  const std::vector<worker::LayerCoherence> coherence =
+      worker::ClassifyLayers(db->material, proto::WavelengthBins(proto::WithDefaults(db->plan)));
+  auto trace_name = [](worker::LayerCoherence::Trace t) {
+    switch (t) {
+      case worker::LayerCoherence::Trace::kExactTree:
+        return "exact_tree";
+      case worker::LayerCoherence::Trace::kCoherentStack:
+        return "coherent_stack";
+      case worker::LayerCoherence::Trace::kIncoherent:
+        break;
+    }
+    return "incoherent";
+  };
   if (o.json) {
+    std::vector<std::string> layers;
+    for (size_t k = 0; k < coherence.size(); ++k) {
+      layers.push_back(JsonObject()
+                           .String("name", db->material.layers(static_cast<int>(k)).name())
+                           .String("trace", trace_name(coherence[k].trace))
+                           .Number("fringes", coherence[k].fringes)
+                           .String("note", coherence[k].note)
+                           .str());
+    }
     std::vector<std::string> incident;
     for (const proto::IncidentSample& s : sphere.incident()) {
       incident.push_back(JsonObject()
@@ -375,6 +399,7 @@ absl::Status CmdInfo(const Options& o) {
                     .Number("min_nm", sphere.min_nm())
                     .Number("max_nm", sphere.max_nm())
                     .Raw("incident", internal::JsonArray(incident))
+                    .Raw("layers", internal::JsonArray(layers))
                     .Integer("records", static_cast<int64_t>(info->records))
                     .Integer("reflected_records", static_cast<int64_t>(info->reflected_records))
                     .Integer("transmitted_records", static_cast<int64_t>(info->transmitted_records))
@@ -393,6 +418,11 @@ absl::Status CmdInfo(const Options& o) {
               db->material.description().empty() ? "" : ": ", db->material.description().c_str());
   std::printf("wavelengths  %zu bins over %g-%g nm, centres %s nm\n", nm.size(), sphere.min_nm(),
               sphere.max_nm(), absl::StrJoin(nm, " ").c_str());
+  for (size_t k = 0; k < coherence.size(); ++k) {
+    const std::string& name = db->material.layers(static_cast<int>(k)).name();
+    std::printf("%s layers[%zu]%s%s: %s\n", k == 0 ? "layers      " : "            ", k,
+                name.empty() ? "" : " ", name.c_str(), coherence[k].note.c_str());
+  }
   std::printf("incident     %d directions (theta, phi in degrees; rays):\n",
               sphere.incident_size());
   for (const proto::IncidentSample& s : sphere.incident()) {

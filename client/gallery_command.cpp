@@ -393,6 +393,24 @@ absl::Status Gallery::Run() {
            "index 1.1, for a lustrous directional-diffuse reflection with little specular. " +
                Describe({"pearl"}, paint_plan));
 
+  // Beyond the paper: coated systems (issue 25), a film or clear coat over what scatters.
+  const std::vector<std::string> coated = {"clearcoat-paint", "pearl-3coat", "ar-coated-matte",
+                                           "film-on-lambertian"};
+  dbs.clear();
+  if (absl::Status s = compute_all(coated, false, &dbs); !s.ok()) return s;
+  if (absl::Status s = RenderFigure("coated.png", render::Figure6Layout(materials(dbs), bins), 0);
+      !s.ok()) {
+    return s;
+  }
+  AddEntry("Coated systems (beyond the paper)", "coated.png",
+           "Four tori of coated systems, each flat coherent stack traced as one optical element: "
+           "the Figure 6 blue paint under a 40 um clear coat (top left), a three-coat pearl -- "
+           "the Figure 13 platelets between a clear coat and a white base (top right), matte "
+           "glass with a quarter-wave MgF2 anti-reflection film (bottom left), and the 310.5 nm "
+           "blue film on a spacer over a grey diffuse backing (bottom right), whose interference "
+           "colour sits on the diffuse light. " +
+               Describe(coated, paint_plan));
+
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (absl::Status s = WriteIndex(seconds); !s.ok()) return s;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 
 #include "gonio/client/presets.h"
@@ -83,6 +84,53 @@ TEST(CliSmoke, RunWritesMaterialNameDbByDefault) {
             static_cast<double>(std::filesystem::file_size(dir.File("thin-film-218.5.db"))));
 }
 
+// Issue 25: `gonio info` says how each layer was traced -- a thin film over something that
+// scatters as a coherent stack in closed form, a layer too thick for a bin's phase to mean
+// anything in power (with its fringe count), one against a diffuse backing by rays -- and a flat
+// stack alone as one exact ray tree.
+TEST(CliSmoke, InfoSaysWhichLayersWereTracedCoherently) {
+  TempDir dir;
+  const std::string material = dir.File("coated.textproto");
+  {
+    std::FILE* f = std::fopen(material.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs(
+        "name: \"coated\"\n"
+        "layers { name: \"film\" index: 2.3 optical_thickness_nm: 310.5 }\n"
+        "layers { name: \"pane\" index: 1.5 thickness_um: 200 }\n"
+        "layers { name: \"spacer\" index: 1.3 thickness_um: 20 }\n"
+        "backing { kind: LAMBERTIAN reflectance { wavelength_nm: 380 value: 0.5 } }\n",
+        f);
+    std::fclose(f);
+  }
+  testing::CommandResult r =
+      Gonio({"run", material, "--theta", "0", "--rays", "100", "-o", "coated.db"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  r = Gonio({"info", "coated.db", "--json"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  const testing::Json j = ParseJson(r.out);
+  const auto& layers = j["layers"].array;
+  ASSERT_EQ(layers.size(), 3u) << r.out;
+  EXPECT_EQ(layers[0]["name"].string, "film");
+  EXPECT_EQ(layers[0]["trace"].string, "coherent_stack");
+  EXPECT_LT(layers[0]["fringes"].number, 0.1);  // 2 x 310.5 nm x (1/760 - 1/780) nm^-1
+  EXPECT_EQ(layers[1]["trace"].string, "incoherent");
+  EXPECT_NEAR(layers[1]["fringes"].number, 2 * 1.5 * 200e3 * (1 / 760.0 - 1 / 780.0), 1e-9);
+  EXPECT_THAT(layers[1]["note"].string, HasSubstr("meaningless"));
+  EXPECT_EQ(layers[2]["trace"].string, "incoherent");
+  EXPECT_THAT(layers[2]["note"].string, HasSubstr("diffuse"));
+  r = Gonio({"info", "coated.db"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  EXPECT_THAT(r.out, HasSubstr("layers[0] film: coherent flat stack"));
+  EXPECT_THAT(r.out, HasSubstr("layers[1] pane: incoherent: its round trip spans 20.2 fringes"));
+
+  r = Gonio({"run", "thin-film-310.5", "--rays", "1", "-o", "film.db"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  r = Gonio({"info", "film.db", "--json"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  EXPECT_EQ(ParseJson(r.out)["layers"].array.at(0)["trace"].string, "exact_tree");
+}
+
 // `gonio run PRESET --theta 30 --rays RAYS --wavelengths 1 -o NAME EXTRA...` in `dir`, then the
 // --json of `gonio eval NAME --in 30,0 --out 25,200`.
 std::string RunThenEval(const TempDir& dir, const std::string& preset, const std::string& rays,
@@ -137,14 +185,16 @@ const std::vector<std::string> kFigure9Names = {
     "thin-film-218.5", "thin-film-264.5", "thin-film-310.5", "thin-film-345.0",
     "thin-film-448.5", "thin-film-517.5", "thin-film-586.5", "thin-film-667.0"};
 
-TEST(Presets, NamesAreTheEightFilmsTheGlassPaneAndTheSection4Paints) {
+TEST(Presets, NamesAreTheEightFilmsTheGlassPaneTheSection4PaintsAndTheCoatedSystems) {
   std::vector<std::string> expected = {"glass-pane"};
   expected.insert(expected.end(), kFigure9Names.begin(), kFigure9Names.end());
   // Issue 4's presets (paper section 4); tests/paints checks what they contain.
   for (const char* name :
        {"iridescent-blue", "paint-particle-10", "paint-particle-20", "paint-particle-40",
         "paint-particle-80", "paint-rough-0", "paint-rough-1.5", "paint-rough-3", "paint-rough-6",
-        "pearl", "rough-interface-1.5", "rough-interface-3", "rough-interface-6", "sunglasses"}) {
+        "pearl", "rough-interface-1.5", "rough-interface-3", "rough-interface-6", "sunglasses",
+        // Issue 25's coated systems.
+        "clearcoat-paint", "pearl-3coat", "ar-coated-matte", "film-on-lambertian"}) {
     expected.push_back(name);
   }
   std::sort(expected.begin(), expected.end());
