@@ -441,13 +441,51 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
   Spawn(c, amp, peak, 0.0, &rng);
 }
 
+void RayTreeTracer::BookBeamResidual(const double* amp, double in_power,
+                                     std::vector<double>& sink) {
+  for (int b = 0; b < bins_; ++b) {
+    if (!(amp[b] > 0.0)) continue;
+    double out = 0.0;
+    for (const PlateletBeam& beam : beams_) out += beam.power[b];
+    sink[b] += amp[b] * amp[b] * in_power * (1.0 - out);
+  }
+}
+
+bool RayTreeTracer::BeamsAbove(const double* amp, double in_power) const {
+  for (const PlateletBeam& beam : beams_) {
+    double p = 0.0;
+    for (int b = 0; b < bins_; ++b) p = std::max(p, amp[b] * amp[b] * in_power * beam.power[b]);
+    if (p < t_.power_threshold) return false;
+  }
+  return true;
+}
+
+RayTreeTracer::Ray RayTreeTracer::BeamChild(const Ray& r, const PlateletBeam& beam, double scale,
+                                            int medium) const {
+  Ray c = r;
+  c.pos = beam.point;
+  t_.geometry->Wrap(&c.pos, &c.shift);
+  c.dir = beam.dir;
+  c.e1 = beam.e1 * scale;
+  c.e2 = beam.e2 * scale;
+  c.depth = r.depth + 1;
+  c.wraps = 0;
+  c.instance = -1;
+  c.left_sphere = -1;
+  c.medium = medium;
+  c.scattered = true;
+  return c;
+}
+
 template <typename ChildOf>
 void RayTreeTracer::SpawnBeams(const double* amp, bool split, Rng& rng, ChildOf child_of) {
   scratch_.resize(bins_);
   if (split) {
     for (const PlateletBeam& beam : beams_) {
       for (int b = 0; b < bins_; ++b) scratch_[b] = amp[b] * std::sqrt(beam.power[b]);
-      Spawn(child_of(beam), scratch_.data(), Peak(scratch_.data()), 0.0, &rng);
+      Ray c = child_of(beam);
+      c.group = ++next_group_;  // the beam's interference is summed already
+      Spawn(c, scratch_.data(), Peak(scratch_.data()), 0.0, &rng);
     }
     return;
   }
@@ -475,7 +513,10 @@ void RayTreeTracer::SpawnBeams(const double* amp, bool split, Rng& rng, ChildOf 
       a[b] = amp[b] * std::sqrt(scratch_[b]);
       any = true;
     }
-    if (any) Spawn(child_of(beams_[c]), a.data(), Peak(a.data()), 0.0, &rng);
+    if (!any) continue;
+    Ray child = child_of(beams_[c]);
+    child.group = ++next_group_;
+    Spawn(child, a.data(), Peak(a.data()), 0.0, &rng);
   }
 }
 
@@ -492,35 +533,11 @@ void RayTreeTracer::InteractPlatelet(const Ray& r, const double* amp, const Even
   platelets_.Trace(body.shape, body.indices, ev.point, r.dir, r.e1, r.e2, ev.axis, ev.side, active_,
                    rng, &beams_);
   const double in_power = FieldPower(r.e1, r.e2);
-  for (int b = 0; b < bins_; ++b) {
-    if (!active_[b]) continue;
-    double out = 0.0;
-    for (const PlateletBeam& beam : beams_) out += beam.power[b];
-    out_->cut_off[b] += amp[b] * amp[b] * in_power * (1.0 - out);
-  }
+  BookBeamResidual(amp, in_power, out_->cut_off);
   if (beams_.empty()) return;
   const double scale = std::sqrt(in_power);
-  auto child_of = [&](const PlateletBeam& beam) {
-    Ray c = r;
-    c.pos = beam.point;
-    t_.geometry->Wrap(&c.pos, &c.shift);
-    c.dir = beam.dir;
-    c.e1 = beam.e1 * scale;
-    c.e2 = beam.e2 * scale;
-    c.depth = r.depth + 1;
-    c.wraps = 0;
-    c.instance = -1;
-    c.medium = body.matrix;
-    c.group = ++next_group_;  // the beam's interference is summed already
-    c.scattered = true;
-    return c;
-  };
-  bool all_above = true;
-  for (const PlateletBeam& beam : beams_) {
-    double p = 0.0;
-    for (int b = 0; b < bins_; ++b) p = std::max(p, amp[b] * amp[b] * in_power * beam.power[b]);
-    all_above &= p >= t_.power_threshold;
-  }
+  auto child_of = [&](const PlateletBeam& beam) { return BeamChild(r, beam, scale, body.matrix); };
+  const bool all_above = BeamsAbove(amp, in_power);
   const bool split = platelet_splits_left_ > 0 && all_above;
   if (split) --platelet_splits_left_;
   SpawnBeams(amp, split, rng, child_of);
@@ -608,37 +625,14 @@ void RayTreeTracer::InteractStack(const Ray& r, const double* amp, const Coheren
   }
   // The ledger: the films' absorption, what the black half-space takes, and the rounding of a
   // polarization too weak to form a beam -- in minus the beams' power, bin by bin.
-  for (int b = 0; b < bins_; ++b) {
-    if (!(amp[b] > 0.0)) continue;
-    double out = 0.0;
-    for (const PlateletBeam& beam : beams_) out += beam.power[b];
-    out_->absorbed[b] += amp[b] * amp[b] * in_power * (1.0 - out);
-  }
+  BookBeamResidual(amp, in_power, out_->absorbed);
   if (beams_.empty()) return;
   const double scale = std::sqrt(in_power);
   auto child_of = [&](const PlateletBeam& beam) {
-    Ray c = r;
-    c.pos = beam.point;
-    c.dir = beam.dir;
-    c.e1 = beam.e1 * scale;
-    c.e2 = beam.e2 * scale;
-    c.depth = r.depth + 1;
-    c.wraps = 0;
-    c.instance = -1;
-    c.left_sphere = -1;
-    c.medium = beam.transmitted ? exit_medium : r.medium;
-    c.group = ++next_group_;  // the stack's interference is summed already
-    c.scattered = true;
-    if (beam.transmitted) t_.geometry->Wrap(&c.pos, &c.shift);
-    return c;
+    return BeamChild(r, beam, scale, beam.transmitted ? exit_medium : r.medium);
   };
   const bool surface = t_.surface_splits && r.medium == 0;
-  bool all_above = true;
-  for (const PlateletBeam& beam : beams_) {
-    double p = 0.0;
-    for (int b = 0; b < bins_; ++b) p = std::max(p, amp[b] * amp[b] * in_power * beam.power[b]);
-    all_above &= p >= t_.power_threshold;
-  }
+  const bool all_above = BeamsAbove(amp, in_power);
   const bool split = (surface || splits_left_ > 0) && all_above;
   if (split && !surface) --splits_left_;
   SpawnBeams(amp, split, rng, child_of);

@@ -200,9 +200,15 @@ class RayTreeTracer {
   // when `split`, else Russian roulette per bin with one common random number -- bin b follows
   // beam c with probability P_cb / sum_c P_cb and carries all of the bin's power, so the ledger
   // stays exact in every bin and the bins follow one beam together wherever their spectra allow.
-  // child_of(beam) forms a beam's ray.
+  // child_of(beam) forms a beam's ray (BeamChild); each child starts a new coherence group.
   template <typename ChildOf>
   void SpawnBeams(const double* amp, bool split, Rng& rng, ChildOf child_of);
+  // For the bins the ray carries (amp > 0): its power minus the beams_', added to `sink`.
+  void BookBeamResidual(const double* amp, double in_power, std::vector<double>& sink);
+  // Whether every beam of beams_ carries at least the plan's power threshold in some bin.
+  bool BeamsAbove(const double* amp, double in_power) const;
+  // `r`'s child along `beam` (fields scaled by `scale`) in `medium`, scattered.
+  Ray BeamChild(const Ray& r, const PlateletBeam& beam, double scale, int medium) const;
   // Returns Peak(amp) after it (the ray's own peak when nothing is absorbed).
   double Absorb(const Ray& r, double* amp, double distance);
   // exp(-alpha_b distance / 2) per bin of `m` into kept[0, bins).

@@ -194,9 +194,9 @@ void CheckGallery(const std::string& size_flag) {
     EXPECT_GT(png->width, 0);
     ++count;
   }
-  EXPECT_EQ(count, 7) << html;  // Figures 6, 7, 8, 9, 10, 12 and 13
-  for (const char* caption :
-       {"Figure 6", "Figure 9", "Figure 13", "paint-rough-1.5", "rays per direction"}) {
+  EXPECT_EQ(count, 8) << html;  // Figures 6, 7, 8, 9, 10, 12 and 13, and the coated systems
+  for (const char* caption : {"Figure 6", "Figure 9", "Figure 13", "paint-rough-1.5",
+                              "rays per direction", "Coated systems", "pearl-3coat"}) {
     EXPECT_THAT(html, HasSubstr(caption));
   }
 }
