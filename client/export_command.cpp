@@ -47,20 +47,22 @@ absl::Status RunExport(const ExportFlags& f) {
 void AddExportCommand(CLI::App* app, const SelectCommand& select) {
   auto f = std::make_shared<ExportFlags>();
   std::string help = "What each format keeps and loses:\n";
-  for (exports::Format fmt : {exports::Format::kRgl, exports::Format::kMerl,
-                              exports::Format::kKlems, exports::Format::kCsv}) {
+  for (exports::Format fmt :
+       {exports::Format::kRgl, exports::Format::kRglRgb, exports::Format::kMerl,
+        exports::Format::kKlems, exports::Format::kCsv}) {
     help += "  " + exports::FormatSummary(fmt) + "\n";
   }
-  help += "RGL, MERL and Klems need at least 2 sampled incident thetas, CSV 1.";
+  help += "RGL (both), MERL and Klems need at least 2 sampled incident thetas, CSV 1.";
   CLI::App* cmd = app->add_subcommand(
       "export",
       "a file other tools open: RGL .bsdf, MERL binary, Radiance/WINDOW6 Klems XML or CSV");
   cmd->footer(help);
   cmd->add_option("DB", f->db, "BRDF database file")->required();
-  cmd->add_option("--format", f->format, "rgl, merl, klems or csv")->required();
-  cmd->add_option("--side", f->side,
-                  "reflection, transmission or both (default: reflection for rgl and merl, which "
-                  "hold nothing else; both for klems and csv)");
+  cmd->add_option("--format", f->format, "rgl, rgl-rgb, merl, klems or csv")->required();
+  cmd->add_option(
+      "--side", f->side,
+      "reflection, transmission or both (default: reflection for rgl, rgl-rgb and merl, which "
+      "hold nothing else; both for klems and csv)");
   cmd->add_option("-o,--out", f->out, "file to write")->required();
   cmd->callback([f, select] { select([f] { return RunExport(*f); }); });
 }

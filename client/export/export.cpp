@@ -27,8 +27,9 @@ absl::StatusOr<Format> ParseFormat(std::string_view name) {
   if (name == "merl") return Format::kMerl;
   if (name == "klems") return Format::kKlems;
   if (name == "csv") return Format::kCsv;
+  if (name == "rgl-rgb") return Format::kRglRgb;
   return absl::InvalidArgumentError(absl::StrCat("--format: unknown format '", std::string(name),
-                                                 "' (known: rgl, merl, klems, csv)"));
+                                                 "' (known: rgl, merl, klems, csv, rgl-rgb)"));
 }
 
 absl::StatusOr<Side> ParseSide(std::string_view name) {
@@ -49,6 +50,8 @@ std::string FormatName(Format f) {
       return "klems";
     case Format::kCsv:
       return "csv";
+    case Format::kRglRgb:
+      return "rgl-rgb";
   }
   return "?";
 }
@@ -60,21 +63,30 @@ std::string FormatSummary(Format f) {
              "keeps the full spectrum at every bin and the incident-angle dependence; loses "
              "transmission and the back side (reflection only, front side: the format's limit), "
              "anything sharper than its 96 x 96 warped grid, and backscatter beyond the sampled "
-             "thetas (continued from the largest). Isotropic when the database has one phi.";
+             "thetas (continued from the largest). Isotropic when the database has one phi "
+             "(one phi_i slice). rgl-rgb: the same with linear sRGB (D65) in place of the "
+             "spectrum, for Mitsuba 3's RGB variants.";
     case Format::kMerl:
       return "merl: MERL binary (Matusik et al. 2003): keeps reflection as linear sRGB (CIE 1931, "
              "D65) on the 90 x 90 x 180 half/difference table; loses the spectrum, "
              "transmission, anisotropy (phi_h = 0 only) and the sampled range (directions "
              "beyond it use the nearest sampled theta).";
     case Format::kKlems:
-      return "klems: Radiance / WINDOW6 BSDF XML, LBNL/Klems Full basis: keeps reflection front "
-             "and transmission front as 145 x 145 patch averages in CIE Y (Visible) and X, Z "
-             "(as genBSDF +C); loses the spectrum, everything finer than a patch (a specular "
-             "peak is spread over its patch) and the back side.";
+      return "klems: Radiance / WINDOW6 BSDF XML, LBNL/Klems Full basis: keeps reflection and "
+             "transmission as 145 x 145 patch averages in CIE Y (Visible), X and Z (as genBSDF "
+             "+C, each normalised to its own white: a flat spectrum gives X = Y = Z) and Solar "
+             "(the D65 mean of the visible bins), with the layers' thickness; the back blocks "
+             "are the front ones by reciprocity (transmission) or assumption (reflection); "
+             "loses the spectrum and everything finer than a patch (a specular peak is spread "
+             "over its patch).";
     case Format::kCsv:
       return "csv: one row per incident direction, outgoing cell and bin with the BRDF/BTDF "
              "(gonio eval at the cell's centre), its standard error and the record's ratio: "
              "keeps everything at the sampled directions; loses nothing but the cell shapes.";
+    case Format::kRglRgb:
+      return "rgl-rgb: the rgl file with linear sRGB (CIE 1931, D65; a flat spectrum gives "
+             "r = g = b) in place of the spectrum, for Mitsuba 3's RGB variants; loses the "
+             "spectrum as well.";
   }
   return "";
 }
@@ -90,11 +102,10 @@ absl::Status Export(const storage::BrdfDatabase& db, const storage::BrdfQuery& q
         " sampled incident thetas (its readers interpolate over incident angle); the database has ",
         thetas.size(), " (", absl::StrJoin(thetas, ", "), "): run it with e.g. --theta 0,30,60"));
   }
+  const bool reflection_only = f == Format::kRgl || f == Format::kRglRgb || f == Format::kMerl;
   Side side = options.side;
-  if (side == Side::kDefault) {
-    side = (f == Format::kRgl || f == Format::kMerl) ? Side::kReflection : Side::kBoth;
-  }
-  if ((f == Format::kRgl || f == Format::kMerl) && side != Side::kReflection) {
+  if (side == Side::kDefault) side = reflection_only ? Side::kReflection : Side::kBoth;
+  if (reflection_only && side != Side::kReflection) {
     return absl::InvalidArgumentError(
         absl::StrCat("--side: the ", FormatName(f), " format holds reflection only (front side); ",
                      side == Side::kTransmission ? "transmission" : "both sides",
@@ -119,6 +130,11 @@ absl::Status Export(const storage::BrdfDatabase& db, const storage::BrdfQuery& q
       return WriteKlems(db, query, want_r, want_t, options, path);
     case Format::kCsv:
       return WriteCsv(db, query, want_r, want_t, path);
+    case Format::kRglRgb: {
+      Options rgb = options;
+      rgb.rgl_rgb = true;
+      return WriteRgl(db, query, rgb, path);
+    }
   }
   return absl::InternalError("unknown format");
 }

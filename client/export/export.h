@@ -18,12 +18,15 @@
 
 namespace gonio::exports {
 
-enum class Format { kRgl, kMerl, kKlems, kCsv };
+// kRglRgb: the RGL .bsdf with linear sRGB (`rgb`) in place of the spectrum, for Mitsuba 3's RGB
+// variants (which refuse a file holding `wavelengths`, as its spectral variants refuse one
+// without): `--format rgl-rgb`.
+enum class Format { kRgl, kMerl, kKlems, kCsv, kRglRgb };
 // Which scattering to write: kDefault is each format's own (reflection for RGL and MERL, both
 // for Klems and CSV).
 enum class Side { kDefault, kReflection, kTransmission, kBoth };
 
-// "rgl", "merl", "klems", "csv": INVALID_ARGUMENT naming the known formats otherwise.
+// "rgl", "merl", "klems", "csv", "rgl-rgb": INVALID_ARGUMENT naming the known formats otherwise.
 absl::StatusOr<Format> ParseFormat(std::string_view name);
 // "reflection", "transmission", "both".
 absl::StatusOr<Side> ParseSide(std::string_view name);
@@ -44,6 +47,9 @@ struct Options {
   // RGL: the largest step between the file's theta_i slices (degrees); slices between the
   // sampled thetas are evaluated through the query's interpolation.
   double rgl_theta_step_deg = 2.5;
+  // RGL: write `rgb` (linear sRGB under D65, a flat spectrum giving r = g = b) instead of
+  // `spectra` and `wavelengths` -- what Format::kRglRgb sets.
+  bool rgl_rgb = false;
   // Klems: outgoing directions drawn (BrdfQuery::Sample) per incident patch for the patch
   // averages; the hemispherical sums are exact means of these, each patch's value is noisy as
   // 1 / sqrt(the draws that land in it).

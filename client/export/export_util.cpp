@@ -11,6 +11,25 @@
 namespace gonio::exports::internal {
 namespace {
 
+std::vector<proto::WavelengthBin> BinsOf(const proto::BrdfSphere& sphere) {
+  const int n = sphere.wavelength_nm_size();
+  std::vector<proto::WavelengthBin> bins(n);
+  const double width = (sphere.max_nm() - sphere.min_nm()) / n;
+  for (int b = 0; b < n; ++b) {
+    bins[b].lo_nm = sphere.min_nm() + b * width;
+    bins[b].hi_nm = bins[b].lo_nm + width;
+    bins[b].center_nm = bins[b].lo_nm + 0.5 * width;
+  }
+  return bins;
+}
+
+absl::Status CheckBins(const proto::BrdfSphere& sphere) {
+  if (sphere.wavelength_nm_size() == 0 || !(sphere.max_nm() > sphere.min_nm())) {
+    return absl::InvalidArgumentError("the database states no wavelength bins");
+  }
+  return absl::OkStatus();
+}
+
 std::vector<double> Distinct(const proto::BrdfSphere& sphere, bool theta) {
   std::vector<double> t;
   for (const proto::IncidentSample& s : sphere.incident()) {
@@ -26,18 +45,77 @@ std::vector<double> Distinct(const proto::BrdfSphere& sphere, bool theta) {
 }  // namespace
 
 absl::StatusOr<std::vector<client::Xyz>> XyzWeights(const proto::BrdfSphere& sphere) {
-  const int n = sphere.wavelength_nm_size();
-  if (n == 0 || !(sphere.max_nm() > sphere.min_nm())) {
-    return absl::InvalidArgumentError("the database states no wavelength bins");
+  if (absl::Status s = CheckBins(sphere); !s.ok()) return s;
+  return client::XyzWeightsD65(BinsOf(sphere));
+}
+
+absl::StatusOr<std::vector<client::Xyz>> WhiteNormalisedXyzWeights(
+    const proto::BrdfSphere& sphere) {
+  absl::StatusOr<std::vector<client::Xyz>> w = XyzWeights(sphere);
+  if (!w.ok()) return w.status();
+  client::Xyz white;
+  for (const client::Xyz& c : *w) {
+    white.x += c.x;
+    white.y += c.y;
+    white.z += c.z;
   }
-  std::vector<proto::WavelengthBin> bins(n);
-  const double width = (sphere.max_nm() - sphere.min_nm()) / n;
-  for (int b = 0; b < n; ++b) {
-    bins[b].lo_nm = sphere.min_nm() + b * width;
-    bins[b].hi_nm = bins[b].lo_nm + width;
-    bins[b].center_nm = bins[b].lo_nm + 0.5 * width;
+  if (!(white.x > 0 && white.y > 0 && white.z > 0)) {
+    return absl::InvalidArgumentError("the database's bins see no light through X, Y or Z");
   }
-  return client::XyzWeightsD65(bins);
+  for (client::Xyz& c : *w) c = {c.x / white.x, c.y / white.y, c.z / white.z};
+  return w;
+}
+
+absl::StatusOr<std::vector<client::Rgb>> LinearSrgbWeights(const proto::BrdfSphere& sphere) {
+  absl::StatusOr<std::vector<client::Xyz>> xyz = XyzWeights(sphere);
+  if (!xyz.ok()) return xyz.status();
+  std::vector<client::Rgb> w;
+  client::Rgb white;
+  for (const client::Xyz& c : *xyz) {
+    w.push_back(client::XyzToLinearSrgb(c));  // linear: weights map to weights
+    white.r += w.back().r;
+    white.g += w.back().g;
+    white.b += w.back().b;
+  }
+  if (!(white.r > 0 && white.g > 0 && white.b > 0)) {
+    return absl::InvalidArgumentError("the database's bins give no sRGB white");
+  }
+  for (client::Rgb& c : w) c = {c.r / white.r, c.g / white.g, c.b / white.b};
+  return w;
+}
+
+client::Rgb ToRgb(const std::vector<client::Rgb>& w, const double* spectrum) {
+  client::Rgb c;
+  for (size_t b = 0; b < w.size(); ++b) {
+    c.r += w[b].r * spectrum[b];
+    c.g += w[b].g * spectrum[b];
+    c.b += w[b].b * spectrum[b];
+  }
+  return c;
+}
+
+absl::StatusOr<std::vector<double>> D65MeanWeights(const proto::BrdfSphere& sphere) {
+  if (absl::Status s = CheckBins(sphere); !s.ok()) return s;
+  std::vector<double> w;
+  double total = 0;
+  for (const proto::WavelengthBin& bin : BinsOf(sphere)) {
+    // The table is linear between its 5 nm nodes: the trapezoid rule between the bin's ends and
+    // the nodes inside it is exact.
+    std::vector<double> x = {bin.lo_nm};
+    for (double nm = 5 * std::floor(bin.lo_nm / 5) + 5; nm < bin.hi_nm; nm += 5) x.push_back(nm);
+    x.push_back(bin.hi_nm);
+    double s = 0;
+    for (size_t k = 0; k + 1 < x.size(); ++k) {
+      s += 0.5 * (client::ColourMatchAt(x[k]).d65 + client::ColourMatchAt(x[k + 1]).d65) *
+           (x[k + 1] - x[k]);
+    }
+    w.push_back(s);
+    total += s;
+  }
+  if (!(total > 0))
+    return absl::InvalidArgumentError("the database's bins lie outside D65's table");
+  for (double& v : w) v /= total;
+  return w;
 }
 
 client::Xyz ToXyz(const std::vector<client::Xyz>& w, const double* spectrum) {

@@ -216,10 +216,12 @@ absl::Status WriteRgl(const storage::BrdfDatabase& db, const storage::BrdfQuery&
   std::vector<double> slice_phi;  // the field's phi_i (radians)
   std::vector<double> eval_phi;   // the azimuth each slice is computed at (degrees)
   if (isotropic) {
-    // Two identical slices span every azimuth a reader passes (atan2 in [-pi, pi]); readers treat
-    // two or fewer entries as isotropic and measure the half vector's phi from wi's.
-    slice_phi = {-kPi, kPi};
-    eval_phi = {0, 0};
+    // One slice: readers treat two or fewer phi_i entries as isotropic, measure the half
+    // vector's azimuth from wi's, and give a parameter with one value the weight 1 (Mitsuba's
+    // and pbrt-v4's Marginal2D / PiecewiseLinear2D), so its value does not matter. (Before
+    // issue 26 two identical slices at -pi and pi were written: the same data twice.)
+    slice_phi = {0};
+    eval_phi = {0};
   } else {
     std::vector<double> p;
     for (double deg : phis) p.push_back(std::remainder(Radians(deg), 2 * kPi));
@@ -232,16 +234,13 @@ absl::Status WriteRgl(const storage::BrdfDatabase& db, const storage::BrdfQuery&
     eval_phi.push_back(Degrees(p.front()));
   }
   const size_t nphi = slice_phi.size(), ntheta = thetas.size(), cells = size_t(m) * m;
+  // `spectra` per bin, or for the RGB variant `rgb`, 3 channels, in the same layout.
+  const size_t channels = options.rgl_rgb ? 3 : size_t(bins);
+  absl::StatusOr<std::vector<client::Rgb>> rgb_weights = internal::LinearSrgbWeights(db.sphere);
+  if (!rgb_weights.ok()) return rgb_weights.status();
   std::vector<float> vndf(nphi * ntheta * cells), lum(nphi * ntheta * cells),
-      spectra(nphi * ntheta * bins * cells);
+      spectra(nphi * ntheta * channels * cells);
   for (size_t a = 0; a < nphi; ++a) {
-    if (isotropic && a > 0) {  // the same slice again
-      const size_t n1 = ntheta * cells;
-      std::copy(vndf.begin(), vndf.begin() + n1, vndf.begin() + a * n1);
-      std::copy(lum.begin(), lum.begin() + n1, lum.begin() + a * n1);
-      std::copy(spectra.begin(), spectra.begin() + n1 * bins, spectra.begin() + a * n1 * bins);
-      continue;
-    }
     for (size_t t = 0; t < ntheta; ++t) {
       proto::Direction in;
       in.set_theta_deg(thetas[t]);
@@ -265,73 +264,43 @@ absl::Status WriteRgl(const storage::BrdfDatabase& db, const storage::BrdfQuery&
       const size_t base = (a * ntheta + t) * cells;
       for (size_t k = 0; k < cells; ++k) vndf[base + k] = float(warp.data()[k]);
       std::vector<double> s_all(cells * bins, 0.0);
-      // The exit's height wo.z at a point of the sample square: the warp's half vector there,
-      // wi reflected about it.
-      auto exit_z = [&](double sx, double sy) {
-        const auto [um, vm] = warp.Sample(sx, sy);
-        const Vec3 h = Spherical(UToTheta(um), VToPhi(vm) + phi_offset);
-        return Normalize(h * (2 * Dot(wi, h)) - wi).z;
-      };
-      std::vector<char> below(cells, 0);
+      // A vertex whose exit lies below the horizon stores 0: S = f cos(theta_o) 4 sigma / D goes
+      // to zero at the horizon (masking ends every reflection there), and 0 is the nearest value
+      // the format allows (`spectra` must be non-negative: a negative S is returned as negative
+      // radiance wherever a reader's bilinear interpolation reaches it above the horizon). The
+      // writer before issue 26 stored there the value making the bilinear S reach zero exactly
+      // on the horizon, S_A (1 - 1 / t*) along each grid edge from an above-horizon neighbour A,
+      // which is negative whenever t* < 1 -- the 1.2% of entries down to -0.35 -- and an
+      // above-horizon S is clamped at 0 as well (the query's f is not negative, so that clamp
+      // only guards rounding). What 0 costs: in a grid cell the horizon cuts, a reader's S falls
+      // linearly to 0 at the below-horizon vertex rather than at the horizon, so f cos(theta_o)
+      // (what Mitsuba's `measured` returns) runs a little high just above the horizon, bounded;
+      // a reader dividing by cos(theta_o) for f (pbrt-v4) sees it grow there as 1 / cos.
       internal::ParallelFor(int(cells), [&](int k) {
         const int x = k % m, y = k / m;
         const auto [um, vm] = warp.Sample(double(x) / (m - 1), double(y) / (m - 1));
         const Vec3 h = Spherical(UToTheta(um), VToPhi(vm) + phi_offset);
         const Vec3 wo = h * (2 * Dot(wi, h)) - wi;
-        if (wo.z <= 1e-9) {  // below the horizon: continued from its neighbours below
-          below[k] = 1;
-          return;
-        }
+        if (wo.z <= 1e-9) return;
         std::vector<double> f(bins);
         if (!query.Evaluate(in, Normalize(wo), f.data()).ok()) return;
         const double scale = Normalize(wo).z * 4 * sigma_i / ndf.Eval(um, vm);
         for (int b = 0; b < bins; ++b) s_all[size_t(k) * bins + b] = std::max(0.0, f[b] * scale);
       });
-      // A vertex below the horizon stores the value that makes a reader's bilinear S, along each
-      // grid edge from an above-horizon neighbour A, reach zero exactly where that edge crosses
-      // the horizon (at t* from A, found by bisection on the warp): S = S_A (1 - 1 / t*),
-      // averaged over its above-horizon neighbours. S = f cos(theta_o) 4 sigma / D goes to zero
-      // at the horizon (masking ends every reflection there), so a cell the horizon cuts then
-      // interpolates S -- and the reader's f = S D / (4 sigma cos) -- like the cells above it,
-      // instead of holding S_A up to the horizon (zero stored below: f blows up as 1/cos) or
-      // following the warp's nonlinear reflection far below it (f cos continued: dominated by
-      // grazing lobes' vertices deep below the horizon). Readers query only wo.z > 0, so the
-      // negative values are never returned as such.
-      std::vector<double> continued(cells * bins, 0.0);
-      internal::ParallelFor(int(cells), [&](int k) {
-        if (!below[k]) return;
-        const int x = k % m, y = k / m;
-        const double sx = double(x) / (m - 1), sy = double(y) / (m - 1);
-        int used = 0;
-        const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
-        for (int e = 0; e < 4; ++e) {
-          if (nx[e] < 0 || nx[e] >= m || ny[e] < 0 || ny[e] >= m) continue;
-          const int a = ny[e] * m + nx[e];
-          if (below[a]) continue;
-          const double ax = double(nx[e]) / (m - 1), ay = double(ny[e]) / (m - 1);
-          double lo = 0, hi = 1;  // exit_z > 0 at lo (A), <= 0 at hi (this vertex)
-          for (int it = 0; it < 40; ++it) {
-            const double t = 0.5 * (lo + hi);
-            (exit_z(ax + t * (sx - ax), ay + t * (sy - ay)) > 0 ? lo : hi) = t;
-          }
-          const double t_star = std::max(0.5 * (lo + hi), 1e-6);
-          for (int b = 0; b < bins; ++b) {
-            continued[size_t(k) * bins + b] += s_all[size_t(a) * bins + b] * (1 - 1 / t_star);
-          }
-          ++used;
-        }
-        if (used > 0) {
-          for (int b = 0; b < bins; ++b) continued[size_t(k) * bins + b] /= used;
-        }
-      });
-      for (size_t k = 0; k < cells; ++k) {
-        if (!below[k]) continue;
-        for (int b = 0; b < bins; ++b) s_all[k * bins + b] = continued[k * bins + b];
-      }
       for (size_t k = 0; k < cells; ++k) {
         lum[base + k] = float(std::max(0.0, luminance_of(&s_all[k * bins])));
-        for (int b = 0; b < bins; ++b) {
-          spectra[((a * ntheta + t) * bins + b) * cells + k] = float(s_all[k * bins + b]);
+        if (options.rgl_rgb) {
+          // Linear sRGB; a spectrum outside the sRGB gamut has a negative component, clamped to
+          // 0 (it loses some saturation; a renderer's RGB reflectance cannot be negative).
+          const client::Rgb c = internal::ToRgb(*rgb_weights, &s_all[k * bins]);
+          const double rgb[3] = {c.r, c.g, c.b};
+          for (int ch = 0; ch < 3; ++ch) {
+            spectra[((a * ntheta + t) * 3 + ch) * cells + k] = float(std::max(0.0, rgb[ch]));
+          }
+        } else {
+          for (int b = 0; b < bins; ++b) {
+            spectra[((a * ntheta + t) * bins + b) * cells + k] = float(s_all[k * bins + b]);
+          }
         }
       }
     }
@@ -341,19 +310,25 @@ absl::Status WriteRgl(const storage::BrdfDatabase& db, const storage::BrdfQuery&
   std::vector<double> theta_rad, wavelengths(query.wavelength_nm());
   for (double t : thetas) theta_rad.push_back(Radians(t));
   const std::string description = absl::StrCat(db.material.name(), ": ", db.material.description(),
-                                               " (exported by gonio; reflection only, front side)");
+                                               " (exported by gonio; reflection only, front side",
+                                               options.rgl_rgb ? "; linear sRGB, D65" : "", ")");
   std::vector<TensorField> fields;
   fields.push_back({"description", kUInt8, {description.size()}, description});
   fields.push_back({"jacobian", kUInt8, {1}, std::string(1, '\1')});
   fields.push_back(F32Field("theta_i", {ntheta}, to_f32(theta_rad)));
   fields.push_back(F32Field("phi_i", {nphi}, to_f32(slice_phi)));
-  fields.push_back(F32Field("wavelengths", {uint64_t(bins)}, to_f32(wavelengths)));
+  // Mitsuba 3 takes a file with `wavelengths` for spectral variants only and one without it, with
+  // `rgb` [phi_i, theta_i, 3, H, W], for RGB variants only (measured.cpp: has_field
+  // ("wavelengths")); so the RGB variant is a file of its own.
+  if (!options.rgl_rgb) {
+    fields.push_back(F32Field("wavelengths", {uint64_t(bins)}, to_f32(wavelengths)));
+  }
   fields.push_back(F32Field("ndf", {uint64_t(n), uint64_t(n)}, to_f32(d)));
   fields.push_back(F32Field("sigma", {uint64_t(n), uint64_t(n)}, to_f32(sigma)));
   fields.push_back(F32Field("vndf", {nphi, ntheta, uint64_t(m), uint64_t(m)}, vndf));
   fields.push_back(F32Field("luminance", {nphi, ntheta, uint64_t(m), uint64_t(m)}, lum));
-  fields.push_back(
-      F32Field("spectra", {nphi, ntheta, uint64_t(bins), uint64_t(m), uint64_t(m)}, spectra));
+  fields.push_back(F32Field(options.rgl_rgb ? "rgb" : "spectra",
+                            {nphi, ntheta, uint64_t(channels), uint64_t(m), uint64_t(m)}, spectra));
   return internal::WriteFileBytes(path, TensorFile(fields));
 }
 

@@ -4,11 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <pugixml.hpp>
 #include <random>
@@ -16,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "colour.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
 #include "gonio/storage/sphere.h"
@@ -72,6 +75,28 @@ int CsvRoundTrip(const TempDir& dir, const Db& d, int* transmitted_rows);
 void RglRoundTrip(const std::string& name, const Db& d, const TempDir& dir) {
   const std::string path = dir.File(name + ".bsdf");
   ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kRgl, {}, path).ok());
+  {
+    // The fields as Mitsuba 3's `measured` reads them: one phi_i slice for this isotropic
+    // database (issue 26: it was two identical ones), and no negative `spectra` (it had 1.2%).
+    const std::map<std::string, testing::Tensor> t = testing::ReadTensorFile(path);
+    ASSERT_EQ(t.at("phi_i").shape, std::vector<uint64_t>{1});
+    const testing::Tensor& spectra = t.at("spectra");
+    ASSERT_EQ(spectra.shape.size(), 5u);
+    EXPECT_EQ(spectra.shape[0], 1u);
+    EXPECT_EQ(t.at("vndf").shape[0], 1u);
+    EXPECT_EQ(t.at("luminance").shape[0], 1u);
+    size_t negative = 0;
+    float lowest = 0;
+    for (float v : spectra.f) {
+      negative += v < 0;
+      lowest = std::min(lowest, v);
+    }
+    std::printf("%s: RGL spectra %zu entries, %zu negative (min %g), phi_i slices %llu\n",
+                name.c_str(), spectra.f.size(), negative, lowest,
+                static_cast<unsigned long long>(t.at("phi_i").shape[0]));
+    EXPECT_EQ(negative, 0u) << name << ": lowest " << lowest;
+    EXPECT_FALSE(t.count("rgb")) << "the spectral file holds no rgb (Mitsuba picks by wavelengths)";
+  }
   testing::RglReader rgl(path);
   ASSERT_TRUE(rgl.isotropic());
   ASSERT_TRUE(rgl.jacobian());
@@ -240,8 +265,10 @@ TEST(Export, MerlKlemsAndCsvOfALambertian) {
     }
     ASSERT_EQ(v.size(), 145u * 145u) << wd.child("Wavelength").text().get();
     ++blocks;
-    if (std::string(wd.child("Wavelength").text().get()) != "Visible") continue;
-    ASSERT_EQ(std::string(wdb.child("WavelengthDataDirection").text().get()), "Reflection Front");
+    if (std::string(wd.child("Wavelength").text().get()) != "Visible" ||
+        std::string(wdb.child("WavelengthDataDirection").text().get()) != "Reflection Front") {
+      continue;
+    }
     double worst_sum = 0, worst_entry = 0, mean_entry = 0;
     for (int i = 0; i < 145; ++i) {
       double s = 0;
@@ -263,7 +290,8 @@ TEST(Export, MerlKlemsAndCsvOfALambertian) {
     EXPECT_NEAR(mean_entry * kPi / 0.5, 1.0, 0.01);
     EXPECT_LT(worst_entry, 0.3);  // 14.9% seen: Monte Carlo noise of the draws per patch
   }
-  EXPECT_EQ(blocks, 3);  // X, Y, Z of an opaque reflector
+  // Solar, Visible, CIE-X, CIE-Z of an opaque reflector, each front and back.
+  EXPECT_EQ(blocks, 8);
 
   // CSV of the same: every record above the horizon, each bin (CsvRoundTrip counts them). The
   // subdivision tests a uniform BRDF, so a Lambertian's cells stay large: at least a row per
@@ -396,6 +424,318 @@ TEST(Export, CsvMatchesTheQueryAtItsDirections) {
       Trace(dir, "glass-pane", {"--theta", "0,40", "--rays", "2000", "--wavelengths", "3"});
   EXPECT_GT(CsvRoundTrip(dir, g, &transmitted), 0);
   EXPECT_GT(transmitted, 0);
+}
+
+// ---- Klems XML: colour, Solar, Back blocks, thickness (issue 26) ---------------------------
+
+// The database's bins (equal bins over [min_nm, max_nm], DESIGN.md).
+std::vector<proto::WavelengthBin> BinsOf(const proto::BrdfSphere& sphere) {
+  const int n = sphere.wavelength_nm_size();
+  const double w = (sphere.max_nm() - sphere.min_nm()) / n;
+  std::vector<proto::WavelengthBin> bins(n);
+  for (int b = 0; b < n; ++b) {
+    bins[b].lo_nm = sphere.min_nm() + b * w;
+    bins[b].hi_nm = bins[b].lo_nm + w;
+    bins[b].center_nm = bins[b].lo_nm + 0.5 * w;
+  }
+  return bins;
+}
+
+// int_lo^hi g(l) dl for g a product of the CIE tables (piecewise linear between their 5 nm
+// nodes, so g is piecewise quadratic): Simpson's rule between the nodes is exact.
+template <typename G>
+double IntegrateTables(double lo, double hi, const G& g) {
+  std::vector<double> x = {lo};
+  for (double nm = 5 * std::floor(lo / 5) + 5; nm < hi; nm += 5) x.push_back(nm);
+  x.push_back(hi);
+  double s = 0;
+  for (size_t k = 0; k + 1 < x.size(); ++k) {
+    const double a = x[k], b = x[k + 1];
+    s += (b - a) / 6 * (g(a) + 4 * g(0.5 * (a + b)) + g(b));
+  }
+  return s;
+}
+
+// A spectrum's value through the Klems file's definitions: `Visible` CIE Y under D65 (Y white 1,
+// client::ReflectanceToXyz); CIE-X, CIE-Z the D65 x_bar / z_bar averages, each over its own
+// white (so neutral is X = Y = Z); Solar the D65-weighted mean (the source wrapBSDF names).
+struct KlemsChannels {
+  double x, y, z, solar;
+};
+KlemsChannels ChannelsOf(const std::vector<proto::WavelengthBin>& bins,
+                         const std::vector<double>& r) {
+  double num[3] = {0, 0, 0}, den[3] = {0, 0, 0};
+  for (size_t b = 0; b < bins.size(); ++b) {
+    const double lo = bins[b].lo_nm, hi = bins[b].hi_nm;
+    const double wx = IntegrateTables(lo, hi, [](double l) {
+      const client::ColourMatch m = client::ColourMatchAt(l);
+      return m.d65 * m.x_bar;
+    });
+    const double wz = IntegrateTables(lo, hi, [](double l) {
+      const client::ColourMatch m = client::ColourMatchAt(l);
+      return m.d65 * m.z_bar;
+    });
+    const double ws =
+        IntegrateTables(lo, hi, [](double l) { return client::ColourMatchAt(l).d65; });
+    num[0] += wx * r[b];
+    den[0] += wx;
+    num[1] += wz * r[b];
+    den[1] += wz;
+    num[2] += ws * r[b];
+    den[2] += ws;
+  }
+  absl::StatusOr<client::Xyz> xyz = client::ReflectanceToXyz(bins, r);
+  EXPECT_TRUE(xyz.ok()) << xyz.status();
+  return {num[0] / den[0], xyz->y / 100, num[1] / den[1], num[2] / den[2]};
+}
+
+std::string SlopedLambertian(const TempDir& dir) {
+  return dir.Write("sloped.textproto",
+                   "name: \"lambertian-sloped\"\n"
+                   "backing { kind: LAMBERTIAN reflectance { wavelength_nm: 400 wavelength_nm: 700 "
+                   "value: 0.1 value: 0.8 } }\n");
+}
+
+TEST(Export, KlemsFlatSpectrumIsNeutralAndEveryBandSumsToTheAlbedo) {
+  TempDir dir;
+  const std::vector<std::string> plan = {"--theta", "0,30,60,80",    "--rays",
+                                         "20000",   "--wavelengths", "8"};
+  // 1. A flat spectrum: X = Y = Z = Solar in every entry of every block.
+  const Db flat = Trace(dir, Lambertian(dir), plan);
+  {
+    proto::Direction in;
+    in.set_theta_deg(30);
+    absl::StatusOr<storage::Albedo> a = flat.query->AlbedoAt(in);
+    ASSERT_TRUE(a.ok());
+    for (double r : a->reflectance) {
+      ASSERT_NEAR(r, a->reflectance[0], 1e-12) << "the Lambertian's spectrum is not flat";
+    }
+  }
+  const std::string xml = dir.File("flat.xml");
+  ASSERT_TRUE(exports::Export(flat.db, *flat.query, exports::Format::kKlems, {}, xml).ok());
+  const testing::KlemsFile k = testing::ReadKlems(xml);
+  ASSERT_TRUE(k.error.empty()) << k.error;
+  ASSERT_EQ(k.lambda.size(), 145u);
+  double worst_x = 0, worst_z = 0, worst_solar = 0;
+  int blocks = 0;
+  for (const char* dir_label : {"Reflection Front", "Reflection Back"}) {
+    for (const char* w : {"Visible", "CIE-X", "CIE-Z", "Solar"}) {
+      ASSERT_TRUE(k.Has(w, dir_label)) << w << " " << dir_label;
+      EXPECT_EQ(k.data_type.at({w, dir_label}), "BTDF") << "wrapBSDF's label for every block";
+      ++blocks;
+    }
+    const std::vector<double>& y = k.At("Visible", dir_label);
+    const std::vector<double>& x = k.At("CIE-X", dir_label);
+    const std::vector<double>& z = k.At("CIE-Z", dir_label);
+    const std::vector<double>& solar = k.At("Solar", dir_label);
+    for (size_t e = 0; e < y.size(); ++e) {
+      const double scale = std::max(y[e], 1e-12);
+      worst_x = std::max(worst_x, std::abs(x[e] - y[e]) / scale);
+      worst_z = std::max(worst_z, std::abs(z[e] - y[e]) / scale);
+      worst_solar = std::max(worst_solar, std::abs(solar[e] - y[e]) / scale);
+    }
+  }
+  EXPECT_EQ(blocks, 8);
+  EXPECT_FALSE(k.Has("Visible", "Transmission Front")) << "an opaque reflector transmits nothing";
+  std::printf(
+      "Klems flat spectrum: largest |X - Y| / Y %.2e, |Z - Y| / Y %.2e, |Solar - Y| / Y %.2e "
+      "(145 x 145 entries, front and back)\n",
+      worst_x, worst_z, worst_solar);
+  EXPECT_LT(worst_x, 1e-6);
+  EXPECT_LT(worst_z, 1e-6);
+  EXPECT_LT(worst_solar, 1e-6);
+
+  // 2. A sloped spectrum (0.1 at 400 nm to 0.8 at 700): each band's hemispherical sum per
+  // incident patch is that band's value of the query's albedo spectrum at the patch centre.
+  const Db sloped = Trace(dir, SlopedLambertian(dir), plan);
+  const std::string xml2 = dir.File("sloped.xml");
+  ASSERT_TRUE(exports::Export(sloped.db, *sloped.query, exports::Format::kKlems, {}, xml2).ok());
+  const testing::KlemsFile s = testing::ReadKlems(xml2);
+  ASSERT_TRUE(s.error.empty()) << s.error;
+  const std::vector<proto::WavelengthBin> bins = BinsOf(sloped.db.sphere);
+  double worst[4] = {0, 0, 0, 0};
+  int checked = 0;
+  for (int i = 0; i < 145; ++i) {
+    if (s.theta_c[i] > 80) continue;  // inside the sampled range
+    const int b = s.band[i];
+    proto::Direction in;
+    in.set_theta_deg(s.theta_c[i]);
+    in.set_phi_deg((i - s.band_first[b]) * 360.0 / s.band_size[b]);
+    absl::StatusOr<storage::Albedo> a = sloped.query->AlbedoAt(in);
+    ASSERT_TRUE(a.ok());
+    const KlemsChannels want = ChannelsOf(bins, a->reflectance);
+    const double got[4] = {s.HemisphericalSum(s.At("CIE-X", "Reflection Front"), i),
+                           s.HemisphericalSum(s.At("Visible", "Reflection Front"), i),
+                           s.HemisphericalSum(s.At("CIE-Z", "Reflection Front"), i),
+                           s.HemisphericalSum(s.At("Solar", "Reflection Front"), i)};
+    const double expect[4] = {want.x, want.y, want.z, want.solar};
+    for (int c = 0; c < 4; ++c) {
+      worst[c] = std::max(worst[c], std::abs(got[c] / expect[c] - 1));
+    }
+    if (i == 0) {
+      std::printf(
+          "Klems sloped spectrum, normal incidence: X %.5f Y %.5f Z %.5f Solar %.5f (albedo "
+          "through the bands' definitions: %.5f %.5f %.5f %.5f)\n",
+          got[0], got[1], got[2], got[3], want.x, want.y, want.z, want.solar);
+    }
+    ++checked;
+  }
+  std::printf(
+      "Klems sloped spectrum: %d incident patches, hemispherical sums vs the albedo, largest "
+      "relative error X %.2e Y %.2e Z %.2e Solar %.2e\n",
+      checked, worst[0], worst[1], worst[2], worst[3]);
+  EXPECT_GT(checked, 130);
+  // 4e-9 seen: the file's 8 printed digits.
+  for (int c = 0; c < 4; ++c) EXPECT_LT(worst[c], 2e-8) << "channel " << c;
+  // The colour is not neutral, and Solar (D65 mean) is not Y.
+  EXPECT_GT(std::abs(s.HemisphericalSum(s.At("CIE-Z", "Reflection Front"), 0) /
+                         s.HemisphericalSum(s.At("Visible", "Reflection Front"), 0) -
+                     1),
+            0.1);
+  // Reflection Back: the front block (the documented assumption for a front-only database).
+  EXPECT_EQ(s.At("Visible", "Reflection Back"), s.At("Visible", "Reflection Front"));
+  EXPECT_EQ(s.thickness_m, 0.0) << "a bare backing has no layers, so no thickness";
+}
+
+TEST(Export, KlemsGlassPaneBackBlocksAndThickness) {
+  TempDir dir;
+  const Db d =
+      Trace(dir, "glass-pane", {"--theta", "0,30,60", "--rays", "4000", "--wavelengths", "2"});
+  const std::string xml = dir.File("g.xml");
+  ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kKlems, {}, xml).ok());
+  const testing::KlemsFile k = testing::ReadKlems(xml);
+  ASSERT_TRUE(k.error.empty()) << k.error;
+  EXPECT_EQ(k.thickness_unit, "meter");
+  EXPECT_NEAR(k.thickness_m, 0.003, 1e-12) << "the preset's 3000 um layer";
+  for (const char* w : {"Solar", "Visible", "CIE-X", "CIE-Z"}) {
+    for (const char* dir_label :
+         {"Transmission Front", "Transmission Back", "Reflection Front", "Reflection Back"}) {
+      ASSERT_TRUE(k.Has(w, dir_label)) << w << " " << dir_label;
+      EXPECT_EQ(k.data_type.at({w, dir_label}), "BTDF");
+    }
+    // Transmission Back by reciprocity: T_back(in a, out b) = T_front(in rot b, out rot a),
+    // where the front's incident patch rot b is inside the sampled range (0 to 60 here); 0 (no
+    // data) where it is beyond.
+    const std::vector<double>& tf = k.At(w, "Transmission Front");
+    const std::vector<double>& tb = k.At(w, "Transmission Back");
+    for (int a = 0; a < 145; ++a) {
+      for (int b = 0; b < 145; ++b) {
+        const double want = k.theta_c[k.Rotated180(b)] > 60
+                                ? 0.0
+                                : tf[size_t(k.Rotated180(a)) * 145 + k.Rotated180(b)];
+        ASSERT_EQ(tb[size_t(b) * 145 + a], want) << w << " in " << a << " out " << b;
+      }
+    }
+  }
+  // A clear pane seen from the back also transmits straight through: the diagonal holds it.
+  const std::vector<double>& tb = k.At("Visible", "Transmission Back");
+  int checked = 0;
+  for (int a = 0; a < 145; ++a) {
+    EXPECT_LE(k.HemisphericalSum(tb, a), 1.0) << "back transmittance of patch " << a;
+    if (k.theta_c[a] > 60) continue;
+    proto::Direction in;
+    in.set_theta_deg(k.theta_c[a]);
+    absl::StatusOr<storage::Albedo> al = d.query->AlbedoAt(in);
+    ASSERT_TRUE(al.ok());
+    const double tau = 0.5 * (al->transmittance[0] + al->transmittance[1]);
+    EXPECT_NEAR(tb[size_t(a) * 145 + a] * k.lambda[a], tau, 0.01 * tau) << "patch " << a;
+    EXPECT_GT(tb[size_t(a) * 145 + a] * k.lambda[a], 0.999 * k.HemisphericalSum(tb, a));
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
+  std::printf(
+      "Klems glass pane: Back blocks by reciprocity, %d patches straight through, "
+      "thickness %g m\n",
+      checked, k.thickness_m);
+}
+
+// ---- RGL, RGB variant (issue 26) ------------------------------------------------------------
+
+TEST(Export, RglRgbVariantIsTheLinearSrgbOfTheSpectra) {
+  TempDir dir;
+  const std::vector<std::string> plan = {"--theta", "0,30,60,80",    "--rays",
+                                         "20000",   "--wavelengths", "8"};
+  for (const bool flat : {true, false}) {
+    const Db d = Trace(dir, flat ? Lambertian(dir) : SlopedLambertian(dir), plan);
+    const std::string spectral = dir.File(flat ? "f.bsdf" : "s.bsdf");
+    const std::string rgb_path = dir.File(flat ? "f_rgb.bsdf" : "s_rgb.bsdf");
+    ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kRgl, {}, spectral).ok());
+    ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kRglRgb, {}, rgb_path).ok());
+    const std::map<std::string, testing::Tensor> ts = testing::ReadTensorFile(spectral);
+    const std::map<std::string, testing::Tensor> tr = testing::ReadTensorFile(rgb_path);
+    // What Mitsuba 3's RGB variants look for: `rgb` [phi_i, theta_i, 3, H, W], and no
+    // `wavelengths` (whose presence makes it a spectral-variant file).
+    ASSERT_TRUE(tr.count("rgb"));
+    EXPECT_FALSE(tr.count("wavelengths"));
+    EXPECT_FALSE(tr.count("spectra"));
+    const testing::Tensor& rgb = tr.at("rgb");
+    const testing::Tensor& spectra = ts.at("spectra");
+    ASSERT_EQ(rgb.dtype, 10);
+    ASSERT_EQ(rgb.shape.size(), 5u);
+    EXPECT_EQ(rgb.shape[0], 1u);
+    EXPECT_EQ(rgb.shape[1], tr.at("theta_i").shape[0]);
+    EXPECT_EQ(rgb.shape[2], 3u);
+    EXPECT_EQ(rgb.shape[3], spectra.shape[3]);
+    EXPECT_EQ(rgb.shape[4], spectra.shape[4]);
+    for (const char* f : {"vndf", "luminance", "ndf", "sigma", "theta_i", "phi_i"}) {
+      EXPECT_EQ(tr.at(f).f, ts.at(f).f) << f << ": the same parameterisation as the spectral file";
+    }
+    // rgb entry by entry against the linear sRGB of the spectral file's entry, through the
+    // colour library's CIE tables and the sRGB matrix, white-balanced so the bins' flat 1 is
+    // (1, 1, 1).
+    const std::vector<proto::WavelengthBin> bins = BinsOf(d.db.sphere);
+    const size_t nb = spectra.shape[2], cells = spectra.shape[3] * spectra.shape[4];
+    const size_t slices = spectra.shape[0] * spectra.shape[1];
+    absl::StatusOr<client::Xyz> white_xyz =
+        client::ReflectanceToXyz(bins, std::vector<double>(nb, 1.0));
+    ASSERT_TRUE(white_xyz.ok());
+    const client::Rgb white =
+        client::XyzToLinearSrgb({white_xyz->x / 100, white_xyz->y / 100, white_xyz->z / 100});
+    double worst = 0, worst_grey = 0, peak = 0;
+    std::vector<double> r(nb);
+    for (size_t sl = 0; sl < slices; ++sl) {
+      for (size_t c = 0; c < cells; c += 7) {  // a sample of the entries
+        for (size_t b = 0; b < nb; ++b) r[b] = spectra.f[(sl * nb + b) * cells + c];
+        absl::StatusOr<client::Xyz> xyz = client::ReflectanceToXyz(bins, r);
+        ASSERT_TRUE(xyz.ok());
+        const client::Rgb want =
+            client::XyzToLinearSrgb({xyz->x / 100, xyz->y / 100, xyz->z / 100});
+        const double w[3] = {want.r / white.r, want.g / white.g, want.b / white.b};
+        const float* got = &rgb.f[sl * 3 * cells + c];
+        for (int ch = 0; ch < 3; ++ch) {
+          EXPECT_GE(got[ch * cells], 0.0f);
+          peak = std::max(peak, std::abs(w[ch]));
+          worst = std::max(worst, std::abs(got[ch * cells] - std::max(0.0, w[ch])));
+        }
+        worst_grey = std::max({worst_grey, std::abs(double(got[0]) - got[cells]),
+                               std::abs(double(got[2 * cells]) - got[cells])});
+      }
+    }
+    std::printf(
+        "RGL rgb (%s): largest |rgb - sRGB(spectra)| %.2e of peak %.4f; largest |r - g|, |b - g| "
+        "%.2e\n",
+        flat ? "flat" : "sloped", worst, peak, worst_grey);
+    EXPECT_LT(worst, 5e-7 * peak);  // 8e-8 of the peak seen: float storage
+    if (flat) {
+      EXPECT_LT(worst_grey, 1e-6 * peak) << "a flat spectrum is grey: r = g = b";
+    } else {
+      EXPECT_GT(worst_grey, 0.1 * peak) << "a sloped spectrum is coloured";
+    }
+    // And the reader, which takes `rgb` as three bins, returns f in each channel: a Lambertian's
+    // rho / pi (0.5 / pi when flat).
+    testing::RglReader reader(rgb_path);
+    ASSERT_EQ(reader.bins(), 3);
+    double f[3];
+    ASSERT_TRUE(reader.Eval(Arr(DirectionFromAngles(30, 0)), Arr(DirectionFromAngles(40, 120)), f));
+    std::printf("RGL rgb (%s): f at (30, 0) -> (40, 120): %.5f %.5f %.5f /sr\n",
+                flat ? "flat" : "sloped", f[0], f[1], f[2]);
+    if (flat) {
+      for (int ch = 0; ch < 3; ++ch) EXPECT_NEAR(f[ch] * kPi / 0.5, 1.0, 0.05) << ch;
+    } else {
+      EXPECT_GT(f[0], f[1]);
+      EXPECT_GT(f[1], f[2]);
+    }
+  }
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <pugixml.hpp>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -84,14 +85,16 @@ inline std::map<std::string, Tensor> ReadTensorFile(const std::string& path) {
   return fields;
 }
 
-// f(wi, wo) from an isotropic RGL file, as the format defines it: u = sqrt(2 theta / pi),
+// f(wi, wo) from an isotropic RGL file (`spectra` per wavelength, or `rgb`: 3 channels, the RGB
+// variant Mitsuba 3's RGB variants read), as the format defines it: u = sqrt(2 theta / pi),
 // v = (phi + pi) / (2 pi); the half vector's sample-square point by inverting the VNDF's
 // marginal (rows) and conditional (columns) CDFs of its bilinear density, the slices of the two
 // bracketing theta_i blended linearly; S there bilinearly; f = S D(m) / (4 sigma(wi) cos theta_o).
 class RglReader {
  public:
   explicit RglReader(const std::string& path) : t_(ReadTensorFile(path)) {
-    const Tensor& spectra = t_.at("spectra");
+    values_ = t_.count("spectra") ? "spectra" : "rgb";
+    const Tensor& spectra = t_.at(values_);
     nphi_ = int(spectra.shape[0]);
     ntheta_ = int(spectra.shape[1]);
     bins_ = int(spectra.shape[2]);
@@ -163,7 +166,7 @@ class RglReader {
     const double ndf = Bilinear(t_.at("ndf"), um, vm);
     const double sigma =
         Bilinear(t_.at("sigma"), std::sqrt(theta_i / (M_PI / 2)), (phi_i + M_PI) / (2 * M_PI));
-    const Tensor& spectra = t_.at("spectra");
+    const Tensor& spectra = t_.at(values_);
     for (int b = 0; b < bins_; ++b) {
       const double v0 = BilinearAt(spectra, (size_t(t0) * bins_ + b) * w_ * h_, sx, sy);
       const double v1 = BilinearAt(spectra, (size_t(t0 + 1) * bins_ + b) * w_ * h_, sx, sy);
@@ -193,10 +196,95 @@ class RglReader {
   }
 
   std::map<std::string, Tensor> t_;
+  std::string values_;
   int nphi_ = 0, ntheta_ = 0, bins_ = 0, h_ = 0, w_ = 0;
   std::vector<float> theta_i_;
   std::vector<Slice> slices_;
 };
+
+// ---- Radiance / WINDOW6 BSDF XML (Klems full basis) -----------------------------------------
+
+// The file's blocks by (Wavelength, WavelengthDataDirection): 145 x 145 values, [out * 145 + in]
+// (IncidentDataStructure Columns: one line per outgoing patch); the patches' projected solid
+// angles Lambda = pi (sin^2 hi - sin^2 lo) / nPhis, their centre thetas and first-patch-relative
+// phi indices, from the file's own AngleBasis; the blocks' ScatteringDataType; the material's
+// Thickness (metres, 0 when absent).
+struct KlemsFile {
+  std::map<std::pair<std::string, std::string>, std::vector<double>> blocks;
+  std::map<std::pair<std::string, std::string>, std::string> data_type;
+  std::vector<double> lambda, theta_c;
+  std::vector<int> band, band_first, band_size;
+  double thickness_m = 0;
+  std::string thickness_unit;
+  std::string error;  // non-empty when the file did not parse
+
+  bool Has(const std::string& wavelength, const std::string& direction) const {
+    return blocks.count({wavelength, direction}) > 0;
+  }
+  const std::vector<double>& At(const std::string& wavelength, const std::string& direction) const {
+    return blocks.at({wavelength, direction});
+  }
+  // sum_j f(i, j) Lambda_j: the hemispherical reflectance or transmittance of incident patch i.
+  double HemisphericalSum(const std::vector<double>& block, int in) const {
+    double s = 0;
+    for (size_t j = 0; j < lambda.size(); ++j) s += block[j * lambda.size() + in] * lambda[j];
+    return s;
+  }
+  // The patch turned by 180 degrees in azimuth (same band).
+  int Rotated180(int patch) const {
+    const int b = band[patch], n = band_size[b];
+    return band_first[b] + (patch - band_first[b] + n / 2) % n;
+  }
+};
+
+inline KlemsFile ReadKlems(const std::string& path) {
+  KlemsFile k;
+  pugi::xml_document doc;
+  if (!doc.load_file(path.c_str())) {
+    k.error = "not XML";
+    return k;
+  }
+  const pugi::xml_node layer = doc.child("WindowElement").child("Optical").child("Layer");
+  const pugi::xml_node thickness = layer.child("Material").child("Thickness");
+  if (thickness) {
+    k.thickness_m = thickness.text().as_double();
+    k.thickness_unit = thickness.attribute("unit").value();
+  }
+  for (pugi::xml_node b :
+       layer.child("DataDefinition").child("AngleBasis").children("AngleBasisBlock")) {
+    const double lo = b.child("ThetaBounds").child("LowerTheta").text().as_double();
+    const double hi = b.child("ThetaBounds").child("UpperTheta").text().as_double();
+    const int nphi = b.child("nPhis").text().as_int();
+    const int band = int(k.band_size.size());
+    k.band_first.push_back(int(k.lambda.size()));
+    k.band_size.push_back(nphi);
+    for (int i = 0; i < nphi; ++i) {
+      const double s2 =
+          std::pow(std::sin(hi * M_PI / 180), 2) - std::pow(std::sin(lo * M_PI / 180), 2);
+      k.lambda.push_back(M_PI * s2 / nphi);
+      k.theta_c.push_back(b.child("Theta").text().as_double());
+      k.band.push_back(band);
+    }
+  }
+  const size_t n = k.lambda.size();
+  for (pugi::xml_node wd : layer.children("WavelengthData")) {
+    const pugi::xml_node wdb = wd.child("WavelengthDataBlock");
+    const std::pair<std::string, std::string> key = {
+        wd.child("Wavelength").text().get(), wdb.child("WavelengthDataDirection").text().get()};
+    std::vector<double> v;
+    std::string text = wdb.child("ScatteringData").text().get();
+    std::replace(text.begin(), text.end(), ',', ' ');
+    std::stringstream ss(text);
+    double x;
+    while (ss >> x) v.push_back(x);
+    if (v.size() != n * n) {
+      k.error = key.first + " " + key.second + ": " + std::to_string(v.size()) + " values";
+    }
+    k.data_type[key] = wdb.child("ScatteringDataType").text().get();
+    k.blocks[key] = std::move(v);
+  }
+  return k;
+}
 
 // ---- MERL binary -----------------------------------------------------------------------------
 
