@@ -22,6 +22,7 @@
 #include "gonio/render/scenes.h"
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
+#include "progress.h"
 #include "render_command.h"
 
 namespace gonio::client::internal {
@@ -150,7 +151,14 @@ absl::StatusOr<Gallery::Db> Gallery::Compute(const std::string& preset, bool fil
         return p.status();
       }
     } else {
-      absl::StatusOr<EmbeddedResult> r = RunEmbedded(db.material, db.plan, path, f_.threads, {});
+      // The job's progress bar on stderr, as `gonio run` draws it (issue 30: the full gallery's
+      // iridescent-blue alone was minutes of silence).
+      internal::ProgressBar bar(stderr);
+      absl::StatusOr<EmbeddedResult> r =
+          RunEmbedded(db.material, db.plan, path, f_.threads, [&](const proto::JobStatus& s) {
+            if (!f_.quiet) bar.Update(s);
+          });
+      bar.Finish();
       if (!r.ok()) return r.status();
     }
     read = storage::ReadBrdfDatabase(path);
@@ -360,7 +368,7 @@ absl::Status Gallery::Run() {
            "optical thickness 218.5, 264.5, 310.5 and 345 nm (top row) and 448.5, 517.5, 586.5 "
            "and 667 nm (bottom row). The colour shifts from the centre (normal view) to the "
            "rim (oblique). " +
-               Describe({}, film_plan));
+               Describe(films, film_plan));
   if (absl::Status s = PlotFigure10({dbs[2], dbs[6]}, "fig10.png"); !s.ok()) return s;
   AddEntry("Figure 10: reflectance of the blue films", "fig10.png",
            "Normal-incidence reflectance of the first- and second-order blue films (optical "
@@ -426,7 +434,8 @@ void AddGalleryCommand(CLI::App* app, const SelectCommand& select) {
   CLI::App* cmd = app->add_subcommand(
       "gallery", "the paper's Figures 6-13 as pictures and an index.html (computes the presets)");
   cmd->add_option("-o,--out", f->out_dir, "directory to write")->required();
-  cmd->add_flag("--quick", f->quick, "small images, few rays and samples (minutes, not hours)");
+  cmd->add_flag("--quick", f->quick,
+                "small images, few rays and samples (under a minute on two cores)");
   cmd->add_flag("--tiny", f->tiny, "the smallest gallery that still makes every figure (tests)");
   cmd->add_option("--coordinator", f->coordinator,
                   "compute the presets on this coordinator (default: embedded, in this process)")

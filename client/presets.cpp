@@ -1,6 +1,7 @@
 #include "gonio/client/presets.h"
 
 #include <algorithm>
+#include <cctype>
 #include <filesystem>
 #include <system_error>
 
@@ -58,8 +59,47 @@ absl::StatusOr<proto::Material> ResolveMaterial(const std::string& arg) {
   // A file wins over a preset of the same name, so a user's own file is never shadowed.
   if (std::filesystem::is_regular_file(arg, ec)) return proto::LoadMaterialFile(arg);
   if (FindPreset(arg) != nullptr) return LoadPreset(arg);
-  return absl::NotFoundError(absl::StrCat(
-      "unknown material '", arg, "': not a file, and not a preset (known: ", KnownNames(), ")"));
+  // What looks like a path (a folder in it, or a material file's extension) was meant as one.
+  const std::string ext = std::filesystem::path(arg).extension().string();
+  if (arg.find('/') != std::string::npos || ext == ".textproto" || ext == ".txtpb" ||
+      ext == ".pbtxt" || ext == ".txt") {
+    if (std::filesystem::exists(arg, ec)) {
+      return absl::InvalidArgumentError(absl::StrCat(arg, ": not a regular file"));
+    }
+    return absl::NotFoundError(absl::StrCat(arg, ": no such file"));
+  }
+  const std::string near = NearestPreset(arg);
+  return absl::NotFoundError(
+      absl::StrCat("unknown material '", arg, "': not a file, and not a preset",
+                   near.empty() ? "" : absl::StrCat("; did you mean '", near, "'?"),
+                   " (known: ", KnownNames(), ")"));
+}
+
+std::string NearestPreset(const std::string& name) {
+  // Levenshtein distance, case-insensitive: a few names, a few dozen characters each.
+  auto distance = [](const std::string& a, const std::string& b) {
+    std::vector<size_t> row(b.size() + 1);
+    for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+    for (size_t i = 1; i <= a.size(); ++i) {
+      size_t diag = row[0];
+      row[0] = i;
+      for (size_t j = 1; j <= b.size(); ++j) {
+        const size_t up = row[j];
+        const bool same = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
+                          std::tolower(static_cast<unsigned char>(b[j - 1]));
+        row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (same ? 0 : 1)});
+        diag = up;
+      }
+    }
+    return row[b.size()];
+  };
+  std::string best;
+  size_t best_d = std::max<size_t>(2, name.size() / 3) + 1;  // close enough to be a typo
+  for (const std::string& p : ListPresets()) {
+    const size_t d = distance(name, p);
+    if (d < best_d) best_d = d, best = p;
+  }
+  return best;
 }
 
 }  // namespace gonio::client

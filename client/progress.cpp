@@ -25,7 +25,14 @@ std::string ProgressLine(const proto::JobStatus& status, double elapsed_seconds,
   std::string bar = "[" + std::string(filled, '#') + std::string(width - filled, '.') + "]";
   std::string eta;
   if (status.state() == proto::SUCCEEDED) {
-    eta = absl::StrCat("done in ", Duration(elapsed_seconds));
+    // The job's own time, from its submission to its last change, when the coordinator gives
+    // them: a watch started late (or restarted) has seen only part of the run.
+    const bool stamped =
+        status.created_unix_ms() > 0 && status.updated_unix_ms() >= status.created_unix_ms();
+    const double job_seconds =
+        stamped ? 1e-3 * double(status.updated_unix_ms() - status.created_unix_ms())
+                : elapsed_seconds;
+    eta = absl::StrCat("done in ", Duration(job_seconds));
   } else if (status.eta_seconds() >= 0 && status.state() == proto::RUNNING) {
     eta = absl::StrCat("ETA ", Duration(status.eta_seconds()));
   } else if (done > 0 && done < total) {

@@ -1,6 +1,7 @@
 #include "sampling_flags.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/numbers.h"
@@ -22,11 +23,15 @@ absl::StatusOr<double> ParseNumber(const std::string& flag, absl::string_view te
 absl::StatusOr<uint64_t> ParseCount(const std::string& flag, const std::string& text) {
   const std::string t(absl::StripAsciiWhitespace(text));
   uint64_t v = 0;
-  if (t.empty() || t[0] == '-' || t[0] == '+' || !absl::SimpleAtoi(t, &v)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(flag, ": '", t, "' is not a non-negative integer"));
+  if (!t.empty() && t[0] != '-' && t[0] != '+' && absl::SimpleAtoi(t, &v)) return v;
+  // Scientific notation for a whole number ("1e9", "2.5e5"): what a user types for many rays.
+  double d = 0;
+  if (!t.empty() && t[0] != '-' && absl::SimpleAtod(t, &d) && std::isfinite(d) && d >= 0 &&
+      d == std::floor(d) && d < 18446744073709551616.0) {
+    return static_cast<uint64_t>(d);
   }
-  return v;
+  return absl::InvalidArgumentError(
+      absl::StrCat(flag, ": '", t, "' is not a non-negative whole number (e.g. 20000 or 2e4)"));
 }
 
 absl::StatusOr<std::vector<double>> ParseList(const std::string& flag, const std::string& text) {

@@ -94,7 +94,8 @@ int main(int argc, char** argv) {
   // The web dashboard (issue 15; README "Web dashboard").
   gonio::dashboard::DashboardOptions dashboard;
   app.add_option("--http-listen", dashboard.listen_address,
-                 "serve the web dashboard on HOST:PORT (HTTPS with --tls-cert); off by default");
+                 "serve the web dashboard on HOST:PORT (port 0 picks one, printed at start; HTTPS "
+                 "with --tls-cert); off by default");
   app.add_option("--http-max-grid", dashboard.max_grid_points,
                  "directions per dashboard grid request at most")
       ->capture_default_str()

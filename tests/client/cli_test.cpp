@@ -252,6 +252,44 @@ TEST(Presets, UnknownNameIsNotFoundAndListsKnownNames) {
   for (const std::string& name : client::ListPresets()) EXPECT_THAT(msg, HasSubstr(name));
 }
 
+// Issue 30, first-day friction: a typo gets a suggestion, a missing file is "no such file", a
+// path that is a folder is not a regular file.
+TEST(Presets, ATypoIsAskedAboutAndAMissingFileIsNoSuchFile) {
+  absl::StatusOr<proto::Material> m = client::ResolveMaterial("paint-rouhg-3");
+  ASSERT_EQ(m.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(std::string(m.status().message()), HasSubstr("did you mean 'paint-rough-3'?"));
+  m = client::ResolveMaterial("Pearl");  // case does not count
+  EXPECT_THAT(std::string(m.status().message()), HasSubstr("did you mean 'pearl'?"));
+  m = client::ResolveMaterial("velvet");  // nothing near: no guess
+  EXPECT_THAT(std::string(m.status().message()), ::testing::Not(HasSubstr("did you mean")));
+  EXPECT_EQ(client::NearestPreset("thin-film-310"), "thin-film-310.5");
+  EXPECT_EQ(client::NearestPreset("zzzzzzzz"), "");
+  m = client::ResolveMaterial("mine.textproto");
+  ASSERT_EQ(m.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(m.status().message(), "mine.textproto: no such file");
+  m = client::ResolveMaterial("no/such/dir/paint");
+  EXPECT_EQ(m.status().message(), "no/such/dir/paint: no such file");
+  TempDir dir;
+  m = client::ResolveMaterial(dir.path() + "/");
+  EXPECT_EQ(m.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(m.status().message()), HasSubstr("not a regular file"));
+}
+
+// --rays takes a whole number in scientific notation (what one types for many rays), and still
+// refuses a fraction with the flag named.
+TEST(CliSmoke, RaysTakeScientificNotation) {
+  TempDir dir;
+  testing::CommandResult r =
+      Gonio({"run", "thin-film-310.5", "--theta", "0", "--rays", "2e1", "-o", "f.db"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  r = Gonio({"info", "f.db", "--json"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  EXPECT_EQ(ParseJson(r.out)["incident"].array.at(0)["rays"].number, 20.0);
+  r = Gonio({"run", "thin-film-310.5", "--rays", "2.5e0", "-o", "g.db"}, dir.path());
+  EXPECT_EQ(r.exit_code, 2) << r.Describe();
+  EXPECT_THAT(r.err, HasSubstr("--rays: '2.5e0' is not a non-negative whole number"));
+}
+
 TEST(Presets, AFileIsParsedAndWinsOverAPresetName) {
   TempDir dir;
   dir.Write("glass-pane", R"(name: "my-own" layers { index: 1.7 thickness_um: 2 })");

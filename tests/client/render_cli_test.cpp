@@ -195,8 +195,9 @@ void CheckGallery(const std::string& size_flag) {
     ++count;
   }
   EXPECT_EQ(count, 8) << html;  // Figures 6, 7, 8, 9, 10, 12 and 13, and the coated systems
-  for (const char* caption : {"Figure 6", "Figure 9", "Figure 13", "paint-rough-1.5",
-                              "rays per direction", "Coated systems", "pearl-3coat"}) {
+  for (const char* caption :
+       {"Figure 6", "Figure 9", "Figure 13", "paint-rough-1.5", "rays per direction",
+        "Coated systems", "pearl-3coat", "Materials: thin-film-218.5"}) {
     EXPECT_THAT(html, HasSubstr(caption));
   }
 }

@@ -23,8 +23,15 @@ absl::StatusOr<proto::Material> LoadPreset(const std::string& name);
 
 // MATERIAL as the CLI takes it: a path to an existing file is parsed as a text-format material
 // (errors read "FILE:LINE:COLUMN: ..." or "FILE: field: ..."); otherwise `arg` must name a preset
-// exactly. Neither: NOT_FOUND "unknown material 'x': not a file, and not a preset (known: ...)".
+// exactly. What looks like a path (a '/' in it, or a .textproto/.txtpb/.pbtxt/.txt extension)
+// and does not exist: NOT_FOUND "FILE: no such file". Else NOT_FOUND "unknown material 'x': not
+// a file, and not a preset; did you mean 'y'? (known: ...)", the suggestion when a preset is
+// within a few edits.
 absl::StatusOr<proto::Material> ResolveMaterial(const std::string& arg);
+
+// The preset nearest to `name` in edit distance (case-insensitive) if within max(2, length / 3)
+// edits, else "".
+std::string NearestPreset(const std::string& name);
 
 }  // namespace gonio::client
 
