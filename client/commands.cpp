@@ -635,6 +635,11 @@ int RunCommandLine(int argc, char** argv) {
   run->add_option("-o,--out", o.out, "database to write (default: MATERIAL-NAME.db)");
   run->add_option("--threads", o.threads, "tracing threads (default: all)")->type_name("N");
   run->add_flag("-q,--quiet", o.quiet, "no progress bar");
+  run->footer(
+      "Examples:\n"
+      "  gonio run thin-film-310.5 --theta 0,30,60 --rays 1000 -o film.db\n"
+      "  gonio run paint-rough-3 --theta 0,10,20,30,40,50,60,70,80 --rays 2e4 -o paint.db\n"
+      "  gonio run my-coating.textproto --wavelengths 40 --branching split");
 
   CLI::App* submit = add("submit", "submit a job to a coordinator; prints its id", CmdSubmit);
   submit->add_option("MATERIAL", o.material, material_help)->required();
@@ -645,6 +650,10 @@ int RunCommandLine(int argc, char** argv) {
       ->type_name("N");
   add_coordinator(submit);
   add_json(submit);
+  submit->footer(
+      "Examples:\n"
+      "  gonio submit pearl --theta 0,15,30,45,60,75 --rays 1e5 --coordinator host:50051\n"
+      "  gonio watch $(gonio submit clearcoat-paint --json | jq -r .job_id)");
 
   CLI::App* status = add("status", "a job's state and progress", CmdStatus);
   status->add_option("JOB", o.job, "job id")->required();
@@ -678,6 +687,7 @@ int RunCommandLine(int argc, char** argv) {
   CLI::App* info = add("info", "what a BRDF database holds", CmdInfo);
   info->add_option("DB", o.db, "BRDF database file")->required();
   add_json(info);
+  info->footer("Example:\n  gonio info paint.db --json | jq .layers");
 
   CLI::App* albedo =
       add("albedo", "directional-hemispherical reflectance and transmittance", CmdAlbedo);
@@ -689,6 +699,7 @@ int RunCommandLine(int argc, char** argv) {
       ->required();
   albedo->add_option("--phi", o.phi, "incident phi, degrees (default 0)")->type_name("P");
   add_json(albedo);
+  albedo->footer("Example:\n  gonio albedo film.db --theta 45 --json");
 
   CLI::App* eval = add("eval", "BRDF/BTDF spectrum (1/sr) for a pair of directions", CmdEval);
   eval->add_option("DB", o.db, "BRDF database file (or --job)");
@@ -703,6 +714,10 @@ int RunCommandLine(int argc, char** argv) {
       ->type_name("T,P")
       ->required();
   add_json(eval);
+  eval->footer(
+      "Examples:\n"
+      "  gonio eval paint.db --in 30,0 --out 30,180 --json   # the mirror direction\n"
+      "  gonio eval glass.db --in 30,0 --out 160,180         # a BTDF direction");
 
   CLI::App* plot_cmd = add("plot", "BRDF slices, albedo spectrum and hemisphere map as PNG or SVG",
                            [](const Options& opt) {

@@ -34,6 +34,17 @@ TEST(CliSmoke, HelpExitsZeroAndListsCommands) {
   }
 }
 
+// Issue 30: the commands a first day starts with show examples in their --help.
+TEST(CliSmoke, HelpShowsExamples) {
+  TempDir dir;
+  for (const char* cmd : {"run", "submit", "info", "albedo", "eval"}) {
+    const testing::CommandResult r = Gonio({cmd, "--help"}, dir.path());
+    EXPECT_EQ(r.exit_code, 0) << r.Describe();
+    EXPECT_THAT(r.out, HasSubstr("Example")) << cmd;
+    EXPECT_THAT(r.out, HasSubstr(std::string("gonio ") + cmd + " ")) << cmd;
+  }
+}
+
 TEST(CliSmoke, VersionExitsZero) {
   TempDir dir;
   const testing::CommandResult r = Gonio({"--version"}, dir.path());
