@@ -367,6 +367,25 @@ absl::Status CmdInfo(const Options& o) {
     }
     return "incoherent";
   };
+  // Orientation (issue 26 item 4, as far as it goes today): how the tracer met the tile.
+  const bool flat_stack = worker::IsFlatStack(db->material);
+  const bool averaged = !flat_stack && worker::PlanAveragesOrientation(db->plan);
+  const char* orientation = flat_stack ? "flat" : averaged ? "averaged" : "fixed";
+  std::string orientation_text =
+      flat_stack ? "isotropic: a flat stack, never turned"
+      : averaged ? "averaged: each ray met the tile turned by its own random azimuth (the BRDF "
+                   "averaged over the sample's orientations)"
+                 : "fixed: the tile as placed";
+  if (!flat_stack && !averaged && sphere.incident_size() > 0) {
+    bool one_phi = true;
+    for (const proto::IncidentSample& s : sphere.incident()) {
+      one_phi &= s.incident().phi_deg() == sphere.incident(0).incident().phi_deg();
+    }
+    if (one_phi) {
+      orientation_text +=
+          " (one incident azimuth: queries still turn other azimuths to it as if isotropic)";
+    }
+  }
   if (o.json) {
     std::vector<std::string> layers;
     for (size_t k = 0; k < coherence.size(); ++k) {
@@ -400,6 +419,7 @@ absl::Status CmdInfo(const Options& o) {
                     .Number("max_nm", sphere.max_nm())
                     .Raw("incident", internal::JsonArray(incident))
                     .Raw("layers", internal::JsonArray(layers))
+                    .String("orientation", orientation)
                     .Integer("records", static_cast<int64_t>(info->records))
                     .Integer("reflected_records", static_cast<int64_t>(info->reflected_records))
                     .Integer("transmitted_records", static_cast<int64_t>(info->transmitted_records))
@@ -418,6 +438,7 @@ absl::Status CmdInfo(const Options& o) {
               db->material.description().empty() ? "" : ": ", db->material.description().c_str());
   std::printf("wavelengths  %zu bins over %g-%g nm, centres %s nm\n", nm.size(), sphere.min_nm(),
               sphere.max_nm(), absl::StrJoin(nm, " ").c_str());
+  std::printf("orientation  %s\n", orientation_text.c_str());
   for (size_t k = 0; k < coherence.size(); ++k) {
     const std::string& name = db->material.layers(static_cast<int>(k)).name();
     std::printf("%s layers[%zu]%s%s: %s\n", k == 0 ? "layers      " : "            ", k,

@@ -25,6 +25,10 @@ bool IsFlatStack(const proto::Material& material) {
                       [](const proto::Layer& l) { return RoughTop(l) || HasInclusions(l); });
 }
 
+bool PlanAveragesOrientation(const proto::SamplingPlan& plan) {
+  return plan.has_azimuth_average() ? plan.azimuth_average() : plan.phi_deg_size() <= 1;
+}
+
 std::vector<LayerCoherence> ClassifyLayers(const proto::Material& material,
                                            const std::vector<proto::WavelengthBin>& bins) {
   double narrowest = INFINITY;  // 1/nm

@@ -165,9 +165,7 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
       k0 = k1 + 1;
     }
   }
-  const bool one_azimuth = plan.phi_deg_size() <= 1;
-  task.azimuth_average =
-      !flat && (plan.has_azimuth_average() ? plan.azimuth_average() : one_azimuth);
+  task.azimuth_average = !flat && PlanAveragesOrientation(plan);
   return task;
 }
 

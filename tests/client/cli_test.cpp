@@ -168,6 +168,20 @@ TEST(CliSmoke, OrientationFlagChoosesAveragedOrFixedTiles) {
   const std::string by_default = eval({}, "default.db");
   EXPECT_EQ(eval({"--orientation", "averaged"}, "averaged.db"), by_default);
   EXPECT_NE(eval({"--orientation", "fixed"}, "fixed.db"), by_default);
+  // gonio info states it (issue 26 item 4): averaged, fixed, or a flat stack's never turned.
+  auto orientation = [&](const std::string& db) {
+    const testing::CommandResult r = Gonio({"info", db, "--json"}, dir.path());
+    EXPECT_EQ(r.exit_code, 0) << r.Describe();
+    return ParseJson(r.out)["orientation"].string;
+  };
+  EXPECT_EQ(orientation("default.db"), "averaged");
+  EXPECT_EQ(orientation("averaged.db"), "averaged");
+  EXPECT_EQ(orientation("fixed.db"), "fixed");
+  const testing::CommandResult text = Gonio({"info", "fixed.db"}, dir.path());
+  EXPECT_THAT(text.out, HasSubstr("orientation  fixed: the tile as placed (one incident azimuth"));
+  ASSERT_EQ(Gonio({"run", "thin-film-310.5", "--rays", "1", "-o", "flat.db"}, dir.path()).exit_code,
+            0);
+  EXPECT_EQ(orientation("flat.db"), "flat");
   const testing::CommandResult bad =
       Gonio({"run", "rough-interface-3", "--orientation", "sideways"}, dir.path());
   EXPECT_EQ(bad.exit_code, 2) << bad.Describe();

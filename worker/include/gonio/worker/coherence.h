@@ -37,6 +37,11 @@ struct LayerCoherence {
 // case).
 bool IsFlatStack(const proto::Material& material);
 
+// Whether a plan has each ray meet the tile turned by its own random azimuth
+// (SamplingPlan.azimuth_average; unset: a plan of one azimuth), so the database holds the BRDF
+// averaged over the sample's orientations. A flat stack is never turned (it is isotropic).
+bool PlanAveragesOrientation(const proto::SamplingPlan& plan);
+
 // One entry per layer of a validated material, for a job of these bins.
 std::vector<LayerCoherence> ClassifyLayers(const proto::Material& material,
                                            const std::vector<proto::WavelengthBin>& bins);
