@@ -116,7 +116,7 @@ TEST(AnalyticImage, LambertianSphereUnderSmallLightMatchesClosedFormIrradiance) 
     }
     return true;
   };
-  double err2 = 0, sum = 0, ratio = 0, var = 0;
+  double err2 = 0, sum = 0, ratio = 0, var = 0, ratio_var = 0;
   int lit = 0;
   for (int y = 0; y < o.height; ++y) {
     for (int x = 0; x < o.width; ++x) {
@@ -129,6 +129,8 @@ TEST(AnalyticImage, LambertianSphereUnderSmallLightMatchesClosedFormIrradiance) 
       err2 += (got - expected) * (got - expected);
       ratio += got / expected;
       var += img->y_variance[size_t(y) * o.width + x] / (kRadiance * kRadiance);
+      ratio_var +=
+          img->y_variance[size_t(y) * o.width + x] / (kRadiance * kRadiance * expected * expected);
       sum += expected;
       ++lit;
     }
@@ -137,10 +139,14 @@ TEST(AnalyticImage, LambertianSphereUnderSmallLightMatchesClosedFormIrradiance) 
   const double mean = sum / lit, rms = std::sqrt(err2 / lit);
   std::printf(
       "analytic image: %d lit pixels, mean %.5g, RMS error %.3g = %.3f%% of the mean "
-      "(noise alone %.3f%%), mean ratio rendered / closed form %.4f\n",
+      "(noise alone %.3f%%), mean ratio rendered / closed form %.4f +- %.4f (standard error)\n",
       lit, mean * kRadiance, rms * kRadiance, 100 * rms / mean, 100 * std::sqrt(var / lit) / mean,
-      ratio / lit);
+      ratio / lit, std::sqrt(ratio_var) / lit);
   EXPECT_LT(rms / mean, 0.02);
+  // Issue 30: the mean too, not only the RMS -- a uniform 1% bias must fail.
+  const double se = std::sqrt(ratio_var) / lit;
+  EXPECT_LT(se, 0.003) << "too noisy to see a 1% bias";
+  EXPECT_NEAR(ratio / lit, 1.0, 3 * se);
 }
 
 TEST(Determinism, SameSeedSameImageWhateverTheThreads) {
