@@ -27,12 +27,12 @@ constexpr double kNegligiblePower = 1e-200;
 // as fast), and its per-lag phase factors by recurrence, re-seeded exactly every kPhaseReseed
 // lags (the recurrence's error grows by ~1e-16 per step).
 constexpr size_t kFftMembers = 64;
+constexpr size_t kPhaseReseed = 32;
 // A coherent stack's bin averages settle within this (absolute, on every power): far below any
 // Monte Carlo error, and the ledger balances whatever it is (R + T + A = 1 at every node), at
 // half the nodes of the platelets' 1e-8 (a film on a spacer over a Lambertian: 2.7 s against
 // 3.9 s for 5 x 10^4 rays).
 constexpr double kStackTolerance = 1e-6;
-constexpr size_t kPhaseReseed = 32;
 
 // a * b without std::complex's NaN recovery (__muldc3), which keeps the loops below inlined.
 inline Complex Mul(Complex a, Complex b) {

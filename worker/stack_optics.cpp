@@ -85,7 +85,19 @@ StackPowers StackAverager::Average(double n0, double ne, double cos0, const Stac
     out.rs = out.rp = 1.0;
     return out;
   }
-  Prepare(n0, ne, cos0, films, count);
+  // A clear stack is met with the same films in every bin of a hit: prepared once.
+  bool same =
+      prepared_ && n0 == last_n0_ && ne == last_ne_ && cos0 == last_cos0_ && count == films_;
+  for (int j = 0; j < count && same; ++j) {
+    same = films[j].index == last_films_[size_t(j)].index &&
+           films[j].thickness_nm == last_films_[size_t(j)].thickness_nm;
+  }
+  if (!same) {
+    Prepare(n0, ne, cos0, films, count);
+    prepared_ = true;
+    last_n0_ = n0, last_ne_ = ne, last_cos0_ = cos0;
+    last_films_.assign(films, films + count);
+  }
   const double width = hi - lo;
   double simpson[4] = {0, 0, 0, 0};
   if (!(width > 0.0)) {

@@ -54,6 +54,10 @@ class StackAverager {
   Complex eta_e_s_, eta_e_p_;                           // the exit half-space's
   double eta0_s_ = 0.0, eta0_p_ = 0.0;
   double thickness_ = 0.0;  // sum of Re(N d cos), nm
+  // The inputs Prepare last ran on (Average reuses them when a call repeats them).
+  bool prepared_ = false;
+  double last_n0_ = 0.0, last_ne_ = 0.0, last_cos0_ = 0.0;
+  std::vector<StackFilm> last_films_;
 };
 
 // The lateral walk (um) of the transmitted wave through the films, along the plane of incidence
