@@ -2,8 +2,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <initializer_list>
+#include <limits>
+#include <unordered_map>
 
 #include "absl/container/inlined_vector.h"
+#include "gonio/storage/cubature.h"
 
 namespace gonio::storage::internal {
 namespace {
@@ -12,14 +20,33 @@ namespace {
 // shortest edge.
 constexpr int kVertexProbes = 8;
 constexpr double kProbeDistance = 1e-3;
-// Nodes of the quadratic point value: three vertices, three edge midpoints.
+// Nodes of the quadratic point value: three vertices, three edge midpoints; the stored
+// coefficients add the cell's bubble l_a l_b l_c.
 constexpr int kNodes = 6;
-// Levels of subdivision of each fan triangle for the flux-conserving normalisation: down to
-// triangles of level kQuadratureDepth (at least one level), the edge-midpoint rule on each; the
-// rule is then rescaled to the exact projected solid angle, so only the shape of the quadratic
-// is integrated approximately.
+constexpr int kCoefs = 7;
+// Levels of subdivision of each fan triangle for the integrals of the quadratic basis that scale
+// each cell's fit to its flux (its estimates of the shared values): down to triangles of level
+// kQuadratureDepth (at least one level), a cubic-exact rule on each.
 constexpr int kQuadratureDepth = 8;
-int QuadratureLevels(CellKey key) { return std::clamp(kQuadratureDepth - KeyLevel(key), 1, 6); }
+// The flux normalisation's quadrature (Assemble): the leaf subdivided where log f spans more than
+// kFluxSpread over a triangle, unless the triangle's share of the leaf times its largest f over
+// the leaf's is below kFluxNegligible (at least one level, at most kFluxQuadratureMaxLevels),
+// Dunavant's degree-8 rule on each.
+constexpr double kFluxSpread = 1.0;
+constexpr double kFluxNegligible = 1e-4;
+// ... and always down to triangles of this level of the sphere, so that the solid angle's and
+// the cosine's variation over each is held by the rule.
+constexpr int kFluxMinLevel = 3;
+constexpr int kFluxQuadratureMaxLevels = 6;
+// Node values no lower than this fraction of the bin's peak cell average; log f of a dark flat
+// cell; the bubble's largest magnitude (Assemble).
+constexpr double kLogFloor = 1e-9;
+// How far (in log f) an edge's quadratic may rise above its three node values (Assemble).
+constexpr double kOvershoot = 0.1;
+constexpr double kLogZero = -745.0;
+constexpr double kMaxBubble = 5000.0;
+// A lit cell this many times brighter than every lit cell at its vertices is a spike (Assemble).
+constexpr double kSpike = 20.0;
 
 // Barycentric weights of v in the cell, from the rows of [a b c]^-1, clamped and normalised (v
 // may lie a rounding outside the cell).
@@ -34,14 +61,91 @@ std::array<double, 3> Barycentric(const std::array<Vec3, 3>& inv, const Vec3& v)
 template <typename F>
 void Quadrature(const Triangle& t, int levels, const F& f) {
   if (levels == 0) {
-    // The edge-midpoint rule, exact for quadratics on a flat triangle.
-    const double w = SolidAngle(t) / 3;
-    f(Normalize(t.a + t.b), w);
-    f(Normalize(t.b + t.c), w);
-    f(Normalize(t.c + t.a), w);
+    // The seven-point rule exact for cubics on a flat triangle (vertices 3/60, edge midpoints
+    // 8/60, centroid 27/60): the quadratic and the cubic bubble l_a l_b l_c of the point values.
+    const double w = SolidAngle(t) / 60;
+    f(t.a, 3 * w);
+    f(t.b, 3 * w);
+    f(t.c, 3 * w);
+    f(Normalize(t.a + t.b), 8 * w);
+    f(Normalize(t.b + t.c), 8 * w);
+    f(Normalize(t.c + t.a), 8 * w);
+    f(Normalize(t.a + t.b + t.c), 27 * w);
     return;
   }
   for (const Triangle& s : Subdivide(t)) Quadrature(s, levels - 1, f);
+}
+
+// A direction's exact bits: the geodesic sphere's shared vertices and edge midpoints are computed
+// by the same Normalize(a + b) from the same parents wherever they appear (octant roots
+// included), so equal directions are equal bit for bit.
+struct Bits {
+  uint64_t x, y, z;
+  bool operator==(const Bits& o) const { return x == o.x && y == o.y && z == o.z; }
+};
+struct BitsHash {
+  size_t operator()(const Bits& b) const {
+    uint64_t h = b.x * 0x9E3779B97F4A7C15ull;
+    h ^= (b.y + (h << 6) + (h >> 2)) * 0xC2B2AE3D27D4EB4Full;
+    h ^= (b.z + (h << 6) + (h >> 2)) * 0x165667B19E3779F9ull;
+    return size_t(h);
+  }
+};
+Bits BitsOf(const Vec3& v) {
+  Bits b;
+  std::memcpy(&b.x, &v.x, 8);
+  std::memcpy(&b.y, &v.y, 8);
+  std::memcpy(&b.z, &v.z, 8);
+  return b;
+}
+
+// A shared coefficient as a non-negative combination of the free ones.
+struct Term {
+  int unknown;
+  double weight;
+};
+using Combo = absl::InlinedVector<Term, 4>;
+Combo Mix(std::initializer_list<std::pair<const Combo*, double>> parts) {
+  Combo out;
+  for (const auto& [c, w] : parts) {
+    for (const Term& t : *c) {
+      bool merged = false;
+      for (Term& o : out) {
+        if (o.unknown == t.unknown) {
+          o.weight += w * t.weight;
+          merged = true;
+          break;
+        }
+      }
+      if (!merged) out.push_back({t.unknown, w * t.weight});
+    }
+  }
+  return out;
+}
+
+// The integrals over a cell clipped to the own hemisphere of |cos theta_own| times the basis
+// l_a^2, l_b^2, l_c^2, l_a l_b, l_b l_c, l_c l_a, l_a l_b l_c (in `integral`), and of |cos| alone
+// (returned): the quadrature the flux normalisation uses.
+double BasisIntegrals(const SphericalPolygon& clipped, const std::array<Vec3, 3>& inv, int levels,
+                      const Vec3& own_z, std::array<double, kCoefs>* integral) {
+  integral->fill(0.0);
+  double sum = 0;
+  for (int k = 1; k + 1 < clipped.n; ++k) {
+    Quadrature({clipped.v[0], clipped.v[k], clipped.v[k + 1]}, levels,
+               [&](const Vec3& m, double omega) {
+                 const double w = omega * std::abs(Dot(own_z, m));
+                 const std::array<double, 3> l = Barycentric(inv, m);
+                 (*integral)[0] += l[0] * l[0] * w;
+                 (*integral)[1] += l[1] * l[1] * w;
+                 (*integral)[2] += l[2] * l[2] * w;
+                 (*integral)[3] += l[0] * l[1] * w;
+                 (*integral)[4] += l[1] * l[2] * w;
+                 (*integral)[5] += l[2] * l[0] * w;
+                 (*integral)[6] += l[0] * l[1] * l[2] * w;
+                 sum += w;
+               });
+  }
+  return sum;
 }
 
 }  // namespace
@@ -68,15 +172,20 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
 
   // The quadtree down to every record (records of one flag do not nest: the merge checks).
   std::vector<Triangle> tri;
-  auto new_node = [&](const Triangle& t) {
+  std::vector<int> level;       // of each quadtree node
+  std::vector<CellKey> key_of;  // of each quadtree node
+  auto new_node = [&](const Triangle& t, int l, CellKey k) {
     nodes_.emplace_back();
     tri.push_back(t);
+    level.push_back(l);
+    key_of.push_back(k);
     return int32_t(nodes_.size() - 1);
   };
-  for (int r = 0; r < 8; ++r) root_[r] = new_node(CellTriangle(RootKey(r)));
+  for (int r = 0; r < 8; ++r) root_[r] = new_node(CellTriangle(RootKey(r)), 0, RootKey(r));
   std::vector<double> flat;  // cell-average BRDF (eq. 9) per cell and bin
   std::vector<int32_t> node_of;
   std::vector<double> mean;  // wavelength-mean ratio per cell
+  double rays = 0;           // captured by the records
   for (const Rec& rec : recs) {
     const CellKey key = rec.r->key();
     int32_t n = root_[KeyRoot(key)];
@@ -90,8 +199,8 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
         const std::array<Triangle, 4> ch = Subdivide(tri[n]);
         splitters_.emplace_back(ch);
         nodes_[n].splitter = int32_t(splitters_.size() - 1);
-        const int32_t first = new_node(ch[0]);
-        for (int c = 1; c < 4; ++c) new_node(ch[c]);
+        const int32_t first = new_node(ch[0], l + 1, ChildKey(key_of[size_t(n)], 0));
+        for (int c = 1; c < 4; ++c) new_node(ch[c], l + 1, ChildKey(key_of[size_t(n)], c));
         nodes_[n].child = first;
       }
       n = nodes_[n].child + int32_t((key >> (2 * l)) & 3);
@@ -108,6 +217,7 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
       m += std::max(0.0, ratio);
     }
     mean.push_back(bins > 0 ? m / bins : 0.0);
+    rays += double(rec.r->ray_count());
   }
 
   // Geometry and sampling data.
@@ -145,8 +255,9 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
 
   // Point values (query_index.h): per cell a quadratic fitted by least squares to the cell
   // averages of the cell and of those meeting it at its vertices, read at the six nodes of a
-  // quadratic triangle, then a per-bin scale that conserves the cell's flux.
-  coef_.assign(cells_.size() * kNodes * size_t(bins), 0.0);
+  // quadratic triangle -- the estimates -- then one shared value per node of the sphere and a
+  // bubble per cell that conserves its flux (Assemble).
+  std::vector<double> est(cells_.size() * kNodes * size_t(bins), 0.0);
   std::vector<Vec3> centre(cells_.size());
   for (size_t i = 0; i < cells_.size(); ++i) {
     Vec3 sum;
@@ -160,18 +271,15 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
     int cell;      // the record, or -1: no light there, a zero
     Vec3 centre;
   };
-  std::vector<double> node(kNodes * size_t(bins));
+  // The stencils first: the own cell and every leaf met by probes around its vertices.
+  using Stencil = absl::InlinedVector<Neighbour, 3 * kVertexProbes + 1>;
+  std::vector<Stencil> stencil(cells_.size());
   for (size_t i = 0; i < cells_.size(); ++i) {
-    Cell& c = cells_[i];
-    c.coef = i * kNodes * size_t(bins);
     const Triangle& t = tri[node_of[i]];
     const std::array<Vec3, 3> v = {t.a, t.b, t.c};
     const double edge = std::min({Length(t.a - t.b), Length(t.b - t.c), Length(t.c - t.a)});
-    const double* own_flat = &flat[i * bins];
-    // The stencil: the own cell and every leaf met by probes around its vertices.
-    absl::InlinedVector<Neighbour, 3 * kVertexProbes + 1> nb;
+    Stencil& nb = stencil[i];
     nb.push_back({node_of[i], int(i), centre[i]});
-    bool isolated = true;
     for (int j = 0; j < 3; ++j) {
       const Vec3 e1 =
           Normalize(Cross(v[j], std::abs(v[j].x) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0)));
@@ -186,11 +294,44 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
         for (const Neighbour& n : nb) seen |= n.leaf == leaf;
         if (seen) continue;
         const int other = nodes_[leaf].cell;
-        if (other >= 0 && mean[size_t(other)] > 0) isolated = false;
         const Triangle& lt = tri[size_t(leaf)];
         nb.push_back(
             {leaf, other, other >= 0 ? centre[size_t(other)] : Normalize(lt.a + lt.b + lt.c)});
       }
+    }
+  }
+  // Spikes: lit cells brighter than kSpike times every lit cell of their stencil (the mirror cell
+  // of a smooth top over a paint's body light). No neighbour's fit sees one -- it would bend the
+  // body light's shape towards a delta -- and Assemble carries its flux in its bubble.
+  std::vector<double> fmean(cells_.size(), 0.0);  // wavelength-mean cell-average BRDF
+  for (size_t i = 0; i < cells_.size(); ++i) {
+    for (int b = 0; b < bins; ++b) fmean[i] += std::max(0.0, flat[i * bins + b]) / bins;
+  }
+  std::vector<char> spike(cells_.size(), 0);
+  for (size_t i = 0; i < cells_.size(); ++i) {
+    double near = 0;
+    bool lit = false;
+    for (size_t n = 1; n < stencil[i].size(); ++n) {
+      const int other = stencil[i][n].cell;
+      if (other < 0 || !(fmean[size_t(other)] > 0)) continue;
+      lit = true;
+      near = std::max(near, fmean[size_t(other)]);
+    }
+    spike[i] = lit && fmean[i] > kSpike * near;
+  }
+  std::vector<double> node(kNodes * size_t(bins));
+  for (size_t i = 0; i < cells_.size(); ++i) {
+    const Triangle& t = tri[node_of[i]];
+    const std::array<Vec3, 3> v = {t.a, t.b, t.c};
+    const double edge = std::min({Length(t.a - t.b), Length(t.b - t.c), Length(t.c - t.a)});
+    const double* own_flat = &flat[i * bins];
+    Stencil nb;
+    bool isolated = true;
+    for (size_t n = 0; n < stencil[i].size(); ++n) {
+      const Neighbour& x = stencil[i][n];
+      if (n > 0 && x.cell >= 0 && spike[size_t(x.cell)]) continue;
+      if (n > 0 && x.cell >= 0 && mean[size_t(x.cell)] > 0) isolated = false;
+      nb.push_back(x);
     }
     // The nodes: vertices a, b, c, then the midpoints of ab, bc, ca.
     const std::array<Vec3, kNodes> at = {
@@ -285,44 +426,474 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
         }
       }
     }
-    // I_k = integral of basis_k |cos theta_own| dw over the clipped cell, basis l_j^2 (j = a,
-    // b, c) and l_a l_b, l_b l_c, l_c l_a.
-    std::array<double, kNodes> integral{};
-    double sum = 0;
-    for (int k = 1; k + 1 < c.clipped.n; ++k) {
-      Quadrature({c.clipped.v[0], c.clipped.v[k], c.clipped.v[k + 1]}, QuadratureLevels(c.key),
-                 [&](const Vec3& m, double omega) {
-                   const double w = omega * std::abs(OwnZ(m));
-                   const std::array<double, 3> l = Barycentric(c.inv, m);
-                   integral[0] += l[0] * l[0] * w;
-                   integral[1] += l[1] * l[1] * w;
-                   integral[2] += l[2] * l[2] * w;
-                   integral[3] += l[0] * l[1] * w;
-                   integral[4] += l[1] * l[2] * w;
-                   integral[5] += l[2] * l[0] * w;
-                   sum += w;
-                 });
+    std::copy(node.begin(), node.end(), &est[i * kNodes * size_t(bins)]);
+  }
+  // The flux one captured ray brings, on average: what an empty leaf may hold (Assemble).
+  double ratio_sum = 0;
+  for (double m : mean) ratio_sum += m;
+  const double quantum = rays > 0 ? ratio_sum / rays : 0.0;
+  Assemble(tri, level, key_of, node_of, flat, est, spike, quantum, own);
+}
+
+// Issue 26 item 1: f continuous (C0) over the whole sphere -- across cells of any levels, octant
+// roots, the pole and the horizon -- while every cell keeps its flux and f stays positive.
+//  - On a leaf, log f is a quadratic in the leaf's barycentric coordinates l that interpolates
+//    log-values at its six nodes (vertices and edge midpoints), plus a bubble A l_a l_b l_c that
+//    vanishes on its edges. The node values are shared: one per point of the sphere (found by
+//    exact bits), so two leaves that meet along an edge agree on it. Where a leaf meets finer
+//    ones along an edge, the finer side's nodes inside that edge are the coarse edge's quadratic
+//    read at their places, so the fine side follows it (exactly at the nodes, and between them
+//    but for the two cells' slightly different projections of the arc).
+//  - In the log domain the quadratic needs no sign constraint, an exponential fall towards a
+//    faint corner costs a coarse cell little flux (a quadratic in f cannot fall faster than its
+//    corner values allow), and every flux is reached: the flux of exp(q + A b) grows from 0 to
+//    infinity with A, so one A per cell and bin, found by Newton, conserves the cell's flux
+//    exactly in the quadrature's measure.
+//  - The shared values are the mean of the lit cells' estimates (each cell's fit, scaled to its
+//    flux, read at its nodes; finer cells weigh more), floored far below the bin's peak.
+//  - Empty leaves take the shared values too, their flux held to at most one captured ray's
+//    (a zero there may be chance: the fine cells around a smooth top's mirror cell see no ray of
+//    its body light), with no probability for Sample.
+//  - So a constant BRDF stays constant (every estimate equals it, A = 0), and an isolated record
+//    (a delta, no lit neighbour) or a spike stays flat, its cell average, inside its cell.
+void SampleIndex::Assemble(const std::vector<Triangle>& tri, const std::vector<int>& level,
+                           const std::vector<CellKey>& key_of, const std::vector<int32_t>& node_of,
+                           const std::vector<double>& flat, const std::vector<double>& est,
+                           const std::vector<char>& spike, double quantum, const Rotation& own) {
+  const size_t nb = size_t(bins_);
+  // The nodes: every leaf's vertices and edge midpoints, by exact bits.
+  std::unordered_map<Bits, int, BitsHash> node_id;
+  std::vector<Vec3> npos;
+  std::vector<char> is_vertex;
+  auto node = [&](const Vec3& p) {
+    auto [it, added] = node_id.try_emplace(BitsOf(p), int(npos.size()));
+    if (added) {
+      npos.push_back(p);
+      is_vertex.push_back(0);
     }
-    double* g = &coef_[c.coef];
-    for (int b = 0; b < bins; ++b) {
-      std::array<double, kNodes> h;  // coefficients of the basis
-      for (int j = 0; j < 3; ++j) h[j] = node[j * size_t(bins) + b];
+    return it->second;
+  };
+  struct Edge {
+    int a, b, mid, level;
+    int root = -1;  // the coarsest leaf edge this one lies in, or -1: itself
+    bool swept = false;
+  };
+  std::unordered_map<uint64_t, int> edge_id;
+  std::vector<Edge> edges;
+  auto edge = [&](int a, int b, int lvl) {
+    const uint64_t key = (uint64_t(uint32_t(std::min(a, b))) << 32) | uint32_t(std::max(a, b));
+    auto [it, added] = edge_id.try_emplace(key, int(edges.size()));
+    if (added) {
+      const int mid = node(Normalize(npos[size_t(a)] + npos[size_t(b)]));
+      edges.push_back({a, b, mid, lvl});
+    } else {
+      edges[size_t(it->second)].level = std::min(edges[size_t(it->second)].level, lvl);
+    }
+    return it->second;
+  };
+  struct LeafInfo {
+    int32_t node;
+    int cell;  // record, or -1
+    int v[3], m[3], e[3];
+  };
+  std::vector<LeafInfo> leaves;
+  for (size_t n = 0; n < nodes_.size(); ++n) {
+    if (nodes_[n].child >= 0) continue;
+    LeafInfo leaf{int32_t(n), nodes_[n].cell, {}, {}, {}};
+    const Triangle& t = tri[n];
+    leaf.v[0] = node(t.a), leaf.v[1] = node(t.b), leaf.v[2] = node(t.c);
+    for (int k = 0; k < 3; ++k) is_vertex[size_t(leaf.v[k])] = 1;
+    for (int k = 0; k < 3; ++k) {
+      leaf.e[k] = edge(leaf.v[k], leaf.v[(k + 1) % 3], level[n]);
+      leaf.m[k] = edges[size_t(leaf.e[k])].mid;
+    }
+    leaves.push_back(leaf);
+  }
+  // Isolated records: no other lit leaf shares a vertex with it (a delta on black, like a smooth
+  // pane's pole cell).
+  std::vector<double> cell_mean(cells_.size(), 0.0);
+  for (size_t i = 0; i < cells_.size(); ++i) {
+    for (size_t b = 0; b < nb; ++b) cell_mean[i] += std::max(0.0, flat[i * nb + b]) / double(nb);
+  }
+  std::vector<char> isolated(cells_.size(), 0);
+  {
+    std::vector<int> lit_at(npos.size(), 0);
+    for (const LeafInfo& leaf : leaves) {
+      if (leaf.cell < 0 || !(cell_mean[size_t(leaf.cell)] > 0)) continue;
+      for (int j = 0; j < 3; ++j) ++lit_at[size_t(leaf.v[j])];
+    }
+    for (const LeafInfo& leaf : leaves) {
+      if (leaf.cell < 0 || !(cell_mean[size_t(leaf.cell)] > 0)) continue;
+      bool near = false;
+      for (int j = 0; j < 3; ++j) near |= lit_at[size_t(leaf.v[j])] > 1;
+      isolated[size_t(leaf.cell)] = !near;
+    }
+  }
+  // Which node values are free and which are read off a coarser edge: edges coarse to fine; a
+  // leaf edge in no coarser one (a root) has a free midpoint; an edge whose midpoint is a vertex
+  // (of finer leaves across it) is split there, and its halves' midpoints -- nodes of the finer
+  // leaves, or split again in turn -- are the root's quadratic, Lagrange on its three nodes at
+  // the point's parameter along the root's arc.
+  std::vector<Combo> combo(npos.size());
+  std::vector<char> derived(npos.size(), 0);
+  int unknowns = 0;
+  auto ensure = [&](int n) {
+    if (size_t(n) >= combo.size()) {
+      combo.resize(npos.size());
+      derived.resize(npos.size(), 0);
+    }
+  };
+  auto free_of = [&](int n) -> const Combo& {
+    ensure(n);
+    if (combo[size_t(n)].empty() && !derived[size_t(n)]) combo[size_t(n)] = {{unknowns++, 1.0}};
+    return combo[size_t(n)];
+  };
+  std::vector<std::vector<int>> by_level(kMaxLevel + 2);
+  for (size_t e = 0; e < edges.size(); ++e) {
+    by_level[size_t(std::min(edges[e].level, kMaxLevel))].push_back(int(e));
+  }
+  for (int lvl = 0; lvl <= kMaxLevel; ++lvl) {
+    for (size_t i = 0; i < by_level[size_t(lvl)].size(); ++i) {
+      const int id = by_level[size_t(lvl)][i];
+      if (edges[size_t(id)].swept) continue;
+      edges[size_t(id)].swept = true;
+      const Edge e = edges[size_t(id)];
+      const int root = e.root < 0 ? id : e.root;
+      if (e.root < 0) free_of(e.mid);
+      if (!is_vertex[size_t(e.mid)]) continue;
+      const Edge r = edges[size_t(root)];
+      const Vec3 ra = npos[size_t(r.a)], rb = npos[size_t(r.b)], n = Cross(ra, rb);
+      for (const auto& [x, y] : {std::pair{e.a, e.mid}, std::pair{e.mid, e.b}}) {
+        const int h = edge(x, y, lvl + 1);
+        edges[size_t(h)].root = root;
+        const int hm = edges[size_t(h)].mid;
+        ensure(hm);
+        // p = alpha ra + beta rb on the root's arc; t = beta / (alpha + beta).
+        const Vec3 p = npos[size_t(hm)];
+        const double alpha = Dot(Cross(p, rb), n), beta = Dot(Cross(ra, p), n);
+        const double t = beta / (alpha + beta);
+        const Combo ca = free_of(r.a), cm = free_of(r.mid), cb = free_of(r.b);
+        combo[size_t(hm)] = Mix(
+            {{&ca, 2 * (t - 0.5) * (t - 1)}, {&cm, -4 * t * (t - 1)}, {&cb, 2 * t * (t - 0.5)}});
+        derived[size_t(hm)] = 1;
+        if (lvl + 1 <= kMaxLevel) by_level[size_t(lvl + 1)].push_back(h);
+      }
+    }
+  }
+  for (size_t n = 0; n < npos.size(); ++n) free_of(int(n));
+  // Each leaf's cell clipped to the own hemisphere, and the integrals of the quadratic basis
+  // (for the estimates' scale).
+  struct LeafData {
+    std::array<double, kCoefs> integral{};
+    double sum = 0;
+    std::array<Vec3, 3> inv;
+    SphericalPolygon clipped;
+  };
+  std::vector<LeafData> data(leaves.size());
+  for (size_t k = 0; k < leaves.size(); ++k) {
+    const LeafInfo& leaf = leaves[k];
+    LeafData& d = data[k];
+    const Triangle& t = tri[size_t(leaf.node)];
+    if (leaf.cell >= 0) {
+      d.inv = cells_[size_t(leaf.cell)].inv;
+      d.clipped = cells_[size_t(leaf.cell)].clipped;
+    } else {
+      const double det = Dot(t.a, Cross(t.b, t.c));
+      d.inv = {Cross(t.b, t.c) / det, Cross(t.c, t.a) / det, Cross(t.a, t.b) / det};
+      const Triangle st{own.ApplyInverse(t.a), own.ApplyInverse(t.b), own.ApplyInverse(t.c)};
+      d.clipped = ClipToHemisphere(st, !transmitted_);
+      for (int q = 0; q < d.clipped.n; ++q) d.clipped.v[q] = own.Apply(d.clipped.v[q]);
+    }
+    const int levels = std::clamp(kQuadratureDepth - level[size_t(leaf.node)], 1, 6);
+    d.sum = BasisIntegrals(d.clipped, d.inv, levels, own_z_, &d.integral);
+  }
+  // The estimates: per free node the weighted mean of the lit, fitted cells' values there (their
+  // fit, scaled per bin to hold the cell's flux: a fit to cell averages undershoots a peak).
+  std::vector<double> value(size_t(unknowns) * nb, 0.0);
+  std::vector<double> count(size_t(unknowns), 0.0);
+  std::vector<double> peak(nb, 0.0);
+  std::vector<double> scaled(kNodes * nb);
+  for (size_t k = 0; k < leaves.size(); ++k) {
+    const LeafInfo& leaf = leaves[k];
+    if (leaf.cell < 0 || isolated[size_t(leaf.cell)] || spike[size_t(leaf.cell)] ||
+        !(data[k].sum > 0)) {
+      continue;
+    }
+    const double* nv = &est[size_t(leaf.cell) * kNodes * nb];
+    const double* own_flat = &flat[size_t(leaf.cell) * nb];
+    bool lit = false;
+    for (size_t b = 0; b < nb; ++b) {
+      // The fit's integral: f = sum_j F_j l_j^2 + sum_e (4 F_e - F_a - F_b) l_a l_b.
+      double q = 0;
+      for (int j = 0; j < 3; ++j) q += nv[j * nb + b] * data[k].integral[j];
       for (int e = 0; e < 3; ++e) {
-        h[3 + e] = 4 * node[(3 + e) * size_t(bins) + b] - node[e * size_t(bins) + b] -
-                   node[((e + 1) % 3) * size_t(bins) + b];
+        q += (4 * nv[(3 + e) * nb + b] - nv[e * nb + b] - nv[((e + 1) % 3) * nb + b]) *
+             data[k].integral[3 + e];
       }
-      double denom = 0;
-      for (int j = 0; j < kNodes; ++j) denom += h[j] * integral[j];
-      // With the integrals rescaled to the exact projected solid angle P, flux = flat * P =
-      // (flat * sum) * (P / sum); so scaling by flat * sum / denom conserves it, and constant
-      // nodes F give f = F (sum l_j)^2 = F, hence flat exactly up to rounding.
-      if (denom > 0 && sum > 0 && own_flat[b] > 0) {
-        const double scale = own_flat[b] * sum / denom;
-        for (int j = 0; j < kNodes; ++j) g[j * size_t(bins) + b] = h[j] * scale;
-      } else {
-        for (int j = 0; j < 3; ++j) g[j * size_t(bins) + b] = own_flat[b];
-        for (int j = 3; j < kNodes; ++j) g[j * size_t(bins) + b] = 2 * own_flat[b];
+      const double scale = q > 0 && own_flat[b] > 0 ? own_flat[b] * data[k].sum / q : 0.0;
+      for (int j = 0; j < kNodes; ++j) scaled[j * nb + b] = nv[j * nb + b] * scale;
+      lit |= own_flat[b] > 0;
+      peak[b] = std::max(peak[b], own_flat[b]);
+    }
+    if (!lit) continue;
+    // A finer cell knows a shared node better than a coarse one extrapolating to its corner.
+    const double w = std::ldexp(1.0, 2 * level[size_t(leaf.node)]);
+    for (int j = 0; j < kNodes; ++j) {
+      const int n = j < 3 ? leaf.v[j] : leaf.m[j - 3];
+      if (derived[size_t(n)]) continue;  // read off a coarser edge
+      const size_t u = size_t(combo[size_t(n)][0].unknown);
+      for (size_t b = 0; b < nb; ++b) value[u * nb + b] += w * scaled[j * nb + b];
+      count[u] += w;
+    }
+  }
+  // Log-values, floored far below the bin's peak (a node no lit cell estimates is dark).
+  for (size_t b = 0; b < nb; ++b) peak[b] = std::log(peak[b] > 0 ? peak[b] * kLogFloor : 1e-300);
+  for (size_t u = 0; u < size_t(unknowns); ++u) {
+    for (size_t b = 0; b < nb; ++b) {
+      const double x = count[u] > 0 ? value[u * nb + b] / count[u] : 0.0;
+      value[u * nb + b] = x > 0 ? std::max(std::log(x), peak[b]) : peak[b];
+    }
+  }
+  // No edge's quadratic may rise more than kOvershoot above its three values: next to a dark
+  // node a plateau's quadratic in log f would (through 0, 0, -20 it peaks at +2.5, 12x the
+  // plateau), so the free midpoint of such a root edge is lowered (bisection) towards the
+  // largest value that keeps it monotone, (3 hi + lo) / 4. Derived nodes follow their roots.
+  auto overshoot = [](double a, double m, double b) {
+    const double curv = a - 2 * m + b;  // q'' / 4
+    if (!(curv < 0)) return 0.0;
+    const double t = (3 * a - 4 * m + b) / (4 * curv);
+    if (!(t > 0 && t < 1)) return 0.0;
+    const double q = a * 2 * (t - 0.5) * (t - 1) - m * 4 * t * (t - 1) + b * 2 * t * (t - 0.5);
+    return q - std::max({a, m, b});
+  };
+  for (const Edge& e : edges) {
+    if (e.root >= 0 || derived[size_t(e.mid)]) continue;
+    const Combo& cm = combo[size_t(e.mid)];
+    if (cm.size() != 1) continue;
+    const size_t u = size_t(cm[0].unknown);
+    for (size_t b = 0; b < nb; ++b) {
+      double x = 0, y = 0;
+      for (const Term& t : combo[size_t(e.a)]) x += t.weight * value[size_t(t.unknown) * nb + b];
+      for (const Term& t : combo[size_t(e.b)]) y += t.weight * value[size_t(t.unknown) * nb + b];
+      double& m = value[u * nb + b];
+      if (!(overshoot(x, m, y) > kOvershoot)) continue;
+      double lo = (3 * std::max(x, y) + std::min(x, y)) / 4, hi = m;
+      for (int it = 0; it < 40; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (overshoot(x, mid, y) > kOvershoot ? hi : lo) = mid;
       }
+      m = lo;
+    }
+  }
+  auto combo_value = [&](const Combo& c, size_t b) {
+    double x = 0;
+    for (const Term& t : c) x += t.weight * value[size_t(t.unknown) * nb + b];
+    return x;
+  };
+  auto estimated = [&](int n) {
+    for (const Term& t : combo[size_t(n)]) {
+      if (count[size_t(t.unknown)] > 0) return true;
+    }
+    return false;
+  };
+  // Empty leaves the own hemisphere sees, next to a node some lit cell estimates, become cells
+  // of their own, with no record and no probability (elsewhere f stays exactly 0).
+  for (size_t k = 0; k < leaves.size(); ++k) {
+    if (leaves[k].cell >= 0 || !(data[k].sum > 0)) continue;
+    bool near = false;
+    for (int j = 0; j < 3; ++j) near |= estimated(leaves[k].v[j]) || estimated(leaves[k].m[j]);
+    if (!near) continue;
+    const int32_t n = leaves[k].node;
+    nodes_[size_t(n)].cell = int32_t(cells_.size());
+    Cell& c = cells_.emplace_back();
+    c.key = key_of[size_t(n)];
+    c.inv = data[k].inv;
+    c.clipped = data[k].clipped;
+    c.omega = PolygonSolidAngle(c.clipped);
+  }
+  // The coefficients (query_index.h): log f = sum_j G_j l_j^2 + sum_e (4 G_e - G_a - G_b) l_a l_b
+  // + A l_a l_b l_c, A per bin from the cell's flux.
+  coef_.assign(cells_.size() * kCoefs * nb, 0.0);
+  struct Point {
+    std::array<double, kCoefs> basis;
+    double w;
+  };
+  std::vector<Point> pts;
+  std::vector<double> p;
+  for (size_t k = 0; k < leaves.size(); ++k) {
+    const LeafInfo& leaf = leaves[k];
+    const int32_t cell = nodes_[size_t(leaf.node)].cell;
+    if (cell < 0) continue;
+    Cell& c = cells_[size_t(cell)];
+    c.coef = size_t(cell) * kCoefs * nb;
+    double* g = &coef_[c.coef];
+    const LeafData& d = data[k];
+    const bool record = leaf.cell >= 0;
+    if (record && (isolated[size_t(cell)] || spike[size_t(cell)] || !(d.sum > 0))) {
+      // Flat: log F (l_a + l_b + l_c)^2.
+      for (size_t b = 0; b < nb; ++b) {
+        const double x = flat[size_t(cell) * nb + b];
+        const double lf = x > 0 ? std::log(x) : kLogZero;
+        for (int j = 0; j < 3; ++j) g[j * nb + b] = lf;
+        for (int j = 3; j < kNodes; ++j) g[j * nb + b] = 2 * lf;
+      }
+      continue;
+    }
+    for (size_t b = 0; b < nb; ++b) {
+      double gv[3], gm[3];
+      for (int j = 0; j < 3; ++j) gv[j] = combo_value(combo[size_t(leaf.v[j])], b);
+      for (int j = 0; j < 3; ++j) gm[j] = combo_value(combo[size_t(leaf.m[j])], b);
+      for (int j = 0; j < 3; ++j) g[j * nb + b] = gv[j];
+      for (int e = 0; e < 3; ++e) g[(3 + e) * nb + b] = 4 * gm[e] - gv[e] - gv[(e + 1) % 3];
+    }
+    // The flux: the quadrature's points, then per bin Newton on log S(A) = log T, S(A) the
+    // integral of exp(q + A l_a l_b l_c) |cos|; log S is convex in A. The quadrature adapts: a
+    // triangle is split while log f spans more than kFluxSpread over it in some bin (the
+    // seven-point rule then holds exp to ~1e-4) and it is within kFluxNegligible of the cell's
+    // largest value; then again with the bubbles found, if they change the spans.
+    std::vector<double> top(nb);  // the cell's largest log f per bin, from its nodes
+    for (size_t b = 0; b < nb; ++b) {
+      double hi = std::max({g[b], g[nb + b], g[2 * nb + b]});
+      for (int e = 0; e < 3; ++e) {
+        hi = std::max(hi, 0.25 * (g[(3 + e) * nb + b] + g[e * nb + b] + g[((e + 1) % 3) * nb + b]));
+      }
+      top[b] = hi;
+    }
+    // In the leaf's barycentric coordinates l the point value is exactly exp(polynomial), the
+    // horizon is a straight line and the solid angle is |det[a b c]| / |x|^3 dl_a dl_b with
+    // x = l_a a + l_b b + l_c c: the rule runs on flat triangles of l, so only f's own spread
+    // limits it.
+    const Triangle& lt = tri[size_t(leaf.node)];
+    const double det = std::abs(Dot(lt.a, Cross(lt.b, lt.c)));
+    using L = std::array<double, 3>;
+    auto lbasis = [](const L& l) {
+      return std::array<double, kCoefs>{l[0] * l[0], l[1] * l[1], l[2] * l[2],       l[0] * l[1],
+                                        l[1] * l[2], l[2] * l[0], l[0] * l[1] * l[2]};
+    };
+    auto exponent = [&](const std::array<double, kCoefs>& q, size_t b) {
+      double x = 0;
+      for (int j = 0; j < kCoefs; ++j) x += q[j] * g[j * nb + b];
+      return x;
+    };
+    auto mid = [](const L& u, const L& v) {
+      return L{0.5 * (u[0] + v[0]), 0.5 * (u[1] + v[1]), 0.5 * (u[2] + v[2])};
+    };
+    auto emit = [&](const L& l, double w) {
+      const Vec3 x = lt.a * l[0] + lt.b * l[1] + lt.c * l[2];
+      const double r = Length(x);
+      pts.push_back({lbasis(l), w * det * std::abs(Dot(own_z_, x)) / (r * r * r * r)});
+    };
+    std::function<void(const L&, const L&, const L&, int)> adapt = [&](const L& u, const L& v,
+                                                                       const L& w, int depth) {
+      const std::array<L, 7> at = {
+          u,
+          v,
+          w,
+          mid(u, v),
+          mid(v, w),
+          mid(w, u),
+          {(u[0] + v[0] + w[0]) / 3, (u[1] + v[1] + w[1]) / 3, (u[2] + v[2] + w[2]) / 3}};
+      // Half |det| of its barycentric coordinates; the whole leaf's is 1/2.
+      const double area =
+          0.5 * std::abs(u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) +
+                         u[2] * (v[0] * w[1] - v[1] * w[0]));
+      if (depth < kFluxQuadratureMaxLevels) {
+        std::array<std::array<double, kCoefs>, 7> q;
+        for (int i = 0; i < 7; ++i) q[size_t(i)] = lbasis(at[size_t(i)]);
+        bool split = level[size_t(leaf.node)] + depth < kFluxMinLevel;
+        for (size_t b = 0; b < nb && !split; ++b) {
+          double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+          for (int i = 0; i < 7; ++i) {
+            const double x = exponent(q[size_t(i)], b);
+            lo = std::min(lo, x), hi = std::max(hi, x);
+          }
+          split = hi - lo > kFluxSpread && 2 * area * std::exp(hi - top[b]) > kFluxNegligible;
+        }
+        if (split) {
+          adapt(u, at[3], at[5], depth + 1);
+          adapt(at[3], v, at[4], depth + 1);
+          adapt(at[5], at[4], w, depth + 1);
+          adapt(at[4], at[5], at[3], depth + 1);
+          return;
+        }
+      }
+      for (const CubaturePoint& r : kDunavant8) {
+        emit({r.l[0] * u[0] + r.l[1] * v[0] + r.l[2] * w[0],
+              r.l[0] * u[1] + r.l[1] * v[1] + r.l[2] * w[1],
+              r.l[0] * u[2] + r.l[1] * v[2] + r.l[2] * w[2]},
+             area * r.w);
+      }
+    };
+    std::array<L, 4> poly;  // SphericalPolygon holds at most four corners
+    for (int t = 0; t < d.clipped.n; ++t) {
+      // The clipped polygon's corners in l (each a direction: l = inv v / sum).
+      const Vec3& v = d.clipped.v[t];
+      L l = {Dot(d.inv[0], v), Dot(d.inv[1], v), Dot(d.inv[2], v)};
+      const double sum = l[0] + l[1] + l[2];
+      for (double& x : l) x /= sum;
+      poly[size_t(t)] = l;
+    }
+    for (int round = 0; round < 2; ++round) {
+      pts.clear();
+      for (int t = 1; t + 1 < d.clipped.n; ++t)
+        adapt(poly[0], poly[size_t(t)], poly[size_t(t + 1)], 0);
+      double measure = 0;
+      for (const Point& x : pts) measure += x.w;
+      if (!(measure > 0)) break;
+      p.resize(pts.size());
+      bool changed = false;
+      for (size_t b = 0; b < nb; ++b) {
+        double hi = -std::numeric_limits<double>::infinity();
+        for (size_t i = 0; i < pts.size(); ++i) {
+          double x = 0;
+          for (int j = 0; j < kNodes; ++j) x += pts[i].basis[j] * g[j * nb + b];
+          p[i] = x;
+          hi = std::max(hi, x);
+        }
+        // S(A) / e^hi and S'(A) / e^hi.
+        auto integral = [&](double a, double* slope) {
+          double s = 0, ds = 0;
+          for (size_t i = 0; i < pts.size(); ++i) {
+            const double e = pts[i].w * std::exp(p[i] - hi + a * pts[i].basis[6]);
+            s += e;
+            ds += e * pts[i].basis[6];
+          }
+          *slope = ds;
+          return s;
+        };
+        double slope = 0;
+        const double s0 = integral(0, &slope);
+        double target;  // log of the flux to hold, relative to e^hi
+        if (record) {
+          const double x = std::max(0.0, flat[size_t(cell) * nb + b]) * measure;
+          target = x > 0 ? std::log(x) - hi : -std::numeric_limits<double>::infinity();
+        } else {
+          // An empty leaf holds at most one captured ray's flux.
+          target = std::min(std::log(s0), std::log(quantum > 0 ? quantum : 0.0) - hi);
+        }
+        double a = round == 0 ? 0.0 : g[kNodes * nb + b];
+        if (!(target > -std::numeric_limits<double>::infinity())) {
+          a = -kMaxBubble;
+        } else {
+          double sl = 0, s = round == 0 ? s0 : integral(a, &sl);
+          if (round != 0) slope = sl;
+          for (int it = 0; it < 60; ++it) {
+            const double h = std::log(s) - target;
+            if (std::abs(h) < 1e-12 || !(slope > 0)) break;
+            a = std::clamp(a - h * s / slope, -kMaxBubble, kMaxBubble);
+            s = integral(a, &slope);
+            if (std::abs(a) == kMaxBubble) break;
+          }
+        }
+        g[kNodes * nb + b] = a;
+        // The cell's largest value with the bubble; a dark bin's bubble only drives f to 0 inside.
+        if (std::abs(a) < kMaxBubble) {
+          const double with = std::max(top[b], exponent(lbasis({1.0 / 3, 1.0 / 3, 1.0 / 3}), b));
+          changed |= std::abs(a) / 27 > kFluxSpread || with > top[b];
+          top[b] = with;
+        }
+      }
+      if (!changed) break;
     }
   }
 }
@@ -341,14 +912,15 @@ int SampleIndex::Find(const Vec3& v) const {
 double SampleIndex::AddPointValue(int cell, const Vec3& v, double w, double* acc) const {
   const Cell& c = cells_[cell];
   const std::array<double, 3> l = Barycentric(c.inv, v);
-  const double q[kNodes] = {l[0] * l[0], l[1] * l[1], l[2] * l[2],
-                            l[0] * l[1], l[1] * l[2], l[2] * l[0]};
+  const double q[kCoefs] = {l[0] * l[0], l[1] * l[1], l[2] * l[2],       l[0] * l[1],
+                            l[1] * l[2], l[2] * l[0], l[0] * l[1] * l[2]};
   const double* g = &coef_[c.coef];
   const size_t n = size_t(bins_);
   double sum = 0;
   for (size_t b = 0; b < n; ++b) {
-    const double f = q[0] * g[b] + q[1] * g[n + b] + q[2] * g[2 * n + b] + q[3] * g[3 * n + b] +
-                     q[4] * g[4 * n + b] + q[5] * g[5 * n + b];
+    const double f =
+        std::exp(q[0] * g[b] + q[1] * g[n + b] + q[2] * g[2 * n + b] + q[3] * g[3 * n + b] +
+                 q[4] * g[4 * n + b] + q[5] * g[5 * n + b] + q[6] * g[6 * n + b]);
     sum += f;
     acc[b] += w * f;
   }

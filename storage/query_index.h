@@ -4,24 +4,20 @@
 // Per incident sample and flag (reflected, transmitted) there is a flat quadtree over the record
 // cells (point location by three dot products per level, the arithmetic of the capture's own
 // partition), and per record:
-//  - a point value that is smooth over the cell (item "point values, not only cell averages"):
-//    a quadratic in the cell's gnomonic tangent coordinates, fitted by weighted least squares
-//    to the cell-average BRDFs (eq. 9, ratio / projected solid angle in the sample's own frame)
-//    of the cell and of every cell that meets it at a vertex (probed at 8 directions around
-//    each vertex; probes below the own horizon skipped; an empty leaf is a zero at its centre),
-//    each at its centre, weighted by 1 / (d^2 + 1/4) with d the distance from the cell's centre
-//    in edges; linear, then flat, where the stencil does not determine a quadratic. The fit is
-//    read at the six nodes of a quadratic triangle (vertices, edge midpoints), kept
-//    non-negative, and the cell holds f = sum_j F_j l_j^2 + sum_{i<j} (4 F_ij - F_i - F_j) l_i
-//    l_j in its barycentric coordinates l, scaled per wavelength bin so that its integral of
-//    f |cos theta| dw over the cell, clipped to its own hemisphere, equals the record's ratio:
-//    each cell's flux is conserved exactly, and a constant BRDF (a Lambertian) stays exactly
-//    constant. Against linear interpolation of vertex values this follows a lobe's curvature
-//    inside the coarse cells of its flanks (on Walter's exact cell integrals, 3.2% against 8.6%
-//    worst on the issue's grid). The value is continuous across an edge only up to the two
-//    cells' fits and scales. A record none of whose vertex probes reaches another lit cell (a
-//    delta, like a smooth pane's pole cell) has no neighbour to estimate a shape from and stays
-//    flat, its cell average.
+//  - a point value continuous over the whole sphere (issue 26; query_index.cpp, Assemble): log f
+//    on each leaf is a quadratic in its barycentric coordinates through shared log-values at the
+//    sphere's vertices and edge midpoints, plus a bubble l_a l_b l_c per cell and bin that makes
+//    the cell's integral of f |cos theta| dw, clipped to its own hemisphere, equal the record's
+//    ratio (eq. 9). The shared values are the mean of the cells' estimates: per cell a quadratic
+//    fitted by weighted least squares to the cell-average BRDFs (ratio / projected solid angle in
+//    the sample's own frame) of the cell and of every cell that meets it at a vertex (probed at 8
+//    directions around each vertex; probes below the own horizon skipped; an empty leaf is a zero
+//    at its centre; a spike -- a cell 20x brighter than all of them, a smooth top's mirror cell --
+//    left out), weighted by 1 / (d^2 + 1/4) with d the distance from the cell's centre in edges,
+//    read at its six nodes and scaled to the cell's flux. A constant BRDF stays exactly
+//    constant; a record none of whose vertices another lit cell shares (a delta, like a smooth
+//    pane's pole cell) and a spike stay flat, their cell average. Empty leaves get point values
+//    too, holding at most one captured ray's flux (their zero may be chance).
 //  - what importance sampling needs (3.5): the cell clipped to its own hemisphere, in the
 //    capture frame, its solid angle and its probability (wavelength-mean ratio over the flag's
 //    total), with a cumulative table.
@@ -79,8 +75,8 @@ class SampleIndex {
     SphericalPolygon clipped;  // capture frame, clipped to the own hemisphere
     double omega = 0;          // its solid angle
     double probability = 0;
-    size_t coef = 0;  // coefficient k (l_a^2, l_b^2, l_c^2, l_a l_b, l_b l_c, l_c l_a) of bin
-                      // b at coef_[coef + k * bins + b]
+    size_t coef = 0;  // coefficient k of log f (l_a^2, l_b^2, l_c^2, l_a l_b, l_b l_c,
+                      // l_c l_a, l_a l_b l_c) of bin b at coef_[coef + k * bins + b]
   };
   const std::vector<Cell>& cells() const { return cells_; }
 
@@ -91,6 +87,11 @@ class SampleIndex {
     int32_t splitter = -1;  // interior: index into splitters_
   };
   int Leaf(const Vec3& v) const;
+  // The shared node values and per-cell bubbles of the point values (query_index.cpp).
+  void Assemble(const std::vector<Triangle>& tri, const std::vector<int>& level,
+                const std::vector<CellKey>& key_of, const std::vector<int32_t>& node_of,
+                const std::vector<double>& flat, const std::vector<double>& est,
+                const std::vector<char>& spike, double quantum, const Rotation& own);
 
   bool transmitted_ = false;
   int bins_ = 0;

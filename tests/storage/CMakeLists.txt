@@ -4,6 +4,8 @@ gonio_test(storage_test LABEL unit
   SOURCES sphere_test.cpp capture_tree_test.cpp brdf_test.cpp database_test.cpp
   LIBS gonio::storage SQLite::SQLite3)
 gonio_test(storage_transform_test LABEL unit SOURCES transform_test.cpp LIBS gonio::storage)
+# The triangle cubature the query's flux normalisation uses.
+gonio_test(storage_cubature_test LABEL unit SOURCES cubature_test.cpp LIBS gonio::storage)
 gonio_test(storage_physics_test LABEL physics SOURCES sphere_physics_test.cpp
   LIBS gonio::storage gonio::worker)
 gonio_test(storage_interpolation_test LABEL physics SOURCES interpolation_test.cpp
@@ -19,6 +21,9 @@ gonio_test(storage_query_test LABEL unit SOURCES query_test.cpp LIBS gonio::stor
 # Issue 7: BrdfQuery's point values against Walter et al. 2007 (reflected and transmitted lobes,
 # in the flanks and between samples), reciprocity and continuity; traced.
 gonio_test(storage_query_physics_test LABEL physics SOURCES query_physics_test.cpp
+  LIBS gonio::storage gonio::worker)
+# Issue 26 item 1: point values continuous in the outgoing direction inside a sphere; traced.
+gonio_test(storage_query_continuity_test LABEL physics SOURCES query_continuity_test.cpp
   LIBS gonio::storage gonio::worker)
 # Issue 7: a Lambertian reflector and a diffuse transmitter through `gonio eval`, up to 89 deg.
 gonio_test(storage_query_cli_test LABEL physics SOURCES query_cli_test.cpp

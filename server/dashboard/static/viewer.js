@@ -332,11 +332,17 @@ window.GonioViewer = (() => {
     peak: () => byValue()[0],
     // The brightest point that is not hidden from the camera behind another part of the lobe
     // (a peak near the horizon often is): the one a pointer can reach.
+    // The brightest grid point that a pointer reaches: the lobe's surface there is hit at its own
+    // screen position and a pixel either side (a point on a rim seen edge-on, like a lobe's
+    // grazing edge, is hit at one exact position only).
     visiblePeak: () => {
       for (const p of byValue()) {
         const at = window.gonioViewer.screenOf(p.theta, p.phi);
-        const d = state.directionAt(at.x, at.y);
-        if (d && degreesApart(d, p) < 2) return p;
+        const near = [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1], [1, 1]].every(([dx, dy]) => {
+          const d = state.directionAt(at.x + dx, at.y + dy);
+          return d && degreesApart(d, p) < 2;
+        });
+        if (near) return p;
       }
       return null;
     },
