@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <list>
 #include <mutex>
 
 #include "absl/container/inlined_vector.h"
 #include "absl/strings/str_cat.h"
+#include "gonio/storage/cubature.h"
 #include "interpolation.h"
 #include "query_index.h"
 
@@ -33,6 +35,11 @@ namespace {
 // at 30, 80 against 35, 85); with the fixed-frame value of the sample at 40 mixed in, Walter's
 // values stand 23% above instead.
 constexpr double kHorizonTaper = 0.05;
+// Evaluate's mix of the bracketing samples: no sample's brightness counts below this fraction of
+// their linear mean.
+constexpr double kMixFloor = 0.1;
+// AlbedoAt between samples: its quadrature runs down to triangles of this level of the sphere.
+constexpr int kAlbedoLevel = 5;
 
 Vec3 Flip(const Vec3& d) { return {d.x, d.y, -d.z}; }
 
@@ -181,30 +188,27 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, do
   }
   std::fill(value, value + impl_->bins, 0.0);
   // The samples' values are mixed log-linearly in brightness (their bin means) and linearly in
-  // spectral shape: value = c * sum_k w_k f_k with c = prod_k m_k^w_k / sum_k w_k m_k. A
-  // microfacet lobe falls off exponentially in the angle from its peak (Beckmann's
-  // exp(-tan^2 theta_h / alpha^2)), so where the lined-up lobes of two samples differ in
-  // width or height the geometric mean follows the lobe between them: for rough-interface-3
-  // sampled at 30 and 40 the linear mean stands 15% above Walter's BRDF at 35 at theta_o 60 and
-  // 39% at 80, the geometric one 5.6% and 8%. Equal values (a Lambertian) are unchanged; where
-  // a sample has no light (a lobe's edge) the mix stays linear.
-  double linear = 0, log_mean = 0;
-  bool geometric = hits.size() > 1;
+  // spectral shape: value = c * sum_k w_k f_k with c = prod_k max(m_k, e L)^w_k / L, L =
+  // sum_k w_k m_k and e = kMixFloor. A microfacet lobe falls off exponentially in the angle from
+  // its peak (Beckmann's exp(-tan^2 theta_h / alpha^2)), so where the lined-up lobes of two
+  // samples differ in width or height the geometric mean follows the lobe between them: for
+  // rough-interface-3 sampled at 30 and 40 the linear mean stands 15% above Walter's BRDF at 35
+  // at theta_o 60 and 39% at 80, the geometric one 5.6% and 8%. Equal values (a Lambertian) are
+  // unchanged. The floor keeps the mix continuous where one sample's value tends to 0 (a lobe's
+  // edge, or a noise hole: issue 26 saw the pure geometric mean fall x3.4 in a quarter degree
+  // of theta_i onto one sample's hole, and switch to linear where it was exactly 0).
+  double linear = 0;
+  absl::InlinedVector<double, 4> means;
   for (const Hit& h : hits) {
-    const double w = h.w / total;
-    if (h.cell < 0) {
-      geometric = false;
-      continue;
-    }
-    const double m = h.index->AddPointValue(h.cell, h.v, w, value);
-    if (!(m > 0)) {
-      geometric = false;
-      continue;
-    }
-    linear += w * m;
-    if (geometric) log_mean += w * std::log(m);  // one hit (a sampled direction): no mix
+    const double m = h.cell < 0 ? 0.0 : h.index->AddPointValue(h.cell, h.v, h.w / total, value);
+    means.push_back(m);
+    linear += h.w / total * m;
   }
-  if (geometric && linear > 0) {
+  if (hits.size() > 1 && linear > 0) {
+    double log_mean = 0;
+    for (size_t j = 0; j < hits.size(); ++j) {
+      log_mean += hits[j].w / total * std::log(std::max(means[j], kMixFloor * linear));
+    }
     const double c = std::exp(log_mean) / linear;
     for (int b = 0; b < impl_->bins; ++b) value[b] *= c;
   }
@@ -305,12 +309,95 @@ absl::StatusOr<Albedo> BrdfQuery::AlbedoAt(const proto::Direction& in) const {
   a.wavelength_nm = wavelength_nm_;
   a.reflectance.assign(impl_->bins, 0.0);
   a.transmittance.assign(impl_->bins, 0.0);
+  // At a sampled direction the albedo is that sample's sums of ratios, which Evaluate's point
+  // values hold cell by cell.
+  double top = 0;
+  const internal::BracketEntry* main = nullptr;
   for (const internal::BracketEntry& e : q->entries) {
-    const Impl::Sample& s = impl_->samples[e.incident];
-    for (int b = 0; b < impl_->bins; ++b) {
-      a.reflectance[b] += e.weight * s.sum[0][b];
-      a.transmittance[b] += e.weight * s.sum[1][b];
+    if (e.weight > top) top = e.weight, main = &e;
+  }
+  if (main != nullptr && top >= 1 - 1e-12) {
+    const Impl::Sample& s = impl_->samples[main->incident];
+    a.reflectance = s.sum[0];
+    a.transmittance = s.sum[1];
+    a.reflectance.resize(impl_->bins, 0.0);
+    a.transmittance.resize(impl_->bins, 0.0);
+    return a;
+  }
+  // Between samples (issue 26 item 3) it is the integral of what Evaluate returns, f |cos
+  // theta_o| over each hemisphere, so that albedo, eval, Sample's weights and the exports agree.
+  // The partition is the capture's own: the leaves of the heaviest bracketing sample that has
+  // light on that side, taken to the query's frame by its lookup, clipped to the hemisphere; on
+  // each, Dunavant's rule on flat triangles of the leaf's barycentric coordinates with the exact
+  // solid angle, |det[a b c]| / |x|^3 (subdivided down to level kAlbedoLevel of the sphere, and
+  // one level below every leaf, as Evaluate is smooth inside a leaf but not a polynomial there).
+  std::vector<double> f(size_t(impl_->bins));
+  for (bool t : {false, true}) {
+    const internal::BracketEntry* best = nullptr;
+    for (const internal::BracketEntry& e : q->entries) {
+      if (impl_->index[t][e.incident].empty()) continue;
+      if (best == nullptr || e.weight > best->weight) best = &e;
     }
+    if (best == nullptr) continue;
+    const Rotation tq =
+        impl_->NeedsTransform(*q, t) ? impl_->Transform(q->theta_deg, q->phi_deg, t) : Rotation();
+    const Rotation r = impl_->Lookup(*q, *best, t, tq);
+    std::vector<double>& out = t ? a.transmittance : a.reflectance;
+    absl::Status status;
+    impl_->index[t][best->incident].ForEachLeaf([&](const Triangle& leaf, int leaf_level) {
+      if (!status.ok()) return;
+      const Triangle qt{r.ApplyInverse(leaf.a), r.ApplyInverse(leaf.b), r.ApplyInverse(leaf.c)};
+      const SphericalPolygon p = ClipToHemisphere(qt, !t);
+      if (p.n < 3) return;
+      const double signed_det = Dot(qt.a, Cross(qt.b, qt.c));
+      const double det = std::abs(signed_det);
+      if (!(det > 0)) return;
+      const std::array<Vec3, 3> inv = {Cross(qt.b, qt.c) / signed_det,
+                                       Cross(qt.c, qt.a) / signed_det,
+                                       Cross(qt.a, qt.b) / signed_det};
+      using L = std::array<double, 3>;
+      auto bary = [&](const Vec3& v) {
+        const L l = {Dot(inv[0], v), Dot(inv[1], v), Dot(inv[2], v)};
+        const double s = l[0] + l[1] + l[2];
+        return L{l[0] / s, l[1] / s, l[2] / s};
+      };
+      const int levels = std::max(1, kAlbedoLevel - leaf_level);
+      std::function<void(const L&, const L&, const L&, int)> rule = [&](const L& u, const L& v,
+                                                                        const L& w, int depth) {
+        if (depth < levels) {
+          auto mid = [](const L& x, const L& y) {
+            return L{0.5 * (x[0] + y[0]), 0.5 * (x[1] + y[1]), 0.5 * (x[2] + y[2])};
+          };
+          const L uv = mid(u, v), vw = mid(v, w), wu = mid(w, u);
+          rule(u, uv, wu, depth + 1);
+          rule(uv, v, vw, depth + 1);
+          rule(wu, vw, w, depth + 1);
+          rule(vw, wu, uv, depth + 1);
+          return;
+        }
+        const double area =
+            0.5 * std::abs(u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) +
+                           u[2] * (v[0] * w[1] - v[1] * w[0]));
+        for (const CubaturePoint& c : kDunavant8) {
+          const Vec3 x = qt.a * (c.l[0] * u[0] + c.l[1] * v[0] + c.l[2] * w[0]) +
+                         qt.b * (c.l[0] * u[1] + c.l[1] * v[1] + c.l[2] * w[1]) +
+                         qt.c * (c.l[0] * u[2] + c.l[1] * v[2] + c.l[2] * w[2]);
+          const double len = Length(x);
+          const Vec3 d = x / len;
+          if (t != (d.z < 0)) continue;  // on the horizon
+          const absl::Status st = Evaluate(in, d, f.data());
+          if (!st.ok()) {
+            status = st;
+            return;
+          }
+          const double wgt = area * c.w * det * std::abs(d.z) / (len * len * len);
+          for (size_t b = 0; b < f.size(); ++b) out[b] += wgt * f[b];
+        }
+      };
+      const L p0 = bary(p.v[0]);
+      for (int k = 1; k + 1 < p.n; ++k) rule(p0, bary(p.v[k]), bary(p.v[k + 1]), 0);
+    });
+    if (!status.ok()) return status;
   }
   return a;
 }

@@ -41,6 +41,8 @@ constexpr int kFluxQuadratureMaxLevels = 6;
 // Node values no lower than this fraction of the bin's peak cell average; log f of a dark flat
 // cell; the bubble's largest magnitude (Assemble).
 constexpr double kLogFloor = 1e-9;
+// An empty leaf where the point values would bring this many captured rays is dark (Assemble).
+constexpr double kDarkRays = 10.0;
 // How far (in log f) an edge's quadratic may rise above its three node values (Assemble).
 constexpr double kOvershoot = 0.1;
 constexpr double kLogZero = -745.0;
@@ -182,7 +184,8 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
     return int32_t(nodes_.size() - 1);
   };
   for (int r = 0; r < 8; ++r) root_[r] = new_node(CellTriangle(RootKey(r)), 0, RootKey(r));
-  std::vector<double> flat;  // cell-average BRDF (eq. 9) per cell and bin
+  std::vector<double> flat;    // cell-average BRDF (eq. 9) per cell and bin
+  std::vector<double> spread;  // its Monte Carlo standard error
   std::vector<int32_t> node_of;
   std::vector<double> mean;  // wavelength-mean ratio per cell
   double rays = 0;           // captured by the records
@@ -214,6 +217,8 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
     for (int b = 0; b < bins; ++b) {
       const double ratio = b < rec.r->ratio_size() ? rec.r->ratio(b) : 0.0;
       flat.push_back(ratio / rec.projected);
+      const double var = b < rec.r->variance_size() ? rec.r->variance(b) : 0.0;
+      spread.push_back(std::sqrt(std::max(0.0, var)) / rec.projected);
       m += std::max(0.0, ratio);
     }
     mean.push_back(bins > 0 ? m / bins : 0.0);
@@ -432,7 +437,7 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
   double ratio_sum = 0;
   for (double m : mean) ratio_sum += m;
   const double quantum = rays > 0 ? ratio_sum / rays : 0.0;
-  Assemble(tri, level, key_of, node_of, flat, est, spike, quantum, own);
+  Assemble(tri, level, key_of, node_of, flat, spread, est, spike, quantum, own);
 }
 
 // Issue 26 item 1: f continuous (C0) over the whole sphere -- across cells of any levels, octant
@@ -458,8 +463,9 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
 //    (a delta, no lit neighbour) or a spike stays flat, its cell average, inside its cell.
 void SampleIndex::Assemble(const std::vector<Triangle>& tri, const std::vector<int>& level,
                            const std::vector<CellKey>& key_of, const std::vector<int32_t>& node_of,
-                           const std::vector<double>& flat, const std::vector<double>& est,
-                           const std::vector<char>& spike, double quantum, const Rotation& own) {
+                           const std::vector<double>& flat, const std::vector<double>& spread,
+                           const std::vector<double>& est, const std::vector<char>& spike,
+                           double quantum, const Rotation& own) {
   const size_t nb = size_t(bins_);
   // The nodes: every leaf's vertices and edge midpoints, by exact bits.
   std::unordered_map<Bits, int, BitsHash> node_id;
@@ -865,11 +871,26 @@ void SampleIndex::Assemble(const std::vector<Triangle>& tri, const std::vector<i
         const double s0 = integral(0, &slope);
         double target;  // log of the flux to hold, relative to e^hi
         if (record) {
+          // The cell's flux, less what of its difference from the shared values is noise: the
+          // bubble makes up (T - S0) max(0, 1 - sigma^2 / (T - S0)^2) (James-Stein's positive
+          // part), so a cell a few rays short or over does not dent f (issue 26: at 4 x 10^4 rays
+          // such cells stepped f by 9-12% per 0.1 degree), while a significant difference -- a
+          // lobe a coarse fit misses -- is held in full.
           const double x = std::max(0.0, flat[size_t(cell) * nb + b]) * measure;
-          target = x > 0 ? std::log(x) - hi : -std::numeric_limits<double>::infinity();
+          const double s0_abs = s0 * std::exp(hi);
+          const double sigma = spread[size_t(cell) * nb + b] * measure;
+          const double diff = x - s0_abs;
+          const double keep = diff != 0 ? std::max(0.0, 1 - sigma * sigma / (diff * diff)) : 1.0;
+          const double want = s0_abs + keep * diff;
+          target = want > 0 ? std::log(want) - hi : -std::numeric_limits<double>::infinity();
         } else {
-          // An empty leaf holds at most one captured ray's flux.
-          target = std::min(std::log(s0), std::log(quantum > 0 ? quantum : 0.0) - hi);
+          // An empty leaf where the shared values would have brought kDarkRays rays or more is
+          // dark (no ray there has a chance below e^-kDarkRays): it holds one captured ray's
+          // flux at most. Elsewhere its zero may be chance -- the fine cells around a smooth
+          // top's mirror cell see no ray of its body light, a grazing cell of a few expected
+          // rays none -- and it keeps the shared values' shape.
+          const double expected = quantum > 0 ? s0 * std::exp(hi) / quantum : 0.0;
+          target = expected >= kDarkRays ? std::log(quantum) - hi : std::log(s0);
         }
         double a = round == 0 ? 0.0 : g[kNodes * nb + b];
         if (!(target > -std::numeric_limits<double>::infinity())) {

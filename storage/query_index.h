@@ -58,6 +58,15 @@ class SampleIndex {
   // Returns the point value's sum over the bins (unweighted).
   double AddPointValue(int cell, const Vec3& v, double w, double* acc) const;
 
+  // Every leaf of the quadtree (the cells with records, point values, and the empty leaves), as
+  // capture-frame triangles with their levels: a partition of the sphere as fine as the capture
+  // where it is lit. f(const Triangle&, int level).
+  template <typename F>
+  void ForEachLeaf(const F& f) const {
+    if (cells_.empty()) return;
+    for (int r = 0; r < 8; ++r) Visit(root_[size_t(r)], CellTriangle(RootKey(r)), 0, f);
+  }
+
   // Wavelength-mean sum of the ratios (the flag's albedo averaged over the bins).
   double flux() const { return flux_; }
   // Per bin sum of the ratios.
@@ -87,11 +96,21 @@ class SampleIndex {
     int32_t splitter = -1;  // interior: index into splitters_
   };
   int Leaf(const Vec3& v) const;
+  template <typename F>
+  void Visit(int32_t n, const Triangle& t, int level, const F& f) const {
+    if (nodes_[size_t(n)].child < 0) {
+      f(t, level);
+      return;
+    }
+    const std::array<Triangle, 4> ch = Subdivide(t);
+    for (int c = 0; c < 4; ++c) Visit(nodes_[size_t(n)].child + c, ch[size_t(c)], level + 1, f);
+  }
   // The shared node values and per-cell bubbles of the point values (query_index.cpp).
   void Assemble(const std::vector<Triangle>& tri, const std::vector<int>& level,
                 const std::vector<CellKey>& key_of, const std::vector<int32_t>& node_of,
-                const std::vector<double>& flat, const std::vector<double>& est,
-                const std::vector<char>& spike, double quantum, const Rotation& own);
+                const std::vector<double>& flat, const std::vector<double>& spread,
+                const std::vector<double>& est, const std::vector<char>& spike, double quantum,
+                const Rotation& own);
 
   bool transmitted_ = false;
   int bins_ = 0;

@@ -25,6 +25,9 @@ gonio_test(storage_query_physics_test LABEL physics SOURCES query_physics_test.c
 # Issue 26 item 1: point values continuous in the outgoing direction inside a sphere; traced.
 gonio_test(storage_query_continuity_test LABEL physics SOURCES query_continuity_test.cpp
   LIBS gonio::storage gonio::worker)
+# Issue 26 item 3: between samples the albedo is the integral of eval, near a direct trace.
+gonio_test(storage_query_energy_test LABEL physics SOURCES query_energy_test.cpp
+  LIBS gonio::storage gonio::worker)
 # Issue 7: a Lambertian reflector and a diffuse transmitter through `gonio eval`, up to 89 deg.
 gonio_test(storage_query_cli_test LABEL physics SOURCES query_cli_test.cpp
   LIBS gonio_client_test_util gonio::storage)

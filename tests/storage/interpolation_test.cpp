@@ -43,11 +43,11 @@ Vec3 RandomDirection(std::mt19937_64& rng) {
 }
 
 // At a sampled direction the value is that direction's alone: bit for bit what a sphere
-// holding only that sample gives. And it conserves every record's flux (eq. 9): over the
-// record's cell, taken back to the surface frame by Tr^-1 and clipped to the upper hemisphere,
-// the flux-weighted mean of the point value is the record's ratio over the cell's projected
-// solid angle (here for the 30 records with most rays of each sample; a 4096-point rule per fan
-// triangle, against the index's own rule rescaled to the exact projected solid angle).
+// holding only that sample gives. And it conserves every record's flux (eq. 9) up to its noise:
+// over the record's cell, taken back to the surface frame by Tr^-1 and clipped to the upper
+// hemisphere, the flux-weighted mean of the point value is the record's ratio over the cell's
+// projected solid angle (here for the 30 records with most rays of each sample; a 4096-point rule
+// per fan triangle, against the index's own rule rescaled to the exact projected solid angle).
 TEST(Interpolation, ExactAtSampledDirections) {
   const proto::BrdfSphere& s = Traced();
   std::mt19937_64 rng(1);
@@ -96,13 +96,20 @@ TEST(Interpolation, ExactAtSampledDirections) {
           w += wt;
         }
       }
-      const double expected = r->ratio(2) / PolygonProjectedSolidAngle(p);
-      worst = std::max(worst, std::abs(fw / w / expected - 1));
-      EXPECT_NEAR(fw / w, expected, 1e-3 * expected) << theta << " cell " << r->key();
+      const double projected = PolygonProjectedSolidAngle(p);
+      const double expected = r->ratio(2) / projected;
+      // Issue 26: the point values hold the part of a cell's difference from the shared values
+      // that is not noise (James-Stein), so a cell's mean is its record's within one standard
+      // error of the record (and the quadrature's 1e-3).
+      const double sigma = std::sqrt(r->variance(2)) / projected;
+      worst = std::max(worst, std::abs(fw / w - expected) / (1e-3 * expected + sigma));
+      EXPECT_NEAR(fw / w, expected, 1e-3 * expected + sigma) << theta << " cell " << r->key();
       ++checked;
     }
   }
-  std::printf("flux conserved in %d cells: largest relative error %.2e\n", checked, worst);
+  std::printf(
+      "flux conserved in %d cells: largest error %.2f of (1e-3 relative + one standard error)\n",
+      checked, worst);
   EXPECT_GE(checked, 60);
 }
 

@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -53,28 +55,77 @@ Scan ScanSlice(const BrdfQuery& q, double theta_i, double phi_o, double skip_lo,
   return s;
 }
 
-TEST(QueryContinuity, AdjacentStepsInThetaOAtASampledThetaI) {
-  std::vector<double> thetas;
-  for (int t = 0; t <= 80; t += 10) thetas.push_back(t);
-  for (const char* name : {"rough-interface-3", "paint-rough-3", "paint-particle-10"}) {
+// Issue 26's presets sampled every 10 degrees from 0 to 80, 4 x 10^4 rays, 20 bins; traced once.
+const BrdfQuery& Query(const std::string& name) {
+  static std::map<std::string, std::shared_ptr<const BrdfQuery>> cache;
+  auto it = cache.find(name);
+  if (it == cache.end()) {
+    std::vector<double> thetas;
+    for (int t = 0; t <= 80; t += 10) thetas.push_back(t);
     const BrdfDatabase db =
         testing::TraceJob(testing::Preset(name), testing::MakePlan(thetas, 40000, 20));
     absl::StatusOr<std::shared_ptr<const BrdfQuery>> q = BrdfQuery::Create(db.sphere);
-    ASSERT_TRUE(q.ok()) << q.status();
+    EXPECT_TRUE(q.ok()) << q.status();
+    it = cache.emplace(name, q.ok() ? *q : nullptr).first;
+  }
+  return *it->second;
+}
+
+// The theta_o scans at `theta_i` along phi_o 150, 162 and 180 (and 120 for the smooth-top paint,
+// off its mirror spike on phi 180).
+void ScanAll(double theta_i) {
+  for (const char* name : {"rough-interface-3", "paint-rough-3", "paint-particle-10"}) {
+    const BrdfQuery& q = Query(name);
     const bool smooth_top = std::string(name) == "paint-particle-10";
     std::vector<double> phis = {150, 162, 180};
     if (smooth_top) phis.push_back(120);
     for (double phi : phis) {
-      // The smooth top's mirror reflection is a spike in the cells around theta_o 30 on phi 180.
       const bool spike = smooth_top && phi == 180;
-      const Scan s = ScanSlice(**q, 30, phi, spike ? 26 : -1, spike ? 34 : -1);
+      const Scan s = ScanSlice(q, theta_i, phi, spike ? theta_i - 4 : -1, spike ? theta_i + 4 : -1);
       std::printf(
-          "%s, theta_i 30, phi_o %3.0f: %d steps above 5%% of the peak, worst %.4f at "
+          "%s, theta_i %.0f, phi_o %3.0f: %d steps above 5%% of the peak, worst %.4f at "
           "theta_o %.1f, %d beyond 3%%\n",
-          name, phi, s.compared, s.worst, s.at, s.beyond);
+          name, theta_i, phi, s.compared, s.worst, s.at, s.beyond);
       EXPECT_GT(s.compared, 100) << name << " phi " << phi;
-      EXPECT_LE(s.worst, 0.03) << name << " phi " << phi << " at theta_o " << s.at;
+      EXPECT_LE(s.worst, 0.03) << name << " theta_i " << theta_i << " phi " << phi << " at theta_o "
+                               << s.at;
     }
+  }
+}
+
+TEST(QueryContinuity, AdjacentStepsInThetaOAtASampledThetaI) { ScanAll(30); }
+
+// Between samples (issue 26 item 2): the same at theta_i 35.
+TEST(QueryContinuity, AdjacentStepsInThetaOBetweenSamples) { ScanAll(35); }
+
+// Issue 26, not met yet: at theta_i 75 the grazing slices of rough-interface-3 and paint-rough-3
+// (phi_o 162, theta_o 85-88) still step by 4.4-4.8% per 0.1 degree, where the two bracketing
+// samples' lined-up lookups disagree by 100x; run with --gtest_also_run_disabled_tests.
+TEST(QueryContinuity, DISABLED_AdjacentStepsInThetaOAtTheta75) { ScanAll(75); }
+
+// In theta_i: at the exit (70.72, 162), 0.25-degree steps of theta_i from 55 to 80 differ by at
+// most 5% (before issue 26 the log mix collapsed on one sample's noise hole: x3.4 between 71.75
+// and 72 for rough-interface-3). Not met yet for rough-interface-3 (6.1% at 71.75).
+TEST(QueryContinuity, DISABLED_AdjacentStepsInThetaI) {
+  for (const char* name : {"rough-interface-3", "paint-rough-3", "paint-particle-10"}) {
+    const BrdfQuery& q = Query(name);
+    std::vector<double> f(q.bins());
+    const Vec3 out = DirectionFromAngles(70.72, 162);
+    double last = 0, worst = 0, at = 0;
+    for (int k = 0; k <= 100; ++k) {
+      const double t = 55 + 0.25 * k;
+      ASSERT_TRUE(q.Evaluate(DirectionFromAngles(t, 0), out, f.data()).ok());
+      double m = 0;
+      for (double v : f) m += v / f.size();
+      if (k > 0) {
+        const double step = std::abs(m / last - 1);
+        if (step > worst) worst = step, at = t;
+      }
+      last = m;
+    }
+    std::printf("%s at (70.72, 162): worst 0.25-degree step in theta_i %.4f at %.2f\n", name, worst,
+                at);
+    EXPECT_LE(worst, 0.05) << name << " at theta_i " << at;
   }
 }
 
