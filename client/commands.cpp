@@ -481,7 +481,7 @@ absl::Status CmdInfo(const Options& o) {
 absl::Status CmdAlbedo(const Options& o) {
   absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(o.db);
   if (!db.ok()) return db.status();
-  absl::StatusOr<storage::Albedo> a = storage::ComputeAlbedo(db->sphere, o.theta, o.phi);
+  absl::StatusOr<storage::Albedo> a = storage::InterpolatedAlbedo(db->sphere, o.theta, o.phi);
   if (!a.ok()) return a.status();
   if (o.json) {
     std::printf("%s\n", JsonObject()

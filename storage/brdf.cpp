@@ -318,6 +318,16 @@ absl::StatusOr<Albedo> ComputeAlbedo(const proto::BrdfSphere& sphere, double the
   return a;
 }
 
+absl::StatusOr<Albedo> InterpolatedAlbedo(const proto::BrdfSphere& sphere, double theta_deg,
+                                          double phi_deg) {
+  absl::StatusOr<std::shared_ptr<const BrdfQuery>> q = internal::CachedQuery(sphere);
+  if (!q.ok()) return ComputeAlbedo(sphere, theta_deg, phi_deg);
+  proto::Direction in;
+  in.set_theta_deg(theta_deg);
+  in.set_phi_deg(phi_deg);
+  return (*q)->AlbedoAt(in);
+}
+
 absl::StatusOr<std::vector<double>> EvaluateBrdf(const proto::BrdfSphere& sphere,
                                                  const proto::Direction& in,
                                                  const proto::Direction& out) {

@@ -236,9 +236,9 @@ class Database {
     return d;
   }
 
-  // storage::ComputeAlbedo, the function behind `gonio albedo`.
+  // storage::InterpolatedAlbedo, the function behind `gonio albedo`.
   py::tuple Albedo(double theta, double phi) const {
-    absl::StatusOr<storage::Albedo> a = storage::ComputeAlbedo(db_.sphere, theta, phi);
+    absl::StatusOr<storage::Albedo> a = storage::InterpolatedAlbedo(db_.sphere, theta, phi);
     if (!a.ok()) ThrowStatus(a.status());
     return py::make_tuple(ToArray(a->reflectance), ToArray(a->transmittance));
   }

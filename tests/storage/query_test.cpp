@@ -97,14 +97,24 @@ TEST(BrdfQuery, RefusesDirectionsOutsideTheSampledRange) {
   EXPECT_TRUE((*q)->CheckIncident((*q)->ClampIncident(in)).ok());
 }
 
+// At a sampled direction AlbedoAt is the sample's sums, ComputeAlbedo's; between samples it is
+// the integral of Evaluate (tests/storage/query_energy_test.cpp), which InterpolatedAlbedo
+// (`gonio albedo`) returns, near the linear mix of the sums (for this clear coat over a
+// Lambertian at 45, between 30 and 60: 0.4187 against 0.4107).
 TEST(BrdfQuery, AlbedoMatchesComputeAlbedo) {
   absl::StatusOr<std::shared_ptr<const BrdfQuery>> q = BrdfQuery::Create(Sphere());
   ASSERT_TRUE(q.ok()) << q.status();
-  absl::StatusOr<Albedo> a = (*q)->AlbedoAt(DirectionFromAngles(45, 0));
-  absl::StatusOr<Albedo> b = ComputeAlbedo(Sphere(), 45, 0);
+  absl::StatusOr<Albedo> a = (*q)->AlbedoAt(DirectionFromAngles(30, 0));
+  absl::StatusOr<Albedo> b = ComputeAlbedo(Sphere(), 30, 0);
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_EQ(a->reflectance, b->reflectance);
   EXPECT_GT(a->reflectance[0], 0.3);
+  absl::StatusOr<Albedo> between = (*q)->AlbedoAt(DirectionFromAngles(45, 0));
+  absl::StatusOr<Albedo> linear = ComputeAlbedo(Sphere(), 45, 0);
+  absl::StatusOr<Albedo> cli = InterpolatedAlbedo(Sphere(), 45, 0);
+  ASSERT_TRUE(between.ok() && linear.ok() && cli.ok());
+  EXPECT_EQ(between->reflectance, cli->reflectance);
+  EXPECT_NEAR(between->reflectance[0] / linear->reflectance[0], 1.0, 0.03);
 }
 
 TEST(BrdfQuery, EmptySphereIsRefused) {

@@ -174,7 +174,7 @@ TEST(Sampling, ValueIsEvaluateAndTheEstimatorGivesTheAlbedo) {
   for (double theta : {20.0, 27.5}) {
     absl::StatusOr<IncidentBrdf> f = IncidentBrdf::Create(sphere, In(theta));
     ASSERT_TRUE(f.ok()) << f.status();
-    absl::StatusOr<Albedo> albedo = ComputeAlbedo(sphere, theta, 0);
+    absl::StatusOr<Albedo> albedo = InterpolatedAlbedo(sphere, theta, 0);
     ASSERT_TRUE(albedo.ok());
     EXPECT_EQ(f->reflectance(), albedo->reflectance);
     std::mt19937_64 rng(5);

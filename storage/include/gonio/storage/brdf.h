@@ -51,13 +51,20 @@ absl::StatusOr<int> FindIncident(const proto::BrdfSphere& sphere, double theta_d
 // whose directions are not a theta x phi grid is FAILED_PRECONDITION, as is evaluating one with
 // specular-frame transmitted records whose Tt indices are unknown (merged without the material).
 
-// Directional-hemispherical reflectance and transmittance spectra: per sampled direction the
-// sums of its records' ratios, interpolated bilinearly.
+// Directional-hemispherical reflectance and transmittance spectra.
 struct Albedo {
   std::vector<double> wavelength_nm, reflectance, transmittance;
 };
+// Per sampled direction the sums of its records' ratios, mixed with the bilinear interpolation
+// weights (so it is linear in the samples' sums: plots read the weights off it).
 absl::StatusOr<Albedo> ComputeAlbedo(const proto::BrdfSphere& sphere, double theta_deg,
                                      double phi_deg);
+// What `gonio albedo` prints: BrdfQuery::AlbedoAt, the integral of the interpolated BRDF that
+// eval returns (issue 26: the two agree between samples; at a sampled direction it is the
+// sample's sums); ComputeAlbedo where no query can be built (a sphere whose Tt indices are
+// unknown).
+absl::StatusOr<Albedo> InterpolatedAlbedo(const proto::BrdfSphere& sphere, double theta_deg,
+                                          double phi_deg);
 
 // BRDF (out.z >= 0) or BTDF (out.z < 0) in 1/sr, eq. 9. The outgoing direction is transformed
 // by Tr (or Tt) of the query's own incident direction; each bracketing sample contributes its
