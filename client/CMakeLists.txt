@@ -28,26 +28,29 @@ add_library(gonio_client
   ${GONIO_PRESETS_CPP}
   embedded.cpp
   remote.cpp
-  progress.cpp
-  sampling_flags.cpp
-  plot_command.cpp
-  render_command.cpp
-  gallery_command.cpp
-  export_command.cpp
-  fit_command.cpp
-  remote_command.cpp
-  logs_command.cpp
-  priority_command.cpp
-  commands.cpp)
+  # The CLI (DESIGN.md: client/cli/ holds main, the command table, one file per command,
+  # progress and flags).
+  cli/progress.cpp
+  cli/sampling_flags.cpp
+  cli/plot_command.cpp
+  cli/render_command.cpp
+  cli/gallery_command.cpp
+  cli/export_command.cpp
+  cli/fit_command.cpp
+  cli/remote_command.cpp
+  cli/logs_command.cpp
+  cli/priority_command.cpp
+  cli/commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-                                        PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+                                        PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                                                ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_link_libraries(gonio_client
   PUBLIC gonio::storage gonio::proto gonio::colour gonio::json gRPC::grpc++
   PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::export gonio::fit
           PkgConfig::cairo CLI11::CLI11 spdlog::spdlog gonio::warnings)
 
-add_executable(gonio main.cpp)
+add_executable(gonio cli/main.cpp)
 target_link_libraries(gonio PRIVATE gonio::client gonio::warnings)
 # `import gonio`: Python bindings (pybind11) over the client, storage and colour libraries.
 add_subdirectory(python)

@@ -44,4 +44,4 @@ add_dependencies(client_render_cli_test gonio gonio-coordinator gonio-worker)
 
 # Issue 30: the progress line's times.
 gonio_test(client_progress_test LABEL unit SOURCES progress_test.cpp LIBS gonio::client)
-target_include_directories(client_progress_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
+target_include_directories(client_progress_test PRIVATE ${PROJECT_SOURCE_DIR}/client/cli)

@@ -1,4 +1,4 @@
-// The progress line of `gonio watch` and `gonio run` (client/progress.h).
+// The progress line of `gonio watch` and `gonio run` (client/cli/progress.h).
 #include "progress.h"
 
 #include <gtest/gtest.h>
