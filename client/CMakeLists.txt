@@ -40,6 +40,7 @@ add_library(gonio_client
   cli/remote_command.cpp
   cli/logs_command.cpp
   cli/priority_command.cpp
+  cli/index_command.cpp
   cli/commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

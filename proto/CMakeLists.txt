@@ -27,8 +27,11 @@ add_custom_command(
 add_library(gonio_proto
   ${GEN_SRCS}
   material_io.cpp
+  optical_constants.cpp
+  optical_constants_library.cpp
   plan.cpp
   channel.cpp)
 add_library(gonio::proto ALIAS gonio_proto)
-target_include_directories(gonio_proto PUBLIC ${GEN_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(gonio_proto PUBLIC ${GEN_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                       PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_proto PUBLIC protobuf::libprotobuf gRPC::grpc++ absl::status absl::statusor absl::strings)

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "absl/strings/str_cat.h"
+#include "gonio/proto/optical_constants.h"
 #include "google/protobuf/io/tokenizer.h"
 #include "google/protobuf/text_format.h"
 
@@ -64,6 +65,32 @@ absl::Status ValidateIndex(double n, const std::string& field) {
   return absl::OkStatus();
 }
 
+// A slot's index: its RefractiveIndex override when set (any form), else the legacy real index
+// in [1, 10] (unchanged rules for files without the new fields).
+absl::Status ValidateSlot(bool has_override, const RefractiveIndex& override_index,
+                          const std::string& override_field, double legacy,
+                          const std::string& legacy_field) {
+  if (has_override) return ValidateRefractiveIndex(override_index, override_field);
+  return ValidateIndex(legacy, legacy_field);
+}
+
+// Until the tracer follows them (issue 28), the indices of what rays cross by Fresnel events
+// outside a coherent stack -- spheres, platelets, the ambient medium, a rough or scattering
+// layer -- must be the same at every wavelength and clear.
+absl::Status RequireConstantClear(const RefractiveIndex& r, const std::string& field,
+                                  const std::string& why) {
+  const bool clear =
+      r.form_case() != RefractiveIndex::kTable || r.table().k_size() == 0 ||
+      std::all_of(r.table().k().begin(), r.table().k().end(), [](double k) { return k == 0.0; });
+  if (!IsConstantIndex(r) || !clear) {
+    return Invalid(field,
+                   absl::StrCat("must be the same at every wavelength and clear (a constant, "
+                                "or a one-row table with k = 0): ",
+                                why));
+  }
+  return absl::OkStatus();
+}
+
 // The rough height field's grid (spacing l / 8, a power of two) is capped at 2048 points a side.
 constexpr double kMaxTileOverCorrelation = 256.0;
 
@@ -116,7 +143,18 @@ absl::Status ValidateSpheres(const PigmentSpheres& p, const std::string& f, doub
       !s.ok()) {
     return s;
   }
-  if (absl::Status s = ValidateIndex(p.index(), f + ".index"); !s.ok()) return s;
+  if (absl::Status s = ValidateSlot(p.has_refractive_index(), p.refractive_index(),
+                                    f + ".refractive_index", p.index(), f + ".index");
+      !s.ok()) {
+    return s;
+  }
+  if (p.has_refractive_index()) {
+    if (absl::Status s = RequireConstantClear(p.refractive_index(), f + ".refractive_index",
+                                              "a sphere's refraction is not yet per bin");
+        !s.ok()) {
+      return s;
+    }
+  }
   if (absl::Status s = ValidateSpectrum(p.absorption(), f + ".absorption", 0.0, 1e6); !s.ok()) {
     return s;
   }
@@ -170,8 +208,34 @@ absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double 
       !s.ok()) {
     return s;
   }
-  if (absl::Status s = ValidateIndex(p.coating_index(), f + ".coating_index"); !s.ok()) return s;
-  if (absl::Status s = ValidateIndex(p.mica_index(), f + ".mica_index"); !s.ok()) return s;
+  if (absl::Status s =
+          ValidateSlot(p.has_coating_refractive_index(), p.coating_refractive_index(),
+                       f + ".coating_refractive_index", p.coating_index(), f + ".coating_index");
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s =
+          ValidateSlot(p.has_mica_refractive_index(), p.mica_refractive_index(),
+                       f + ".mica_refractive_index", p.mica_index(), f + ".mica_index");
+      !s.ok()) {
+    return s;
+  }
+  if (p.has_coating_refractive_index()) {
+    if (absl::Status s =
+            RequireConstantClear(p.coating_refractive_index(), f + ".coating_refractive_index",
+                                 "platelet films are not yet per bin");
+        !s.ok()) {
+      return s;
+    }
+  }
+  if (p.has_mica_refractive_index()) {
+    if (absl::Status s =
+            RequireConstantClear(p.mica_refractive_index(), f + ".mica_refractive_index",
+                                 "platelet films are not yet per bin");
+        !s.ok()) {
+      return s;
+    }
+  }
   if (absl::Status s =
           Finite(p.mica_min_thickness_nm(), f + ".mica_min_thickness_nm", 0.0, 1e5, false);
       !s.ok()) {
@@ -187,7 +251,7 @@ absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double 
     return s;
   }
   const double thick_um =
-      (2.0 * p.coating_optical_thickness_nm() / p.coating_index() + p.mica_max_thickness_nm()) /
+      (2.0 * p.coating_optical_thickness_nm() / CoatingIndex(p) + p.mica_max_thickness_nm()) /
       1000.0;
   if (thick_um >= room) {
     return Invalid(f + ".mica_max_thickness_nm",
@@ -207,7 +271,7 @@ absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double 
           !s.ok()) {
         return s;
       }
-      const double mean_um = (2.0 * p.coating_optical_thickness_nm() / p.coating_index() +
+      const double mean_um = (2.0 * p.coating_optical_thickness_nm() / CoatingIndex(p) +
                               0.5 * (p.mica_min_thickness_nm() + p.mica_max_thickness_nm())) /
                              1000.0;
       const double n =
@@ -258,14 +322,41 @@ std::string MaterialToText(const Material& material) {
 
 double LayerThicknessUm(const Layer& layer) {
   if (layer.has_optical_thickness_nm()) {
-    return layer.optical_thickness_nm() / (1000.0 * layer.index());
+    return layer.optical_thickness_nm() / (1000.0 * LayerIndex(layer));
   }
   return layer.thickness_um();
 }
 
-double AmbientIndex(const Material& m) { return m.has_ambient_index() ? m.ambient_index() : 1.0; }
+namespace {
+double RealIndex(bool has_override, const RefractiveIndex& r, double legacy) {
+  return has_override ? EvaluateIndex(r, kReferenceWavelengthNm).n : legacy;
+}
+}  // namespace
+
+double AmbientIndex(const Material& m) {
+  if (m.has_ambient_refractive_index()) {
+    return EvaluateIndex(m.ambient_refractive_index(), kReferenceWavelengthNm).n;
+  }
+  return m.has_ambient_index() ? m.ambient_index() : 1.0;
+}
 double BackingIndex(const Material& m) {
+  if (m.backing().has_refractive_index()) {
+    return EvaluateIndex(m.backing().refractive_index(), kReferenceWavelengthNm).n;
+  }
   return m.backing().has_index() ? m.backing().index() : 1.0;
+}
+double LayerIndex(const Layer& l) {
+  return RealIndex(l.has_refractive_index(), l.refractive_index(), l.index());
+}
+double SpheresIndex(const PigmentSpheres& p) {
+  return RealIndex(p.has_refractive_index(), p.refractive_index(), p.index());
+}
+double CoatingIndex(const Platelets& p) {
+  return RealIndex(p.has_coating_refractive_index(), p.coating_refractive_index(),
+                   p.coating_index());
+}
+double MicaIndex(const Platelets& p) {
+  return RealIndex(p.has_mica_refractive_index(), p.mica_refractive_index(), p.mica_index());
 }
 double TileWidthUm(const Material& m) {
   return m.has_tile_width_um() ? m.tile_width_um() : kDefaultTileWidthUm;
@@ -275,7 +366,19 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
   const int max_layers = std::min(limits.max_layers, kMaxLayers);
   const double max_n =
       std::min<double>(double(limits.max_inclusions_per_tile), double(kMaxInclusionsPerTile));
-  if (m.has_ambient_index()) {
+  if (m.has_ambient_refractive_index()) {
+    if (absl::Status s =
+            ValidateRefractiveIndex(m.ambient_refractive_index(), "ambient_refractive_index");
+        !s.ok()) {
+      return s;
+    }
+    if (absl::Status s = RequireConstantClear(
+            m.ambient_refractive_index(), "ambient_refractive_index",
+            "the medium above the sample carries the incident and the measured light");
+        !s.ok()) {
+      return s;
+    }
+  } else if (m.has_ambient_index()) {
     if (absl::Status s = ValidateIndex(m.ambient_index(), "ambient_index"); !s.ok()) return s;
   }
   if (m.has_tile_width_um() &&
@@ -290,7 +393,28 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
   for (int i = 0; i < m.layers_size(); ++i) {
     const Layer& l = m.layers(i);
     const std::string f = absl::StrCat("layers[", i, "]");
-    if (absl::Status s = ValidateIndex(l.index(), f + ".index"); !s.ok()) return s;
+    if (absl::Status s = ValidateSlot(l.has_refractive_index(), l.refractive_index(),
+                                      f + ".refractive_index", l.index(), f + ".index");
+        !s.ok()) {
+      return s;
+    }
+    if (l.has_refractive_index() && l.has_optical_thickness_nm() &&
+        !IsConstantIndex(l.refractive_index())) {
+      return Invalid(f + ".optical_thickness_nm",
+                     "a layer whose refractive_index varies with wavelength has no single n d: "
+                     "give thickness_um");
+    }
+    // Rays cross a rough interface, and a layer's inclusions, by Fresnel events of one index.
+    const bool rough_below = i + 1 < m.layers_size() && RmsHeight(m.layers(i + 1).top()) > 0.0;
+    if (l.has_refractive_index() &&
+        (RmsHeight(l.top()) > 0.0 || rough_below || l.has_spheres() || l.has_platelets())) {
+      if (absl::Status s = RequireConstantClear(
+              l.refractive_index(), f + ".refractive_index",
+              "a layer with a rough interface or inclusions is not yet traced per bin");
+          !s.ok()) {
+        return s;
+      }
+    }
     if (l.thickness_case() == Layer::THICKNESS_NOT_SET) {
       return Invalid(f + ".thickness_um", "a layer needs thickness_um or optical_thickness_nm");
     }
@@ -348,7 +472,15 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
     }
   }
   const Backing& b = m.backing();
-  if (b.has_index()) {
+  if (b.has_refractive_index()) {
+    if (b.kind() == Backing::LAMBERTIAN) {
+      return Invalid("backing.refractive_index", "a LAMBERTIAN backing has no index");
+    }
+    if (absl::Status s = ValidateRefractiveIndex(b.refractive_index(), "backing.refractive_index");
+        !s.ok()) {
+      return s;
+    }
+  } else if (b.has_index()) {
     if (absl::Status s = ValidateIndex(b.index(), "backing.index"); !s.ok()) return s;
   }
   if (b.kind() == Backing::LAMBERTIAN) {
@@ -361,6 +493,45 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
     }
   }
   return absl::OkStatus();
+}
+
+absl::Status ValidateMaterialOver(const Material& m, double min_nm, double max_nm) {
+  auto over = [&](bool has, const RefractiveIndex& r, const std::string& field) {
+    return has ? ValidateRefractiveIndexOver(r, field, min_nm, max_nm) : absl::OkStatus();
+  };
+  if (absl::Status s = over(m.has_ambient_refractive_index(), m.ambient_refractive_index(),
+                            "ambient_refractive_index");
+      !s.ok()) {
+    return s;
+  }
+  for (int i = 0; i < m.layers_size(); ++i) {
+    const Layer& l = m.layers(i);
+    const std::string f = absl::StrCat("layers[", i, "]");
+    if (absl::Status s =
+            over(l.has_refractive_index(), l.refractive_index(), f + ".refractive_index");
+        !s.ok()) {
+      return s;
+    }
+    if (absl::Status s = over(l.spheres().has_refractive_index(), l.spheres().refractive_index(),
+                              f + ".spheres.refractive_index");
+        !s.ok()) {
+      return s;
+    }
+    if (absl::Status s = over(l.platelets().has_coating_refractive_index(),
+                              l.platelets().coating_refractive_index(),
+                              f + ".platelets.coating_refractive_index");
+        !s.ok()) {
+      return s;
+    }
+    if (absl::Status s =
+            over(l.platelets().has_mica_refractive_index(), l.platelets().mica_refractive_index(),
+                 f + ".platelets.mica_refractive_index");
+        !s.ok()) {
+      return s;
+    }
+  }
+  return over(m.backing().has_refractive_index(), m.backing().refractive_index(),
+              "backing.refractive_index");
 }
 
 }  // namespace gonio::proto

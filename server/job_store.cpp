@@ -413,6 +413,10 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
   }
   const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
   GONIO_RETURN_IF_ERROR(proto::ValidatePlan(plan, options_.plan_limits));
+  if (absl::Status s = proto::ValidateMaterialOver(material, plan.min_nm(), plan.max_nm());
+      !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("material.", std::string(s.message())));
+  }
   const std::vector<proto::Direction> dirs = proto::IncidentDirections(plan);
 
   std::string id;

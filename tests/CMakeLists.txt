@@ -26,6 +26,7 @@ function(gonio_test name)
 endfunction()
 
 add_subdirectory(common)
+add_subdirectory(proto)
 add_subdirectory(storage)
 add_subdirectory(worker)
 add_subdirectory(server)

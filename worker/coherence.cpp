@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "gonio/proto/material_io.h"
+#include "gonio/proto/optical_constants.h"
 
 namespace gonio::worker {
 namespace {
@@ -25,6 +26,25 @@ bool IsFlatStack(const proto::Material& material) {
                       [](const proto::Layer& l) { return RoughTop(l) || HasInclusions(l); });
 }
 
+namespace {
+bool PerBin(bool has, const proto::RefractiveIndex& r) {
+  if (!has) return false;
+  absl::StatusOr<proto::RefractiveIndex> resolved = proto::ResolveLibrary(r);
+  if (!resolved.ok()) return false;  // refused by validation
+  if (!proto::IsConstantIndex(*resolved)) return true;
+  return resolved->form_case() == proto::RefractiveIndex::kTable &&
+         std::any_of(resolved->table().k().begin(), resolved->table().k().end(),
+                     [](double k) { return k != 0.0; });
+}
+}  // namespace
+
+bool HasPerBinOptics(const proto::Material& material) {
+  for (const proto::Layer& l : material.layers()) {
+    if (PerBin(l.has_refractive_index(), l.refractive_index())) return true;
+  }
+  return PerBin(material.backing().has_refractive_index(), material.backing().refractive_index());
+}
+
 bool PlanAveragesOrientation(const proto::SamplingPlan& plan) {
   return plan.has_azimuth_average() ? plan.azimuth_average() : plan.phi_deg_size() <= 1;
 }
@@ -42,7 +62,7 @@ std::vector<LayerCoherence> ClassifyLayers(const proto::Material& material,
   for (int k = 0; k < n; ++k) {
     const proto::Layer& l = material.layers(k);
     LayerCoherence& c = out[k];
-    c.fringes = 2.0 * l.index() * proto::LayerThicknessUm(l) * 1000.0 * narrowest;
+    c.fringes = 2.0 * proto::LayerIndex(l) * proto::LayerThicknessUm(l) * 1000.0 * narrowest;
     if (flat) {
       c.trace = LayerCoherence::Trace::kExactTree;
       c.note = "flat stack: one ray tree, every path summed with its bin-averaged interference";

@@ -483,7 +483,7 @@ absl::StatusOr<std::unique_ptr<SampleGeometry>> SampleGeometry::Build(
   for (int k = 0; k < layers; ++k) {
     const proto::Layer& l = material.layers(k);
     g->media_.push_back(
-        {l.index(), l.absorption().value_size() > 0 ? &l.absorption() : nullptr, false});
+        {proto::LayerIndex(l), l.absorption().value_size() > 0 ? &l.absorption() : nullptr, false});
   }
   if (!lambertian) {
     g->backing_medium_ = static_cast<int>(g->media_.size());
@@ -538,7 +538,7 @@ absl::StatusOr<std::unique_ptr<SampleGeometry>> SampleGeometry::Build(
       const int inside = static_cast<int>(g->media_.size());
       const proto::Spectrum& alpha = layer.spheres().absorption();
       g->media_.push_back(
-          {layer.spheres().index(), alpha.value_size() > 0 ? &alpha : nullptr, false});
+          {proto::SpheresIndex(layer.spheres()), alpha.value_size() > 0 ? &alpha : nullptr, false});
       for (const SphereInclusion& s : spheres) {
         const Vec3 r(s.radius, s.radius, s.radius);
         const std::vector<Vec3> offsets =
@@ -553,7 +553,8 @@ absl::StatusOr<std::unique_ptr<SampleGeometry>> SampleGeometry::Build(
       absl::StatusOr<std::vector<PlateletInclusion>> placed =
           PlacePlatelets(spec, bounds, w, g->periodic_, spheres, f + ".platelets");
       if (!placed.ok()) return placed.status();
-      const PlateletIndices indices{layer.index(), spec.coating_index(), spec.mica_index()};
+      const PlateletIndices indices{proto::LayerIndex(layer), proto::CoatingIndex(spec),
+                                    proto::MicaIndex(spec)};
       for (const PlateletInclusion& p : *placed) {
         const double reach = std::sqrt(2.0) * p.half_width + p.z[3];
         const Vec3 r(reach, reach, reach);

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "fields.h"
+#include "gonio/proto/material_io.h"
 
 namespace gonio::worker {
 namespace {
@@ -277,7 +278,7 @@ absl::StatusOr<std::vector<PlateletInclusion>> PlacePlatelets(
     const std::vector<SphereInclusion>& spheres, const std::string& field) {
   Rng rng(MixSeed(spec.seed() == 0 ? 0x5eed5eedULL : spec.seed(), 0x13198a2e03707344ULL));
   const double hw = 0.5 * spec.width_um();
-  const double coat = spec.coating_optical_thickness_nm() / spec.coating_index() / 1000.0;
+  const double coat = spec.coating_optical_thickness_nm() / proto::CoatingIndex(spec) / 1000.0;
   const double mica_lo = spec.mica_min_thickness_nm() / 1000.0;
   const double mica_hi = spec.mica_max_thickness_nm() / 1000.0;
   const double sigma = Radians(spec.tilt_sigma_deg());

@@ -11,6 +11,7 @@
 #include "geometry.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
+#include "gonio/worker/coherence.h"
 #include "ray_tree.h"
 
 namespace gonio::worker {
@@ -21,6 +22,14 @@ absl::StatusOr<ThroughputReport> MeasureThroughput(const proto::Material& materi
   if (absl::Status s = proto::ValidateMaterial(material); !s.ok()) return s;
   const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
   if (absl::Status s = proto::ValidatePlan(plan); !s.ok()) return s;
+  if (absl::Status s = proto::ValidateMaterialOver(material, plan.min_nm(), plan.max_nm());
+      !s.ok()) {
+    return s;
+  }
+  if (HasPerBinOptics(material)) {
+    return absl::UnimplementedError(
+        "refractive_index: indices that vary with wavelength or absorb are not traced yet");
+  }
   absl::StatusOr<std::unique_ptr<SampleGeometry>> geometry = SampleGeometry::Build(material);
   if (!geometry.ok()) return geometry.status();
   const Task task = MakeTask(geometry->get(), material, plan, 0, incident);

@@ -22,6 +22,7 @@
 #include "gonio/proto/plan.h"
 #include "gonio/storage/capture_tree.h"
 #include "gonio/storage/vec3.h"
+#include "gonio/worker/coherence.h"
 #include "ray_tree.h"
 
 namespace gonio::worker {
@@ -152,6 +153,14 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
   if (absl::Status s = proto::ValidateMaterial(material); !s.ok()) return s;
   const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
   if (absl::Status s = proto::ValidatePlan(plan); !s.ok()) return s;
+  if (absl::Status s = proto::ValidateMaterialOver(material, plan.min_nm(), plan.max_nm());
+      !s.ok()) {
+    return s;
+  }
+  if (HasPerBinOptics(material)) {
+    return absl::UnimplementedError(
+        "refractive_index: indices that vary with wavelength or absorb are not traced yet");
+  }
   if (absl::Status s = ValidateIncident(incident); !s.ok()) return s;
 
   absl::StatusOr<std::shared_ptr<const SampleGeometry>> geometry = GeometryFor(material);

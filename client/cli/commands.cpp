@@ -26,6 +26,7 @@
 #include "gonio/storage/database.h"
 #include "gonio/worker/coherence.h"
 #include "google/protobuf/util/json_util.h"
+#include "index_command.h"
 #include "json_writer.h"
 #include "logs_command.h"
 #include "plot_command.h"
@@ -761,6 +762,7 @@ int RunCommandLine(int argc, char** argv) {
   internal::AddFitCommand(&app, select);
   internal::AddLogsCommand(&app, select);
   internal::AddPriorityCommand(&app, select);
+  internal::AddIndexCommand(&app, select);
 
   try {
     app.parse(argc, argv);

@@ -52,6 +52,7 @@
 #include "absl/strings/str_format.h"
 #include "export.h"
 #include "export_util.h"
+#include "gonio/proto/material_io.h"
 #include "pugixml.hpp"
 
 namespace gonio::exports {
@@ -127,15 +128,16 @@ int Rotated180(int patch) {
 std::optional<double> ThicknessMetres(const proto::Material& m) {
   if (m.layers().empty()) return std::nullopt;
   if (m.backing().kind() == proto::Backing::TRANSPARENT && m.backing().has_index() &&
-      m.backing().index() != 1.0) {
+      proto::BackingIndex(m) != 1.0) {
     return std::nullopt;
   }
   double um = 0;
   for (const proto::Layer& l : m.layers()) {
     if (l.thickness_case() == proto::Layer::kThicknessUm) {
       um += l.thickness_um();
-    } else if (l.thickness_case() == proto::Layer::kOpticalThicknessNm && l.index() > 0) {
-      um += l.optical_thickness_nm() / l.index() * 1e-3;
+    } else if (l.thickness_case() == proto::Layer::kOpticalThicknessNm &&
+               proto::LayerIndex(l) > 0) {
+      um += l.optical_thickness_nm() / proto::LayerIndex(l) * 1e-3;
     } else {
       return std::nullopt;
     }

@@ -340,5 +340,46 @@ TEST(Presets, FileErrorsNameFileAndLineOrField) {
   EXPECT_THAT(std::string(m.status().message()), HasSubstr("layers[0].thickness_um"));
 }
 
+// Issue 28: `gonio index` prints a shipped table's n and k as the tracer evaluates them.
+TEST(CliSmoke, IndexPrintsAShippedTableAsJsonAndListsTheNames) {
+  TempDir dir;
+  const testing::CommandResult r =
+      Gonio({"index", "Al", "--wavelengths-nm", "550", "--json"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  const testing::Json j = ParseJson(r.out);
+  ASSERT_EQ(j["wavelengths_nm"].Numbers(), std::vector<double>{550.0});
+  ASSERT_EQ(j["n"].Numbers().size(), 1u);
+  EXPECT_NEAR(j["n"].Numbers()[0], 0.96, 1e-12);  // Rakic 1995
+  EXPECT_NEAR(j["k"].Numbers()[0], 6.69, 1e-12);
+  const testing::CommandResult two =
+      Gonio({"index", "TiO2-rutile", "--wavelengths-nm", "450,650", "--json"}, dir.path());
+  ASSERT_EQ(two.exit_code, 0) << two.Describe();
+  const std::vector<double> n = ParseJson(two.out)["n"].Numbers();
+  ASSERT_EQ(n.size(), 2u);
+  EXPECT_GT(n[0] - n[1], 0.15);
+  const testing::CommandResult list = Gonio({"index", "--list"}, dir.path());
+  ASSERT_EQ(list.exit_code, 0) << list.Describe();
+  for (const char* name : {"Al", "Ag", "Au", "Cu", "Cr", "TiO2-rutile", "TiO2-anatase",
+                           "mica-muscovite", "fused-silica", "BK7", "water", "MgF2", "clearcoat"}) {
+    EXPECT_THAT(list.out, HasSubstr(name));
+  }
+  const testing::CommandResult bad = Gonio({"index", "Alu"}, dir.path());
+  EXPECT_EQ(bad.exit_code, 2) << bad.Describe();
+  EXPECT_THAT(bad.err, HasSubstr("unknown optical-constant table 'Alu'; known: Al, Ag"));
+}
+
+// Issue 28: what needs the job's spectrum is refused at submit, naming the field and the end.
+TEST(CliSmoke, AnIndexTableShortOfTheSpectrumIsRefusedAtSubmit) {
+  TempDir dir;
+  const std::string file = dir.Write(
+      "short.textproto",
+      "layers { thickness_um: 0.1 refractive_index { table { wavelength_nm: [400, 780] n: [2, 2] "
+      "k: [0, 0] } } }\nbacking { kind: TRANSPARENT index: 1.5 }\n");
+  const testing::CommandResult r = Gonio({"run", file, "--rays", "10", "-q"}, dir.path());
+  EXPECT_EQ(r.exit_code, 2) << r.Describe();
+  EXPECT_THAT(r.err, HasSubstr("layers[0].refractive_index.table: covers 400-780 nm"));
+  EXPECT_THAT(r.err, HasSubstr("starts at 380 nm (its short end is not covered)"));
+}
+
 }  // namespace
 }  // namespace gonio

@@ -41,14 +41,29 @@ struct MaterialLimits {
 // "layers[1].thickness_um: must be positive, got -1".
 absl::Status ValidateMaterial(const Material& material, const MaterialLimits& limits = {});
 
+// The checks of the materials' RefractiveIndex fields that need the job's spectrum (after
+// WithDefaults, [plan.min_nm, plan.max_nm]): tables cover it, Sellmeier poles lie outside it
+// (proto/optical_constants.h). The coordinator runs it at submit beside ValidateMaterial.
+absl::Status ValidateMaterialOver(const Material& material, double min_nm, double max_nm);
+
 // Physical thickness of a layer in micrometres (optical_thickness_nm / (1000 n) when given so).
 double LayerThicknessUm(const Layer& layer);
 
 // Defaults of the optional fields.
 inline constexpr double kDefaultTileWidthUm = 2000.0;
+double TileWidthUm(const Material& m);
+
+// Real indices of the slots that have one: the RefractiveIndex override's n when set (at
+// kReferenceWavelengthNm if it varies; a library name is looked up), else the legacy `index`
+// field (ambient and backing: default 1). Where an index varies with wavelength the tracer uses
+// its per-bin values (proto/optical_constants.h IndexPerBin); these are for what needs one value.
+inline constexpr double kReferenceWavelengthNm = 550.0;
 double AmbientIndex(const Material& m);
 double BackingIndex(const Material& m);
-double TileWidthUm(const Material& m);
+double LayerIndex(const Layer& layer);
+double SpheresIndex(const PigmentSpheres& spheres);
+double CoatingIndex(const Platelets& platelets);
+double MicaIndex(const Platelets& platelets);
 
 }  // namespace gonio::proto
 

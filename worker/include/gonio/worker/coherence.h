@@ -37,6 +37,10 @@ struct LayerCoherence {
 // case).
 bool IsFlatStack(const proto::Material& material);
 
+// True when a layer's or the backing's RefractiveIndex varies with wavelength or absorbs (k > 0
+// somewhere): the tracer then gives those media per-bin complex indices (issue 28).
+bool HasPerBinOptics(const proto::Material& material);
+
 // Whether a plan has each ray meet the tile turned by its own random azimuth
 // (SamplingPlan.azimuth_average; unset: a plan of one azimuth), so the database holds the BRDF
 // averaged over the sample's orientations. A flat stack is never turned (it is isotropic).
