@@ -56,7 +56,9 @@ std::vector<LayerCoherence> ClassifyLayers(const proto::Material& material,
     narrowest = std::min(narrowest, 1.0 / b.lo_nm - 1.0 / b.hi_nm);
   }
   if (!std::isfinite(narrowest)) narrowest = 0.0;
-  const bool flat = IsFlatStack(material);
+  // A flat stack with per-bin media is traced through its coherent stacks' closed form instead
+  // of one ray tree (ray_tree.cpp, MakeTask).
+  const bool flat = IsFlatStack(material) && !HasPerBinOptics(material);
   const int n = material.layers_size();
   std::vector<LayerCoherence> out(n);
   for (int k = 0; k < n; ++k) {

@@ -4,7 +4,9 @@
 #include <cmath>
 #include <numeric>
 
+#include "absl/strings/str_cat.h"
 #include "gonio/proto/material_io.h"
+#include "gonio/proto/optical_constants.h"
 #include "gonio/worker/coherence.h"
 
 namespace gonio::worker {
@@ -76,7 +78,25 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
     task.sigma_width.push_back(b.sigma_width());
     task.sigma_bins.push_back({1.0 / b.hi_nm, 1.0 / b.lo_nm});
   }
-  for (const MediumSpec& spec : geometry->media()) {
+  // Issue 28: the layers' and the backing half-space's RefractiveIndex, where it varies or
+  // absorbs, per bin (geometry.h's medium numbering).
+  const bool per_bin = HasPerBinOptics(material);
+  const int layer_count = material.layers_size();
+  const bool lambertian = material.backing().kind() == proto::Backing::LAMBERTIAN;
+  const int backing_medium = lambertian ? -1 : layer_count + 1;
+  std::vector<const proto::RefractiveIndex*> slot(geometry->media().size(), nullptr);
+  if (per_bin) {
+    for (int k = 0; k < layer_count; ++k) {
+      if (material.layers(k).has_refractive_index()) {
+        slot[k + 1] = &material.layers(k).refractive_index();
+      }
+    }
+    if (!lambertian && material.backing().has_refractive_index()) {
+      slot[backing_medium] = &material.backing().refractive_index();
+    }
+  }
+  for (size_t i = 0; i < geometry->media().size(); ++i) {
+    const MediumSpec& spec = geometry->media()[i];
     Medium m;
     m.index = spec.index;
     m.black = spec.black;
@@ -84,6 +104,25 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
       for (const proto::WavelengthBin& b : bins) {
         m.alpha.push_back(SpectrumAt(*spec.absorption, b.center_nm, 0.0));
       }
+    }
+    if (slot[i] != nullptr) {
+      const absl::StatusOr<std::vector<proto::OpticalConstant>> nk =
+          proto::IndexPerBin(slot[i], spec.index, bins);
+      if (nk.ok()) {  // a validated material's always is
+        for (size_t b = 0; b < bins.size(); ++b) {
+          const proto::OpticalConstant& c = (*nk)[b];
+          m.nk.push_back(c.complex());
+          if (static_cast<int>(i) == backing_medium) {
+            m.opaque.push_back(c.k >= kClearK);
+          } else if (c.k > 0.0) {
+            // Bouguer's alpha of an extinction coefficient: 4 pi k / lambda (lambda in um).
+            m.alpha.resize(bins.size(), 0.0);
+            m.alpha[b] += 4.0 * kPi * c.k / (bins[b].center_nm * 1e-3);
+          }
+        }
+      }
+    }
+    if (!m.alpha.empty()) {
       // Runs: extended while the next bin's alpha is the progression's within 1e-14 of the
       // largest alpha (the amplitude then errs by at most 1e-14 alpha s / 2 relative: 1e-13 at
       // alpha s = 20, where it is e^-10), so a run's factors stand for the bins' own.
@@ -128,11 +167,14 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
   for (const Surface& s : geometry->surfaces()) {
     flat &= s.kind == Surface::Kind::kFresnel && s.rough == nullptr;
   }
-  task.translation_invariant = flat;
+  // One ray tree serves every ray of a flat stack whose media are the same in every bin: its
+  // Fresnel splits are wavelength independent. Per-bin media take the coherent stacks' closed
+  // form instead, whatever the stack's geometry.
+  task.translation_invariant = flat && !per_bin;
   // Coherent flat stacks: maximal runs of coherent layers k0..k1, between surfaces k0 and k1 + 1
   // (geometry.h numbering: layer k is medium k + 1, below surface k).
   task.stack_of_surface.assign(geometry->surfaces().size(), -1);
-  if (!flat) {
+  if (!task.translation_invariant) {
     const std::vector<LayerCoherence> layers = ClassifyLayers(material, bins);
     const int n = static_cast<int>(layers.size());
     for (int k0 = 0; k0 < n;) {
@@ -152,11 +194,13 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
         for (int k = k0; k <= k1; ++k) {
           // Bouguer's alpha (1/um of intensity) as an extinction coefficient: alpha = 4 pi k /
           // lambda, lambda in um; N = n - i k in stack_optics.h's convention.
+          // A per-bin medium's k is in its alpha already (MakeTask's media above).
           const Medium& m = task.media[k + 1];
           const double alpha = m.alpha.empty() ? 0.0 : m.alpha[b];
           const double kappa = alpha * bins[b].center_nm * 1e-3 / (4.0 * kPi);
+          const double n = m.nk.empty() ? m.index : m.nk[b].real();
           st.film.push_back(
-              {Complex(m.index, -kappa), proto::LayerThicknessUm(material.layers(k)) * 1000.0});
+              {Complex(n, -kappa), proto::LayerThicknessUm(material.layers(k)) * 1000.0});
         }
       }
       const int id = static_cast<int>(task.stacks.size());
@@ -165,8 +209,51 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
       k0 = k1 + 1;
     }
   }
+  // Every other flat boundary of a per-bin medium: a stack of no films, complex Fresnel per bin.
+  for (size_t sfc = 0; per_bin && sfc < geometry->surfaces().size(); ++sfc) {
+    const Surface& s = geometry->surfaces()[sfc];
+    if (task.stack_of_surface[sfc] >= 0 || s.kind != Surface::Kind::kFresnel || s.rough ||
+        s.lower < 0 || (task.media[s.upper].nk.empty() && task.media[s.lower].nk.empty())) {
+      continue;
+    }
+    CoherentStack st;
+    st.top_surface = st.bottom_surface = static_cast<int>(sfc);
+    st.upper = s.upper;
+    st.lower = s.lower;
+    st.films = 0;
+    task.stack_of_surface[sfc] = static_cast<int>(task.stacks.size());
+    task.stacks.push_back(std::move(st));
+  }
   task.azimuth_average = !flat && PlanAveragesOrientation(plan);
   return task;
+}
+
+absl::Status PerBinSupport(const Task& task, const proto::Material& material) {
+  const int layers = material.layers_size();
+  for (size_t i = 0; i < task.media.size(); ++i) {
+    const Medium& m = task.media[i];
+    if (m.nk.empty()) continue;
+    const auto [lo, hi] = std::minmax_element(
+        m.nk.begin(), m.nk.end(), [](Complex a, Complex b) { return a.real() < b.real(); });
+    if (hi->real() - lo->real() <= 1e-12 * hi->real()) continue;  // one direction for all bins
+    const int layer = static_cast<int>(i) - 1;
+    if (layer >= 0 && layer < layers) {
+      const int id = task.stack_of_surface[size_t(layer)];
+      if (id >= 0 && task.stacks[size_t(id)].films > 0) continue;  // a film: closed form
+    } else if (std::all_of(m.opaque.begin(), m.opaque.end(), [](char o) { return o != 0; }) &&
+               !m.opaque.empty()) {
+      continue;  // an opaque half-space: nothing refracted into it is traced
+    }
+    const std::string field = layer >= 0 && layer < layers
+                                  ? absl::StrCat("layers[", layer, "].refractive_index")
+                                  : std::string("backing.refractive_index");
+    return absl::UnimplementedError(absl::StrCat(
+        field, ": n varies across the spectrum (", lo->real(), " to ", hi->real(),
+        "), so light refracted into this medium takes a direction per bin, which is not traced "
+        "yet; per-bin indices are traced in the films of a coherent stack and in opaque "
+        "(metal) half-spaces"));
+  }
+  return absl::OkStatus();
 }
 
 void ChunkResult::Reset(int bins) {
@@ -564,8 +651,10 @@ void RayTreeTracer::InteractStack(const Ray& r, const double* amp, const Coheren
   const Complex ep[2] = {Project(r.e1, p_i), Project(r.e2, p_i)};
   const double ws = 0.5 * (std::norm(es[0]) + std::norm(es[1])) / in_power;
   const double wp = 0.5 * (std::norm(ep[0]) + std::norm(ep[1])) / in_power;
-  const double n0 = t_.media[r.medium].index, ne = t_.media[exit_medium].index;
-  const bool black = t_.media[exit_medium].black;
+  const Medium& in_medium = t_.media[r.medium];
+  const Medium& ex_medium = t_.media[exit_medium];
+  const double n0 = in_medium.index, ne = ex_medium.index;
+  const bool black = ex_medium.black;
   // Per bin: <R_s>, <R_p>, <T_s>, <T_p>, with the films in the order the ray meets them.
   static_assert(kMaxStackFilms >= proto::kMaxLayers, "a stack may hold every layer");
   const int count = st.films;
@@ -578,10 +667,15 @@ void RayTreeTracer::InteractStack(const Ray& r, const double* amp, const Coheren
     for (int j = 0; j < count; ++j) {
       films[j] = st.film[b * st.films + (down ? j : st.films - 1 - j)];
     }
-    const StackPowers pw = stack_.Average(n0, ne, ci, films, count, t_.sigma_bins[b].lo,
+    // Per-bin media (issue 28): the bin's N; an absorbing incident medium meets the stack with
+    // its real part (its k attenuates along the path, Propagate).
+    const double n0_b = in_medium.nk.empty() ? n0 : in_medium.nk[b].real();
+    const Complex ne_b = ex_medium.nk.empty() ? Complex(ne) : ex_medium.nk[b];
+    const StackPowers pw = stack_.Average(n0_b, ne_b, ci, films, count, t_.sigma_bins[b].lo,
                                           t_.sigma_bins[b].hi, kStackTolerance);
     double* o = &sums[4 * b];
     o[0] = pw.rs, o[1] = pw.rp, o[2] = pw.ts, o[3] = pw.tp;
+    if (!ex_medium.opaque.empty() && ex_medium.opaque[b]) o[2] = o[3] = 0.0;  // absorbed in it
   }
   // The transmitted direction (Snell between the outer media) and where it leaves the stack:
   // the far surface, shifted by the refracted walk through the films.

@@ -61,7 +61,15 @@ inline constexpr double kPlateletCut = 1e-10;
 struct Medium {
   double index = 1.0;
   std::vector<double> alpha;  // per bin, 1/um of intensity; empty when clear
-  bool black = false;         // an ideal absorber: whatever enters is absorbed
+  // Issue 28: N = n - i k per bin when the medium's RefractiveIndex varies or absorbs (empty:
+  // `index` in every bin). Its k is in `alpha` too (4 pi k / lambda), and its flat boundaries
+  // are met through zero-film CoherentStacks, complex Fresnel per bin; `index` (n at
+  // proto::kReferenceWavelengthNm) sets directions, so it varies only in films of a coherent
+  // stack or in an opaque half-space (PerBinSupport).
+  std::vector<Complex> nk;
+  // Per bin (empty: none): a half-space that absorbs whatever enters it (k >= kClearK).
+  std::vector<char> opaque;
+  bool black = false;  // an ideal absorber: whatever enters is absorbed
   // alpha as runs of bins over which it is an arithmetic progression (a spectrum is linear
   // between its knots, and bins are equal): Bouguer's factors exp(-alpha_b s / 2) of a run are
   // then a geometric progression, two exp calls instead of one per bin (Absorb).
@@ -72,10 +80,16 @@ struct Medium {
   std::vector<Run> runs;
 };
 
+// A half-space whose k is below this in a bin is clear there (an absorption length of at least
+// lambda / (4 pi 1e-6), 4 cm at 500 nm, longer than any sample): what it transmits leaves as BTDF
+// (water's k ~ 1e-9). From k = kClearK on it is opaque, absorbing all it transmits (a metal).
+inline constexpr double kClearK = 1e-6;
+
 // A coherent flat stack of a material that is not translation invariant (issue 25;
 // gonio/worker/coherence.h says which layers): a ray meeting its top from above or its bottom
 // from below gets the closed-form reflection and transmission of the whole stack per bin and
-// polarization (stack_optics.h), as one optical element; no ray is traced inside it.
+// polarization (stack_optics.h), as one optical element; no ray is traced inside it. A stack of
+// no films is a single flat boundary of a per-bin medium (Medium::nk): complex Fresnel per bin.
 struct CoherentStack {
   int top_surface = 0, bottom_surface = 0;  // geometry surfaces
   int upper = 0, lower = 0;                 // the media outside it, above and below
@@ -125,6 +139,11 @@ struct Task {
 Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
               const proto::SamplingPlan& plan, uint32_t task_index,
               const proto::Direction& incident);
+
+// OK when the tracer follows every per-bin medium of `task` (Medium::nk): an index that varies
+// across the spectrum only in a film of a coherent stack or an opaque half-space; UNIMPLEMENTED
+// naming the field otherwise (a per-bin refraction direction: not yet).
+absl::Status PerBinSupport(const Task& task, const proto::Material& material);
 
 struct ChunkResult {
   storage::ExitSamples samples;

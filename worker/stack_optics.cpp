@@ -13,7 +13,8 @@ constexpr int kMaxIntervals = 1024;
 
 }  // namespace
 
-void StackAverager::Prepare(double n0, double ne, double cos0, const StackFilm* films, int count) {
+void StackAverager::Prepare(double n0, Complex ne_c, double cos0, const StackFilm* films,
+                            int count) {
   films_ = count;
   for (std::vector<Complex>* v : {&d0_, &eta_s_, &eta_p_, &inv_s_, &inv_p_, &z_, &zi_, &w_, &wi_}) {
     v->resize(count);
@@ -34,6 +35,18 @@ void StackAverager::Prepare(double n0, double ne, double cos0, const StackFilm* 
     inv_p_[j] = 1.0 / eta_p_[j];
     thickness_ += std::max(0.0, (n * c).real()) * films[j].thickness_nm;
   }
+  eta0_s_ = n0 * cos0;
+  eta0_p_ = n0 / cos0;
+  if (ne_c.imag() != 0.0) {
+    // An absorbing exit (a metal): eta_s = N cos = sqrt(N^2 - (n0 sin)^2), the root with
+    // Re >= 0 and Im <= 0 (the wave decays into it; Macleod 2.6) -- the principal one, since
+    // Im(N^2) < 0 for k > 0 -- and eta_p = N / cos = N^2 / eta_s.
+    const Complex y = std::sqrt(ne_c * ne_c - sin_n * sin_n);
+    eta_e_s_ = y;
+    eta_e_p_ = ne_c * ne_c / y;
+    return;
+  }
+  const double ne = ne_c.real();
   // The exit half-space: beyond its critical angle the cosine is -i sqrt(...) (the decaying
   // wave in Macleod's exp(+i omega t) convention), so Re(eta_e) = 0 and nothing is transmitted.
   const double se = sin_n / ne;
@@ -42,8 +55,6 @@ void StackAverager::Prepare(double n0, double ne, double cos0, const StackFilm* 
   if (std::abs(ce) < 1e-12) ce = 1e-12;
   eta_e_s_ = ne * ce;
   eta_e_p_ = ne / ce;
-  eta0_s_ = n0 * cos0;
-  eta0_p_ = n0 / cos0;
 }
 
 // |r_s|^2, |r_p|^2, T_s and T_p summed over `count` nodes sigma = start + i step into acc, with
@@ -78,7 +89,7 @@ void StackAverager::SumNodes(double start, double step, int count, double acc[4]
   }
 }
 
-StackPowers StackAverager::Average(double n0, double ne, double cos0, const StackFilm* films,
+StackPowers StackAverager::Average(double n0, Complex ne, double cos0, const StackFilm* films,
                                    int count, double lo, double hi, double tolerance) {
   StackPowers out;
   if (!(cos0 > 1e-12)) {  // grazing: the stack reflects everything

@@ -34,17 +34,18 @@ struct StackPowers {
 class StackAverager {
  public:
   // A plane wave in the incident medium (real index n0) at cos(theta) = cos0 in (0, 1] on
-  // `count` (at most kMaxStackFilms) films, then the exit half-space (real index ne; beyond its
-  // critical angle nothing is transmitted). Averaged over wavenumbers [lo, hi] (1/nm) by the
-  // trapezoid rule on nodes doubled until its Richardson (Simpson) value settles within
-  // `tolerance` (absolute, on every power) or 1024 intervals: the films' round-trip phase sets
-  // the first spacing. R + T = 1 - A at every node, so a lossless stack conserves the power of
-  // every bin to rounding whatever the rule's accuracy.
-  StackPowers Average(double n0, double ne, double cos0, const StackFilm* films, int count,
+  // `count` (at most kMaxStackFilms, possibly none) films, then the exit half-space (index ne,
+  // N = n - i k: real, beyond its critical angle nothing is transmitted; absorbing, a metal, the
+  // transmitted power is what enters it, all of it absorbed in a half-space). Averaged over
+  // wavenumbers [lo, hi] (1/nm) by the trapezoid rule on nodes doubled until its Richardson
+  // (Simpson) value settles within `tolerance` (absolute, on every power) or 1024 intervals: the
+  // films' round-trip phase sets the first spacing. R + T = 1 - A at every node, so a lossless
+  // stack conserves the power of every bin to rounding whatever the rule's accuracy.
+  StackPowers Average(double n0, Complex ne, double cos0, const StackFilm* films, int count,
                       double lo, double hi, double tolerance = 1e-8);
 
  private:
-  void Prepare(double n0, double ne, double cos0, const StackFilm* films, int count);
+  void Prepare(double n0, Complex ne, double cos0, const StackFilm* films, int count);
   void SumNodes(double start, double step, int count, double acc[4]);
 
   int films_ = 0;
@@ -56,7 +57,8 @@ class StackAverager {
   double thickness_ = 0.0;  // sum of Re(N d cos), nm
   // The inputs Prepare last ran on (Average reuses them when a call repeats them).
   bool prepared_ = false;
-  double last_n0_ = 0.0, last_ne_ = 0.0, last_cos0_ = 0.0;
+  double last_n0_ = 0.0, last_cos0_ = 0.0;
+  Complex last_ne_ = 0.0;
   std::vector<StackFilm> last_films_;
 };
 

@@ -26,13 +26,11 @@ absl::StatusOr<ThroughputReport> MeasureThroughput(const proto::Material& materi
       !s.ok()) {
     return s;
   }
-  if (HasPerBinOptics(material)) {
-    return absl::UnimplementedError(
-        "refractive_index: indices that vary with wavelength or absorb are not traced yet");
-  }
+
   absl::StatusOr<std::unique_ptr<SampleGeometry>> geometry = SampleGeometry::Build(material);
   if (!geometry.ok()) return geometry.status();
   const Task task = MakeTask(geometry->get(), material, plan, 0, incident);
+  if (absl::Status s = PerBinSupport(task, material); !s.ok()) return s;
 
   ThroughputReport report;
   report.rays = plan.rays();

@@ -157,10 +157,7 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
       !s.ok()) {
     return s;
   }
-  if (HasPerBinOptics(material)) {
-    return absl::UnimplementedError(
-        "refractive_index: indices that vary with wavelength or absorb are not traced yet");
-  }
+
   if (absl::Status s = ValidateIncident(incident); !s.ok()) return s;
 
   absl::StatusOr<std::shared_ptr<const SampleGeometry>> geometry = GeometryFor(material);
@@ -168,6 +165,7 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
 
   const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
   const Task task = MakeTask(geometry->get(), material, plan, task_index, incident);
+  if (absl::Status s = PerBinSupport(task, material); !s.ok()) return s;
 
   const uint64_t rays = plan.rays();
   const uint64_t chunks = (rays + kChunkRays - 1) / kChunkRays;

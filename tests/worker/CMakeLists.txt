@@ -32,3 +32,6 @@ target_include_directories(worker_query_shortcuts_test PRIVATE ${PROJECT_SOURCE_
 gonio_test(worker_stack_optics_test LABEL physics SOURCES stack_optics_test.cpp LIBS gonio::worker)
 target_include_directories(worker_stack_optics_test PRIVATE ${PROJECT_SOURCE_DIR}/worker
                                                             ${PROJECT_SOURCE_DIR}/tests/common)
+# Issue 28: complex, per-bin indices (metals, absorbing and dispersive films) against closed forms.
+gonio_test(worker_optical_constants_trace_test LABEL physics
+           SOURCES optical_constants_trace_test.cpp LIBS gonio::worker)
