@@ -112,6 +112,7 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
         for (size_t b = 0; b < bins.size(); ++b) {
           const proto::OpticalConstant& c = (*nk)[b];
           m.nk.push_back(c.complex());
+          m.dispersive |= c.n != (*nk)[0].n;
           if (static_cast<int>(i) == backing_medium) {
             m.opaque.push_back(c.k >= kClearK);
           } else if (c.k > 0.0) {
@@ -226,34 +227,6 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
   }
   task.azimuth_average = !flat && PlanAveragesOrientation(plan);
   return task;
-}
-
-absl::Status PerBinSupport(const Task& task, const proto::Material& material) {
-  const int layers = material.layers_size();
-  for (size_t i = 0; i < task.media.size(); ++i) {
-    const Medium& m = task.media[i];
-    if (m.nk.empty()) continue;
-    const auto [lo, hi] = std::minmax_element(
-        m.nk.begin(), m.nk.end(), [](Complex a, Complex b) { return a.real() < b.real(); });
-    if (hi->real() - lo->real() <= 1e-12 * hi->real()) continue;  // one direction for all bins
-    const int layer = static_cast<int>(i) - 1;
-    if (layer >= 0 && layer < layers) {
-      const int id = task.stack_of_surface[size_t(layer)];
-      if (id >= 0 && task.stacks[size_t(id)].films > 0) continue;  // a film: closed form
-    } else if (std::all_of(m.opaque.begin(), m.opaque.end(), [](char o) { return o != 0; }) &&
-               !m.opaque.empty()) {
-      continue;  // an opaque half-space: nothing refracted into it is traced
-    }
-    const std::string field = layer >= 0 && layer < layers
-                                  ? absl::StrCat("layers[", layer, "].refractive_index")
-                                  : std::string("backing.refractive_index");
-    return absl::UnimplementedError(absl::StrCat(
-        field, ": n varies across the spectrum (", lo->real(), " to ", hi->real(),
-        "), so light refracted into this medium takes a direction per bin, which is not traced "
-        "yet; per-bin indices are traced in the films of a coherent stack and in opaque "
-        "(metal) half-spaces"));
-  }
-  return absl::OkStatus();
 }
 
 void ChunkResult::Reset(int bins) {
@@ -692,28 +665,66 @@ void RayTreeTracer::InteractStack(const Ray& r, const double* amp, const Coheren
   }
   const Vec3 r_dir = Unit(r.dir + facing * (2.0 * ci));
   beams_.clear();
-  for (int which = 0; which < 4; ++which) {
+  // A beam of bins [first, last) of power `which` (R_s, R_p, T_s, T_p) along dir from point.
+  auto emit = [&](int which, const Vec3& dir, const Vec3& point, int first, int last) {
     const bool refl = which < 2, is_s = which % 2 == 0;
     const double w = is_s ? ws : wp;
-    if (!(w > 1e-15) || (!refl && (!through || black))) continue;
     PlateletBeam beam;
     beam.power.assign(bins_, 0.0);
     bool any = false;
-    for (int b = 0; b < bins_; ++b) {
+    for (int b = first; b < last; ++b) {
       beam.power[b] = w * sums[4 * b + which];
       any |= beam.power[b] > 0.0;
     }
-    if (!any) continue;
-    const Vec3 dir = refl ? r_dir : t_dir;
+    if (!any) return;
     const Vec3 basis = is_s ? s : Cross(s, dir);
     const Complex* c = is_s ? es : ep;
     const double norm = 1.0 / std::sqrt(w * in_power);  // FieldPower 1
-    beam.point = refl ? ev.point : t_point;
+    beam.point = point;
     beam.dir = dir;
     beam.e1 = Scaled(basis, c[0] * norm);
     beam.e2 = Scaled(basis, c[1] * norm);
     beam.transmitted = !refl;
     beams_.push_back(std::move(beam));
+  };
+  // Dispersion (issue 28): where n varies across the spectrum on either side, the transmitted
+  // light leaves in one direction per run of bins of equal indices (per bin, for a table or a
+  // formula), each run its own beam; the reflection keeps the mirror direction for all.
+  const bool dispersive = in_medium.dispersive || ex_medium.dispersive;
+  for (int which = 0; which < 4; ++which) {
+    const bool refl = which < 2;
+    const double w = which % 2 == 0 ? ws : wp;
+    if (!(w > 1e-15) || (!refl && black)) continue;
+    if (refl) {
+      emit(which, r_dir, ev.point, 0, bins_);
+    } else if (!dispersive) {
+      if (through) emit(which, t_dir, t_point, 0, bins_);
+    } else {
+      for (int first = 0; first < bins_;) {
+        const double n0_b = in_medium.nk.empty() ? n0 : in_medium.nk[first].real();
+        const double ne_b = ex_medium.nk.empty() ? ne : ex_medium.nk[first].real();
+        int last = first + 1;
+        while (last < bins_ && (in_medium.nk.empty() ? n0 : in_medium.nk[last].real()) == n0_b &&
+               (ex_medium.nk.empty() ? ne : ex_medium.nk[last].real()) == ne_b) {
+          ++last;
+        }
+        const double eta_b = n0_b / ne_b, sin2t_b = eta_b * eta_b * (1.0 - ci * ci);
+        if (sin2t_b < 1.0) {
+          const double ct = std::sqrt(1.0 - sin2t_b);
+          const Vec3 dir = Unit(r.dir * eta_b + facing * (eta_b * ci - ct));
+          for (int j = 0; j < count; ++j) {
+            films[j] = st.film[first * st.films + (down ? j : st.films - 1 - j)];
+          }
+          Vec3 point = ev.point;
+          const double h = std::sqrt(r.dir.x * r.dir.x + r.dir.y * r.dir.y);
+          const double walk = StackWalkUm(n0_b, ci, films, count);
+          if (h > 0.0) point = point + Vec3(r.dir.x / h, r.dir.y / h, 0.0) * walk;
+          point.z = t_.geometry->surfaces()[down ? st.bottom_surface : st.top_surface].z_um;
+          emit(which, dir, point, first, last);
+        }
+        first = last;
+      }
+    }
   }
   // The ledger: the films' absorption, what the black half-space takes, and the rounding of a
   // polarization too weak to form a beam -- in minus the beams' power, bin by bin.

@@ -63,12 +63,15 @@ struct Medium {
   std::vector<double> alpha;  // per bin, 1/um of intensity; empty when clear
   // Issue 28: N = n - i k per bin when the medium's RefractiveIndex varies or absorbs (empty:
   // `index` in every bin). Its k is in `alpha` too (4 pi k / lambda), and its flat boundaries
-  // are met through zero-film CoherentStacks, complex Fresnel per bin; `index` (n at
-  // proto::kReferenceWavelengthNm) sets directions, so it varies only in films of a coherent
-  // stack or in an opaque half-space (PerBinSupport).
+  // are met through zero-film CoherentStacks, complex Fresnel per bin; `index` is n at
+  // proto::kReferenceWavelengthNm, for what needs one value (optical paths, a clear medium's
+  // directions), and a dispersive medium's directions are per bin.
   std::vector<Complex> nk;
   // Per bin (empty: none): a half-space that absorbs whatever enters it (k >= kClearK).
   std::vector<char> opaque;
+  // Re(nk) differs between bins: light refracted into or out of it takes one direction per bin
+  // (InteractStack).
+  bool dispersive = false;
   bool black = false;  // an ideal absorber: whatever enters is absorbed
   // alpha as runs of bins over which it is an arithmetic progression (a spectrum is linear
   // between its knots, and bins are equal): Bouguer's factors exp(-alpha_b s / 2) of a run are
@@ -139,11 +142,6 @@ struct Task {
 Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
               const proto::SamplingPlan& plan, uint32_t task_index,
               const proto::Direction& incident);
-
-// OK when the tracer follows every per-bin medium of `task` (Medium::nk): an index that varies
-// across the spectrum only in a film of a coherent stack or an opaque half-space; UNIMPLEMENTED
-// naming the field otherwise (a per-bin refraction direction: not yet).
-absl::Status PerBinSupport(const Task& task, const proto::Material& material);
 
 struct ChunkResult {
   storage::ExitSamples samples;

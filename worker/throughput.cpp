@@ -30,7 +30,6 @@ absl::StatusOr<ThroughputReport> MeasureThroughput(const proto::Material& materi
   absl::StatusOr<std::unique_ptr<SampleGeometry>> geometry = SampleGeometry::Build(material);
   if (!geometry.ok()) return geometry.status();
   const Task task = MakeTask(geometry->get(), material, plan, 0, incident);
-  if (absl::Status s = PerBinSupport(task, material); !s.ok()) return s;
 
   ThroughputReport report;
   report.rays = plan.rays();

@@ -165,7 +165,6 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
 
   const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
   const Task task = MakeTask(geometry->get(), material, plan, task_index, incident);
-  if (absl::Status s = PerBinSupport(task, material); !s.ok()) return s;
 
   const uint64_t rays = plan.rays();
   const uint64_t chunks = (rays + kChunkRays - 1) / kChunkRays;

@@ -35,3 +35,5 @@ target_include_directories(worker_stack_optics_test PRIVATE ${PROJECT_SOURCE_DIR
 # Issue 28: complex, per-bin indices (metals, absorbing and dispersive films) against closed forms.
 gonio_test(worker_optical_constants_trace_test LABEL physics
            SOURCES optical_constants_trace_test.cpp LIBS gonio::worker)
+gonio_test(worker_dispersion_test LABEL physics SOURCES dispersion_test.cpp LIBS gonio::worker)
+target_include_directories(worker_dispersion_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)

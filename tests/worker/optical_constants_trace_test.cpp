@@ -173,15 +173,5 @@ TEST(PerBinOptics, ShippedMetalsReflectAsPublished) {
   EXPECT_GT(au650, 0.90);
 }
 
-TEST(PerBinOptics, AClearDispersiveHalfSpaceIsRefusedNamingTheField) {
-  const proto::Material m =
-      Parse("backing { kind: TRANSPARENT refractive_index { library: \"BK7\" } }");
-  proto::Direction in;
-  absl::StatusOr<proto::CaptureTree> t = TraceTask(m, Plan(0.0), 0, in, TraceOptions{});
-  ASSERT_FALSE(t.ok());
-  EXPECT_EQ(t.status().code(), absl::StatusCode::kUnimplemented);
-  EXPECT_THAT(std::string(t.status().message()), HasSubstr("backing.refractive_index: n varies"));
-}
-
 }  // namespace
 }  // namespace gonio::worker
