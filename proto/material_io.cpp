@@ -288,6 +288,59 @@ absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double 
   }
 }
 
+absl::Status ValidateFlakes(const Flakes& p, const std::string& f, double room, double tile,
+                            double max_n) {
+  if (absl::Status s = Finite(p.width_um(), f + ".width_um", 0.0, 1e5, true); !s.ok()) return s;
+  if (p.width_um() >= tile) {
+    return Invalid(f + ".width_um", absl::StrCat("must be smaller than tile_width_um (", tile,
+                                                 " um), got ", p.width_um()));
+  }
+  if (absl::Status s = Finite(p.thickness_um(), f + ".thickness_um", 0.0, 1e3, true); !s.ok()) {
+    return s;
+  }
+  if (p.thickness_um() >= room) {
+    return Invalid(f + ".thickness_um",
+                   absl::StrCat("flakes ", p.thickness_um(), " um thick do not fit in the ", room,
+                                " um of the layer clear of its rough interfaces"));
+  }
+  if (!p.has_refractive_index()) {
+    return Invalid(f + ".refractive_index", "flakes need an index (e.g. library: \"Al\")");
+  }
+  if (absl::Status s = ValidateRefractiveIndex(p.refractive_index(), f + ".refractive_index");
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = Finite(p.tilt_sigma_deg(), f + ".tilt_sigma_deg", 0.0, 30.0, false);
+      !s.ok()) {
+    return s;
+  }
+  switch (p.amount_case()) {
+    case Flakes::kCount:
+      if (p.count() < 1) return Invalid(f + ".count", "must be at least 1, got 0");
+      if (p.count() > max_n) {
+        return Invalid(f + ".count",
+                       absl::StrCat("at most ", max_n, " flakes per tile, got ", p.count()));
+      }
+      return absl::OkStatus();
+    case Flakes::kVolumeFraction: {
+      if (absl::Status s = Finite(p.volume_fraction(), f + ".volume_fraction", 0.0, 0.6, true);
+          !s.ok()) {
+        return s;
+      }
+      const double n = p.volume_fraction() * tile * tile * room /
+                       (p.width_um() * p.width_um() * p.thickness_um());
+      if (n > max_n) {
+        return Invalid(f + ".volume_fraction",
+                       absl::StrCat("gives ~", static_cast<int64_t>(n), " flakes per tile, at ",
+                                    "most ", max_n, " allowed (shrink the tile)"));
+      }
+      return absl::OkStatus();
+    }
+    default:
+      return Invalid(f + ".count", "flakes need count or volume_fraction");
+  }
+}
+
 }  // namespace
 
 absl::StatusOr<Material> ParseMaterialText(std::string_view text, std::string_view source_name) {
@@ -406,8 +459,8 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
     }
     // Rays cross a rough interface, and a layer's inclusions, by Fresnel events of one index.
     const bool rough_below = i + 1 < m.layers_size() && RmsHeight(m.layers(i + 1).top()) > 0.0;
-    if (l.has_refractive_index() &&
-        (RmsHeight(l.top()) > 0.0 || rough_below || l.has_spheres() || l.has_platelets())) {
+    if (l.has_refractive_index() && (RmsHeight(l.top()) > 0.0 || rough_below || l.has_spheres() ||
+                                     l.has_platelets() || l.has_flakes())) {
       if (absl::Status s = RequireConstantClear(
               l.refractive_index(), f + ".refractive_index",
               "a layer with a rough interface or inclusions is not yet traced per bin");
@@ -470,6 +523,15 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
         return s;
       }
     }
+    if (l.has_flakes()) {
+      if (l.has_platelets()) {
+        return Invalid(f + ".flakes", "a layer holds platelets or flakes, not both");
+      }
+      if (absl::Status s = ValidateFlakes(l.flakes(), f + ".flakes", room, TileWidthUm(m), max_n);
+          !s.ok()) {
+        return s;
+      }
+    }
   }
   const Backing& b = m.backing();
   if (b.has_refractive_index()) {
@@ -514,6 +576,11 @@ absl::Status ValidateMaterialOver(const Material& m, double min_nm, double max_n
     }
     if (absl::Status s = over(l.spheres().has_refractive_index(), l.spheres().refractive_index(),
                               f + ".spheres.refractive_index");
+        !s.ok()) {
+      return s;
+    }
+    if (absl::Status s = over(l.flakes().has_refractive_index(), l.flakes().refractive_index(),
+                              f + ".flakes.refractive_index");
         !s.ok()) {
       return s;
     }

@@ -15,7 +15,9 @@ bool RoughTop(const proto::Layer& l) {
   return l.top().has_gaussian() && l.top().gaussian().rms_height_um() > 0.0;
 }
 
-bool HasInclusions(const proto::Layer& l) { return l.has_spheres() || l.has_platelets(); }
+bool HasInclusions(const proto::Layer& l) {
+  return l.has_spheres() || l.has_platelets() || l.has_flakes();
+}
 
 }  // namespace
 
@@ -40,7 +42,7 @@ bool PerBin(bool has, const proto::RefractiveIndex& r) {
 
 bool HasPerBinOptics(const proto::Material& material) {
   for (const proto::Layer& l : material.layers()) {
-    if (PerBin(l.has_refractive_index(), l.refractive_index())) return true;
+    if (PerBin(l.has_refractive_index(), l.refractive_index()) || l.has_flakes()) return true;
   }
   return PerBin(material.backing().has_refractive_index(), material.backing().refractive_index());
 }

@@ -23,6 +23,7 @@
 #include "absl/strings/str_cat.h"
 #include "fields.h"
 #include "gonio/proto/material_io.h"
+#include "gonio/proto/optical_constants.h"
 
 namespace gonio::worker {
 namespace {
@@ -562,6 +563,39 @@ absl::StatusOr<std::unique_ptr<SampleGeometry>> SampleGeometry::Build(
             g->periodic_ ? PeriodicOffsets(p.center - r, p.center + r, w) : std::vector<Vec3>{{}};
         for (const Vec3& off : offsets) {
           PlateletBody body{p, k + 1, indices};
+          body.shape.center += off;
+          g->platelets_.push_back(body);
+        }
+      }
+    }
+    if (layer.has_flakes()) {
+      // Placed as platelets of no coating and one thickness (inclusions.h), so they keep clear
+      // of everything as the mica platelets do.
+      const proto::Flakes& fl = layer.flakes();
+      proto::Platelets spec;
+      spec.set_width_um(fl.width_um());
+      spec.set_coating_index(1.0);
+      spec.set_mica_min_thickness_nm(fl.thickness_um() * 1000.0);
+      spec.set_mica_max_thickness_nm(fl.thickness_um() * 1000.0);
+      spec.set_tilt_sigma_deg(fl.tilt_sigma_deg());
+      if (fl.has_count()) spec.set_count(fl.count());
+      if (fl.has_volume_fraction()) spec.set_volume_fraction(fl.volume_fraction());
+      spec.set_seed(fl.seed());
+      absl::StatusOr<std::vector<PlateletInclusion>> placed =
+          PlacePlatelets(spec, bounds, w, g->periodic_, spheres, f + ".flakes");
+      if (!placed.ok()) return placed.status();
+      const int metal = static_cast<int>(g->media_.size());
+      g->media_.push_back(
+          {proto::EvaluateIndex(fl.refractive_index(), proto::kReferenceWavelengthNm).n, nullptr,
+           false});
+      const PlateletIndices indices{proto::LayerIndex(layer), 1.0, 1.0};
+      for (const PlateletInclusion& p : *placed) {
+        const double reach = std::sqrt(2.0) * p.half_width + p.z[3];
+        const Vec3 r(reach, reach, reach);
+        const std::vector<Vec3> offsets =
+            g->periodic_ ? PeriodicOffsets(p.center - r, p.center + r, w) : std::vector<Vec3>{{}};
+        for (const Vec3& off : offsets) {
+          PlateletBody body{p, k + 1, indices, metal};
           body.shape.center += off;
           g->platelets_.push_back(body);
         }

@@ -31,7 +31,8 @@ struct MediumSpec {
 // Medium numbering: 0 is the ambient medium above z = 0, 1 + k is material.layers(k), 1 + L the
 // backing half-space below the last layer (L = layer count; no such medium for a LAMBERTIAN
 // backing, which is an opaque surface); then one medium per layer with pigment spheres (their
-// interior). Platelets are traced inside by PlateletTracer and need no media of their own.
+// interior), then one per layer with flakes (their metal). Platelets are traced inside by
+// PlateletTracer and need no media of their own.
 //
 // Surface k < L is the top of layer k, between media k and k + 1; surface L is the bottom of the
 // stack, between medium L and the backing (or the Lambertian reflector itself).
@@ -50,11 +51,14 @@ struct SphereSurface {
   int outside = 0, inside = 0;  // media
 };
 
-// A platelet (or periodic image) in the matrix of medium `matrix`.
+// A platelet (or periodic image) in the matrix of medium `matrix`. A metallic flake (issue 28)
+// is an opaque platelet: `flake` is then its interior's medium (per-bin N, ray_tree.h), met by
+// complex Fresnel on its faces and edges; -1 for a coated mica platelet.
 struct PlateletBody {
   PlateletInclusion shape;
   int matrix = 0;
   PlateletIndices indices;
+  int flake = -1;
 };
 
 // Where a ray next meets something, all in double.

@@ -95,6 +95,15 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
       slot[backing_medium] = &material.backing().refractive_index();
     }
   }
+  // Flakes' metal media (geometry.h): opaque in every bin.
+  std::vector<char> flake_medium(geometry->media().size(), 0);
+  std::vector<int> flake_matrix(geometry->media().size(), -1);
+  for (const PlateletBody& body : geometry->platelets()) {
+    if (body.flake < 0) continue;
+    flake_medium[size_t(body.flake)] = 1;
+    flake_matrix[size_t(body.flake)] = body.matrix;
+    slot[size_t(body.flake)] = &material.layers(body.matrix - 1).flakes().refractive_index();
+  }
   for (size_t i = 0; i < geometry->media().size(); ++i) {
     const MediumSpec& spec = geometry->media()[i];
     Medium m;
@@ -113,7 +122,9 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
           const proto::OpticalConstant& c = (*nk)[b];
           m.nk.push_back(c.complex());
           m.dispersive |= c.n != (*nk)[0].n;
-          if (static_cast<int>(i) == backing_medium) {
+          if (flake_medium[i]) {
+            m.opaque.push_back(1);
+          } else if (static_cast<int>(i) == backing_medium) {
             m.opaque.push_back(c.k >= kClearK);
           } else if (c.k > 0.0) {
             // Bouguer's alpha of an extinction coefficient: 4 pi k / lambda (lambda in um).
@@ -209,6 +220,18 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
       task.stacks.push_back(std::move(st));
       k0 = k1 + 1;
     }
+  }
+  // Flakes: their faces in the matrix, a stack of no films (its surfaces are never used: nothing
+  // is transmitted).
+  task.flake_stack.assign(geometry->media().size(), -1);
+  for (size_t i = 0; i < flake_medium.size(); ++i) {
+    if (!flake_medium[i]) continue;
+    CoherentStack st;
+    st.upper = flake_matrix[i];
+    st.lower = static_cast<int>(i);
+    st.films = 0;
+    task.flake_stack[i] = static_cast<int>(task.stacks.size());
+    task.stacks.push_back(std::move(st));
   }
   // Every other flat boundary of a per-bin medium: a stack of no films, complex Fresnel per bin.
   for (size_t sfc = 0; per_bin && sfc < geometry->surfaces().size(); ++sfc) {
@@ -584,8 +607,22 @@ void RayTreeTracer::SpawnBeams(const double* amp, bool split, Rng& rng, ChildOf 
 // -- is counted as cut off: the platelet is lossless, so in minus out is exactly what truncation
 // took. Beams are traced deterministically for the first platelet an incident ray meets (if all
 // carry at least the threshold); after that Russian roulette per bin (SpawnBeams).
+void RayTreeTracer::InteractFlake(const Ray& r, const double* amp, const Event& ev,
+                                  const PlateletBody& body, Rng& rng) {
+  // The face met: axis 0, 1, 2 of the platelet's frame (u, v, n), outwards on `side`.
+  const PlateletInclusion& p = body.shape;
+  const Vec3 axis = ev.axis == 0 ? p.u : ev.axis == 1 ? p.v : p.n;
+  Event face = ev;
+  face.normal = axis * static_cast<double>(ev.side);
+  InteractStack(r, amp, t_.stacks[size_t(t_.flake_stack[size_t(body.flake)])], face, rng);
+}
+
 void RayTreeTracer::InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng) {
   const PlateletBody& body = t_.geometry->platelets()[ev.platelet];
+  if (body.flake >= 0) {
+    InteractFlake(r, amp, ev, body, rng);
+    return;
+  }
   active_.resize(bins_);
   for (int b = 0; b < bins_; ++b) active_[b] = amp[b] > 0.0;
   platelets_.Trace(body.shape, body.indices, ev.point, r.dir, r.e1, r.e2, ev.axis, ev.side, active_,

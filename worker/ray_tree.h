@@ -135,6 +135,8 @@ struct Task {
   // exact), and per geometry surface the stack it bounds, or -1.
   std::vector<CoherentStack> stacks;
   std::vector<int> stack_of_surface;
+  // Per geometry medium, the zero-film stack of a flake medium's faces in its matrix, or -1.
+  std::vector<int> flake_stack;
 };
 
 // The task's media and bins for a validated material, plan (after WithDefaults) and incident
@@ -210,6 +212,9 @@ class RayTreeTracer {
   void Interact(const Ray& r, const double* amp, double peak, const Event& ev, Rng& rng);
   void Lambertian(const Ray& r, const double* amp, Rng& rng);
   void InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng);
+  // A metallic flake's face or edge (issue 28): complex Fresnel per bin, nothing transmitted.
+  void InteractFlake(const Ray& r, const double* amp, const Event& ev, const PlateletBody& body,
+                     Rng& rng);
   // A coherent flat stack met from outside (CoherentStack).
   void InteractStack(const Ray& r, const double* amp, const CoherentStack& st, const Event& ev,
                      Rng& rng);

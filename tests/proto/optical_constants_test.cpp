@@ -235,5 +235,26 @@ TEST(OpticalConstants, FilesWithoutTheNewFieldsKeepTheirRules) {
       HasSubstr("layers[0].optical_thickness_nm: a layer whose refractive_index varies"));
 }
 
+TEST(OpticalConstantsBadInput, FlakesNeedAnIndexAndALayerOfTheirOwn) {
+  absl::Status s = Check(
+      "layers { index: 1.5 thickness_um: 20 flakes { width_um: 10 thickness_um: 0.3 count: 5 } }");
+  EXPECT_THAT(std::string(s.message()),
+              HasSubstr("layers[0].flakes.refractive_index: flakes need"));
+  s = Check(
+      "layers { index: 1.5 thickness_um: 20 flakes { width_um: 10 thickness_um: 0.3 count: 5 "
+      "refractive_index { library: \"Al\" } } platelets { width_um: 10 "
+      "coating_optical_thickness_nm: 100 coating_index: 2.3 mica_index: 1.58 "
+      "mica_min_thickness_nm: 300 mica_max_thickness_nm: 400 count: 5 } }");
+  EXPECT_THAT(std::string(s.message()), HasSubstr("layers[0].flakes: a layer holds platelets or"));
+  s = Check(
+      "layers { index: 1.5 thickness_um: 20 flakes { width_um: 10 thickness_um: 0.3 count: 5 "
+      "refractive_index { table { wavelength_nm: [400, 700] n: [1, 1] k: [5, 5] } } } }");
+  EXPECT_THAT(std::string(s.message()),
+              HasSubstr("layers[0].flakes.refractive_index.table: covers 400-700 nm"));
+  EXPECT_TRUE(Check("layers { index: 1.5 thickness_um: 20 flakes { width_um: 10 thickness_um: 0.3 "
+                    "count: 5 refractive_index { library: \"Al\" } } }")
+                  .ok());
+}
+
 }  // namespace
 }  // namespace gonio::proto

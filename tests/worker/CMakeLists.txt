@@ -37,3 +37,6 @@ gonio_test(worker_optical_constants_trace_test LABEL physics
            SOURCES optical_constants_trace_test.cpp LIBS gonio::worker)
 gonio_test(worker_dispersion_test LABEL physics SOURCES dispersion_test.cpp LIBS gonio::worker)
 target_include_directories(worker_dispersion_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)
+# Issue 28 item 4: metallic flakes.
+gonio_test(worker_flakes_test LABEL physics SOURCES flakes_test.cpp LIBS gonio::worker)
+target_include_directories(worker_flakes_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)

@@ -38,7 +38,8 @@ struct LayerCoherence {
 bool IsFlatStack(const proto::Material& material);
 
 // True when a layer's or the backing's RefractiveIndex varies with wavelength or absorbs (k > 0
-// somewhere): the tracer then gives those media per-bin complex indices (issue 28).
+// somewhere), or a layer holds metallic flakes: the tracer then gives those media per-bin
+// complex indices (issue 28).
 bool HasPerBinOptics(const proto::Material& material);
 
 // Whether a plan has each ray meet the tile turned by its own random azimuth
