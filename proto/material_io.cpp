@@ -220,22 +220,6 @@ absl::Status ValidatePlatelets(const Platelets& p, const std::string& f, double 
       !s.ok()) {
     return s;
   }
-  if (p.has_coating_refractive_index()) {
-    if (absl::Status s =
-            RequireConstantClear(p.coating_refractive_index(), f + ".coating_refractive_index",
-                                 "platelet films are not yet per bin");
-        !s.ok()) {
-      return s;
-    }
-  }
-  if (p.has_mica_refractive_index()) {
-    if (absl::Status s =
-            RequireConstantClear(p.mica_refractive_index(), f + ".mica_refractive_index",
-                                 "platelet films are not yet per bin");
-        !s.ok()) {
-      return s;
-    }
-  }
   if (absl::Status s =
           Finite(p.mica_min_thickness_nm(), f + ".mica_min_thickness_nm", 0.0, 1e5, false);
       !s.ok()) {

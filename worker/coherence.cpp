@@ -28,9 +28,7 @@ bool IsFlatStack(const proto::Material& material) {
                       [](const proto::Layer& l) { return RoughTop(l) || HasInclusions(l); });
 }
 
-namespace {
-bool PerBin(bool has, const proto::RefractiveIndex& r) {
-  if (!has) return false;
+bool PerBinIndex(const proto::RefractiveIndex& r) {
   absl::StatusOr<proto::RefractiveIndex> resolved = proto::ResolveLibrary(r);
   if (!resolved.ok()) return false;  // refused by validation
   if (!proto::IsConstantIndex(*resolved)) return true;
@@ -38,11 +36,19 @@ bool PerBin(bool has, const proto::RefractiveIndex& r) {
          std::any_of(resolved->table().k().begin(), resolved->table().k().end(),
                      [](double k) { return k != 0.0; });
 }
+
+namespace {
+bool PerBin(bool has, const proto::RefractiveIndex& r) { return has && PerBinIndex(r); }
 }  // namespace
 
 bool HasPerBinOptics(const proto::Material& material) {
   for (const proto::Layer& l : material.layers()) {
-    if (PerBin(l.has_refractive_index(), l.refractive_index()) || l.has_flakes()) return true;
+    if (PerBin(l.has_refractive_index(), l.refractive_index()) || l.has_flakes() ||
+        PerBin(l.platelets().has_coating_refractive_index(),
+               l.platelets().coating_refractive_index()) ||
+        PerBin(l.platelets().has_mica_refractive_index(), l.platelets().mica_refractive_index())) {
+      return true;
+    }
   }
   return PerBin(material.backing().has_refractive_index(), material.backing().refractive_index());
 }

@@ -265,6 +265,12 @@ void PlateletTracer::FaceHit(const PlateletInclusion& p, const PlateletIndices& 
   sums_.assign(4 * nb, 0.0);  // <R_s>, <R_p>, <T_s>, <T_p> per bin
   for (size_t b = 0; b < nb; ++b) {
     if (!active[b]) continue;
+    if (n.coating_bins != nullptr || n.mica_bins != nullptr) {
+      const Complex coat = n.coating_bins ? (*n.coating_bins)[b] : Complex(n.coating);
+      const Complex mica = n.mica_bins ? (*n.mica_bins)[b] : Complex(n.mica);
+      films[0].index = films[2].index = coat;
+      films[1].index = mica;
+    }
     const StackPowers pw =
         stack_.Average(n.matrix, n.matrix, ci, films, 3, bins_[b].lo, bins_[b].hi);
     double* out = &sums_[4 * b];

@@ -24,6 +24,13 @@ namespace gonio::worker {
 
 struct PlateletIndices {
   double matrix = 1.0, coating = 1.0, mica = 1.0;
+  // Issue 28: N = n - i k per bin of the coating and the mica when their RefractiveIndex varies
+  // or absorbs (null: the real index above in every bin). A face hit's closed form takes them
+  // per bin; the paths through a side wall, traced as rays, keep the real indices above (n at
+  // proto::kReferenceWavelengthNm), as do face hits traced as trees (SamplingPlan.platelet_trees,
+  // which the tracer then refuses).
+  const std::vector<Complex>* coating_bins = nullptr;
+  const std::vector<Complex>* mica_bins = nullptr;
 };
 
 // One beam leaving a platelet.

@@ -221,6 +221,24 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
       k0 = k1 + 1;
     }
   }
+  // Platelets' per-bin coating and mica.
+  task.platelet_coating.assign(geometry->media().size(), {});
+  task.platelet_mica.assign(geometry->media().size(), {});
+  for (int k = 0; per_bin && k < layer_count; ++k) {
+    const proto::Layer& l = material.layers(k);
+    if (!l.has_platelets()) continue;
+    auto fill = [&](bool has, const proto::RefractiveIndex& r, std::vector<Complex>* out) {
+      if (!has || !PerBinIndex(r)) return;
+      const absl::StatusOr<std::vector<proto::OpticalConstant>> nk =
+          proto::IndexPerBin(&r, 1.0, bins);
+      if (!nk.ok()) return;
+      for (const proto::OpticalConstant& c : *nk) out->push_back(c.complex());
+    };
+    fill(l.platelets().has_coating_refractive_index(), l.platelets().coating_refractive_index(),
+         &task.platelet_coating[size_t(k + 1)]);
+    fill(l.platelets().has_mica_refractive_index(), l.platelets().mica_refractive_index(),
+         &task.platelet_mica[size_t(k + 1)]);
+  }
   // Flakes: their faces in the matrix, a stack of no films (its surfaces are never used: nothing
   // is transmitted).
   task.flake_stack.assign(geometry->media().size(), -1);
@@ -625,8 +643,15 @@ void RayTreeTracer::InteractPlatelet(const Ray& r, const double* amp, const Even
   }
   active_.resize(bins_);
   for (int b = 0; b < bins_; ++b) active_[b] = amp[b] > 0.0;
-  platelets_.Trace(body.shape, body.indices, ev.point, r.dir, r.e1, r.e2, ev.axis, ev.side, active_,
-                   rng, &beams_);
+  PlateletIndices indices = body.indices;
+  if (!t_.platelet_coating[size_t(body.matrix)].empty()) {
+    indices.coating_bins = &t_.platelet_coating[size_t(body.matrix)];
+  }
+  if (!t_.platelet_mica[size_t(body.matrix)].empty()) {
+    indices.mica_bins = &t_.platelet_mica[size_t(body.matrix)];
+  }
+  platelets_.Trace(body.shape, indices, ev.point, r.dir, r.e1, r.e2, ev.axis, ev.side, active_, rng,
+                   &beams_);
   const double in_power = FieldPower(r.e1, r.e2);
   BookBeamResidual(amp, in_power, out_->cut_off);
   if (beams_.empty()) return;

@@ -137,6 +137,9 @@ struct Task {
   std::vector<int> stack_of_surface;
   // Per geometry medium, the zero-film stack of a flake medium's faces in its matrix, or -1.
   std::vector<int> flake_stack;
+  // Per geometry medium (a layer holding platelets), its platelets' coating and mica N per bin
+  // when they vary or absorb (PlateletIndices::coating_bins); empty otherwise.
+  std::vector<std::vector<Complex>> platelet_coating, platelet_mica;
 };
 
 // The task's media and bins for a validated material, plan (after WithDefaults) and incident

@@ -157,6 +157,11 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
       !s.ok()) {
     return s;
   }
+  if (plan.platelet_trees() && HasPerBinOptics(material)) {
+    return absl::InvalidArgumentError(
+        "plan.platelet_trees: face hits traced as ray trees take one index per film; with "
+        "indices that vary or absorb (refractive_index) only the closed form is traced");
+  }
 
   if (absl::Status s = ValidateIncident(incident); !s.ok()) return s;
 

@@ -219,7 +219,9 @@ TEST(Presets, NamesAreTheEightFilmsTheGlassPaneTheSection4PaintsAndTheCoatedSyst
         "paint-particle-80", "paint-rough-0", "paint-rough-1.5", "paint-rough-3", "paint-rough-6",
         "pearl", "rough-interface-1.5", "rough-interface-3", "rough-interface-6", "sunglasses",
         // Issue 25's coated systems.
-        "clearcoat-paint", "pearl-3coat", "ar-coated-matte", "film-on-lambertian"}) {
+        "clearcoat-paint", "pearl-3coat", "ar-coated-matte", "film-on-lambertian",
+        // Issue 28's presets with real optical constants.
+        "metallic-silver", "gold-film", "chrome", "pearl-rutile"}) {
     expected.push_back(name);
   }
   std::sort(expected.begin(), expected.end());

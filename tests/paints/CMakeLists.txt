@@ -44,3 +44,6 @@ target_include_directories(paints_figures_closed_form_test PRIVATE ${PROJECT_SOU
 gonio_test(paints_coated_systems_test LABEL physics SOURCES coated_systems_test.cpp
            LIBS gonio_paints_test_util)
 target_include_directories(paints_coated_systems_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
+# Issue 28: the presets with real optical constants.
+gonio_test(paints_metal_presets_test LABEL physics SOURCES metal_presets_test.cpp
+           LIBS gonio_paints_test_util)

@@ -265,5 +265,33 @@ TEST(PlateletClosedForm, FrustratedTotalReflectionThroughAThinMica) {
       theta, thin_t, worst);
 }
 
+// Issue 28: per-bin films (a dispersive coating, as pearl-rutile's TiO2) -- every bin's beams
+// against the oblique stack of that bin's indices.
+TEST(PlateletClosedForm, PerBinCoatingIndicesAreEachBinsStack) {
+  const std::vector<SigmaBin> bins = Bins();
+  std::vector<Complex> coating, mica;
+  for (size_t b = 0; b < bins.size(); ++b) {
+    coating.push_back(2.9 - 0.35 * double(b) / 19.0);  // rutile-like: 2.9 at 390 nm to 2.55
+    mica.push_back(1.60 - 0.02 * double(b) / 19.0);
+  }
+  PlateletIndices n{1.3, 2.3, 1.58};
+  n.coating_bins = &coating;
+  n.mica_bins = &mica;
+  const PlateletInclusion p = Platelet(45.0, 200.0);
+  double worst = 0;
+  for (double theta : {0.0, 40.0}) {
+    const Vec3 d = Arriving(p, theta, 1);
+    const Hit closed = Trace(false, p, n, d, 1);
+    for (size_t b = 0; b < bins.size(); ++b) {
+      const PlateletIndices nb{1.3, coating[b].real(), mica[b].real()};
+      const double err = std::abs(closed.r[b] - MixedStackR(p, nb, d, theta, bins[b]));
+      EXPECT_LT(err, 3e-9) << "theta " << theta << " bin " << b;
+      EXPECT_LT(std::abs(closed.r[b] + closed.t[b] - 1.0), 1e-12);
+      worst = std::max(worst, err);
+    }
+  }
+  std::printf("per-bin coating and mica: worst |R - stack| %.1e over 2 angles x 20 bins\n", worst);
+}
+
 }  // namespace
 }  // namespace gonio::worker

@@ -37,9 +37,11 @@ struct LayerCoherence {
 // case).
 bool IsFlatStack(const proto::Material& material);
 
-// True when a layer's or the backing's RefractiveIndex varies with wavelength or absorbs (k > 0
-// somewhere), or a layer holds metallic flakes: the tracer then gives those media per-bin
-// complex indices (issue 28).
+// True when a validated RefractiveIndex varies with wavelength or absorbs (k > 0 somewhere).
+bool PerBinIndex(const proto::RefractiveIndex& index);
+
+// True when a layer's, the backing's or a platelet film's RefractiveIndex is PerBinIndex, or a
+// layer holds metallic flakes: the tracer then gives those per-bin complex indices (issue 28).
 bool HasPerBinOptics(const proto::Material& material);
 
 // Whether a plan has each ray meet the tile turned by its own random azimuth
