@@ -34,6 +34,19 @@ double CauchyN(const Cauchy& c, double nm) {
   return c.a() + c.b_um2() / l2 + c.c_um4() / (l2 * l2);
 }
 
+// Where one real value stands for a varying index (an optical thickness, a medium's optical path;
+// proto/material_io.h), it is n at the reference wavelength, so a formula must give one there.
+constexpr double kReferenceNm = 550.0;  // proto::kReferenceWavelengthNm
+absl::Status ValidateAtReference(double n, bool real, const std::string& f) {
+  if (!real || !GoodN(n)) {
+    return Invalid(f, absl::StrCat("n at ", kReferenceNm,
+                                   " nm (the reference wavelength of an optical thickness) must "
+                                   "be in (0, ",
+                                   kMaxIndexN, "], got ", real ? n : NAN));
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ValidateTable(const NkTable& t, const std::string& f) {
   const int rows = t.wavelength_nm_size();
   if (rows < 1) return Invalid(f, "a table needs at least one row (wavelength_nm, n, k)");
@@ -89,7 +102,8 @@ absl::Status ValidateSellmeier(const Sellmeier& s, const std::string& f) {
                                      s.c_um2(i)));
     }
   }
-  return absl::OkStatus();
+  const double n2 = SellmeierN2(s, kReferenceNm);
+  return ValidateAtReference(std::sqrt(std::max(0.0, n2)), n2 > 0.0, f);
 }
 
 absl::Status ValidateCauchy(const Cauchy& c, const std::string& f) {
@@ -99,7 +113,7 @@ absl::Status ValidateCauchy(const Cauchy& c, const std::string& f) {
   if (!std::isfinite(c.b_um2()) || !std::isfinite(c.c_um4())) {
     return Invalid(f, "b_um2 and c_um4 must be finite");
   }
-  return absl::OkStatus();
+  return ValidateAtReference(CauchyN(c, kReferenceNm), true, f);
 }
 
 // A resolved index's checks over [min_nm, max_nm]; `f` names the form (".table", ...).

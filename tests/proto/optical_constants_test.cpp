@@ -192,6 +192,10 @@ TEST(OpticalConstantsBadInput, ASellmeierPoleInsideTheSpectrumIsRefused) {
   EXPECT_THAT(std::string(s.message()), HasSubstr("500 nm"));
   // Outside a job's spectrum (600-780 nm) the same formula is fine.
   EXPECT_TRUE(Check(text, 600, 780).ok()) << Check(text, 600, 780);
+  // But n at 550 nm, which stands for the index where one value is needed, must exist.
+  s = Check(Layer("sellmeier { b: [1.0] c_um2: [0.3025] }"), 600, 780);
+  EXPECT_THAT(std::string(s.message()),
+              HasSubstr("layers[0].refractive_index.sellmeier: n at 550 nm"));
 }
 
 TEST(OpticalConstantsBadInput, AnUnknownLibraryNameListsTheKnownOnes) {
