@@ -24,15 +24,16 @@ struct StackRT {
 };
 
 // From the half-space n0 at angle theta0 (rad) through `films` (in the order met) into ne, at
-// wavenumber sigma (1/nm). Beyond the exit's critical angle T = 0 (and R = 1).
+// wavenumber sigma (1/nm). Beyond the exit's critical angle T = 0 (and R = 1). An absorbing exit
+// (ke > 0, a metal: N = ne + i ke here) takes what it transmits: T is left 0, R is exact.
 inline StackRT ThinStackRT(double n0, double ne, double theta0, const std::vector<Film>& films,
-                           double sigma) {
+                           double sigma, double ke = 0.0) {
   using C = std::complex<double>;
   constexpr double kTwoPi = 6.283185307179586476925286766559;
   const double inv = n0 * std::sin(theta0);  // Snell's invariant n sin
   std::vector<C> n{n0};
   for (const Film& f : films) n.push_back(C(f.index, f.k));
-  n.push_back(ne);
+  n.push_back(C(ne, ke));
   std::vector<C> c(n.size());
   for (size_t j = 0; j < n.size(); ++j) {
     const C s = inv / n[j];
@@ -63,7 +64,7 @@ inline StackRT ThinStackRT(double n0, double ne, double theta0, const std::vecto
       t = tj * t * e / den;
       r = (rj + r * e * e) / den;
     }
-    const double tir = std::abs(c.back().imag()) > 0.0 ? 0.0 : 1.0;
+    const double tir = std::abs(c.back().imag()) > 0.0 || ke > 0.0 ? 0.0 : 1.0;
     const double ratio = tir * (ne * c.back().real()) / (n0 * c.front().real());  // clear media
     (pol == 0 ? out.rs : out.rp) = std::norm(r);
     (pol == 0 ? out.ts : out.tp) = ratio * std::norm(t);

@@ -157,6 +157,36 @@ TEST(PerBinOptics, DispersiveRutileFilmOnGlassIsTheTransferMatrixPerBin) {
       1e-6, "rutile 100 nm");  // issue 28 asks 1e-4; kStackTolerance is 1e-6
 }
 
+// A clear film on a metal: its interference depends on the phase the metal gives on reflection,
+// which the stack's complex exit admittance carries (Rouard with a complex exit to compare).
+TEST(PerBinOptics, AFilmOnAMetalInterferesWithTheMetalsReflectionPhase) {
+  const proto::Material m = Parse(
+      "layers { index: 1.5 thickness_um: 0.1 }\n"
+      "backing { kind: BLACK refractive_index { table { wavelength_nm: 550 n: 0.96 k: 6.69 } } }");
+  for (double theta : {0.0, 45.0}) {
+    const proto::SamplingPlan plan = Plan(theta);
+    const proto::CaptureTree t = Trace(m, plan, theta);
+    const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
+    double worst = 0.0, lo_r = 1.0, hi_r = 0.0;
+    for (size_t b = 0; b < bins.size(); ++b) {
+      const std::vector<testing::Film> films = {{1.5, 100.0, 0.0}};
+      const double r =
+          testing::SimpsonMean(1.0 / bins[b].hi_nm, 1.0 / bins[b].lo_nm, 200, [&](double s) {
+            return testing::ThinStackRT(1.0, 0.96, theta * kPi / 180.0, films, s, 6.69).R();
+          });
+      EXPECT_NEAR(t.energy().reflected(int(b)), r, 1e-6) << "theta " << theta << " bin " << b;
+      worst = std::max(worst, std::abs(t.energy().reflected(int(b)) - r));
+      lo_r = std::min(lo_r, r);
+      hi_r = std::max(hi_r, r);
+    }
+    std::printf(
+        "100 nm n 1.5 on metal, theta %g: R %.4f to %.4f across the bins, worst |diff| "
+        "%.1e\n",
+        theta, lo_r, hi_r, worst);
+    EXPECT_GT(hi_r - lo_r, 0.01);  // the interference shows (a bare metal would be flat)
+  }
+}
+
 TEST(PerBinOptics, ShippedMetalsReflectAsPublished) {
   // One 20 nm bin centred on the wavelength.
   auto r0 = [](const char* name, double nm) {
