@@ -4,7 +4,8 @@
 //  - a material that parses and validates prints (MaterialToText) to text that parses and
 //    validates again into the same message (the BRDF database stores materials as that text);
 //  - its derived quantities are what the tracer assumes: every layer thicker than
-//    kMinLayerThicknessUm and finite, indices in [1, 10], a positive tile;
+//    kMinLayerThicknessUm and finite, indices in [1, 10] (a RefractiveIndex override: n at the
+//    reference wavelength in (0, kMaxIndexN], issue 28), a positive tile;
 //  - tighter limits never accept what the defaults refuse.
 #include <cmath>
 #include <cstddef>
@@ -14,7 +15,16 @@
 
 #include "fuzz_check.h"
 #include "gonio/proto/material_io.h"
+#include "gonio/proto/optical_constants.h"
 #include "google/protobuf/util/message_differencer.h"
+
+namespace {
+// A legacy index in [1, 10]; an override's n (at the reference wavelength) in (0, kMaxIndexN].
+bool Good(bool has_override, double n) {
+  if (has_override) return std::isfinite(n) && n > 0 && n <= gonio::proto::kMaxIndexN;
+  return n >= 1 && n <= 10;
+}
+}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace gonio;
@@ -37,10 +47,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const double t = proto::LayerThicknessUm(m->layers(i));
     GONIO_FUZZ_CHECK(std::isfinite(t) && t > proto::kMinLayerThicknessUm,
                      "layer " + std::to_string(i) + " is " + std::to_string(t) + " um");
-    GONIO_FUZZ_CHECK(m->layers(i).index() >= 1 && m->layers(i).index() <= 10, printed);
+    GONIO_FUZZ_CHECK(Good(m->layers(i).has_refractive_index(), proto::LayerIndex(m->layers(i))),
+                     printed);
   }
-  const double ambient = proto::AmbientIndex(*m), backing = proto::BackingIndex(*m);
-  GONIO_FUZZ_CHECK(ambient >= 1 && ambient <= 10 && backing >= 1 && backing <= 10, printed);
+  GONIO_FUZZ_CHECK(Good(m->has_ambient_refractive_index(), proto::AmbientIndex(*m)), printed);
+  GONIO_FUZZ_CHECK(Good(m->backing().has_refractive_index(), proto::BackingIndex(*m)), printed);
   const double tile = proto::TileWidthUm(*m);
   GONIO_FUZZ_CHECK(std::isfinite(tile) && tile > 0, printed);
 
