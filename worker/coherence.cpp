@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "gonio/proto/material_io.h"
+#include "gonio/proto/optical_constants.h"
 
 namespace gonio::worker {
 namespace {
@@ -14,7 +15,9 @@ bool RoughTop(const proto::Layer& l) {
   return l.top().has_gaussian() && l.top().gaussian().rms_height_um() > 0.0;
 }
 
-bool HasInclusions(const proto::Layer& l) { return l.has_spheres() || l.has_platelets(); }
+bool HasInclusions(const proto::Layer& l) {
+  return l.has_spheres() || l.has_platelets() || l.has_flakes();
+}
 
 }  // namespace
 
@@ -23,6 +26,31 @@ bool IsFlatStack(const proto::Material& material) {
   if (material.backing().kind() == proto::Backing::LAMBERTIAN) return false;
   return std::none_of(material.layers().begin(), material.layers().end(),
                       [](const proto::Layer& l) { return RoughTop(l) || HasInclusions(l); });
+}
+
+bool PerBinIndex(const proto::RefractiveIndex& r) {
+  absl::StatusOr<proto::RefractiveIndex> resolved = proto::ResolveLibrary(r);
+  if (!resolved.ok()) return false;  // refused by validation
+  if (!proto::IsConstantIndex(*resolved)) return true;
+  return resolved->form_case() == proto::RefractiveIndex::kTable &&
+         std::any_of(resolved->table().k().begin(), resolved->table().k().end(),
+                     [](double k) { return k != 0.0; });
+}
+
+namespace {
+bool PerBin(bool has, const proto::RefractiveIndex& r) { return has && PerBinIndex(r); }
+}  // namespace
+
+bool HasPerBinOptics(const proto::Material& material) {
+  for (const proto::Layer& l : material.layers()) {
+    if (PerBin(l.has_refractive_index(), l.refractive_index()) || l.has_flakes() ||
+        PerBin(l.platelets().has_coating_refractive_index(),
+               l.platelets().coating_refractive_index()) ||
+        PerBin(l.platelets().has_mica_refractive_index(), l.platelets().mica_refractive_index())) {
+      return true;
+    }
+  }
+  return PerBin(material.backing().has_refractive_index(), material.backing().refractive_index());
 }
 
 bool PlanAveragesOrientation(const proto::SamplingPlan& plan) {
@@ -36,13 +64,15 @@ std::vector<LayerCoherence> ClassifyLayers(const proto::Material& material,
     narrowest = std::min(narrowest, 1.0 / b.lo_nm - 1.0 / b.hi_nm);
   }
   if (!std::isfinite(narrowest)) narrowest = 0.0;
-  const bool flat = IsFlatStack(material);
+  // A flat stack with per-bin media is traced through its coherent stacks' closed form instead
+  // of one ray tree (ray_tree.cpp, MakeTask).
+  const bool flat = IsFlatStack(material) && !HasPerBinOptics(material);
   const int n = material.layers_size();
   std::vector<LayerCoherence> out(n);
   for (int k = 0; k < n; ++k) {
     const proto::Layer& l = material.layers(k);
     LayerCoherence& c = out[k];
-    c.fringes = 2.0 * l.index() * proto::LayerThicknessUm(l) * 1000.0 * narrowest;
+    c.fringes = 2.0 * proto::LayerIndex(l) * proto::LayerThicknessUm(l) * 1000.0 * narrowest;
     if (flat) {
       c.trace = LayerCoherence::Trace::kExactTree;
       c.note = "flat stack: one ray tree, every path summed with its bin-averaged interference";

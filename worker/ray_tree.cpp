@@ -4,7 +4,9 @@
 #include <cmath>
 #include <numeric>
 
+#include "absl/strings/str_cat.h"
 #include "gonio/proto/material_io.h"
+#include "gonio/proto/optical_constants.h"
 #include "gonio/worker/coherence.h"
 
 namespace gonio::worker {
@@ -76,7 +78,34 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
     task.sigma_width.push_back(b.sigma_width());
     task.sigma_bins.push_back({1.0 / b.hi_nm, 1.0 / b.lo_nm});
   }
-  for (const MediumSpec& spec : geometry->media()) {
+  // Issue 28: the layers' and the backing half-space's RefractiveIndex, where it varies or
+  // absorbs, per bin (geometry.h's medium numbering).
+  const bool per_bin = HasPerBinOptics(material);
+  const int layer_count = material.layers_size();
+  const bool lambertian = material.backing().kind() == proto::Backing::LAMBERTIAN;
+  const int backing_medium = lambertian ? -1 : layer_count + 1;
+  std::vector<const proto::RefractiveIndex*> slot(geometry->media().size(), nullptr);
+  if (per_bin) {
+    for (int k = 0; k < layer_count; ++k) {
+      if (material.layers(k).has_refractive_index()) {
+        slot[k + 1] = &material.layers(k).refractive_index();
+      }
+    }
+    if (!lambertian && material.backing().has_refractive_index()) {
+      slot[backing_medium] = &material.backing().refractive_index();
+    }
+  }
+  // Flakes' metal media (geometry.h): opaque in every bin.
+  std::vector<char> flake_medium(geometry->media().size(), 0);
+  std::vector<int> flake_matrix(geometry->media().size(), -1);
+  for (const PlateletBody& body : geometry->platelets()) {
+    if (body.flake < 0) continue;
+    flake_medium[size_t(body.flake)] = 1;
+    flake_matrix[size_t(body.flake)] = body.matrix;
+    slot[size_t(body.flake)] = &material.layers(body.matrix - 1).flakes().refractive_index();
+  }
+  for (size_t i = 0; i < geometry->media().size(); ++i) {
+    const MediumSpec& spec = geometry->media()[i];
     Medium m;
     m.index = spec.index;
     m.black = spec.black;
@@ -84,6 +113,28 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
       for (const proto::WavelengthBin& b : bins) {
         m.alpha.push_back(SpectrumAt(*spec.absorption, b.center_nm, 0.0));
       }
+    }
+    if (slot[i] != nullptr) {
+      const absl::StatusOr<std::vector<proto::OpticalConstant>> nk =
+          proto::IndexPerBin(slot[i], spec.index, bins);
+      if (nk.ok()) {  // a validated material's always is
+        for (size_t b = 0; b < bins.size(); ++b) {
+          const proto::OpticalConstant& c = (*nk)[b];
+          m.nk.push_back(c.complex());
+          m.dispersive |= c.n != (*nk)[0].n;
+          if (flake_medium[i]) {
+            m.opaque.push_back(1);
+          } else if (static_cast<int>(i) == backing_medium) {
+            m.opaque.push_back(c.k >= kClearK);
+          } else if (c.k > 0.0) {
+            // Bouguer's alpha of an extinction coefficient: 4 pi k / lambda (lambda in um).
+            m.alpha.resize(bins.size(), 0.0);
+            m.alpha[b] += 4.0 * kPi * c.k / (bins[b].center_nm * 1e-3);
+          }
+        }
+      }
+    }
+    if (!m.alpha.empty()) {
       // Runs: extended while the next bin's alpha is the progression's within 1e-14 of the
       // largest alpha (the amplitude then errs by at most 1e-14 alpha s / 2 relative: 1e-13 at
       // alpha s = 20, where it is e^-10), so a run's factors stand for the bins' own.
@@ -128,11 +179,14 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
   for (const Surface& s : geometry->surfaces()) {
     flat &= s.kind == Surface::Kind::kFresnel && s.rough == nullptr;
   }
-  task.translation_invariant = flat;
+  // One ray tree serves every ray of a flat stack whose media are the same in every bin: its
+  // Fresnel splits are wavelength independent. Per-bin media take the coherent stacks' closed
+  // form instead, whatever the stack's geometry.
+  task.translation_invariant = flat && !per_bin;
   // Coherent flat stacks: maximal runs of coherent layers k0..k1, between surfaces k0 and k1 + 1
   // (geometry.h numbering: layer k is medium k + 1, below surface k).
   task.stack_of_surface.assign(geometry->surfaces().size(), -1);
-  if (!flat) {
+  if (!task.translation_invariant) {
     const std::vector<LayerCoherence> layers = ClassifyLayers(material, bins);
     const int n = static_cast<int>(layers.size());
     for (int k0 = 0; k0 < n;) {
@@ -152,11 +206,13 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
         for (int k = k0; k <= k1; ++k) {
           // Bouguer's alpha (1/um of intensity) as an extinction coefficient: alpha = 4 pi k /
           // lambda, lambda in um; N = n - i k in stack_optics.h's convention.
+          // A per-bin medium's k is in its alpha already (MakeTask's media above).
           const Medium& m = task.media[k + 1];
           const double alpha = m.alpha.empty() ? 0.0 : m.alpha[b];
           const double kappa = alpha * bins[b].center_nm * 1e-3 / (4.0 * kPi);
+          const double n = m.nk.empty() ? m.index : m.nk[b].real();
           st.film.push_back(
-              {Complex(m.index, -kappa), proto::LayerThicknessUm(material.layers(k)) * 1000.0});
+              {Complex(n, -kappa), proto::LayerThicknessUm(material.layers(k)) * 1000.0});
         }
       }
       const int id = static_cast<int>(task.stacks.size());
@@ -164,6 +220,51 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
       task.stacks.push_back(std::move(st));
       k0 = k1 + 1;
     }
+  }
+  // Platelets' per-bin coating and mica.
+  task.platelet_coating.assign(geometry->media().size(), {});
+  task.platelet_mica.assign(geometry->media().size(), {});
+  for (int k = 0; per_bin && k < layer_count; ++k) {
+    const proto::Layer& l = material.layers(k);
+    if (!l.has_platelets()) continue;
+    auto fill = [&](bool has, const proto::RefractiveIndex& r, std::vector<Complex>* out) {
+      if (!has || !PerBinIndex(r)) return;
+      const absl::StatusOr<std::vector<proto::OpticalConstant>> nk =
+          proto::IndexPerBin(&r, 1.0, bins);
+      if (!nk.ok()) return;
+      for (const proto::OpticalConstant& c : *nk) out->push_back(c.complex());
+    };
+    fill(l.platelets().has_coating_refractive_index(), l.platelets().coating_refractive_index(),
+         &task.platelet_coating[size_t(k + 1)]);
+    fill(l.platelets().has_mica_refractive_index(), l.platelets().mica_refractive_index(),
+         &task.platelet_mica[size_t(k + 1)]);
+  }
+  // Flakes: their faces in the matrix, a stack of no films (its surfaces are never used: nothing
+  // is transmitted).
+  task.flake_stack.assign(geometry->media().size(), -1);
+  for (size_t i = 0; i < flake_medium.size(); ++i) {
+    if (!flake_medium[i]) continue;
+    CoherentStack st;
+    st.upper = flake_matrix[i];
+    st.lower = static_cast<int>(i);
+    st.films = 0;
+    task.flake_stack[i] = static_cast<int>(task.stacks.size());
+    task.stacks.push_back(std::move(st));
+  }
+  // Every other flat boundary of a per-bin medium: a stack of no films, complex Fresnel per bin.
+  for (size_t sfc = 0; per_bin && sfc < geometry->surfaces().size(); ++sfc) {
+    const Surface& s = geometry->surfaces()[sfc];
+    if (task.stack_of_surface[sfc] >= 0 || s.kind != Surface::Kind::kFresnel || s.rough ||
+        s.lower < 0 || (task.media[s.upper].nk.empty() && task.media[s.lower].nk.empty())) {
+      continue;
+    }
+    CoherentStack st;
+    st.top_surface = st.bottom_surface = static_cast<int>(sfc);
+    st.upper = s.upper;
+    st.lower = s.lower;
+    st.films = 0;
+    task.stack_of_surface[sfc] = static_cast<int>(task.stacks.size());
+    task.stacks.push_back(std::move(st));
   }
   task.azimuth_average = !flat && PlanAveragesOrientation(plan);
   return task;
@@ -524,12 +625,33 @@ void RayTreeTracer::SpawnBeams(const double* amp, bool split, Rng& rng, ChildOf 
 // -- is counted as cut off: the platelet is lossless, so in minus out is exactly what truncation
 // took. Beams are traced deterministically for the first platelet an incident ray meets (if all
 // carry at least the threshold); after that Russian roulette per bin (SpawnBeams).
+void RayTreeTracer::InteractFlake(const Ray& r, const double* amp, const Event& ev,
+                                  const PlateletBody& body, Rng& rng) {
+  // The face met: axis 0, 1, 2 of the platelet's frame (u, v, n), outwards on `side`.
+  const PlateletInclusion& p = body.shape;
+  const Vec3 axis = ev.axis == 0 ? p.u : ev.axis == 1 ? p.v : p.n;
+  Event face = ev;
+  face.normal = axis * static_cast<double>(ev.side);
+  InteractStack(r, amp, t_.stacks[size_t(t_.flake_stack[size_t(body.flake)])], face, rng);
+}
+
 void RayTreeTracer::InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng) {
   const PlateletBody& body = t_.geometry->platelets()[ev.platelet];
+  if (body.flake >= 0) {
+    InteractFlake(r, amp, ev, body, rng);
+    return;
+  }
   active_.resize(bins_);
   for (int b = 0; b < bins_; ++b) active_[b] = amp[b] > 0.0;
-  platelets_.Trace(body.shape, body.indices, ev.point, r.dir, r.e1, r.e2, ev.axis, ev.side, active_,
-                   rng, &beams_);
+  PlateletIndices indices = body.indices;
+  if (!t_.platelet_coating[size_t(body.matrix)].empty()) {
+    indices.coating_bins = &t_.platelet_coating[size_t(body.matrix)];
+  }
+  if (!t_.platelet_mica[size_t(body.matrix)].empty()) {
+    indices.mica_bins = &t_.platelet_mica[size_t(body.matrix)];
+  }
+  platelets_.Trace(body.shape, indices, ev.point, r.dir, r.e1, r.e2, ev.axis, ev.side, active_, rng,
+                   &beams_);
   const double in_power = FieldPower(r.e1, r.e2);
   BookBeamResidual(amp, in_power, out_->cut_off);
   if (beams_.empty()) return;
@@ -564,8 +686,10 @@ void RayTreeTracer::InteractStack(const Ray& r, const double* amp, const Coheren
   const Complex ep[2] = {Project(r.e1, p_i), Project(r.e2, p_i)};
   const double ws = 0.5 * (std::norm(es[0]) + std::norm(es[1])) / in_power;
   const double wp = 0.5 * (std::norm(ep[0]) + std::norm(ep[1])) / in_power;
-  const double n0 = t_.media[r.medium].index, ne = t_.media[exit_medium].index;
-  const bool black = t_.media[exit_medium].black;
+  const Medium& in_medium = t_.media[r.medium];
+  const Medium& ex_medium = t_.media[exit_medium];
+  const double n0 = in_medium.index, ne = ex_medium.index;
+  const bool black = ex_medium.black;
   // Per bin: <R_s>, <R_p>, <T_s>, <T_p>, with the films in the order the ray meets them.
   static_assert(kMaxStackFilms >= proto::kMaxLayers, "a stack may hold every layer");
   const int count = st.films;
@@ -578,10 +702,15 @@ void RayTreeTracer::InteractStack(const Ray& r, const double* amp, const Coheren
     for (int j = 0; j < count; ++j) {
       films[j] = st.film[b * st.films + (down ? j : st.films - 1 - j)];
     }
-    const StackPowers pw = stack_.Average(n0, ne, ci, films, count, t_.sigma_bins[b].lo,
+    // Per-bin media (issue 28): the bin's N; an absorbing incident medium meets the stack with
+    // its real part (its k attenuates along the path, Propagate).
+    const double n0_b = in_medium.nk.empty() ? n0 : in_medium.nk[b].real();
+    const Complex ne_b = ex_medium.nk.empty() ? Complex(ne) : ex_medium.nk[b];
+    const StackPowers pw = stack_.Average(n0_b, ne_b, ci, films, count, t_.sigma_bins[b].lo,
                                           t_.sigma_bins[b].hi, kStackTolerance);
     double* o = &sums[4 * b];
     o[0] = pw.rs, o[1] = pw.rp, o[2] = pw.ts, o[3] = pw.tp;
+    if (!ex_medium.opaque.empty() && ex_medium.opaque[b]) o[2] = o[3] = 0.0;  // absorbed in it
   }
   // The transmitted direction (Snell between the outer media) and where it leaves the stack:
   // the far surface, shifted by the refracted walk through the films.
@@ -598,28 +727,66 @@ void RayTreeTracer::InteractStack(const Ray& r, const double* amp, const Coheren
   }
   const Vec3 r_dir = Unit(r.dir + facing * (2.0 * ci));
   beams_.clear();
-  for (int which = 0; which < 4; ++which) {
+  // A beam of bins [first, last) of power `which` (R_s, R_p, T_s, T_p) along dir from point.
+  auto emit = [&](int which, const Vec3& dir, const Vec3& point, int first, int last) {
     const bool refl = which < 2, is_s = which % 2 == 0;
     const double w = is_s ? ws : wp;
-    if (!(w > 1e-15) || (!refl && (!through || black))) continue;
     PlateletBeam beam;
     beam.power.assign(bins_, 0.0);
     bool any = false;
-    for (int b = 0; b < bins_; ++b) {
+    for (int b = first; b < last; ++b) {
       beam.power[b] = w * sums[4 * b + which];
       any |= beam.power[b] > 0.0;
     }
-    if (!any) continue;
-    const Vec3 dir = refl ? r_dir : t_dir;
+    if (!any) return;
     const Vec3 basis = is_s ? s : Cross(s, dir);
     const Complex* c = is_s ? es : ep;
     const double norm = 1.0 / std::sqrt(w * in_power);  // FieldPower 1
-    beam.point = refl ? ev.point : t_point;
+    beam.point = point;
     beam.dir = dir;
     beam.e1 = Scaled(basis, c[0] * norm);
     beam.e2 = Scaled(basis, c[1] * norm);
     beam.transmitted = !refl;
     beams_.push_back(std::move(beam));
+  };
+  // Dispersion (issue 28): where n varies across the spectrum on either side, the transmitted
+  // light leaves in one direction per run of bins of equal indices (per bin, for a table or a
+  // formula), each run its own beam; the reflection keeps the mirror direction for all.
+  const bool dispersive = in_medium.dispersive || ex_medium.dispersive;
+  for (int which = 0; which < 4; ++which) {
+    const bool refl = which < 2;
+    const double w = which % 2 == 0 ? ws : wp;
+    if (!(w > 1e-15) || (!refl && black)) continue;
+    if (refl) {
+      emit(which, r_dir, ev.point, 0, bins_);
+    } else if (!dispersive) {
+      if (through) emit(which, t_dir, t_point, 0, bins_);
+    } else {
+      for (int first = 0; first < bins_;) {
+        const double n0_b = in_medium.nk.empty() ? n0 : in_medium.nk[first].real();
+        const double ne_b = ex_medium.nk.empty() ? ne : ex_medium.nk[first].real();
+        int last = first + 1;
+        while (last < bins_ && (in_medium.nk.empty() ? n0 : in_medium.nk[last].real()) == n0_b &&
+               (ex_medium.nk.empty() ? ne : ex_medium.nk[last].real()) == ne_b) {
+          ++last;
+        }
+        const double eta_b = n0_b / ne_b, sin2t_b = eta_b * eta_b * (1.0 - ci * ci);
+        if (sin2t_b < 1.0) {
+          const double ct = std::sqrt(1.0 - sin2t_b);
+          const Vec3 dir = Unit(r.dir * eta_b + facing * (eta_b * ci - ct));
+          for (int j = 0; j < count; ++j) {
+            films[j] = st.film[first * st.films + (down ? j : st.films - 1 - j)];
+          }
+          Vec3 point = ev.point;
+          const double h = std::sqrt(r.dir.x * r.dir.x + r.dir.y * r.dir.y);
+          const double walk = StackWalkUm(n0_b, ci, films, count);
+          if (h > 0.0) point = point + Vec3(r.dir.x / h, r.dir.y / h, 0.0) * walk;
+          point.z = t_.geometry->surfaces()[down ? st.bottom_surface : st.top_surface].z_um;
+          emit(which, dir, point, first, last);
+        }
+        first = last;
+      }
+    }
   }
   // The ledger: the films' absorption, what the black half-space takes, and the rounding of a
   // polarization too weak to form a beam -- in minus the beams' power, bin by bin.

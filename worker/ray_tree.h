@@ -61,7 +61,18 @@ inline constexpr double kPlateletCut = 1e-10;
 struct Medium {
   double index = 1.0;
   std::vector<double> alpha;  // per bin, 1/um of intensity; empty when clear
-  bool black = false;         // an ideal absorber: whatever enters is absorbed
+  // Issue 28: N = n - i k per bin when the medium's RefractiveIndex varies or absorbs (empty:
+  // `index` in every bin). Its k is in `alpha` too (4 pi k / lambda), and its flat boundaries
+  // are met through zero-film CoherentStacks, complex Fresnel per bin; `index` is n at
+  // proto::kReferenceWavelengthNm, for what needs one value (optical paths, a clear medium's
+  // directions), and a dispersive medium's directions are per bin.
+  std::vector<Complex> nk;
+  // Per bin (empty: none): a half-space that absorbs whatever enters it (k >= kClearK).
+  std::vector<char> opaque;
+  // Re(nk) differs between bins: light refracted into or out of it takes one direction per bin
+  // (InteractStack).
+  bool dispersive = false;
+  bool black = false;  // an ideal absorber: whatever enters is absorbed
   // alpha as runs of bins over which it is an arithmetic progression (a spectrum is linear
   // between its knots, and bins are equal): Bouguer's factors exp(-alpha_b s / 2) of a run are
   // then a geometric progression, two exp calls instead of one per bin (Absorb).
@@ -72,10 +83,16 @@ struct Medium {
   std::vector<Run> runs;
 };
 
+// A half-space whose k is below this in a bin is clear there (an absorption length of at least
+// lambda / (4 pi 1e-6), 4 cm at 500 nm, longer than any sample): what it transmits leaves as BTDF
+// (water's k ~ 1e-9). From k = kClearK on it is opaque, absorbing all it transmits (a metal).
+inline constexpr double kClearK = 1e-6;
+
 // A coherent flat stack of a material that is not translation invariant (issue 25;
 // gonio/worker/coherence.h says which layers): a ray meeting its top from above or its bottom
 // from below gets the closed-form reflection and transmission of the whole stack per bin and
-// polarization (stack_optics.h), as one optical element; no ray is traced inside it.
+// polarization (stack_optics.h), as one optical element; no ray is traced inside it. A stack of
+// no films is a single flat boundary of a per-bin medium (Medium::nk): complex Fresnel per bin.
 struct CoherentStack {
   int top_surface = 0, bottom_surface = 0;  // geometry surfaces
   int upper = 0, lower = 0;                 // the media outside it, above and below
@@ -118,6 +135,11 @@ struct Task {
   // exact), and per geometry surface the stack it bounds, or -1.
   std::vector<CoherentStack> stacks;
   std::vector<int> stack_of_surface;
+  // Per geometry medium, the zero-film stack of a flake medium's faces in its matrix, or -1.
+  std::vector<int> flake_stack;
+  // Per geometry medium (a layer holding platelets), its platelets' coating and mica N per bin
+  // when they vary or absorb (PlateletIndices::coating_bins); empty otherwise.
+  std::vector<std::vector<Complex>> platelet_coating, platelet_mica;
 };
 
 // The task's media and bins for a validated material, plan (after WithDefaults) and incident
@@ -193,6 +215,9 @@ class RayTreeTracer {
   void Interact(const Ray& r, const double* amp, double peak, const Event& ev, Rng& rng);
   void Lambertian(const Ray& r, const double* amp, Rng& rng);
   void InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng);
+  // A metallic flake's face or edge (issue 28): complex Fresnel per bin, nothing transmitted.
+  void InteractFlake(const Ray& r, const double* amp, const Event& ev, const PlateletBody& body,
+                     Rng& rng);
   // A coherent flat stack met from outside (CoherentStack).
   void InteractStack(const Ray& r, const double* amp, const CoherentStack& st, const Event& ev,
                      Rng& rng);
