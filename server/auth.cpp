@@ -123,7 +123,7 @@ absl::StatusOr<std::map<std::string, Caller>> ParseTokens(const std::string& tex
     auto bad = [&](const std::string& why) {
       return absl::InvalidArgumentError(absl::StrCat("--tokens ", path, ":", line_no, ": ", why));
     };
-    if (f.size() != 3) return bad("expected `TOKEN ROLE NAME`");
+    if (f.size() != 3 && f.size() != 4) return bad("expected `TOKEN ROLE NAME [GROUP,...]`");
     Caller c;
     if (f[1] == "client") {
       c.role = Role::kClient;
@@ -139,6 +139,11 @@ absl::StatusOr<std::map<std::string, Caller>> ParseTokens(const std::string& tex
                               " characters (make one with `openssl rand -hex 32`)"));
     }
     c.name = std::string(f[2]);
+    if (f.size() == 4) {
+      for (absl::string_view g : absl::StrSplit(f[3], ',', absl::SkipEmpty())) {
+        c.groups.emplace_back(g);
+      }
+    }
     if (!out.emplace(Sha256(f[0]), std::move(c)).second) return bad("token given twice");
   }
   return out;
@@ -200,6 +205,23 @@ std::optional<Caller> TokenTable::Find(absl::string_view token) {
   auto it = by_hash_.find(hash);
   if (it == by_hash_.end()) return std::nullopt;
   return it->second;
+}
+
+std::set<std::string> TokenTable::Peers(const Caller& caller) {
+  MaybeReload();
+  std::set<std::string> out = {caller.name};
+  if (caller.groups.empty()) return out;
+  const std::set<std::string> mine(caller.groups.begin(), caller.groups.end());
+  std::lock_guard lock(mu_);
+  for (const auto& [hash, c] : by_hash_) {
+    for (const std::string& g : c.groups) {
+      if (mine.count(g) != 0) {
+        out.insert(c.name);
+        break;
+      }
+    }
+  }
+  return out;
 }
 
 size_t TokenTable::size() const {

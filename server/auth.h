@@ -1,9 +1,12 @@
 // Who may call what on the coordinator: bearer tokens from a file, roles, and the server
 // credentials (TLS, mutual TLS, or plaintext on loopback). Private to gonio_server.
 //
-// Tokens file (--tokens FILE): one `TOKEN ROLE NAME` per line, blank lines and `#` comments
-// ignored; ROLE is client, worker or admin; NAME is who the caller is (a job records the name of
-// the client that submitted it). Tokens are at least 16 characters and unique. The file is read
+// Tokens file (--tokens FILE): one `TOKEN ROLE NAME [GROUP,...]` per line, blank lines and `#`
+// comments ignored; ROLE is client, worker or admin; NAME is who the caller is (a job records the
+// name of the client that submitted it); the optional comma-separated GROUPs share jobs: a client
+// sees (status, list, watch, logs, detail, download, queries) its own jobs and those of every
+// NAME that shares a group with it (issue 27), and changes (cancel, priority, retry, delete) its
+// own only. Tokens are at least 16 characters and unique. The file is read
 // again when its modification time, size or inode changes (looked at no more than once a second)
 // and on Reload (SIGHUP); a file that no longer parses keeps the previous table and logs why.
 //
@@ -21,7 +24,9 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -38,6 +43,7 @@ const char* RoleName(Role role);
 struct Caller {
   Role role = Role::kClient;
   std::string name;
+  std::vector<std::string> groups;  // from the tokens file's optional fourth field
 };
 
 // Whether `role` may call the gRPC method `path` ("/gonio.proto.JobService/Submit"). client:
@@ -59,6 +65,9 @@ class TokenTable {
   std::optional<Caller> Find(absl::string_view token);
   // Reads the file now. On error the previous table stays and the error is returned.
   absl::Status Reload();
+  // The names whose jobs `caller` may see: its own and those of every name that shares one of its
+  // groups (issue 27). An admin's answer is the same; callers test for admin first.
+  std::set<std::string> Peers(const Caller& caller);
   size_t size() const;
 
  private:

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <set>
 #include <thread>
 #include <utility>
 
@@ -97,6 +98,56 @@ grpc::Status VerifyArtifact(const std::string& job_id, const JobArtifact& a) {
   return grpc::Status::OK;
 }
 
+// Who may see and change which job (issue 27). Without tokens everyone may do everything. With
+// tokens an admin may act on any job; a client sees (status, list, watch, detail, logs,
+// download, queries) its own jobs and those of the names it shares a group with (server/auth.h),
+// and changes (cancel, priority, retry, delete) its own only. An unknown job is NOT_FOUND naming
+// it, whoever asks.
+class JobAccess {
+ public:
+  JobAccess(JobStore* store, TokenTable* tokens) : store_(store), tokens_(tokens) {}
+
+  // OK when the caller may read job `job_id`; `verb` names the act in the refusal.
+  grpc::Status MaySee(const grpc::ServerContext& ctx, const std::string& job_id,
+                      const char* verb) const {
+    return Check(ctx, job_id, verb, /*change=*/false);
+  }
+  // OK when the caller may change job `job_id`: its owner or an admin.
+  grpc::Status MayChange(const grpc::ServerContext& ctx, const std::string& job_id,
+                         const char* verb) const {
+    return Check(ctx, job_id, verb, /*change=*/true);
+  }
+  // The owners whose jobs the caller may list; nullopt: every job.
+  grpc::Status VisibleOwners(const grpc::ServerContext& ctx,
+                             std::optional<std::set<std::string>>* owners) const {
+    owners->reset();
+    if (tokens_ == nullptr) return grpc::Status::OK;
+    const std::optional<Caller> caller = CallerOf(ctx, tokens_);
+    if (!caller) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "no valid token");
+    if (caller->role != Role::kAdmin) *owners = tokens_->Peers(*caller);
+    return grpc::Status::OK;
+  }
+
+ private:
+  grpc::Status Check(const grpc::ServerContext& ctx, const std::string& job_id, const char* verb,
+                     bool change) const {
+    if (tokens_ == nullptr) return grpc::Status::OK;
+    const std::optional<Caller> caller = CallerOf(ctx, tokens_);
+    if (!caller) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "no valid token");
+    absl::StatusOr<std::string> owner = store_->JobOwner(job_id);
+    if (!owner.ok()) return ToGrpc(owner.status());
+    if (caller->role == Role::kAdmin || *owner == caller->name) return grpc::Status::OK;
+    if (!change && tokens_->Peers(*caller).count(*owner) != 0) return grpc::Status::OK;
+    return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
+                        absl::StrCat(caller->name, " may not ", verb, " job ", job_id, " of ",
+                                     owner->empty() ? "no one" : *owner, ": a client may ", verb,
+                                     " only its own", change ? "" : " (and its groups')", " jobs"));
+  }
+
+  JobStore* store_;
+  TokenTable* tokens_;
+};
+
 class JobServiceImpl final : public proto::JobService::Service {
  public:
   JobServiceImpl(JobStore* store, const std::atomic<bool>* stopping, int max_watch_streams,
@@ -104,7 +155,8 @@ class JobServiceImpl final : public proto::JobService::Service {
       : store_(store),
         stopping_(stopping),
         max_watch_streams_(max_watch_streams),
-        tokens_(tokens) {}
+        tokens_(tokens),
+        access_(store, tokens) {}
 
   grpc::Status Submit(grpc::ServerContext* ctx, const proto::SubmitRequest* req,
                       proto::SubmitResponse* resp) override {
@@ -121,9 +173,10 @@ class JobServiceImpl final : public proto::JobService::Service {
     return grpc::Status::OK;
   }
 
-  grpc::Status Get(grpc::ServerContext*, const proto::GetJobRequest* req,
+  grpc::Status Get(grpc::ServerContext* ctx, const proto::GetJobRequest* req,
                    proto::JobStatus* resp) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    if (grpc::Status s = access_.MaySee(*ctx, req->job_id(), "see"); !s.ok()) return s;
     absl::StatusOr<proto::JobStatus> st = store_->GetJob(req->job_id());
     if (!st.ok()) return ToGrpc(st.status());
     AddOwner(&*st);
@@ -131,20 +184,20 @@ class JobServiceImpl final : public proto::JobService::Service {
     return grpc::Status::OK;
   }
 
-  grpc::Status List(grpc::ServerContext*, const proto::ListJobsRequest*,
+  grpc::Status List(grpc::ServerContext* ctx, const proto::ListJobsRequest*,
                     proto::ListJobsResponse* resp) override {
-    absl::StatusOr<std::vector<proto::JobStatus>> jobs = store_->ListJobs();
+    std::optional<std::set<std::string>> owners;
+    if (grpc::Status s = access_.VisibleOwners(*ctx, &owners); !s.ok()) return s;
+    absl::StatusOr<std::vector<proto::JobStatus>> jobs = store_->ListJobs(owners);
     if (!jobs.ok()) return ToGrpc(jobs.status());
-    for (proto::JobStatus& j : *jobs) {
-      AddOwner(&j);
-      *resp->add_jobs() = std::move(j);
-    }
+    for (proto::JobStatus& j : *jobs) *resp->add_jobs() = std::move(j);
     return grpc::Status::OK;
   }
 
   grpc::Status Watch(grpc::ServerContext* ctx, const proto::WatchJobRequest* req,
                      grpc::ServerWriter<proto::JobStatus>* writer) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    if (grpc::Status s = access_.MaySee(*ctx, req->job_id(), "watch"); !s.ok()) return s;
     // Each stream holds a server thread for its whole life: cap them.
     struct Slot {
       std::atomic<int>* n;
@@ -180,7 +233,7 @@ class JobServiceImpl final : public proto::JobService::Service {
   grpc::Status Cancel(grpc::ServerContext* ctx, const proto::CancelJobRequest* req,
                       proto::JobStatus* resp) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
-    if (grpc::Status s = CheckOwner(*ctx, req->job_id(), "cancel"); !s.ok()) return s;
+    if (grpc::Status s = access_.MayChange(*ctx, req->job_id(), "cancel"); !s.ok()) return s;
     absl::StatusOr<proto::JobStatus> st = store_->CancelJob(req->job_id());
     if (!st.ok()) return ToGrpc(st.status());
     *resp = std::move(*st);
@@ -190,7 +243,8 @@ class JobServiceImpl final : public proto::JobService::Service {
   grpc::Status SetPriority(grpc::ServerContext* ctx, const proto::SetPriorityRequest* req,
                            proto::JobStatus* resp) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
-    if (grpc::Status s = CheckOwner(*ctx, req->job_id(), "change the priority of"); !s.ok()) {
+    if (grpc::Status s = access_.MayChange(*ctx, req->job_id(), "change the priority of");
+        !s.ok()) {
       return s;
     }
     absl::StatusOr<proto::JobStatus> st = store_->SetPriority(req->job_id(), req->priority());
@@ -203,7 +257,7 @@ class JobServiceImpl final : public proto::JobService::Service {
   grpc::Status Retry(grpc::ServerContext* ctx, const proto::RetryJobRequest* req,
                      proto::JobStatus* resp) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
-    if (grpc::Status s = CheckOwner(*ctx, req->job_id(), "retry"); !s.ok()) return s;
+    if (grpc::Status s = access_.MayChange(*ctx, req->job_id(), "retry"); !s.ok()) return s;
     absl::StatusOr<proto::JobStatus> st = store_->RetryJob(req->job_id());
     if (!st.ok()) return ToGrpc(st.status());
     AddOwner(&*st);
@@ -214,7 +268,7 @@ class JobServiceImpl final : public proto::JobService::Service {
   grpc::Status GetJobLogs(grpc::ServerContext* ctx, const proto::GetJobLogsRequest* req,
                           proto::JobLogs* resp) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
-    if (grpc::Status s = CheckOwner(*ctx, req->job_id(), "read the logs of"); !s.ok()) return s;
+    if (grpc::Status s = access_.MaySee(*ctx, req->job_id(), "read the logs of"); !s.ok()) return s;
     absl::StatusOr<proto::JobLogs> logs = store_->JobLogs(
         req->job_id(), req->has_task() ? std::optional<uint32_t>(req->task()) : std::nullopt);
     if (!logs.ok()) return ToGrpc(logs.status());
@@ -222,9 +276,10 @@ class JobServiceImpl final : public proto::JobService::Service {
     return grpc::Status::OK;
   }
 
-  grpc::Status Detail(grpc::ServerContext*, const proto::JobDetailRequest* req,
+  grpc::Status Detail(grpc::ServerContext* ctx, const proto::JobDetailRequest* req,
                       proto::JobDetail* resp) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    if (grpc::Status s = access_.MaySee(*ctx, req->job_id(), "see"); !s.ok()) return s;
     absl::StatusOr<proto::JobDetail> d = store_->GetJobDetail(req->job_id());
     if (!d.ok()) return ToGrpc(d.status());
     AddOwner(d->mutable_status());
@@ -250,25 +305,6 @@ class JobServiceImpl final : public proto::JobService::Service {
   }
 
  private:
-  // With tokens, a client acts on its own jobs only; an admin on anyone's (server/auth.h). An
-  // unknown job is NOT_FOUND naming it, whoever asks.
-  grpc::Status CheckOwner(const grpc::ServerContext& ctx, const std::string& job_id,
-                          const char* verb) {
-    if (tokens_ == nullptr) return grpc::Status::OK;
-    const std::optional<Caller> caller = CallerOf(ctx, tokens_);
-    if (!caller) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "no valid token");
-    if (caller->role == Role::kAdmin) return grpc::Status::OK;
-    absl::StatusOr<std::string> owner = store_->JobOwner(job_id);
-    if (!owner.ok()) return ToGrpc(owner.status());
-    if (*owner != caller->name) {
-      return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
-                          absl::StrCat(caller->name, " may not ", verb, " job ", job_id, " of ",
-                                       owner->empty() ? "no one" : *owner, ": a client may ", verb,
-                                       " only its own jobs"));
-    }
-    return grpc::Status::OK;
-  }
-
   // JobStatus.owner, from the job_owners table (issue 13).
   void AddOwner(proto::JobStatus* st) {
     if (absl::StatusOr<std::string> owner = store_->JobOwner(st->job_id()); owner.ok()) {
@@ -281,6 +317,7 @@ class JobServiceImpl final : public proto::JobService::Service {
   const int max_watch_streams_;
   std::atomic<int> watch_streams_{0};
   TokenTable* tokens_;  // null: no tokens, every caller may do everything
+  JobAccess access_;
 };
 
 class WorkerServiceImpl final : public proto::WorkerService::Service {
@@ -381,15 +418,17 @@ Vec3 ToVec(const proto::Direction& d) { return DirectionFromAngles(d.theta_deg()
 
 class BrdfServiceImpl final : public proto::BrdfService::Service {
  public:
-  BrdfServiceImpl(JobStore* store, const CoordinatorOptions& options)
+  BrdfServiceImpl(JobStore* store, const CoordinatorOptions& options, TokenTable* tokens)
       : store_(store),
+        access_(store, tokens),
         max_message_bytes_(options.max_message_bytes),
         max_batch_(options.max_batch),
         queries_(options.query_cache_entries) {}
 
-  grpc::Status Describe(grpc::ServerContext*, const proto::DescribeRequest* req,
+  grpc::Status Describe(grpc::ServerContext* ctx, const proto::DescribeRequest* req,
                         proto::DescribeResponse* resp) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    if (grpc::Status s = access_.MaySee(*ctx, req->job_id(), "describe"); !s.ok()) return s;
     absl::StatusOr<JobArtifact> a = store_->GetArtifact(req->job_id());
     if (!a.ok()) return ToGrpc(a.status());
     resp->set_job_id(req->job_id());
@@ -410,6 +449,7 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
   grpc::Status Download(grpc::ServerContext* ctx, const proto::DownloadRequest* req,
                         grpc::ServerWriter<proto::DownloadChunk>* writer) override {
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    if (grpc::Status s = access_.MaySee(*ctx, req->job_id(), "download"); !s.ok()) return s;
     absl::StatusOr<JobArtifact> a = store_->GetArtifact(req->job_id());
     if (!a.ok()) return ToGrpc(a.status());
     if (grpc::Status s = VerifyArtifact(req->job_id(), *a); !s.ok()) return s;
@@ -447,14 +487,14 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
     return grpc::Status::OK;
   }
 
-  grpc::Status Evaluate(grpc::ServerContext*, const proto::EvaluateRequest* req,
+  grpc::Status Evaluate(grpc::ServerContext* ctx, const proto::EvaluateRequest* req,
                         proto::EvaluateResponse* resp) override {
     if (grpc::Status s = CheckBatch(req->job_id(), req->incoming(), &req->outgoing(), max_batch_);
         !s.ok()) {
       return s;
     }
     std::shared_ptr<const storage::BrdfQuery> q;
-    if (grpc::Status s = Prepare(req->job_id(), req->incoming(), 8, &q); !s.ok()) return s;
+    if (grpc::Status s = Prepare(*ctx, req->job_id(), req->incoming(), 8, &q); !s.ok()) return s;
     *resp->mutable_wavelength_nm() = {q->wavelength_nm().begin(), q->wavelength_nm().end()};
     for (int i = 0; i < req->incoming_size(); ++i) {
       google::protobuf::RepeatedField<double>* v = resp->add_value()->mutable_value();
@@ -468,7 +508,7 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
     return grpc::Status::OK;
   }
 
-  grpc::Status Sample(grpc::ServerContext*, const proto::SampleRequest* req,
+  grpc::Status Sample(grpc::ServerContext* ctx, const proto::SampleRequest* req,
                       proto::SampleResponse* resp) override {
     if (grpc::Status s = CheckBatch(req->job_id(), req->incoming(), nullptr, max_batch_); !s.ok()) {
       return s;
@@ -484,7 +524,7 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
     }
     std::shared_ptr<const storage::BrdfQuery> q;
     // A sample carries its spectrum plus a direction twice, a pdf and a flag.
-    if (grpc::Status s = Prepare(req->job_id(), req->incoming(), 72, &q); !s.ok()) return s;
+    if (grpc::Status s = Prepare(*ctx, req->job_id(), req->incoming(), 72, &q); !s.ok()) return s;
     *resp->mutable_wavelength_nm() = {q->wavelength_nm().begin(), q->wavelength_nm().end()};
     for (int i = 0; i < req->incoming_size(); ++i) {
       proto::SampleResult* out = resp->add_sample();
@@ -503,14 +543,14 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
     return grpc::Status::OK;
   }
 
-  grpc::Status Pdf(grpc::ServerContext*, const proto::PdfRequest* req,
+  grpc::Status Pdf(grpc::ServerContext* ctx, const proto::PdfRequest* req,
                    proto::PdfResponse* resp) override {
     if (grpc::Status s = CheckBatch(req->job_id(), req->incoming(), &req->outgoing(), max_batch_);
         !s.ok()) {
       return s;
     }
     std::shared_ptr<const storage::BrdfQuery> q;
-    if (grpc::Status s = Prepare(req->job_id(), req->incoming(), 0, &q); !s.ok()) return s;
+    if (grpc::Status s = Prepare(*ctx, req->job_id(), req->incoming(), 0, &q); !s.ok()) return s;
     resp->mutable_pdf()->Reserve(req->incoming_size());
     for (int i = 0; i < req->incoming_size(); ++i) {
       absl::StatusOr<double> p = q->Pdf(ToVec(req->incoming(i)), ToVec(req->outgoing(i)));
@@ -520,14 +560,14 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
     return grpc::Status::OK;
   }
 
-  grpc::Status Albedo(grpc::ServerContext*, const proto::AlbedoRequest* req,
+  grpc::Status Albedo(grpc::ServerContext* ctx, const proto::AlbedoRequest* req,
                       proto::AlbedoResponse* resp) override {
     google::protobuf::RepeatedPtrField<proto::Direction> in;
     *in.Add() = req->incident();
     if (grpc::Status s = CheckDirection(req->incident(), "incident"); !s.ok()) return s;
     if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
     std::shared_ptr<const storage::BrdfQuery> q;
-    if (grpc::Status s = Prepare(req->job_id(), in, 8, &q); !s.ok()) {
+    if (grpc::Status s = Prepare(*ctx, req->job_id(), in, 8, &q); !s.ok()) {
       // Prepare names the batch's item; a single direction is the request's `incident`.
       return grpc::Status(s.error_code(),
                           absl::StrReplaceAll(s.error_message(), {{"incoming[0]", "incident"}}));
@@ -583,9 +623,10 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
 
   // Loads the job's query, checks every incoming direction against its sampled range and that
   // the reply (`bytes_per_item` plus the spectrum per direction) fits in a message.
-  grpc::Status Prepare(const std::string& job_id,
+  grpc::Status Prepare(const grpc::ServerContext& ctx, const std::string& job_id,
                        const google::protobuf::RepeatedPtrField<proto::Direction>& in,
                        size_t bytes_per_item, std::shared_ptr<const storage::BrdfQuery>* q) {
+    if (grpc::Status s = access_.MaySee(ctx, job_id, "query"); !s.ok()) return s;
     absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> loaded = Query(job_id);
     if (!loaded.ok()) return ToGrpc(loaded.status());
     *q = std::move(*loaded);
@@ -613,6 +654,7 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
   }
 
   JobStore* store_;
+  JobAccess access_;
   size_t max_message_bytes_;
   int max_batch_;
   LoadingCache<storage::BrdfQuery> queries_;
@@ -665,7 +707,7 @@ class CoordinatorImpl final : public CoordinatorServer {
     jobs_ = std::make_unique<JobServiceImpl>(store_.get(), &stopping_, options_.max_watch_streams,
                                              tokens_.get());
     workers_ = std::make_unique<WorkerServiceImpl>(store_.get());
-    brdf_ = std::make_unique<BrdfServiceImpl>(store_.get(), options_);
+    brdf_ = std::make_unique<BrdfServiceImpl>(store_.get(), options_, tokens_.get());
 
     grpc::EnableDefaultHealthCheckService(true);
     grpc::reflection::InitProtoReflectionServerBuilderPlugin();

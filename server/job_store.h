@@ -129,7 +129,10 @@ class JobStore {
   // Who submitted the job ('' for a job submitted without tokens); NOT_FOUND.
   absl::StatusOr<std::string> JobOwner(const std::string& job_id);
   absl::StatusOr<proto::JobStatus> GetJob(const std::string& job_id);  // NOT_FOUND
-  absl::StatusOr<std::vector<proto::JobStatus>> ListJobs();            // oldest first
+  // Every job, oldest first, each with its owner; with `owners`, only the jobs those names
+  // submitted (issue 27: a client lists its own and its groups' jobs).
+  absl::StatusOr<std::vector<proto::JobStatus>> ListJobs(
+      const std::optional<std::set<std::string>>& owners = std::nullopt);
   // QUEUED/RUNNING -> CANCELLED; cancelling a CANCELLED job is a no-op; a SUCCEEDED or FAILED
   // job is FAILED_PRECONDITION.
   absl::StatusOr<proto::JobStatus> CancelJob(const std::string& job_id);

@@ -93,6 +93,8 @@ py::dict StatusDict(const proto::JobStatus& s) {
   d["updated_unix_ms"] = s.updated_unix_ms();
   d["database_bytes"] = s.database_bytes();
   d["eta_seconds"] = s.eta_seconds();
+  d["owner"] = s.owner();
+  d["priority"] = s.priority();
   return d;
 }
 

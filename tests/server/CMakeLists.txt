@@ -82,3 +82,8 @@ gonio_test(repeated_fault_test LABEL fault
   SOURCES repeated_fault_test.cpp
   LIBS gonio::proto gonio_test_common SQLite::SQLite3)
 add_dependencies(repeated_fault_test gonio-coordinator gonio-worker gonio)
+# Issue 27: who sees whose jobs (gRPC, CLI, dashboard), on real processes.
+gonio_test(isolation_test LABEL integration
+  SOURCES isolation_test.cpp
+  LIBS gonio::proto gonio_test_common PkgConfig::httplib gRPC::grpc++)
+add_dependencies(isolation_test gonio gonio-coordinator gonio-worker)

@@ -58,7 +58,11 @@ struct CoordinatorOptions {
 // (UNAUTHENTICATED / PERMISSION_DENIED); a job records its submitter, and a client role cancels
 // only its own jobs. InProcessChannel calls skip the token check; with tokens they cannot submit
 // or cancel.
-// JobService.SetPriority and GetJobLogs, like Cancel, serve the job's owner or an admin only.
+// Ownership (issue 27): a client sees (Get, List, Watch, Detail, GetJobLogs, and BrdfService's
+// Describe, Download, Evaluate, Sample, Pdf, Albedo) its own jobs and those of the names sharing
+// a group with it in the tokens file, and changes (Cancel, SetPriority, Retry) its own only; an
+// admin acts on any job. Another's job is PERMISSION_DENIED naming the caller, the job and its
+// owner; List leaves it out.
 class CoordinatorServer {
  public:
   // Opens (or creates) the job store in data_dir, resumes unfinished jobs, starts serving.
