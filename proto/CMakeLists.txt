@@ -28,7 +28,8 @@ add_library(gonio_proto
   ${GEN_SRCS}
   material_io.cpp
   plan.cpp
-  channel.cpp)
+  channel.cpp
+  unknown_fields.cpp)
 add_library(gonio::proto ALIAS gonio_proto)
 target_include_directories(gonio_proto PUBLIC ${GEN_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gonio_proto PUBLIC protobuf::libprotobuf gRPC::grpc++ absl::status absl::statusor absl::strings)

@@ -283,6 +283,14 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
     return Invalid("tile_width_um",
                    absl::StrCat("must be in (0, 1e6] um, got ", m.tile_width_um()));
   }
+  if (m.name().size() > kMaxNameBytes) {
+    return Invalid("name",
+                   absl::StrCat("at most ", kMaxNameBytes, " bytes, got ", m.name().size()));
+  }
+  if (m.description().size() > kMaxDescriptionBytes) {
+    return Invalid("description", absl::StrCat("at most ", kMaxDescriptionBytes, " bytes, got ",
+                                               m.description().size()));
+  }
   if (m.layers_size() > max_layers) {
     return Invalid("layers",
                    absl::StrCat("at most ", max_layers, " layers, got ", m.layers_size()));
@@ -290,6 +298,10 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
   for (int i = 0; i < m.layers_size(); ++i) {
     const Layer& l = m.layers(i);
     const std::string f = absl::StrCat("layers[", i, "]");
+    if (l.name().size() > kMaxNameBytes) {
+      return Invalid(f + ".name",
+                     absl::StrCat("at most ", kMaxNameBytes, " bytes, got ", l.name().size()));
+    }
     if (absl::Status s = ValidateIndex(l.index(), f + ".index"); !s.ok()) return s;
     if (l.thickness_case() == Layer::THICKNESS_NOT_SET) {
       return Invalid(f + ".thickness_um", "a layer needs thickness_um or optical_thickness_nm");

@@ -682,6 +682,7 @@ class CoordinatorImpl final : public CoordinatorServer {
     so.plan_limits = options.plan_limits;
     so.material_limits = options.material_limits;
     so.max_material_bytes = options.max_material_bytes;
+    so.max_plan_bytes = options.max_plan_bytes;
     so.max_workers = options.max_workers;
     so.metrics = &metrics_;
     if (options_.max_watch_streams < 1) {

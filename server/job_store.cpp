@@ -15,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
+#include "gonio/proto/unknown_fields.h"
 #include "gonio/storage/brdf.h"
 #include "spdlog/spdlog.h"
 #include "sqlite_db.h"
@@ -407,6 +408,15 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
     return absl::InvalidArgumentError(absl::StrCat("material: ", bytes, " bytes, at most ",
                                                    options_.max_material_bytes,
                                                    " (the coordinator's --max-material-bytes)"));
+  }
+  // So is the plan (issue 27: a 52 MB plan padded with an unknown field was stored and sent with
+  // every lease); neither may carry fields this build does not know, which protobuf would keep.
+  GONIO_RETURN_IF_ERROR(proto::RefuseUnknownFields(material, "material"));
+  GONIO_RETURN_IF_ERROR(proto::RefuseUnknownFields(plan_in, "plan"));
+  if (const size_t bytes = plan_in.ByteSizeLong(); bytes > options_.max_plan_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat("plan: ", bytes, " bytes, at most ",
+                                                   options_.max_plan_bytes,
+                                                   " (the coordinator's --max-plan-bytes)"));
   }
   if (absl::Status s = proto::ValidateMaterial(material, options_.material_limits); !s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("material.", std::string(s.message())));

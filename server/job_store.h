@@ -82,6 +82,7 @@ struct JobStoreOptions {
   proto::PlanLimits plan_limits;
   proto::MaterialLimits material_limits;
   size_t max_material_bytes = 1 << 20;  // the serialized material, stored and sent with leases
+  size_t max_plan_bytes = 256 << 10;    // the serialized plan, likewise (issue 27)
   int max_workers = 10000;              // workers seen within the ListWorkers horizon
   // Counters and histograms to feed (server/metrics.h); may be null. Must outlive the store.
   Metrics* metrics = nullptr;
@@ -109,7 +110,9 @@ class JobStore {
   JobStore& operator=(const JobStore&) = delete;
 
   // Validates (after proto::WithDefaults) and stores the job; returns its id ("j-" + 12 hex).
-  // INVALID_ARGUMENT whose message starts with "material." or "plan." and the field's path.
+  // INVALID_ARGUMENT whose message starts with "material." or "plan." and the field's path; also
+  // for a material or plan over its byte limit, or carrying a field this build does not know
+  // (named by its path and number, proto::RefuseUnknownFields).
   // `owner` is the submitting client's name (empty without tokens), kept for JobOwner.
   // `priority` outside [kMinPriority, kMaxPriority] is INVALID_ARGUMENT naming "priority".
   absl::StatusOr<std::string> SubmitJob(const proto::Material& material,

@@ -47,6 +47,10 @@ int main(int argc, char** argv) {
                  "largest material accepted by Submit, serialized, in bytes")
       ->capture_default_str()
       ->check(CLI::Range(size_t(1) << 10, size_t(64) << 20));
+  app.add_option("--max-plan-bytes", options.max_plan_bytes,
+                 "largest sampling plan accepted by Submit, serialized, in bytes")
+      ->capture_default_str()
+      ->check(CLI::Range(size_t(1) << 10, size_t(64) << 20));
   app.add_option("--max-directions", options.plan_limits.max_directions,
                  "incident directions (tasks) per job at most")
       ->capture_default_str()

@@ -2,6 +2,7 @@
 #ifndef GONIO_PROTO_MATERIAL_IO_H_
 #define GONIO_PROTO_MATERIAL_IO_H_
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -25,6 +26,9 @@ std::string MaterialToText(const Material& material);
 
 // Limits that protect the coordinator.
 inline constexpr int kMaxLayers = 64;
+// Names and descriptions are shown in every listing (issue 27: 1 MB names broke List).
+inline constexpr size_t kMaxNameBytes = 256;          // Material.name, Layer.name
+inline constexpr size_t kMaxDescriptionBytes = 4096;  // Material.description
 inline constexpr int kMaxSpectrumSamples = 4096;
 // Spheres or platelets per layer and tile (their periodic images make up to 4x as many).
 inline constexpr int64_t kMaxInclusionsPerTile = 500'000;

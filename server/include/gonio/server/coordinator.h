@@ -26,6 +26,7 @@ struct CoordinatorOptions {
   proto::PlanLimits plan_limits;          // directions per job (checked in 64 bits), rays
   proto::MaterialLimits material_limits;  // layers, inclusions per layer and tile
   size_t max_material_bytes = 1 << 20;    // a submitted material, serialized
+  size_t max_plan_bytes = 256 << 10;      // a submitted sampling plan, serialized (issue 27)
   int max_workers = 10000;                // registered workers seen lately
   int max_watch_streams = 1000;           // Watch streams open at once (each holds a thread)
   // Security (issue 13; server/auth.h has the rules): TLS certificate chain and key (PEM files),
