@@ -15,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "delete_command.h"
 #include "export_command.h"
 #include "fit_command.h"
 #include "gonio/client/embedded.h"
@@ -131,6 +132,9 @@ struct Options {
   bool quiet = false;
   // status, watch, cancel, download
   std::string job;
+  // list: one page (issue 27)
+  uint32_t list_limit = 0;
+  std::string page_token;
   // info, albedo, eval
   std::string db;
   double theta = 0, phi = 0;
@@ -239,15 +243,28 @@ absl::Status CmdStatus(const Options& o) {
 
 absl::Status CmdList(const Options& o) {
   auto jobs = proto::JobService::NewStub(MakeChannel(o.coordinator));
+  // One page with --limit or --page-token (its next_page_token printed); else every page.
+  const bool one_page = o.list_limit > 0 || !o.page_token.empty();
+  proto::ListJobsRequest request;
+  request.set_limit(o.list_limit);
+  request.set_page_token(o.page_token);
   proto::ListJobsResponse response;
-  grpc::ClientContext context;
-  SetDeadline(context, kCallSeconds);
-  if (absl::Status s =
-          RpcStatus(jobs->List(&context, proto::ListJobsRequest(), &response), o, "list");
-      !s.ok()) {
-    return s;
+  for (;;) {
+    proto::ListJobsResponse page;
+    grpc::ClientContext context;
+    SetDeadline(context, kCallSeconds);
+    if (absl::Status s = RpcStatus(jobs->List(&context, request, &page), o, "list"); !s.ok()) {
+      return s;
+    }
+    for (proto::JobStatus& j : *page.mutable_jobs()) *response.add_jobs() = std::move(j);
+    response.set_next_page_token(page.next_page_token());
+    if (one_page || page.next_page_token().empty()) break;
+    request.set_page_token(page.next_page_token());
   }
   if (o.json) return PrintProtoJson(response);
+  if (!response.next_page_token().empty()) {
+    std::fprintf(stderr, "more: gonio list --page-token %s\n", response.next_page_token().c_str());
+  }
   std::printf("%-36s  %-9s  %9s  %-24s  %s\n", "JOB", "STATE", "TASKS", "MATERIAL", "ERROR");
   for (const proto::JobStatus& j : response.jobs()) {
     std::printf("%-36s  %-9s  %9s  %-24s  %s\n", j.job_id().c_str(),
@@ -681,7 +698,12 @@ int RunCommandLine(int argc, char** argv) {
   add_coordinator(status);
   add_json(status);
 
-  CLI::App* list = add("list", "all jobs", CmdList);
+  CLI::App* list = add("list", "the jobs you may see (an admin: all), oldest first", CmdList);
+  list->add_option("--limit", o.list_limit, "one page of at most N jobs (1 to 500)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 500));
+  list->add_option("--page-token", o.page_token, "the page after this token (from the last page)")
+      ->type_name("TOKEN");
   add_coordinator(list);
   add_json(list);
 
@@ -761,6 +783,7 @@ int RunCommandLine(int argc, char** argv) {
   internal::AddFitCommand(&app, select);
   internal::AddLogsCommand(&app, select);
   internal::AddPriorityCommand(&app, select);
+  internal::AddDeleteCommand(&app, select);
 
   try {
     app.parse(argc, argv);

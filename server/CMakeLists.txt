@@ -4,6 +4,7 @@ add_library(gonio_server
   job_finish.cpp
   job_attempts.cpp
   job_detail.cpp
+  job_listing.cpp
   auth.cpp
   metrics.cpp
   metrics_http.cpp

@@ -43,6 +43,10 @@ constexpr uint32_t kDefaultChunkBytes = 1 << 20;
 constexpr uint32_t kMinChunkBytes = 1 << 10;
 constexpr uint32_t kMaxChunkBytes = 4 << 20;
 constexpr double kWatchPollSeconds = 0.2;
+// List pages (issue 27): a page of 500 statuses with the longest names and errors the store
+// allows stays near 2.5 MB, inside any client's default 4 MiB receive limit.
+constexpr int kDefaultListLimit = 100;
+constexpr uint32_t kMaxListLimit = 500;
 
 grpc::Status ToGrpc(const absl::Status& s) {
   if (s.ok()) return grpc::Status::OK;
@@ -184,11 +188,18 @@ class JobServiceImpl final : public proto::JobService::Service {
     return grpc::Status::OK;
   }
 
-  grpc::Status List(grpc::ServerContext* ctx, const proto::ListJobsRequest*,
+  grpc::Status List(grpc::ServerContext* ctx, const proto::ListJobsRequest* req,
                     proto::ListJobsResponse* resp) override {
     std::optional<std::set<std::string>> owners;
     if (grpc::Status s = access_.VisibleOwners(*ctx, &owners); !s.ok()) return s;
-    absl::StatusOr<std::vector<proto::JobStatus>> jobs = store_->ListJobs(owners);
+    if (req->limit() > kMaxListLimit) {
+      return Invalid(absl::StrCat("limit: at most ", kMaxListLimit, " jobs per page, got ",
+                                  req->limit(), "; follow next_page_token for more"));
+    }
+    if (req->page_token().size() > 128) return Invalid("page_token: too long");
+    const int limit = req->limit() == 0 ? kDefaultListLimit : int(req->limit());
+    absl::StatusOr<std::vector<proto::JobStatus>> jobs = store_->ListJobs(
+        owners, req->page_token(), limit, resp->mutable_next_page_token(), req->newest_first());
     if (!jobs.ok()) return ToGrpc(jobs.status());
     for (proto::JobStatus& j : *jobs) *resp->add_jobs() = std::move(j);
     return grpc::Status::OK;
@@ -263,6 +274,13 @@ class JobServiceImpl final : public proto::JobService::Service {
     AddOwner(&*st);
     *resp = std::move(*st);
     return grpc::Status::OK;
+  }
+
+  grpc::Status Delete(grpc::ServerContext* ctx, const proto::DeleteJobRequest* req,
+                      proto::DeleteJobResponse*) override {
+    if (grpc::Status s = RequireId(req->job_id(), "job_id"); !s.ok()) return s;
+    if (grpc::Status s = access_.MayChange(*ctx, req->job_id(), "delete"); !s.ok()) return s;
+    return ToGrpc(store_->DeleteJob(req->job_id()));
   }
 
   grpc::Status GetJobLogs(grpc::ServerContext* ctx, const proto::GetJobLogsRequest* req,
@@ -824,6 +842,7 @@ class CoordinatorImpl final : public CoordinatorServer {
   void SweepLoop() {
     // A quarter of a lease keeps an expired task waiting at most 25% longer than its lease.
     const double interval = std::clamp(options_.lease_seconds / 4, 0.05, 1.0);
+    auto next_retention = std::chrono::steady_clock::now();
     std::unique_lock lock(sweep_mu_);
     while (!stopping_) {
       sweep_cv_.wait_for(lock, std::chrono::duration<double>(interval));
@@ -834,6 +853,24 @@ class CoordinatorImpl final : public CoordinatorServer {
         spdlog::error("lease sweep: {}", n.status().ToString());
       } else if (*n > 0) {
         spdlog::info("lease sweep: re-queued {} expired task(s)", *n);
+      }
+      if (options_.retention_days > 0 && std::chrono::steady_clock::now() >= next_retention) {
+        // A tenth of the retention between looks, within [1 s, 1 min]: a job outlives its
+        // retention by at most that.
+        next_retention = std::chrono::steady_clock::now() +
+                         std::chrono::milliseconds(std::llround(
+                             std::clamp(options_.retention_days * 86400e3 / 10, 1000.0, 60000.0)));
+        const int64_t now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                                   std::chrono::system_clock::now().time_since_epoch())
+                                   .count();
+        absl::StatusOr<int> d =
+            store_->DeleteFinishedBefore(now_ms - std::llround(options_.retention_days * 86400e3));
+        if (!d.ok()) {
+          spdlog::error("retention: {}", d.status().ToString());
+        } else if (*d > 0) {
+          spdlog::info("retention: deleted {} job(s) finished over {} day(s) ago", *d,
+                       options_.retention_days);
+        }
       }
       lock.lock();
     }

@@ -520,32 +520,6 @@ absl::StatusOr<std::string> JobStore::JobOwner(const std::string& job_id) {
   return q.Text(0);
 }
 
-absl::StatusOr<std::vector<proto::JobStatus>> JobStore::ListJobs(
-    const std::optional<std::set<std::string>>& owners) {
-  std::lock_guard lock(mu_);
-  const int64_t now = Now();
-  std::vector<std::pair<std::string, std::string>> ids;  // id, owner
-  {
-    GONIO_ASSIGN_OR_RETURN(q, db_->Prepare("SELECT j.id, IFNULL(o.owner, '') FROM jobs j LEFT JOIN "
-                                           "job_owners o ON o.job_id = j.id "
-                                           "ORDER BY j.created_ms, j.rowid"));
-    for (;;) {
-      GONIO_ASSIGN_OR_RETURN(row, q.Step());
-      if (!row) break;
-      std::string owner = q.Text(1);
-      if (owners && owners->count(owner) == 0) continue;
-      ids.emplace_back(q.Text(0), std::move(owner));
-    }
-  }
-  std::vector<proto::JobStatus> out;
-  for (auto& [id, owner] : ids) {
-    GONIO_ASSIGN_OR_RETURN(st, StatusLocked(id, now));
-    st.set_owner(std::move(owner));
-    out.push_back(std::move(st));
-  }
-  return out;
-}
-
 absl::StatusOr<proto::JobStatus> JobStore::CancelJob(const std::string& job_id) {
   absl::StatusOr<proto::JobStatus> out;
   {

@@ -132,10 +132,21 @@ class JobStore {
   // Who submitted the job ('' for a job submitted without tokens); NOT_FOUND.
   absl::StatusOr<std::string> JobOwner(const std::string& job_id);
   absl::StatusOr<proto::JobStatus> GetJob(const std::string& job_id);  // NOT_FOUND
-  // Every job, oldest first, each with its owner; with `owners`, only the jobs those names
-  // submitted (issue 27: a client lists its own and its groups' jobs).
+  // Jobs oldest first (newest first with `newest_first`), each with its owner; with `owners`, only
+  // the jobs those names submitted (issue 27: a client lists its own and its groups' jobs). Paged
+  // (server/job_listing.cpp): at most `limit` jobs (0: all) after the position `page_token` names
+  // (empty: from the oldest); `next_page_token`, when given, is set to the token of the next page,
+  // or empty after the last. A token that does not parse is INVALID_ARGUMENT naming page_token.
   absl::StatusOr<std::vector<proto::JobStatus>> ListJobs(
-      const std::optional<std::set<std::string>>& owners = std::nullopt);
+      const std::optional<std::set<std::string>>& owners = std::nullopt,
+      const std::string& page_token = "", int limit = 0, std::string* next_page_token = nullptr,
+      bool newest_first = false);
+  // Removes a SUCCEEDED, FAILED or CANCELLED job: its rows (job, tasks, results, attempts, owner)
+  // and its database file. NOT_FOUND; FAILED_PRECONDITION for a job still QUEUED or RUNNING
+  // (cancel it first) or being merged.
+  absl::Status DeleteJob(const std::string& job_id);
+  // Retention: deletes every finished job last updated before `cutoff_unix_ms`; returns how many.
+  absl::StatusOr<int> DeleteFinishedBefore(int64_t cutoff_unix_ms);
   // QUEUED/RUNNING -> CANCELLED; cancelling a CANCELLED job is a no-op; a SUCCEEDED or FAILED
   // job is FAILED_PRECONDITION.
   absl::StatusOr<proto::JobStatus> CancelJob(const std::string& job_id);
@@ -219,6 +230,8 @@ class JobStore {
                                     int64_t now);
   static absl::Status CheckPriority(int priority);
   absl::Status FailJobLocked(const std::string& job_id, const std::string& error, int64_t now);
+  // Deletes a finished job's rows; returns the database file to remove (may be empty).
+  absl::StatusOr<std::string> DeleteJobLocked(const std::string& job_id);
 
   // Merges and writes a job whose tasks are all DONE; takes mu_ itself, not during the merge.
   void FinalizeJob(const std::string& job_id);

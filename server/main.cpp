@@ -47,6 +47,11 @@ int main(int argc, char** argv) {
                  "largest material accepted by Submit, serialized, in bytes")
       ->capture_default_str()
       ->check(CLI::Range(size_t(1) << 10, size_t(64) << 20));
+  app.add_option("--retention-days", options.retention_days,
+                 "delete finished jobs (and their databases) this many days after they end; 0 "
+                 "keeps them until `gonio delete`")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e5));
   app.add_option("--max-plan-bytes", options.max_plan_bytes,
                  "largest sampling plan accepted by Submit, serialized, in bytes")
       ->capture_default_str()

@@ -246,13 +246,25 @@ class Client {
     return StatusDict(response);
   }
 
+  // Every job the caller may see, page after page (issue 27: List is paged).
   py::list List() {
     proto::ListJobsRequest request;
-    proto::ListJobsResponse response;
-    Unary([&](grpc::ClientContext* c) { return jobs_->List(c, request, &response); });
     py::list out;
-    for (const proto::JobStatus& s : response.jobs()) out.append(StatusDict(s));
+    for (;;) {
+      proto::ListJobsResponse response;
+      Unary([&](grpc::ClientContext* c) { return jobs_->List(c, request, &response); });
+      for (const proto::JobStatus& s : response.jobs()) out.append(StatusDict(s));
+      if (response.next_page_token().empty()) break;
+      request.set_page_token(response.next_page_token());
+    }
     return out;
+  }
+
+  void Delete(const std::string& job_id) {
+    proto::DeleteJobRequest request;
+    request.set_job_id(job_id);
+    proto::DeleteJobResponse response;
+    Unary([&](grpc::ClientContext* c) { return jobs_->Delete(c, request, &response); });
   }
 
   py::dict Cancel(const std::string& job_id) {
@@ -409,6 +421,8 @@ message.)")
       .def("status", &Client::Status, py::arg("job"))
       .def("list", &Client::List)
       .def("cancel", &Client::Cancel, py::arg("job"))
+      .def("delete", &Client::Delete, py::arg("job"),
+           "removes a finished job and its database (its owner or an admin)")
       .def("watch", &Client::Watch, py::arg("job"),
            "an iterator of status dicts, ending after the one with a final state")
       .def("download", &Client::Download, py::arg("job"), py::arg("path"),

@@ -327,8 +327,23 @@ class DashboardImpl final : public Dashboard {
     });
     s.Get("/api/jobs", [this](const httplib::Request& req, httplib::Response& res) {
       Rpc(req, res, "/gonio.proto.JobService/List", [&](grpc::ClientContext& ctx) {
+        // One page (issue 27): ?limit=N&page_token=T&order=newest|oldest, as the RPC.
+        proto::ListJobsRequest q;
+        int limit = 0;
+        if (grpc::Status st = IntParam(req, "limit", 0, 0, 1 << 20, &limit); !st.ok()) {
+          return SendError(res, st);
+        }
+        q.set_limit(uint32_t(limit));
+        q.set_page_token(req.get_param_value("page_token"));
+        const std::string order = req.has_param("order") ? req.get_param_value("order") : "oldest";
+        if (order != "oldest" && order != "newest") {
+          return SendError(
+              res, grpc::StatusCode::INVALID_ARGUMENT,
+              absl::StrCat("order: must be oldest or newest, got '", order.substr(0, 64), "'"));
+        }
+        q.set_newest_first(order == "newest");
         proto::ListJobsResponse r;
-        const grpc::Status st = jobs_->List(&ctx, proto::ListJobsRequest(), &r);
+        const grpc::Status st = jobs_->List(&ctx, q, &r);
         st.ok() ? SendProto(res, r) : SendError(res, st);
       });
     });
@@ -355,6 +370,16 @@ class DashboardImpl final : public Dashboard {
                q.set_job_id(JobId(req));
                proto::JobStatus r;
                const grpc::Status st = jobs_->Cancel(&ctx, q, &r);
+               st.ok() ? SendProto(res, r) : SendError(res, st);
+             });
+           });
+    s.Post(R"(/api/jobs/([^/]+)/delete)",
+           [this](const httplib::Request& req, httplib::Response& res) {
+             Rpc(req, res, "/gonio.proto.JobService/Delete", [&](grpc::ClientContext& ctx) {
+               proto::DeleteJobRequest q;
+               q.set_job_id(JobId(req));
+               proto::DeleteJobResponse r;
+               const grpc::Status st = jobs_->Delete(&ctx, q, &r);
                st.ok() ? SendProto(res, r) : SendError(res, st);
              });
            });

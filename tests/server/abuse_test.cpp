@@ -16,6 +16,7 @@
 #include "google/protobuf/unknown_field_set.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
+#include "httplib.h"
 #include "process.h"
 
 namespace gonio {
@@ -83,6 +84,41 @@ class AbuseTest : public ::testing::Test {
     grpc::Status s = jobs->Submit(&ctx, req, &resp);
     if (id != nullptr) *id = resp.job_id();
     return s;
+  }
+
+  CommandResult Gonio(std::vector<std::string> args, const char* token) {
+    args.insert(args.begin(), BinaryPath("gonio"));
+    args.push_back("--coordinator");
+    args.push_back(address_);
+    return RunCommand(args, 120, {std::string("GONIO_TOKEN=") + token});
+  }
+
+  grpc::Status List(const char* token, const proto::ListJobsRequest& q,
+                    proto::ListJobsResponse* out) {
+    auto jobs = proto::JobService::NewStub(channel_);
+    grpc::ClientContext ctx;
+    As(ctx, token);
+    return jobs->List(&ctx, q, out);
+  }
+
+  grpc::Status Delete(const char* token, const std::string& id) {
+    auto jobs = proto::JobService::NewStub(channel_);
+    grpc::ClientContext ctx;
+    As(ctx, token);
+    proto::DeleteJobRequest q;
+    q.set_job_id(id);
+    proto::DeleteJobResponse r;
+    return jobs->Delete(&ctx, q, &r);
+  }
+
+  grpc::Status Cancel(const char* token, const std::string& id) {
+    auto jobs = proto::JobService::NewStub(channel_);
+    grpc::ClientContext ctx;
+    As(ctx, token);
+    proto::CancelJobRequest q;
+    q.set_job_id(id);
+    proto::JobStatus r;
+    return jobs->Cancel(&ctx, q, &r);
   }
 
   // Alice, the bystander, can still submit and read her job.
@@ -161,6 +197,122 @@ TEST_F(AbuseTest, PaddedPlansAndHugeNamesAreRefused) {
 
   ExpectServing();
   EXPECT_LT(StoreBytes(), before + (1 << 20)) << "the refused submits reached the store";
+}
+
+// The probe's 70 Submits with 1 MB names made List fail for everyone, for good. Names are capped
+// now, List is paged (the RPC, the CLI and the dashboard's API), and jobs can be deleted (owner
+// or admin) or expire by retention.
+TEST_F(AbuseTest, ManyJobsListInPagesAndCanBeDeleted) {
+  StartCoordinator({"--http-listen", "127.0.0.1:0"});
+  const std::string web = coordinator_->WaitForStdoutLine("dashboard on ", 60);
+  const int web_port = std::stoi(web.substr(web.rfind(':') + 1));
+  std::vector<std::string> ids;
+  for (int i = 0; i < 70; ++i) {
+    proto::SubmitRequest req = SmallJob();
+    req.mutable_material()->set_name(std::string(256, char('a' + i % 26)));
+    req.mutable_material()->set_description(std::string(4096, 'd'));
+    std::string id;
+    ASSERT_TRUE(Submit(req, kMallory, &id).ok());
+    ids.push_back(id);
+  }
+  std::string alices;
+  ASSERT_TRUE(Submit(SmallJob(), kAlice, &alices).ok());
+
+  // gRPC: pages of 25 in order, nothing twice, nothing of alice's.
+  std::vector<std::string> seen;
+  proto::ListJobsRequest q;
+  q.set_limit(25);
+  int pages = 0;
+  for (;; ++pages) {
+    proto::ListJobsResponse r;
+    const grpc::Status s = List(kMallory, q, &r);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_LE(r.jobs_size(), 25);
+    for (const proto::JobStatus& j : r.jobs()) seen.push_back(j.job_id());
+    if (r.next_page_token().empty()) break;
+    q.set_page_token(r.next_page_token());
+  }
+  EXPECT_EQ(pages + 1, 3);
+  EXPECT_EQ(seen, ids);
+  std::printf("mallory's 70 jobs in %d pages of 25\n", pages + 1);
+  q.set_limit(501);
+  q.clear_page_token();
+  proto::ListJobsResponse r;
+  EXPECT_EQ(List(kMallory, q, &r).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  q.set_limit(0);
+  q.set_page_token("not-a-token");
+  EXPECT_EQ(List(kMallory, q, &r).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  // The CLI: one page with --limit, every page without; alice lists hers only.
+  CommandResult c = Gonio({"list", "--limit", "5", "--json"}, kMallory);
+  ASSERT_EQ(c.exit_code, 0) << c.Describe();
+  EXPECT_THAT(c.out, HasSubstr(ids[4]));
+  EXPECT_THAT(c.out, ::testing::Not(HasSubstr(ids[5])));
+  EXPECT_THAT(c.out, HasSubstr("\"next_page_token\":\"1"));
+  c = Gonio({"list"}, kMallory);
+  ASSERT_EQ(c.exit_code, 0) << c.Describe();
+  EXPECT_THAT(c.out, HasSubstr(ids.front()));
+  EXPECT_THAT(c.out, HasSubstr(ids.back()));
+  c = Gonio({"list", "--json"}, kAlice);
+  ASSERT_EQ(c.exit_code, 0) << c.Describe();
+  EXPECT_THAT(c.out, HasSubstr(alices));
+  EXPECT_THAT(c.out, ::testing::Not(HasSubstr(ids[0])));
+
+  // The dashboard: newest first, one page.
+  httplib::Client http("127.0.0.1", web_port);
+  http.set_read_timeout(60);
+  httplib::Result w = http.Get("/api/jobs?order=newest&limit=10",
+                               {{"Authorization", std::string("Bearer ") + kMallory}});
+  ASSERT_TRUE(w);
+  EXPECT_EQ(w->status, 200) << w->body;
+  EXPECT_THAT(w->body, HasSubstr(ids.back()));
+  EXPECT_THAT(w->body, ::testing::Not(HasSubstr(ids[0])));
+  EXPECT_THAT(w->body, HasSubstr("next_page_token"));
+
+  // Deletion: not another's job, not an unfinished one; the owner's finished one, and an admin
+  // anyone's.
+  grpc::Status s = Delete(kAlice, ids[0]);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::PERMISSION_DENIED) << s.error_message();
+  EXPECT_THAT(s.error_message(), HasSubstr("alice may not delete job " + ids[0] + " of mallory"));
+  s = Delete(kMallory, ids[0]);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << s.error_message();
+  ASSERT_TRUE(Cancel(kMallory, ids[0]).ok());
+  c = Gonio({"delete", ids[0]}, kMallory);
+  EXPECT_EQ(c.exit_code, 0) << c.Describe();
+  EXPECT_THAT(c.out, HasSubstr("job " + ids[0] + " deleted"));
+  std::printf("gonio delete: %s", c.out.c_str());
+  c = Gonio({"status", ids[0]}, kMallory);
+  EXPECT_NE(c.exit_code, 0);
+  EXPECT_THAT(c.err, HasSubstr("no job " + ids[0]));
+  ASSERT_TRUE(Cancel(kRoot, ids[1]).ok());
+  c = Gonio({"delete", ids[1], "--json"}, kRoot);
+  EXPECT_EQ(c.exit_code, 0) << c.Describe();
+  EXPECT_THAT(c.out, HasSubstr(ids[1]));
+  c = Gonio({"delete", ids[2]}, kMallory);
+  EXPECT_NE(c.exit_code, 0);
+  EXPECT_THAT(c.err, HasSubstr("cancel it first"));
+  ExpectServing();
+}
+
+// Retention: a finished job is deleted once it has been finished longer than --retention-days.
+TEST_F(AbuseTest, RetentionDeletesFinishedJobs) {
+  StartCoordinator({"--retention-days", "0.00003"});  // 2.6 s
+  std::string done, queued;
+  ASSERT_TRUE(Submit(SmallJob(), kAlice, &done).ok());
+  ASSERT_TRUE(Submit(SmallJob(), kAlice, &queued).ok());
+  ASSERT_TRUE(Cancel(kAlice, done).ok());
+  auto jobs = proto::JobService::NewStub(channel_);
+  auto exists = [&](const std::string& id) {
+    grpc::ClientContext ctx;
+    As(ctx, kAlice);
+    proto::GetJobRequest q;
+    q.set_job_id(id);
+    proto::JobStatus st;
+    return jobs->Get(&ctx, q, &st).error_code() != grpc::StatusCode::NOT_FOUND;
+  };
+  EXPECT_TRUE(test_common::WaitUntil([&] { return !exists(done); }, 30)) << coordinator_->Stderr();
+  EXPECT_TRUE(exists(queued)) << "an unfinished job is never expired";
+  EXPECT_TRUE(coordinator_->WaitForStderr("retention: deleted 1 job(s)", 5));
 }
 
 }  // namespace

@@ -86,12 +86,22 @@ async function showJobs(main) {
   table.append(head, tbody);
   let first = true;
   const gen = generation;
+  // Pages of 100, newest first (the API is paged, issue 27); `tokens` are the pages seen so far.
+  const tokens = [''];
+  let page = 0;
+  const nav = el('p', { class: 'pages' });
+  const go = (d) => { page += d; first = true; tick(); };
   const tick = async () => {
     if (gen !== generation) return;
     try {
-      const r = await api('/api/jobs');
+      const t = tokens[page];
+      const r = await api(`/api/jobs?order=newest&limit=100${t ? `&page_token=${encodeURIComponent(t)}` : ''}`);
       if (gen !== generation) return;
-      const jobs = (r.jobs || []).slice().reverse();  // newest first
+      const jobs = r.jobs || [];
+      if (r.next_page_token) tokens[page + 1] = r.next_page_token;
+      nav.replaceChildren(
+        el('button', { id: 'newer', disabled: page === 0, onclick: () => go(-1) }, '← Newer'), ' ',
+        el('button', { id: 'older', disabled: !r.next_page_token, onclick: () => go(1) }, 'Older →'));
       tbody.replaceChildren(...jobs.map((j) => el('tr', { 'data-job': j.job_id },
         el('td', {}, el('a', { href: `#/job/${j.job_id}` }, j.job_id)),
         el('td', {}, j.material_name),
@@ -103,7 +113,8 @@ async function showJobs(main) {
       if (first) {
         main.replaceChildren(el('h1', {}, 'Jobs'),
                              jobs.length ? el('div', { class: 'scroll' }, table)
-                                         : el('p', {}, 'No jobs yet: gonio submit MATERIAL'));
+                                         : el('p', {}, 'No jobs yet: gonio submit MATERIAL'),
+                             nav);
         first = false;
       }
     } catch (e) { toast(e.message); }

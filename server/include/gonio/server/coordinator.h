@@ -29,6 +29,9 @@ struct CoordinatorOptions {
   size_t max_plan_bytes = 256 << 10;      // a submitted sampling plan, serialized (issue 27)
   int max_workers = 10000;                // registered workers seen lately
   int max_watch_streams = 1000;           // Watch streams open at once (each holds a thread)
+  // Retention (issue 27): finished jobs last updated longer ago than this are deleted, with their
+  // databases (checked every tenth of that, 1 s to 1 min); 0 keeps them until `gonio delete`.
+  double retention_days = 0;
   // Security (issue 13; server/auth.h has the rules): TLS certificate chain and key (PEM files),
   // the CA that client certificates must be signed by (mutual TLS), the tokens file, and whether
   // a non-loopback listen address may go without TLS and tokens. Empty: plaintext, no checks.

@@ -8,10 +8,12 @@
 // (POST /login). Without a valid token an API call is 401 JSON and a page is the login page.
 //
 //   GET  /api/whoami                        {name, role, tokens_required}
-//   GET  /api/jobs                          JobService.List        (ListJobsResponse)
+//   GET  /api/jobs[?limit=N&page_token=T&order=newest|oldest]
+//                                           JobService.List        (ListJobsResponse, one page)
 //   GET  /api/jobs/ID                       JobService.Detail      (JobDetail)
 //   POST /api/jobs/ID/cancel                JobService.Cancel      (JobStatus)
 //   POST /api/jobs/ID/retry                 JobService.Retry       (JobStatus)
+//   POST /api/jobs/ID/delete                JobService.Delete      (DeleteJobResponse)
 //   GET  /api/workers                       JobService.ListWorkers (ListWorkersResponse)
 //   GET  /api/jobs/ID/describe              BrdfService.Describe   (DescribeResponse)
 //   GET  /api/jobs/ID/albedo?theta=T&phi=P  BrdfService.Albedo     (AlbedoResponse)
