@@ -39,6 +39,7 @@ add_library(gonio_client
   logs_command.cpp
   priority_command.cpp
   delete_command.cpp
+  terminal_text.cpp
   commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -36,6 +36,7 @@
 #include "sampling_flags.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
+#include "terminal_text.h"
 
 namespace gonio::client {
 namespace {
@@ -76,9 +77,9 @@ std::string Age(int64_t unix_ms) {
 }
 
 void PrintStatus(const proto::JobStatus& s) {
-  std::printf("job       %s\n", s.job_id().c_str());
+  std::printf("job       %s\n", internal::TerminalSafe(s.job_id()).c_str());
   std::printf("state     %s\n", proto::JobState_Name(s.state()).c_str());
-  std::printf("material  %s\n", s.material_name().c_str());
+  std::printf("material  %s\n", internal::TerminalSafe(s.material_name()).c_str());
   std::printf("priority  %d\n", s.priority());
   std::printf("tasks     %u/%u done, %u running\n", s.tasks_done(), s.tasks_total(),
               s.tasks_running());
@@ -88,7 +89,7 @@ void PrintStatus(const proto::JobStatus& s) {
   if (s.database_bytes() > 0) {
     std::printf("database  %llu bytes\n", static_cast<unsigned long long>(s.database_bytes()));
   }
-  if (!s.error().empty()) std::printf("error     %s\n", s.error().c_str());
+  if (!s.error().empty()) std::printf("error     %s\n", internal::TerminalSafe(s.error()).c_str());
   std::printf("updated   %s\n", Age(s.updated_unix_ms()).c_str());
 }
 
@@ -267,10 +268,11 @@ absl::Status CmdList(const Options& o) {
   }
   std::printf("%-36s  %-9s  %9s  %-24s  %s\n", "JOB", "STATE", "TASKS", "MATERIAL", "ERROR");
   for (const proto::JobStatus& j : response.jobs()) {
-    std::printf("%-36s  %-9s  %9s  %-24s  %s\n", j.job_id().c_str(),
+    std::printf("%-36s  %-9s  %9s  %-24s  %s\n", internal::TerminalSafe(j.job_id()).c_str(),
                 proto::JobState_Name(j.state()).c_str(),
                 absl::StrCat(j.tasks_done(), "/", j.tasks_total()).c_str(),
-                j.material_name().c_str(), j.error().c_str());
+                internal::TerminalSafe(j.material_name()).c_str(),
+                internal::TerminalSafe(j.error()).c_str());
   }
   return absl::OkStatus();
 }
@@ -292,8 +294,8 @@ absl::Status CmdWorkers(const Options& o) {
     const std::string task =
         w.busy() ? absl::StrCat(w.current_job_id(), "/", w.current_task_index()) : "-";
     std::printf("%-36s  %-20s  %7u  %-5s  %-40s  %6llu  %s\n", w.worker_id().c_str(),
-                w.name().c_str(), w.threads(), w.busy() ? "yes" : "no", task.c_str(),
-                static_cast<unsigned long long>(w.tasks_completed()),
+                internal::TerminalSafe(w.name()).c_str(), w.threads(), w.busy() ? "yes" : "no",
+                task.c_str(), static_cast<unsigned long long>(w.tasks_completed()),
                 Age(w.last_seen_unix_ms()).c_str());
   }
   return absl::OkStatus();
@@ -806,7 +808,7 @@ int RunCommandLine(int argc, char** argv) {
   const absl::Status s = command(o);
   if (!s.ok()) {
     std::fflush(stdout);
-    std::fprintf(stderr, "gonio: %s\n", std::string(s.message()).c_str());
+    std::fprintf(stderr, "gonio: %s\n", internal::TerminalSafe(std::string(s.message())).c_str());
   }
   return ExitCode(s);
 }

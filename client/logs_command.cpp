@@ -11,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "remote_command.h"
+#include "terminal_text.h"
 
 namespace gonio::client::internal {
 namespace {
@@ -57,7 +58,7 @@ absl::Status RunLogs(const LogsFlags& f) {
   if (absl::Status s = RpcResult((*jobs)->GetJobLogs(&context, request, &logs), f.remote); !s.ok())
     return s;
   if (f.remote.json) return PrintMessageJson(logs);
-  std::printf("job %s, UTC times\n", logs.job_id().c_str());
+  std::printf("job %s, UTC times\n", TerminalSafe(logs.job_id()).c_str());
   std::printf("%-5s %-15s %-6s %-3s %-30s %-23s %-23s %9s %-9s %s\n", "TASK", "INCIDENT", "STATE",
               "#", "WORKER", "STARTED", "ENDED", "SECONDS", "OUTCOME", "MESSAGE");
   for (const proto::TaskLog& t : logs.tasks()) {
@@ -69,9 +70,9 @@ absl::Status RunLogs(const LogsFlags& f) {
       continue;
     }
     for (const proto::TaskAttempt& a : t.attempts()) {
-      const std::string worker = a.worker_name().empty()
-                                     ? a.worker_id()
-                                     : absl::StrCat(a.worker_name(), " (", a.worker_id(), ")");
+      const std::string worker = TerminalSafe(
+          a.worker_name().empty() ? a.worker_id()
+                                  : absl::StrCat(a.worker_name(), " (", a.worker_id(), ")"));
       const std::string seconds =
           a.ended_unix_ms() > 0
               ? absl::StrFormat("%.3f", (a.ended_unix_ms() - a.started_unix_ms()) / 1000.0)
@@ -79,7 +80,7 @@ absl::Status RunLogs(const LogsFlags& f) {
       std::printf("%-5u %-15s %-6s %-3u %-30s %-23s %-23s %9s %-9s %s\n", t.task_index(),
                   incident.c_str(), t.state().c_str(), a.attempt(), worker.c_str(),
                   Time(a.started_unix_ms()).c_str(), Time(a.ended_unix_ms()).c_str(),
-                  seconds.c_str(), Outcome(a.outcome()).c_str(), a.message().c_str());
+                  seconds.c_str(), Outcome(a.outcome()).c_str(), TerminalSafe(a.message()).c_str());
     }
   }
   return absl::OkStatus();

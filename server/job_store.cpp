@@ -243,6 +243,23 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const JobStoreOptions& 
       return OrphanedJobs(store_path, exists ? "empty (0 bytes)" : "missing", databases, jobs_dir);
     }
   }
+  // Issue 27: an emptied store is refused whatever else is present: truncated to 0 bytes with
+  // only unfinished jobs (no databases yet) it used to start empty, silently losing them. A store
+  // that is missing altogether starts afresh, unless its write-ahead log is still there.
+  {
+    std::error_code size_ec;
+    const bool exists = fs::exists(store_path, size_ec);
+    const bool empty = exists && fs::file_size(store_path, size_ec) == 0 && !size_ec;
+    const bool wal = fs::exists(store_path + "-wal", size_ec);
+    if (empty || (!exists && wal)) {
+      ::close(lock_fd);
+      return absl::FailedPreconditionError(absl::StrCat(
+          store_path, " is ", empty ? "empty (0 bytes)" : "missing beside its write-ahead log",
+          ": its jobs are lost, and starting would hide that. Restore it from a backup, or remove ",
+          store_path, empty ? "" : " and its -wal and -shm files",
+          " to start deliberately with an empty store"));
+    }
+  }
   auto db = Database::Open(store_path);
   if (!db.ok()) {
     ::close(lock_fd);

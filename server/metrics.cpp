@@ -8,6 +8,7 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "google/protobuf/descriptor.h"
 
 namespace gonio::server {
 namespace {
@@ -169,13 +170,28 @@ void Metrics::AttemptEnded(const std::string& outcome, double seconds) {
 }
 
 void Metrics::RpcDone(const std::string& method, const std::string& code, double seconds) {
-  std::string m = method;
-  if (absl::StartsWith(m, "/gonio.proto.")) {
-    m = m.substr(13);
-  } else if (absl::StartsWith(m, "/")) {
-    m = m.substr(1);
+  rpc_seconds_.Observe({MethodLabel(method), code}, seconds);
+}
+
+std::string Metrics::MethodLabel(const std::string& path) {
+  // Issue 27: a label per path a caller made up grew the page to 94 MB after 20,000 calls to
+  // unknown methods. Only methods this server has get their own series; the rest share one.
+  static constexpr const char* kOthers[] = {
+      "/grpc.health.v1.Health/Check", "/grpc.health.v1.Health/Watch",
+      "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo"};
+  for (const char* known : kOthers) {
+    if (path == known) return path.substr(1);
   }
-  rpc_seconds_.Observe({m, code}, seconds);
+  const size_t slash = path.rfind('/');
+  if (!absl::StartsWith(path, "/gonio.proto.") || slash == std::string::npos || slash == 0) {
+    return "other";
+  }
+  const std::string full =
+      absl::StrCat(path.substr(1, slash - 1), ".", path.substr(slash + 1));  // pkg.Service.Method
+  if (google::protobuf::DescriptorPool::generated_pool()->FindMethodByName(full) == nullptr) {
+    return "other";
+  }
+  return path.substr(13);
 }
 
 std::string Metrics::Render(const StoreGauges& g) const {

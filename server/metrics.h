@@ -100,6 +100,10 @@ class Metrics {
   }
   // `method` as gRPC names it ("/gonio.proto.JobService/Submit"), `code` a grpc::StatusCode name.
   void RpcDone(const std::string& method, const std::string& code, double seconds);
+  // The `method` label of a path: "JobService/Submit" for gonio's services, the path without its
+  // slash for health and reflection, and "other" for every path this server does not serve, so
+  // callers cannot add series (issue 27).
+  static std::string MethodLabel(const std::string& path);
 
   double Attempts(const std::string& outcome) const { return attempts_.Value({outcome}); }
 

@@ -4,8 +4,10 @@
 #include <sys/stat.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <future>
 #include <memory>
 #include <string>
 #include <vector>
@@ -14,6 +16,7 @@
 #include "gonio/proto/material_io.h"
 #include "gonio/service.grpc.pb.h"
 #include "google/protobuf/unknown_field_set.h"
+#include "grpcpp/generic/generic_stub.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "httplib.h"
@@ -313,6 +316,117 @@ TEST_F(AbuseTest, RetentionDeletesFinishedJobs) {
   EXPECT_TRUE(test_common::WaitUntil([&] { return !exists(done); }, 30)) << coordinator_->Stderr();
   EXPECT_TRUE(exists(queued)) << "an unfinished job is never expired";
   EXPECT_TRUE(coordinator_->WaitForStderr("retention: deleted 1 job(s)", 5));
+}
+
+// ESC and BEL in names and messages were printed raw by `gonio list`, `gonio status` and
+// `gonio logs`: a job named "\e]0;..." retitled the terminal of whoever listed it. Now shown as
+// visible escapes.
+TEST_F(AbuseTest, ControlCharactersInNamesAndLogsPrintAsEscapes) {
+  StartCoordinator();
+  const std::string evil =
+      "\x1b]0;pwned\x07\x1b[2J\xc2\x9b"
+      "31m";
+  proto::SubmitRequest req = SmallJob();
+  req.mutable_material()->set_name("pane" + evil);
+  std::string id;
+  ASSERT_TRUE(Submit(req, kAlice, &id).ok());
+  // A worker fails its task with the same bytes in its reason.
+  auto workers = proto::WorkerService::NewStub(channel_);
+  proto::RegisterResponse reg;
+  {
+    grpc::ClientContext ctx;
+    As(ctx, kWorker);
+    proto::RegisterRequest r;
+    r.set_name("w" + evil);
+    ASSERT_TRUE(workers->Register(&ctx, r, &reg).ok());
+  }
+  proto::LeaseResponse lease;
+  {
+    grpc::ClientContext ctx;
+    As(ctx, kWorker);
+    proto::LeaseRequest r;
+    r.set_worker_id(reg.worker_id());
+    ASSERT_TRUE(workers->Lease(&ctx, r, &lease).ok());
+    ASSERT_TRUE(lease.has_task());
+  }
+  {
+    grpc::ClientContext ctx;
+    As(ctx, kWorker);
+    proto::FailRequest r;
+    r.set_worker_id(reg.worker_id());
+    r.set_lease_id(lease.task().lease_id());
+    r.set_reason("boom" + evil);
+    proto::FailResponse f;
+    ASSERT_TRUE(workers->Fail(&ctx, r, &f).ok());
+  }
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"list"}, {"status", id}, {"logs", id}, {"workers"}}) {
+    const CommandResult c = Gonio(args, args[0] == "workers" ? kRoot : kAlice);
+    ASSERT_EQ(c.exit_code, 0) << c.Describe();
+    EXPECT_EQ(c.out.find('\x1b'), std::string::npos) << args[0] << ": raw ESC in " << c.out;
+    EXPECT_EQ(c.out.find('\x07'), std::string::npos) << args[0] << ": raw BEL in " << c.out;
+    EXPECT_EQ(c.out.find("\xc2\x9b"), std::string::npos) << args[0] << ": raw CSI in " << c.out;
+    EXPECT_THAT(c.out, HasSubstr("\\e]0;pwned\\a\\e[2J\\u009b31m")) << args[0];
+    if (args[0] == "logs") std::printf("gonio logs: %s", c.out.c_str());
+  }
+}
+
+// 20,000 calls to unknown methods grew /metrics to 94 MB, a label per made-up name. Now every
+// unknown method counts under method="other".
+TEST_F(AbuseTest, UnknownMethodsShareOneMetricsLabel) {
+  StartCoordinator({"--metrics-listen", "127.0.0.1:0"});
+  const std::string m = coordinator_->WaitForStdoutLine("metrics on ", 60);
+  const int metrics_port = std::stoi(m.substr(m.rfind(':') + 1));
+  grpc::GenericStub generic(channel_);
+  int answered = 0;
+  for (int i = 0; i < 600; ++i) {
+    grpc::ClientContext ctx;
+    As(ctx, i % 2 ? kRoot : kMallory);
+    const std::string method = i % 3 == 0 ? "/gonio.proto.JobService/Nope" + std::to_string(i)
+                                          : "/evil.Service" + std::to_string(i) + "/Method";
+    grpc::Slice bytes(std::string("\x08\x01"));
+    grpc::ByteBuffer request(&bytes, 1), response;
+    std::promise<grpc::Status> done;
+    generic.UnaryCall(&ctx, method, grpc::StubOptions(), &request, &response,
+                      [&](grpc::Status s) { done.set_value(std::move(s)); });
+    const grpc::Status s = done.get_future().get();
+    EXPECT_FALSE(s.ok());
+    ++answered;
+  }
+  EXPECT_EQ(answered, 600);
+  ExpectServing();
+  httplib::Client http("127.0.0.1", metrics_port);
+  http.set_read_timeout(30);
+  httplib::Result page = http.Get("/metrics");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->body.find("evil.Service"), std::string::npos);
+  EXPECT_EQ(page->body.find("Nope"), std::string::npos);
+  EXPECT_THAT(page->body, HasSubstr("method=\"JobService/Submit\""));
+  EXPECT_LT(page->body.size(), 200u << 10);
+  std::printf("/metrics after 600 unknown-method calls: %zu bytes, %s\n", page->body.size(),
+              page->body.find("method=\"other\"") != std::string::npos ? "method=\"other\" present"
+                                                                       : "no other label");
+}
+
+// jobs.sqlite truncated to 0 bytes with only unfinished jobs (no job databases yet) started an
+// empty coordinator, silently losing them. Now it refuses to start, naming the file.
+TEST_F(AbuseTest, AnEmptiedStoreIsRefusedEvenWithoutJobDatabases) {
+  StartCoordinator();
+  std::string id;
+  ASSERT_TRUE(Submit(SmallJob(), kAlice, &id).ok());
+  coordinator_->Signal(SIGTERM);
+  ASSERT_EQ(coordinator_->WaitExit(30), 0);
+  const std::string store = dir_->File("data/jobs.sqlite");
+  std::filesystem::resize_file(store, 0);
+  ASSERT_TRUE(std::filesystem::is_empty(dir_->File("data/jobs")));
+  const CommandResult c =
+      RunCommand({BinaryPath("gonio-coordinator"), "--listen", "127.0.0.1:0", "--data-dir",
+                  dir_->File("data"), "--tokens", dir_->File("tokens")},
+                 60);
+  EXPECT_NE(c.exit_code, 0) << c.Describe();
+  EXPECT_THAT(c.err, HasSubstr(store + " is empty (0 bytes)")) << c.Describe();
+  EXPECT_EQ(std::filesystem::file_size(store), 0u) << "left as found";
+  std::printf("restart on an emptied store: %s", c.err.c_str());
 }
 
 }  // namespace
