@@ -105,6 +105,10 @@ int main(int argc, char** argv) {
   app.add_option("--http-listen", dashboard.listen_address,
                  "serve the web dashboard on HOST:PORT (port 0 picks one, printed at start; HTTPS "
                  "with --tls-cert); off by default");
+  app.add_option("--http-host", dashboard.allowed_hosts,
+                 "a host name the dashboard is reached by (repeatable); requests naming another "
+                 "Host are refused. Loopback names and the --http-listen host are always allowed")
+      ->type_name("NAME");
   app.add_option("--http-max-grid", dashboard.max_grid_points,
                  "directions per dashboard grid request at most")
       ->capture_default_str()

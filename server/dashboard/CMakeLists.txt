@@ -30,4 +30,5 @@ target_include_directories(gonio_dashboard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
                                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_dashboard
   PUBLIC gonio::server
-  PRIVATE gonio::colour gonio::json gonio::proto PkgConfig::httplib spdlog::spdlog gonio::warnings)
+  PRIVATE gonio::colour gonio::json gonio::proto PkgConfig::httplib spdlog::spdlog OpenSSL::Crypto
+          gonio::warnings)

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <map>
 #include <thread>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/strings/ascii.h"
@@ -23,6 +24,10 @@
 #include "grpcpp/grpcpp.h"
 #include "httplib.h"
 #include "json_writer.h"
+#include "openssl/crypto.h"
+#include "openssl/evp.h"
+#include "openssl/hmac.h"
+#include "openssl/rand.h"
 #include "spdlog/spdlog.h"
 
 namespace gonio::dashboard {
@@ -105,6 +110,26 @@ std::string CookieToken(const httplib::Request& req) {
     }
   }
   return "";
+}
+
+bool HasBearer(const httplib::Request& req) {
+  absl::string_view a = absl::StripAsciiWhitespace(req.get_header_value("Authorization"));
+  return a.size() > 7 && absl::EqualsIgnoreCase(a.substr(0, 7), "bearer ");
+}
+
+std::string Hex(const unsigned char* p, size_t n) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out;
+  for (size_t i = 0; i < n; ++i) {
+    out += kHex[p[i] >> 4];
+    out += kHex[p[i] & 15];
+  }
+  return out;
+}
+
+// Constant-time comparison, so a guess's timing says nothing about the right token.
+bool SameSecret(absl::string_view a, absl::string_view b) {
+  return a.size() == b.size() && CRYPTO_memcmp(a.data(), b.data(), a.size()) == 0;
 }
 
 // The bearer token of a request: the Authorization header, else the login cookie.
@@ -192,6 +217,29 @@ class DashboardImpl final : public Dashboard {
     if (!http_->is_valid()) {
       return absl::InvalidArgumentError("--http-listen: the TLS certificate or key does not load");
     }
+    // Hosts this dashboard answers to (issue 27: `Host: attacker.example` was served, which is
+    // what DNS rebinding needs): the listen address, its loopback names, and --http-host.
+    const std::string port_text = port == 0 ? "" : std::to_string(port);
+    std::vector<std::string> names = options_.allowed_hosts;
+    const bool wildcard = host.empty() || host == "0.0.0.0" || host == "::";
+    if (!wildcard) names.push_back(host);
+    if (proto::IsLoopbackAddress(a)) {
+      for (const char* n : {"localhost", "127.0.0.1", "[::1]"}) names.push_back(n);
+    }
+    for (std::string n : names) {
+      if (n.find(':') != std::string::npos && n.front() != '[') n = "[" + n + "]";  // IPv6
+      allowed_hosts_.push_back(absl::AsciiStrToLower(n));
+    }
+    any_host_ = wildcard && options_.allowed_hosts.empty();
+    if (any_host_) {
+      spdlog::warn(
+          "dashboard on {}: any Host header is answered; name the host with --http-host "
+          "to refuse others (DNS rebinding)",
+          a);
+    }
+    if (RAND_bytes(csrf_secret_, sizeof csrf_secret_) != 1) {
+      return absl::InternalError("dashboard: no random bytes for the CSRF secret");
+    }
     channel_ = coordinator_->InProcessChannel();
     jobs_ = proto::JobService::NewStub(channel_);
     brdf_ = proto::BrdfService::NewStub(channel_);
@@ -201,6 +249,10 @@ class DashboardImpl final : public Dashboard {
     http_->set_keep_alive_timeout(2);
     http_->set_read_timeout(10);
     http_->set_write_timeout(10);
+    http_->set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+      return Guard(req, res) ? httplib::Server::HandlerResponse::Unhandled
+                             : httplib::Server::HandlerResponse::Handled;
+    });
     Routes();
     port_ =
         port == 0 ? http_->bind_to_any_port(host) : (http_->bind_to_port(host, port) ? port : -1);
@@ -261,6 +313,71 @@ class DashboardImpl final : public Dashboard {
 
   static std::string JobId(const httplib::Request& req) { return req.matches[1]; }
 
+  // The per-session CSRF token (issue 27): an HMAC of the session's bearer token (or of nothing,
+  // without --tokens) under a secret of this process. /api/whoami gives it to the page, which
+  // sends it back as X-Gonio-Csrf on every POST; a page of another origin (another port of the
+  // same host included) can make the browser send the cookie but cannot read the token.
+  std::string CsrfToken(const std::string& session) const {
+    unsigned char mac[EVP_MAX_MD_SIZE];
+    unsigned int n = 0;
+    HMAC(EVP_sha256(), csrf_secret_, sizeof csrf_secret_,
+         reinterpret_cast<const unsigned char*>(session.data()), session.size(), mac, &n);
+    return Hex(mac, n);
+  }
+
+  bool HostAllowed(const httplib::Request& req) const {
+    if (any_host_) return true;
+    std::string h = absl::AsciiStrToLower(req.get_header_value("Host"));
+    const std::string suffix = ":" + std::to_string(port_);
+    if (absl::EndsWith(h, suffix)) h.resize(h.size() - suffix.size());
+    for (const std::string& a : allowed_hosts_) {
+      if (h == a) return true;
+    }
+    return false;
+  }
+
+  // Before any route: the Host check on every request; on a POST, a browser's cross-origin
+  // request is refused (Sec-Fetch-Site, Origin), and one that rides on the cookie (or on no
+  // token at all) must carry the session's CSRF token. A call with an Authorization header is a
+  // program's (a browser never adds one across sites), as over gRPC. False: refused, `res` set.
+  bool Guard(const httplib::Request& req, httplib::Response& res) {
+    if (!HostAllowed(req)) {
+      SendError(res, grpc::StatusCode::PERMISSION_DENIED,
+                absl::StrCat("Host '", req.get_header_value("Host").substr(0, 100),
+                             "' is not this dashboard's (the coordinator's --http-host)"));
+      return false;
+    }
+    if (req.method != "POST") return true;
+    const std::string site = req.get_header_value("Sec-Fetch-Site");
+    if (!site.empty() && site != "same-origin" && site != "none") {
+      SendError(
+          res, grpc::StatusCode::PERMISSION_DENIED,
+          absl::StrCat("cross-origin request refused (Sec-Fetch-Site: ", site.substr(0, 32), ")"));
+      return false;
+    }
+    const std::string origin = req.get_header_value("Origin");
+    if (!origin.empty()) {
+      const std::string self = absl::StrCat(options_.tls_cert.empty() ? "http://" : "https://",
+                                            absl::AsciiStrToLower(req.get_header_value("Host")));
+      if (absl::AsciiStrToLower(origin) != self) {
+        SendError(
+            res, grpc::StatusCode::PERMISSION_DENIED,
+            absl::StrCat("cross-origin request refused (Origin: ", origin.substr(0, 100), ")"));
+        return false;
+      }
+    }
+    if (req.path == "/login" || req.path == "/logout" || HasBearer(req)) return true;
+    const std::string given = req.get_header_value("X-Gonio-Csrf");
+    if (!SameSecret(given, CsrfToken(CookieToken(req)))) {
+      SendError(res, grpc::StatusCode::PERMISSION_DENIED,
+                given.empty()
+                    ? "no CSRF token: send the header X-Gonio-Csrf with /api/whoami's csrf"
+                    : "wrong CSRF token (X-Gonio-Csrf): reload the page");
+      return false;
+    }
+    return true;
+  }
+
   void Routes() {
     httplib::Server& s = *http_;
     // Pages and assets. The pages themselves carry no data; the API checks every call. A page
@@ -320,10 +437,12 @@ class DashboardImpl final : public Dashboard {
       std::string token;
       const std::optional<server::CoordinatorServer::TokenHolder> who = Caller(req, res, &token);
       if (!who) return;
-      res.set_content(absl::StrCat("{\"name\":", JsonString(who->name),
-                                   ",\"role\":", JsonString(who->role), ",\"tokens_required\":",
-                                   coordinator_->tokens_required() ? "true" : "false", "}"),
-                      "application/json");
+      res.set_header("Cache-Control", "no-store");
+      res.set_content(
+          absl::StrCat("{\"name\":", JsonString(who->name), ",\"role\":", JsonString(who->role),
+                       ",\"tokens_required\":", coordinator_->tokens_required() ? "true" : "false",
+                       ",\"csrf\":", JsonString(CsrfToken(CookieToken(req))), "}"),
+          "application/json");
     });
     s.Get("/api/jobs", [this](const httplib::Request& req, httplib::Response& res) {
       Rpc(req, res, "/gonio.proto.JobService/List", [&](grpc::ClientContext& ctx) {
@@ -577,6 +696,9 @@ class DashboardImpl final : public Dashboard {
   std::unique_ptr<proto::JobService::Stub> jobs_;
   std::unique_ptr<proto::BrdfService::Stub> brdf_;
   std::unique_ptr<httplib::Server> http_;
+  std::vector<std::string> allowed_hosts_;  // lower case, without the port
+  bool any_host_ = false;
+  unsigned char csrf_secret_[32] = {};
   int port_ = 0;
   std::thread thread_;
 };

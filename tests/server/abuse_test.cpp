@@ -429,5 +429,84 @@ TEST_F(AbuseTest, AnEmptiedStoreIsRefusedEvenWithoutJobDatabases) {
   std::printf("restart on an emptied store: %s", c.err.c_str());
 }
 
+// Dashboard CSRF: a page on another port of the same host cancelled alice's job (her SameSite
+// cookie goes across ports), without tokens any site's form could, and `Host: attacker.example`
+// was served. Now: Host checked, cross-origin POSTs refused, and a cookie POST needs the
+// session's CSRF token.
+TEST_F(AbuseTest, DashboardRefusesCrossSiteRequestsAndForeignHosts) {
+  for (const bool tokens : {true, false}) {
+    SCOPED_TRACE(tokens ? "with tokens" : "without tokens");
+    std::vector<std::string> argv = {BinaryPath("gonio-coordinator"),
+                                     "--listen",
+                                     "127.0.0.1:0",
+                                     "--http-listen",
+                                     "127.0.0.1:0",
+                                     "--data-dir",
+                                     dir_->File(tokens ? "data1" : "data2")};
+    if (tokens) {
+      argv.push_back("--tokens");
+      argv.push_back(dir_->File("tokens"));
+    }
+    coordinator_ = std::make_unique<BackgroundProcess>(
+        argv, dir_->File(tokens ? "coordinator1" : "coordinator2"));
+    address_ = coordinator_->WaitForStdoutLine("listening on ", 60);
+    channel_ =
+        grpc::CreateChannel(address_, tokens ? grpc::experimental::LocalCredentials(LOCAL_TCP)
+                                             : grpc::InsecureChannelCredentials());
+    const std::string web = coordinator_->WaitForStdoutLine("dashboard on ", 60);
+    const int port = std::stoi(web.substr(web.rfind(':') + 1));
+    std::string id;
+    const grpc::Status submitted = Submit(SmallJob(), kAlice, &id);
+    ASSERT_TRUE(submitted.ok()) << submitted.error_message() << coordinator_->Stderr();
+    httplib::Client http("127.0.0.1", port);
+    http.set_read_timeout(30);
+    const std::string cookie = std::string("gonio_token=") + (tokens ? kAlice : "");
+    const std::string self = "http://127.0.0.1:" + std::to_string(port);
+    const std::string path = "/api/jobs/" + id + "/cancel";
+    auto post = [&](httplib::Headers h) {
+      if (tokens) h.emplace("Cookie", cookie);
+      httplib::Result r = http.Post(path.c_str(), h, "", "application/x-www-form-urlencoded");
+      return r ? r->status : -1;
+    };
+    // Another port's page: the browser sends the cookie, Origin and Sec-Fetch-Site: same-site.
+    EXPECT_EQ(post({{"Origin", "http://127.0.0.1:9"}, {"Sec-Fetch-Site", "same-site"}}), 403);
+    EXPECT_EQ(post({{"Origin", "http://attacker.example"}}), 403);
+    EXPECT_EQ(post({{"Sec-Fetch-Site", "cross-site"}}), 403);
+    EXPECT_EQ(post({}), 403);  // an old browser sending neither: no CSRF token
+    EXPECT_EQ(post({{"X-Gonio-Csrf", std::string(64, '0')}}), 403);
+    httplib::Result foreign = http.Get("/api/jobs", {{"Host", "attacker.example"}});
+    ASSERT_TRUE(foreign);
+    EXPECT_EQ(foreign->status, 403);
+    EXPECT_THAT(foreign->body, HasSubstr("Host 'attacker.example' is not this dashboard's"));
+    foreign = http.Get("/", {{"Host", "attacker.example:" + std::to_string(port)}});
+    ASSERT_TRUE(foreign);
+    EXPECT_EQ(foreign->status, 403);
+    {
+      auto jobs = proto::JobService::NewStub(channel_);
+      grpc::ClientContext ctx;
+      As(ctx, kAlice);
+      proto::GetJobRequest q;
+      q.set_job_id(id);
+      proto::JobStatus st;
+      ASSERT_TRUE(jobs->Get(&ctx, q, &st).ok());
+      EXPECT_EQ(st.state(), proto::QUEUED) << "a refused request cancelled the job";
+    }
+    // The dashboard's own page: same origin, the token from /api/whoami.
+    httplib::Headers h;
+    if (tokens) h.emplace("Cookie", cookie);
+    httplib::Result who = http.Get("/api/whoami", h);
+    ASSERT_TRUE(who);
+    const std::string body = who->body;
+    const size_t at = body.find("\"csrf\":\"");
+    ASSERT_NE(at, std::string::npos) << body;
+    const std::string csrf = body.substr(at + 8, 64);
+    EXPECT_EQ(post({{"Origin", self}, {"Sec-Fetch-Site", "same-origin"}, {"X-Gonio-Csrf", csrf}}),
+              200);
+    std::printf("%s: cross-origin POSTs 403, foreign Host 403, own page with its token 200\n",
+                tokens ? "with tokens" : "without tokens");
+    coordinator_.reset();
+  }
+}
+
 }  // namespace
 }  // namespace gonio

@@ -24,7 +24,10 @@ function el(tag, attrs = {}, ...children) {
 }
 
 async function api(path, options = {}) {
-  const r = await fetch(path, Object.assign({ credentials: 'same-origin' }, options));
+  // POSTs carry the session's CSRF token (GET /api/whoami), which the server requires.
+  const o = Object.assign({ credentials: 'same-origin' }, options);
+  if (o.method === 'POST') o.headers = Object.assign({ 'X-Gonio-Csrf': me.csrf || '' }, o.headers || {});
+  const r = await fetch(path, o);
   let body = null;
   try { body = await r.json(); } catch (e) { body = { code: 'UNKNOWN', message: `HTTP ${r.status}` }; }
   if (!r.ok) {
@@ -242,6 +245,7 @@ window.addEventListener('hashchange', route);
 (async () => {
   try {
     me = await api('/api/whoami');
+    window.gonioCsrf = me.csrf;
     document.getElementById('whoami').textContent =
       me.tokens_required ? `${me.name} (${me.role})` : 'no tokens: everyone is admin';
     if (!me.tokens_required) document.getElementById('logout').hidden = true;

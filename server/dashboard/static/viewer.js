@@ -15,7 +15,8 @@ window.GonioViewer = (() => {
 
   async function post(path, body) {
     const r = await fetch(path, { method: 'POST', credentials: 'same-origin', body: JSON.stringify(body),
-                                  headers: { 'Content-Type': 'application/json' } });
+                                  headers: { 'Content-Type': 'application/json',
+                                             'X-Gonio-Csrf': window.gonioCsrf || '' } });
     const j = await r.json();
     if (!r.ok) throw new Error(`${j.code}: ${j.message}`);
     return j;

@@ -7,7 +7,7 @@
 // `Authorization: Bearer TOKEN` header, or the `gonio_token` cookie set by the login form
 // (POST /login). Without a valid token an API call is 401 JSON and a page is the login page.
 //
-//   GET  /api/whoami                        {name, role, tokens_required}
+//   GET  /api/whoami                        {name, role, tokens_required, csrf}
 //   GET  /api/jobs[?limit=N&page_token=T&order=newest|oldest]
 //                                           JobService.List        (ListJobsResponse, one page)
 //   GET  /api/jobs/ID                       JobService.Detail      (JobDetail)
@@ -25,6 +25,12 @@
 //        value: [[per bin] per point, phi fastest], rgb: [[r, g, b] per point]}, the colour being
 //        the spectrum's sRGB chromaticity (client/colour, D65) at full brightness.
 //
+// Cross-site requests (issue 27): every request's Host must be the dashboard's; a POST from a
+// browser page of another origin (Sec-Fetch-Site other than same-origin, or a foreign Origin) is
+// 403, and a POST authenticated by the cookie (or made without --tokens) must carry the header
+// X-Gonio-Csrf with the `csrf` that /api/whoami gives that session. Calls with an Authorization
+// header need no CSRF token.
+//
 // Responses are protobuf JSON with the proto field names (64-bit integers as strings). Errors are
 // {"code": "NOT_FOUND", "code_number": 5, "message": "..."} with an HTTP status of the same sense
 // (400, 401, 403, 404, 409, 413, 429, 500, 503).
@@ -33,6 +39,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "gonio/server/coordinator.h"
@@ -46,6 +53,10 @@ struct DashboardOptions {
   int max_grid_points = 32768;    // n_theta * n_phi of a grid request at most
   size_t max_body_bytes = 1 << 20;
   int threads = 64;  // request threads (each keep-alive connection holds one while it is open)
+  // Host names (or addresses) the dashboard answers to besides its listen address and, on
+  // loopback, localhost: the coordinator's --http-host (issue 27). A request with another Host
+  // header is refused (DNS rebinding); on a wildcard address without names any Host is answered.
+  std::vector<std::string> allowed_hosts;
 };
 
 class Dashboard {
