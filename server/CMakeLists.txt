@@ -8,6 +8,7 @@ add_library(gonio_server
   auth.cpp
   metrics.cpp
   metrics_http.cpp
+  http_guard.cpp
   rpc_metrics.cpp
   coordinator.cpp)
 add_library(gonio::server ALIAS gonio_server)

@@ -109,6 +109,15 @@ int main(int argc, char** argv) {
                  "a host name the dashboard is reached by (repeatable); requests naming another "
                  "Host are refused. Loopback names and the --http-listen host are always allowed")
       ->type_name("NAME");
+  app.add_option("--http-max-connections", dashboard.max_connections,
+                 "dashboard connections open at most; at the limit the longest-waiting one whose "
+                 "request has not arrived is closed")
+      ->capture_default_str()
+      ->check(CLI::Range(4, 100000));
+  app.add_option("--http-header-seconds", dashboard.header_seconds,
+                 "seconds a dashboard request may take to arrive whole (slow clients are closed)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.5, 3600.0));
   app.add_option("--http-max-grid", dashboard.max_grid_points,
                  "directions per dashboard grid request at most")
       ->capture_default_str()

@@ -8,6 +8,7 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "gonio/server/http_guard.h"
 #include "httplib.h"
 #include "spdlog/spdlog.h"
 
@@ -32,6 +33,20 @@ class HttplibMetricsServer final : public MetricsHttpServer {
       host = host.substr(1, host.size() - 2);
     }
     if (host.empty()) host = "0.0.0.0";
+    // Slow clients wait outside the request threads (issue 27: 20 connections trickling headers
+    // stalled /metrics); a scrape is small and quick.
+    HttpGuardOptions guard;
+    guard.threads = 4;
+    guard.max_connections = 64;
+    guard.header_seconds = 10;
+    guard.request_seconds = 30;
+    guard_ = HttpGuard::Install(&server_, guard, /*tls=*/false);
+    server_.set_read_timeout(5);
+    server_.set_write_timeout(10);
+    server_.set_pre_routing_handler([this](const httplib::Request&, httplib::Response&) {
+      guard_->RequestRead();
+      return httplib::Server::HandlerResponse::Unhandled;
+    });
     server_.Get("/metrics",
                 [render = std::move(render)](const httplib::Request&, httplib::Response& res) {
                   res.set_content(render(), "text/plain; version=0.0.4; charset=utf-8");
@@ -49,6 +64,7 @@ class HttplibMetricsServer final : public MetricsHttpServer {
           absl::StrCat("--metrics-listen ", address, ": cannot listen (address in use?)"));
     }
     port_ = port;
+    guard_->set_port(port);
     thread_ = std::thread([this] {
       if (!server_.listen_after_bind()) spdlog::error("metrics server stopped with an error");
       listen_returned_ = true;
@@ -71,6 +87,7 @@ class HttplibMetricsServer final : public MetricsHttpServer {
   }
 
  private:
+  std::shared_ptr<HttpGuard> guard_;  // outlives server_'s listen loop (Stop joins it)
   httplib::Server server_;
   std::thread thread_;
   int port_ = 0;

@@ -19,6 +19,7 @@
 #include "colour.h"
 #include "gonio/proto/channel.h"
 #include "gonio/proto/plan.h"
+#include "gonio/server/http_guard.h"
 #include "gonio/service.grpc.pb.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
@@ -243,13 +244,20 @@ class DashboardImpl final : public Dashboard {
     channel_ = coordinator_->InProcessChannel();
     jobs_ = proto::JobService::NewStub(channel_);
     brdf_ = proto::BrdfService::NewStub(channel_);
-    const int threads = std::max(2, options_.threads);
-    http_->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+    // Slow clients wait for their whole request outside the request threads (issue 27:
+    // 300 connections trickling a header line every 2 s stalled the dashboard).
+    server::HttpGuardOptions guard;
+    guard.threads = std::max(2, options_.threads);
+    guard.max_connections = options_.max_connections;
+    guard.header_seconds = options_.header_seconds;
+    guard.request_seconds = kCallSeconds + 30;
+    guard_ = server::HttpGuard::Install(http_.get(), guard, tls);
     http_->set_payload_max_length(options_.max_body_bytes);
     http_->set_keep_alive_timeout(2);
     http_->set_read_timeout(10);
     http_->set_write_timeout(10);
     http_->set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+      guard_->RequestRead();
       return Guard(req, res) ? httplib::Server::HandlerResponse::Unhandled
                              : httplib::Server::HandlerResponse::Handled;
     });
@@ -259,6 +267,7 @@ class DashboardImpl final : public Dashboard {
     if (port_ <= 0) {
       return absl::UnavailableError(absl::StrCat("--http-listen ", a, ": cannot bind (in use?)"));
     }
+    guard_->set_port(port_);
     thread_ = std::thread([this] { http_->listen_after_bind(); });
     spdlog::info("dashboard on {}://{}:{}/", tls ? "https" : "http", host, port_);
     return absl::OkStatus();
@@ -695,6 +704,7 @@ class DashboardImpl final : public Dashboard {
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<proto::JobService::Stub> jobs_;
   std::unique_ptr<proto::BrdfService::Stub> brdf_;
+  std::shared_ptr<server::HttpGuard> guard_;  // outlives http_'s listen loop (Stop joins it)
   std::unique_ptr<httplib::Server> http_;
   std::vector<std::string> allowed_hosts_;  // lower case, without the port
   bool any_host_ = false;

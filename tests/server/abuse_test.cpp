@@ -1,8 +1,15 @@
 // Issue 27, abuse: each attack a probe found on a shared coordinator, reproduced against a real
 // gonio-coordinator process on 127.0.0.1 with tokens, and shown refused or harmless while the
 // coordinator keeps serving another client.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -10,6 +17,7 @@
 #include <future>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "gmock/gmock.h"
@@ -506,6 +514,98 @@ TEST_F(AbuseTest, DashboardRefusesCrossSiteRequestsAndForeignHosts) {
                 tokens ? "with tokens" : "without tokens");
     coordinator_.reset();
   }
+}
+
+// A raw TCP connection to 127.0.0.1:port, or -1.
+int Connect(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(uint16_t(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+// Slowloris: 300 dashboard connections and 20 /metrics ones each sending a header line every
+// 2 s stalled both (httplib's threads, per-read timeouts). Now requests wait whole before they
+// get a thread and slow ones are closed: others are served throughout.
+TEST_F(AbuseTest, SlowClientsDoNotStallTheDashboardOrMetrics) {
+  StartCoordinator({"--http-listen", "127.0.0.1:0", "--metrics-listen", "127.0.0.1:0",
+                    "--http-header-seconds", "3"});
+  const std::string web = coordinator_->WaitForStdoutLine("dashboard on ", 60);
+  const int web_port = std::stoi(web.substr(web.rfind(':') + 1));
+  const std::string m = coordinator_->WaitForStdoutLine("metrics on ", 60);
+  const int metrics_port = std::stoi(m.substr(m.rfind(':') + 1));
+  std::vector<int> slow;
+  for (int i = 0; i < 320; ++i) {
+    const int fd = Connect(i < 300 ? web_port : metrics_port);
+    ASSERT_GE(fd, 0);
+    const std::string start = "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n";
+    ::send(fd, start.data(), start.size(), MSG_NOSIGNAL);
+    slow.push_back(fd);
+  }
+  std::atomic<bool> done{false};
+  std::thread trickle([&] {
+    while (!done) {
+      for (int fd : slow) ::send(fd, "X-a: b\r\n", 8, MSG_NOSIGNAL);
+      for (int i = 0; i < 20 && !done; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  });
+  struct Join {
+    std::atomic<bool>* done;
+    std::thread* t;
+    ~Join() {
+      *done = true;
+      t->join();
+    }
+  } join{&done, &trickle};
+  // Someone else is served promptly throughout, on both servers.
+  double worst = 0;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(9);
+  int answered = 0;
+  while (std::chrono::steady_clock::now() < until) {
+    for (const int port : {web_port, metrics_port}) {
+      httplib::Client http("127.0.0.1", port);
+      http.set_connection_timeout(3);
+      http.set_read_timeout(3);
+      const auto t0 = std::chrono::steady_clock::now();
+      httplib::Result r =
+          port == web_port
+              ? http.Get("/api/whoami", {{"Authorization", std::string("Bearer ") + kAlice}})
+              : http.Get("/metrics");
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      worst = std::max(worst, s);
+      ASSERT_TRUE(r) << "no answer from port " << port << " during the attack"
+                     << coordinator_->Stderr();
+      EXPECT_EQ(r->status, 200);
+      ++answered;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  }
+  ExpectServing();
+  // The slow connections were closed (after the 3 s header deadline, or to make room).
+  int closed = 0;
+  for (size_t i = 0; i < 300; ++i) {  // the dashboard's (its header deadline is 3 s here)
+    const int fd = slow[i];
+    char b[256];
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 0) > 0) {
+      const ssize_t n = ::recv(fd, b, sizeof b, MSG_DONTWAIT);
+      closed += n <= 0 || std::string(b, size_t(std::max<ssize_t>(n, 0))).find("HTTP/1.1") == 0;
+    }
+  }
+  for (int fd : slow) ::close(fd);
+  EXPECT_EQ(closed, 300) << "slow dashboard connections still open";
+  EXPECT_LT(worst, 2.0);
+  std::printf(
+      "320 slow connections: %d requests of others answered, slowest %.3f s; %d of the "
+      "slow ones closed\n",
+      answered, worst, closed);
 }
 
 }  // namespace

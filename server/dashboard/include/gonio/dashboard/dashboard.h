@@ -52,7 +52,12 @@ struct DashboardOptions {
   bool insecure = false;          // allow a non-loopback address without TLS
   int max_grid_points = 32768;    // n_theta * n_phi of a grid request at most
   size_t max_body_bytes = 1 << 20;
-  int threads = 64;  // request threads (each keep-alive connection holds one while it is open)
+  int threads = 64;  // request threads: each runs one request once it has arrived whole
+  // Slow clients (issue 27; server/include/gonio/server/http_guard.h): connections open at most
+  // (at the limit the longest-waiting unarrived request is closed), and the seconds a request
+  // may take to arrive (--http-max-connections, --http-header-seconds).
+  int max_connections = 256;
+  double header_seconds = 10;
   // Host names (or addresses) the dashboard answers to besides its listen address and, on
   // loopback, localhost: the coordinator's --http-host (issue 27). A request with another Host
   // header is refused (DNS rebinding); on a wildcard address without names any Host is answered.
