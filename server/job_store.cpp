@@ -842,8 +842,8 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
     GONIO_ASSIGN_OR_RETURN(swept, SweepLocked(now));
     GONIO_ASSIGN_OR_RETURN(
         q,
-        db_->Prepare("SELECT t.job_id, t.idx, j.plan, t.leased_ms FROM tasks t JOIN jobs j ON "
-                     "j.id = t.job_id "
+        db_->Prepare("SELECT t.job_id, t.idx, j.plan, t.leased_ms, j.material FROM tasks t JOIN "
+                     "jobs j ON j.id = t.job_id "
                      "WHERE t.lease_id = ? AND t.worker_id = ? AND t.state = 'LEASED' AND j.state "
                      "= 'RUNNING'"));
     q.Bind(1, lease_id).Bind(2, worker_id);
@@ -860,12 +860,15 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
     const int64_t leased_ms = q.Int(3);
     proto::SamplingPlan plan;
     plan.ParseFromString(q.Blob(2));
+    proto::Material material;
+    material.ParseFromString(q.Blob(4));
     // Issue 13, B2: a result is checked before it counts, so a forged or broken tree fails this
     // attempt (and names the worker) instead of the whole job at merge, or worse, being served.
     std::string bad;
     if (tree.task_index() != static_cast<uint32_t>(idx)) {
       bad = absl::StrCat("result is for task ", tree.task_index(), ", leased task ", idx);
-    } else if (absl::Status s = storage::CheckCaptureTree(plan, uint32_t(idx), tree); !s.ok()) {
+    } else if (absl::Status s = storage::CheckCaptureTree(material, plan, uint32_t(idx), tree);
+               !s.ok()) {
       bad = std::string(s.message());
     }
     if (!bad.empty()) {

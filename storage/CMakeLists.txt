@@ -4,6 +4,7 @@ add_library(gonio_storage
   capture_tree.cpp
   interpolation.cpp
   brdf.cpp
+  plausibility.cpp
   incident_brdf.cpp
   query.cpp
   query_index.cpp

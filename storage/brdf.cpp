@@ -217,9 +217,11 @@ absl::Status CheckCaptureTree(const proto::SamplingPlan& plan_in, uint32_t task_
       sums[b][r.transmitted()] += v;
     }
     for (int b = 0; b < r.variance_size(); ++b) {
-      if (!(std::isfinite(r.variance(b)) && r.variance(b) >= 0.0)) {
-        return bad(absl::StrCat(f, ".variance[", b, "]"),
-                   absl::StrCat(r.variance(b), " is not a finite variance >= 0"));
+      if (!(std::isfinite(r.variance(b)) && r.variance(b) >= 0.0 &&
+            r.variance(b) <= kMaxPlausibleVariance)) {
+        return bad(
+            absl::StrCat(f, ".variance[", b, "]"),
+            absl::StrCat(r.variance(b), " is not a variance in [0, ", kMaxPlausibleVariance, "]"));
       }
     }
   }

@@ -90,5 +90,6 @@ add_dependencies(isolation_test gonio gonio-coordinator gonio-worker)
 # Issue 27: the probe's attacks on a shared coordinator, each refused while it serves others.
 gonio_test(abuse_test LABEL fault
   SOURCES abuse_test.cpp
-  LIBS gonio::proto gonio_test_common PkgConfig::httplib gRPC::grpc++ SQLite::SQLite3)
+  LIBS gonio::proto gonio::storage gonio_test_common PkgConfig::httplib gRPC::grpc++
+       SQLite::SQLite3)
 add_dependencies(abuse_test gonio gonio-coordinator gonio-worker)

@@ -23,12 +23,14 @@
 #include "gmock/gmock.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/service.grpc.pb.h"
+#include "gonio/storage/sphere.h"
 #include "google/protobuf/unknown_field_set.h"
 #include "grpcpp/generic/generic_stub.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "httplib.h"
 #include "process.h"
+#include "test_util.h"
 
 namespace gonio {
 namespace {
@@ -606,6 +608,88 @@ TEST_F(AbuseTest, SlowClientsDoNotStallTheDashboardOrMetrics) {
       "320 slow connections: %d requests of others answered, slowest %.3f s; %d of the "
       "slow ones closed\n",
       answered, worst, closed);
+}
+
+// Plausible forgeries were published: a perfect mirror on the thin film, transmittance 0.2
+// through a BLACK backing, a reflected record in the lower hemisphere, variance 1e308
+// (storage::CheckCaptureTree got the plan, not the material). Each is now a refused attempt,
+// and the honest result still completes the job.
+TEST_F(AbuseTest, ForgedResultsTheMaterialCannotGiveAreRefused) {
+  StartCoordinator({"--max-attempts", "10"});
+  proto::SubmitRequest req;
+  *req.mutable_material() = testing::FilmMaterial();  // index 2.3 on a BLACK backing
+  proto::SamplingPlan plan;
+  plan.add_theta_deg(0);
+  plan.set_rays(100);
+  plan.set_wavelengths(4);
+  *req.mutable_plan() = plan;
+  std::string id;
+  ASSERT_TRUE(Submit(req, kAlice, &id).ok());
+  auto workers = proto::WorkerService::NewStub(channel_);
+  proto::RegisterResponse reg;
+  {
+    grpc::ClientContext ctx;
+    As(ctx, kWorker);
+    proto::RegisterRequest r;
+    r.set_name("forger");
+    ASSERT_TRUE(workers->Register(&ctx, r, &reg).ok());
+  }
+  // Leases the task and completes it with `tree`; whether it was accepted.
+  auto complete = [&](const proto::CaptureTree& tree) {
+    proto::LeaseResponse lease;
+    {
+      grpc::ClientContext ctx;
+      As(ctx, kWorker);
+      proto::LeaseRequest r;
+      r.set_worker_id(reg.worker_id());
+      EXPECT_TRUE(workers->Lease(&ctx, r, &lease).ok());
+    }
+    EXPECT_TRUE(lease.has_task());
+    grpc::ClientContext ctx;
+    As(ctx, kWorker);
+    proto::CompleteRequest r;
+    r.set_worker_id(reg.worker_id());
+    r.set_lease_id(lease.task().lease_id());
+    *r.mutable_tree() = tree;
+    proto::CompleteResponse done;
+    EXPECT_TRUE(workers->Complete(&ctx, r, &done).ok());
+    return done.accepted();
+  };
+  const proto::CaptureTree honest = testing::FakeTree(plan, 0);  // reflectance 0.1
+  proto::CaptureTree mirror = honest;
+  for (double& v : *mirror.mutable_records(0)->mutable_ratio()) v = 1.0;
+  testing::FillLedger(&mirror);
+  proto::CaptureTree through = honest;
+  proto::CellRecord* t = through.add_records();
+  t->set_key(storage::LocateCell(DirectionFromAngles(180, 0), 2));
+  t->set_transmitted(true);
+  t->set_ray_count(20);
+  for (int b = 0; b < 4; ++b) t->add_ratio(0.2), t->add_variance(0);
+  testing::FillLedger(&through);
+  proto::CaptureTree below = honest;
+  proto::CellRecord* u = below.add_records();
+  u->set_key(storage::LocateCell(DirectionFromAngles(120, 45), 2));
+  u->set_ray_count(5);
+  for (int b = 0; b < 4; ++b) u->add_ratio(0.05), u->add_variance(0);
+  testing::FillLedger(&below);
+  proto::CaptureTree noisy = honest;
+  noisy.mutable_records(0)->set_variance(0, 1e308);
+  for (const proto::CaptureTree* forged : {&mirror, &through, &below, &noisy}) {
+    EXPECT_FALSE(complete(*forged));
+  }
+  CommandResult c = Gonio({"logs", id}, kAlice);
+  ASSERT_EQ(c.exit_code, 0) << c.Describe();
+  for (const char* why :
+       {"energy.reflected[0]: 1 is more than this stack of flat layers can reflect",
+        "records[1]: transmitted light (ratio[0] 0.2) through an opaque BLACK backing",
+        "records[1].key: a reflected record in a cell wholly below the surface",
+        "records[0].variance[0]: 1e+308 is not a variance in [0, 2.25]"}) {
+    EXPECT_THAT(c.out, HasSubstr(why));
+  }
+  std::printf("gonio logs after four forgeries:\n%s", c.out.c_str());
+  EXPECT_TRUE(complete(honest));
+  c = Gonio({"status", id, "--json"}, kAlice);
+  EXPECT_THAT(c.out, HasSubstr("\"state\":\"SUCCEEDED\"")) << c.Describe();
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <sys/resource.h>
 
 #include <csignal>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -528,8 +529,9 @@ TEST(HardenCheckTest, RealTreesOfEveryKindOfMaterialPassTheCompletionCheck) {
   plan = proto::WithDefaults(plan);
   worker::TraceOptions trace;
   trace.threads = 2;
-  for (const char* preset : {"thin-film-310.5", "glass-pane", "rough-interface-1.5",
-                             "paint-particle-20", "paint-rough-1.5", "pearl", "sunglasses"}) {
+  for (const char* preset : {"thin-film-310.5", "thin-film-667.0", "glass-pane",
+                             "rough-interface-1.5", "paint-particle-20", "paint-rough-1.5", "pearl",
+                             "sunglasses", "ar-coated-matte", "film-on-lambertian"}) {
     absl::StatusOr<proto::Material> m = proto::LoadMaterialFile(
         std::string(GONIO_SOURCE_DIR) + "/client/presets/" + preset + ".textproto");
     ASSERT_TRUE(m.ok()) << m.status();
@@ -539,6 +541,12 @@ TEST(HardenCheckTest, RealTreesOfEveryKindOfMaterialPassTheCompletionCheck) {
       ASSERT_TRUE(tree.ok()) << preset << ": " << tree.status();
       const absl::Status s = storage::CheckCaptureTree(plan, i, *tree);
       EXPECT_TRUE(s.ok()) << preset << " task " << i << ": " << s;
+      // And with the material's own limits (issue 27), which the coordinator applies.
+      const absl::Status m_s = storage::CheckCaptureTree(*m, plan, i, *tree);
+      EXPECT_TRUE(m_s.ok()) << preset << " task " << i << ": " << m_s;
+      std::printf("%s theta %g: reflected[0] %.4f, flat-stack bound %.4f\n", preset,
+                  tree->incident().theta_deg(), tree->energy().reflected(0),
+                  storage::FlatStackReflectanceBound(*m, tree->incident().theta_deg()));
     }
   }
 }

@@ -30,15 +30,34 @@ absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::Material& mater
 // Checks one worker's result before the coordinator counts it (issue 13): that it is the tree of
 // task `task_index` of `plan` (task index, incident direction, rays, the plan's bin centres), that
 // its records would merge (valid keys, no cell twice or nested, one frame, one value per bin),
-// and that it is plausible: finite ratios in [0, kMaxPlausibleRatio], finite non-negative
-// variances, at least one ray per record, an energy ledger (reflected + transmitted + absorbed +
-// cut_off + lost) summing to 1 within kLedgerTolerance in every bin, and the records' ratios
-// summing to the ledger's reflected and transmitted parts within the same tolerance.
-// INVALID_ARGUMENT naming the field, e.g. "records[3].ratio[0]: 1e+300 is outside [0, 1.5]".
+// and that it is plausible: finite ratios in [0, kMaxPlausibleRatio], finite variances in
+// [0, kMaxPlausibleVariance], at least one ray per record, an energy ledger (reflected +
+// transmitted + absorbed + cut_off + lost) summing to 1 within kLedgerTolerance in every bin, and
+// the records' ratios summing to the ledger's reflected and transmitted parts within the same
+// tolerance. INVALID_ARGUMENT naming the field, e.g. "records[3].ratio[0]: 1e+300 is outside
+// [0, 1.5]".
 inline constexpr double kMaxPlausibleRatio = 1.5;
 inline constexpr double kLedgerTolerance = 1e-3;
+// A ratio's Monte Carlo variance (of its mean over the record's rays) cannot exceed the square
+// of the largest plausible ratio (issue 27: a forged variance of 1e308 was published).
+inline constexpr double kMaxPlausibleVariance = kMaxPlausibleRatio * kMaxPlausibleRatio;
 absl::Status CheckCaptureTree(const proto::SamplingPlan& plan, uint32_t task_index,
                               const proto::CaptureTree& tree);
+
+// The same check with the material the task was traced for (issue 27; storage/plausibility.cpp),
+// which the coordinator uses: also nothing transmitted, in records or in the ledger, through an
+// opaque (BLACK or LAMBERTIAN) backing; no reflected record in a cell wholly below the surface,
+// nor a transmitted one wholly above (Tr/Tt undone); and no more reflected power per bin than
+// FlatStackReflectanceBound allows. INVALID_ARGUMENT naming the field.
+absl::Status CheckCaptureTree(const proto::Material& material, const proto::SamplingPlan& plan,
+                              uint32_t task_index, const proto::CaptureTree& tree);
+
+// An upper bound on the reflectance (natural light, the mean of s and p) of `m` at incidence
+// theta when it is a stack of flat layers without inclusions over a BLACK or TRANSPARENT
+// backing: tanh(sum of atanh |r_i|)^2 per polarization over its interfaces' Fresnel
+// coefficients, which no phase between them (coherent or not) and no absorption can exceed.
+// 1 for any other material, or where light meets an interface past its critical angle.
+double FlatStackReflectanceBound(const proto::Material& m, double theta_deg);
 
 // Index of the sampled incident direction equal to (theta, phi) within 1e-6 degrees (phi is
 // ignored at theta = 0); NOT_FOUND listing the sampled directions otherwise.
