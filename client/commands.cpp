@@ -133,6 +133,9 @@ struct Options {
   bool quiet = false;
   // status, watch, cancel, download
   std::string job;
+  // watch: how long to wait for a coordinator that went away (issue 27: a fixed 30 s gave up
+  // during a longer restart)
+  double reconnect_for = 600;
   // list: one page (issue 27)
   uint32_t list_limit = 0;
   std::string page_token;
@@ -304,8 +307,8 @@ absl::Status CmdWorkers(const Options& o) {
 absl::Status CmdWatch(const Options& o) {
   auto jobs = proto::JobService::NewStub(MakeChannel(o.coordinator));
   internal::ProgressBar bar(stderr);
-  absl::StatusOr<proto::JobStatus> status =
-      WatchJob(*jobs, o.job, [&](const proto::JobStatus& s) { bar.Update(s); });
+  absl::StatusOr<proto::JobStatus> status = WatchJob(
+      *jobs, o.job, [&](const proto::JobStatus& s) { bar.Update(s); }, o.reconnect_for);
   bar.Finish();
   if (!status.ok()) return status.status();
   if (status->state() != proto::SUCCEEDED) {
@@ -716,6 +719,11 @@ int RunCommandLine(int argc, char** argv) {
   CLI::App* watch =
       add("watch", "follow a job until it ends; exit 0 only if it succeeded", CmdWatch);
   watch->add_option("JOB", o.job, "job id")->required();
+  watch
+      ->add_option("--reconnect-for", o.reconnect_for,
+                   "seconds to keep reconnecting to a coordinator that went away (default 600)")
+      ->type_name("SECONDS")
+      ->check(CLI::Range(0.0, 1e6));
   add_coordinator(watch);
 
   CLI::App* cancel = add("cancel", "cancel a job", CmdCancel);

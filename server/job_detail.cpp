@@ -48,6 +48,7 @@ absl::StatusOr<proto::JobDetail> JobStore::GetJobDetail(const std::string& job_i
 
 absl::StatusOr<proto::JobStatus> JobStore::RetryJob(const std::string& job_id) {
   absl::StatusOr<proto::JobStatus> out;
+  bool merge_again = false;
   {
     std::lock_guard lock(mu_);
     const int64_t now = Now();
@@ -59,8 +60,14 @@ absl::StatusOr<proto::JobStatus> JobStore::RetryJob(const std::string& job_id) {
                        ": only a FAILED or CANCELLED job can be retried"));
     }
     if (st.tasks_done() >= st.tasks_total()) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "job ", job_id, " has all its tasks done and its merge failed: submit it again"));
+      // Issue 27: a merge that failed (a full disk) is run again from the kept results.
+      if (st.state() != proto::FAILED || st.error().rfind("merge: ", 0) != 0) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("job ", job_id,
+                         " has all its tasks done and did not fail in its merge: submit it "
+                         "again"));
+      }
+      merge_again = true;
     }
     GONIO_ASSIGN_OR_RETURN(
         u, db_->Prepare("UPDATE tasks SET state = 'QUEUED', attempts = 0, expirations = 0, "
@@ -78,7 +85,11 @@ absl::StatusOr<proto::JobStatus> JobStore::RetryJob(const std::string& job_id) {
     GONIO_RETURN_IF_ERROR(tx->Commit());
   }
   Bump();
-  spdlog::info("job {} retried", job_id);
+  spdlog::info("job {} retried{}", job_id, merge_again ? ": merging its results again" : "");
+  if (merge_again) {
+    FinalizeJob(job_id);  // its outcome, SUCCEEDED or FAILED again, is the job's state
+    return GetJob(job_id);
+  }
   return out;
 }
 

@@ -599,9 +599,31 @@ absl::StatusOr<std::string> JobStore::RegisterWorker(const std::string& name, ui
     c.Bind(1, now - horizon_ms);
     GONIO_ASSIGN_OR_RETURN(crow, c.Step());
     if (crow && c.Int(0) >= options_.max_workers) {
-      return absl::ResourceExhaustedError(absl::StrCat(
-          "at most ", options_.max_workers, " registered workers (the coordinator's ",
-          "--max-workers); ", c.Int(0), " have been seen in the last ", horizon_ms / 1000, " s"));
+      // Issue 27: 10,000 Registers with the shared worker token locked real workers out for the
+      // whole horizon. The registration seen longest ago that holds no lease makes room (a live
+      // worker is seen at every lease poll; one dropped this way re-registers on NOT_FOUND).
+      GONIO_ASSIGN_OR_RETURN(
+          stale, db_->Prepare("SELECT w.id FROM workers w WHERE NOT EXISTS (SELECT 1 FROM tasks t "
+                              "WHERE t.worker_id = w.id AND t.state = 'LEASED') "
+                              "ORDER BY w.last_seen_ms, w.registered_ms LIMIT 1"));
+      GONIO_ASSIGN_OR_RETURN(srow, stale.Step());
+      if (!srow) {
+        return absl::ResourceExhaustedError(absl::StrCat(
+            "at most ", options_.max_workers, " registered workers (the coordinator's ",
+            "--max-workers); ", c.Int(0), " have been seen in the last ", horizon_ms / 1000,
+            " s, every one holding a lease"));
+      }
+      const std::string dropped = stale.Text(0);
+      GONIO_ASSIGN_OR_RETURN(d, db_->Prepare("DELETE FROM workers WHERE id = ?"));
+      d.Bind(1, dropped);
+      GONIO_RETURN_IF_ERROR(d.Run());
+      ++dropped_registrations_;
+      if (dropped_registrations_ % 1000 == 1) {
+        spdlog::warn(
+            "worker registry full (--max-workers {}): dropped idle registration {} to "
+            "make room ({} so far)",
+            options_.max_workers, dropped, dropped_registrations_);
+      }
     }
     id = RandomId("w-", 12);
     GONIO_ASSIGN_OR_RETURN(

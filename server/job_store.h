@@ -154,13 +154,17 @@ class JobStore {
   absl::StatusOr<proto::JobDetail> GetJobDetail(const std::string& job_id);
   // FAILED/CANCELLED -> QUEUED (RUNNING when some tasks are DONE): every task not DONE is queued
   // again with no attempts used, its lease dropped (a late completion of it is ignored); DONE
-  // results are kept and the error cleared. FAILED_PRECONDITION for a job in another state, or
-  // one whose tasks are all DONE (its merge failed: submit it again). NOT_FOUND.
+  // results are kept and the error cleared. A FAILED job whose tasks are all DONE and whose merge
+  // failed (a full disk) is merged again from its kept results before this returns (issue 27).
+  // FAILED_PRECONDITION for a job in another state, or one done and not failed in its merge.
+  // NOT_FOUND.
   absl::StatusOr<proto::JobStatus> RetryJob(const std::string& job_id);
   // The database of a SUCCEEDED job; NOT_FOUND, or FAILED_PRECONDITION naming the state.
   absl::StatusOr<JobArtifact> GetArtifact(const std::string& job_id);
 
-  // Returns the new worker's id ("w-" + 12 hex). RESOURCE_EXHAUSTED past max_workers.
+  // Returns the new worker's id ("w-" + 12 hex). At max_workers seen lately, the registration
+  // seen longest ago that holds no lease is dropped to make room (issue 27; its worker gets
+  // NOT_FOUND and registers again); RESOURCE_EXHAUSTED only when every one holds a lease.
   absl::StatusOr<std::string> RegisterWorker(const std::string& name, uint32_t threads);
   // The next task (oldest job first, lowest index first), after re-queueing expired leases; an
   // empty optional when there is none. NOT_FOUND when the worker is not registered.
@@ -246,6 +250,7 @@ class JobStore {
   // Jobs whose merge failed when the failure could not be written either: job id -> error.
   std::map<std::string, std::string> held_failures_;  // guarded by mu_
   int64_t last_alive_mark_ms_ = 0;                    // guarded by mu_
+  int64_t dropped_registrations_ = 0;                 // guarded by mu_
   mutable std::mutex change_mu_;
   mutable std::condition_variable change_cv_;
   uint64_t changes_ = 0;  // guarded by change_mu_

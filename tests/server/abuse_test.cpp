@@ -692,5 +692,38 @@ TEST_F(AbuseTest, ForgedResultsTheMaterialCannotGiveAreRefused) {
   EXPECT_THAT(c.out, HasSubstr("\"state\":\"SUCCEEDED\"")) << c.Describe();
 }
 
+// 10,000 Registers with the shared worker token locked real workers out for 60 s (the
+// --max-workers table was full of registrations that never leased). Now an idle registration
+// makes room: a real worker registers, leases and finishes a job at once.
+TEST_F(AbuseTest, FakeRegistrationsDoNotLockRealWorkersOut) {
+  StartCoordinator({"--max-workers", "50"});
+  auto workers = proto::WorkerService::NewStub(channel_);
+  int registered = 0;
+  for (int i = 0; i < 500; ++i) {
+    grpc::ClientContext ctx;
+    As(ctx, kWorker);
+    proto::RegisterRequest r;
+    r.set_name("fake-" + std::to_string(i));
+    proto::RegisterResponse resp;
+    registered += workers->Register(&ctx, r, &resp).ok();
+  }
+  EXPECT_EQ(registered, 500);  // each made room by dropping an older one that never leased
+  test_common::WriteFile(dir_->File("worker.token"), std::string(kWorker) + "\n");
+  BackgroundProcess worker({BinaryPath("gonio-worker"), "--coordinator", address_, "--threads", "1",
+                            "--name", "real", "--token-file", dir_->File("worker.token")},
+                           dir_->File("worker"));
+  std::string id;
+  ASSERT_TRUE(Submit(SmallJob(), kAlice, &id).ok());
+  const auto t0 = std::chrono::steady_clock::now();
+  const CommandResult c = Gonio({"watch", id}, kAlice);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(c.exit_code, 0) << c.Describe() << worker.Stderr();
+  EXPECT_LT(s, 20) << "the real worker waited for room";
+  std::printf(
+      "after 500 fake registrations (--max-workers 50) a real worker finished a job in "
+      "%.1f s\n",
+      s);
+}
+
 }  // namespace
 }  // namespace gonio

@@ -164,9 +164,9 @@ TEST(HardenProcessTest, B4B5FinishedWorkSurvivesSigtermAndADowntimeLongerThanALe
   EXPECT_THAT(worker.Stderr(), HasSubstr("done:"));
 }
 
-// B8: `gonio watch` keeps trying for the whole of its 30 s reconnect window (it gave up at 25 s
-// on 294709b). Measured from the coordinator's death to the watch's exit, with no restart, so a
-// slow restart on a loaded machine cannot eat the window's margin.
+// B8: `gonio watch` keeps trying for the whole of its reconnect window, here 30 s (it gave up at
+// 25 s on 294709b). Measured from the coordinator's death to the watch's exit, with no restart,
+// so a slow restart on a loaded machine cannot eat the window's margin.
 TEST(HardenProcessTest, B8WatchGivesUpOnlyAtTheEndOfItsReconnectWindow) {
   TempDir dir("gonio-harden-b8a");
   const std::string data = dir.File("data");
@@ -177,10 +177,18 @@ TEST(HardenProcessTest, B8WatchGivesUpOnlyAtTheEndOfItsReconnectWindow) {
   proto::SamplingPlan plan;
   plan.add_theta_deg(0);
   const std::string job = Submit(*jobs, Preset("thin-film-218.5"), plan);  // no worker: QUEUED
-  BackgroundProcess watch({BinaryPath("gonio"), "watch", job, "--coordinator", address},
-                          dir.File("watch"));
+  BackgroundProcess watch(
+      {BinaryPath("gonio"), "watch", job, "--coordinator", address, "--reconnect-for", "30"},
+      dir.File("watch"));
+  // Issue 27: without --reconnect-for the window is 600 s, not a fixed 30 s.
+  BackgroundProcess patient({BinaryPath("gonio"), "watch", job, "--coordinator", address},
+                            dir.File("patient"));
   ASSERT_TRUE(test_common::WaitUntil(
-      [&] { return (watch.Stdout() + watch.Stderr()).find("QUEUED") != std::string::npos; }, 20))
+      [&] {
+        return (watch.Stdout() + watch.Stderr()).find("QUEUED") != std::string::npos &&
+               (patient.Stdout() + patient.Stderr()).find("QUEUED") != std::string::npos;
+      },
+      20))
       << watch.Stdout() << watch.Stderr();
   coordinator->Signal(SIGKILL);
   ASSERT_TRUE(coordinator->WaitExit(10).has_value());
@@ -194,6 +202,9 @@ TEST(HardenProcessTest, B8WatchGivesUpOnlyAtTheEndOfItsReconnectWindow) {
   EXPECT_GE(seconds, 29.5) << watch.Stderr();  // the whole 30 s window, less timer slack
   EXPECT_LE(seconds, 45.0) << watch.Stderr();  // and not much more
   std::printf("watch gave up %.1f s after the coordinator died (window 30 s)\n", seconds);
+  EXPECT_TRUE(patient.running()) << "the default window is 600 s: " << patient.Stderr();
+  std::printf("a watch with the default window still waits %.1f s after\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - lost).count());
 }
 
 // B8: `gonio watch` follows a job across a coordinator outage and reports the job's end. The

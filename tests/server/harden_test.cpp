@@ -345,6 +345,36 @@ TEST_F(HardenTest, B7AnEmptyOrMissingStoreBesideJobDatabasesIsRefused) {
   EXPECT_NE(Open(), nullptr);
 }
 
+// Issue 27: a merge that failed (here its file cannot be written) can be retried once the cause
+// is gone: the kept results are merged again, without tracing anything again.
+TEST_F(HardenTest, AFailedMergeIsRetriedFromItsKeptResults) {
+  auto store = Open();
+  const std::string job = *store->SubmitJob(testing::FilmMaterial(), testing::SmallPlan());
+  const std::string blocker = dir_.path() + "/jobs/" + job + ".db/occupied";
+  fs::create_directories(blocker);  // the merge's write fails
+  const std::string w = *store->RegisterWorker("w", 1);
+  for (uint32_t i = 0; i < 3; ++i) {
+    const proto::Task t = **store->LeaseTask(w);
+    EXPECT_TRUE(*store->CompleteTask(w, t.lease_id(), testing::FakeTree(testing::SmallPlan(), i)));
+  }
+  EXPECT_EQ(store->GetJob(job)->state(), proto::FAILED);
+  EXPECT_THAT(store->GetJob(job)->error(), StartsWith("merge: "));
+  // Still blocked: it fails again, with the reason.
+  absl::StatusOr<proto::JobStatus> st = store->RetryJob(job);
+  ASSERT_TRUE(st.ok()) << st.status();
+  EXPECT_EQ(st->state(), proto::FAILED);
+  EXPECT_THAT(st->error(), StartsWith("merge: "));
+  fs::remove_all(dir_.path() + "/jobs/" + job + ".db");
+  st = store->RetryJob(job);
+  ASSERT_TRUE(st.ok()) << st.status();
+  EXPECT_EQ(st->state(), proto::SUCCEEDED) << st->error();
+  EXPECT_TRUE(store->GetArtifact(job).ok());
+  EXPECT_EQ(store->LeaseTask(w)->has_value(), false) << "nothing was traced again";
+  // A succeeded job is not retried.
+  EXPECT_EQ(store->RetryJob(job).status().code(), absl::StatusCode::kFailedPrecondition);
+  std::printf("failed merge retried: %s\n", proto::JobState_Name(st->state()).c_str());
+}
+
 // B9: a physically impossible layer is refused at submit, naming the field, and the bound is
 // the tracer's own: just above it traces, just below it the tracer refuses too.
 TEST_F(HardenTest, B9AnImpossiblyThinLayerIsRefusedAtSubmit) {
@@ -417,8 +447,11 @@ TEST_F(HardenTest, LimitsRefuseWhatOneRequestMayNotCost) {
   l->mutable_spheres()->set_count(10);
   EXPECT_TRUE(store->SubmitJob(spheres, two).ok());
 
-  EXPECT_TRUE(store->RegisterWorker("a", 1).ok());
-  EXPECT_TRUE(store->RegisterWorker("b", 1).ok());
+  const std::string a = *store->RegisterWorker("a", 1);
+  const std::string b = *store->RegisterWorker("b", 1);
+  // Both hold leases, so neither registration can make room (issue 27: an idle one would).
+  ASSERT_TRUE(store->LeaseTask(a)->has_value());
+  ASSERT_TRUE(store->LeaseTask(b)->has_value());
   absl::StatusOr<std::string> third = store->RegisterWorker("c", 1);
   EXPECT_EQ(third.status().code(), absl::StatusCode::kResourceExhausted);
   EXPECT_THAT(std::string(third.status().message()), StartsWith("at most 2 registered workers"));
