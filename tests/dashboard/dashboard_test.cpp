@@ -293,6 +293,9 @@ TEST_F(DashboardTest, AClientCannotCancelAnotherClientsJobAnAdminCanAndNoTokenGe
   EXPECT_FALSE(r["no_token_has_jobs"].get<bool>());
   EXPECT_EQ(r["no_token_api"]["status"].get<int>(), 401);
   EXPECT_EQ(r["no_token_api"]["body"]["code"].get<std::string>(), "UNAUTHENTICATED");
+  EXPECT_FALSE(r["client_lists_job"].get<bool>());
+  EXPECT_THAT(r["client_job_page"].get<std::string>(),
+              HasSubstr("bob may not see job " + job + " of alice"));
   EXPECT_TRUE(r["client_cancel_disabled"].get<bool>());
   EXPECT_EQ(r["client_api_cancel"]["status"].get<int>(), 403);
   EXPECT_EQ(r["client_api_cancel"]["body"]["code"].get<std::string>(), "PERMISSION_DENIED");

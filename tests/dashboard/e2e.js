@@ -5,8 +5,8 @@
 //                                                job, check the lobe, hover its brightest
 //                                                visible point
 //   node e2e.js roles  URL CLIENT_TOKEN ADMIN_TOKEN JOB SHOTS_DIR
-//                                                another client cannot cancel JOB, an admin can;
-//                                                no token gets the login page
+//                                                another client cannot see or cancel JOB (issue
+//                                                27), an admin can; no token gets the login page
 // Prints one line "RESULT {json}" on success; exits non-zero with the reason otherwise.
 'use strict';
 const puppeteer = require('puppeteer-core');
@@ -156,27 +156,26 @@ async function roles(url, clientToken, adminToken, job, shots) {
       await page.screenshot({ path: path.join(shots, 'login.png') });
       await ctx.close();
     }
-    // Another client: the button is disabled, and the API refuses.
+    // Another client: the job is not in its list, its page is the refusal (issue 27: a client
+    // sees its own jobs only), there is no button, and the API refuses the cancel even with the
+    // session's CSRF token.
     {
       const ctx = await browser.createBrowserContext();
       const page = await ctx.newPage();
       page.setDefaultTimeout(TIMEOUT);
       await login(page, url, clientToken);
+      out.client_lists_job = (await page.$(`tr[data-job="${job}"]`)) !== null;
       await page.goto(`${url}#/job/${job}`, { waitUntil: 'load' });
-      await page.waitForSelector('#cancel');
-      out.client_cancel_disabled = await page.$eval('#cancel', (b) => b.disabled);
+      await page.waitForSelector('#main p.error');
+      out.client_job_page = await page.$eval('#main p.error', (p) => p.textContent);
+      out.client_cancel_disabled = await page.$eval('#cancel', (b) => b.disabled).catch(() => true);
       out.client_api_cancel = await page.evaluate(async (j) => {
-        const r = await fetch(`/api/jobs/${j}/cancel`, { method: 'POST' });
+        const me = await (await fetch('/api/whoami')).json();
+        const r = await fetch(`/api/jobs/${j}/cancel`,
+                              { method: 'POST', headers: { 'X-Gonio-Csrf': me.csrf } });
         return { status: r.status, body: await r.json() };
       }, job);
-      await page.reload({ waitUntil: 'load' });
-      await page.waitForSelector('#job-state');
-      out.state_after_client = await page.$eval('#job-state', (s) => s.textContent);
       await ctx.close();
-    }
-    if (out.state_after_client !== 'QUEUED') {  // the client's cancel worked: say so now
-      console.log('RESULT ' + JSON.stringify(out));
-      return;
     }
     // An admin: clicking the button cancels; retry queues it again.
     {
@@ -185,6 +184,8 @@ async function roles(url, clientToken, adminToken, job, shots) {
       page.setDefaultTimeout(TIMEOUT);
       await login(page, url, adminToken);
       await page.goto(`${url}#/job/${job}`, { waitUntil: 'load' });
+      await page.waitForSelector('#job-state');
+      out.state_after_client = await page.$eval('#job-state', (s) => s.textContent);
       await page.waitForSelector('#cancel:not([disabled])');
       await page.click('#cancel');
       await page.waitForFunction(() => document.getElementById('job-state').textContent === 'CANCELLED');
