@@ -123,7 +123,11 @@ class GuardedQueue final : public httplib::TaskQueue {
 class GuardImpl final : public HttpGuard, public std::enable_shared_from_this<GuardImpl> {
  public:
   GuardImpl(const HttpGuardOptions& o, bool tls) : o_(o), tls_(tls) {}
-  ~GuardImpl() override { Stop(); }
+  ~GuardImpl() override {
+    Stop();
+    // The poller holds a reference: if it held the last, this runs on its own thread.
+    if (poller_.joinable()) poller_.detach();
+  }
 
   void set_port(int port) override {
     port_ = port;
