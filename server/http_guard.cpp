@@ -16,6 +16,7 @@
 #include <cstring>
 #include <map>
 #include <mutex>
+#include <set>
 #include <string>
 #include <thread>
 #include <utility>
@@ -224,6 +225,7 @@ class GuardImpl final : public HttpGuard, public std::enable_shared_from_this<Gu
             long(refused_));
       }
       ::shutdown(key.fd, SHUT_RDWR);
+      others_.insert(key);  // known, so the next connection is told apart from it
       pool_->enqueue(std::move(c.task));
       return;
     }
@@ -260,12 +262,19 @@ class GuardImpl final : public HttpGuard, public std::enable_shared_from_this<Gu
     }
     ::closedir(d);
     std::lock_guard lock(mu_);
-    Key out{-1, 0};
-    int n = 0;
-    for (const Key& k : found) {
-      if (conns_.count(k) == 0) out = k, ++n;
+    const std::set<Key> open(found.begin(), found.end());
+    for (auto it = others_.begin(); it != others_.end();) {
+      it = open.count(*it) != 0 ? std::next(it) : others_.erase(it);  // gone since
     }
-    return n == 1 ? out : Key{-1, 0};
+    // One is expected (every accept is followed by its enqueue); should there be more, the
+    // newest socket (the highest inode) is this one, and the others are remembered as known.
+    Key out{-1, 0};
+    for (const Key& k : found) {
+      if (conns_.count(k) != 0 || others_.count(k) != 0) continue;
+      if (out.fd >= 0) others_.insert(k.ino > out.ino ? out : k);
+      if (out.fd < 0 || k.ino > out.ino) out = k;
+    }
+    return out;
   }
 
   // Hands a connection to the pool; called with mu_ held.
@@ -342,6 +351,7 @@ class GuardImpl final : public HttpGuard, public std::enable_shared_from_this<Gu
   std::atomic<long> slow_closed_{0}, refused_{0};
   std::mutex mu_;
   std::map<Key, Conn> conns_;                  // guarded by mu_: waiting and running
+  std::set<Key> others_;                       // guarded by mu_: open, refused or untracked
   std::unique_ptr<httplib::ThreadPool> pool_;  // guarded by mu_
   bool stop_ = false;                          // guarded by mu_
   int wake_[2] = {-1, -1};

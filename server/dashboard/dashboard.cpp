@@ -114,7 +114,8 @@ std::string CookieToken(const httplib::Request& req) {
 }
 
 bool HasBearer(const httplib::Request& req) {
-  absl::string_view a = absl::StripAsciiWhitespace(req.get_header_value("Authorization"));
+  const std::string auth = req.get_header_value("Authorization");  // a copy: views need it alive
+  absl::string_view a = absl::StripAsciiWhitespace(auth);
   return a.size() > 7 && absl::EqualsIgnoreCase(a.substr(0, 7), "bearer ");
 }
 
