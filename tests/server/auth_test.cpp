@@ -319,7 +319,9 @@ TEST_F(AuthTest, AClientTokenCannotLeaseCompleteOrCancelAnotherClientsJob) {
   std::string job;
   ASSERT_TRUE(Submit(alice, &job).ok()) << Log();
   proto::JobStatus st;
-  ASSERT_TRUE(Get(bob, job, &st).ok()) << Log();  // reading is allowed
+  // Issue 27: another client may not even read it; its owner may.
+  EXPECT_CODE(Get(bob, job, &st), PERMISSION_DENIED);
+  ASSERT_TRUE(Get(alice, job, &st).ok()) << Log();
   EXPECT_EQ(st.owner(), "alice");
 
   EXPECT_CODE(Register(bob, nullptr), PERMISSION_DENIED);

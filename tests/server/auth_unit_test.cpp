@@ -43,17 +43,27 @@ TEST(ParseTokens, NamesTheFileAndLineOfABadEntry) {
     std::string text, says;
   };
   for (const Case& c :
-       std::vector<Case>{{std::string(kT1) + " client", "tokens.txt:1: expected `TOKEN ROLE NAME`"},
+       std::vector<Case>{{std::string(kT1) + " client", "tokens.txt:1: expected `TOKEN ROLE NAME"},
                          {"\n" + std::string(kT1) + " root alice", "tokens.txt:2: role 'root'"},
                          {"short client alice", "tokens.txt:1: token shorter than 16"},
                          {std::string(kT1) + " client a\n" + kT1 + " worker b",
                           "tokens.txt:2: token given twice"},
-                         {std::string(kT1) + " client a b", "expected `TOKEN ROLE NAME`"}}) {
+                         {std::string(kT1) + " client a b c", "expected `TOKEN ROLE NAME"}}) {
     absl::StatusOr<std::map<std::string, Caller>> t = ParseTokens(c.text, "tokens.txt");
     ASSERT_FALSE(t.ok()) << c.text;
     EXPECT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
     EXPECT_THAT(std::string(t.status().message()), HasSubstr(c.says));
   }
+}
+
+// Issue 27: an optional fourth field names the caller's groups, comma-separated.
+TEST(ParseTokens, AFourthFieldNamesGroups) {
+  absl::StatusOr<std::map<std::string, Caller>> t =
+      ParseTokens(std::string(kT1) + " client alice optics,lab", "tokens.txt");
+  ASSERT_TRUE(t.ok()) << t.status();
+  ASSERT_EQ(t->size(), 1u);
+  EXPECT_EQ(t->begin()->second.name, "alice");
+  EXPECT_THAT(t->begin()->second.groups, ::testing::ElementsAre("optics", "lab"));
 }
 
 TEST(MethodAllowed, EachRoleReachesItsServicesOnly) {

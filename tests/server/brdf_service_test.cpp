@@ -129,7 +129,14 @@ class BrdfServiceTest : public ::testing::Test {
     {
       grpc::ClientContext ctx;
       proto::SubmitRequest req;
+      // The film over a diffuse backing: a glossy lobe of reflectance ~0.5 is plausible for it
+      // (on a black backing the film reflects at most 0.465, and the coordinator would refuse
+      // the tree, issue 27).
       *req.mutable_material() = testing::FilmMaterial();
+      proto::Backing* backing = req.mutable_material()->mutable_backing();
+      backing->set_kind(proto::Backing::LAMBERTIAN);
+      backing->mutable_reflectance()->add_wavelength_nm(550);
+      backing->mutable_reflectance()->add_value(0.8);
       *req.mutable_plan() = plan;
       EXPECT_TRUE(jobs_->Submit(&ctx, req, &submitted).ok());
     }

@@ -94,7 +94,10 @@ proto::JobStatus Get(proto::JobService::Stub& jobs, const std::string& id) {
 TEST(HardenProcessTest, B1AHugePlanIsRefusedWithinBoundedMemory) {
   TempDir dir("gonio-harden-b1");
   std::string address;
-  auto coordinator = StartCoordinator(dir.File("data"), 0, {}, &address);
+  // The plan is 786 KB: past the default --max-plan-bytes (issue 27), which would refuse it
+  // before the direction count this test is about.
+  auto coordinator =
+      StartCoordinator(dir.File("data"), 0, {"--max-plan-bytes", "67108864"}, &address);
   auto jobs =
       proto::JobService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
   proto::SubmitRequest req;
