@@ -30,7 +30,8 @@ add_library(gonio_proto
   optical_constants.cpp
   optical_constants_library.cpp
   plan.cpp
-  channel.cpp)
+  channel.cpp
+  unknown_fields.cpp)
 add_library(gonio::proto ALIAS gonio_proto)
 target_include_directories(gonio_proto PUBLIC ${GEN_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/include
                                        PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -4,9 +4,11 @@ add_library(gonio_server
   job_finish.cpp
   job_attempts.cpp
   job_detail.cpp
+  job_listing.cpp
   auth.cpp
   metrics.cpp
   metrics_http.cpp
+  http_guard.cpp
   rpc_metrics.cpp
   coordinator.cpp)
 add_library(gonio::server ALIAS gonio_server)

@@ -15,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
+#include "gonio/proto/unknown_fields.h"
 #include "gonio/storage/brdf.h"
 #include "spdlog/spdlog.h"
 #include "sqlite_db.h"
@@ -242,6 +243,23 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const JobStoreOptions& 
       return OrphanedJobs(store_path, exists ? "empty (0 bytes)" : "missing", databases, jobs_dir);
     }
   }
+  // Issue 27: an emptied store is refused whatever else is present: truncated to 0 bytes with
+  // only unfinished jobs (no databases yet) it used to start empty, silently losing them. A store
+  // that is missing altogether starts afresh, unless its write-ahead log is still there.
+  {
+    std::error_code size_ec;
+    const bool exists = fs::exists(store_path, size_ec);
+    const bool empty = exists && fs::file_size(store_path, size_ec) == 0 && !size_ec;
+    const bool wal = fs::exists(store_path + "-wal", size_ec);
+    if (empty || (!exists && wal)) {
+      ::close(lock_fd);
+      return absl::FailedPreconditionError(absl::StrCat(
+          store_path, " is ", empty ? "empty (0 bytes)" : "missing beside its write-ahead log",
+          ": its jobs are lost, and starting would hide that. Restore it from a backup, or remove ",
+          store_path, empty ? "" : " and its -wal and -shm files",
+          " to start deliberately with an empty store"));
+    }
+  }
   auto db = Database::Open(store_path);
   if (!db.ok()) {
     ::close(lock_fd);
@@ -408,6 +426,15 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
                                                    options_.max_material_bytes,
                                                    " (the coordinator's --max-material-bytes)"));
   }
+  // So is the plan (issue 27: a 52 MB plan padded with an unknown field was stored and sent with
+  // every lease); neither may carry fields this build does not know, which protobuf would keep.
+  GONIO_RETURN_IF_ERROR(proto::RefuseUnknownFields(material, "material"));
+  GONIO_RETURN_IF_ERROR(proto::RefuseUnknownFields(plan_in, "plan"));
+  if (const size_t bytes = plan_in.ByteSizeLong(); bytes > options_.max_plan_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat("plan: ", bytes, " bytes, at most ",
+                                                   options_.max_plan_bytes,
+                                                   " (the coordinator's --max-plan-bytes)"));
+  }
   if (absl::Status s = proto::ValidateMaterial(material, options_.material_limits); !s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("material.", std::string(s.message())));
   }
@@ -514,26 +541,6 @@ absl::StatusOr<std::string> JobStore::JobOwner(const std::string& job_id) {
   return q.Text(0);
 }
 
-absl::StatusOr<std::vector<proto::JobStatus>> JobStore::ListJobs() {
-  std::lock_guard lock(mu_);
-  const int64_t now = Now();
-  std::vector<std::string> ids;
-  {
-    GONIO_ASSIGN_OR_RETURN(q, db_->Prepare("SELECT id FROM jobs ORDER BY created_ms, rowid"));
-    for (;;) {
-      GONIO_ASSIGN_OR_RETURN(row, q.Step());
-      if (!row) break;
-      ids.push_back(q.Text(0));
-    }
-  }
-  std::vector<proto::JobStatus> out;
-  for (const std::string& id : ids) {
-    GONIO_ASSIGN_OR_RETURN(st, StatusLocked(id, now));
-    out.push_back(std::move(st));
-  }
-  return out;
-}
-
 absl::StatusOr<proto::JobStatus> JobStore::CancelJob(const std::string& job_id) {
   absl::StatusOr<proto::JobStatus> out;
   {
@@ -596,9 +603,31 @@ absl::StatusOr<std::string> JobStore::RegisterWorker(const std::string& name, ui
     c.Bind(1, now - horizon_ms);
     GONIO_ASSIGN_OR_RETURN(crow, c.Step());
     if (crow && c.Int(0) >= options_.max_workers) {
-      return absl::ResourceExhaustedError(absl::StrCat(
-          "at most ", options_.max_workers, " registered workers (the coordinator's ",
-          "--max-workers); ", c.Int(0), " have been seen in the last ", horizon_ms / 1000, " s"));
+      // Issue 27: 10,000 Registers with the shared worker token locked real workers out for the
+      // whole horizon. The registration seen longest ago that holds no lease makes room (a live
+      // worker is seen at every lease poll; one dropped this way re-registers on NOT_FOUND).
+      GONIO_ASSIGN_OR_RETURN(
+          stale, db_->Prepare("SELECT w.id FROM workers w WHERE NOT EXISTS (SELECT 1 FROM tasks t "
+                              "WHERE t.worker_id = w.id AND t.state = 'LEASED') "
+                              "ORDER BY w.last_seen_ms, w.registered_ms LIMIT 1"));
+      GONIO_ASSIGN_OR_RETURN(srow, stale.Step());
+      if (!srow) {
+        return absl::ResourceExhaustedError(absl::StrCat(
+            "at most ", options_.max_workers, " registered workers (the coordinator's ",
+            "--max-workers); ", c.Int(0), " have been seen in the last ", horizon_ms / 1000,
+            " s, every one holding a lease"));
+      }
+      const std::string dropped = stale.Text(0);
+      GONIO_ASSIGN_OR_RETURN(d, db_->Prepare("DELETE FROM workers WHERE id = ?"));
+      d.Bind(1, dropped);
+      GONIO_RETURN_IF_ERROR(d.Run());
+      ++dropped_registrations_;
+      if (dropped_registrations_ % 1000 == 1) {
+        spdlog::warn(
+            "worker registry full (--max-workers {}): dropped idle registration {} to "
+            "make room ({} so far)",
+            options_.max_workers, dropped, dropped_registrations_);
+      }
     }
     id = RandomId("w-", 12);
     GONIO_ASSIGN_OR_RETURN(
@@ -839,8 +868,8 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
     GONIO_ASSIGN_OR_RETURN(swept, SweepLocked(now));
     GONIO_ASSIGN_OR_RETURN(
         q,
-        db_->Prepare("SELECT t.job_id, t.idx, j.plan, t.leased_ms FROM tasks t JOIN jobs j ON "
-                     "j.id = t.job_id "
+        db_->Prepare("SELECT t.job_id, t.idx, j.plan, t.leased_ms, j.material FROM tasks t JOIN "
+                     "jobs j ON j.id = t.job_id "
                      "WHERE t.lease_id = ? AND t.worker_id = ? AND t.state = 'LEASED' AND j.state "
                      "= 'RUNNING'"));
     q.Bind(1, lease_id).Bind(2, worker_id);
@@ -857,12 +886,15 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
     const int64_t leased_ms = q.Int(3);
     proto::SamplingPlan plan;
     plan.ParseFromString(q.Blob(2));
+    proto::Material material;
+    material.ParseFromString(q.Blob(4));
     // Issue 13, B2: a result is checked before it counts, so a forged or broken tree fails this
     // attempt (and names the worker) instead of the whole job at merge, or worse, being served.
     std::string bad;
     if (tree.task_index() != static_cast<uint32_t>(idx)) {
       bad = absl::StrCat("result is for task ", tree.task_index(), ", leased task ", idx);
-    } else if (absl::Status s = storage::CheckCaptureTree(plan, uint32_t(idx), tree); !s.ok()) {
+    } else if (absl::Status s = storage::CheckCaptureTree(material, plan, uint32_t(idx), tree);
+               !s.ok()) {
       bad = std::string(s.message());
     }
     if (!bad.empty()) {

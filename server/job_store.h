@@ -82,6 +82,7 @@ struct JobStoreOptions {
   proto::PlanLimits plan_limits;
   proto::MaterialLimits material_limits;
   size_t max_material_bytes = 1 << 20;  // the serialized material, stored and sent with leases
+  size_t max_plan_bytes = 256 << 10;    // the serialized plan, likewise (issue 27)
   int max_workers = 10000;              // workers seen within the ListWorkers horizon
   // Counters and histograms to feed (server/metrics.h); may be null. Must outlive the store.
   Metrics* metrics = nullptr;
@@ -109,7 +110,9 @@ class JobStore {
   JobStore& operator=(const JobStore&) = delete;
 
   // Validates (after proto::WithDefaults) and stores the job; returns its id ("j-" + 12 hex).
-  // INVALID_ARGUMENT whose message starts with "material." or "plan." and the field's path.
+  // INVALID_ARGUMENT whose message starts with "material." or "plan." and the field's path; also
+  // for a material or plan over its byte limit, or carrying a field this build does not know
+  // (named by its path and number, proto::RefuseUnknownFields).
   // `owner` is the submitting client's name (empty without tokens), kept for JobOwner.
   // `priority` outside [kMinPriority, kMaxPriority] is INVALID_ARGUMENT naming "priority".
   absl::StatusOr<std::string> SubmitJob(const proto::Material& material,
@@ -129,7 +132,21 @@ class JobStore {
   // Who submitted the job ('' for a job submitted without tokens); NOT_FOUND.
   absl::StatusOr<std::string> JobOwner(const std::string& job_id);
   absl::StatusOr<proto::JobStatus> GetJob(const std::string& job_id);  // NOT_FOUND
-  absl::StatusOr<std::vector<proto::JobStatus>> ListJobs();            // oldest first
+  // Jobs oldest first (newest first with `newest_first`), each with its owner; with `owners`, only
+  // the jobs those names submitted (issue 27: a client lists its own and its groups' jobs). Paged
+  // (server/job_listing.cpp): at most `limit` jobs (0: all) after the position `page_token` names
+  // (empty: from the oldest); `next_page_token`, when given, is set to the token of the next page,
+  // or empty after the last. A token that does not parse is INVALID_ARGUMENT naming page_token.
+  absl::StatusOr<std::vector<proto::JobStatus>> ListJobs(
+      const std::optional<std::set<std::string>>& owners = std::nullopt,
+      const std::string& page_token = "", int limit = 0, std::string* next_page_token = nullptr,
+      bool newest_first = false);
+  // Removes a SUCCEEDED, FAILED or CANCELLED job: its rows (job, tasks, results, attempts, owner)
+  // and its database file. NOT_FOUND; FAILED_PRECONDITION for a job still QUEUED or RUNNING
+  // (cancel it first) or being merged.
+  absl::Status DeleteJob(const std::string& job_id);
+  // Retention: deletes every finished job last updated before `cutoff_unix_ms`; returns how many.
+  absl::StatusOr<int> DeleteFinishedBefore(int64_t cutoff_unix_ms);
   // QUEUED/RUNNING -> CANCELLED; cancelling a CANCELLED job is a no-op; a SUCCEEDED or FAILED
   // job is FAILED_PRECONDITION.
   absl::StatusOr<proto::JobStatus> CancelJob(const std::string& job_id);
@@ -137,13 +154,17 @@ class JobStore {
   absl::StatusOr<proto::JobDetail> GetJobDetail(const std::string& job_id);
   // FAILED/CANCELLED -> QUEUED (RUNNING when some tasks are DONE): every task not DONE is queued
   // again with no attempts used, its lease dropped (a late completion of it is ignored); DONE
-  // results are kept and the error cleared. FAILED_PRECONDITION for a job in another state, or
-  // one whose tasks are all DONE (its merge failed: submit it again). NOT_FOUND.
+  // results are kept and the error cleared. A FAILED job whose tasks are all DONE and whose merge
+  // failed (a full disk) is merged again from its kept results before this returns (issue 27).
+  // FAILED_PRECONDITION for a job in another state, or one done and not failed in its merge.
+  // NOT_FOUND.
   absl::StatusOr<proto::JobStatus> RetryJob(const std::string& job_id);
   // The database of a SUCCEEDED job; NOT_FOUND, or FAILED_PRECONDITION naming the state.
   absl::StatusOr<JobArtifact> GetArtifact(const std::string& job_id);
 
-  // Returns the new worker's id ("w-" + 12 hex). RESOURCE_EXHAUSTED past max_workers.
+  // Returns the new worker's id ("w-" + 12 hex). At max_workers seen lately, the registration
+  // seen longest ago that holds no lease is dropped to make room (issue 27; its worker gets
+  // NOT_FOUND and registers again); RESOURCE_EXHAUSTED only when every one holds a lease.
   absl::StatusOr<std::string> RegisterWorker(const std::string& name, uint32_t threads);
   // The next task (oldest job first, lowest index first), after re-queueing expired leases; an
   // empty optional when there is none. NOT_FOUND when the worker is not registered.
@@ -213,6 +234,8 @@ class JobStore {
                                     int64_t now);
   static absl::Status CheckPriority(int priority);
   absl::Status FailJobLocked(const std::string& job_id, const std::string& error, int64_t now);
+  // Deletes a finished job's rows; returns the database file to remove (may be empty).
+  absl::StatusOr<std::string> DeleteJobLocked(const std::string& job_id);
 
   // Merges and writes a job whose tasks are all DONE; takes mu_ itself, not during the merge.
   void FinalizeJob(const std::string& job_id);
@@ -227,6 +250,7 @@ class JobStore {
   // Jobs whose merge failed when the failure could not be written either: job id -> error.
   std::map<std::string, std::string> held_failures_;  // guarded by mu_
   int64_t last_alive_mark_ms_ = 0;                    // guarded by mu_
+  int64_t dropped_registrations_ = 0;                 // guarded by mu_
   mutable std::mutex change_mu_;
   mutable std::condition_variable change_cv_;
   uint64_t changes_ = 0;  // guarded by change_mu_

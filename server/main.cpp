@@ -47,6 +47,15 @@ int main(int argc, char** argv) {
                  "largest material accepted by Submit, serialized, in bytes")
       ->capture_default_str()
       ->check(CLI::Range(size_t(1) << 10, size_t(64) << 20));
+  app.add_option("--retention-days", options.retention_days,
+                 "delete finished jobs (and their databases) this many days after they end; 0 "
+                 "keeps them until `gonio delete`")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e5));
+  app.add_option("--max-plan-bytes", options.max_plan_bytes,
+                 "largest sampling plan accepted by Submit, serialized, in bytes")
+      ->capture_default_str()
+      ->check(CLI::Range(size_t(1) << 10, size_t(64) << 20));
   app.add_option("--max-directions", options.plan_limits.max_directions,
                  "incident directions (tasks) per job at most")
       ->capture_default_str()
@@ -96,6 +105,19 @@ int main(int argc, char** argv) {
   app.add_option("--http-listen", dashboard.listen_address,
                  "serve the web dashboard on HOST:PORT (port 0 picks one, printed at start; HTTPS "
                  "with --tls-cert); off by default");
+  app.add_option("--http-host", dashboard.allowed_hosts,
+                 "a host name the dashboard is reached by (repeatable); requests naming another "
+                 "Host are refused. Loopback names and the --http-listen host are always allowed")
+      ->type_name("NAME");
+  app.add_option("--http-max-connections", dashboard.max_connections,
+                 "dashboard connections open at most; at the limit the longest-waiting one whose "
+                 "request has not arrived is closed")
+      ->capture_default_str()
+      ->check(CLI::Range(4, 100000));
+  app.add_option("--http-header-seconds", dashboard.header_seconds,
+                 "seconds a dashboard request may take to arrive whole (slow clients are closed)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.5, 3600.0));
   app.add_option("--http-max-grid", dashboard.max_grid_points,
                  "directions per dashboard grid request at most")
       ->capture_default_str()

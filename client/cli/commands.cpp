@@ -15,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "delete_command.h"
 #include "export_command.h"
 #include "fit_command.h"
 #include "gonio/client/embedded.h"
@@ -36,6 +37,7 @@
 #include "sampling_flags.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
+#include "terminal_text.h"
 
 namespace gonio::client {
 namespace {
@@ -76,9 +78,9 @@ std::string Age(int64_t unix_ms) {
 }
 
 void PrintStatus(const proto::JobStatus& s) {
-  std::printf("job       %s\n", s.job_id().c_str());
+  std::printf("job       %s\n", internal::TerminalSafe(s.job_id()).c_str());
   std::printf("state     %s\n", proto::JobState_Name(s.state()).c_str());
-  std::printf("material  %s\n", s.material_name().c_str());
+  std::printf("material  %s\n", internal::TerminalSafe(s.material_name()).c_str());
   std::printf("priority  %d\n", s.priority());
   std::printf("tasks     %u/%u done, %u running\n", s.tasks_done(), s.tasks_total(),
               s.tasks_running());
@@ -88,7 +90,7 @@ void PrintStatus(const proto::JobStatus& s) {
   if (s.database_bytes() > 0) {
     std::printf("database  %llu bytes\n", static_cast<unsigned long long>(s.database_bytes()));
   }
-  if (!s.error().empty()) std::printf("error     %s\n", s.error().c_str());
+  if (!s.error().empty()) std::printf("error     %s\n", internal::TerminalSafe(s.error()).c_str());
   std::printf("updated   %s\n", Age(s.updated_unix_ms()).c_str());
 }
 
@@ -132,6 +134,12 @@ struct Options {
   bool quiet = false;
   // status, watch, cancel, download
   std::string job;
+  // watch: how long to wait for a coordinator that went away (issue 27: a fixed 30 s gave up
+  // during a longer restart)
+  double reconnect_for = 600;
+  // list: one page (issue 27)
+  uint32_t list_limit = 0;
+  std::string page_token;
   // info, albedo, eval
   std::string db;
   double theta = 0, phi = 0;
@@ -240,21 +248,35 @@ absl::Status CmdStatus(const Options& o) {
 
 absl::Status CmdList(const Options& o) {
   auto jobs = proto::JobService::NewStub(MakeChannel(o.coordinator));
+  // One page with --limit or --page-token (its next_page_token printed); else every page.
+  const bool one_page = o.list_limit > 0 || !o.page_token.empty();
+  proto::ListJobsRequest request;
+  request.set_limit(o.list_limit);
+  request.set_page_token(o.page_token);
   proto::ListJobsResponse response;
-  grpc::ClientContext context;
-  SetDeadline(context, kCallSeconds);
-  if (absl::Status s =
-          RpcStatus(jobs->List(&context, proto::ListJobsRequest(), &response), o, "list");
-      !s.ok()) {
-    return s;
+  for (;;) {
+    proto::ListJobsResponse page;
+    grpc::ClientContext context;
+    SetDeadline(context, kCallSeconds);
+    if (absl::Status s = RpcStatus(jobs->List(&context, request, &page), o, "list"); !s.ok()) {
+      return s;
+    }
+    for (proto::JobStatus& j : *page.mutable_jobs()) *response.add_jobs() = std::move(j);
+    response.set_next_page_token(page.next_page_token());
+    if (one_page || page.next_page_token().empty()) break;
+    request.set_page_token(page.next_page_token());
   }
   if (o.json) return PrintProtoJson(response);
+  if (!response.next_page_token().empty()) {
+    std::fprintf(stderr, "more: gonio list --page-token %s\n", response.next_page_token().c_str());
+  }
   std::printf("%-36s  %-9s  %9s  %-24s  %s\n", "JOB", "STATE", "TASKS", "MATERIAL", "ERROR");
   for (const proto::JobStatus& j : response.jobs()) {
-    std::printf("%-36s  %-9s  %9s  %-24s  %s\n", j.job_id().c_str(),
+    std::printf("%-36s  %-9s  %9s  %-24s  %s\n", internal::TerminalSafe(j.job_id()).c_str(),
                 proto::JobState_Name(j.state()).c_str(),
                 absl::StrCat(j.tasks_done(), "/", j.tasks_total()).c_str(),
-                j.material_name().c_str(), j.error().c_str());
+                internal::TerminalSafe(j.material_name()).c_str(),
+                internal::TerminalSafe(j.error()).c_str());
   }
   return absl::OkStatus();
 }
@@ -276,8 +298,8 @@ absl::Status CmdWorkers(const Options& o) {
     const std::string task =
         w.busy() ? absl::StrCat(w.current_job_id(), "/", w.current_task_index()) : "-";
     std::printf("%-36s  %-20s  %7u  %-5s  %-40s  %6llu  %s\n", w.worker_id().c_str(),
-                w.name().c_str(), w.threads(), w.busy() ? "yes" : "no", task.c_str(),
-                static_cast<unsigned long long>(w.tasks_completed()),
+                internal::TerminalSafe(w.name()).c_str(), w.threads(), w.busy() ? "yes" : "no",
+                task.c_str(), static_cast<unsigned long long>(w.tasks_completed()),
                 Age(w.last_seen_unix_ms()).c_str());
   }
   return absl::OkStatus();
@@ -286,8 +308,8 @@ absl::Status CmdWorkers(const Options& o) {
 absl::Status CmdWatch(const Options& o) {
   auto jobs = proto::JobService::NewStub(MakeChannel(o.coordinator));
   internal::ProgressBar bar(stderr);
-  absl::StatusOr<proto::JobStatus> status =
-      WatchJob(*jobs, o.job, [&](const proto::JobStatus& s) { bar.Update(s); });
+  absl::StatusOr<proto::JobStatus> status = WatchJob(
+      *jobs, o.job, [&](const proto::JobStatus& s) { bar.Update(s); }, o.reconnect_for);
   bar.Finish();
   if (!status.ok()) return status.status();
   if (status->state() != proto::SUCCEEDED) {
@@ -682,7 +704,12 @@ int RunCommandLine(int argc, char** argv) {
   add_coordinator(status);
   add_json(status);
 
-  CLI::App* list = add("list", "all jobs", CmdList);
+  CLI::App* list = add("list", "the jobs you may see (an admin: all), oldest first", CmdList);
+  list->add_option("--limit", o.list_limit, "one page of at most N jobs (1 to 500)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 500));
+  list->add_option("--page-token", o.page_token, "the page after this token (from the last page)")
+      ->type_name("TOKEN");
   add_coordinator(list);
   add_json(list);
 
@@ -693,6 +720,11 @@ int RunCommandLine(int argc, char** argv) {
   CLI::App* watch =
       add("watch", "follow a job until it ends; exit 0 only if it succeeded", CmdWatch);
   watch->add_option("JOB", o.job, "job id")->required();
+  watch
+      ->add_option("--reconnect-for", o.reconnect_for,
+                   "seconds to keep reconnecting to a coordinator that went away (default 600)")
+      ->type_name("SECONDS")
+      ->check(CLI::Range(0.0, 1e6));
   add_coordinator(watch);
 
   CLI::App* cancel = add("cancel", "cancel a job", CmdCancel);
@@ -763,6 +795,7 @@ int RunCommandLine(int argc, char** argv) {
   internal::AddLogsCommand(&app, select);
   internal::AddPriorityCommand(&app, select);
   internal::AddIndexCommand(&app, select);
+  internal::AddDeleteCommand(&app, select);
 
   try {
     app.parse(argc, argv);
@@ -785,7 +818,7 @@ int RunCommandLine(int argc, char** argv) {
   const absl::Status s = command(o);
   if (!s.ok()) {
     std::fflush(stdout);
-    std::fprintf(stderr, "gonio: %s\n", std::string(s.message()).c_str());
+    std::fprintf(stderr, "gonio: %s\n", internal::TerminalSafe(std::string(s.message())).c_str());
   }
   return ExitCode(s);
 }

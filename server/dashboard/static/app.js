@@ -24,7 +24,10 @@ function el(tag, attrs = {}, ...children) {
 }
 
 async function api(path, options = {}) {
-  const r = await fetch(path, Object.assign({ credentials: 'same-origin' }, options));
+  // POSTs carry the session's CSRF token (GET /api/whoami), which the server requires.
+  const o = Object.assign({ credentials: 'same-origin' }, options);
+  if (o.method === 'POST') o.headers = Object.assign({ 'X-Gonio-Csrf': me.csrf || '' }, o.headers || {});
+  const r = await fetch(path, o);
   let body = null;
   try { body = await r.json(); } catch (e) { body = { code: 'UNKNOWN', message: `HTTP ${r.status}` }; }
   if (!r.ok) {
@@ -86,12 +89,22 @@ async function showJobs(main) {
   table.append(head, tbody);
   let first = true;
   const gen = generation;
+  // Pages of 100, newest first (the API is paged, issue 27); `tokens` are the pages seen so far.
+  const tokens = [''];
+  let page = 0;
+  const nav = el('p', { class: 'pages' });
+  const go = (d) => { page += d; first = true; tick(); };
   const tick = async () => {
     if (gen !== generation) return;
     try {
-      const r = await api('/api/jobs');
+      const t = tokens[page];
+      const r = await api(`/api/jobs?order=newest&limit=100${t ? `&page_token=${encodeURIComponent(t)}` : ''}`);
       if (gen !== generation) return;
-      const jobs = (r.jobs || []).slice().reverse();  // newest first
+      const jobs = r.jobs || [];
+      if (r.next_page_token) tokens[page + 1] = r.next_page_token;
+      nav.replaceChildren(
+        el('button', { id: 'newer', disabled: page === 0, onclick: () => go(-1) }, '← Newer'), ' ',
+        el('button', { id: 'older', disabled: !r.next_page_token, onclick: () => go(1) }, 'Older →'));
       tbody.replaceChildren(...jobs.map((j) => el('tr', { 'data-job': j.job_id },
         el('td', {}, el('a', { href: `#/job/${j.job_id}` }, j.job_id)),
         el('td', {}, j.material_name),
@@ -103,7 +116,8 @@ async function showJobs(main) {
       if (first) {
         main.replaceChildren(el('h1', {}, 'Jobs'),
                              jobs.length ? el('div', { class: 'scroll' }, table)
-                                         : el('p', {}, 'No jobs yet: gonio submit MATERIAL'));
+                                         : el('p', {}, 'No jobs yet: gonio submit MATERIAL'),
+                             nav);
         first = false;
       }
     } catch (e) { toast(e.message); }
@@ -231,6 +245,7 @@ window.addEventListener('hashchange', route);
 (async () => {
   try {
     me = await api('/api/whoami');
+    window.gonioCsrf = me.csrf;
     document.getElementById('whoami').textContent =
       me.tokens_required ? `${me.name} (${me.role})` : 'no tokens: everyone is admin';
     if (!me.tokens_required) document.getElementById('logout').hidden = true;

@@ -26,8 +26,12 @@ struct CoordinatorOptions {
   proto::PlanLimits plan_limits;          // directions per job (checked in 64 bits), rays
   proto::MaterialLimits material_limits;  // layers, inclusions per layer and tile
   size_t max_material_bytes = 1 << 20;    // a submitted material, serialized
+  size_t max_plan_bytes = 256 << 10;      // a submitted sampling plan, serialized (issue 27)
   int max_workers = 10000;                // registered workers seen lately
   int max_watch_streams = 1000;           // Watch streams open at once (each holds a thread)
+  // Retention (issue 27): finished jobs last updated longer ago than this are deleted, with their
+  // databases (checked every tenth of that, 1 s to 1 min); 0 keeps them until `gonio delete`.
+  double retention_days = 0;
   // Security (issue 13; server/auth.h has the rules): TLS certificate chain and key (PEM files),
   // the CA that client certificates must be signed by (mutual TLS), the tokens file, and whether
   // a non-loopback listen address may go without TLS and tokens. Empty: plaintext, no checks.
@@ -58,7 +62,11 @@ struct CoordinatorOptions {
 // (UNAUTHENTICATED / PERMISSION_DENIED); a job records its submitter, and a client role cancels
 // only its own jobs. InProcessChannel calls skip the token check; with tokens they cannot submit
 // or cancel.
-// JobService.SetPriority and GetJobLogs, like Cancel, serve the job's owner or an admin only.
+// Ownership (issue 27): a client sees (Get, List, Watch, Detail, GetJobLogs, and BrdfService's
+// Describe, Download, Evaluate, Sample, Pdf, Albedo) its own jobs and those of the names sharing
+// a group with it in the tokens file, and changes (Cancel, SetPriority, Retry) its own only; an
+// admin acts on any job. Another's job is PERMISSION_DENIED naming the caller, the job and its
+// owner; List leaves it out.
 class CoordinatorServer {
  public:
   // Opens (or creates) the job store in data_dir, resumes unfinished jobs, starts serving.
