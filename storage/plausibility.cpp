@@ -24,11 +24,16 @@ std::array<double, 2> InterfaceReflection(double na, double nb, double s) {
   return {std::abs(rs), std::abs(rp)};
 }
 
+// A stack of flat layers of real, constant indices: the bound below holds for it. Flakes scatter
+// like inclusions, and a refractive_index override (issue 28: a metal's complex index, a
+// dispersive one) reflects more than any real index would -- no bound there.
 bool IsFlatStack(const proto::Material& m) {
   if (m.backing().kind() == proto::Backing::LAMBERTIAN) return false;
+  if (m.backing().has_refractive_index() || m.has_ambient_refractive_index()) return false;
   for (const proto::Layer& l : m.layers()) {
     if (l.top().shape_case() == proto::Interface::kGaussian) return false;
-    if (l.has_spheres() || l.has_platelets()) return false;
+    if (l.has_spheres() || l.has_platelets() || l.has_flakes()) return false;
+    if (l.has_refractive_index()) return false;
   }
   return true;
 }

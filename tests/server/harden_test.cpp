@@ -8,6 +8,7 @@
 #include <sqlite3.h>
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -552,8 +553,9 @@ TEST_F(HardenTest, B3AMergeThatCannotBeWrittenFailsTheJobEvenWhenTheStoreCannotR
             1);
 }
 
-// The checks refuse no honest result: trees the tracer makes of every kind of shipped material
-// (thin film, glass pane, rough interface, pigment spheres, platelets, absorbing glass) pass.
+// The checks refuse no honest result: trees the tracer makes of every shipped preset (thin film,
+// glass pane, rough interface, pigment spheres, platelets, absorbing glass, and the metals, flakes
+// and complex films of issue 28, which a bound for real indices once refused) pass.
 TEST(HardenCheckTest, RealTreesOfEveryKindOfMaterialPassTheCompletionCheck) {
   proto::SamplingPlan plan;
   plan.add_theta_deg(0);
@@ -562,9 +564,15 @@ TEST(HardenCheckTest, RealTreesOfEveryKindOfMaterialPassTheCompletionCheck) {
   plan = proto::WithDefaults(plan);
   worker::TraceOptions trace;
   trace.threads = 2;
-  for (const char* preset : {"thin-film-310.5", "thin-film-667.0", "glass-pane",
-                             "rough-interface-1.5", "paint-particle-20", "paint-rough-1.5", "pearl",
-                             "sunglasses", "ar-coated-matte", "film-on-lambertian"}) {
+  std::vector<std::string> presets;
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::string(GONIO_SOURCE_DIR) + "/client/presets")) {
+    if (e.path().extension() == ".textproto") presets.push_back(e.path().stem().string());
+  }
+  std::sort(presets.begin(), presets.end());
+  EXPECT_GE(presets.size(), 25u);
+  for (const std::string& name : presets) {
+    const char* preset = name.c_str();
     absl::StatusOr<proto::Material> m = proto::LoadMaterialFile(
         std::string(GONIO_SOURCE_DIR) + "/client/presets/" + preset + ".textproto");
     ASSERT_TRUE(m.ok()) << m.status();
