@@ -541,10 +541,12 @@ absl::Status ValidateMaterial(const Material& m, const MaterialLimits& limits) {
   } else if (b.has_index()) {
     if (absl::Status s = ValidateIndex(b.index(), "backing.index"); !s.ok()) return s;
   }
-  if (b.kind() == Backing::LAMBERTIAN) {
-    if (b.reflectance().value_size() == 0) {
-      return Invalid("backing.reflectance", "a LAMBERTIAN backing needs a reflectance spectrum");
-    }
+  if (b.kind() == Backing::LAMBERTIAN && b.reflectance().value_size() == 0) {
+    return Invalid("backing.reflectance", "a LAMBERTIAN backing needs a reflectance spectrum");
+  }
+  // Checked whatever the kind: another kind ignores it, but a file that carries a NaN there must
+  // still be refused rather than fail to read back what it wrote (found by Fuzz.material).
+  if (b.has_reflectance()) {
     if (absl::Status s = ValidateSpectrum(b.reflectance(), "backing.reflectance", 0.0, 1.0);
         !s.ok()) {
       return s;

@@ -206,6 +206,20 @@ TEST(OpticalConstantsBadInput, AnUnknownLibraryNameListsTheKnownOnes) {
   EXPECT_THAT(std::string(s.message()), HasSubstr("known: Al, Ag, Au"));
 }
 
+// A kind that ignores the reflectance still has it checked: a NaN there was accepted and then
+// failed to read back (Fuzz.material found it; the input is in tests/fuzz/corpus/material).
+TEST(OpticalConstantsBadInput, ABackingReflectanceIsCheckedWhateverTheKind) {
+  for (const char* kind : {"BLACK", "TRANSPARENT", "LAMBERTIAN"}) {
+    absl::Status s = Check(std::string("backing { kind: ") + kind +
+                           " reflectance { wavelength_nm: nan value: -0.9 } }");
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << kind;
+    EXPECT_THAT(std::string(s.message()), HasSubstr("backing.reflectance")) << kind;
+    s = Check(std::string("backing { kind: ") + kind +
+              " reflectance { wavelength_nm: 550 value: 0.5 } }");
+    EXPECT_TRUE(s.ok()) << kind << ": " << s;
+  }
+}
+
 TEST(OpticalConstantsBadInput, ATableThatMissesAnEndOfTheSpectrumSaysWhichEnd) {
   const std::string text = Layer("table { wavelength_nm: [400, 700] n: [1.5, 1.4] }");
   absl::Status s = Check(text);
