@@ -1,5 +1,5 @@
-# Benchmarks: programs that print figures, run by hand (never by ctest, but for load_bench's short
-# zero-errors run at the end of this file). Build with
+# Benchmarks: programs that print figures, run by hand (never by ctest, but for the short runs of
+# load_bench and optical_constants_bench at the end of this file). Build with
 #   cmake --build BUILD --target storage_size_accuracy_bench && BUILD/bin/storage_size_accuracy_bench
 add_executable(storage_size_accuracy_bench size_accuracy_bench.cpp)
 target_link_libraries(storage_size_accuracy_bench PRIVATE gonio::storage gonio::worker
@@ -63,3 +63,14 @@ target_link_libraries(load_bench PRIVATE gonio::proto gonio_test_common gRPC::gr
 add_dependencies(load_bench gonio gonio-coordinator gonio-worker)
 add_test(NAME LoadBench.ZeroErrors COMMAND load_bench --seconds 8)
 set_tests_properties(LoadBench.ZeroErrors PROPERTIES LABELS integration TIMEOUT 600)
+# Real optical constants (issue 28): pearl-rutile's CPU per ray against pearl's (target <= 3x),
+# metallic-silver beside them; exits 1 above the target. The suite runs it short
+# (OpticalConstantsBench.PearlRutileWithinThreeTimesPearl).
+#   cmake --build BUILD --target optical_constants_bench && BUILD/bin/optical_constants_bench
+add_executable(optical_constants_bench optical_constants_bench.cpp)
+target_link_libraries(optical_constants_bench PRIVATE gonio::client gonio::worker gonio::proto
+                      gonio::warnings)
+add_test(NAME OpticalConstantsBench.PearlRutileWithinThreeTimesPearl
+         COMMAND optical_constants_bench --rays 1000 --repeats 3)
+set_tests_properties(OpticalConstantsBench.PearlRutileWithinThreeTimesPearl PROPERTIES
+                     LABELS physics TIMEOUT 300)

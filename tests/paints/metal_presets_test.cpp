@@ -12,6 +12,7 @@
 
 #include "gonio/client/presets.h"
 #include "gonio/proto/optical_constants.h"
+#include "gonio/storage/brdf.h"
 #include "gonio/worker/coherence.h"
 #include "paint_util.h"
 #include "thin_stack.h"
@@ -72,38 +73,53 @@ TEST(MetalPresets, ChromeIsComplexFresnelOfChromium) {
   }
 }
 
-TEST(MetalPresets, MetallicSilverIsBrightAndClosesItsLedger) {
+// Issue 28's Must show: metallic-silver closes its energy per bin within 1e-6, and has flop: at 45
+// degrees of incidence, f at aspecular 15 (theta_o 30 on the mirror side) more than 5x f at
+// aspecular 110 (theta_o 65 on the light's side), both averaged over the bins.
+TEST(MetalPresets, MetallicSilverIsBrightClosesItsLedgerAndFlops) {
   absl::StatusOr<proto::Material> m = Preset("metallic-silver");
   ASSERT_TRUE(m.ok()) << m.status();
-  const proto::SamplingPlan plan = OnePlan(45.0, 2000, 20);
+  const proto::SamplingPlan plan = OnePlan(45.0, 20000, 20);
   absl::StatusOr<proto::CaptureTree> t = Trace(*m, plan);
   ASSERT_TRUE(t.ok()) << t.status();
-  for (double r : EnergyResidual(t->energy())) EXPECT_NEAR(r, 0.0, 1e-12);
+  double worst = 0.0;
+  for (double r : EnergyResidual(t->energy())) {
+    EXPECT_NEAR(r, 0.0, 1e-6);
+    worst = std::max(worst, std::abs(r));
+  }
   // Aluminium reflects ~0.9 into the binder; flakes cover the tile several times over.
   EXPECT_GT(t->energy().reflected(8), 0.6);
   EXPECT_LT(t->energy().reflected(8), 0.95);
-  std::printf("metallic-silver at 45: R(550) %.4f\n", t->energy().reflected(8));
+  absl::StatusOr<proto::BrdfSphere> sphere = SphereOf(*m, plan, *t);
+  ASSERT_TRUE(sphere.ok()) << sphere.status();
+  proto::Direction in;
+  in.set_theta_deg(45);
+  auto mean_f = [&](double theta, double phi) {
+    proto::Direction out;
+    out.set_theta_deg(theta);
+    out.set_phi_deg(phi);
+    absl::StatusOr<std::vector<double>> f = storage::EvaluateBrdf(*sphere, in, out);
+    EXPECT_TRUE(f.ok() && !f->empty()) << f.status();
+    double sum = 0.0;
+    for (double v : f.value_or(std::vector<double>{})) sum += v;
+    return f.ok() && !f->empty() ? sum / double(f->size()) : 0.0;
+  };
+  const double near = mean_f(30, 180), far = mean_f(65, 0);
+  std::printf(
+      "metallic-silver at 45: R(550) %.4f, worst ledger residual %.1e; f at aspecular 15 %.4f /sr, "
+      "at aspecular 110 %.5f /sr (%.0fx)\n",
+      t->energy().reflected(8), worst, near, far, near / far);
+  EXPECT_GT(near, 5.0 * far);
 }
 
-// Issue 28: "pearl-rutile within 3x pearl per ray" -- the per-bin films of its face hits cost a
-// Prepare per bin where the pearl's are prepared once per hit.
-TEST(MetalPresets, PearlRutileCostsLessThanThreeTimesThePearlPerRay) {
-  absl::StatusOr<proto::Material> pearl = Preset("pearl"), rutile = Preset("pearl-rutile");
-  ASSERT_TRUE(pearl.ok() && rutile.ok());
-  const proto::SamplingPlan plan = OnePlan(0.0, 2000, 20);
-  auto seconds = [&](const proto::Material& m) {
-    const double start = Now();
-    absl::StatusOr<proto::CaptureTree> t = Trace(m, plan, 1);
-    EXPECT_TRUE(t.ok()) << t.status();
-    if (t.ok()) {
-      for (double r : EnergyResidual(t->energy())) EXPECT_NEAR(r, 0.0, 1e-5);
-    }
-    return SecondsSince(start);
-  };
-  seconds(*pearl);  // warm the geometry cache and the allocator
-  const double a = seconds(*pearl), b = seconds(*rutile);
-  std::printf("2000 rays, one thread: pearl %.2f s, pearl-rutile %.2f s (%.2fx)\n", a, b, b / a);
-  EXPECT_LT(b, 3.0 * a);
+// pearl-rutile's ledger closes per bin (its cost against the pearl's, the issue's "within 3x per
+// ray", is tests/bench/optical_constants_bench, which the suite runs short).
+TEST(MetalPresets, PearlRutileClosesItsLedger) {
+  absl::StatusOr<proto::Material> rutile = Preset("pearl-rutile");
+  ASSERT_TRUE(rutile.ok()) << rutile.status();
+  absl::StatusOr<proto::CaptureTree> t = Trace(*rutile, OnePlan(0.0, 2000, 20));
+  ASSERT_TRUE(t.ok()) << t.status();
+  for (double r : EnergyResidual(t->energy())) EXPECT_NEAR(r, 0.0, 1e-5);
 }
 
 TEST(MetalPresets, PaperFigurePresetsKeepConstantIndices) {

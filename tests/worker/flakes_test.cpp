@@ -12,6 +12,7 @@
 
 #include "geometry.h"
 #include "gonio/proto/material_io.h"
+#include "gonio/proto/optical_constants.h"
 #include "gonio/proto/plan.h"
 #include "gonio/worker/tracer.h"
 #include "ray_tree.h"
@@ -64,6 +65,48 @@ TEST(Flakes, OneFlatFlakeUnderACoatIsItsClosedForm) {
   std::printf("one flake, f %.4f: R %.6f, closed form %.6f (4 sigma %.1e), ledger %.2e\n", f,
               e.reflected(0), expected, 4 * sigma,
               e.reflected(0) + e.absorbed(0) + e.cut_off(0) + e.lost(0) - 1.0);
+}
+
+// Issue 28's Must show: a single untilted flake at normal incidence reflects the metal's Fresnel R
+// within 1e-3. The flake (Rakic's aluminium, per bin) lies in a layer of n 1 under air over a black
+// n 1 half-space, so nothing else reflects; a ray that misses it is absorbed below. It is 99.9 um
+// wide in a 100 um tile, covering f = 0.998: the reflected power over f is the flake's own R,
+// up to the binomial noise of the hit fraction, sqrt((1 - f) / (f N)) = 1.4e-4 of R at 10^5 rays.
+TEST(Flakes, AnUntiltedFlakeAtNormalIncidenceReflectsTheMetalsFresnel) {
+  const proto::Material m = Parse(
+      "tile_width_um: 100\n"
+      "layers { index: 1.0 thickness_um: 5 flakes { width_um: 99.9 thickness_um: 0.3 count: 1 "
+      "refractive_index { library: \"Al\" } } }\n"
+      "backing { kind: BLACK index: 1.0 }");
+  proto::SamplingPlan plan;
+  plan.add_theta_deg(0);
+  plan.set_rays(100000);
+  plan = proto::WithDefaults(plan);
+  proto::Direction in;
+  TraceOptions opts;
+  opts.threads = 2;
+  absl::StatusOr<proto::CaptureTree> t = TraceTask(m, plan, 0, in, opts);
+  ASSERT_TRUE(t.ok()) << t.status();
+  const double f = 0.999 * 0.999;
+  const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
+  const proto::RefractiveIndex al = proto::LibraryIndex("Al")->index;
+  double worst = 0.0;
+  for (int b = 0; b < t->energy().reflected_size(); ++b) {
+    // Bin-averaged |(1 - N) / (1 + N)|^2, N = n - ik across the bin (Simpson, 64 panels).
+    const double lo = bins[size_t(b)].lo_nm, hi = bins[size_t(b)].hi_nm;
+    double rm = 0.0;
+    for (int k = 0; k <= 64; ++k) {
+      const proto::OpticalConstant c = proto::EvaluateIndex(al, lo + (hi - lo) * k / 64.0);
+      const C metal(c.n, -c.k);
+      const double w = (k == 0 || k == 64) ? 1.0 : (k % 2 ? 4.0 : 2.0);
+      rm += w * std::norm((1.0 - metal) / (1.0 + metal)) / (3.0 * 64.0);
+    }
+    const double flake_r = t->energy().reflected(b) / f;
+    EXPECT_NEAR(flake_r, rm, 1e-3) << "bin " << b;
+    worst = std::max(worst, std::abs(flake_r - rm));
+  }
+  std::printf("untilted Al flake at normal incidence: R(550)/f %.5f; worst |R/f - Fresnel| %.1e\n",
+              t->energy().reflected(8) / f, worst);
 }
 
 // Aluminium flakes tilted 5 degrees (sigma) in a clear coat: the light they return is brightest
