@@ -1,6 +1,7 @@
 // The shipped optical constants (`library: "NAME"`, `gonio index --list`). Each entry names its
 // source; tables are the published values at the source's own sample points (photon energies
-// converted with lambda[nm] = 1239.84 / E[eV]) over at least 370-800 nm, rounded as printed.
+// converted with lambda[nm] = 1239.84 / E[eV]) over at least 370-800 nm, rounded as printed, and
+// were checked against the refractiveindex.info database's copies of the same sources.
 // Metals' tables are those of evaporated films. A data table: exempt from the length rule.
 #include <string>
 #include <vector>
@@ -95,52 +96,62 @@ std::vector<LibraryEntry> Build() {
                      {756.0, 0.14, 4.542},
                      {821.1, 0.16, 5.083}}));
   v.push_back(Table("Cu", "Johnson and Christy, Phys. Rev. B 6, 4370 (1972)",
-                    {{367.9, 1.27, 1.95},
-                     {381.5, 1.25, 2.02},
-                     {397.4, 1.22, 2.12},
-                     {413.3, 1.18, 2.21},
-                     {430.5, 1.17, 2.30},
-                     {450.9, 1.17, 2.39},
-                     {471.4, 1.15, 2.48},
-                     {495.9, 1.14, 2.55},
-                     {520.9, 1.12, 2.60},
-                     {548.6, 1.02, 2.59},
-                     {582.1, 0.59, 2.67},
-                     {616.8, 0.27, 3.24},
-                     {659.5, 0.21, 3.67},
-                     {704.5, 0.21, 4.05},
-                     {756.0, 0.24, 4.44},
-                     {821.1, 0.26, 5.01}}));
-  // P. B. Johnson and R. W. Christy, "Optical constants of transition metals", Phys. Rev. B 9,
-  // 5056 (1974), chromium; rounded to two figures.
+                    {{354.2, 1.37, 1.916},
+                     {367.9, 1.36, 1.975},
+                     {381.5, 1.33, 2.045},
+                     {397.4, 1.32, 2.116},
+                     {413.3, 1.28, 2.207},
+                     {430.5, 1.25, 2.305},
+                     {450.9, 1.24, 2.397},
+                     {471.4, 1.25, 2.483},
+                     {495.9, 1.22, 2.564},
+                     {520.9, 1.18, 2.608},
+                     {548.6, 1.02, 2.577},
+                     {582.1, 0.70, 2.704},
+                     {616.8, 0.30, 3.205},
+                     {659.5, 0.22, 3.747},
+                     {704.5, 0.21, 4.205},
+                     {756.0, 0.24, 4.665},
+                     {821.1, 0.26, 5.180}}));
+  // P. B. Johnson and R. W. Christy, "Optical constants of transition metals: Ti, V, Cr, Mn, Fe,
+  // Co, Ni, and Pd", Phys. Rev. B 9, 5056 (1974), chromium, at its photon energies.
   v.push_back(Table("Cr", "Johnson and Christy, Phys. Rev. B 9, 5056 (1974)",
-                    {{360, 1.80, 2.85},
-                     {400, 2.15, 3.05},
-                     {450, 2.55, 3.20},
-                     {500, 2.80, 3.30},
-                     {550, 3.05, 3.33},
-                     {600, 3.30, 3.38},
-                     {650, 3.50, 3.52},
-                     {700, 3.70, 3.65},
-                     {750, 3.85, 3.75},
-                     {800, 3.95, 3.85}}));
+                    {{354, 1.84, 2.64},
+                     {368, 1.87, 2.69},
+                     {381, 1.92, 2.74},
+                     {397, 2.00, 2.83},
+                     {413, 2.08, 2.93},
+                     {431, 2.19, 3.04},
+                     {451, 2.33, 3.14},
+                     {471, 2.51, 3.24},
+                     {496, 2.75, 3.30},
+                     {521, 2.94, 3.33},
+                     {549, 3.18, 3.33},
+                     {582, 3.22, 3.30},
+                     {617, 3.17, 3.30},
+                     {659, 3.09, 3.34},
+                     {704, 3.05, 3.39},
+                     {756, 3.08, 3.42},
+                     {821, 3.20, 3.48}}));
   // J. R. DeVore, "Refractive indices of rutile and sphalerite", J. Opt. Soc. Am. 41, 416
   // (1951), ordinary ray: n^2 = 5.913 + 0.2441 / (lambda^2 - 0.0803). In Sellmeier form
   // B / (l^2 - C) = (B / C) (l^2 / (l^2 - C) - 1), and a constant term is a c = 0 term.
   v.push_back(SellmeierEntry("TiO2-rutile", "DeVore, J. Opt. Soc. Am. 41, 416 (1951), ordinary ray",
                              {5.913 - 1.0 - 0.2441 / 0.0803, 0.2441 / 0.0803}, {0.0, 0.0803}));
-  // Anatase, ordinary ray: the commonly quoted values (n_o 2.56 at 589 nm), after Palik,
-  // Handbook of Optical Constants of Solids (1985); k of the band edge omitted.
-  v.push_back(Table("TiO2-anatase", "after Palik, Handbook of Optical Constants of Solids (1985)",
-                    {{360, 2.85, 0.0},
-                     {400, 2.73, 0.0},
-                     {450, 2.65, 0.0},
-                     {500, 2.60, 0.0},
-                     {550, 2.57, 0.0},
-                     {600, 2.55, 0.0},
-                     {650, 2.53, 0.0},
-                     {700, 2.52, 0.0},
-                     {800, 2.50, 0.0}}));
+  // Anatase: A. Jolivet et al., "Structural, optical, and electrical properties of TiO2 thin films
+  // deposited by ALD", Appl. Surf. Sci. 608, 155214 (2023), a film grown at 300 C (the
+  // refractiveindex.info table), at ten of its rows; k is 0 above its 368 nm band edge.
+  v.push_back(Table("TiO2-anatase", "Jolivet et al., Appl. Surf. Sci. 608, 155214 (2023), ALD film",
+                    {{369.0, 2.955, 0.0},
+                     {401.2, 2.768, 0.0},
+                     {450.9, 2.634, 0.0},
+                     {499.9, 2.562, 0.0},
+                     {551.0, 2.516, 0.0},
+                     {601.9, 2.485, 0.0},
+                     {652.6, 2.462, 0.0},
+                     {700.5, 2.447, 0.0},
+                     {751.4, 2.434, 0.0},
+                     {805.1, 2.423, 0.0}}));
   // Muscovite mica, the mean (beta) index 1.59 at 589 nm of Deer, Howie and Zussman, Rock-Forming
   // Minerals, with a silicate's dispersion: n = 1.578 + 0.0042 / lambda^2.
   v.push_back(CauchyEntry("mica-muscovite",
@@ -174,10 +185,13 @@ std::vector<LibraryEntry> Build() {
       SellmeierEntry("MgF2", "Dodge, Appl. Opt. 23, 1980 (1984), ordinary ray",
                      {0.48755108, 0.39875031, 2.3120353},
                      {0.04338408 * 0.04338408, 0.09461442 * 0.09461442, 23.793604 * 23.793604}));
-  // A typical acrylic clear coat: PMMA-like, n_d 1.491 (cf. Sultanova et al., Acta Phys. Pol. A
-  // 116, 585 (2009), PMMA 1.4905 at 589 nm).
-  v.push_back(CauchyEntry("clearcoat", "typical acrylic clear coat, PMMA-like (Sultanova 2009)",
-                          1.480, 0.0040, 0.0));
+  // A typical acrylic clear coat: PMMA, N. Sultanova, S. Kasarova and I. Nikolov, "Dispersion
+  // properties of optical polymers", Acta Phys. Pol. A 116, 585 (2009), in the one-term Sellmeier
+  // form n^2 - 1 = 1.1819 l^2 / (l^2 - 0.011313) fitted to their data by refractiveindex.info
+  // (n 1.4905 at 589 nm).
+  v.push_back(SellmeierEntry("clearcoat",
+                             "PMMA, Sultanova et al., Acta Phys. Pol. A 116, 585 (2009)", {1.1819},
+                             {0.011313}));
   return v;
 }
 

@@ -111,6 +111,13 @@ TEST(OpticalConstantsLibrary, MetalsReflectAsPublished) {
     EXPECT_GT(r, 0.5) << name;
     EXPECT_LT(r, 0.75) << name;
   }
+  // Copper's colour: J&C give R(0) 0.54 at 450 nm and 0.94 at 650 nm (a table entered from memory
+  // before had 0.92 at 659.5 nm and a k 5% low in the red).
+  const double cu450 = NormalReflectance(Library("Cu", 450)),
+               cu650 = NormalReflectance(Library("Cu", 650));
+  std::printf("R(0) Cu 450 %.4f, Cu 650 %.4f\n", cu450, cu650);
+  EXPECT_NEAR(cu450, 0.539, 0.01);
+  EXPECT_NEAR(cu650, 0.935, 0.01);
 }
 
 TEST(OpticalConstantsLibrary, RutileIsDeVoresOrdinaryRay) {
