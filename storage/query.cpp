@@ -180,10 +180,20 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, do
     const double z = t ? -idx.OwnZ(v) : idx.OwnZ(v);
     const double s = std::isfinite(z) ? std::clamp(z / kHorizonTaper, 0.0, 1.0) : 0.0;
     total += e.weight;
-    if (s > 0) hits.push_back({e.weight * s, idx.Find(v), &idx, v});
+    const int cv = z > 0 ? idx.Find(v) : -1;
+    // A delta cell (below) counts lined up only, with its whole weight wherever it is on its
+    // own side: its light is where the line-up puts it, and the sample's own BRDF at d (the
+    // fallback near its horizon) has no delta at d -- its own mirror spike lies elsewhere.
+    const bool delta_v = cv >= 0 && idx.IsDelta(cv);
+    if (delta_v) {
+      hits.push_back({e.weight, cv, &idx, v});
+    } else if (s > 0) {
+      hits.push_back({e.weight * s, cv, &idx, v});
+    }
     if (s < 1) {  // near or below its horizon the sample gives its own BRDF at d
       const Vec3 u = ToCaptureFrame(impl_->Fixed(*q, e, t), d);
-      hits.push_back({e.weight * (1 - s), idx.Find(u), &idx, u});
+      const int cu = idx.Find(u);
+      if (cu < 0 || !idx.IsDelta(cu)) hits.push_back({e.weight * (1 - s), cu, &idx, u});
     }
   }
   std::fill(value, value + impl_->bins, 0.0);
@@ -197,20 +207,53 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, do
   // unchanged. The floor keeps the mix continuous where one sample's value tends to 0 (a lobe's
   // edge, or a noise hole: issue 26 saw the pure geometric mean fall x3.4 in a quarter degree
   // of theta_i onto one sample's hole, and switch to linear where it was exactly 0).
-  double linear = 0;
+  //
+  // A delta cell (a smooth top's mirror spike, an isolated record) holds a reflectance R_k
+  // concentrated in it, f = R_k / (omega_k |cos theta_k|) in its own frame. Lined up, its cell
+  // covers the same solid angle around the query's mirror direction, where |cos theta_o| is the
+  // query's, not the sample's; so its value is taken times |cos theta_k| / |cos theta_o| (its
+  // own z over the query's), which keeps its reflectance R_k. Its cells differ in size from
+  // sample to sample, so it is mixed linearly, outside the log mix of the rest: a geometric
+  // mean with the other sample's dark neighbour where only one spike reaches would lose light.
+  // For gold-film sampled every 10 degrees, AlbedoAt at 82.5 was 36% below a direct trace and
+  // 52% above it at 87 before.
+  double* deltas = nullptr;
+  absl::InlinedVector<double, 40> delta_acc;
+  double linear = 0, smooth_w = 0;
   absl::InlinedVector<double, 4> means;
+  absl::InlinedVector<char, 4> smooth;
+  const double own_cos = std::max(std::abs(d.z), 1e-9);
   for (const Hit& h : hits) {
+    const bool is_delta = h.cell >= 0 && h.index->IsDelta(h.cell);
+    smooth.push_back(!is_delta);
+    if (is_delta) {
+      if (deltas == nullptr) {
+        delta_acc.assign(size_t(impl_->bins), 0.0);
+        deltas = delta_acc.data();
+      }
+      const double k = std::abs(h.index->OwnZ(h.v)) / own_cos;
+      h.index->AddPointValue(h.cell, h.v, k * h.w / total, deltas);
+      means.push_back(0.0);
+      continue;
+    }
     const double m = h.cell < 0 ? 0.0 : h.index->AddPointValue(h.cell, h.v, h.w / total, value);
     means.push_back(m);
     linear += h.w / total * m;
+    smooth_w += h.w / total;
   }
-  if (hits.size() > 1 && linear > 0) {
+  if (hits.size() > 1 && linear > 0 && smooth_w > 0) {
+    // Over the smooth hits alone, their weights renormalised: L' = linear / smooth_w.
+    const double mean = linear / smooth_w;
     double log_mean = 0;
     for (size_t j = 0; j < hits.size(); ++j) {
-      log_mean += hits[j].w / total * std::log(std::max(means[j], kMixFloor * linear));
+      if (!smooth[j]) continue;
+      log_mean += hits[j].w / total / smooth_w * std::log(std::max(means[j], kMixFloor * mean));
     }
-    const double c = std::exp(log_mean) / linear;
+    const double c = std::exp(log_mean) / mean;
     for (int b = 0; b < impl_->bins; ++b) value[b] *= c;
+  }
+  if (deltas != nullptr) {
+    for (int b = 0; b < impl_->bins; ++b) value[b] += deltas[b];
   }
   return absl::OkStatus();
 }

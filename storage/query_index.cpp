@@ -736,6 +736,7 @@ void SampleIndex::Assemble(const std::vector<Triangle>& tri, const std::vector<i
     const LeafData& d = data[k];
     const bool record = leaf.cell >= 0;
     if (record && (isolated[size_t(cell)] || spike[size_t(cell)] || !(d.sum > 0))) {
+      c.delta = isolated[size_t(cell)] || spike[size_t(cell)];
       // Flat: log F (l_a + l_b + l_c)^2.
       for (size_t b = 0; b < nb; ++b) {
         const double x = flat[size_t(cell) * nb + b];

@@ -57,6 +57,8 @@ class SampleIndex {
   // acc[b] += w * f_b(v) for v inside cell `cell`.
   // Returns the point value's sum over the bins (unweighted).
   double AddPointValue(int cell, const Vec3& v, double w, double* acc) const;
+  // Whether cell `cell` is flat as a delta (Cell::delta).
+  bool IsDelta(int cell) const { return cells_[size_t(cell)].delta; }
 
   // Every leaf of the quadtree (the cells with records, point values, and the empty leaves), as
   // capture-frame triangles with their levels: a partition of the sphere as fine as the capture
@@ -84,6 +86,9 @@ class SampleIndex {
     SphericalPolygon clipped;  // capture frame, clipped to the own hemisphere
     double omega = 0;          // its solid angle
     double probability = 0;
+    // Flat, its cell average: a spike (a smooth top's mirror cell) or an isolated record (a
+    // delta). What it holds is a reflectance concentrated in the cell, not a smooth BRDF.
+    bool delta = false;
     size_t coef = 0;  // coefficient k of log f (l_a^2, l_b^2, l_c^2, l_a l_b, l_b l_c,
                       // l_c l_a, l_a l_b l_c) of bin b at coef_[coef + k * bins + b]
   };

@@ -79,5 +79,51 @@ TEST(QueryEnergy, AlbedoBetweenSamplesIsTheIntegralOfEvalAndNearADirectTrace) {
   }
 }
 
+// A mirror-like material between samples: gold-film (50 nm of gold on glass, both faces smooth)
+// reflects and transmits through spike cells, deltas the query mixes linearly and takes to the
+// query's cos theta_o (storage/query.cpp, Evaluate). Sampled every 10 degrees to 80 and at 89,
+// AlbedoAt between samples is the chord of the bracketing samples' albedos, linear in theta
+// (within 1e-4: what the eval of a delta integrates to), R and T; and within 3% of a direct
+// trace at that angle (the chord's own error, R(theta) being convex: 0.4% at 65, 2.2% at 85).
+// Before, R stood 1.9% and 5.0% high at 65 and 75, 36% low at 82.5 and 50% high at 87: the
+// spikes were mixed geometrically at the sample's cos theta, and near a sample's horizon its own
+// mirror spike was read at the query's direction a second time.
+TEST(QueryEnergy, AMirrorLikeFilmKeepsItsReflectanceBetweenSamples) {
+  const proto::Material m = testing::Preset("gold-film");
+  std::vector<double> thetas;
+  for (int t = 0; t <= 80; t += 10) thetas.push_back(t);
+  thetas.push_back(89);
+  const BrdfDatabase db = testing::TraceJob(m, testing::MakePlan(thetas, 2000, 20));
+  absl::StatusOr<std::shared_ptr<const BrdfQuery>> q = BrdfQuery::Create(db.sphere);
+  ASSERT_TRUE(q.ok()) << q.status();
+  const std::vector<double> at = {65, 75, 82.5, 85, 87};
+  const BrdfDatabase direct = testing::TraceJob(m, testing::MakePlan(at, 2000, 20));
+  absl::StatusOr<std::shared_ptr<const BrdfQuery>> d = BrdfQuery::Create(direct.sphere);
+  ASSERT_TRUE(d.ok()) << d.status();
+  for (double theta : at) {
+    absl::StatusOr<Albedo> a = (*q)->AlbedoAt(DirectionFromAngles(theta, 0));
+    absl::StatusOr<Albedo> da = (*d)->AlbedoAt(DirectionFromAngles(theta, 0));
+    ASSERT_TRUE(a.ok() && da.ok());
+    const double r = Mean(a->reflectance), truth = Mean(da->reflectance);
+    const double tr = Mean(a->transmittance);
+    // The chord: the bracketing samples' albedos, linear in theta.
+    const double lo = theta < 80 ? std::floor(theta / 10) * 10 : 80, hi = theta < 80 ? lo + 10 : 89;
+    absl::StatusOr<Albedo> alo = (*q)->AlbedoAt(DirectionFromAngles(lo, 0));
+    absl::StatusOr<Albedo> ahi = (*q)->AlbedoAt(DirectionFromAngles(hi, 0));
+    ASSERT_TRUE(alo.ok() && ahi.ok());
+    const double u = (theta - lo) / (hi - lo);
+    const double chord = (1 - u) * Mean(alo->reflectance) + u * Mean(ahi->reflectance);
+    const double chord_t = (1 - u) * Mean(alo->transmittance) + u * Mean(ahi->transmittance);
+    std::printf(
+        "gold-film at theta_i %4.1f: AlbedoAt R %.5f, chord %.5f (%+.1e), direct %.5f (%+.2f%%); "
+        "T %.5f, chord %.5f (%+.1e)\n",
+        theta, r, chord, r / chord - 1, truth, 100 * (r / truth - 1), tr, chord_t,
+        tr / chord_t - 1);
+    EXPECT_NEAR(r / chord, 1.0, 1e-4) << theta;
+    EXPECT_NEAR(tr / chord_t, 1.0, 1e-4) << theta;
+    EXPECT_NEAR(r / truth, 1.0, 0.03) << theta;
+  }
+}
+
 }  // namespace
 }  // namespace gonio::storage

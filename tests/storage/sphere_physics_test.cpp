@@ -178,9 +178,9 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
     return p;
   };
   double delta_r = 0, delta_t = 0;
-  // At 35: the geometric mean of R(30) / P_30 and R(40) / P_40 expected (the samples are mixed
-  // log-linearly in brightness, storage/query.cpp), summed here as logarithms.
-  double between_r = 0, between_t = 0;
+  // At 35: the mean of the reflectances R(30) and R(40) the samples' deltas hold, per bin (a
+  // delta is mixed linearly in what it reflects, storage/query.cpp).
+  std::vector<double> between_r(20, 0.0), between_t(20, 0.0);
   for (const proto::IncidentSample& s : db.sphere.incident()) {
     const double th = s.incident().theta_deg();
     absl::StatusOr<std::vector<double>> fr =
@@ -199,21 +199,20 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
       EXPECT_NEAR((*ft)[b] * pt, testing::SlabTransmittance(n, th), 1e-3) << th << " bin " << b;
     }
     if (th == 30 || th == 40) {
-      between_r += 0.5 * std::log(testing::SlabReflectance(n, th) / pr);
-      between_t += 0.5 * std::log(testing::SlabTransmittance(n, th) / pt);
+      for (int b = 0; b < 20; ++b) {
+        between_r[size_t(b)] += 0.5 * (*fr)[b] * pr;
+        between_t[size_t(b)] += 0.5 * (*ft)[b] * pt;
+      }
     }
     std::printf("theta %4.1f: f x P %.6f (slab R %.6f), BTDF x P %.6f (slab T %.6f)\n", th,
                 (*fr)[7] * pr, testing::SlabReflectance(n, th), (*ft)[7] * pt,
                 testing::SlabTransmittance(n, th));
   }
-  // Between samples the BRDF values are interpolated (issue 7 item 1), so at 35 degrees the
-  // delta is the geometric mean of the 30 and 40 degree ones, each the slab's over its own pole
-  // cell. In units of reflectance (times the pole cell's projected solid angle at 35) that is
-  // not the slab's R(35): 1 / cos is convex, and a delta's height interpolated in theta_i
-  // differs by about 1.3e-3 for R and 4e-3 for T (printed; the linear mean the query used
-  // before stood 1.7e-3 and 5.9e-3 off).
-  between_r = std::exp(between_r);
-  between_t = std::exp(between_t);
+  // Between samples a delta keeps what it reflects (issue 26): at 35 degrees the pole cell's
+  // value times its projected solid angle at 35 is the mean of the 30 and 40 degree samples'
+  // reflectances, 1.2e-3 above the slab's R(35) as R(theta) is convex (the heights' geometric
+  // mean the query took before, each over its own cos theta, stood 1.3e-3 and 4e-3 above for R
+  // and T in these units, and eval's integral did not give the samples' albedo).
   ASSERT_EQ(db.sphere.incident(3).incident().theta_deg(), 30);  // its one pole cell, both flags
   ASSERT_EQ(db.sphere.incident(3).records_size(), 2);
   proto::IncidentSample at35;
@@ -223,16 +222,16 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
   const double p35 = own_projected(at35, false), p35t = own_projected(at35, true);
   double worst35 = 0;
   for (int b = 0; b < 20; ++b) {
-    EXPECT_NEAR((*f)[b] * p35, between_r * p35, 2e-4) << b;  // 6.2e-5 seen
-    EXPECT_NEAR((*t)[b] * p35t, between_t * p35t, 2e-4) << b;
-    worst35 = std::max(
-        {worst35, std::abs((*f)[b] - between_r) * p35, std::abs((*t)[b] - between_t) * p35t});
+    EXPECT_NEAR((*f)[b] * p35, between_r[size_t(b)], 2e-5) << b;
+    EXPECT_NEAR((*t)[b] * p35t, between_t[size_t(b)], 2e-5) << b;
+    worst35 = std::max({worst35, std::abs((*f)[b] * p35 - between_r[size_t(b)]),
+                        std::abs((*t)[b] * p35t - between_t[size_t(b)])});
   }
   std::printf(
-      "35 degrees: f x P_35 %.6f (interpolated BRDF values %.6f, slab R(35) %.6f), BTDF x "
+      "35 degrees: f x P_35 %.6f (the samples' mean reflectance %.6f, slab R(35) %.6f), BTDF x "
       "P_35 %.6f (%.6f, slab T(35) %.6f); max difference %.2e\n",
-      (*f)[7] * p35, between_r * p35, testing::SlabReflectance(n, 35), (*t)[7] * p35t,
-      between_t * p35t, testing::SlabTransmittance(n, 35), worst35);
+      (*f)[7] * p35, between_r[7], testing::SlabReflectance(n, 35), (*t)[7] * p35t, between_t[7],
+      testing::SlabTransmittance(n, 35), worst35);
   std::printf("delta height: max |f P - R_slab| %.2e, |f P - T_slab| %.2e\n", delta_r, delta_t);
 }
 
