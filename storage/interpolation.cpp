@@ -182,6 +182,11 @@ absl::StatusOr<Bracket> IncidentGrid::Locate(double theta_deg, double phi_deg) c
   };
   row(ti, 1 - tt);
   if (tt > 0) row(ti + 1, tt);
+  q.theta_index = ti;
+  q.theta_t = tt;
+  q.phi_a = pi;
+  q.phi_b = pj;
+  q.phi_t = pt;
   return q;
 }
 

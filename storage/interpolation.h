@@ -28,6 +28,11 @@ struct BracketEntry {
 struct Bracket {
   double theta_deg = 0, phi_deg = 0;  // the query, snapped onto sampled values within 1e-9
   absl::InlinedVector<BracketEntry, 4> entries;
+  // Where it lies on the grid: between sampled thetas theta_index and theta_index + 1 at
+  // fraction theta_t (0 on a sampled theta), and between phi columns phi_a and phi_b at
+  // fraction phi_t (one column, 0, when the sphere is isotropic).
+  int theta_index = 0, phi_a = 0, phi_b = 0;
+  double theta_t = 0, phi_t = 0;
 };
 
 // The sampled directions of a sphere as a theta x phi grid, for bracketing in O(log n).
@@ -49,6 +54,10 @@ class IncidentGrid {
   absl::StatusOr<Bracket> Locate(double theta_deg, double phi_deg) const;
 
   bool isotropic() const { return phis_.size() == 1; }
+  const std::vector<double>& thetas() const { return thetas_; }
+  const std::vector<double>& phis() const { return phis_; }
+  // The incident sample at sampled theta `a` and phi `b`.
+  int incident(size_t a, size_t b) const { return grid_[a * phis_.size() + b]; }
   double min_theta_deg() const { return thetas_.front(); }
   double max_theta_deg() const { return thetas_.back(); }
 

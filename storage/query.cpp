@@ -5,6 +5,7 @@
 #include <cstring>
 #include <functional>
 #include <list>
+#include <memory>
 #include <mutex>
 
 #include "absl/container/inlined_vector.h"
@@ -40,6 +41,11 @@ constexpr double kHorizonTaper = 0.05;
 constexpr double kMixFloor = 0.1;
 // AlbedoAt between samples: its quadrature runs down to triangles of this level of the sphere.
 constexpr int kAlbedoLevel = 5;
+// Energy between samples (Impl::Kappa): nodes per interval of sampled theta, the level of their
+// quadrature, and the bounds of the factor.
+constexpr int kKappaSteps = 4;
+constexpr int kKappaLevel = 3;
+constexpr double kKappaMin = 0.25, kKappaMax = 4.0;
 
 Vec3 Flip(const Vec3& d) { return {d.x, d.y, -d.z}; }
 
@@ -56,6 +62,36 @@ struct BrdfQuery::Impl {
   };
   std::vector<Sample> samples;
   std::vector<internal::SampleIndex> index[2];  // [flag][incident]
+
+  // Energy between sampled thetas (issue 26 item 3). The log mix of two samples' lobes holds
+  // less light than either (a geometric mean), and their albedos' chord is not the albedo
+  // between them either (R(theta) is convex towards grazing: for rough-interface-3 sampled every
+  // 10 degrees the chord stands 4% above a direct trace at 65 and 75, the mix's integral 7%
+  // below at 75). So per phi column, flag and bin the sampled albedos are interpolated in theta
+  // by a monotone cubic (Fritsch and Carlson's PCHIP: no overshoot, 0.4-0.9% from a direct
+  // trace there), and Evaluate between samples is the mix times kappa = that albedo / the mix's
+  // own hemisphere integral. The integral is found at kKappaSteps - 1 nodes inside each
+  // interval (at its ends it is the samples' sums) and taken linear between them, so kappa is
+  // 1 at the samples and continuous in theta_i. Nodes are integrated on first use, a block
+  // (interval, column, flag) at a time.
+  struct KappaBlock {
+    std::once_flag once;
+    std::vector<double> k;  // the raw integral at the nodes: (kKappaSteps + 1) x bins
+  };
+  mutable std::vector<std::unique_ptr<KappaBlock>> kappa;  // [(t * phis + c) * intervals + i]
+  std::vector<double> slope[2];  // PCHIP slopes per degree: [t][(c * thetas + a) * bins + b]
+
+  void PrepareKappa();
+  // kappa per bin at bracket q for flag t into k (bins).
+  void Kappa(const internal::Bracket& q, bool t, double* k) const;
+  // The albedo PCHIP gives on column c, flag t, at fraction u of theta interval i, per bin.
+  void TargetAlbedo(bool t, int c, int i, double u, double* out) const;
+  // f per bin at q for unit direction d (surface frame). raw: without kappa (the log mix).
+  void Evaluate(const internal::Bracket& q, const Vec3& d, double* value, bool raw) const;
+  // Adds the hemisphere integrals of f |cos theta_o| at q for the flags in `flags` (bit 0
+  // reflected, bit 1 transmitted) into r and t (bins each), quadrature down to `level`.
+  absl::Status Integrate(const internal::Bracket& q, int level, bool raw, int flags,
+                         std::vector<double>* r, std::vector<double>* t) const;
 
   // The rotation taking the query's outgoing directions (surface frame) into entry e's capture
   // frame; `tq` is the query's own Tr or Tt.
@@ -133,6 +169,7 @@ absl::StatusOr<std::shared_ptr<const BrdfQuery>> BrdfQuery::Create(proto::BrdfSp
       impl->index[t].emplace_back(s, t, own, impl->bins);
     }
   }
+  impl->PrepareKappa();
   std::shared_ptr<BrdfQuery> q(new BrdfQuery);
   q->min_theta_deg_ = impl->grid.min_theta_deg();
   q->max_theta_deg_ = impl->grid.max_theta_deg();
@@ -161,11 +198,15 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, do
   if (!q.ok()) return q.status();
   const double n2 = Dot(out, out);
   if (!(n2 > 0) || !std::isfinite(n2)) return absl::InvalidArgumentError("out: not a direction");
+  impl_->Evaluate(*q, out / std::sqrt(n2), value, false);
+  return absl::OkStatus();
+}
+
+void BrdfQuery::Impl::Evaluate(const internal::Bracket& q, const Vec3& d, double* value,
+                               bool raw) const {
   // Decided by the vector, so that the flag and the hemisphere agree.
-  const bool t = out.z < 0;
-  const Vec3 d = out / std::sqrt(n2);
-  const Rotation tq =
-      impl_->NeedsTransform(*q, t) ? impl_->Transform(q->theta_deg, q->phi_deg, t) : Rotation();
+  const bool t = d.z < 0;
+  const Rotation tq = NeedsTransform(q, t) ? Transform(q.theta_deg, q.phi_deg, t) : Rotation();
   struct Hit {
     double w;
     int cell;
@@ -174,9 +215,9 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, do
   };
   absl::InlinedVector<Hit, 4> hits;
   double total = 0;
-  for (const internal::BracketEntry& e : q->entries) {
-    const internal::SampleIndex& idx = impl_->index[t][e.incident];
-    const Vec3 v = ToCaptureFrame(impl_->Lookup(*q, e, t, tq), d);
+  for (const internal::BracketEntry& e : q.entries) {
+    const internal::SampleIndex& idx = index[t][e.incident];
+    const Vec3 v = ToCaptureFrame(Lookup(q, e, t, tq), d);
     const double z = t ? -idx.OwnZ(v) : idx.OwnZ(v);
     const double s = std::isfinite(z) ? std::clamp(z / kHorizonTaper, 0.0, 1.0) : 0.0;
     total += e.weight;
@@ -191,12 +232,12 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, do
       hits.push_back({e.weight * s, cv, &idx, v});
     }
     if (s < 1) {  // near or below its horizon the sample gives its own BRDF at d
-      const Vec3 u = ToCaptureFrame(impl_->Fixed(*q, e, t), d);
+      const Vec3 u = ToCaptureFrame(Fixed(q, e, t), d);
       const int cu = idx.Find(u);
       if (cu < 0 || !idx.IsDelta(cu)) hits.push_back({e.weight * (1 - s), cu, &idx, u});
     }
   }
-  std::fill(value, value + impl_->bins, 0.0);
+  std::fill(value, value + bins, 0.0);
   // The samples' values are mixed log-linearly in brightness (their bin means) and linearly in
   // spectral shape: value = c * sum_k w_k f_k with c = prod_k max(m_k, e L)^w_k / L, L =
   // sum_k w_k m_k and e = kMixFloor. A microfacet lobe falls off exponentially in the angle from
@@ -228,7 +269,7 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, do
     smooth.push_back(!is_delta);
     if (is_delta) {
       if (deltas == nullptr) {
-        delta_acc.assign(size_t(impl_->bins), 0.0);
+        delta_acc.assign(size_t(bins), 0.0);
         deltas = delta_acc.data();
       }
       const double k = std::abs(h.index->OwnZ(h.v)) / own_cos;
@@ -250,12 +291,16 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, do
       log_mean += hits[j].w / total / smooth_w * std::log(std::max(means[j], kMixFloor * mean));
     }
     const double c = std::exp(log_mean) / mean;
-    for (int b = 0; b < impl_->bins; ++b) value[b] *= c;
+    for (int b = 0; b < bins; ++b) value[b] *= c;
   }
   if (deltas != nullptr) {
-    for (int b = 0; b < impl_->bins; ++b) value[b] += deltas[b];
+    for (int b = 0; b < bins; ++b) value[b] += deltas[b];
   }
-  return absl::OkStatus();
+  if (!raw && q.theta_t > 0 && !kappa.empty()) {
+    absl::InlinedVector<double, 64> k(static_cast<size_t>(bins));
+    Kappa(q, t, k.data());
+    for (int b = 0; b < bins; ++b) value[b] *= k[size_t(b)];
+  }
 }
 
 absl::StatusOr<double> BrdfQuery::Pdf(const Vec3& in, const Vec3& out) const {
@@ -369,26 +414,35 @@ absl::StatusOr<Albedo> BrdfQuery::AlbedoAt(const proto::Direction& in) const {
   }
   // Between samples (issue 26 item 3) it is the integral of what Evaluate returns, f |cos
   // theta_o| over each hemisphere, so that albedo, eval, Sample's weights and the exports agree.
-  // The partition is the capture's own: the leaves of the heaviest bracketing sample that has
-  // light on that side, taken to the query's frame by its lookup, clipped to the hemisphere; on
-  // each, Dunavant's rule on flat triangles of the leaf's barycentric coordinates with the exact
-  // solid angle, |det[a b c]| / |x|^3 (subdivided down to level kAlbedoLevel of the sphere, and
-  // one level below every leaf, as Evaluate is smooth inside a leaf but not a polynomial there).
-  std::vector<double> f(size_t(impl_->bins));
+  if (absl::Status s =
+          impl_->Integrate(*q, kAlbedoLevel, false, 3, &a.reflectance, &a.transmittance);
+      !s.ok()) {
+    return s;
+  }
+  return a;
+}
+
+// The partition is the capture's own: the leaves of the heaviest bracketing sample that has
+// light on that side, taken to the query's frame by its lookup, clipped to the hemisphere; on
+// each, Dunavant's rule on flat triangles of the leaf's barycentric coordinates with the exact
+// solid angle, |det[a b c]| / |x|^3 (subdivided down to `level` of the sphere, and one level
+// below every leaf, as Evaluate is smooth inside a leaf but not a polynomial there).
+absl::Status BrdfQuery::Impl::Integrate(const internal::Bracket& q, int level, bool raw, int flags,
+                                        std::vector<double>* r_out,
+                                        std::vector<double>* t_out) const {
+  std::vector<double> f(static_cast<size_t>(bins));
   for (bool t : {false, true}) {
+    if (!(flags & (t ? 2 : 1))) continue;
     const internal::BracketEntry* best = nullptr;
-    for (const internal::BracketEntry& e : q->entries) {
-      if (impl_->index[t][e.incident].empty()) continue;
+    for (const internal::BracketEntry& e : q.entries) {
+      if (index[t][e.incident].empty()) continue;
       if (best == nullptr || e.weight > best->weight) best = &e;
     }
     if (best == nullptr) continue;
-    const Rotation tq =
-        impl_->NeedsTransform(*q, t) ? impl_->Transform(q->theta_deg, q->phi_deg, t) : Rotation();
-    const Rotation r = impl_->Lookup(*q, *best, t, tq);
-    std::vector<double>& out = t ? a.transmittance : a.reflectance;
-    absl::Status status;
-    impl_->index[t][best->incident].ForEachLeaf([&](const Triangle& leaf, int leaf_level) {
-      if (!status.ok()) return;
+    const Rotation tq = NeedsTransform(q, t) ? Transform(q.theta_deg, q.phi_deg, t) : Rotation();
+    const Rotation r = Lookup(q, *best, t, tq);
+    std::vector<double>& out = t ? *t_out : *r_out;
+    index[t][best->incident].ForEachLeaf([&](const Triangle& leaf, int leaf_level) {
       const Triangle qt{r.ApplyInverse(leaf.a), r.ApplyInverse(leaf.b), r.ApplyInverse(leaf.c)};
       const SphericalPolygon p = ClipToHemisphere(qt, !t);
       if (p.n < 3) return;
@@ -404,7 +458,7 @@ absl::StatusOr<Albedo> BrdfQuery::AlbedoAt(const proto::Direction& in) const {
         const double s = l[0] + l[1] + l[2];
         return L{l[0] / s, l[1] / s, l[2] / s};
       };
-      const int levels = std::max(1, kAlbedoLevel - leaf_level);
+      const int levels = std::max(1, level - leaf_level);
       std::function<void(const L&, const L&, const L&, int)> rule = [&](const L& u, const L& v,
                                                                         const L& w, int depth) {
         if (depth < levels) {
@@ -428,11 +482,7 @@ absl::StatusOr<Albedo> BrdfQuery::AlbedoAt(const proto::Direction& in) const {
           const double len = Length(x);
           const Vec3 d = x / len;
           if (t != (d.z < 0)) continue;  // on the horizon
-          const absl::Status st = Evaluate(in, d, f.data());
-          if (!st.ok()) {
-            status = st;
-            return;
-          }
+          Evaluate(q, d, f.data(), raw);
           const double wgt = area * c.w * det * std::abs(d.z) / (len * len * len);
           for (size_t b = 0; b < f.size(); ++b) out[b] += wgt * f[b];
         }
@@ -440,9 +490,118 @@ absl::StatusOr<Albedo> BrdfQuery::AlbedoAt(const proto::Direction& in) const {
       const L p0 = bary(p.v[0]);
       for (int k = 1; k + 1 < p.n; ++k) rule(p0, bary(p.v[k]), bary(p.v[k + 1]), 0);
     });
-    if (!status.ok()) return status;
   }
-  return a;
+  return absl::OkStatus();
+}
+
+// Fritsch and Carlson's monotone slopes (as scipy's PchipInterpolator), per phi column, flag and
+// bin, of the sampled albedos over the sampled thetas.
+void BrdfQuery::Impl::PrepareKappa() {
+  const std::vector<double>& th = grid.thetas();
+  const size_t nt = th.size(), np = grid.phis().size(), nb = size_t(bins);
+  if (nt < 2 || nb == 0) return;
+  for (int t = 0; t < 2; ++t) {
+    slope[t].assign(np * nt * nb, 0.0);
+    for (size_t c = 0; c < np; ++c) {
+      for (size_t b = 0; b < nb; ++b) {
+        auto y = [&](size_t a) {
+          const Sample& s = samples[size_t(grid.incident(a, c))];
+          return b < s.sum[t].size() ? s.sum[t][b] : 0.0;
+        };
+        std::vector<double> h(nt - 1), del(nt - 1);
+        for (size_t a = 0; a + 1 < nt; ++a) {
+          h[a] = th[a + 1] - th[a];
+          del[a] = (y(a + 1) - y(a)) / h[a];
+        }
+        auto m = [&](size_t a) -> double& { return slope[t][(c * nt + a) * nb + b]; };
+        if (nt == 2) {
+          m(0) = m(1) = del[0];
+          continue;
+        }
+        for (size_t a = 1; a + 1 < nt; ++a) {
+          if (del[a - 1] * del[a] <= 0) continue;
+          const double w1 = 2 * h[a] + h[a - 1], w2 = h[a] + 2 * h[a - 1];
+          m(a) = (w1 + w2) / (w1 / del[a - 1] + w2 / del[a]);
+        }
+        auto end = [](double h0, double h1, double d0, double d1) {
+          double e = ((2 * h0 + h1) * d0 - h0 * d1) / (h0 + h1);
+          if (e * d0 <= 0) return 0.0;
+          if (d0 * d1 <= 0 && std::abs(e) > 3 * std::abs(d0)) return 3 * d0;
+          return e;
+        };
+        m(0) = end(h[0], h[1], del[0], del[1]);
+        m(nt - 1) = end(h[nt - 2], h[nt - 3], del[nt - 2], del[nt - 3]);
+      }
+    }
+  }
+  kappa.clear();
+  for (size_t i = 0; i < 2 * np * (nt - 1); ++i) kappa.push_back(std::make_unique<KappaBlock>());
+}
+
+void BrdfQuery::Impl::TargetAlbedo(bool t, int c, int i, double u, double* out) const {
+  const std::vector<double>& th = grid.thetas();
+  const size_t nt = th.size(), nb = size_t(bins);
+  const Sample& s0 = samples[size_t(grid.incident(size_t(i), size_t(c)))];
+  const Sample& s1 = samples[size_t(grid.incident(size_t(i) + 1, size_t(c)))];
+  const double h = th[size_t(i) + 1] - th[size_t(i)];
+  // Cubic Hermite basis.
+  const double h00 = (1 + 2 * u) * (1 - u) * (1 - u), h10 = u * (1 - u) * (1 - u);
+  const double h01 = u * u * (3 - 2 * u), h11 = u * u * (u - 1);
+  const double* m0 = &slope[t][(size_t(c) * nt + size_t(i)) * nb];
+  const double* m1 = &slope[t][(size_t(c) * nt + size_t(i) + 1) * nb];
+  for (size_t b = 0; b < nb; ++b) {
+    const double y0 = b < s0.sum[t].size() ? s0.sum[t][b] : 0.0;
+    const double y1 = b < s1.sum[t].size() ? s1.sum[t][b] : 0.0;
+    out[b] = h00 * y0 + h10 * h * m0[b] + h01 * y1 + h11 * h * m1[b];
+  }
+}
+
+void BrdfQuery::Impl::Kappa(const internal::Bracket& q, bool t, double* k) const {
+  const size_t nt = grid.thetas().size(), np = grid.phis().size(), nb = size_t(bins);
+  std::fill(k, k + nb, 0.0);
+  const int i = q.theta_index;
+  const double x = q.theta_t * kKappaSteps;
+  const int j = std::min(int(x), kKappaSteps - 1);
+  const double fr = x - j;
+  const int cols[2] = {q.phi_a, q.phi_b};
+  const double wc[2] = {1 - q.phi_t, q.phi_t};
+  absl::InlinedVector<double, 64> target(nb);
+  for (int n = 0; n < 2; ++n) {
+    if (!(wc[n] > 0)) continue;
+    const int c = cols[n];
+    KappaBlock& blk = *kappa[(size_t(t) * np + size_t(c)) * (nt - 1) + size_t(i)];
+    // The log mix's own integral at the nodes: at the ends the samples' sums (what their point
+    // values integrate to), inside by quadrature.
+    std::call_once(blk.once, [&] {
+      blk.k.assign(size_t(kKappaSteps + 1) * nb, 0.0);
+      const Sample& s0 = samples[size_t(grid.incident(size_t(i), size_t(c)))];
+      const Sample& s1 = samples[size_t(grid.incident(size_t(i) + 1, size_t(c)))];
+      for (size_t b = 0; b < nb && b < s0.sum[t].size(); ++b) blk.k[b] = s0.sum[t][b];
+      for (size_t b = 0; b < nb && b < s1.sum[t].size(); ++b) {
+        blk.k[size_t(kKappaSteps) * nb + b] = s1.sum[t][b];
+      }
+      std::vector<double> r(nb), tr(nb);
+      for (int node = 1; node < kKappaSteps; ++node) {
+        const double u = double(node) / kKappaSteps;
+        const double theta = grid.thetas()[size_t(i)] * (1 - u) + grid.thetas()[size_t(i) + 1] * u;
+        absl::StatusOr<internal::Bracket> at = grid.Locate(theta, grid.phis()[size_t(c)]);
+        if (!at.ok()) continue;
+        std::fill(r.begin(), r.end(), 0.0);
+        std::fill(tr.begin(), tr.end(), 0.0);
+        if (!Integrate(*at, kKappaLevel, true, t ? 2 : 1, &r, &tr).ok()) continue;
+        std::copy_n((t ? tr : r).begin(), nb, blk.k.begin() + long(size_t(node) * nb));
+      }
+    });
+    // kappa = the interpolated albedo at the query over the mix's integral there, the latter
+    // linear between nodes (for deltas, mixed linearly, it is exactly linear in theta).
+    TargetAlbedo(t, c, i, q.theta_t, target.data());
+    for (size_t b = 0; b < nb; ++b) {
+      const double got = (1 - fr) * blk.k[size_t(j) * nb + b] + fr * blk.k[size_t(j + 1) * nb + b];
+      const double kb =
+          got > 1e-12 && target[b] > 0 ? std::clamp(target[b] / got, kKappaMin, kKappaMax) : 1.0;
+      k[b] += wc[n] * kb;
+    }
+  }
 }
 
 namespace internal {

@@ -209,10 +209,11 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
                 testing::SlabTransmittance(n, th));
   }
   // Between samples a delta keeps what it reflects (issue 26): at 35 degrees the pole cell's
-  // value times its projected solid angle at 35 is the mean of the 30 and 40 degree samples'
-  // reflectances, 1.2e-3 above the slab's R(35) as R(theta) is convex (the heights' geometric
-  // mean the query took before, each over its own cos theta, stood 1.3e-3 and 4e-3 above for R
-  // and T in these units, and eval's integral did not give the samples' albedo).
+  // value times its projected solid angle at 35 is the samples' reflectances interpolated in
+  // theta (a monotone cubic, storage/query.cpp), which is the slab's R(35) and T(35) within
+  // 2e-4 (1.3e-4 seen in the worst bin). The chord of the 30 and 40 degree ones (printed)
+  // stands 8.7e-4 off, and the heights' geometric mean the query took before, each over its own cos
+  // theta, 1.3e-3 (R) and 4e-3 (T).
   ASSERT_EQ(db.sphere.incident(3).incident().theta_deg(), 30);  // its one pole cell, both flags
   ASSERT_EQ(db.sphere.incident(3).records_size(), 2);
   proto::IncidentSample at35;
@@ -222,14 +223,14 @@ TEST(GlassPane, InterpolatedReflectanceMatchesFresnelBetweenSamples) {
   const double p35 = own_projected(at35, false), p35t = own_projected(at35, true);
   double worst35 = 0;
   for (int b = 0; b < 20; ++b) {
-    EXPECT_NEAR((*f)[b] * p35, between_r[size_t(b)], 2e-5) << b;
-    EXPECT_NEAR((*t)[b] * p35t, between_t[size_t(b)], 2e-5) << b;
-    worst35 = std::max({worst35, std::abs((*f)[b] * p35 - between_r[size_t(b)]),
-                        std::abs((*t)[b] * p35t - between_t[size_t(b)])});
+    EXPECT_NEAR((*f)[b] * p35, testing::SlabReflectance(n, 35), 2e-4) << b;
+    EXPECT_NEAR((*t)[b] * p35t, testing::SlabTransmittance(n, 35), 2e-4) << b;
+    worst35 = std::max({worst35, std::abs((*f)[b] * p35 - testing::SlabReflectance(n, 35)),
+                        std::abs((*t)[b] * p35t - testing::SlabTransmittance(n, 35))});
   }
   std::printf(
-      "35 degrees: f x P_35 %.6f (the samples' mean reflectance %.6f, slab R(35) %.6f), BTDF x "
-      "P_35 %.6f (%.6f, slab T(35) %.6f); max difference %.2e\n",
+      "35 degrees: f x P_35 %.6f (the 30 and 40 degree chord %.6f, slab R(35) %.6f), BTDF x "
+      "P_35 %.6f (%.6f, slab T(35) %.6f); max difference to the slab %.2e\n",
       (*f)[7] * p35, between_r[7], testing::SlabReflectance(n, 35), (*t)[7] * p35t, between_t[7],
       testing::SlabTransmittance(n, 35), worst35);
   std::printf("delta height: max |f P - R_slab| %.2e, |f P - T_slab| %.2e\n", delta_r, delta_t);
