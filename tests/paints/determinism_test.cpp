@@ -3,9 +3,14 @@
 // Checked on a paint with both of the section 4 random structures: a Gaussian rough top and
 // pigment spheres, over several chunks of rays.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
 
+#include "gonio/storage/database.h"
 #include "paint_util.h"
 
 namespace gonio::paints {
@@ -37,6 +42,55 @@ TEST(Determinism, OneAndTwoThreadsGiveByteIdenticalTrees) {
   absl::StatusOr<proto::CaptureTree> other = Trace(*m, plan, 2, 4);
   ASSERT_TRUE(other.ok()) << other.status();
   EXPECT_NE(Stripped(*other).SerializeAsString(), a);
+}
+
+// Issue 28: "a material without the new fields traces bit for bit as today". The capture trees
+// of small tasks of presets that use none of the fields of issue 28 (constant indices only), by
+// SHA-256 of their serialization, are those the tracer gave at bdb8225, before any of issue 28
+// was built (the same test source was built and run there). A change that moves a legacy trace,
+// even by one bit, fails here; one that means to must say why and update the table. The trees do
+// not depend on the ray kernels Embree picks: with isa=sse4.2 forced here they hash the same.
+TEST(Determinism, LegacyMaterialsTraceBitForBitAsBeforeRealOpticalConstants) {
+  struct Case {
+    const char* preset;
+    double theta;
+    uint64_t rays;
+    const char* sha256;
+  };
+  const Case cases[] = {
+      {"thin-film-310.5", 30, 200,
+       "0121e5c9e78e21f4112b0bc81d65947900d7d0067af4b5afe0de7da661051e2b"},
+      {"paint-rough-3", 30, 300,
+       "89d04681bc2cfd5e10c05e461b2e2a3a5ab320adb101b4d334582ff70b1b9ba5"},
+      {"pearl", 0, 200, "fcdeb574f26b9709987021ec5a39111d7d15535cd4d56355bcd697290f3a7867"},
+      {"rough-interface-3", 45, 500,
+       "1d58e6a419b0a7817107abcc97fa5ac3dc6020b62731844a16189e1e45479a77"},
+      {"sunglasses", 0, 300, "546388641a85c248941a92393b6967f8d7f9996b0e914223e4b525b9b54c755c"},
+      {"clearcoat-paint", 30, 200,
+       "a388db656733282636ed05b76c5bb038008021bc0898b0e5ea12045eed45f685"},
+      {"paint-particle-10", 60, 200,
+       "2219ed0aab734bfa1f97a03893e88ad931e20025d2e2feb643512b3115e51dbf"},
+      {"glass-pane", 60, 200, "979185b9b3326ba57e49b3bfbf94b35247d560352495ff615fdf59fc28a1b1bb"},
+  };
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("gonio_legacy_bits_" + std::to_string(::getpid())))
+          .string();
+  for (const Case& c : cases) {
+    absl::StatusOr<proto::Material> m = Preset(c.preset);
+    ASSERT_TRUE(m.ok()) << c.preset << ": " << m.status();
+    absl::StatusOr<proto::CaptureTree> t = Trace(*m, OnePlan(c.theta, c.rays, 20), 2, 1);
+    ASSERT_TRUE(t.ok()) << c.preset << ": " << t.status();
+    {
+      std::ofstream out(path, std::ios::binary | std::ios::trunc);
+      out << Stripped(*t).SerializeAsString();
+    }
+    absl::StatusOr<std::string> sha = storage::FileSha256(path);
+    ASSERT_TRUE(sha.ok()) << sha.status();
+    std::printf("%-18s theta %2.0f, %4llu rays: %d records, sha256 %s\n", c.preset, c.theta,
+                static_cast<unsigned long long>(c.rays), t->records_size(), sha->c_str());
+    EXPECT_EQ(*sha, c.sha256) << c.preset;
+  }
+  std::filesystem::remove(path);
 }
 
 }  // namespace
