@@ -7,6 +7,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -267,6 +268,117 @@ TEST_F(PlotCli, BadInputFailsByName) {
   }
   EXPECT_FALSE(std::filesystem::exists(dir_->File("x.png")));
   EXPECT_FALSE(std::filesystem::exists(dir_->File("x.jpg")));
+}
+
+// Issue 26, plots and maps: glossy databases made with `gonio run` (rough-interface-3 and
+// paint-rough-3, theta 20, 30 and 40, 2 x 10^4 rays).
+class PlotLobe : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    for (const char* name : {"rough-interface-3", "paint-rough-3"}) {
+      const testing::CommandResult r =
+          testing::Gonio({"run", name, "--theta", "20,30,40", "--rays", "20000", "-o",
+                          std::string(name) + ".db", "--quiet"},
+                         dir_->path());
+      ASSERT_EQ(r.exit_code, 0) << r.Describe();
+    }
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static testing::Json PlotJson(const std::string& db, const std::string& theta,
+                                const std::string& png, const std::string& step = "1") {
+    const testing::CommandResult r = testing::Gonio(
+        {"plot", db, "--theta", theta, "--step", step, "-o", png, "--json"}, dir_->path());
+    EXPECT_EQ(r.exit_code, 0) << r.Describe();
+    return testing::ParseJson(r.out);
+  }
+  static std::vector<double> Luminance(const testing::Json& j) {
+    for (const testing::Json& c : j["slice"]["curves"].array) {
+      if (!c.Has("bin")) return c["values"].Numbers();
+    }
+    ADD_FAILURE() << "no luminance curve";
+    return {};
+  }
+  static testing::TempDir* dir_;
+};
+testing::TempDir* PlotLobe::dir_ = nullptr;
+
+// The slice's adjacent points differ by at most 3% wherever the luminance exceeds 30% of the
+// slice's peak, at a sampled theta (30) and between samples (35). At 0.25 degrees apart: the
+// body light of paint-rough-3 falls 7.5% per degree near theta_o 75 on the light's side (a
+// 0.1-degree scan is smooth there), so 1-degree points cannot meet 3% on the paint itself.
+// Before issue 26's continuous query, the cells' edges stepped 23-45% (issue 26).
+TEST_F(PlotLobe, TheSliceHasNoStepAboveThreePercentInTheLobe) {
+  for (const char* db : {"rough-interface-3.db", "paint-rough-3.db"}) {
+    for (const char* theta : {"30", "35"}) {
+      const testing::Json j = PlotJson(db, theta, "steps.png", "0.25");
+      const std::vector<double> v = Luminance(j);
+      const testing::Json& dirs = j["slice"]["directions"];
+      ASSERT_EQ(v.size(), dirs.array.size());
+      ASSERT_GT(v.size(), 600u);
+      const double peak = *std::max_element(v.begin(), v.end());
+      double worst = 0, where = 0;
+      int steps = 0;
+      for (size_t k = 0; k + 1 < v.size(); ++k) {
+        if (!(v[k] > 0.3 * peak && v[k + 1] > 0.3 * peak)) continue;
+        ++steps;
+        const double s = std::abs(v[k + 1] / v[k] - 1);
+        if (s > worst) worst = s, where = dirs.array[k]["angle_deg"].number;
+      }
+      std::printf("%s at theta %s: %d steps of 0.25 deg in the lobe, worst %.4f at %+.2f deg\n", db,
+                  theta, steps, worst, where);
+      EXPECT_GT(steps, 100) << db << " " << theta;
+      EXPECT_LE(worst, 0.03) << db << " " << theta << " at " << where;
+    }
+  }
+}
+
+// A lobe on one side: rough-interface-3 at 30 degrees reflects towards its mirror direction
+// (phi 180, drawn to the right of the slice and of the map: the light's azimuth is to the left),
+// 20x brighter there than at the light's side. The JSON, the slice's curve and the map must all
+// put it there, so a mirrored slice or a turned map fails.
+TEST_F(PlotLobe, TheLobeIsDrawnOnItsMirrorSide) {
+  const testing::Json j = PlotJson("rough-interface-3.db", "30", "side.png");
+  const std::vector<double> v = Luminance(j);
+  const testing::Json& dirs = j["slice"]["directions"];
+  auto at = [&](double angle) {
+    for (size_t k = 0; k < dirs.array.size(); ++k) {
+      if (std::abs(dirs.array[k]["angle_deg"].number - angle) < 1e-9) return k;
+    }
+    ADD_FAILURE() << "no slice point at " << angle;
+    return size_t(0);
+  };
+  const size_t mirror = at(40), light = at(-40);
+  EXPECT_NEAR(dirs.array[mirror]["phi_deg"].number, 180, 1e-9);
+  EXPECT_NEAR(dirs.array[light]["phi_deg"].number, 0, 1e-9);
+  std::printf("rough-interface-3 at 30: luminance %.4f at +40 (phi 180), %.5f at -40 (phi 0)\n",
+              v[mirror], v[light]);
+  EXPECT_GT(v[mirror], 10 * v[light]);
+
+  const testing::RgbImage img = testing::ReadPng(dir_->File("side.png"));
+  ASSERT_TRUE(img.ok()) << img.error;
+  const testing::Json& polar = j["layout"]["polar"];
+  const double cx = polar["cx"].number, cy = polar["cy"].number, radius = polar["radius"].number;
+  const double r_max = polar["r_max"].number;
+  // The curve passes through the lobe's value at +40 (right), and nothing is drawn at that
+  // radius at -40 (left), where a mirrored slice would put it.
+  const double t = 40 * kPi / 180, rr = radius * v[mirror] / r_max;
+  EXPECT_GT(img.InkNear(cx + rr * std::sin(t), cy - rr * std::cos(t), 3), 120);
+  EXPECT_LT(img.InkNear(cx - rr * std::sin(t), cy - rr * std::cos(t), 1), 40);
+  // The map, azimuthal equidistant (radius theta / 90): brighter at (40, 180) on the right than
+  // at (40, 0) on the left.
+  const testing::Json& map = j["layout"]["map"];
+  const double mx = map["cx"].number, my = map["cy"].number, mr = map["radius"].number;
+  auto brightness = [&](double x, double y) {
+    const uint8_t* p = img.At(int(std::lround(x)), int(std::lround(y)));
+    return int(p[0]) + int(p[1]) + int(p[2]);
+  };
+  const int right = brightness(mx + mr * 40.0 / 90, my), left = brightness(mx - mr * 40.0 / 90, my);
+  std::printf("map brightness at (40, 180) %d, at (40, 0) %d\n", right, left);
+  EXPECT_GT(right, left + 60);
 }
 
 TEST(PlotJob, FetchesAFinishedJobIntoTheCacheAndNamesAnUnknownOne) {
