@@ -1,6 +1,7 @@
 #include "gonio/storage/query.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -75,7 +76,8 @@ struct BrdfQuery::Impl {
   // 1 at the samples and continuous in theta_i. Nodes are integrated on first use, a block
   // (interval, column, flag) at a time.
   struct KappaBlock {
-    std::once_flag once;
+    std::atomic<bool> ready{false};
+    std::mutex mu;
     std::vector<double> k;  // the raw integral at the nodes: (kKappaSteps + 1) x bins
   };
   mutable std::vector<std::unique_ptr<KappaBlock>> kappa;  // [(t * phis + c) * intervals + i]
@@ -115,6 +117,30 @@ struct BrdfQuery::Impl {
     const Rotation turn = grid.isotropic() ? internal::AboutZ(s.phi - q.phi_deg) : Rotation();
     if (!s.specular) return turn;
     return internal::Compose(Transform(s.theta, s.phi, t), turn);
+  }
+  // How far a sample's smooth light is turned to line its lobe up with the query's (1: the
+  // paper's full line-up by Tr or Tt, 0: the same direction over the surface), per flag. The
+  // mirror direction moves with theta_i, but a broad lobe's shape is tied to the surface (its
+  // fall towards the horizon, its shadowing): against Walter's BRDF for Beckmann lobes sampled
+  // every 10 degrees, the best fraction is about 0.8 at alpha 0.05, 0.6 at 0.1, 0.35 at 0.2 and
+  // 0.1 at 0.3 (issue 26's study), which 1 - 3 alpha follows; alpha is read off the lobe's
+  // core at the lowest sampled theta (SampleIndex::LobeCoreRadius / 2.2: a Beckmann D falls to
+  // 0.3 of its peak at theta_h = 1.09 alpha). Delta cells are always lined up fully.
+  double gamma[2] = {1.0, 1.0};
+  // The lookup turned by the fraction gamma[t] of the way from the fixed lookup to the lined-up
+  // one: Fixed's rotation at the sample's theta and phi moved towards the query's, theta_eff =
+  // theta_k + gamma (theta_q - theta_k) (and phi so, on a grid of several phis). In an
+  // isotropic sphere Tr(theta_q) Tr(theta_k)^T is a turn about y by theta_k - theta_q, so this
+  // is that turn taken gamma of the way; gamma 1 gives Lookup's, 0 Fixed's. Specular samples.
+  Rotation Partial(const internal::Bracket& q, const internal::BracketEntry& e, bool t) const {
+    const Sample& s = samples[e.incident];
+    const double g = gamma[t];
+    const double theta = s.theta + g * (q.theta_deg - s.theta);
+    if (grid.isotropic()) {
+      return internal::Compose(Transform(theta, s.phi, t), internal::AboutZ(s.phi - q.phi_deg));
+    }
+    double dphi = std::remainder(q.phi_deg - s.phi, 360.0);
+    return Transform(theta, s.phi + g * dphi, t);
   }
   Rotation Transform(double theta, double phi, bool t) const {
     return t ? TransmissionTransform(theta, phi, n_ambient, n_backing)
@@ -169,6 +195,19 @@ absl::StatusOr<std::shared_ptr<const BrdfQuery>> BrdfQuery::Create(proto::BrdfSp
       impl->index[t].emplace_back(s, t, own, impl->bins);
     }
   }
+  for (int t = 0; t < 2; ++t) {
+    int lowest = -1;
+    for (size_t k = 0; k < impl->samples.size(); ++k) {
+      if (!(impl->index[t][k].flux() > 0)) continue;
+      if (lowest < 0 || impl->samples[k].theta < impl->samples[size_t(lowest)].theta) {
+        lowest = int(k);
+      }
+    }
+    if (lowest >= 0) {
+      const double alpha = impl->index[t][size_t(lowest)].LobeCoreRadius() / 2.2;
+      impl->gamma[t] = std::clamp(1 - 3 * alpha, 0.0, 1.0);
+    }
+  }
   impl->PrepareKappa();
   std::shared_ptr<BrdfQuery> q(new BrdfQuery);
   q->min_theta_deg_ = impl->grid.min_theta_deg();
@@ -217,11 +256,19 @@ void BrdfQuery::Impl::Evaluate(const internal::Bracket& q, const Vec3& d, double
   double total = 0;
   for (const internal::BracketEntry& e : q.entries) {
     const internal::SampleIndex& idx = index[t][e.incident];
-    const Vec3 v = ToCaptureFrame(Lookup(q, e, t, tq), d);
-    const double z = t ? -idx.OwnZ(v) : idx.OwnZ(v);
-    const double s = std::isfinite(z) ? std::clamp(z / kHorizonTaper, 0.0, 1.0) : 0.0;
+    const bool partial = gamma[t] < 1 && samples[e.incident].specular && !e.normal_row;
+    // Lined up fully for a delta cell only: without deltas the lookup goes straight to Partial.
+    const Rotation lined = partial && !idx.HasDeltas() ? Partial(q, e, t) : Lookup(q, e, t, tq);
+    Vec3 v = ToCaptureFrame(lined, d);
+    double z = t ? -idx.OwnZ(v) : idx.OwnZ(v);
     total += e.weight;
-    const int cv = z > 0 ? idx.Find(v) : -1;
+    int cv = z > 0 ? idx.Find(v) : -1;
+    if (partial && idx.HasDeltas() && !(cv >= 0 && idx.IsDelta(cv))) {
+      v = ToCaptureFrame(Partial(q, e, t), d);
+      z = t ? -idx.OwnZ(v) : idx.OwnZ(v);
+      cv = z > 0 ? idx.Find(v) : -1;
+    }
+    const double s = std::isfinite(z) ? std::clamp(z / kHorizonTaper, 0.0, 1.0) : 0.0;
     // A delta cell (below) counts lined up only, with its whole weight wherever it is on its
     // own side: its light is where the line-up puts it, and the sample's own BRDF at d (the
     // fallback near its horizon) has no delta at d -- its own mirror spike lies elsewhere.
@@ -332,7 +379,15 @@ absl::StatusOr<double> BrdfQuery::Pdf(const proto::Direction& in, const Vec3& ou
     const internal::SampleIndex& idx = impl_->index[t][e.incident];
     if (!(idx.flux() > 0)) continue;
     const Rotation r = impl_->Lookup(*q, e, t, tq);
-    const double p = idx.Density(ToCaptureFrame(r, d)) + idx.Density(ToCaptureFrame(r, Flip(d)));
+    double p;
+    if (impl_->gamma[t] < 1 && impl_->samples[e.incident].specular && !e.normal_row) {
+      // Delta cells are drawn lined up fully, the rest turned by gamma (Evaluate).
+      const Rotation g = impl_->Partial(*q, e, t);
+      p = idx.Density(ToCaptureFrame(r, d), 1) + idx.Density(ToCaptureFrame(r, Flip(d)), 1) +
+          idx.Density(ToCaptureFrame(g, d), 2) + idx.Density(ToCaptureFrame(g, Flip(d)), 2);
+    } else {
+      p = idx.Density(ToCaptureFrame(r, d)) + idx.Density(ToCaptureFrame(r, Flip(d)));
+    }
     pdf += e.weight * idx.flux() / total * p;
   }
   return pdf;
@@ -371,7 +426,11 @@ absl::StatusOr<BrdfSample> BrdfQuery::Sample(const proto::Direction& in, double 
                           ? impl_->Transform(q->theta_deg, q->phi_deg, comp.t)
                           : Rotation();
   const Rotation r = impl_->Lookup(*q, *comp.e, comp.t, tq);
-  Vec3 d = r.ApplyInverse(impl_->index[comp.t][comp.e->incident].Draw(v0, u1, u2));
+  bool delta = false;
+  const Vec3 drawn = impl_->index[comp.t][comp.e->incident].Draw(v0, u1, u2, &delta);
+  const bool partial = !delta && impl_->gamma[comp.t] < 1 &&
+                       impl_->samples[comp.e->incident].specular && !comp.e->normal_row;
+  Vec3 d = (partial ? impl_->Partial(*q, *comp.e, comp.t) : r).ApplyInverse(drawn);
   if (comp.t != (d.z < 0)) d = Flip(d);  // folded back across the horizon
   if (comp.t != (d.z < 0)) {
     return absl::NotFoundError("the sampled direction rounded onto the horizon");
@@ -572,26 +631,32 @@ void BrdfQuery::Impl::Kappa(const internal::Bracket& q, bool t, double* k) const
     KappaBlock& blk = *kappa[(size_t(t) * np + size_t(c)) * (nt - 1) + size_t(i)];
     // The log mix's own integral at the nodes: at the ends the samples' sums (what their point
     // values integrate to), inside by quadrature.
-    std::call_once(blk.once, [&] {
-      blk.k.assign(size_t(kKappaSteps + 1) * nb, 0.0);
-      const Sample& s0 = samples[size_t(grid.incident(size_t(i), size_t(c)))];
-      const Sample& s1 = samples[size_t(grid.incident(size_t(i) + 1, size_t(c)))];
-      for (size_t b = 0; b < nb && b < s0.sum[t].size(); ++b) blk.k[b] = s0.sum[t][b];
-      for (size_t b = 0; b < nb && b < s1.sum[t].size(); ++b) {
-        blk.k[size_t(kKappaSteps) * nb + b] = s1.sum[t][b];
+    // Built once (double-checked: std::call_once cost ~0.5 us a call here).
+    if (!blk.ready.load(std::memory_order_acquire)) {
+      std::lock_guard<std::mutex> lock(blk.mu);
+      if (!blk.ready.load(std::memory_order_relaxed)) {
+        blk.k.assign(size_t(kKappaSteps + 1) * nb, 0.0);
+        const Sample& s0 = samples[size_t(grid.incident(size_t(i), size_t(c)))];
+        const Sample& s1 = samples[size_t(grid.incident(size_t(i) + 1, size_t(c)))];
+        for (size_t b = 0; b < nb && b < s0.sum[t].size(); ++b) blk.k[b] = s0.sum[t][b];
+        for (size_t b = 0; b < nb && b < s1.sum[t].size(); ++b) {
+          blk.k[size_t(kKappaSteps) * nb + b] = s1.sum[t][b];
+        }
+        std::vector<double> r(nb), tr(nb);
+        for (int node = 1; node < kKappaSteps; ++node) {
+          const double u = double(node) / kKappaSteps;
+          const double theta =
+              grid.thetas()[size_t(i)] * (1 - u) + grid.thetas()[size_t(i) + 1] * u;
+          absl::StatusOr<internal::Bracket> at = grid.Locate(theta, grid.phis()[size_t(c)]);
+          if (!at.ok()) continue;
+          std::fill(r.begin(), r.end(), 0.0);
+          std::fill(tr.begin(), tr.end(), 0.0);
+          if (!Integrate(*at, kKappaLevel, true, t ? 2 : 1, &r, &tr).ok()) continue;
+          std::copy_n((t ? tr : r).begin(), nb, blk.k.begin() + long(size_t(node) * nb));
+        }
+        blk.ready.store(true, std::memory_order_release);
       }
-      std::vector<double> r(nb), tr(nb);
-      for (int node = 1; node < kKappaSteps; ++node) {
-        const double u = double(node) / kKappaSteps;
-        const double theta = grid.thetas()[size_t(i)] * (1 - u) + grid.thetas()[size_t(i) + 1] * u;
-        absl::StatusOr<internal::Bracket> at = grid.Locate(theta, grid.phis()[size_t(c)]);
-        if (!at.ok()) continue;
-        std::fill(r.begin(), r.end(), 0.0);
-        std::fill(tr.begin(), tr.end(), 0.0);
-        if (!Integrate(*at, kKappaLevel, true, t ? 2 : 1, &r, &tr).ok()) continue;
-        std::copy_n((t ? tr : r).begin(), nb, blk.k.begin() + long(size_t(node) * nb));
-      }
-    });
+    }
     // kappa = the interpolated albedo at the query over the mix's integral there, the latter
     // linear between nodes (for deltas, mixed linearly, it is exactly linear in theta).
     TargetAlbedo(t, c, i, q.theta_t, target.data());

@@ -737,6 +737,7 @@ void SampleIndex::Assemble(const std::vector<Triangle>& tri, const std::vector<i
     const bool record = leaf.cell >= 0;
     if (record && (isolated[size_t(cell)] || spike[size_t(cell)] || !(d.sum > 0))) {
       c.delta = isolated[size_t(cell)] || spike[size_t(cell)];
+      has_deltas_ |= c.delta;
       // Flat: log F (l_a + l_b + l_c)^2.
       for (size_t b = 0; b < nb; ++b) {
         const double x = flat[size_t(cell) * nb + b];
@@ -949,17 +950,19 @@ double SampleIndex::AddPointValue(int cell, const Vec3& v, double w, double* acc
   return sum;
 }
 
-double SampleIndex::Density(const Vec3& v) const {
+double SampleIndex::Density(const Vec3& v, int deltas) const {
   if (!OnOwnSide(v)) return 0.0;
   const int c = Find(v);
   if (c < 0 || !(cells_[c].probability > 0)) return 0.0;
+  if (deltas != 0 && cells_[c].delta != (deltas == 1)) return 0.0;
   return cells_[c].probability / cells_[c].omega;
 }
 
-Vec3 SampleIndex::Draw(double u0, double u1, double u2) const {
+Vec3 SampleIndex::Draw(double u0, double u1, double u2, bool* delta) const {
   const size_t i = std::min<size_t>(std::upper_bound(cdf_.begin(), cdf_.end(), u0) - cdf_.begin(),
                                     cdf_.size() - 1);
   const Cell& c = cells_[i];
+  if (delta != nullptr) *delta = c.delta;
   const double lo = i ? cdf_[i - 1] : 0.0;
   const double u = std::clamp((u0 - lo) / (cdf_[i] - lo), 0.0, 1.0) * c.omega;
   const SphericalPolygon& p = c.clipped;
@@ -969,6 +972,33 @@ Vec3 SampleIndex::Draw(double u0, double u1, double u2) const {
     if (u < acc) break;
   }
   return SampleSphericalTriangle({p.v[0], p.v[t], p.v[t + 1]}, u1, u2);
+}
+
+double SampleIndex::LobeCoreRadius() const {
+  auto centre = [](const SphericalPolygon& p) {
+    Vec3 m{0, 0, 0};
+    for (int k = 0; k < p.n; ++k) m = m + p.v[size_t(k)];
+    const double l = Length(m);
+    return l > 0 ? m / l : m;
+  };
+  // Cell-average BRDF up to a common factor: probability over projected solid angle.
+  std::vector<double> f(cells_.size(), 0.0);
+  int peak = -1;
+  for (size_t i = 0; i < cells_.size(); ++i) {
+    const Cell& c = cells_[i];
+    if (c.delta || !(c.probability > 0) || !(c.omega > 0) || c.clipped.n < 3) continue;
+    const double z = std::max(std::abs(OwnZ(centre(c.clipped))), 0.05);
+    f[i] = c.probability / (c.omega * z);
+    if (peak < 0 || f[i] > f[size_t(peak)]) peak = int(i);
+  }
+  if (peak < 0) return 0.0;
+  const Vec3 at = centre(cells_[size_t(peak)].clipped);
+  double radius = 0;
+  for (size_t i = 0; i < cells_.size(); ++i) {
+    if (!(f[i] >= 0.3 * f[size_t(peak)])) continue;
+    radius = std::max(radius, std::acos(std::clamp(Dot(at, centre(cells_[i].clipped)), -1.0, 1.0)));
+  }
+  return radius;
 }
 
 }  // namespace gonio::storage::internal

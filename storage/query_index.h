@@ -57,8 +57,9 @@ class SampleIndex {
   // acc[b] += w * f_b(v) for v inside cell `cell`.
   // Returns the point value's sum over the bins (unweighted).
   double AddPointValue(int cell, const Vec3& v, double w, double* acc) const;
-  // Whether cell `cell` is flat as a delta (Cell::delta).
+  // Whether cell `cell` is flat as a delta (Cell::delta), and whether any cell is.
   bool IsDelta(int cell) const { return cells_[size_t(cell)].delta; }
+  bool HasDeltas() const { return has_deltas_; }
 
   // Every leaf of the quadtree (the cells with records, point values, and the empty leaves), as
   // capture-frame triangles with their levels: a partition of the sphere as fine as the capture
@@ -74,11 +75,16 @@ class SampleIndex {
   // Per bin sum of the ratios.
   const std::vector<double>& albedo() const { return albedo_; }
   // Density in solid angle (capture frame) of Draw at v: P(cell) / omega(clipped cell) if v is
-  // in a cell and on the own side, else 0.
-  double Density(const Vec3& v) const;
+  // in a cell and on the own side, else 0. deltas: 0 any cell, 1 delta cells only, 2 the rest.
+  double Density(const Vec3& v, int deltas = 0) const;
   // A capture-frame direction drawn from the cells in proportion to their probability, then
-  // uniformly in solid angle over the clipped cell (Arvo in each fan triangle).
-  Vec3 Draw(double u0, double u1, double u2) const;
+  // uniformly in solid angle over the clipped cell (Arvo in each fan triangle); *delta (when
+  // given) says whether the cell drawn is a delta cell.
+  Vec3 Draw(double u0, double u1, double u2, bool* delta = nullptr) const;
+  // The angular radius in radians of the lobe's core: the farthest a non-delta cell whose
+  // cell-average BRDF is at least 0.3 of the brightest one's lies from that one (0 with no
+  // such cell).
+  double LobeCoreRadius() const;
 
   struct Cell {
     CellKey key = 0;
@@ -118,6 +124,7 @@ class SampleIndex {
                 const Rotation& own);
 
   bool transmitted_ = false;
+  bool has_deltas_ = false;
   int bins_ = 0;
   Vec3 own_z_{0, 0, 1};
   std::array<int32_t, 8> root_{};

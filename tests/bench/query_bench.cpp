@@ -122,6 +122,14 @@ int Main(int argc, char** argv) {
                 per_s * 1e-6, 1e9 / per_s, sink / double(n));
     return per_s;
   };
+  // First use between sampled thetas integrates the energy nodes (storage/query.cpp, Kappa):
+  // a one-time cost, like the index, timed apart from the calls.
+  {
+    const double w0 = ThreadCpuSeconds();
+    for (int i = 0; i < kPairs; ++i) (void)(*q)->Evaluate(in[i], out[i], f.data());
+    std::printf("first pass over the %d pairs (with the energy nodes): %.2f s of CPU\n", kPairs,
+                ThreadCpuSeconds() - w0);
+  }
   std::printf("one thread:\n");
   const double eval = rate("BrdfQuery::Evaluate (20 bins)", [&](int i) {
     (void)(*q)->Evaluate(in[i], out[i], f.data());

@@ -98,15 +98,18 @@ TEST(QueryContinuity, AdjacentStepsInThetaOAtASampledThetaI) { ScanAll(30); }
 // Between samples (issue 26 item 2): the same at theta_i 35.
 TEST(QueryContinuity, AdjacentStepsInThetaOBetweenSamples) { ScanAll(35); }
 
-// Issue 26, not met yet: at theta_i 75 the grazing slices of rough-interface-3 and paint-rough-3
-// (phi_o 162, theta_o 85-88) still step by 4.4-4.8% per 0.1 degree, where the two bracketing
-// samples' lined-up lookups disagree by 100x; run with --gtest_also_run_disabled_tests.
+// Issue 26, not met yet: at theta_i 75 the grazing slices still step: rough-interface-3 by 3.4%
+// (phi_o 150, theta_o 72.6) and 4.9% (162, 80.8), paint-rough-3 by 31% at (162, 89.1), where
+// the samples' fixed lookups (broad lobes are turned only part of the way, storage/query.cpp
+// Partial) meet their horizon tapers; run with --gtest_also_run_disabled_tests.
 TEST(QueryContinuity, DISABLED_AdjacentStepsInThetaOAtTheta75) { ScanAll(75); }
 
 // In theta_i: at the exit (70.72, 162), 0.25-degree steps of theta_i from 55 to 80 differ by at
 // most 5% (before issue 26 the log mix collapsed on one sample's noise hole: x3.4 between 71.75
-// and 72 for rough-interface-3). Not met yet for rough-interface-3 (6.1% at 71.75).
-TEST(QueryContinuity, DISABLED_AdjacentStepsInThetaI) {
+// and 72 for rough-interface-3; with the lobes lined up fully, as the paper's 3.4 does, 5.7% at
+// 72.75: the lined-up sample at 80 holds a lobe cut by its own horizon, 0.018 against Walter's
+// 0.12 there). Broad lobes are now turned only part of the way (gamma 0 for alpha 0.3): 2.0%.
+TEST(QueryContinuity, AdjacentStepsInThetaI) {
   for (const char* name : {"rough-interface-3", "paint-rough-3", "paint-particle-10"}) {
     const BrdfQuery& q = Query(name);
     std::vector<double> f(q.bins());
