@@ -113,6 +113,7 @@ void RglRoundTrip(const std::string& name, const Db& d, const TempDir& dir) {
   double err2 = 0, val2 = 0, err2_f = 0, val2_f = 0, err2_80 = 0, val2_80 = 0, err2_85 = 0,
          val2_85 = 0, err2_all = 0, val2_all = 0;
   std::vector<double> fr(bins), fq(bins);
+  std::vector<std::pair<double, double>> pairs;  // bin-mean f cos(theta_o): file, query
   const double tmax = d.query->max_theta_deg();
   for (int k = 0; k < 10000; ++k) {
     const Vec3 wi = DirectionFromAngles(u(rng) * tmax, 360 * u(rng));
@@ -120,6 +121,9 @@ void RglRoundTrip(const std::string& name, const Db& d, const TempDir& dir) {
     const Vec3 wo{s * std::cos(p), s * std::sin(p), z};
     ASSERT_TRUE(d.query->Evaluate(wi, wo, fq.data()).ok());
     if (!rgl.Eval(Arr(wi), Arr(wo), fr.data())) std::fill(fr.begin(), fr.end(), 0.0);
+    double mr = 0, mq = 0;
+    for (int b = 0; b < bins; ++b) mr += fr[b] * wo.z / bins, mq += fq[b] * wo.z / bins;
+    pairs.push_back({mr, mq});
     for (int b = 0; b < bins; ++b) {
       const double e = fr[b] - fq[b];
       err2 += e * e * wo.z * wo.z;
@@ -151,13 +155,34 @@ void RglRoundTrip(const std::string& name, const Db& d, const TempDir& dir) {
   EXPECT_LT(rms, 0.05) << name;
   EXPECT_LT(rms_f, 0.05) << name;
   EXPECT_LT(rms_85, 0.05) << name;
+  // Pair by pair (issue 26): the relative error of f cos(theta_o) where the query's value is
+  // above 1% of the largest one, median and 90th percentile.
+  {
+    double top = 0;
+    for (const auto& p : pairs) top = std::max(top, p.second);
+    std::vector<double> rel;
+    for (const auto& p : pairs) {
+      if (p.second > 0.01 * top) rel.push_back(std::abs(p.first / p.second - 1));
+    }
+    std::sort(rel.begin(), rel.end());
+    ASSERT_GT(rel.size(), 1000u);
+    const double median = rel[rel.size() / 2], p90 = rel[rel.size() * 9 / 10];
+    std::printf(
+        "%s: f cos(theta_o) pair by pair, %zu pairs: median %.3f%%, 90th percentile %.2f%%\n",
+        name.c_str(), rel.size(), 100 * median, 100 * p90);
+    EXPECT_LE(median, 0.005) << name;
+    EXPECT_LE(p90, 0.06) << name;
+  }
   // Directional albedo at the sampled thetas by quadrature over the reader's f (equal steps in
   // sin^2 theta_o and phi_o: equal projected solid angle).
   const int nt = 64, np = 128;
-  // At the database's sampled thetas (between them the query's Evaluate, which the file follows,
-  // and its AlbedoAt, a bilinear blend of the sampled albedos, differ by up to ~20% for a rough
-  // interface: storage's business, not the format's).
-  for (const double theta : SampledThetas(d.db.sphere)) {
+  std::vector<double> thetas = SampledThetas(d.db.sphere);
+  // And between them (issue 26: the white furnace within 2% of `gonio albedo` at unsampled
+  // theta, now that AlbedoAt there is the integral of Evaluate).
+  for (size_t k = 0; k + 1 < SampledThetas(d.db.sphere).size(); ++k) {
+    thetas.push_back(0.5 * (SampledThetas(d.db.sphere)[k] + SampledThetas(d.db.sphere)[k + 1]));
+  }
+  for (const double theta : thetas) {
     const Vec3 wi = DirectionFromAngles(theta, 0);
     std::vector<double> albedo(bins, 0.0);
     for (int i = 0; i < nt; ++i) {
