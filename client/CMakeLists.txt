@@ -20,6 +20,8 @@ add_subdirectory(render)
 add_subdirectory(export)
 # `gonio fit`: analytic BRDF fits with Ceres (gonio::fit).
 add_subdirectory(fit)
+# `gonio measure`: virtual gloss meters and multi-angle spectrophotometers (gonio::instruments).
+add_subdirectory(instruments)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(cairo REQUIRED IMPORTED_TARGET cairo)
@@ -37,6 +39,7 @@ add_library(gonio_client
   cli/gallery_command.cpp
   cli/export_command.cpp
   cli/fit_command.cpp
+  cli/measure_command.cpp
   cli/remote_command.cpp
   cli/logs_command.cpp
   cli/priority_command.cpp
@@ -50,7 +53,7 @@ target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
                                                 ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_link_libraries(gonio_client
   PUBLIC gonio::storage gonio::proto gonio::colour gonio::json gRPC::grpc++
-  PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::export gonio::fit
+  PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::export gonio::fit gonio::instruments
           PkgConfig::cairo CLI11::CLI11 spdlog::spdlog gonio::warnings)
 
 add_executable(gonio cli/main.cpp)

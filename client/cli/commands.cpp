@@ -30,6 +30,7 @@
 #include "index_command.h"
 #include "json_writer.h"
 #include "logs_command.h"
+#include "measure_command.h"
 #include "plot_command.h"
 #include "priority_command.h"
 #include "progress.h"
@@ -792,6 +793,7 @@ int RunCommandLine(int argc, char** argv) {
   internal::AddGalleryCommand(&app, select);
   internal::AddExportCommand(&app, select);
   internal::AddFitCommand(&app, select);
+  internal::AddMeasureCommand(&app, select);
   internal::AddLogsCommand(&app, select);
   internal::AddPriorityCommand(&app, select);
   internal::AddIndexCommand(&app, select);

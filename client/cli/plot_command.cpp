@@ -43,7 +43,8 @@ absl::StatusOr<std::filesystem::path> CacheDir() {
   return absl::FailedPreconditionError("--job: no cache directory (set XDG_CACHE_HOME or HOME)");
 }
 
-// The job's database in the cache, downloaded when no verified copy is there.
+}  // namespace
+
 absl::StatusOr<std::string> FetchJobDatabase(const std::string& coordinator,
                                              const std::string& job) {
   auto brdf = proto::BrdfService::NewStub(MakeChannel(coordinator));
@@ -83,6 +84,8 @@ absl::StatusOr<std::string> FetchJobDatabase(const std::string& coordinator,
   }
   return path;
 }
+
+namespace {
 
 std::string RgbJson(const Rgb& c) { return JsonNumbers({c.r, c.g, c.b}); }
 

@@ -7,6 +7,7 @@
 
 #include "CLI/CLI.hpp"
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 
 namespace gonio::client::internal {
 
@@ -26,6 +27,12 @@ void AddPlotFlags(CLI::App* cmd, PlotFlags* flags);
 // into $XDG_CACHE_HOME/gonio (else ~/.cache/gonio) as SHA256.db, reusing a cached copy whose
 // checksum still matches.
 absl::Status RunPlot(const PlotFlags& flags);
+
+// A finished job's database in the cache ($XDG_CACHE_HOME/gonio, else ~/.cache/gonio, as
+// SHA256.db), downloaded through BrdfService with its checksum verified when no verified copy is
+// there; returns its path. Shared by the commands that take --job.
+absl::StatusOr<std::string> FetchJobDatabase(const std::string& coordinator,
+                                             const std::string& job);
 
 }  // namespace gonio::client::internal
 

@@ -26,12 +26,18 @@ struct Lab {
   double Chroma() const;  // C*ab = sqrt(a*^2 + b*^2)
 };
 
+// The standard observer: CIE 1931 (2 degrees, the default everywhere) or CIE 1964 (10 degrees,
+// what multi-angle colour standards such as ASTM E2194 ask for).
+enum class Observer { kTwoDegree, kTenDegree };
+
 // The tables at one 5 nm node (linearly interpolated between nodes, zero outside 360-830 nm).
 struct ColourMatch {
   double x_bar = 0, y_bar = 0, z_bar = 0;  // CIE 1931 2 degree observer
   double d65 = 0;                          // relative SPD, 100 at 560 nm
 };
 ColourMatch ColourMatchAt(double nm);
+// The same with the chosen observer's colour-matching functions in x_bar, y_bar, z_bar.
+ColourMatch ColourMatchAt(double nm, Observer observer);
 
 // Tristimulus values of a spectrum given as one value per bin, the value holding over the whole
 // bin [lo_nm, hi_nm] (a bin's value is an average: proto::WavelengthBins):
@@ -42,6 +48,8 @@ ColourMatch ColourMatchAt(double nm);
 // a bin is empty or outside the tables, or a value is not finite.
 absl::StatusOr<Xyz> ReflectanceToXyz(const std::vector<proto::WavelengthBin>& bins,
                                      const std::vector<double>& reflectance);
+absl::StatusOr<Xyz> ReflectanceToXyz(const std::vector<proto::WavelengthBin>& bins,
+                                     const std::vector<double>& reflectance, Observer observer);
 
 // CIELAB (CIE 015:2018, eq. 8.1-8.3) relative to `white` (its Y must be positive).
 Lab XyzToLab(const Xyz& xyz, const Xyz& white);
@@ -50,6 +58,14 @@ Lab XyzToLab(const Xyz& xyz, const Xyz& white);
 // (so R = 1 everywhere is L* = 100, a* = b* = 0, and a flat 0.18 is L* = 49.50, C* = 0).
 absl::StatusOr<Lab> ReflectanceToLab(const std::vector<proto::WavelengthBin>& bins,
                                      const std::vector<double>& reflectance);
+absl::StatusOr<Lab> ReflectanceToLab(const std::vector<proto::WavelengthBin>& bins,
+                                     const std::vector<double>& reflectance, Observer observer);
+
+// The CIEDE2000 colour difference (CIE 142-2001) as Sharma, Wu and Dalal give it ("The CIEDE2000
+// color-difference formula: implementation notes, supplementary test data, and mathematical
+// observations", Color Res. Appl. 30, 21-30, 2005), parametric factors kL = kC = kH = 1.
+// Symmetric in its arguments.
+double DeltaE2000(const Lab& lab1, const Lab& lab2);
 
 // Chromaticity coordinates x = X / (X + Y + Z), y = Y / (X + Y + Z).
 struct Chromaticity {

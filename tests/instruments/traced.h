@@ -1,0 +1,47 @@
+// Databases for the instrument tests, traced by the real `gonio run` into a temporary directory.
+#ifndef GONIO_TESTS_INSTRUMENTS_TRACED_H_
+#define GONIO_TESTS_INSTRUMENTS_TRACED_H_
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+
+#include "gonio/storage/database.h"
+#include "gonio/storage/query.h"
+#include "test_util.h"
+
+namespace gonio::testing {
+
+// `gonio run MATERIAL --theta THETAS --rays RAYS -o NAME.db` in `dir` (MATERIAL a preset or a file
+// there), then its query; a failed run or read fails the test and returns null.
+inline std::shared_ptr<const storage::BrdfQuery> Traced(const TempDir& dir,
+                                                        const std::string& material,
+                                                        const std::string& thetas,
+                                                        const std::string& rays) {
+  const std::string base = material.substr(material.rfind('/') + 1);
+  const std::string out = base.substr(0, base.find(".textproto")) + ".db";
+  const CommandResult run =
+      Gonio({"run", material, "--theta", thetas, "--rays", rays, "--quiet", "-o", out}, dir.path());
+  EXPECT_EQ(run.exit_code, 0) << run.Describe();
+  if (run.exit_code != 0) return nullptr;
+  absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(dir.File(out));
+  EXPECT_TRUE(db.ok()) << db.status();
+  if (!db.ok()) return nullptr;
+  absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> q =
+      storage::BrdfQuery::Create(db->sphere);
+  EXPECT_TRUE(q.ok()) << q.status();
+  return q.ok() ? *q : nullptr;
+}
+
+// A smooth black half-space of index n in air: the interface reflects by Fresnel, the backing
+// absorbs everything transmitted.
+inline std::string BlackHalfSpace(const TempDir& dir, const std::string& name, double n) {
+  return dir.Write(name + ".textproto",
+                   "name: \"" + name + "\"\nambient_index: 1.0\nbacking { kind: BLACK index: " +
+                       std::to_string(n) + " }\n");
+}
+
+}  // namespace gonio::testing
+
+#endif  // GONIO_TESTS_INSTRUMENTS_TRACED_H_
