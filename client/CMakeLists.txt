@@ -22,6 +22,8 @@ add_subdirectory(export)
 add_subdirectory(fit)
 # `gonio measure`: virtual gloss meters and multi-angle spectrophotometers (gonio::instruments).
 add_subdirectory(instruments)
+# `gonio sweep`: field paths and parameter grids over a material (gonio::sweep).
+add_subdirectory(sweep)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(cairo REQUIRED IMPORTED_TARGET cairo)
@@ -40,6 +42,7 @@ add_library(gonio_client
   cli/export_command.cpp
   cli/fit_command.cpp
   cli/measure_command.cpp
+  cli/sweep_command.cpp
   cli/remote_command.cpp
   cli/logs_command.cpp
   cli/priority_command.cpp
@@ -54,6 +57,7 @@ target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(gonio_client
   PUBLIC gonio::storage gonio::proto gonio::colour gonio::json gRPC::grpc++
   PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::export gonio::fit gonio::instruments
+          gonio::sweep
           PkgConfig::cairo CLI11::CLI11 spdlog::spdlog gonio::warnings)
 
 add_executable(gonio cli/main.cpp)

@@ -38,6 +38,7 @@
 #include "sampling_flags.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
+#include "sweep_command.h"
 #include "terminal_text.h"
 
 namespace gonio::client {
@@ -794,6 +795,7 @@ int RunCommandLine(int argc, char** argv) {
   internal::AddExportCommand(&app, select);
   internal::AddFitCommand(&app, select);
   internal::AddMeasureCommand(&app, select);
+  internal::AddSweepCommand(&app, select);
   internal::AddLogsCommand(&app, select);
   internal::AddPriorityCommand(&app, select);
   internal::AddIndexCommand(&app, select);

@@ -107,7 +107,7 @@ absl::StatusOr<Readings> Measure(const storage::BrdfQuery& q, const MeasureOptio
   if (options.specular) {
     const GlossGeometry& g20 = StandardGlossGeometries()[0];
     for (double theta : SampledThetas(q)) {
-      if (!(theta > 0 && theta < 90) || !storage::FindIncident(q.sphere(), theta, 0).ok()) {
+      if (!(theta >= 0 && theta < 90) || !storage::FindIncident(q.sphere(), theta, 0).ok()) {
         continue;
       }
       GlossGeometry g = g20;
