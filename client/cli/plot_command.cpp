@@ -17,6 +17,7 @@
 #include "json_writer.h"
 #include "plot.h"
 #include "sampling_flags.h"
+#include "sweep_plot.h"
 
 namespace gonio::client::internal {
 namespace {
@@ -195,9 +196,15 @@ void AddPlotFlags(CLI::App* cmd, PlotFlags* f) {
   cmd->add_option("DB", f->db, "BRDF database file (or --job)");
   cmd->add_option("--job", f->job, "plot a finished job's database, fetched from the coordinator")
       ->type_name("ID");
-  cmd->add_option("--theta", f->theta, "incident theta, degrees (inside the sampled range)")
-      ->type_name("T")
-      ->required();
+  f->theta_opt =
+      cmd->add_option("--theta", f->theta,
+                      "incident theta, degrees (inside the sampled range; required but with "
+                      "--sweep)")
+          ->type_name("T");
+  cmd->add_option("--sweep", f->sweep,
+                  "plot a sweep instead (gonio sweep -o DIR): gloss and L* against the first "
+                  "swept parameter, and the CIELAB a*-b* trajectory of each angle")
+      ->type_name("DIR");
   cmd->add_option("--phi", f->phi, "incident phi, degrees (default 0)")->type_name("P");
   cmd->add_option("-o,--out", f->out, "picture to write: FILE.png or FILE.svg")->required();
   cmd->add_option("--size", f->size, "picture size in pixels (default 1200x800)")->type_name("WxH");
@@ -217,6 +224,45 @@ absl::Status RunPlot(const PlotFlags& f) {
   if (absl::Status s = ParseSize(f.size, &width, &height); !s.ok()) return s;
   if (absl::StatusOr<plot::ImageFormat> fmt = plot::FormatForPath(f.out); !fmt.ok()) {
     return fmt.status();
+  }
+  if (!f.sweep.empty()) {
+    if (!f.db.empty() || !f.job.empty()) {
+      return absl::InvalidArgumentError("plot: give a database (DB or --job) or --sweep DIR");
+    }
+    absl::StatusOr<plot::SweepPlotData> d = plot::ReadSweepPlotData(f.sweep);
+    if (!d.ok()) return d.status();
+    if (absl::Status s = plot::DrawSweepPlot(*d, width, height, f.out); !s.ok()) return s;
+    if (f.json) {
+      std::vector<std::string> series, traj;
+      for (const auto* group : {&d->gloss, &d->lightness}) {
+        for (const plot::SweepSeries& x : *group) {
+          series.push_back(JsonObject().String("label", x.label).Numbers("values", x.value).str());
+        }
+      }
+      for (const plot::SweepTrajectory& t : d->trajectories) {
+        traj.push_back(JsonObject()
+                           .String("label", t.label)
+                           .Numbers("l", t.l)
+                           .Numbers("a", t.a)
+                           .Numbers("b", t.b)
+                           .str());
+      }
+      std::printf("%s\n", JsonObject()
+                              .String("sweep", f.sweep)
+                              .String("out", f.out)
+                              .String("parameter", d->parameter)
+                              .Numbers("x", d->x)
+                              .Raw("series", JsonArray(series))
+                              .Raw("trajectories", JsonArray(traj))
+                              .str()
+                              .c_str());
+    } else {
+      std::printf("wrote %s (%zu runs of %s)\n", f.out.c_str(), d->x.size(), d->parameter.c_str());
+    }
+    return absl::OkStatus();
+  }
+  if (f.theta_opt != nullptr && f.theta_opt->count() == 0) {
+    return absl::InvalidArgumentError("plot: --theta is required (or --sweep DIR)");
   }
   if (f.db.empty() == f.job.empty()) {
     return absl::InvalidArgumentError("plot: give either a database file DB or --job ID");

@@ -17,6 +17,8 @@ struct PlotFlags {
   int map_grid = 64;
   bool log = false, json = false;
   std::string coordinator;  // for --job; set by the caller from the shared --coordinator
+  std::string sweep;        // --sweep DIR: a sweep's readings instead of a database
+  CLI::Option* theta_opt = nullptr;
 };
 
 // Adds plot's positional DB and its flags (not --coordinator) to `cmd`, storing into `flags`.

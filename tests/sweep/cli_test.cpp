@@ -71,6 +71,46 @@ TEST(SweepCli, ThinFilmThicknessesMatchAiryPerBin) {
   std::printf("largest |R - Airy| over the three films' bins: %.3g\n", worst);
 }
 
+// `gonio plot --sweep DIR` plots what sweep.json holds: the swept values on the x axis and each
+// reading's L*, a*, b* as written there.
+TEST(SweepCli, PlotSweepDrawsTheTablesNumbers) {
+  testing::TempDir dir;
+  const testing::CommandResult r = testing::Gonio(
+      {"sweep", "thin-film-310.5", "--set", "layers[0].optical_thickness_nm=250,310.5,370",
+       "--theta", "0,30", "--rays", "50", "-o", "out", "--json", "--quiet"},
+      dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  const testing::Json sweep = testing::ParseJson(r.out);
+  const testing::CommandResult p =
+      testing::Gonio({"plot", "--sweep", "out", "-o", "sweep.png", "--json"}, dir.path());
+  ASSERT_EQ(p.exit_code, 0) << p.Describe();
+  const testing::Json j = testing::ParseJson(p.out);
+  EXPECT_EQ(j["parameter"].string, "layers[0].optical_thickness_nm");
+  EXPECT_EQ(j["x"].Numbers(), (std::vector<double>{250, 310.5, 370}));
+  bool found = false;
+  for (const testing::Json& t : j["trajectories"].array) {
+    if (t["label"].string != "specular 30") continue;
+    found = true;
+    for (int i = 0; i < 3; ++i) {
+      const std::vector<double> lab =
+          sweep["runs"].array[i]["measure"]["specular"].array[1]["lab"].Numbers();
+      EXPECT_DOUBLE_EQ(t["l"].Numbers()[i], lab[0]);
+      EXPECT_DOUBLE_EQ(t["a"].Numbers()[i], lab[1]);
+      EXPECT_DOUBLE_EQ(t["b"].Numbers()[i], lab[2]);
+    }
+  }
+  EXPECT_TRUE(found) << p.out;
+  EXPECT_EQ(Slurp(dir.File("sweep.png")).substr(1, 3), "PNG");
+  const testing::CommandResult missing =
+      testing::Gonio({"plot", "--sweep", "absent", "-o", "x.png"}, dir.path());
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_THAT(missing.err, HasSubstr("absent/sweep.json: no such file"));
+  const testing::CommandResult no_theta = testing::Gonio(
+      {"plot", sweep["runs"].array[0]["database"].string, "-o", "x.png"}, dir.path());
+  EXPECT_NE(no_theta.exit_code, 0);
+  EXPECT_THAT(no_theta.err, HasSubstr("--theta is required"));
+}
+
 TEST(SweepCli, BadInputIsRefusedBeforeAnythingRuns) {
   testing::TempDir dir;
   struct Case {
