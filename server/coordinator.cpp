@@ -171,7 +171,7 @@ class JobServiceImpl final : public proto::JobService::Service {
       owner = caller->name;
     }
     absl::StatusOr<std::string> id =
-        store_->SubmitJob(req->material(), req->plan(), owner, req->priority());
+        store_->SubmitJob(req->material(), req->plan(), owner, req->priority(), req->sweep_id());
     if (!id.ok()) return ToGrpc(id.status());
     resp->set_job_id(*id);
     return grpc::Status::OK;

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <system_error>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
@@ -53,7 +54,8 @@ CREATE TABLE IF NOT EXISTS jobs (
   tasks_done INTEGER NOT NULL DEFAULT 0,
   tasks_leased INTEGER NOT NULL DEFAULT 0,
   done_ms_total INTEGER NOT NULL DEFAULT 0,
-  priority INTEGER NOT NULL DEFAULT 0
+  priority INTEGER NOT NULL DEFAULT 0,
+  sweep_id TEXT NOT NULL DEFAULT ''
 );
 CREATE TABLE IF NOT EXISTS tasks (
   job_id TEXT NOT NULL REFERENCES jobs(id),
@@ -118,7 +120,7 @@ CREATE TABLE IF NOT EXISTS job_owners (
 );
 )sql";
 
-constexpr int kSchemaVersion = 3;
+constexpr int kSchemaVersion = 4;
 
 // A store written by schema version 1 (results in tasks.result, no counters) brought to 2.
 constexpr char kMigrateFrom1[] = R"sql(
@@ -146,6 +148,11 @@ INSERT INTO task_attempts (job_id, idx, attempt, lease_id, worker_id, worker_nam
          IFNULL(w.name, ''), IFNULL(t.leased_ms, 0)
   FROM tasks t LEFT JOIN workers w ON w.id = t.worker_id
   WHERE t.state = 'LEASED' AND t.lease_id IS NOT NULL;
+)sql";
+
+// Schema 3 brought to 4 (issue 29): the sweep a job belongs to.
+constexpr char kMigrateFrom3[] = R"sql(
+ALTER TABLE jobs ADD COLUMN sweep_id TEXT NOT NULL DEFAULT '';
 )sql";
 
 // After any migration: the lease order (highest priority, then oldest job).
@@ -365,8 +372,9 @@ absl::Status JobStore::CreateSchema() {
   GONIO_RETURN_IF_ERROR(db_->Exec(kSchema));
   GONIO_RETURN_IF_ERROR(db_->Exec(kOwnersSchema));
   if (version == 1) GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom1));
-  if (version == 1 || version == 2) {
-    GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom2));
+  if (version == 1 || version == 2) GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom2));
+  if (version >= 1 && version <= 3) {
+    GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom3));
     spdlog::info("job store: migrated schema {} to {}", version, kSchemaVersion);
   }
   GONIO_RETURN_IF_ERROR(db_->Exec(kIndexes));
@@ -418,8 +426,15 @@ uint64_t JobStore::WaitForChange(uint64_t seen, double timeout_seconds) const {
 
 absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
                                                 const proto::SamplingPlan& plan_in,
-                                                const std::string& owner, int priority) {
+                                                const std::string& owner, int priority,
+                                                const std::string& sweep_id) {
   GONIO_RETURN_IF_ERROR(CheckPriority(priority));
+  if (sweep_id.size() > 64 || !std::all_of(sweep_id.begin(), sweep_id.end(), [](char c) {
+        return absl::ascii_isalnum(c) || c == '.' || c == '_' || c == '-';
+      })) {
+    return absl::InvalidArgumentError(
+        "sweep_id: at most 64 characters of A-Z, a-z, 0-9, '.', '_' and '-'");
+  }
   // The material is stored with the job and sent with every lease: bound it first.
   if (const size_t bytes = material.ByteSizeLong(); bytes > options_.max_material_bytes) {
     return absl::InvalidArgumentError(absl::StrCat("material: ", bytes, " bytes, at most ",
@@ -456,7 +471,7 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
         job,
         db_->Prepare(
             "INSERT INTO jobs (id, state, material, plan, material_name, created_ms, updated_ms, "
-            "tasks_total, priority) VALUES (?, 'QUEUED', ?, ?, ?, ?, ?, ?, ?)"));
+            "tasks_total, priority, sweep_id) VALUES (?, 'QUEUED', ?, ?, ?, ?, ?, ?, ?, ?)"));
     job.Bind(1, id)
         .BindBlob(2, material.SerializeAsString())
         .BindBlob(3, plan.SerializeAsString())
@@ -464,7 +479,8 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
         .Bind(5, now)
         .Bind(6, now)
         .Bind(7, int64_t(dirs.size()))
-        .Bind(8, int64_t(priority));
+        .Bind(8, int64_t(priority))
+        .Bind(9, sweep_id);
     GONIO_RETURN_IF_ERROR(job.Run());
     GONIO_ASSIGN_OR_RETURN(task, db_->Prepare("INSERT INTO tasks (job_id, idx, theta_deg, phi_deg, "
                                               "state) VALUES (?, ?, ?, ?, 'QUEUED')"));
@@ -491,8 +507,8 @@ absl::StatusOr<proto::JobStatus> JobStore::StatusLocked(const std::string& job_i
   proto::JobStatus st;
   GONIO_ASSIGN_OR_RETURN(
       q, db_->Prepare("SELECT state, material_name, error, created_ms, updated_ms, database_bytes, "
-                      "tasks_total, tasks_done, tasks_leased, done_ms_total, priority FROM jobs "
-                      "WHERE id = ?"));
+                      "tasks_total, tasks_done, tasks_leased, done_ms_total, priority, sweep_id "
+                      "FROM jobs WHERE id = ?"));
   q.Bind(1, job_id);
   GONIO_ASSIGN_OR_RETURN(row, q.Step());
   if (!row) return absl::NotFoundError(absl::StrCat("job_id: no job ", job_id));
@@ -509,6 +525,7 @@ absl::StatusOr<proto::JobStatus> JobStore::StatusLocked(const std::string& job_i
   st.set_updated_unix_ms(q.Int(4));
   st.set_database_bytes(static_cast<uint64_t>(q.Int(5)));
   st.set_priority(static_cast<int32_t>(q.Int(10)));
+  st.set_sweep_id(q.Text(11));
   const int64_t total = q.Int(6), done = q.Int(7);
   const int64_t running = IsFinal(st.state()) ? 0 : q.Int(8);
   st.set_tasks_total(static_cast<uint32_t>(total));

@@ -115,9 +115,11 @@ class JobStore {
   // (named by its path and number, proto::RefuseUnknownFields).
   // `owner` is the submitting client's name (empty without tokens), kept for JobOwner.
   // `priority` outside [kMinPriority, kMaxPriority] is INVALID_ARGUMENT naming "priority".
+  // `sweep_id` groups a sweep's jobs (up to 64 of [A-Za-z0-9._-]; else INVALID_ARGUMENT).
   absl::StatusOr<std::string> SubmitJob(const proto::Material& material,
                                         const proto::SamplingPlan& plan,
-                                        const std::string& owner = "", int priority = 0);
+                                        const std::string& owner = "", int priority = 0,
+                                        const std::string& sweep_id = "");
   // Changes a QUEUED or RUNNING job's priority; returns its status. NOT_FOUND, INVALID_ARGUMENT
   // ("priority: ..."), FAILED_PRECONDITION for a finished job.
   absl::StatusOr<proto::JobStatus> SetPriority(const std::string& job_id, int priority);

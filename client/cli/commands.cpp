@@ -84,6 +84,9 @@ void PrintStatus(const proto::JobStatus& s) {
   std::printf("state     %s\n", proto::JobState_Name(s.state()).c_str());
   std::printf("material  %s\n", internal::TerminalSafe(s.material_name()).c_str());
   std::printf("priority  %d\n", s.priority());
+  if (!s.sweep_id().empty()) {
+    std::printf("sweep     %s\n", internal::TerminalSafe(s.sweep_id()).c_str());
+  }
   std::printf("tasks     %u/%u done, %u running\n", s.tasks_done(), s.tasks_total(),
               s.tasks_running());
   if (s.state() == proto::RUNNING && s.eta_seconds() >= 0) {

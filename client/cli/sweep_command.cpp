@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <random>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -69,8 +70,8 @@ std::string ValueJson(const proto::Material& m, const std::string& field, const 
   return x.ok() ? JsonNumber(*x) : JsonString(v);
 }
 
-std::string SweepJson(const std::string& material, const std::vector<sweep::Parameter>& params,
-                      const std::vector<Run>& runs) {
+std::string SweepJson(const std::string& material, const std::string& sweep_id,
+                      const std::vector<sweep::Parameter>& params, const std::vector<Run>& runs) {
   std::vector<std::string> fields, rows;
   for (const sweep::Parameter& p : params) fields.push_back(JsonString(p.field));
   for (const Run& r : runs) {
@@ -89,6 +90,7 @@ std::string SweepJson(const std::string& material, const std::vector<sweep::Para
   }
   return JsonObject()
       .String("material", material)
+      .Raw("sweep_id", sweep_id.empty() ? "null" : JsonString(sweep_id))
       .Raw("parameters", JsonArray(fields))
       .Raw("runs", JsonArray(rows))
       .str();
@@ -146,8 +148,14 @@ absl::Status WriteFile(const std::string& path, const std::string& text) {
 }
 
 // Every variant submitted at once, then followed and downloaded in turn.
+// A sweep id: "s-" and 12 random hex digits, which gonio status and the dashboard show.
+std::string NewSweepId() {
+  std::random_device rd;
+  return absl::StrFormat("s-%06x%06x", rd() & 0xffffff, rd() & 0xffffff);
+}
+
 absl::Status RunOnCoordinator(const SweepFlags& f, const proto::SamplingPlan& plan,
-                              std::vector<Run>* runs) {
+                              const std::string& sweep_id, std::vector<Run>* runs) {
   std::shared_ptr<grpc::Channel> channel = MakeChannel(f.coordinator);
   auto jobs = proto::JobService::NewStub(channel);
   auto brdf = proto::BrdfService::NewStub(channel);
@@ -156,6 +164,7 @@ absl::Status RunOnCoordinator(const SweepFlags& f, const proto::SamplingPlan& pl
     proto::SubmitRequest request;
     *request.mutable_material() = r.variant->material;
     *request.mutable_plan() = plan;
+    request.set_sweep_id(sweep_id);
     proto::SubmitResponse response;
     grpc::ClientContext context;
     SetDeadline(context, kCallSeconds);
@@ -166,12 +175,28 @@ absl::Status RunOnCoordinator(const SweepFlags& f, const proto::SamplingPlan& pl
     }
     ids.push_back(response.job_id());
     if (!f.quiet) {
-      std::fprintf(stderr, "submitted %s: %s\n", response.job_id().c_str(),
-                   absl::StrJoin(r.variant->values, ",").c_str());
+      std::fprintf(stderr, "sweep %s: submitted %s: %s\n", sweep_id.c_str(),
+                   response.job_id().c_str(), absl::StrJoin(r.variant->values, ",").c_str());
     }
   }
+  // One progress bar for the whole sweep: the tasks of every job, done over total.
+  ProgressBar bar(stderr);
+  std::vector<proto::JobStatus> latest(runs->size());
+  auto update = [&](size_t i, const proto::JobStatus& s) {
+    latest[i] = s;
+    proto::JobStatus sum;
+    sum.set_job_id(sweep_id);
+    sum.set_state(proto::RUNNING);
+    for (const proto::JobStatus& l : latest) {
+      sum.set_tasks_total(sum.tasks_total() + l.tasks_total());
+      sum.set_tasks_done(sum.tasks_done() + l.tasks_done());
+      sum.set_tasks_running(sum.tasks_running() + l.tasks_running());
+    }
+    if (!f.quiet) bar.Update(sum);
+  };
   for (size_t i = 0; i < runs->size(); ++i) {
-    absl::StatusOr<proto::JobStatus> st = WatchJob(*jobs, ids[i], {});
+    absl::StatusOr<proto::JobStatus> st =
+        WatchJob(*jobs, ids[i], [&, i](const proto::JobStatus& s) { update(i, s); });
     if (!st.ok()) return st.status();
     if (st->state() != proto::SUCCEEDED) {
       return absl::AbortedError(absl::StrCat("job ", ids[i], " ended ",
@@ -180,6 +205,7 @@ absl::Status RunOnCoordinator(const SweepFlags& f, const proto::SamplingPlan& pl
     absl::StatusOr<DownloadResult> d = DownloadDatabase(*brdf, ids[i], (*runs)[i].database);
     if (!d.ok()) return d.status();
   }
+  bar.Finish();
   return absl::OkStatus();
 }
 
@@ -207,6 +233,7 @@ absl::Status RunSweep(SweepFlags f) {
   std::filesystem::create_directories(f.out_dir, ec);
   if (ec) return absl::PermissionDeniedError(absl::StrCat(f.out_dir, ": ", ec.message()));
   std::vector<Run> runs;
+  std::string sweep_id;  // on a coordinator only
   for (size_t i = 0; i < variants->size(); ++i) {
     runs.push_back(
         {&(*variants)[i],
@@ -214,7 +241,8 @@ absl::Status RunSweep(SweepFlags f) {
          std::nullopt});
   }
   if (remote) {
-    if (absl::Status s = RunOnCoordinator(f, *plan, &runs); !s.ok()) return s;
+    sweep_id = NewSweepId();
+    if (absl::Status s = RunOnCoordinator(f, *plan, sweep_id, &runs); !s.ok()) return s;
   } else {
     for (Run& r : runs) {
       ProgressBar bar(stderr);
@@ -237,7 +265,7 @@ absl::Status RunSweep(SweepFlags f) {
       return absl::Status(m.status().code(), absl::StrCat(r.database, ": ", m.status().message()));
     r.readings = *m;
   }
-  const std::string json = SweepJson(base->name(), params, runs);
+  const std::string json = SweepJson(base->name(), sweep_id, params, runs);
   const std::string dir = f.out_dir;
   if (absl::Status s = WriteFile((std::filesystem::path(dir) / "sweep.json").string(), json + "\n");
       !s.ok()) {

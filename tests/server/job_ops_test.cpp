@@ -263,7 +263,8 @@ TEST_F(JobOpsTest, ASchemaTwoStoreIsMigrated) {
     ASSERT_TRUE(db.ok()) << db.status();
     ASSERT_TRUE((*db)
                     ->Exec("DROP INDEX jobs_lease_order; DROP TABLE task_attempts; "
-                           "ALTER TABLE jobs DROP COLUMN priority; PRAGMA user_version = 2;")
+                           "ALTER TABLE jobs DROP COLUMN priority; "
+                           "ALTER TABLE jobs DROP COLUMN sweep_id; PRAGMA user_version = 2;")
                     .ok());
   }
   auto store = Open();
@@ -278,6 +279,33 @@ TEST_F(JobOpsTest, ASchemaTwoStoreIsMigrated) {
   EXPECT_EQ(logs.tasks(0).attempts(0).outcome(), proto::ATTEMPT_SUCCEEDED);
   ASSERT_TRUE(store->SetPriority(job, 4).ok());
   EXPECT_EQ(store->GetJob(job)->priority(), 4);
+}
+
+// Sweep ids (issue 29): kept with a job and returned in its status; a bad one is refused naming
+// the field; a store written by schema 3 (no sweep ids) opens with its jobs in no sweep.
+TEST_F(JobOpsTest, SweepIdsAreKeptAndASchemaThreeStoreIsMigrated) {
+  std::string old_job;
+  {
+    auto store = Open();
+    old_job = *store->SubmitJob(testing::FilmMaterial(), testing::SmallPlan());
+  }
+  {
+    auto db = Database::Open(dir_.path() + "/jobs.sqlite");
+    ASSERT_TRUE(db.ok()) << db.status();
+    ASSERT_TRUE(
+        (*db)->Exec("ALTER TABLE jobs DROP COLUMN sweep_id; PRAGMA user_version = 3;").ok());
+  }
+  auto store = Open();
+  ASSERT_NE(store, nullptr);
+  EXPECT_EQ(store->GetJob(old_job)->sweep_id(), "");
+  absl::StatusOr<std::string> job =
+      store->SubmitJob(testing::FilmMaterial(), testing::SmallPlan(), "", 0, "s-0123abcd");
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(store->GetJob(*job)->sweep_id(), "s-0123abcd");
+  absl::StatusOr<std::string> bad =
+      store->SubmitJob(testing::FilmMaterial(), testing::SmallPlan(), "", 0, "s 1; DROP");
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("sweep_id"), std::string::npos);
 }
 
 // Every line of the page is a comment or `name{labels} value`, every family has HELP and TYPE

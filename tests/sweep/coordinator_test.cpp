@@ -1,5 +1,5 @@
 // Integration: `gonio sweep --coordinator` on loopback with two gonio-worker processes gives the
-// embedded sweep's databases byte for byte.
+// embedded sweep's databases byte for byte, as jobs of one sweep id.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -41,6 +41,19 @@ TEST(SweepCoordinator, TwoWorkersGiveTheEmbeddedDatabasesByteForByte) {
   remote[remote.size() - 3] = coordinator.address;
   const testing::CommandResult r = testing::Gonio(remote, dir.path());
   ASSERT_EQ(r.exit_code, 0) << r.Describe() << "\ncoordinator:\n" << coordinator.process->Stderr();
+  // The jobs are one sweep: its id in sweep.json, on each job, and in gonio status.
+  const std::string sweep_id =
+      testing::ParseJson(Bytes(dir.File("remote/sweep.json")))["sweep_id"].string;
+  EXPECT_THAT(sweep_id, ::testing::StartsWith("s-"));
+  const testing::CommandResult list =
+      testing::Gonio({"list", "--json", "--coordinator", coordinator.address}, dir.path());
+  ASSERT_EQ(list.exit_code, 0) << list.Describe();
+  const testing::Json jobs = testing::ParseJson(list.out)["jobs"];
+  ASSERT_EQ(jobs.array.size(), 3u);
+  for (const testing::Json& j : jobs.array) EXPECT_EQ(j["sweep_id"].string, sweep_id);
+  const testing::CommandResult status = testing::Gonio(
+      {"status", jobs.array[0]["job_id"].string, "--coordinator", coordinator.address}, dir.path());
+  EXPECT_THAT(status.out, ::testing::HasSubstr("sweep     " + sweep_id));
   std::vector<std::string> local = sweep;
   local.push_back("-o");
   local.push_back("local");

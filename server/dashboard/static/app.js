@@ -87,6 +87,7 @@ async function showJobs(main) {
                                              'ETA', 'Created'].map((h) => el('th', { scope: 'col' }, h))));
   const tbody = el('tbody');
   table.append(head, tbody);
+  const sweepList = el('ul', { class: 'sweeps', id: 'sweeps' });
   let first = true;
   const gen = generation;
   // Pages of 100, newest first (the API is paged, issue 27); `tokens` are the pages seen so far.
@@ -107,14 +108,31 @@ async function showJobs(main) {
         el('button', { id: 'older', disabled: !r.next_page_token, onclick: () => go(1) }, 'Older →'));
       tbody.replaceChildren(...jobs.map((j) => el('tr', { 'data-job': j.job_id },
         el('td', {}, el('a', { href: `#/job/${j.job_id}` }, j.job_id)),
-        el('td', {}, j.material_name),
+        el('td', {}, j.material_name,
+           j.sweep_id ? el('span', { class: 'muted', 'data-sweep': j.sweep_id }, ` · sweep ${j.sweep_id}`) : ''),
         el('td', {}, j.owner || '—'),
         el('td', { class: `state ${j.state}` }, j.state),
         el('td', {}, progressBar(j)),
         el('td', { class: 'num' }, fmtEta(j.eta_seconds)),
         el('td', {}, fmtTime(j.created_unix_ms)))));
+      // The sweeps on this page (issue 29): one progress bar over all their jobs' tasks.
+      const sweeps = new Map();
+      for (const j of jobs) {
+        if (!j.sweep_id) continue;
+        const s = sweeps.get(j.sweep_id) || { job_id: j.sweep_id, jobs: 0, tasks_done: 0,
+                                              tasks_total: 0, state: 'SUCCEEDED' };
+        s.jobs += 1;
+        s.tasks_done += j.tasks_done || 0;
+        s.tasks_total += j.tasks_total || 0;
+        if (!FINAL.has(j.state)) s.state = 'RUNNING';
+        else if (j.state !== 'SUCCEEDED' && s.state === 'SUCCEEDED') s.state = j.state;
+        sweeps.set(j.sweep_id, s);
+      }
+      sweepList.replaceChildren(...[...sweeps.values()].map((s) => el('li', { 'data-sweep': s.job_id },
+        `sweep ${s.job_id}: ${s.jobs} jobs, `, el('span', { class: `state ${s.state}` }, s.state), ' ',
+        progressBar(s))));
       if (first) {
-        main.replaceChildren(el('h1', {}, 'Jobs'),
+        main.replaceChildren(el('h1', {}, 'Jobs'), sweepList,
                              jobs.length ? el('div', { class: 'scroll' }, table)
                                          : el('p', {}, 'No jobs yet: gonio submit MATERIAL'),
                              nav);
