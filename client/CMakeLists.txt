@@ -24,6 +24,8 @@ add_subdirectory(fit)
 add_subdirectory(instruments)
 # `gonio sweep`: field paths and parameter grids over a material (gonio::sweep).
 add_subdirectory(sweep)
+# `gonio design`: inverse design with NLopt (gonio::design).
+add_subdirectory(design)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(cairo REQUIRED IMPORTED_TARGET cairo)
@@ -43,6 +45,7 @@ add_library(gonio_client
   cli/fit_command.cpp
   cli/measure_command.cpp
   cli/sweep_command.cpp
+  cli/design_command.cpp
   cli/remote_command.cpp
   cli/logs_command.cpp
   cli/priority_command.cpp
@@ -57,7 +60,7 @@ target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(gonio_client
   PUBLIC gonio::storage gonio::proto gonio::colour gonio::json gRPC::grpc++
   PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::export gonio::fit gonio::instruments
-          gonio::sweep
+          gonio::sweep gonio::design
           PkgConfig::cairo CLI11::CLI11 spdlog::spdlog gonio::warnings)
 
 add_executable(gonio cli/main.cpp)

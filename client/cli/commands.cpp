@@ -16,6 +16,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "delete_command.h"
+#include "design_command.h"
 #include "export_command.h"
 #include "fit_command.h"
 #include "gonio/client/embedded.h"
@@ -799,6 +800,7 @@ int RunCommandLine(int argc, char** argv) {
   internal::AddFitCommand(&app, select);
   internal::AddMeasureCommand(&app, select);
   internal::AddSweepCommand(&app, select);
+  internal::AddDesignCommand(&app, select);
   internal::AddLogsCommand(&app, select);
   internal::AddPriorityCommand(&app, select);
   internal::AddIndexCommand(&app, select);

@@ -1,0 +1,196 @@
+#include "design_command.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "gonio/client/embedded.h"
+#include "gonio/client/presets.h"
+#include "gonio/design/design.h"
+#include "gonio/proto/material_io.h"
+#include "gonio/storage/database.h"
+#include "gonio/storage/query.h"
+#include "gonio/sweep/field_path.h"
+#include "json_writer.h"
+
+namespace gonio::client::internal {
+namespace {
+
+struct DesignFlags {
+  std::string material, target_db, target_json;
+  std::vector<std::string> vary;
+  int grid = 9, max_local = 40, threads = 0;
+  bool json = false;
+};
+
+absl::StatusOr<proto::Material> Apply(const proto::Material& base,
+                                      const std::vector<design::Variable>& vars,
+                                      const std::vector<double>& x) {
+  proto::Material m = base;
+  for (size_t k = 0; k < vars.size(); ++k) {
+    if (absl::Status s = sweep::SetField(&m, vars[k].field, absl::StrFormat("%.17g", x[k]));
+        !s.ok()) {
+      return s;
+    }
+  }
+  if (absl::Status s = proto::ValidateMaterial(m); !s.ok()) return s;
+  return m;
+}
+
+// Removes the evaluations' databases whatever happens.
+struct ScratchDir {
+  std::filesystem::path path;
+  ~ScratchDir() {
+    std::error_code ec;
+    if (!path.empty()) std::filesystem::remove_all(path, ec);
+  }
+};
+
+absl::Status RunDesign(const DesignFlags& f) {
+  if (!f.target_json.empty()) {
+    return absl::UnimplementedError(
+        "--target: a target given as measure JSON is not implemented yet; use --target-db");
+  }
+  if (f.target_db.empty()) return absl::InvalidArgumentError("design: give --target-db DB");
+  if (f.grid < 2 || f.grid > 100) return absl::InvalidArgumentError("--grid: must be in [2, 100]");
+  if (f.max_local < 1 || f.max_local > 1000) {
+    return absl::InvalidArgumentError("--max-local: must be in [1, 1000]");
+  }
+  absl::StatusOr<proto::Material> base = ResolveMaterial(f.material);
+  if (!base.ok()) return base.status();
+  std::vector<design::Variable> vars;
+  for (const std::string& v : f.vary) {
+    absl::StatusOr<design::Variable> p = design::ParseVary(v);
+    if (!p.ok()) return p.status();
+    vars.push_back(*p);
+  }
+  if (vars.empty()) return absl::InvalidArgumentError("--vary: give at least one FIELD=LO:HI");
+  // Both ends of every range must make a valid material before anything runs.
+  for (const design::Variable& v : vars) {
+    if (absl::StatusOr<double> x = sweep::GetNumber(*base, v.field);
+        !x.ok() && !absl::IsNotFound(x.status())) {
+      return x.status();
+    }
+    for (double end : {v.lo, v.hi}) {
+      proto::Material m = *base;
+      absl::Status s = sweep::SetField(&m, v.field, absl::StrFormat("%.17g", end));
+      if (s.ok()) s = proto::ValidateMaterial(m);
+      if (!s.ok())
+        return absl::InvalidArgumentError(absl::StrCat("--vary ", v.field, ": ", s.message()));
+    }
+  }
+  absl::StatusOr<storage::BrdfDatabase> target = storage::ReadBrdfDatabase(f.target_db);
+  if (!target.ok()) return target.status();
+  absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> tq =
+      storage::BrdfQuery::Create(target->sphere);
+  if (!tq.ok()) return tq.status();
+  ScratchDir scratch;
+  scratch.path = std::filesystem::temp_directory_path() / absl::StrCat("gonio-design-", getpid());
+  std::error_code ec;
+  std::filesystem::create_directories(scratch.path, ec);
+  if (ec)
+    return absl::PermissionDeniedError(absl::StrCat(scratch.path.string(), ": ", ec.message()));
+  int n = 0;
+  // Every evaluation runs the target's own plan, seed included: common random numbers, so two
+  // nearby values see the same rays and the objective is smooth in them.
+  auto run = [&](const std::vector<double>& x,
+                 const proto::SamplingPlan& plan) -> absl::StatusOr<double> {
+    absl::StatusOr<proto::Material> m = Apply(*base, vars, x);
+    if (!m.ok()) return m.status();
+    const std::string path = (scratch.path / absl::StrCat("eval-", n++, ".db")).string();
+    absl::StatusOr<EmbeddedResult> r = RunEmbedded(*m, plan, path, f.threads, {});
+    if (!r.ok()) return r.status();
+    absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(path);
+    std::filesystem::remove(path, ec);
+    if (!db.ok()) return db.status();
+    absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> q =
+        storage::BrdfQuery::Create(db->sphere);
+    if (!q.ok()) return q.status();
+    return design::BrdfDistance(**q, **tq);
+  };
+  design::DesignOptions options;
+  options.grid_points = f.grid;
+  options.max_local = f.max_local;
+  absl::StatusOr<design::DesignResult> result = design::Minimise(
+      vars, [&](const std::vector<double>& x) { return run(x, target->plan); }, options);
+  if (!result.ok()) return result.status();
+  // A confirmation run at the optimum with another seed: what the residual is without the
+  // shared noise.
+  proto::SamplingPlan other = target->plan;
+  other.set_seed(target->plan.seed() + 1);
+  absl::StatusOr<double> confirm = run(result->x, other);
+  if (!confirm.ok()) return confirm.status();
+  if (f.json) {
+    JsonObject values;
+    for (size_t k = 0; k < vars.size(); ++k) values.Number(vars[k].field, result->x[k]);
+    std::vector<std::string> path;
+    for (const design::Evaluation& e : result->path) {
+      path.push_back(JsonObject()
+                         .Numbers("x", e.x)
+                         .Number("residual", e.residual)
+                         .String("stage", e.stage)
+                         .str());
+    }
+    std::printf("%s\n", JsonObject()
+                            .Raw("values", values.str())
+                            .Number("residual", result->residual)
+                            .Integer("evaluations", result->evaluations)
+                            .Number("confirmation_residual", *confirm)
+                            .Raw("path", JsonArray(path))
+                            .str()
+                            .c_str());
+    return absl::OkStatus();
+  }
+  std::printf("%5s  %-7s", "eval", "stage");
+  for (const design::Variable& v : vars) std::printf("  %24s", v.field.c_str());
+  std::printf("  %12s\n", "residual");
+  for (size_t i = 0; i < result->path.size(); ++i) {
+    const design::Evaluation& e = result->path[i];
+    std::printf("%5zu  %-7s", i + 1, e.stage.c_str());
+    for (double x : e.x) std::printf("  %24.6g", x);
+    std::printf("  %12.6g\n", e.residual);
+  }
+  for (size_t k = 0; k < vars.size(); ++k) {
+    std::printf("%s = %.6g\n", vars[k].field.c_str(), result->x[k]);
+  }
+  std::printf("residual %.6g after %d evaluations (confirmation with seed %llu: %.6g)\n",
+              result->residual, result->evaluations, static_cast<unsigned long long>(other.seed()),
+              *confirm);
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+void AddDesignCommand(CLI::App* app,
+                      const std::function<void(std::function<absl::Status()>)>& select) {
+  auto f = std::make_shared<DesignFlags>();
+  CLI::App* cmd = app->add_subcommand(
+      "design",
+      "inverse design: the values of the --vary fields (FIELD=LO:HI, paths as in gonio sweep) "
+      "whose BRDF is closest to a target database's -- the RMS of the albedo differences plus "
+      "that of pi f in the plane of incidence, over the target's incident directions. A grid "
+      "pass, then NLopt's BOBYQA; every evaluation an embedded run of the target's plan and seed "
+      "(common random numbers), and a confirmation run with another seed");
+  cmd->add_option("MATERIAL", f->material, "a material file or a preset name")->required();
+  cmd->add_option("--vary", f->vary, "FIELD=LO:HI (repeatable)")->type_name("SPEC")->required();
+  cmd->add_option("--target-db", f->target_db, "the target BRDF database")->type_name("DB");
+  cmd->add_option("--target", f->target_json, "a measure JSON target (not implemented yet)")
+      ->type_name("JSON");
+  cmd->add_option("--grid", f->grid, "global-pass points per variable (default 9)")->type_name("N");
+  cmd->add_option("--max-local", f->max_local, "BOBYQA evaluations after it (default 40)")
+      ->type_name("N");
+  cmd->add_option("--threads", f->threads, "tracing threads (default: all)")->type_name("N");
+  cmd->add_flag("--json", f->json,
+                "print JSON: values {FIELD: value}, residual, evaluations, "
+                "confirmation_residual, path");
+  cmd->callback([f, select] { select([f] { return RunDesign(*f); }); });
+}
+
+}  // namespace gonio::client::internal

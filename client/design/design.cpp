@@ -1,0 +1,160 @@
+#include "gonio/design/design.h"
+
+#include <algorithm>
+#include <cmath>
+#include <nlopt.hpp>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "gonio/storage/brdf.h"
+
+namespace gonio::design {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+}  // namespace
+
+absl::StatusOr<Variable> ParseVary(const std::string& spec) {
+  auto bad = [&spec](absl::string_view what) {
+    return absl::InvalidArgumentError(absl::StrCat("--vary '", spec, "': ", what));
+  };
+  const size_t eq = spec.find('=');
+  if (eq == std::string::npos || eq == 0) return bad("expected FIELD=LO:HI");
+  Variable v;
+  v.field = spec.substr(0, eq);
+  const std::string range = spec.substr(eq + 1);
+  const size_t colon = range.find(':');
+  if (colon == std::string::npos) return bad("expected LO:HI after '='");
+  if (!absl::SimpleAtod(range.substr(0, colon), &v.lo) ||
+      !absl::SimpleAtod(range.substr(colon + 1), &v.hi) || !std::isfinite(v.lo) ||
+      !std::isfinite(v.hi)) {
+    return bad("LO and HI must be numbers");
+  }
+  if (!(v.lo < v.hi)) return bad("an empty range: LO must be below HI");
+  return v;
+}
+
+absl::StatusOr<double> BrdfDistance(const storage::BrdfQuery& a, const storage::BrdfQuery& t) {
+  if (a.bins() != t.bins()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("the databases have ", a.bins(), " and ", t.bins(), " bins"));
+  }
+  double albedo_sum = 0, brdf_sum = 0;
+  int64_t albedo_n = 0, brdf_n = 0;
+  std::vector<double> fa(a.bins()), ft(t.bins());
+  for (const proto::IncidentSample& s : t.sphere().incident()) {
+    const proto::Direction& in = s.incident();
+    if (!storage::FindIncident(a.sphere(), in.theta_deg(), in.phi_deg()).ok()) {
+      return absl::FailedPreconditionError(absl::StrCat("no sampled incident direction (",
+                                                        in.theta_deg(), ", ", in.phi_deg(),
+                                                        ") of the target"));
+    }
+    absl::StatusOr<storage::Albedo> aa = a.AlbedoAt(in), at = t.AlbedoAt(in);
+    if (!aa.ok()) return aa.status();
+    if (!at.ok()) return at.status();
+    for (int b = 0; b < a.bins(); ++b) {
+      const double dr = aa->reflectance[b] - at->reflectance[b];
+      const double dt = aa->transmittance[b] - at->transmittance[b];
+      albedo_sum += dr * dr + dt * dt;
+      albedo_n += 2;
+    }
+    // pi f over the plane of incidence: polar angle p from -85 (the source's side) to 85 (the
+    // mirror's), skipping the mirror's own +-2.5 degrees.
+    const double phi = in.phi_deg() * kPi / 180;
+    for (int p = -85; p <= 85; p += 5) {
+      if (std::abs(p - in.theta_deg()) < 2.5) continue;
+      const double r = p * kPi / 180;
+      // Positive p lies opposite the source (phi + 180).
+      const Vec3 out(-std::sin(r) * std::cos(phi), -std::sin(r) * std::sin(phi), std::cos(r));
+      if (!a.Evaluate(in, out, fa.data()).ok() || !t.Evaluate(in, out, ft.data()).ok()) continue;
+      for (int b = 0; b < a.bins(); ++b) {
+        const double d = kPi * (fa[b] - ft[b]);
+        brdf_sum += d * d;
+        ++brdf_n;
+      }
+    }
+  }
+  double r = albedo_n > 0 ? std::sqrt(albedo_sum / albedo_n) : 0.0;
+  if (brdf_n > 0) r += std::sqrt(brdf_sum / brdf_n);
+  return r;
+}
+
+absl::StatusOr<DesignResult> Minimise(const std::vector<Variable>& variables,
+                                      const Objective& objective, const DesignOptions& options) {
+  const size_t n = variables.size();
+  if (n == 0) return absl::InvalidArgumentError("--vary: give at least one FIELD=LO:HI");
+  const int g = std::max(2, options.grid_points);
+  double points = 1;
+  for (size_t k = 0; k < n; ++k) points *= g;
+  if (points > 10000) return absl::InvalidArgumentError("the global grid exceeds 10000 points");
+  DesignResult result;
+  result.residual = HUGE_VAL;
+  absl::Status failure = absl::OkStatus();
+  auto evaluate = [&](const std::vector<double>& x, const char* stage) -> double {
+    if (!failure.ok()) return HUGE_VAL;
+    absl::StatusOr<double> r = objective(x);
+    ++result.evaluations;
+    if (!r.ok()) {
+      failure = r.status();
+      return HUGE_VAL;
+    }
+    result.path.push_back({x, *r, stage});
+    if (*r < result.residual) {
+      result.residual = *r;
+      result.x = x;
+    }
+    return *r;
+  };
+  // The global pass: cell centres of a g^n grid over the box.
+  std::vector<int> at(n, 0);
+  for (int i = 0; i < int(points); ++i) {
+    std::vector<double> x(n);
+    for (size_t k = 0; k < n; ++k) {
+      const Variable& v = variables[k];
+      x[k] = v.lo + (v.hi - v.lo) * (at[k] + 0.5) / g;
+    }
+    evaluate(x, "grid");
+    if (!failure.ok()) return failure;
+    for (size_t k = n; k-- > 0;) {
+      if (++at[k] < g) break;
+      at[k] = 0;
+    }
+  }
+  // The local pass: BOBYQA (Powell 2009) in a box of one grid step about the best grid point.
+  nlopt::opt local(nlopt::LN_BOBYQA, unsigned(n));
+  std::vector<double> lo(n), hi(n), x = result.x, step(n);
+  for (size_t k = 0; k < n; ++k) {
+    const Variable& v = variables[k];
+    const double h = (v.hi - v.lo) / g;
+    lo[k] = std::max(v.lo, x[k] - h);
+    hi[k] = std::min(v.hi, x[k] + h);
+    step[k] = 0.25 * h;
+  }
+  local.set_lower_bounds(lo);
+  local.set_upper_bounds(hi);
+  local.set_initial_step(step);
+  local.set_maxeval(std::max(1, options.max_local));
+  std::vector<double> xtol(n);
+  for (size_t k = 0; k < n; ++k)
+    xtol[k] = options.x_tolerance * (variables[k].hi - variables[k].lo);
+  local.set_xtol_abs(xtol);
+  struct Context {
+    decltype(evaluate)* f;
+  } context{&evaluate};
+  local.set_min_objective(
+      [](const std::vector<double>& xs, std::vector<double>&, void* data) {
+        return (*static_cast<Context*>(data)->f)(xs, "bobyqa");
+      },
+      &context);
+  double value = 0;
+  try {
+    local.optimize(x, value);
+  } catch (const std::exception&) {
+    // NLopt throws on a forced stop or a roundoff-limited step; the best point so far stands.
+  }
+  if (!failure.ok()) return failure;
+  return result;
+}
+
+}  // namespace gonio::design

@@ -1,0 +1,59 @@
+// Inverse design (issue 29 item 3): the values of a few material fields that make a material's
+// BRDF closest to a target's.
+#ifndef GONIO_DESIGN_DESIGN_H_
+#define GONIO_DESIGN_DESIGN_H_
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "gonio/storage/query.h"
+
+namespace gonio::design {
+
+struct Variable {
+  std::string field;  // a FIELD path (gonio/sweep/field_path.h)
+  double lo = 0, hi = 0;
+};
+
+// "FIELD=LO:HI" with LO < HI, both finite. INVALID_ARGUMENT "--vary '...': ..." otherwise (an
+// empty range is one).
+absl::StatusOr<Variable> ParseVary(const std::string& spec);
+
+// The distance between two databases of the same plan: the RMS over every sampled incident
+// direction of `target` and every bin of the albedo difference (reflectance and transmittance),
+// plus the RMS of pi (f_a - f_target) over the plane of incidence in 5 degree steps (the mirror's
+// own +-2.5 degrees left out, where a specular cell's height says more about the cell than the
+// material). FAILED_PRECONDITION when `a` lacks a direction of `target` or the bins differ.
+absl::StatusOr<double> BrdfDistance(const storage::BrdfQuery& a, const storage::BrdfQuery& target);
+
+struct Evaluation {
+  std::vector<double> x;
+  double residual = 0;
+  std::string stage;  // "grid" or "bobyqa"
+};
+struct DesignResult {
+  std::vector<double> x;
+  double residual = 0;
+  int evaluations = 0;
+  std::vector<Evaluation> path;  // every evaluation, in order
+};
+
+struct DesignOptions {
+  int grid_points = 9;        // per variable in the global pass (the grid's product)
+  int max_local = 40;         // BOBYQA evaluations after it
+  double x_tolerance = 1e-3;  // relative to each variable's range
+};
+
+// Minimises `objective` over the box: a grid of `grid_points` per variable (the global first pass,
+// since interference makes the objective multimodal), then NLopt's BOBYQA from the best grid
+// point within a box of one grid step about it. An objective error stops the search and is
+// returned. INVALID_ARGUMENT for no variables or a grid beyond 10000 points.
+using Objective = std::function<absl::StatusOr<double>(const std::vector<double>&)>;
+absl::StatusOr<DesignResult> Minimise(const std::vector<Variable>& variables,
+                                      const Objective& objective, const DesignOptions& options);
+
+}  // namespace gonio::design
+
+#endif  // GONIO_DESIGN_DESIGN_H_
