@@ -16,6 +16,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "delete_command.h"
+#include "design_command.h"
 #include "export_command.h"
 #include "fit_command.h"
 #include "gonio/client/embedded.h"
@@ -30,6 +31,7 @@
 #include "index_command.h"
 #include "json_writer.h"
 #include "logs_command.h"
+#include "measure_command.h"
 #include "plot_command.h"
 #include "priority_command.h"
 #include "progress.h"
@@ -37,6 +39,7 @@
 #include "sampling_flags.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
+#include "sweep_command.h"
 #include "terminal_text.h"
 
 namespace gonio::client {
@@ -82,6 +85,9 @@ void PrintStatus(const proto::JobStatus& s) {
   std::printf("state     %s\n", proto::JobState_Name(s.state()).c_str());
   std::printf("material  %s\n", internal::TerminalSafe(s.material_name()).c_str());
   std::printf("priority  %d\n", s.priority());
+  if (!s.sweep_id().empty()) {
+    std::printf("sweep     %s\n", internal::TerminalSafe(s.sweep_id()).c_str());
+  }
   std::printf("tasks     %u/%u done, %u running\n", s.tasks_done(), s.tasks_total(),
               s.tasks_running());
   if (s.state() == proto::RUNNING && s.eta_seconds() >= 0) {
@@ -792,6 +798,9 @@ int RunCommandLine(int argc, char** argv) {
   internal::AddGalleryCommand(&app, select);
   internal::AddExportCommand(&app, select);
   internal::AddFitCommand(&app, select);
+  internal::AddMeasureCommand(&app, select);
+  internal::AddSweepCommand(&app, select);
+  internal::AddDesignCommand(&app, select);
   internal::AddLogsCommand(&app, select);
   internal::AddPriorityCommand(&app, select);
   internal::AddIndexCommand(&app, select);
