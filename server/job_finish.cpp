@@ -138,7 +138,19 @@ absl::Status JobStore::MergeAndWrite(const std::string& job_id) {
       .Bind(6, job_id);
   GONIO_RETURN_IF_ERROR(u.Run());
   const bool succeeded = db_->Changes() > 0;
+  if (succeeded) {
+    // Issue 27: every task's tree stayed in jobs.sqlite after the merge (5.15 MB beside 16 MB of
+    // databases in one run); the job's database holds them now.
+    GONIO_ASSIGN_OR_RETURN(d, db_->Prepare("DELETE FROM task_results WHERE job_id = ?"));
+    d.Bind(1, job_id);
+    GONIO_RETURN_IF_ERROR(d.Run());
+  }
   GONIO_RETURN_IF_ERROR(tx->Commit());
+  specs_.erase(job_id);
+  // Hand the freed pages back to the file system (the store is auto_vacuum = INCREMENTAL).
+  if (absl::Status v = db_->Exec("PRAGMA incremental_vacuum"); !v.ok()) {
+    spdlog::warn("job store: incremental vacuum: {}", v.ToString());
+  }
   CheckpointLocked(true);
   if (succeeded) {
     spdlog::info("job SUCCEEDED job={} database={} bytes={} records={}", job_id, path, bytes,

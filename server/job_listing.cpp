@@ -119,6 +119,7 @@ absl::StatusOr<std::string> JobStore::DeleteJobLocked(const std::string& job_id)
     d.Bind(1, job_id);
     GONIO_RETURN_IF_ERROR(d.Run());
   }
+  specs_.erase(job_id);
   GONIO_ASSIGN_OR_RETURN(d, db_->Prepare("DELETE FROM jobs WHERE id = ?"));
   d.Bind(1, job_id);
   GONIO_RETURN_IF_ERROR(d.Run());

@@ -151,6 +151,13 @@ INSERT INTO task_attempts (job_id, idx, attempt, lease_id, worker_id, worker_nam
 // After any migration: the lease order (highest priority, then oldest job).
 constexpr char kIndexes[] = R"sql(
 CREATE INDEX IF NOT EXISTS jobs_lease_order ON jobs(priority DESC, created_ms);
+-- Issue 27: the lease query walked every job in lease order, finished ones too (14-23 ms per lease
+-- with 100,000 finished jobs in history); this index holds the unfinished ones only.
+CREATE INDEX IF NOT EXISTS jobs_active_lease_order ON jobs(priority DESC, created_ms)
+  WHERE state IN ('QUEUED', 'RUNNING');
+-- Registering counted the whole workers table; freeing a registration looked up leases by worker.
+CREATE INDEX IF NOT EXISTS workers_by_last_seen ON workers(last_seen_ms);
+CREATE INDEX IF NOT EXISTS tasks_leased_by_worker ON tasks(worker_id) WHERE state = 'LEASED';
 )sql";
 
 constexpr size_t kMaxWorkerName = 256;
@@ -277,6 +284,22 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const JobStoreOptions& 
           store_path, " is damaged (PRAGMA quick_check: ", verdict,
           "). Stop here: restore it from a backup, or salvage it with `sqlite3 ", store_path,
           " .recover | sqlite3 recovered.sqlite` and put the result in its place"));
+    }
+  }
+  // Issue 27: pages freed when a job's trees are deleted after its merge go back to the file
+  // system (PRAGMA incremental_vacuum), so jobs.sqlite stays small. A new store takes the mode at
+  // once; one written before needs a VACUUM, once.
+  {
+    GONIO_RETURN_IF_ERROR(store->db_->Exec("PRAGMA auto_vacuum = INCREMENTAL"));
+    int64_t mode = 0;
+    {
+      GONIO_ASSIGN_OR_RETURN(q, store->db_->Prepare("PRAGMA auto_vacuum"));
+      GONIO_ASSIGN_OR_RETURN(row, q.Step());
+      mode = row ? q.Int(0) : 0;
+    }
+    if (mode != 2) {
+      spdlog::info("job store: converting {} to incremental auto-vacuum (once)", store_path);
+      GONIO_RETURN_IF_ERROR(store->db_->Exec("VACUUM"));
     }
   }
   GONIO_RETURN_IF_ERROR(store->CreateSchema());
@@ -736,6 +759,16 @@ absl::StatusOr<int> JobStore::SweepLocked(int64_t now) {
   return static_cast<int>(expired.size());
 }
 
+absl::StatusOr<int> JobStore::MaybeSweepLocked(int64_t now) {
+  // Issue 27: every Lease, Heartbeat, Complete and Fail ran the sweep; the sweeper thread runs it
+  // every quarter lease anyway, so a call sweeps only when none has for a while.
+  const int64_t interval_ms =
+      std::clamp<int64_t>(std::llround(options_.lease_seconds * 250), 1, 100);
+  if (now < last_inline_sweep_ms_ + interval_ms && now >= last_inline_sweep_ms_) return 0;
+  last_inline_sweep_ms_ = now;
+  return SweepLocked(now);
+}
+
 absl::StatusOr<int> JobStore::SweepExpiredLeases() {
   int n = 0;
   {
@@ -753,13 +786,14 @@ absl::StatusOr<int> JobStore::SweepExpiredLeases() {
 
 absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string& worker_id) {
   std::optional<proto::Task> task;
+  std::shared_ptr<const JobSpec> spec;
   {
     std::lock_guard lock(mu_);
     const int64_t now = Now();
     GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
     GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
     (void)known;
-    GONIO_ASSIGN_OR_RETURN(swept, SweepLocked(now));
+    GONIO_ASSIGN_OR_RETURN(swept, MaybeSweepLocked(now));
     // The oldest job with a queued task (its counters say so without reading task rows), then
     // its lowest queued task through the tasks_queue index: a lease costs the same whatever the
     // size of the job.
@@ -769,9 +803,8 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
                          "tasks_total > tasks_done + tasks_leased "
                          "ORDER BY priority DESC, created_ms, rowid"));
     GONIO_ASSIGN_OR_RETURN(
-        tq, db_->Prepare("SELECT t.job_id, t.idx, t.theta_deg, t.phi_deg, j.material, j.plan "
-                         "FROM tasks t JOIN jobs j ON j.id = t.job_id "
-                         "WHERE t.job_id = ? AND t.state = 'QUEUED' ORDER BY t.idx LIMIT 1"));
+        tq, db_->Prepare("SELECT job_id, idx, theta_deg, phi_deg FROM tasks "
+                         "WHERE job_id = ? AND state = 'QUEUED' ORDER BY idx LIMIT 1"));
     for (;;) {
       GONIO_ASSIGN_OR_RETURN(jrow, jq.Step());
       if (!jrow) break;
@@ -795,10 +828,10 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
     t.set_task_index(static_cast<uint32_t>(q.Int(1)));
     t.mutable_incident()->set_theta_deg(q.Double(2));
     t.mutable_incident()->set_phi_deg(q.Double(3));
-    if (!t.mutable_material()->ParseFromString(q.Blob(4)) ||
-        !t.mutable_plan()->ParseFromString(q.Blob(5))) {
-      return absl::DataLossError(absl::StrCat("job ", t.job_id(), ": stored job unreadable"));
-    }
+    found.reset();
+    // Material and plan are copied into the task after the lock is released.
+    GONIO_ASSIGN_OR_RETURN(got, SpecLocked(t.job_id()));
+    spec = std::move(got);
     t.set_lease_id(RandomId("l-", 16));
     GONIO_ASSIGN_OR_RETURN(
         u, db_->Prepare(
@@ -822,6 +855,8 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
     GONIO_RETURN_IF_ERROR(tx->Commit());
     task = std::move(t);
   }
+  *task->mutable_material() = spec->material;
+  *task->mutable_plan() = spec->plan;
   Bump();
   return task;
 }
@@ -836,7 +871,7 @@ absl::StatusOr<bool> JobStore::Heartbeat(const std::string& worker_id,
     GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
     GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
     (void)known;
-    GONIO_ASSIGN_OR_RETURN(n, SweepLocked(now));
+    GONIO_ASSIGN_OR_RETURN(n, MaybeSweepLocked(now));
     swept = n;
     GONIO_ASSIGN_OR_RETURN(
         u, db_->Prepare(
@@ -856,22 +891,61 @@ absl::StatusOr<bool> JobStore::Heartbeat(const std::string& worker_id,
 absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
                                             const std::string& lease_id,
                                             const proto::CaptureTree& tree) {
+  // Issue 27: the checks, the material and plan parsing and the tree's serialization ran under
+  // the store's one lock, every completion waiting on every other. Now the lease is looked up
+  // under the lock, checked and serialized without it, and recorded under it again only if the
+  // lease is still the task's.
   std::string job_id;
+  int idx = -1;
+  std::shared_ptr<const JobSpec> spec;
+  {
+    std::lock_guard lock(mu_);
+    const int64_t now = Now();
+    GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
+    (void)known;
+    GONIO_ASSIGN_OR_RETURN(
+        q, db_->Prepare("SELECT t.job_id, t.idx FROM tasks t JOIN jobs j ON j.id = t.job_id "
+                        "WHERE t.lease_id = ? AND t.worker_id = ? AND t.state = 'LEASED' AND "
+                        "j.state = 'RUNNING'"));
+    q.Bind(1, lease_id).Bind(2, worker_id);
+    GONIO_ASSIGN_OR_RETURN(row, q.Step());
+    if (row) {
+      job_id = q.Text(0);
+      idx = static_cast<int>(q.Int(1));
+      GONIO_ASSIGN_OR_RETURN(got, SpecLocked(job_id));
+      spec = std::move(got);
+    }
+  }
+  if (spec == nullptr) {
+    spdlog::info("ignored a late or duplicate completion (lease {}, worker {})", lease_id,
+                 worker_id);
+    return false;
+  }
+  // Issue 13, B2: a result is checked before it counts, so a forged or broken tree fails this
+  // attempt (and names the worker) instead of the whole job at merge, or worse, being served.
+  std::string bad;
+  if (tree.task_index() != static_cast<uint32_t>(idx)) {
+    bad = absl::StrCat("result is for task ", tree.task_index(), ", leased task ", idx);
+  } else if (absl::Status s =
+                 storage::CheckCaptureTree(spec->material, spec->plan, uint32_t(idx), tree);
+             !s.ok()) {
+    bad = std::string(s.message());
+  }
+  const std::string result = bad.empty() ? tree.SerializeAsString() : std::string();
+
   int64_t remaining = -1;
   bool accepted = false;
   {
     std::lock_guard lock(mu_);
     const int64_t now = Now();
     GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
-    GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
-    (void)known;
-    GONIO_ASSIGN_OR_RETURN(swept, SweepLocked(now));
+    GONIO_ASSIGN_OR_RETURN(swept, MaybeSweepLocked(now));
+    // Still this worker's lease of a running job (it may have expired, or the job ended,
+    // while the tree was checked)?
     GONIO_ASSIGN_OR_RETURN(
-        q,
-        db_->Prepare("SELECT t.job_id, t.idx, j.plan, t.leased_ms, j.material FROM tasks t JOIN "
-                     "jobs j ON j.id = t.job_id "
-                     "WHERE t.lease_id = ? AND t.worker_id = ? AND t.state = 'LEASED' AND j.state "
-                     "= 'RUNNING'"));
+        q, db_->Prepare("SELECT t.leased_ms FROM tasks t JOIN jobs j ON j.id = t.job_id "
+                        "WHERE t.lease_id = ? AND t.worker_id = ? AND t.state = 'LEASED' AND "
+                        "j.state = 'RUNNING'"));
     q.Bind(1, lease_id).Bind(2, worker_id);
     GONIO_ASSIGN_OR_RETURN(row, q.Step());
     if (!row) {
@@ -881,22 +955,7 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
                    worker_id);
       return false;
     }
-    job_id = q.Text(0);
-    const int idx = static_cast<int>(q.Int(1));
-    const int64_t leased_ms = q.Int(3);
-    proto::SamplingPlan plan;
-    plan.ParseFromString(q.Blob(2));
-    proto::Material material;
-    material.ParseFromString(q.Blob(4));
-    // Issue 13, B2: a result is checked before it counts, so a forged or broken tree fails this
-    // attempt (and names the worker) instead of the whole job at merge, or worse, being served.
-    std::string bad;
-    if (tree.task_index() != static_cast<uint32_t>(idx)) {
-      bad = absl::StrCat("result is for task ", tree.task_index(), ", leased task ", idx);
-    } else if (absl::Status s = storage::CheckCaptureTree(material, plan, uint32_t(idx), tree);
-               !s.ok()) {
-      bad = std::string(s.message());
-    }
+    const int64_t leased_ms = q.Int(0);
     if (!bad.empty()) {
       GONIO_ASSIGN_OR_RETURN(n, db_->Prepare("SELECT name FROM workers WHERE id = ?"));
       n.Bind(1, worker_id);
@@ -916,7 +975,7 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
       GONIO_ASSIGN_OR_RETURN(
           r, db_->Prepare(
                  "INSERT OR REPLACE INTO task_results (job_id, idx, result) VALUES (?, ?, ?)"));
-      r.Bind(1, job_id).Bind(2, int64_t(idx)).BindBlob(3, tree.SerializeAsString());
+      r.Bind(1, job_id).Bind(2, int64_t(idx)).BindBlob(3, result);
       GONIO_RETURN_IF_ERROR(r.Run());
       GONIO_ASSIGN_OR_RETURN(
           w, db_->Prepare("UPDATE workers SET tasks_completed = tasks_completed + 1 WHERE id = ?"));
@@ -944,6 +1003,24 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
   return accepted;
 }
 
+absl::StatusOr<std::shared_ptr<const JobStore::JobSpec>> JobStore::SpecLocked(
+    const std::string& job_id) {
+  if (auto it = specs_.find(job_id); it != specs_.end()) return it->second;
+  GONIO_ASSIGN_OR_RETURN(q, db_->Prepare("SELECT material, plan FROM jobs WHERE id = ?"));
+  q.Bind(1, job_id);
+  GONIO_ASSIGN_OR_RETURN(row, q.Step());
+  if (!row) return absl::NotFoundError(absl::StrCat("job_id: no job ", job_id));
+  auto spec = std::make_shared<JobSpec>();
+  if (!spec->material.ParseFromString(q.Blob(0)) || !spec->plan.ParseFromString(q.Blob(1))) {
+    return absl::DataLossError(absl::StrCat("job ", job_id, ": stored job unreadable"));
+  }
+  // Running jobs only are looked up here, and a coordinator runs few at once; forget them all
+  // past a bound rather than track each job's end everywhere it can end.
+  if (specs_.size() >= 256) specs_.clear();
+  specs_.emplace(job_id, spec);
+  return std::shared_ptr<const JobSpec>(std::move(spec));
+}
+
 absl::Status JobStore::FailTask(const std::string& worker_id, const std::string& lease_id,
                                 const std::string& reason_in, bool released) {
   const std::string reason =
@@ -954,7 +1031,7 @@ absl::Status JobStore::FailTask(const std::string& worker_id, const std::string&
     GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
     GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
     (void)known;
-    GONIO_RETURN_IF_ERROR(SweepLocked(now).status());
+    GONIO_RETURN_IF_ERROR(MaybeSweepLocked(now).status());
     GONIO_ASSIGN_OR_RETURN(
         q, db_->Prepare("SELECT t.job_id, t.idx FROM tasks t JOIN jobs j ON j.id = t.job_id "
                         "WHERE t.lease_id = ? AND t.worker_id = ? AND t.state = 'LEASED' AND "

@@ -217,6 +217,8 @@ class JobStore {
 
   // Callers hold mu_.
   absl::StatusOr<int> SweepLocked(int64_t now);
+  // SweepLocked unless a call swept less than min(100 ms, lease / 4) ago.
+  absl::StatusOr<int> MaybeSweepLocked(int64_t now);
   absl::StatusOr<bool> TouchWorkerLocked(const std::string& worker_id, int64_t now);
   absl::StatusOr<proto::JobStatus> StatusLocked(const std::string& job_id, int64_t now);
   // Ends the task's current attempt with `outcome` ("failed", "expired", "refused") and
@@ -237,6 +239,14 @@ class JobStore {
   // Deletes a finished job's rows; returns the database file to remove (may be empty).
   absl::StatusOr<std::string> DeleteJobLocked(const std::string& job_id);
 
+  // A job's material and plan, parsed once and shared by its leases and completions (a job's
+  // material and plan never change).
+  struct JobSpec {
+    proto::Material material;
+    proto::SamplingPlan plan;
+  };
+  absl::StatusOr<std::shared_ptr<const JobSpec>> SpecLocked(const std::string& job_id);
+
   // Merges and writes a job whose tasks are all DONE; takes mu_ itself, not during the merge.
   void FinalizeJob(const std::string& job_id);
   absl::Status MergeAndWrite(const std::string& job_id);
@@ -246,10 +256,12 @@ class JobStore {
   mutable std::mutex mu_;  // guards db_, rng_, finalizing_
   std::unique_ptr<Database> db_;
   std::mt19937_64 rng_;
-  std::set<std::string> finalizing_;  // jobs being merged now
+  std::set<std::string> finalizing_;                             // jobs being merged now
+  std::map<std::string, std::shared_ptr<const JobSpec>> specs_;  // guarded by mu_
   // Jobs whose merge failed when the failure could not be written either: job id -> error.
   std::map<std::string, std::string> held_failures_;  // guarded by mu_
   int64_t last_alive_mark_ms_ = 0;                    // guarded by mu_
+  int64_t last_inline_sweep_ms_ = 0;                  // guarded by mu_
   int64_t dropped_registrations_ = 0;                 // guarded by mu_
   mutable std::mutex change_mu_;
   mutable std::condition_variable change_cv_;

@@ -12,7 +12,12 @@ absl::Status SqliteError(sqlite3* db, std::string_view what) {
 }  // namespace
 
 Statement::~Statement() {
-  if (stmt_ != nullptr) sqlite3_finalize(stmt_);
+  if (stmt_ == nullptr) return;
+  if (cache_ != nullptr) {
+    cache_->Release(stmt_);
+  } else {
+    sqlite3_finalize(stmt_);
+  }
 }
 
 Statement& Statement::Bind(int i, int64_t v) {
@@ -91,7 +96,20 @@ absl::StatusOr<std::unique_ptr<Database>> Database::Open(const std::string& path
   return out;
 }
 
-Database::~Database() { sqlite3_close_v2(db_); }
+Database::~Database() {
+  for (auto& [sql, stmt] : idle_) sqlite3_finalize(stmt);
+  sqlite3_close_v2(db_);
+}
+
+void Database::Release(sqlite3_stmt* stmt) {
+  sqlite3_reset(stmt);
+  sqlite3_clear_bindings(stmt);
+  if (idle_.size() >= kMaxCached) {
+    sqlite3_finalize(stmt);
+    return;
+  }
+  idle_.emplace(sqlite3_sql(stmt), stmt);
+}
 
 absl::Status Database::Exec(const std::string& sql) {
   char* err = nullptr;
@@ -104,12 +122,19 @@ absl::Status Database::Exec(const std::string& sql) {
 }
 
 absl::StatusOr<Statement> Database::Prepare(std::string_view sql) {
+  // sqlite3_sql gives back the text as prepared, which is `sql` up to its first statement's end;
+  // the job store prepares one statement per call, so the texts match.
+  if (auto it = idle_.find(std::string(sql)); it != idle_.end()) {
+    sqlite3_stmt* stmt = it->second;
+    idle_.erase(it);
+    return Statement(db_, stmt, this);
+  }
   sqlite3_stmt* stmt = nullptr;
-  if (sqlite3_prepare_v2(db_, sql.data(), static_cast<int>(sql.size()), &stmt, nullptr) !=
-      SQLITE_OK) {
+  if (sqlite3_prepare_v3(db_, sql.data(), static_cast<int>(sql.size()), SQLITE_PREPARE_PERSISTENT,
+                         &stmt, nullptr) != SQLITE_OK) {
     return SqliteError(db_, sql);
   }
-  return Statement(db_, stmt);
+  return Statement(db_, stmt, this);
 }
 
 int64_t Database::Changes() const { return sqlite3_changes64(db_); }

@@ -7,6 +7,7 @@
 #include <memory>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -16,10 +17,15 @@ struct sqlite3_stmt;
 
 namespace gonio::server {
 
+class Database;
+
 class Statement {
  public:
-  Statement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
-  Statement(Statement&& other) noexcept : db_(other.db_), stmt_(other.stmt_) {
+  // `cache`, when set, takes the statement back (reset, bindings cleared) on destruction instead
+  // of finalizing it; the Database must outlive the Statement.
+  Statement(sqlite3* db, sqlite3_stmt* stmt, Database* cache = nullptr)
+      : db_(db), stmt_(stmt), cache_(cache) {}
+  Statement(Statement&& other) noexcept : db_(other.db_), stmt_(other.stmt_), cache_(other.cache_) {
     other.stmt_ = nullptr;
   }
   Statement(const Statement&) = delete;
@@ -50,6 +56,7 @@ class Statement {
  private:
   sqlite3* db_;
   sqlite3_stmt* stmt_;
+  Database* cache_;
 };
 
 class Database {
@@ -61,12 +68,21 @@ class Database {
   ~Database();
 
   absl::Status Exec(const std::string& sql);  // one or more statements, no results
+  // A statement for `sql`. Prepared statements are kept (issue 27: re-preparing each of a lease's
+  // statements was a large part of its cost): a Statement handed back on destruction is reused by
+  // the next Prepare of the same text. Two live Statements of one text are two statements. Every
+  // Statement must be destroyed before the Database.
   absl::StatusOr<Statement> Prepare(std::string_view sql);
   int64_t Changes() const;  // rows changed by the last statement
 
  private:
+  friend class Statement;
   explicit Database(sqlite3* db) : db_(db) {}
+  void Release(sqlite3_stmt* stmt);  // from ~Statement: keep it, or finalize past the cap
   sqlite3* db_;
+  // Idle prepared statements by their SQL text, at most kMaxCached (dynamic SQL stays bounded).
+  std::unordered_multimap<std::string, sqlite3_stmt*> idle_;
+  static constexpr size_t kMaxCached = 512;
 };
 
 // A write transaction (BEGIN IMMEDIATE); rolled back on destruction unless committed.

@@ -93,3 +93,8 @@ gonio_test(abuse_test LABEL fault
   LIBS gonio::proto gonio::storage gonio_test_common PkgConfig::httplib gRPC::grpc++
        SQLite::SQLite3)
 add_dependencies(abuse_test gonio gonio-coordinator gonio-worker)
+# Issue 27 item 4: a 100,000-task job finishes; no task trees stay in jobs.sqlite after a job.
+gonio_test(scale_test LABEL integration TIMEOUT 3000
+  SOURCES scale_test.cpp
+  LIBS gonio_test_common absl::strings SQLite::SQLite3)
+add_dependencies(scale_test gonio gonio-coordinator gonio-worker)

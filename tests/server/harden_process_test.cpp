@@ -111,7 +111,8 @@ TEST(HardenProcessTest, B1AHugePlanIsRefusedWithinBoundedMemory) {
     proto::SubmitResponse resp;
     const grpc::Status s = jobs->Submit(&ctx, req, &resp);
     EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << s.error_message();
-    EXPECT_THAT(s.error_message(), StartsWith("plan.theta_deg: at most 16384 incident directions"));
+    EXPECT_THAT(s.error_message(),
+                StartsWith("plan.theta_deg: at most 100000 incident directions"));
   }
   const int64_t peak_kb = StatusKb(coordinator->pid(), "VmHWM");
   std::printf("coordinator peak RSS after 3 refused 2^31-direction submits: %.1f MB\n",

@@ -91,7 +91,7 @@ TEST(HardenPlanTest, B1TheDirectionCountIsCheckedIn64Bits) {
   const absl::Status s = proto::ValidatePlan(proto::WithDefaults(p));
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(s.message()),
-              StartsWith("plan.theta_deg: at most 16384 incident directions"));
+              StartsWith("plan.theta_deg: at most 100000 incident directions"));
   EXPECT_THAT(std::string(s.message()), HasSubstr("= 2147483648"));
 }
 

@@ -262,7 +262,8 @@ TEST_F(JobOpsTest, ASchemaTwoStoreIsMigrated) {
     auto db = Database::Open(dir_.path() + "/jobs.sqlite");
     ASSERT_TRUE(db.ok()) << db.status();
     ASSERT_TRUE((*db)
-                    ->Exec("DROP INDEX jobs_lease_order; DROP TABLE task_attempts; "
+                    ->Exec("DROP INDEX jobs_lease_order; DROP INDEX jobs_active_lease_order; "
+                           "DROP TABLE task_attempts; "
                            "ALTER TABLE jobs DROP COLUMN priority; PRAGMA user_version = 2;")
                     .ok());
   }

@@ -21,7 +21,10 @@ inline constexpr uint32_t kDefaultMaxDepth = 64;
 
 // Limits that protect the coordinator.
 inline constexpr uint64_t kMaxRays = 100'000'000;
-inline constexpr int kMaxDirections = 16384;
+// A job of 10^6 tasks is possible (issue 27); a coordinator accepts kDefaultMaxDirections unless
+// its --max-directions says otherwise.
+inline constexpr int kMaxDirections = 1'000'000;
+inline constexpr int kDefaultMaxDirections = 100'000;
 inline constexpr uint32_t kMaxWavelengths = 400;
 inline constexpr uint32_t kMaxLevelCap = 20;
 inline constexpr uint32_t kMaxScatterSplits = 64;
@@ -31,8 +34,8 @@ SamplingPlan WithDefaults(const SamplingPlan& plan);
 
 // Limits a coordinator may tighten (never loosen past the constants above).
 struct PlanLimits {
-  int64_t max_directions = kMaxDirections;  // incident directions (tasks) per job
-  uint64_t max_rays = kMaxRays;             // rays per incident direction
+  int64_t max_directions = kDefaultMaxDirections;  // incident directions (tasks) per job
+  uint64_t max_rays = kMaxRays;                    // rays per incident direction
 };
 
 // Checks a plan after WithDefaults. INVALID_ARGUMENT naming the field, e.g.
