@@ -29,6 +29,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0, 4096));
   app.add_option("--name", options.name, "name shown by `gonio workers` (default: host-pid)");
+  app.add_option("--exit-when-idle", options.exit_when_idle_seconds,
+                 "exit 0 once the coordinator has had no task for this many seconds (0: never)")
+      ->check(CLI::Range(0.0, 1e7));
   // A coordinator with TLS and tokens (issue 13; README "TLS and tokens").
   gonio::proto::ChannelSecurity security;
   app.add_flag("--tls", security.tls, "connect with TLS, trusting the system roots");
@@ -55,9 +58,14 @@ int main(int argc, char** argv) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(64 << 20);
   args.SetMaxSendMessageSize(64 << 20);
-  // Notice a restarted coordinator within seconds, not after gRPC's default two minutes.
-  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 500);
-  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 5000);
+  // Notice a restarted coordinator within a second, not after gRPC's default two minutes
+  // (issue 27: lease again within 2 s of its return; worker_loop.cpp backs off 0.5 s at most).
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 250);
+  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 1000);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 500);
+  // A lost connection re-resolves the address first, which gRPC limits to once per 30 s by
+  // default; that, not the backoff, kept workers away for seconds after the coordinator's return.
+  args.SetInt(GRPC_ARG_DNS_MIN_TIME_BETWEEN_RESOLUTIONS_MS, 200);
   absl::StatusOr<std::shared_ptr<grpc::Channel>> made =
       gonio::proto::MakeCoordinatorChannel(coordinator, security, args);
   if (!made.ok()) {

@@ -22,7 +22,11 @@ using Clock = std::chrono::steady_clock;
 
 constexpr double kCallSeconds = 10.0;
 constexpr double kCompleteSeconds = 120.0;  // a big tree over a slow link
-constexpr double kMinBackoff = 0.25, kMaxBackoff = 10.0;
+// Issue 27: backoff up to 10 s (and the channel's own up to 5 s) had workers come back 23-33 s
+// after a 5 s coordinator outage. At most 0.5 s between tries (and 0.5 s in the channel,
+// worker/main.cpp) brings every worker back within 2 s; a refused connection costs the
+// coordinator's host next to nothing, even from a thousand workers.
+constexpr double kMinBackoff = 0.25, kMaxBackoff = 0.5;
 constexpr double kStopPollSeconds = 0.1;
 constexpr double kHandBackSeconds = 5.0;
 
@@ -150,10 +154,18 @@ class Worker {
       }
       Reachable();
       if (!resp.has_task()) {
+        if (options_.exit_when_idle_seconds > 0 &&
+            std::chrono::duration<double>(Clock::now() - last_task_).count() >=
+                options_.exit_when_idle_seconds) {
+          spdlog::info("worker {}: no task for {} s; exiting (--exit-when-idle)", options_.name,
+                       options_.exit_when_idle_seconds);
+          return absl::OkStatus();
+        }
         SleepUnlessStopped(std::clamp(resp.retry_after_seconds(), 0.05, 30.0), stop_);
         continue;
       }
       RunTask(resp.task());
+      last_task_ = Clock::now();
     }
     spdlog::info("worker {} stopping", options_.name);
     return absl::OkStatus();
@@ -329,6 +341,7 @@ class Worker {
   double heartbeat_seconds_ = 10.0;
   bool in_outage_ = false;
   double backoff_ = kMinBackoff;
+  Clock::time_point last_task_ = Clock::now();  // start, or the end of the last task
 };
 
 }  // namespace

@@ -98,3 +98,8 @@ gonio_test(scale_test LABEL integration TIMEOUT 3000
   SOURCES scale_test.cpp
   LIBS gonio_test_common absl::strings SQLite::SQLite3)
 add_dependencies(scale_test gonio gonio-coordinator gonio-worker)
+# Issue 27 item 4: workers lease again within 2 s of a coordinator's return after a 5 s outage.
+gonio_test(outage_test LABEL fault
+  SOURCES outage_test.cpp
+  LIBS gonio_test_common)
+add_dependencies(outage_test gonio gonio-coordinator gonio-worker)

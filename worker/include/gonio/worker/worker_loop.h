@@ -15,6 +15,11 @@ namespace gonio::worker {
 struct WorkerOptions {
   std::string name;  // default: hostname-pid
   int threads = 0;   // 0: all hardware threads
+  // When positive, RunWorker returns OK once the coordinator has had no task for this worker for
+  // this many seconds (counted from the start or from the last task, on the coordinator's "no
+  // task" answers; an unreachable coordinator does not count as an empty queue). Batch schedulers
+  // (Slurm) use it to give the nodes back when the queue drains.
+  double exit_when_idle_seconds = 0;
 };
 
 // Runs until `stop` becomes true (checked at least every half second). Unreachable coordinators
