@@ -36,5 +36,8 @@ VOLUME /var/lib/gonio
 EXPOSE 50051
 # SIGTERM is the graceful stop for both daemons (drain / hand the task back, exit 0).
 STOPSIGNAL SIGTERM
-# --insecure: no TLS or tokens, for a trusted network; README "TLS and tokens" for a shared one.
-CMD ["gonio-coordinator", "--listen", "0.0.0.0:50051", "--data-dir", "/var/lib/gonio", "--insecure"]
+# TLS with tokens: mount the certificate, key and tokens file at /etc/gonio (README, "TLS and
+# tokens"); the Kubernetes recipe passes its own arguments from a Secret.
+CMD ["gonio-coordinator", "--listen", "0.0.0.0:50051", "--data-dir", "/var/lib/gonio", \
+     "--tls-cert", "/etc/gonio/server.pem", "--tls-key", "/etc/gonio/server.key", \
+     "--tokens", "/etc/gonio/tokens"]

@@ -761,11 +761,13 @@ class CoordinatorImpl final : public CoordinatorServer {
     }
     if (!options_.metrics_listen.empty()) {
       // Read-only counts, no data (server/metrics.h): loopback by default, elsewhere on purpose.
-      if (!proto::IsLoopbackAddress(options_.metrics_listen) && !options_.insecure) {
+      if (!proto::IsLoopbackAddress(options_.metrics_listen) && !options_.insecure &&
+          !options_.metrics_any_address) {
         return absl::FailedPreconditionError(absl::StrCat(
             "--metrics-listen ", options_.metrics_listen,
             " is not loopback: the metrics page is plain HTTP without tokens (counts only, no job "
-            "ids or data). Listen on 127.0.0.1 and scrape through a proxy, or pass --insecure"));
+            "ids or data). Listen on 127.0.0.1 and scrape through a proxy, or pass "
+            "--metrics-any-address"));
       }
       absl::StatusOr<std::unique_ptr<MetricsHttpServer>> http =
           MetricsHttpServer::Start(options_.metrics_listen, [this] { return MetricsText(); });

@@ -98,8 +98,11 @@ int main(int argc, char** argv) {
                "without TLS and tokens");
   app.add_option("--metrics-listen", options.metrics_listen,
                  "serve Prometheus metrics at http://ADDR/metrics (HOST:PORT, port 0 picks one; "
-                 "off by default; plain HTTP, so loopback unless --insecure)")
+                 "off by default; plain HTTP, so loopback unless --metrics-any-address)")
       ->type_name("ADDR");
+  app.add_flag("--metrics-any-address", options.metrics_any_address,
+               "let --metrics-listen be a non-loopback address (the page holds counts only, no "
+               "job ids or data) while gRPC keeps TLS and tokens");
   // The web dashboard (issue 15; README "Web dashboard").
   gonio::dashboard::DashboardOptions dashboard;
   app.add_option("--http-listen", dashboard.listen_address,

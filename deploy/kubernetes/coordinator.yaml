@@ -1,5 +1,8 @@
 # The coordinator: one replica (one coordinator per data directory; it takes a lock), its job
-# store and BRDF databases on a persistent volume, liveness and readiness from grpc.health.v1.
+# store and BRDF databases on a persistent volume. gRPC is TLS with tokens (certificate, key and
+# tokens file from the Secret gonio-coordinator-tls, secret.yaml); kubelet's gRPC probes cannot
+# speak TLS, so liveness and readiness read the plain-HTTP metrics page, which holds counts only
+# and is also what Prometheus scrapes for the HPA (worker-hpa.yaml).
 apiVersion: v1
 kind: Service
 metadata:
@@ -11,6 +14,9 @@ spec:
     - name: grpc
       port: 50051
       targetPort: grpc
+    - name: metrics
+      port: 9090
+      targetPort: metrics
 ---
 apiVersion: apps/v1
 kind: StatefulSet
@@ -44,20 +50,25 @@ spec:
             - --lease-seconds=30
             - --max-attempts=3
             - --drain-seconds=20
-            # Plaintext inside the cluster network; for TLS and tokens mount a Secret and use
-            # --tls-cert, --tls-key and --tokens instead (README, "TLS and tokens").
-            - --insecure
+            - --tls-cert=/etc/gonio/tls/tls.crt
+            - --tls-key=/etc/gonio/tls/tls.key
+            - --tokens=/etc/gonio/tls/tokens
+            - --metrics-listen=0.0.0.0:9090
+            - --metrics-any-address
           ports:
             - name: grpc
               containerPort: 50051
+            - name: metrics
+              containerPort: 9090
           readinessProbe:
-            grpc:
-              port: 50051
-              service: gonio.proto.WorkerService
+            httpGet:
+              path: /metrics
+              port: metrics
             periodSeconds: 5
           livenessProbe:
-            grpc:
-              port: 50051
+            httpGet:
+              path: /metrics
+              port: metrics
             initialDelaySeconds: 10
             periodSeconds: 10
             failureThreshold: 6
@@ -75,9 +86,16 @@ spec:
           volumeMounts:
             - name: data
               mountPath: /var/lib/gonio
+            - name: tls
+              mountPath: /etc/gonio/tls
+              readOnly: true
             - name: tmp
               mountPath: /tmp
       volumes:
+        - name: tls
+          secret:
+            secretName: gonio-coordinator-tls
+            defaultMode: 0440
         - name: tmp
           emptyDir: {}
   volumeClaimTemplates:

@@ -8,6 +8,7 @@ labels:
   - pairs:
       app.kubernetes.io/part-of: gonio
 resources:
+  - secret.yaml
   - coordinator.yaml
   - worker.yaml
   - worker-hpa.yaml

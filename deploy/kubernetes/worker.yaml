@@ -1,5 +1,7 @@
 # Workers: stateless, any number. Each pod runs one gonio-worker with as many threads as the CPUs
 # it requests; on SIGTERM (scale down, rollout, eviction) it hands its task back and exits 0.
+# It trusts the coordinator's certificate through the CA in the Secret gonio-worker-credentials
+# and presents the worker token from it (secret.yaml).
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -26,6 +28,8 @@ spec:
           args:
             - --threads=$(GONIO_THREADS)
             - --name=$(POD_NAME)
+            - --tls-ca=/etc/gonio/credentials/ca.crt
+            - --token-file=/etc/gonio/credentials/token
           env:
             - name: GONIO_COORDINATOR
               value: gonio-coordinator:50051
@@ -47,3 +51,12 @@ spec:
             readOnlyRootFilesystem: true
             capabilities:
               drop: ["ALL"]
+          volumeMounts:
+            - name: credentials
+              mountPath: /etc/gonio/credentials
+              readOnly: true
+      volumes:
+        - name: credentials
+          secret:
+            secretName: gonio-worker-credentials
+            defaultMode: 0440

@@ -9,7 +9,11 @@ the Slurm script's worker command line, and checks that:
   - every container port, Service targetPort and probe port is the port the coordinator is told
     to --listen on, and gRPC probe services are ones the coordinator reports through
     grpc.health.v1;
-  - the images and commands are the shipped binaries.
+  - the images and commands are the shipped binaries;
+  - no recipe passes --insecure (issue 27: secure by default), comments aside;
+  - every metric a HorizontalPodAutoscaler asks for is, by its exact name, one the coordinator
+    exports on /metrics (read from a coordinator started here on 127.0.0.1);
+  - a coordinator with TLS has no gRPC probes (kubelet's cannot speak TLS).
 Prints one line per check and exits 1 on the first list of problems.
 
 Usage: check_recipes.py SOURCE_DIR BIN_DIR
@@ -20,6 +24,9 @@ import re
 import shlex
 import subprocess
 import sys
+import tempfile
+import time
+import urllib.request
 
 import yaml
 
@@ -84,7 +91,7 @@ def check_command(where, binary, args, helps, env_names, expansion):
               f"and the command line does not expand")
 
 
-def kubernetes(source, helps):
+def kubernetes(source, helps, bin_dir):
     files = sorted(glob.glob(os.path.join(source, "deploy/kubernetes/*.yaml")))
     check(len(files) >= 3, "deploy/kubernetes: expected the kustomization and two manifests")
     docs = []
@@ -98,6 +105,8 @@ def kubernetes(source, helps):
                  "Kustomization"):
         check(kind in kinds, f"deploy/kubernetes: no {kind}")
     listen_ports = set()
+    metrics_ports = set()
+    hpa_metrics = []
     named_ports = {}
     service_ports = []
     services = {}
@@ -112,6 +121,16 @@ def kubernetes(source, helps):
             services[d["metadata"]["name"]] = [p["port"] for p in d["spec"]["ports"]]
             for p in d["spec"]["ports"]:
                 service_ports.append((where, p))
+            continue
+        if d["kind"] == "HorizontalPodAutoscaler":
+            for m in d["spec"].get("metrics", []):
+                kind = m.get("type", "")
+                source_spec = m.get(kind[:1].lower() + kind[1:], {}) if kind else {}
+                name = (source_spec.get("metric") or {}).get("name")
+                if kind in ("External", "Pods", "Object"):
+                    check(name is not None, f"{where}: {kind} metric without a name")
+                    if name:
+                        hpa_metrics.append((where, name))
             continue
         if d["kind"] not in ("StatefulSet", "Deployment"):
             continue
@@ -133,6 +152,11 @@ def kubernetes(source, helps):
                 check(flag_value(args, "--data-dir") is not None, f"{cw}: no --data-dir")
                 if listen:
                     listen_ports.add(int(listen.rsplit(":", 1)[1]))
+                metrics = flag_value(args, "--metrics-listen")
+                if metrics:
+                    listen_ports.add(int(metrics.rsplit(":", 1)[1]))
+                    metrics_ports.add(int(metrics.rsplit(":", 1)[1]))
+                tls = flag_value(args, "--tls-cert") is not None
                 mounts = {m["mountPath"] for m in c.get("volumeMounts", [])}
                 check(flag_value(args, "--data-dir") in mounts,
                       f"{cw}: --data-dir is not on a mounted volume")
@@ -142,12 +166,22 @@ def kubernetes(source, helps):
                       f"{cw}: no persistent volume for the store")
             for p in ports:
                 check(p["containerPort"] in listen_ports,
-                      f"{cw}: containerPort {p['containerPort']} is not the --listen port")
+                      f"{cw}: containerPort {p['containerPort']} is not the --listen or "
+                      f"--metrics-listen port")
                 if "name" in p:
                     named_ports[p["name"]] = p["containerPort"]
             for probe_name in ("readinessProbe", "livenessProbe"):
                 probe = c.get(probe_name)
-                if binary == "gonio-coordinator":
+                if binary == "gonio-coordinator" and tls:
+                    # kubelet's gRPC probes speak plaintext only: the metrics page instead.
+                    http = (probe or {}).get("httpGet")
+                    check(http is not None, f"{cw}: {probe_name} should be an httpGet of /metrics "
+                          f"(kubelet's gRPC probes cannot speak TLS)")
+                    if http:
+                        port = named_ports.get(http["port"], http["port"])
+                        check(port in metrics_ports and http.get("path") == "/metrics",
+                              f"{cw}: {probe_name} is not /metrics on the --metrics-listen port")
+                elif binary == "gonio-coordinator":
                     check(probe is not None and "grpc" in probe,
                           f"{cw}: {probe_name} should use grpc.health.v1")
                 if probe and "grpc" in probe:
@@ -171,7 +205,66 @@ def kubernetes(source, helps):
     for cw, host, port in worker_targets:
         check(host in services and port in services[host],
               f"{cw}: GONIO_COORDINATOR {host}:{port} is not a Service and port")
-    print(f"kubernetes: {len(docs)} documents in {len(files)} files")
+    exported = exported_metrics(bin_dir)
+    for where, name in hpa_metrics:
+        check(name in exported, f"{where}: the HPA asks for metric {name}, which the "
+              f"coordinator's /metrics does not export (it has: "
+              f"{', '.join(sorted(n for n in exported if n.startswith('gonio_')))})")
+    print(f"kubernetes: {len(docs)} documents in {len(files)} files; HPA metrics "
+          f"{[n for _, n in hpa_metrics]} against {len(exported)} exported names")
+
+
+def exported_metrics(bin_dir):
+    """Every metric name on a fresh coordinator's /metrics: # TYPE names and sample names."""
+    with tempfile.TemporaryDirectory(prefix="gonio-check-recipes-") as d:
+        proc = subprocess.Popen(
+            [os.path.join(bin_dir, "gonio-coordinator"), "--listen", "127.0.0.1:0", "--data-dir",
+             os.path.join(d, "data"), "--metrics-listen", "127.0.0.1:0"],
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        try:
+            address = None
+            deadline = time.time() + 60
+            while address is None and time.time() < deadline:
+                line = proc.stdout.readline()
+                if not line:
+                    break
+                if line.startswith("metrics on "):
+                    address = line[len("metrics on "):].strip()
+            if address is None:
+                sys.exit("gonio-coordinator did not report its metrics address")
+            if not address.startswith("http"):
+                address = "http://" + address
+            if not address.endswith("/metrics"):
+                address = address.rstrip("/") + "/metrics"
+            text = urllib.request.urlopen(address, timeout=30).read().decode()
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+    names = set()
+    for line in text.splitlines():
+        if line.startswith("# TYPE "):
+            names.add(line.split()[2])
+        elif line and not line.startswith("#"):
+            names.add(re.split(r"[{\s]", line, 1)[0])
+    return names
+
+
+def no_insecure(source):
+    """No recipe passes --insecure (comments may explain why not)."""
+    paths = (glob.glob(os.path.join(source, "deploy/kubernetes/*")) +
+             glob.glob(os.path.join(source, "deploy/systemd/*")) +
+             glob.glob(os.path.join(source, "deploy/slurm/*")) +
+             [os.path.join(source, "deploy/Dockerfile")])
+    for path in sorted(paths):
+        where = os.path.relpath(path, source)
+        for n, line in enumerate(open(path), 1):
+            code = line.split("#", 1)[0] if not line.lstrip().startswith("#!") else ""
+            check("--insecure" not in code, f"{where}:{n}: passes --insecure")
+    print(f"insecure: {len(paths)} recipe files")
 
 
 def systemd(source, helps):
@@ -206,7 +299,7 @@ def systemd(source, helps):
 def slurm(source, helps):
     path = os.path.join(source, "deploy/slurm/gonio-workers.sbatch")
     where = os.path.relpath(path, source)
-    text = open(path).read()
+    text = open(path).read().replace("\\\n", " ")
     syntax = subprocess.run(["bash", "-n", path], capture_output=True, text=True)
     check(syntax.returncode == 0, f"{where}: bash -n: {syntax.stderr.strip()}")
     m = re.search(r'^exec "\$worker" (.*)$', text, re.M)
@@ -215,13 +308,19 @@ def slurm(source, helps):
         args = shlex.split(m.group(1))
         check_command(where, "gonio-worker", args, helps, [], lambda n: n)
         check("SLURM_CPUS_PER_TASK" in text, f"{where}: threads not from SLURM_CPUS_PER_TASK")
+        # Issue 27: workers give their nodes back when the queue drains, and a lost node's
+        # array task goes back to Slurm's queue.
+        check("--exit-when-idle" in args, f"{where}: the worker is not run with --exit-when-idle")
+    check(re.search(r"^#SBATCH --requeue\b", text, re.M) is not None, f"{where}: no --requeue")
+    check(re.search(r"^#SBATCH --time=", text, re.M) is not None, f"{where}: no --time")
     print("slurm: 1 script")
 
 
 def main():
     source, bin_dir = sys.argv[1], sys.argv[2]
     helps = {b: help_text(bin_dir, b) for b in BINARIES}
-    kubernetes(source, helps)
+    kubernetes(source, helps, bin_dir)
+    no_insecure(source)
     systemd(source, helps)
     slurm(source, helps)
     for p in problems:

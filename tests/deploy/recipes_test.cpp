@@ -49,6 +49,11 @@ TEST(RecipesTest, SystemdUnitsPassSystemdAnalyzeVerify) {
     test_common::WriteFile(p.string(), "#!/bin/sh\nexec " + BinaryPath(bin) + " \"$@\"\n");
     fs::permissions(p, fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec);
   }
+  // ExecReload's kill (issue 27: `systemctl reload` re-reads the tokens file) as on the host.
+  fs::create_directories(r / "usr/bin");
+  test_common::WriteFile((r / "usr/bin/kill").string(), "#!/bin/sh\nexec /usr/bin/kill \"$@\"\n");
+  fs::permissions(r / "usr/bin/kill",
+                  fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec);
   for (const char* unit : {"gonio-coordinator.service", "gonio-worker@.service"}) {
     fs::copy_file(SourcePath(std::string("deploy/systemd/") + unit),
                   r / "etc/systemd/system" / unit);

@@ -10,6 +10,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -157,12 +159,13 @@ class SlurmTest : public ::testing::Test {
     }
   }
 
-  std::string SubmitWorkers(int count) {
+  // `exports`: more NAME=VALUE for the script, comma first (",GONIO_EXIT_WHEN_IDLE=3").
+  std::string SubmitWorkers(int count, const std::string& exports = "") {
     CommandResult r = Slurm({"sbatch", "--parsable", "--array=0-" + std::to_string(count - 1),
                              "--cpus-per-task=1", "--output=" + dir_->path() + "/worker-%A_%a.log",
                              "--export=ALL,GONIO_COORDINATOR=" + address_ +
                                  ",GONIO_WORKER=" + test_common::BinaryPath("gonio-worker") +
-                                 ",GONIO_TEST_TAG=" + tag_,
+                                 ",GONIO_TEST_TAG=" + tag_ + exports,
                              test_common::SourcePath("deploy/slurm/gonio-workers.sbatch")});
     EXPECT_EQ(r.exit_code, 0) << r.Describe();
     return Trim(r.out);
@@ -255,6 +258,40 @@ TEST_F(SlurmTest, SbatchWorkersRunAJobAndScancelHandsTasksBack) {
     if (w.name() == "after-scancel") by_after = w.tasks_completed();
   }
   EXPECT_EQ(by_after, left);
+}
+
+// Issue 27: workers never exited when the queue drained. The sbatch runs them with
+// --exit-when-idle (GONIO_EXIT_WHEN_IDLE seconds): after the job, both array tasks end by
+// themselves, exit 0, and Slurm's queue is empty, with no scancel.
+TEST_F(SlurmTest, SbatchWorkersExitWhenTheQueueDrains) {
+  address_ = "127.0.0.1:" + std::to_string(test_common::FreePort());
+  coordinator_ = StartCoordinatorProcess(address_, dir_->path() + "/data",
+                                         dir_->path() + "/coordinator", {"--lease-seconds", "30"});
+  coordinator_->WaitForStdoutLine("listening on ");
+  JobClient jobs(address_);
+  const std::string job = Submit({"--theta", "0,20,40,60", "--rays", "2000"});
+  const std::string array = SubmitWorkers(2, ",GONIO_EXIT_WHEN_IDLE=4");
+  ASSERT_FALSE(array.empty());
+  ASSERT_TRUE(WaitUntil([&] { return jobs.Get(job).state() == proto::SUCCEEDED; }, 120))
+      << jobs.Get(job).error() << WorkerLogs(array)
+      << test_common::ReadFile(dir_->path() + "/slurmd.log");
+  const auto drained = std::chrono::steady_clock::now();
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        return Trim(Slurm({"squeue", "-h"}).out).empty();
+      },
+      60))
+      << Slurm({"squeue"}).out << WorkerLogs(array);
+  const double s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - drained).count();
+  std::printf("both Slurm workers exited %.1f s after the queue drained (--exit-when-idle 4)\n", s);
+  const std::string logs = WorkerLogs(array);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_NE(logs.find("slurm-" + array + "-" + std::to_string(i) + ": no task for 4 s; exiting"),
+              std::string::npos)
+        << logs;
+  }
+  EXPECT_EQ(logs.find("handed back"), std::string::npos) << logs;
 }
 
 }  // namespace

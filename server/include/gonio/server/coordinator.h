@@ -41,6 +41,9 @@ struct CoordinatorOptions {
   // off. The page is read-only counts with no job ids, names or data, served without TLS or
   // tokens; a non-loopback address still needs `insecure`, so it is never exposed by accident.
   std::string metrics_listen;
+  // Serve metrics_listen on a non-loopback address without `insecure` (issue 27: a Kubernetes
+  // HPA and Prometheus scrape the pod's address, while gRPC keeps TLS and tokens).
+  bool metrics_any_address = false;
 };
 
 // A running coordinator. Thread-safe. Destruction shuts the server down.
