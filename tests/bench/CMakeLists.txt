@@ -27,14 +27,22 @@ add_executable(coordinator_cost_bench coordinator_cost_bench.cpp)
 target_link_libraries(coordinator_cost_bench PRIVATE gonio::client gonio::proto spdlog::spdlog
                       gonio::warnings)
 
-# Coordinator scaling (issue 14): 1 vs 2 worker processes, and 200 simulated workers on 10,000
-# tasks (tasks/s, lease latency p50/p99, coordinator CPU and memory).
+# Coordinator scaling (issues 14, 27): 1 vs 2 worker processes, and simulated workers on a job
+# (tasks/s, lease latency p50/p99, coordinator CPU and memory), on an empty store and on one with
+# finished jobs in history; exits non-zero below issue 27's targets. Issue 27's figures:
 #   cmake --build BUILD --target coordinator_scaling_bench gonio-coordinator gonio-worker
-#   BUILD/bin/coordinator_scaling_bench
+#   BUILD/bin/coordinator_scaling_bench --workers 1000 --tasks 20000 --skip-processes --repeat 3
+# The suite runs a short version (no error, every task once, figures printed; the targets are
+# the full run's, on an idle machine).
 add_executable(coordinator_scaling_bench coordinator_scaling_bench.cpp)
 target_link_libraries(coordinator_scaling_bench PRIVATE gonio::client gonio::worker gonio::proto
-                      gRPC::grpc++ spdlog::spdlog gonio::warnings)
+                      gRPC::grpc++ spdlog::spdlog SQLite::SQLite3 gonio::warnings)
 target_compile_definitions(coordinator_scaling_bench PRIVATE GONIO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+add_dependencies(coordinator_scaling_bench gonio-coordinator)
+add_test(NAME CoordinatorScalingBench.Short
+         COMMAND coordinator_scaling_bench --workers 100 --tasks 2000 --history 5000
+                 --skip-processes --no-targets)
+set_tests_properties(CoordinatorScalingBench.Short PROPERTIES LABELS integration TIMEOUT 600)
 # BrdfQuery (issue 7): Evaluate, Sample and Pdf per second per core on a 20-bin paint database
 # with 18 incident angles, beside an analytic Walter-Beckmann evaluation.
 #   cmake --build BUILD --target storage_query_bench && BUILD/bin/storage_query_bench

@@ -93,11 +93,17 @@ gonio_test(abuse_test LABEL fault
   LIBS gonio::proto gonio::storage gonio_test_common PkgConfig::httplib gRPC::grpc++
        SQLite::SQLite3)
 add_dependencies(abuse_test gonio gonio-coordinator gonio-worker)
-# Issue 27 item 4: a 100,000-task job finishes; no task trees stay in jobs.sqlite after a job.
-gonio_test(scale_test LABEL integration TIMEOUT 3000
+# Issue 27 item 4: no task trees stay in jobs.sqlite after a job; a 100,000-task job finishes
+# (scale_100k_test, label scale: about 20 min on two shared cores, so not in -L integration).
+gonio_test(scale_test LABEL integration
   SOURCES scale_test.cpp
   LIBS gonio_test_common absl::strings SQLite::SQLite3)
 add_dependencies(scale_test gonio gonio-coordinator gonio-worker)
+gonio_test(scale_100k_test LABEL scale TIMEOUT 3000
+  SOURCES scale_test.cpp
+  LIBS gonio_test_common absl::strings SQLite::SQLite3)
+target_compile_definitions(scale_100k_test PRIVATE GONIO_SCALE_100K)
+add_dependencies(scale_100k_test gonio gonio-coordinator gonio-worker)
 # Issue 27 item 4: workers lease again within 2 s of a coordinator's return after a 5 s outage.
 gonio_test(outage_test LABEL fault
   SOURCES outage_test.cpp

@@ -1,6 +1,7 @@
-// Issue 27, item 4 on real processes (gonio-coordinator, gonio-worker, gonio) on 127.0.0.1: a job
-// of 100,000 tasks (400 theta x 250 phi, one ray each) is accepted and finishes, and once a job
-// has finished jobs.sqlite holds none of its task trees (under 2 MB after a 180-task job).
+// Issue 27, item 4 on real processes (gonio-coordinator, gonio-worker, gonio) on 127.0.0.1: once a
+// job has finished jobs.sqlite holds none of its task trees (under 2 MB after a 180-task job);
+// and, built as scale_100k_test (label scale: about 20 min on two shared cores), a job of 100,000
+// tasks (400 theta x 250 phi, one ray each) is accepted and finishes.
 #include <sqlite3.h>
 
 #include <filesystem>
@@ -83,6 +84,7 @@ int64_t Count(const std::string& db_path, const std::string& sql) {
   return n;
 }
 
+#ifndef GONIO_SCALE_100K
 // Issue 27: every task's capture tree stayed in jobs.sqlite after the merge (5.15 MB beside the
 // job databases in one run). The trees are in the job's database once it succeeded.
 TEST(ScaleTest, NoTaskTreesInTheStoreAfterAJob) {
@@ -108,7 +110,7 @@ TEST(ScaleTest, NoTaskTreesInTheStoreAfterAJob) {
   EXPECT_EQ(Count(store, "SELECT COUNT(*) FROM task_results"), 0);
   EXPECT_LT(store_bytes, 2u << 20);
 }
-
+#else
 // Issue 27: a 100,000-task job was refused (at most 16384 directions, no flag).
 TEST(ScaleTest, AHundredThousandTaskJobIsAcceptedAndFinishes) {
   TempDir dir("gonio-scale");
@@ -131,6 +133,7 @@ TEST(ScaleTest, AHundredThousandTaskJobIsAcceptedAndFinishes) {
   coordinator.reset();
   EXPECT_EQ(Count(dir.File("data") + "/jobs.sqlite", "SELECT COUNT(*) FROM task_results"), 0);
 }
+#endif
 
 }  // namespace
 }  // namespace gonio
