@@ -115,6 +115,9 @@ struct Coordinator {
 Coordinator StartCoordinator(const std::string& dir) {
   fs::create_directories(dir);
   const std::string out = dir + "/stdout";
+  // A coordinator started before on this directory (SeedHistory's) left its own address there.
+  std::error_code ec;
+  fs::remove(out, ec);
   Coordinator c;
   c.child =
       std::make_unique<Child>(std::vector<std::string>{Bin("gonio-coordinator"), "--listen",
