@@ -93,3 +93,23 @@ gonio_test(abuse_test LABEL fault
   LIBS gonio::proto gonio::storage gonio_test_common PkgConfig::httplib gRPC::grpc++
        SQLite::SQLite3)
 add_dependencies(abuse_test gonio gonio-coordinator gonio-worker)
+# Issue 27 item 4: no task trees stay in jobs.sqlite after a job; a 100,000-task job finishes.
+# The latter takes about 23 min on two shared cores, so it is a program run by hand, outside
+# ctest (the suite stays well under 30 min):
+#   cmake --build BUILD --target scale_100k_test && BUILD/bin/scale_100k_test
+gonio_test(scale_test LABEL integration
+  SOURCES scale_test.cpp
+  LIBS gonio_test_common absl::strings SQLite::SQLite3)
+add_dependencies(scale_test gonio gonio-coordinator gonio-worker)
+add_executable(scale_100k_test scale_test.cpp)
+target_link_libraries(scale_100k_test PRIVATE gonio_test_common absl::strings SQLite::SQLite3
+                      GTest::gtest GTest::gmock GTest::gtest_main gonio::warnings)
+target_include_directories(scale_100k_test PRIVATE ${CMAKE_SOURCE_DIR}/tests/common)
+target_compile_definitions(scale_100k_test PRIVATE GONIO_SCALE_100K
+  GONIO_BIN_DIR="${CMAKE_BINARY_DIR}/bin" GONIO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(scale_100k_test gonio gonio-coordinator gonio-worker)
+# Issue 27 item 4: workers lease again within 2 s of a coordinator's return after a 5 s outage.
+gonio_test(outage_test LABEL fault
+  SOURCES outage_test.cpp
+  LIBS gonio_test_common)
+add_dependencies(outage_test gonio gonio-coordinator gonio-worker)
