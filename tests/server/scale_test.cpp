@@ -1,7 +1,7 @@
 // Issue 27, item 4 on real processes (gonio-coordinator, gonio-worker, gonio) on 127.0.0.1: once a
 // job has finished jobs.sqlite holds none of its task trees (under 2 MB after a 180-task job);
-// and, built as scale_100k_test (run by hand, outside ctest: about 23 min on two shared cores), a job of 100,000
-// tasks (400 theta x 250 phi, one ray each) is accepted and finishes.
+// and, built as scale_100k_test (run by hand, outside ctest: about 23 min on two shared cores), a
+// job of 100,000 tasks (400 theta x 250 phi, one ray each) is accepted and finishes.
 #include <sqlite3.h>
 
 #include <filesystem>
