@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "embedded_presets.h"
+#include "gonio/proto/edit_distance.h"
 #include "gonio/proto/material_io.h"
 
 namespace gonio::client {
@@ -76,27 +77,10 @@ absl::StatusOr<proto::Material> ResolveMaterial(const std::string& arg) {
 }
 
 std::string NearestPreset(const std::string& name) {
-  // Levenshtein distance, case-insensitive: a few names, a few dozen characters each.
-  auto distance = [](const std::string& a, const std::string& b) {
-    std::vector<size_t> row(b.size() + 1);
-    for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
-    for (size_t i = 1; i <= a.size(); ++i) {
-      size_t diag = row[0];
-      row[0] = i;
-      for (size_t j = 1; j <= b.size(); ++j) {
-        const size_t up = row[j];
-        const bool same = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
-                          std::tolower(static_cast<unsigned char>(b[j - 1]));
-        row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (same ? 0 : 1)});
-        diag = up;
-      }
-    }
-    return row[b.size()];
-  };
   std::string best;
   size_t best_d = std::max<size_t>(2, name.size() / 3) + 1;  // close enough to be a typo
   for (const std::string& p : ListPresets()) {
-    const size_t d = distance(name, p);
+    const size_t d = proto::EditDistance(name, p, /*ignore_case=*/true);
     if (d < best_d) best_d = d, best = p;
   }
   return best;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <string_view>
 #include <utility>
 
 #include "absl/strings/ascii.h"
@@ -9,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "gonio/proto/edit_distance.h"
 #include "google/protobuf/descriptor.h"
 #include "google/protobuf/message.h"
 
@@ -24,28 +26,15 @@ absl::Status Invalid(absl::string_view path, absl::string_view what) {
   return absl::InvalidArgumentError(absl::StrCat(path, ": ", what));
 }
 
-size_t EditDistance(absl::string_view a, absl::string_view b) {
-  std::vector<size_t> row(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    size_t diag = row[0];
-    row[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
-
 // The three field names of `d` nearest to `name`, each as a full path after `prefix`.
 std::string Nearest(const Descriptor* d, absl::string_view name, const std::string& prefix) {
   std::vector<std::pair<size_t, std::string>> by_distance;
   for (int i = 0; i < d->field_count(); ++i) {
     const FieldDescriptor* f = d->field(i);
     std::string full = absl::StrCat(prefix, f->name(), f->is_repeated() ? "[0]" : "");
-    by_distance.push_back({EditDistance(name, f->name()), std::move(full)});
+    by_distance.push_back(
+        {proto::EditDistance(std::string_view(name.data(), name.size()), f->name()),
+         std::move(full)});
   }
   std::stable_sort(by_distance.begin(), by_distance.end(),
                    [](const auto& x, const auto& y) { return x.first < y.first; });
