@@ -6,6 +6,7 @@
 // (pi/2)) * 90), and each channel stored divided by its scale (R 1/1500, G 1.15/1500, B
 // 1.66/1500). The BRDF spectrum from storage::BrdfQuery::Evaluate goes to CIE 1931 XYZ under D65
 // and on to linear sRGB (client/colour), so a flat spectrum v is stored as (v, v, v).
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -60,9 +61,11 @@ absl::Status WriteMerl(const storage::BrdfDatabase& db, const storage::BrdfQuery
       if (!query.Evaluate(in, out, f.data()).ok()) continue;
       const client::Rgb rgb = client::XyzToLinearSrgb(internal::ToXyz(*weights, f.data()));
       const size_t idx = size_t(ip) + size_t(kPhiD) * id + size_t(kPhiD) * kThetaD * ih;
-      table[idx] = rgb.r / kScale[0];
-      table[plane + idx] = rgb.g / kScale[1];
-      table[2 * plane + idx] = rgb.b / kScale[2];
+      // A saturated colour lies outside linear sRGB (a blue paint's red is negative there), and
+      // MERL readers take a negative entry as "no data": clipped to 0.
+      table[idx] = std::max(0.0, rgb.r) / kScale[0];
+      table[plane + idx] = std::max(0.0, rgb.g) / kScale[1];
+      table[2 * plane + idx] = std::max(0.0, rgb.b) / kScale[2];
     }
   });
   std::string bytes;

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "colour.h"
+#include "export_util.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
 #include "gonio/storage/sphere.h"
@@ -216,6 +217,64 @@ TEST(Export, RglRoundTripRoughInterfaceAndPaint) {
   paint.insert(paint.end(), {"--rays", "40000"});  // its diffuse noise is what the grid sees
   RglRoundTrip("rough-interface-3", Trace(dir, "rough-interface-3", rough), dir);
   RglRoundTrip("paint-rough-3", Trace(dir, "paint-rough-3", paint), dir);
+}
+
+// MERL on a glossy, coloured BRDF (issue 26): paint-rough-3 (a blue body under a rough clear
+// top) written as MERL and read back by the published indexing (readers.h) at random pairs
+// inside the sampled range, against eval's spectrum taken to linear sRGB the way the format
+// holds it. Per pair in the lobe and the body (green above 5% of its largest), each channel's
+// error in units of the pair's largest channel: median within 3%, and each channel's sum within
+// 3% of the largest channels' sum. A linear theta_h
+// index instead of MERL's square root, or red and blue swapped, fails. Out-of-gamut channels
+// are written as 0 (a negative entry reads as "no data": 92% of the pairs did before).
+TEST(Export, MerlOfAGlossyColouredPaintReadsBackAsEval) {
+  TempDir dir;
+  const Db d = Trace(dir, "paint-rough-3",
+                     {"--theta", "0,15,30,45,60", "--rays", "20000", "--wavelengths", "10"});
+  const std::string merl = dir.File("p.binary");
+  ASSERT_TRUE(exports::Export(d.db, *d.query, exports::Format::kMerl, {}, merl).ok());
+  const std::string bytes = testing::ReadAll(merl);
+  absl::StatusOr<std::vector<client::Xyz>> weights = exports::internal::XyzWeights(d.db.sphere);
+  ASSERT_TRUE(weights.ok()) << weights.status();
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<std::array<double, 3>> got, want;
+  std::vector<double> f(d.query->bins());
+  for (int k = 0; k < 6000; ++k) {
+    const Vec3 wi = DirectionFromAngles(60 * u(rng), 360 * u(rng));
+    const Vec3 wo = DirectionFromAngles(80 * u(rng), 360 * u(rng));
+    double rgb[3];
+    if (!testing::MerlLookup(bytes, Arr(wi), Arr(wo), rgb)) continue;
+    ASSERT_TRUE(d.query->Evaluate(wi, wo, f.data()).ok());
+    const client::Rgb e = client::XyzToLinearSrgb(exports::internal::ToXyz(*weights, f.data()));
+    got.push_back({rgb[0], rgb[1], rgb[2]});
+    want.push_back({std::max(0.0, e.r), std::max(0.0, e.g), std::max(0.0, e.b)});
+  }
+  ASSERT_GT(got.size(), 4000u);
+  double top = 0;
+  for (const auto& w : want) top = std::max(top, w[1]);
+  // Errors in units of the pair's largest channel (a clipped, out-of-gamut red is near 0 alone).
+  for (int c = 0; c < 3; ++c) {
+    std::vector<double> rel;
+    double sg = 0, sw = 0, green = 0;
+    for (size_t k = 0; k < got.size(); ++k) {
+      if (!(want[k][1] > 0.05 * top)) continue;
+      const double unit = std::max({want[k][0], want[k][1], want[k][2]});
+      rel.push_back(std::abs(got[k][size_t(c)] - want[k][size_t(c)]) / unit);
+      sg += got[k][size_t(c)];
+      sw += want[k][size_t(c)];
+      green += unit;
+    }
+    ASSERT_GT(rel.size(), 1000u) << c;
+    std::sort(rel.begin(), rel.end());
+    const double median = rel[rel.size() / 2];
+    std::printf(
+        "MERL paint-rough-3 channel %d: %zu pairs, median |error| / largest %.2f%%, sums "
+        "%.4f vs %.4f (%+.2f%% of the largest's)\n",
+        c, rel.size(), 100 * median, sg, sw, 100 * (sg - sw) / green);
+    EXPECT_LT(median, 0.03) << "channel " << c;
+    EXPECT_LT(std::abs(sg - sw) / green, 0.03) << "channel " << c;
+  }
 }
 
 TEST(Export, MerlKlemsAndCsvOfALambertian) {
