@@ -24,11 +24,12 @@ add_custom_command(
   COMMENT "Embedding the dashboard's static files"
   VERBATIM)
 
+find_package(ZLIB REQUIRED)
 add_library(gonio_dashboard dashboard.cpp ${GONIO_ASSETS_CPP})
 add_library(gonio::dashboard ALIAS gonio_dashboard)
 target_include_directories(gonio_dashboard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_dashboard
   PUBLIC gonio::server
-  PRIVATE gonio::colour gonio::json gonio::proto PkgConfig::httplib spdlog::spdlog OpenSSL::Crypto
+  PRIVATE gonio::colour gonio::json gonio::proto PkgConfig::httplib spdlog::spdlog OpenSSL::Crypto ZLIB::ZLIB
           gonio::warnings)

@@ -6,6 +6,8 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <memory>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -14,6 +16,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "assets.h"
 #include "colour.h"
@@ -30,12 +33,106 @@
 #include "openssl/hmac.h"
 #include "openssl/rand.h"
 #include "spdlog/spdlog.h"
+#include "zlib.h"
 
 namespace gonio::dashboard {
 namespace {
 
 constexpr char kCookie[] = "gonio_token";
 constexpr double kCallSeconds = 60;
+
+// Responses are compressed here, with gzip, and handed to httplib as a sized content provider,
+// which it sends as they are. Left to itself, cpp-httplib 0.11 compresses every text and JSON
+// body a client accepts Brotli for, and a browser always does: at Brotli's quality 11, 6 s for the
+// lobe viewer's 1 MB grid and seconds for three.js on each page load (issue 30: the viewer took
+// 17-27 s to become ready). zlib's level 6 takes about 25 ms a megabyte for 40% of the size.
+bool Compressible(const std::string& type) {
+  return absl::StartsWith(type, "text/") || absl::StartsWith(type, "application/json") ||
+         absl::StartsWith(type, "application/javascript") ||
+         absl::StartsWith(type, "image/svg+xml");
+}
+
+bool AcceptsGzip(const httplib::Request& req) {
+  for (absl::string_view part :
+       absl::StrSplit(req.get_header_value("Accept-Encoding"), ',', absl::SkipWhitespace())) {
+    std::vector<absl::string_view> fields = absl::StrSplit(part, ';');
+    if (absl::StripAsciiWhitespace(fields[0]) != "gzip") continue;
+    // "gzip;q=0" refuses it.
+    double q = 1;
+    for (size_t i = 1; i < fields.size(); ++i) {
+      absl::string_view f = absl::StripAsciiWhitespace(fields[i]);
+      if (absl::ConsumePrefix(&f, "q=") && !absl::SimpleAtod(f, &q)) q = 0;
+    }
+    return q > 0;
+  }
+  return false;
+}
+
+std::optional<std::string> Gzip(absl::string_view in) {
+  z_stream z{};
+  if (deflateInit2(&z, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) return std::nullopt;
+  std::string out(deflateBound(&z, uLong(in.size())), '\0');
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(in.data()));
+  z.avail_in = uInt(in.size());
+  z.next_out = reinterpret_cast<Bytef*>(out.data());
+  z.avail_out = uInt(out.size());
+  const int rc = deflate(&z, Z_FINISH);
+  out.resize(z.total_out);
+  deflateEnd(&z);
+  if (rc != Z_STREAM_END) return std::nullopt;
+  return out;
+}
+
+void SendAsIs(const httplib::Request& req, httplib::Response& res) {
+  // Errors are short, and the error handler fills in a reply whose body is empty.
+  if (res.body.empty() || res.has_header("Content-Encoding") || res.status >= 400) return;
+  const std::string type = res.get_header_value("Content-Type");
+  if (!Compressible(type)) return;
+  auto body = std::make_shared<std::string>();
+  if (res.body.size() >= 1024 && AcceptsGzip(req)) {
+    if (std::optional<std::string> z = Gzip(res.body)) {
+      *body = std::move(*z);
+      res.set_header("Content-Encoding", "gzip");
+    }
+  }
+  res.set_header("Vary", "Accept-Encoding");
+  if (body->empty()) *body = std::move(res.body);
+  res.body.clear();
+  res.headers.erase("Content-Type");
+  const size_t size = body->size();
+  res.set_content_provider(
+      size, type, [body](size_t offset, size_t length, httplib::DataSink& sink) {
+        return sink.write(body->data() + offset, std::min(length, body->size() - offset));
+      });
+}
+
+// The routes' registration, each handler followed by SendAsIs.
+struct AsIsRoutes {
+  httplib::Server& s;
+  template <typename H>
+  static httplib::Server::Handler Wrap(H h) {
+    return [h = std::move(h)](const httplib::Request& req, httplib::Response& res) {
+      h(req, res);
+      SendAsIs(req, res);
+    };
+  }
+  template <typename H>
+  void Get(const std::string& pattern, H h) {
+    s.Get(pattern, Wrap(std::move(h)));
+  }
+  template <typename H>
+  void Post(const std::string& pattern, H h) {
+    s.Post(pattern, Wrap(std::move(h)));
+  }
+  template <typename H>
+  void set_error_handler(H h) {
+    s.set_error_handler(std::move(h));
+  }
+  template <typename H>
+  void set_exception_handler(H h) {
+    s.set_exception_handler(std::move(h));
+  }
+};
 
 // grpc::StatusCode and absl::StatusCode share their numbers (both are google.rpc.Code).
 std::string CodeName(grpc::StatusCode c) {
@@ -77,6 +174,12 @@ int HttpStatus(grpc::StatusCode c) {
 }
 
 using client::internal::JsonNumber;
+
+// A number the viewer only draws: six digits (the 1 MB grid halves; the value under the cursor
+// and the evaluate API keep all seventeen).
+std::string Drawn(double v) {
+  return std::isfinite(v) ? absl::StrFormat("%.6g", v) : JsonNumber(v);
+}
 using client::internal::JsonString;
 
 void SendError(httplib::Response& res, grpc::StatusCode code, const std::string& message) {
@@ -389,7 +492,7 @@ class DashboardImpl final : public Dashboard {
   }
 
   void Routes() {
-    httplib::Server& s = *http_;
+    AsIsRoutes s{*http_};
     // Pages and assets. The pages themselves carry no data; the API checks every call. A page
     // request without a valid token gets the login page.
     auto page = [this](const httplib::Request& req, httplib::Response& res) {
@@ -672,7 +775,7 @@ class DashboardImpl final : public Dashboard {
     for (int k = 0; k < r.value_size(); ++k) {
       out += k ? ",[" : "[";
       for (int b = 0; b < r.value(k).value_size(); ++b) {
-        absl::StrAppend(&out, b ? "," : "", JsonNumber(r.value(k).value(b)));
+        absl::StrAppend(&out, b ? "," : "", Drawn(r.value(k).value(b)));
       }
       out += "]";
     }
@@ -692,9 +795,8 @@ class DashboardImpl final : public Dashboard {
       c.r = std::max(0.0, c.r), c.g = std::max(0.0, c.g), c.b = std::max(0.0, c.b);
       const double m = std::max({c.r, c.g, c.b});
       if (m > 0) c.r /= m, c.g /= m, c.b /= m;
-      absl::StrAppend(&out, k ? "," : "", "[", JsonNumber(client::SrgbEncode(c.r)), ",",
-                      JsonNumber(client::SrgbEncode(c.g)), ",", JsonNumber(client::SrgbEncode(c.b)),
-                      "]");
+      absl::StrAppend(&out, k ? "," : "", "[", Drawn(client::SrgbEncode(c.r)), ",",
+                      Drawn(client::SrgbEncode(c.g)), ",", Drawn(client::SrgbEncode(c.b)), "]");
     }
     out += "]}";
     res.set_content(out, "application/json");

@@ -21,6 +21,7 @@
 #include "httplib.h"
 #include "nlohmann/json.hpp"
 #include "process.h"
+#include "time_scale.h"
 
 namespace gonio {
 namespace {
@@ -209,7 +210,8 @@ TEST_F(DashboardTest, BrowserWatchesAJobToTheEndAndShowsItsLobeWithGonioEvalValu
   ASSERT_FALSE(job.empty());
   Pollers pollers;
   pollers.Start(50, web_port_, job);
-  BackgroundProcess browser(NodeArgv({"watch", url_, kAlice, job, shots_}), dir_->File("node"),
+  const std::string go = dir_->File("go");
+  BackgroundProcess browser(NodeArgv({"watch", url_, kAlice, job, shots_, go}), dir_->File("node"),
                             NodeEnv());
   std::string before;
   try {
@@ -219,8 +221,15 @@ TEST_F(DashboardTest, BrowserWatchesAJobToTheEndAndShowsItsLobeWithGonioEvalValu
     FAIL() << e.what() << Log();
   }
   StartWorker();
-  const std::optional<int> exit = browser.WaitExit(900);
+  // The viewer is timed on an idle coordinator: the load stops once the job has finished.
+  try {
+    browser.WaitForStdoutLine("FINISHED", 900);
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << e.what();
+  }
   pollers.Stop();
+  test_common::WriteFile(go, "go\n");
+  const std::optional<int> exit = browser.WaitExit(900);
   const json r = ResultOf(browser.Stdout());
   ASSERT_TRUE(exit.has_value() && *exit == 0 && r.is_object())
       << "e2e.js: " << browser.Stdout() << browser.Stderr() << Log();
@@ -242,6 +251,17 @@ TEST_F(DashboardTest, BrowserWatchesAJobToTheEndAndShowsItsLobeWithGonioEvalValu
   EXPECT_GT(r["pixels"]["drawn"].get<double>(), 0.02 * total) << r["pixels"].dump();
   EXPECT_GT(r["pixels"]["coloured"].get<double>(), 0.01 * total) << r["pixels"].dump();
   EXPECT_EQ(r["wavelength_after_key"].get<std::string>(), "390 nm");
+  // Ready (the lobe drawn) within 3 s of the viewer's start on the idle job (issue 30: 17-27 s,
+  // most of it cpp-httplib compressing the 1 MB grid and three.js with Brotli at quality 11).
+  // (A sanitizer build may take GONIO_TEST_TIME_SCALE times longer.)
+  EXPECT_LE(r["timings"]["ready_ms"].get<double>(), 1000 * test_common::Scaled(3.0))
+      << r["timings"].dump();
+  // Lit shading: the lobe alone in one plain grey shows more than 100 distinct grey levels lit,
+  // and fewer flat. A flat lobe has one level plus its antialiased rim (39 levels of 8 pixels or
+  // more, measured); the lit one spans its curvature (208). 100 sits a factor 2 from each.
+  EXPECT_GT(r["shading"]["lit"]["levels"].get<int>(), 100) << r["shading"].dump();
+  EXPECT_LT(r["shading"]["flat"]["levels"].get<int>(), 100) << r["shading"].dump();
+  EXPECT_GT(r["shading"]["lit"]["pixels"].get<int>(), 5000) << r["shading"].dump();
   // The job page's task table lists each task's attempts from the attempt log.
   EXPECT_THAT(r["attempts"].get<std::string>(), testing::HasSubstr("#1 ")) << r["attempts"];
   EXPECT_THAT(r["attempts"].get<std::string>(), testing::HasSubstr("succeeded")) << r["attempts"];
@@ -281,6 +301,28 @@ TEST_F(DashboardTest, BrowserWatchesAJobToTheEndAndShowsItsLobeWithGonioEvalValu
   ASSERT_EQ(db.size(), shown.size());
   for (size_t b = 0; b < db.size(); ++b) {
     EXPECT_NEAR(shown[b], db[b], 1e-9 * std::max(1.0, std::abs(db[b]))) << "bin " << b;
+  }
+
+  // A browser's Accept-Encoding gets gzip, not Brotli (cpp-httplib's took 6 s for this grid), and
+  // the same bytes once decompressed.
+  httplib::Client c("127.0.0.1", web_port_);
+  c.set_read_timeout(120);
+  const httplib::Headers plain = {{"Authorization", std::string("Bearer ") + kAlice},
+                                  {"Accept-Encoding", "identity"}};
+  const httplib::Headers browser_like = {{"Authorization", std::string("Bearer ") + kAlice},
+                                         {"Accept-Encoding", "gzip, deflate, br"}};
+  for (const std::string& path :
+       {"/api/jobs/" + job + "/grid?theta_i=30&phi_i=0&n_theta=30&n_phi=72",
+        std::string("/static/three.min.js")}) {
+    httplib::Result a = c.Get(path.c_str(), plain);
+    c.set_decompress(false);
+    httplib::Result z = c.Get(path.c_str(), browser_like);
+    c.set_decompress(true);
+    httplib::Result b = c.Get(path.c_str(), browser_like);
+    ASSERT_TRUE(a && z && b && a->status == 200 && z->status == 200 && b->status == 200) << path;
+    EXPECT_EQ(z->get_header_value("Content-Encoding"), "gzip") << path;
+    EXPECT_LT(z->body.size(), a->body.size() / 2) << path;
+    EXPECT_EQ(b->body, a->body) << path;
   }
 }
 

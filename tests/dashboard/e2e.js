@@ -1,9 +1,12 @@
 // Drives Debian's chromium headless (puppeteer-core) through the dashboard for
 // tests/dashboard/dashboard_test.cpp. Usage:
-//   node e2e.js watch  URL TOKEN JOB SHOTS_DIR   log in, print "WATCHING" once JOB's bar shows,
-//                                                watch it reach 100% without a reload, open the
-//                                                job, check the lobe, hover its brightest
-//                                                visible point
+//   node e2e.js watch  URL TOKEN JOB SHOTS_DIR GO_FILE
+//                                                log in, print "WATCHING" once JOB's bar shows,
+//                                                watch it reach 100% without a reload, print
+//                                                "FINISHED" and wait for GO_FILE to exist (the
+//                                                test stops its load then), open the job, time
+//                                                the viewer, check the lobe's lit shading, hover
+//                                                its brightest visible point
 //   node e2e.js roles  URL CLIENT_TOKEN ADMIN_TOKEN JOB SHOTS_DIR
 //                                                another client cannot see or cancel JOB (issue
 //                                                27), an admin can; no token gets the login page
@@ -62,7 +65,31 @@ async function drawnPixels(page, png, bg) {
   }, png.toString('base64'), bg);
 }
 
-async function watch(url, token, job, shots) {
+// Distinct grey levels (8-bit luma) of a screenshot's non-background pixels, each level counted
+// only if it holds at least `min` pixels (antialiased edges blend into a few sparse levels).
+async function shades(page, png, bg, min) {
+  return page.evaluate(async (b64, bg, min) => {
+    const img = new Image();
+    img.src = `data:image/png;base64,${b64}`;
+    await img.decode();
+    const c = document.createElement('canvas');
+    c.width = img.width; c.height = img.height;
+    const ctx = c.getContext('2d');
+    ctx.drawImage(img, 0, 0);
+    const d = ctx.getImageData(0, 0, c.width, c.height).data;
+    const count = new Array(256).fill(0);
+    let lobe = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      const diff = Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]);
+      if (diff <= 40) continue;
+      ++lobe;
+      ++count[Math.round(0.2126 * d[i] + 0.7152 * d[i + 1] + 0.0722 * d[i + 2])];
+    }
+    return { pixels: lobe, levels: count.filter((n) => n >= min).length };
+  }, png.toString('base64'), bg, min);
+}
+
+async function watch(url, token, job, shots, go) {
   const browser = await launch();
   try {
     const page = await browser.newPage();
@@ -91,15 +118,36 @@ async function watch(url, token, job, shots) {
       return row && row.textContent === 'SUCCEEDED';
     }, {}, job);
     await page.screenshot({ path: path.join(shots, 'list.png') });
+    console.log('FINISHED');
+    while (!require('fs').existsSync(go)) {
+      if (Date.now() - start > TIMEOUT) throw new Error(`no ${go}`);
+      await new Promise((r) => setTimeout(r, 100));
+    }
 
+    const clicked = Date.now();
     await page.click(`a[href="#/job/${job}"]`);
     await page.waitForSelector('#lobe');
-    await page.waitForFunction(() => window.gonioViewer && window.gonioViewer.ready());
+    await page.waitForFunction(() => window.gonioViewer && window.gonioViewer.ready(), { polling: 50 });
+    const readyMs = Date.now() - clicked;
+    const timings = await page.evaluate(() => window.gonioViewer.timings ? window.gonioViewer.timings() : {});
     await new Promise((r) => setTimeout(r, 1500));  // a few frames
     await page.waitForFunction(() => document.querySelector('#albedo circle') !== null);
     const canvas = await page.$('#lobe');
     const png = await canvas.screenshot({ path: path.join(shots, 'lobe.png') });
     const pixels = await drawnPixels(page, png, [0x10, 0x12, 0x18]);
+    // Lit shading: the lobe alone in one plain grey, lit, then flat (the shades a flat lobe shows
+    // come from its antialiased rim only).
+    const frames = () => page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    await page.evaluate(() => { window.gonioViewer.setGuides(false); window.gonioViewer.setColouring('plain'); });
+    await frames();
+    const litPng = await canvas.screenshot({ path: path.join(shots, 'lobe-lit.png') });
+    await page.evaluate(() => window.gonioViewer.setLit(false));
+    await frames();
+    const flatPng = await canvas.screenshot({ path: path.join(shots, 'lobe-flat.png') });
+    await page.evaluate(() => { window.gonioViewer.setLit(true); window.gonioViewer.setGuides(true); window.gonioViewer.setColouring('value'); });
+    await frames();
+    const shading = { lit: await shades(page, litPng, [0x10, 0x12, 0x18], 8),
+                      flat: await shades(page, flatPng, [0x10, 0x12, 0x18], 8) };
 
     // The value under the cursor at the lobe's brightest visible point (its peak may lie near the
     // horizon behind the rest of the lobe, where no pointer reaches it).
@@ -131,7 +179,8 @@ async function watch(url, token, job, shots) {
                                                  width: window.innerWidth }));
     await page.screenshot({ path: path.join(shots, 'narrow.png') });
     console.log('RESULT ' + JSON.stringify({ seen: [...seen].sort((a, b) => a - b), pixels, top, peak, probe,
-                                              wavelength_after_key: wl, narrow, attempts, errors }));
+                                              wavelength_after_key: wl, narrow, attempts, errors,
+                                              ready_ms: readyMs, timings, shading }));
   } finally {
     await browser.close();
   }
@@ -186,12 +235,17 @@ async function roles(url, clientToken, adminToken, job, shots) {
       await page.goto(`${url}#/job/${job}`, { waitUntil: 'load' });
       await page.waitForSelector('#job-state');
       out.state_after_client = await page.$eval('#job-state', (s) => s.textContent);
-      await page.waitForSelector('#cancel:not([disabled])');
-      await page.click('#cancel');
+      // The page redraws its buttons on every refresh: find and click in one step.
+      const clickWhenEnabled = (sel) => page.waitForFunction((s) => {
+        const b = document.querySelector(s);
+        if (!b || b.disabled) return false;
+        b.click();
+        return true;
+      }, {}, sel);
+      await clickWhenEnabled('#cancel');
       await page.waitForFunction(() => document.getElementById('job-state').textContent === 'CANCELLED');
       out.state_after_admin = 'CANCELLED';
-      await page.waitForSelector('#retry:not([disabled])');
-      await page.click('#retry');
+      await clickWhenEnabled('#retry');
       await page.waitForFunction(() => ['QUEUED', 'RUNNING'].includes(document.getElementById('job-state').textContent));
       out.state_after_retry = await page.$eval('#job-state', (s) => s.textContent);
       await ctx.close();

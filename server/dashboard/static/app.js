@@ -62,7 +62,7 @@ function percent(j) {
 
 function progressBar(j) {
   const p = percent(j);
-  const bar = el('div', { class: `bar ${j.state}`, role: 'progressbar', 'aria-valuemin': 0,
+  const bar = el('div', { class: `bar ${j.state}${p >= 55 ? ' full' : ''}`, role: 'progressbar', 'aria-valuemin': 0,
                           'aria-valuemax': 100, 'aria-valuenow': p, 'data-job': j.job_id,
                           'aria-label': `progress of ${j.job_id}` },
                  el('span'), el('em', {}, `${p}% (${j.tasks_done}/${j.tasks_total})`));
@@ -168,6 +168,35 @@ async function showWorkers(main) {
   tick();
 }
 
+// The sampling plan as `field: value` lines, a list on one line and incident directions as
+// "theta at phi" (JSON with one number per line ran over a page).
+function planText(plan) {
+  const lines = [];
+  const value = (v) => {
+    if (Array.isArray(v)) {
+      if (v.length && v.every((x) => x && typeof x === 'object' && 'theta_deg' in x)) {
+        const phis = new Set(v.map((x) => x.phi_deg ?? 0));
+        if (phis.size === 1) return `θ ${v.map((x) => x.theta_deg ?? 0).join(', ')}° at φ ${[...phis][0]}°`;
+        return v.map((x) => `(${x.theta_deg ?? 0}°, ${x.phi_deg ?? 0}°)`).join(' ');
+      }
+      if (v.every((x) => typeof x !== 'object')) return v.join(', ');
+      return null;
+    }
+    return typeof v === 'object' && v !== null ? null : String(v);
+  };
+  const walk = (o, prefix) => {
+    for (const [k, v] of Object.entries(o || {})) {
+      const name = prefix ? `${prefix}.${k}` : k;
+      const text = value(v);
+      if (text !== null) lines.push(`${name}: ${text}`);
+      else if (Array.isArray(v)) v.forEach((x, i) => walk(x, `${name}[${i}]`));
+      else walk(v, name);
+    }
+  };
+  walk(plan, '');
+  return lines.join('\n');
+}
+
 // ---- job detail ----------------------------------------------------------------------------
 async function showJob(main, id) {
   main.replaceChildren(el('h1', {}, `Job ${id}`), el('p', { class: 'muted' }, 'Loading…'));
@@ -212,7 +241,7 @@ async function showJob(main, id) {
       el('span', { id: 'action-error', class: 'error', role: 'alert' }),
       canChange ? null : el('span', { class: 'muted' }, ` (${why} cancel or retry)`)].filter((x) => x));
     mat.textContent = d.material_text;
-    plan.textContent = JSON.stringify(d.plan, null, 1);
+    plan.textContent = planText(d.plan);
     tasks.replaceChildren(...(d.tasks || []).map((t) => el('tr', {},
       el('td', { class: 'num' }, t.index),
       el('td', { class: 'num' }, `${t.incident.theta_deg}°, ${t.incident.phi_deg}°`),
