@@ -709,6 +709,7 @@ int RunCommandLine(int argc, char** argv) {
   status->add_option("JOB", o.job, "job id")->required();
   add_coordinator(status);
   add_json(status);
+  status->footer("Example:\n  gonio status j-0123456789ab --coordinator host:50051 --json");
 
   CLI::App* list = add("list", "the jobs you may see (an admin: all), oldest first", CmdList);
   list->add_option("--limit", o.list_limit, "one page of at most N jobs (1 to 500)")
@@ -718,10 +719,15 @@ int RunCommandLine(int argc, char** argv) {
       ->type_name("TOKEN");
   add_coordinator(list);
   add_json(list);
+  list->footer(
+      "Examples:\n"
+      "  gonio list --coordinator host:50051\n"
+      "  gonio list --limit 50 --page-token TOKEN   # the next page, TOKEN from the last one");
 
   CLI::App* workers = add("workers", "the workers the coordinator knows", CmdWorkers);
   add_coordinator(workers);
   add_json(workers);
+  workers->footer("Example:\n  gonio workers --coordinator host:50051 --json");
 
   CLI::App* watch =
       add("watch", "follow a job until it ends; exit 0 only if it succeeded", CmdWatch);
@@ -732,17 +738,22 @@ int RunCommandLine(int argc, char** argv) {
       ->type_name("SECONDS")
       ->check(CLI::Range(0.0, 1e6));
   add_coordinator(watch);
+  watch->footer(
+      "Example:\n"
+      "  gonio watch j-0123456789ab && gonio download j-0123456789ab -o pearl.db");
 
   CLI::App* cancel = add("cancel", "cancel a job", CmdCancel);
   cancel->add_option("JOB", o.job, "job id")->required();
   add_coordinator(cancel);
   add_json(cancel);
+  cancel->footer("Example:\n  gonio cancel j-0123456789ab --coordinator host:50051");
 
   CLI::App* download =
       add("download", "fetch a finished job's BRDF database (checksum verified)", CmdDownload);
   download->add_option("JOB", o.job, "job id")->required();
   download->add_option("-o,--out", o.out, "file to write (default: JOB.db)");
   add_coordinator(download);
+  download->footer("Example:\n  gonio download j-0123456789ab -o pearl.db && gonio info pearl.db");
 
   CLI::App* info = add("info", "what a BRDF database holds", CmdInfo);
   info->add_option("DB", o.db, "BRDF database file")->required();
@@ -787,9 +798,17 @@ int RunCommandLine(int argc, char** argv) {
                            });
   internal::AddPlotFlags(plot_cmd, &o.plot);
   add_coordinator(plot_cmd);
+  plot_cmd->footer(
+      "Examples:\n"
+      "  gonio plot paint.db --theta 30 -o paint.png            # slices, map and albedo\n"
+      "  gonio plot iridescent.db --theta 40 --log --json -o iridescent.svg");
 
   CLI::App* presets = add("presets", "the shipped material presets", CmdPresets);
   add_json(presets);
+  presets->footer(
+      "Examples:\n"
+      "  gonio presets\n"
+      "  gonio presets --json | jq -r '.[].name'");
 
   const internal::SelectCommand select = [&command](std::function<absl::Status()> fn) {
     command = [fn](const Options&) { return fn(); };

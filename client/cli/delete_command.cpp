@@ -53,6 +53,7 @@ void AddDeleteCommand(CLI::App* app, const SelectCommand& select) {
   cmd->add_option("JOB", f->jobs, "job ids (SUCCEEDED, FAILED or CANCELLED; cancel others first)")
       ->required();
   AddRemoteFlags(cmd, &f->remote);
+  cmd->footer("Example:\n  gonio delete j-0123456789ab j-ba9876543210 --coordinator host:50051");
   cmd->callback([f, select] { select([f] { return RunDelete(*f); }); });
 }
 

@@ -190,6 +190,10 @@ void AddDesignCommand(CLI::App* app,
   cmd->add_flag("--json", f->json,
                 "print JSON: values {FIELD: value}, residual, evaluations, "
                 "confirmation_residual, path");
+  cmd->footer(
+      "Example:\n"
+      "  gonio design paint-rough-3 --vary 'layers[0].top.gaussian.rms_height_um=1:6' "
+      "--target-db measured.db --json");
   cmd->callback([f, select] { select([f] { return RunDesign(*f); }); });
 }
 

@@ -52,7 +52,11 @@ void AddExportCommand(CLI::App* app, const SelectCommand& select) {
         exports::Format::kKlems, exports::Format::kCsv}) {
     help += "  " + exports::FormatSummary(fmt) + "\n";
   }
-  help += "RGL (both), MERL and Klems need at least 2 sampled incident thetas, CSV 1.";
+  help += "RGL (both), MERL and Klems need at least 2 sampled incident thetas, CSV 1.\n";
+  help +=
+      "Examples:\n"
+      "  gonio export paint.db --format rgl -o paint.bsdf      # Mitsuba 3's measured plugin\n"
+      "  gonio export glass.db --format klems --side both -o glass.xml";
   CLI::App* cmd = app->add_subcommand(
       "export",
       "a file other tools open: RGL .bsdf, MERL binary, Radiance/WINDOW6 Klems XML or CSV");

@@ -137,6 +137,10 @@ void AddFitCommand(CLI::App* app,
                 "print JSON: model, alpha, index, relative_index, wavelengths_nm, diffuse, "
                 "rms_error, rms_error_per_sr, chi2_per_dof, albedo (database and fit per sampled "
                 "direction) and the solver's flags");
+  cmd->footer(
+      "Examples:\n"
+      "  gonio fit paint.db --json | jq '{alpha, index, rms_error}'\n"
+      "  gonio fit paint.db --model ggx --max-theta 75");
   cmd->callback([f, select] { select([f] { return RunFit(*f); }); });
 }
 

@@ -442,6 +442,7 @@ void AddGalleryCommand(CLI::App* app, const SelectCommand& select) {
       ->type_name("ADDR");
   cmd->add_option("--threads", f->threads, "threads (default: all)")->type_name("N");
   cmd->add_flag("-q,--quiet", f->quiet, "no progress");
+  cmd->footer("Example:\n  gonio gallery --quick -o gallery && xdg-open gallery/index.html");
   cmd->callback([f, select] { select([f] { return Gallery(*f).Run(); }); });
 }
 

@@ -97,6 +97,7 @@ void AddLogsCommand(CLI::App* app, const SelectCommand& select) {
   cmd->add_option("JOB", f->job, "job id")->required();
   cmd->add_option("TASK", f->task, "only this task (its index)");
   AddRemoteFlags(cmd, &f->remote);
+  cmd->footer("Example:\n  gonio logs j-0123456789ab --coordinator host:50051");
   cmd->callback([f, select] { select([f] { return RunLogs(*f); }); });
 }
 

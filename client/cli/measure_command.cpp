@@ -203,6 +203,10 @@ void AddMeasureCommand(CLI::App* app,
   cmd->add_flag("--json", f->json,
                 "print JSON: gloss {\"20\",\"60\",\"85\"}, haze, multiangle {incidence_deg, "
                 "aspecular_deg, lab, illuminant, observer}, flop_index, specular");
+  cmd->footer(
+      "Examples:\n"
+      "  gonio run paint-rough-3 --theta 20,45,60,85 -o paint.db && gonio measure paint.db\n"
+      "  gonio measure paint.db --compare other.db --json   # CIEDE2000 per angle");
   cmd->callback([f, select] { select([f] { return RunMeasure(*f); }); });
 }
 

@@ -61,6 +61,9 @@ void AddPriorityCommand(CLI::App* app, const SelectCommand& select) {
   cmd->add_option("JOB", f->job, "job id")->required();
   cmd->add_option("PRIORITY", f->priority, "the new priority")->required();
   AddRemoteFlags(cmd, &f->remote);
+  cmd->footer(
+      "Example:\n  gonio priority j-0123456789ab 50   # its tasks lease before those of priority "
+      "0");
   cmd->callback([f, select] { select([f] { return RunPriority(*f); }); });
 }
 

@@ -202,6 +202,10 @@ void AddRenderCommand(CLI::App* app, const SelectCommand& select) {
   cmd->add_option("--threads", f->threads, "threads (default: all)")->type_name("N");
   cmd->add_flag("-q,--quiet", f->quiet, "no progress bar");
   cmd->add_option("-o,--out", f->out, "IMAGE.png (sRGB), .exr or .pfm (linear sRGB)")->required();
+  cmd->footer(
+      "Examples:\n"
+      "  gonio render pearl.db --scene teapot --size 640x480 -o pearl.png\n"
+      "  gonio render paint.db --env white --scene sphere -o furnace.exr");
   cmd->callback([f, select] { select([f] { return RunRender(*f); }); });
 }
 

@@ -313,6 +313,11 @@ void AddSweepCommand(CLI::App* app,
       ->type_name("N");
   cmd->add_flag("--json", f->json, "print sweep.json");
   cmd->add_flag("-q,--quiet", f->quiet, "no progress");
+  cmd->footer(
+      "Examples:\n"
+      "  gonio sweep thin-film-310.5 --set 'layers[0].optical_thickness_nm=250,310.5,370' "
+      "--theta 0,45 -o films\n"
+      "  gonio plot --sweep films -o films.png");
   cmd->callback([f, select] { select([f] { return RunSweep(*f); }); });
 }
 

@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "gonio/client/presets.h"
 #include "gonio/proto/material_io.h"
@@ -34,14 +37,27 @@ TEST(CliSmoke, HelpExitsZeroAndListsCommands) {
   }
 }
 
-// Issue 30: the commands a first day starts with show examples in their --help.
+// Issue 30: every command shows examples of itself in its --help (the list is read from
+// `gonio --help`, so a new command without them fails here).
 TEST(CliSmoke, HelpShowsExamples) {
   TempDir dir;
-  for (const char* cmd : {"run", "submit", "info", "albedo", "eval"}) {
+  const testing::CommandResult top = Gonio({"--help"}, dir.path());
+  ASSERT_EQ(top.exit_code, 0) << top.Describe();
+  std::vector<std::string> commands;
+  const size_t at = top.out.find("Subcommands:\n");
+  ASSERT_NE(at, std::string::npos) << top.out;
+  std::istringstream lines(top.out.substr(at + 13));
+  for (std::string line; std::getline(lines, line);) {
+    if (line.size() > 2 && line[0] == ' ' && line[1] == ' ' && line[2] != ' ') {
+      commands.push_back(line.substr(2, line.find(' ', 2) - 2));
+    }
+  }
+  EXPECT_GE(commands.size(), 24u) << top.out;
+  for (const std::string& cmd : commands) {
     const testing::CommandResult r = Gonio({cmd, "--help"}, dir.path());
     EXPECT_EQ(r.exit_code, 0) << r.Describe();
     EXPECT_THAT(r.out, HasSubstr("Example")) << cmd;
-    EXPECT_THAT(r.out, HasSubstr(std::string("gonio ") + cmd + " ")) << cmd;
+    EXPECT_THAT(r.out, HasSubstr("gonio " + cmd + " ")) << cmd;
   }
 }
 
