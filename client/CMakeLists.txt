@@ -26,6 +26,8 @@ add_subdirectory(instruments)
 add_subdirectory(sweep)
 # `gonio design`: inverse design with NLopt (gonio::design).
 add_subdirectory(design)
+# `gonio section`: a to-scale cross-section of a material's tile (gonio::section).
+add_subdirectory(section)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(cairo REQUIRED IMPORTED_TARGET cairo)
@@ -46,6 +48,7 @@ add_library(gonio_client
   cli/measure_command.cpp
   cli/sweep_command.cpp
   cli/design_command.cpp
+  cli/section_command.cpp
   cli/remote_command.cpp
   cli/logs_command.cpp
   cli/priority_command.cpp
@@ -60,7 +63,7 @@ target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(gonio_client
   PUBLIC gonio::storage gonio::proto gonio::colour gonio::json gRPC::grpc++
   PRIVATE gonio::server gonio::worker gonio::plot gonio::render gonio::export gonio::fit gonio::instruments
-          gonio::sweep gonio::design
+          gonio::sweep gonio::design gonio::section
           PkgConfig::cairo CLI11::CLI11 spdlog::spdlog gonio::warnings)
 
 add_executable(gonio cli/main.cpp)

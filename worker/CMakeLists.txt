@@ -2,6 +2,7 @@ add_library(gonio_worker
   optics.cpp
   height_field.cpp
   inclusions.cpp
+  microstructure.cpp
   platelet_optics.cpp
   stack_optics.cpp
   coherence.cpp

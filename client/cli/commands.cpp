@@ -37,6 +37,7 @@
 #include "progress.h"
 #include "render_command.h"
 #include "sampling_flags.h"
+#include "section_command.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
 #include "sweep_command.h"
@@ -804,6 +805,7 @@ int RunCommandLine(int argc, char** argv) {
   internal::AddLogsCommand(&app, select);
   internal::AddPriorityCommand(&app, select);
   internal::AddIndexCommand(&app, select);
+  internal::AddSectionCommand(&app, select);
   internal::AddDeleteCommand(&app, select);
 
   try {
