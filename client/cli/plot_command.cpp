@@ -151,6 +151,13 @@ std::string PlotJson(const plot::PlotData& d, const plot::PlotLayout& L, const s
                                            .Number("luminance", d.mirror.luminance)
                                            .Bool("peak_marked_on_map", d.mirror_peak)
                                            .str())
+                        .Number("log_floor", d.log_floor)
+                        .Raw("spike", JsonObject()
+                                          .Bool("present", d.spike)
+                                          .Number("angle_deg", d.spike_angle_deg)
+                                          .Number("luminance", d.spike_luminance)
+                                          .Number("max_value", d.spike_max_value)
+                                          .str())
                         .Raw("directions", JsonArray(directions))
                         .Raw("curves", JsonArray(curves))
                         .str())
@@ -168,6 +175,10 @@ std::string PlotJson(const plot::PlotData& d, const plot::PlotLayout& L, const s
                               "azimuthal equidistant: radius theta/90, "
                               "light's azimuth to the left")
                       .Number("scale", d.map_scale)
+                      .Raw("bar", JsonObject()
+                                      .Raw("linear_srgb", RgbJson(d.bar_colour))
+                                      .Number("max_luminance", d.bar_max_luminance)
+                                      .str())
                       .Raw("cells", JsonArray(cells))
                       .str())
       .Raw("layout", JsonObject()
@@ -211,7 +222,10 @@ void AddPlotFlags(CLI::App* cmd, PlotFlags* f) {
   cmd->add_option("--wavelengths-nm", f->wavelengths,
                   "wavelengths of the slice's curves (default: five bins across the spectrum)")
       ->type_name("LIST");
-  cmd->add_flag("--log", f->log, "the slice's radius on a log scale (four decades)");
+  cmd->add_flag("--log", f->log,
+                "the slice's radius on a log scale, down to a floor taken from the data (a "
+                "decade at or below its 5th percentile) or --floor");
+  cmd->add_option("--floor", f->floor, "with --log: the value at the centre, 1/sr")->type_name("F");
   cmd->add_option("--map-grid", f->map_grid, "hemisphere map cells across (default 64)")
       ->type_name("N");
   cmd->add_option("--step", f->step, "angular step of the slice, degrees (default 1)")
@@ -271,6 +285,7 @@ absl::Status RunPlot(const PlotFlags& f) {
   request.theta_deg = f.theta;
   request.phi_deg = f.phi;
   request.log_scale = f.log;
+  request.log_floor = f.floor;
   request.map_grid = f.map_grid;
   request.slice_step_deg = f.step;
   if (!f.wavelengths.empty()) {

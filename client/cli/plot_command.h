@@ -14,6 +14,7 @@ namespace gonio::client::internal {
 struct PlotFlags {
   std::string db, job, out, size = "1200x800", wavelengths;
   double theta = 0, phi = 0, step = 1;
+  double floor = 0;  // --floor: the log slice's centre value; 0: from the data
   int map_grid = 64;
   bool log = false, json = false;
   std::string coordinator;  // for --job; set by the caller from the shared --coordinator

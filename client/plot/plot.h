@@ -32,6 +32,7 @@ struct PlotRequest {
   // spread evenly over the spectrum.
   std::vector<double> wavelengths_nm;
   bool log_scale = false;     // the slice's radius in decades
+  double log_floor = 0;       // --floor: the log radius's centre value (1/sr); 0: from the data
   double slice_step_deg = 1;  // angular step of the slice (directions at multiples of it)
   int map_grid = 64;          // map cells across the disc's diameter
 };
@@ -44,7 +45,13 @@ struct SlicePoint {
   std::vector<double> value;          // f per bin, 1/sr
   double luminance = 0;               // Y of f (CIE 1931 under D65, white = 1), 1/sr
   Rgb colour;                         // encoded sRGB of f's chromaticity, brightest component 1
+  bool spike = false;                 // part of PlotData's spike: not drawn as a curve
 };
+
+// Slice points within this angle of the mirror direction may form a spike (PlotData::spike).
+inline constexpr double kSpikeHalfWidthDeg = 2.0;
+// ... when their luminance exceeds this many times the largest elsewhere on the slice.
+inline constexpr double kSpikeRatio = 10.0;
 
 // One cell of the hemisphere map: grid column i (left to right), row j (top to bottom).
 struct MapCell {
@@ -73,6 +80,19 @@ struct PlotData {
   // then marks with its colour.
   SlicePoint mirror;
   bool mirror_peak = false;
+  // A spike: slice points within max(kSpikeHalfWidthDeg, 2 steps) of the mirror direction whose
+  // luminance exceeds kSpikeRatio times the largest luminance elsewhere on the reflected slice
+  // (e.g. a flat top's mirror delta cell, 10^4 /sr over a platelet lobe of 1 /sr). They are left
+  // out of the curves and of the radius's scale and drawn as a marker at the rim with their
+  // value, so the lobe keeps its size. None when nothing else on the slice is lit.
+  bool spike = false;
+  double spike_angle_deg = 0;  // the brightest spike point's angle
+  double spike_luminance = 0;  // its Y, 1/sr
+  double spike_max_value = 0;  // the largest value of any drawn bin among the spike points, 1/sr
+  // The log radius's floor (the value at the centre, 1/sr): request.log_floor when given, else a
+  // power of ten at or below the 5th percentile of the positive values the slice draws (spike
+  // left out), at most 8 decades below the largest. 0 (hand-made data): 4 decades below.
+  double log_floor = 0;
 
   // (b) sigma = sqrt(sum_k w_k^2 var_k): the interpolation's weights w_k (found with
   // storage::ComputeAlbedo itself) on each bracketing sample's variance, the sum of its
@@ -86,11 +106,18 @@ struct PlotData {
   double map_scale = 1;  // display colour = linear sRGB of (f * map_scale), so a flat f of
                          // 1 / map_scale per sr is white
   std::vector<MapCell> map;
+  // The map's colour bar, in the map's own colours: linear sRGB of the mean chromaticity of the
+  // map's cells (their summed XYZ), largest component 1. A cell of that chromaticity and
+  // luminance Y is drawn as the bar at Y / bar_max_luminance. Grey (1, 1, 1) for a dark map.
+  Rgb bar_colour{1, 1, 1};
+  double bar_max_luminance = 0;  // Y (1/sr) at the bar's top: bar_colour's Y / map_scale
+                                 // (0, hand-made data: 1 / map_scale)
 };
 
 // Everything a plot shows, from a database's query object and its material and plan (for the
 // title). Errors: OUT_OF_RANGE for an incident direction outside the sampled range (naming it),
-// INVALID_ARGUMENT for a wavelength outside the bins, a step or grid out of bounds.
+// INVALID_ARGUMENT for a wavelength outside the bins, a step or grid out of bounds, a log floor
+// that is not positive or not below the slice's largest drawn value.
 absl::StatusOr<PlotData> ComputePlotData(const storage::BrdfQuery& query,
                                          const proto::Material& material,
                                          const proto::SamplingPlan& plan,
@@ -114,6 +141,8 @@ struct PlotLayout {
   double legend_y = 0;                            // baseline of the slice legend's first line
   double map_cx = 0, map_cy = 0, map_radius = 0;  // theta_o = 90 at map_radius
   bool map_bar_below = false;  // the map's scale bar under the disc (else right of it)
+  Rect map_bar;                // the bar: 0 at its left (below) or bottom (right), top value at
+                               // its right or top
 };
 PlotLayout ComputeLayout(const PlotData& data, int width, int height);
 

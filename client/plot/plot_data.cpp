@@ -185,6 +185,56 @@ absl::StatusOr<PlotData> ComputePlotData(const BrdfQuery& query, const proto::Ma
     d.slice.push_back(std::move(p));
   }
 
+  // The spike: points near the mirror far brighter than the rest of the reflected slice.
+  {
+    const double near = std::max(kSpikeHalfWidthDeg, 2 * step);
+    auto is_near = [&](const SlicePoint& p) {
+      return std::abs(p.angle_deg) < 90 && std::abs(p.angle_deg - request.theta_deg) <= near;
+    };
+    double elsewhere = 0;
+    for (const SlicePoint& p : d.slice) {
+      if (std::abs(p.angle_deg) < 90 && !is_near(p)) elsewhere = std::max(elsewhere, p.luminance);
+    }
+    if (elsewhere > 0) {
+      for (SlicePoint& p : d.slice) {
+        if (!is_near(p) || !(p.luminance > kSpikeRatio * elsewhere)) continue;
+        p.spike = true;
+        if (!d.spike || p.luminance > d.spike_luminance) {
+          d.spike_luminance = p.luminance;
+          d.spike_angle_deg = p.angle_deg;
+        }
+        d.spike = true;
+        for (int b : d.curve_bins) d.spike_max_value = std::max(d.spike_max_value, p.value[b]);
+      }
+    }
+  }
+  // The log floor, from the values the slice draws.
+  {
+    std::vector<double> drawn;
+    for (const SlicePoint& p : d.slice) {
+      if (p.spike) continue;
+      if (p.luminance > 0) drawn.push_back(p.luminance);
+      for (int b : d.curve_bins) {
+        if (p.value[b] > 0) drawn.push_back(p.value[b]);
+      }
+    }
+    std::sort(drawn.begin(), drawn.end());
+    const double peak = drawn.empty() ? 0.0 : drawn.back();
+    if (request.log_floor != 0) {
+      if (!(request.log_floor > 0) || !(request.log_floor < peak)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("--floor: must be positive and below the slice's largest value (", peak,
+                         " /sr), got ", request.log_floor));
+      }
+      d.log_floor = request.log_floor;
+    } else if (peak > 0) {
+      const double p05 = drawn[size_t(0.05 * (drawn.size() - 1))];
+      const double top = std::pow(10.0, std::ceil(std::log10(peak) - 1e-9));
+      d.log_floor = std::max(std::pow(10.0, std::floor(std::log10(p05) + 1e-9)), top * 1e-8);
+      if (!(d.log_floor < peak)) d.log_floor = top * 1e-4;
+    }
+  }
+
   // (b) Albedo and its error.
   absl::StatusOr<storage::Albedo> albedo = query.AlbedoAt(in);
   if (!albedo.ok()) return albedo.status();
@@ -253,9 +303,22 @@ absl::StatusOr<PlotData> ComputePlotData(const BrdfQuery& query, const proto::Ma
   double brightest = 0;
   for (const MapCell& c : d.map) brightest = std::max(brightest, c.luminance);
   d.mirror_peak = d.mirror.luminance > 1.5 * brightest;
+  Xyz sum;
   for (MapCell& c : d.map) {
     Rgb lin = XyzToLinearSrgb(XyzOf(*weights, c.value, d.map_scale));
     c.colour = Encode(lin);  // SrgbEncode clamps to [0, 1]
+    const Xyz x = XyzOf(*weights, c.value);
+    sum.x += x.x, sum.y += x.y, sum.z += x.z;
+  }
+  // The colour bar in the map's mean chromaticity (out-of-gamut parts dropped, as Chromatic).
+  {
+    Rgb c = XyzToLinearSrgb(sum);
+    c = {std::max(c.r, 0.0), std::max(c.g, 0.0), std::max(c.b, 0.0)};
+    const double m = std::max({c.r, c.g, c.b});
+    d.bar_colour = m > 0 ? Rgb{c.r / m, c.g / m, c.b / m} : Rgb{1, 1, 1};
+    // Y of linear sRGB (IEC 61966-2-1: the middle row of its matrix).
+    const double y = 0.2126 * d.bar_colour.r + 0.7152 * d.bar_colour.g + 0.0722 * d.bar_colour.b;
+    d.bar_max_luminance = y / d.map_scale;
   }
   return d;
 }

@@ -50,6 +50,7 @@ std::string Tick(double v) {
 double SliceMax(const PlotData& d) {
   double m = 0;
   for (const SlicePoint& p : d.slice) {
+    if (p.spike) continue;  // drawn as a marker at the rim
     for (int b : d.curve_bins) m = std::max(m, p.value[b]);
     m = std::max(m, p.luminance);
   }
@@ -191,7 +192,10 @@ void DrawSlice(Painter& p, const PlotData& d, const PlotLayout& L) {
   p.Font(10);
   p.Colour(0.3, 0.3, 0.3);
   const double ty = A.full_circle ? A.cy - 4 * s : A.cy + 14 * s;
-  for (double v : rings) p.Text(Tick(v), A.cx + PolarRadius(A, v), ty, 0.5);
+  const size_t every = rings.size() > 5 ? 2 : 1;  // log scales of many decades: every other
+  for (size_t k = 0; k < rings.size(); k += every) {
+    p.Text(Tick(rings[k]), A.cx + PolarRadius(A, rings[k]), ty, 0.5);
+  }
   if (!A.log_scale) p.Text("0", A.cx, ty, 0.5);
   p.Font(11);
   p.Text(absl::StrCat("radius: f (1/sr)", A.log_scale ? ", logarithmic" : "",
@@ -237,6 +241,10 @@ void DrawSlice(Painter& p, const PlotData& d, const PlotLayout& L) {
   auto polyline = [&](auto value_of) {
     bool open = false, last_t = false;
     for (const SlicePoint& pt : d.slice) {
+      if (pt.spike) {  // a break: the spike is a marker
+        open = false;
+        continue;
+      }
       const bool t = std::abs(pt.angle_deg) > 90;
       double x, y;
       PolarPoint(A, pt.angle_deg, value_of(pt), &x, &y);
@@ -278,6 +286,7 @@ void DrawSlice(Painter& p, const PlotData& d, const PlotLayout& L) {
   for (size_t k = 0; k + 1 < d.slice.size(); ++k) {
     const SlicePoint &a = d.slice[k], &b = d.slice[k + 1];
     if ((std::abs(a.angle_deg) > 90) != (std::abs(b.angle_deg) > 90)) continue;
+    if (a.spike || b.spike) continue;
     double x0, y0, x1, y1;
     PolarPoint(A, a.angle_deg, a.luminance, &x0, &y0);
     PolarPoint(A, b.angle_deg, b.luminance, &x1, &y1);
@@ -285,6 +294,34 @@ void DrawSlice(Painter& p, const PlotData& d, const PlotLayout& L) {
     p.Segment(x0, y0, x1, y1);
   }
   cairo_restore(cr);
+
+  // The spike: a triangle at the rim pointing outwards along its angle, with its value, so the
+  // lobe keeps the radius's scale.
+  if (d.spike) {
+    const double t = Radians(d.spike_angle_deg);
+    const double ux = std::sin(t), uy = -std::cos(t);  // outwards
+    const double r0 = A.radius - 16 * s, r1 = A.radius;
+    const double x0 = A.cx + r0 * ux, y0 = A.cy + r0 * uy, x1 = A.cx + r1 * ux, y1 = A.cy + r1 * uy;
+    p.Colour(0.1, 0.1, 0.1);
+    p.Line(1.2);
+    p.Dash(3);
+    p.Segment(A.cx + 0.5 * A.radius * ux, A.cy + 0.5 * A.radius * uy, x0, y0);
+    p.Dash(0);
+    cairo_move_to(cr, x1, y1);
+    cairo_line_to(cr, x0 - 6 * s * uy, y0 + 6 * s * ux);
+    cairo_line_to(cr, x0 + 6 * s * uy, y0 - 6 * s * ux);
+    cairo_close_path(cr);
+    cairo_fill(cr);
+    // Its value outside the rim, beyond the spoke labels.
+    p.Font(11, true);
+    const std::string label = absl::StrCat("spike Y ", Tick(d.spike_luminance), " /sr");
+    const std::string label2 = absl::StrCat("off scale; bins up to ", Tick(d.spike_max_value));
+    const double ha = std::abs(ux) < 0.3 ? 0.5 : (ux > 0 ? 0 : 1);
+    const double lx = A.cx + (A.radius + 24 * s) * ux, ly = A.cy + (A.radius + 24 * s) * uy;
+    p.Text(label, lx, ly - 6 * s, ha);
+    p.Font(10);
+    p.Text(label2, lx, ly + 7 * s, ha);
+  }
 
   // Legend below the axes, flowing over lines.
   p.Font(11);
@@ -569,49 +606,52 @@ void DrawMap(Painter& p, const PlotData& d, const PlotLayout& L) {
     cairo_stroke(cr);
     p.Dash(0);
   }
-  // Scale bar: the grey a flat spectrum f would be drawn in, 0 to 1 / map_scale.
-  const double fmax = 1.0 / d.map_scale;
+  // Colour bar in the map's mean chromaticity (PlotData::bar_colour): a cell of that colour and
+  // luminance Y is drawn as the bar at Y.
+  const double fmax = d.bar_max_luminance > 0 ? d.bar_max_luminance : 1.0 / d.map_scale;
   const int steps = 64;
+  const Rect& B = L.map_bar;
+  auto bar_colour = [&](double t) {
+    p.Colour(SrgbEncode(t * d.bar_colour.r), SrgbEncode(t * d.bar_colour.g),
+             SrgbEncode(t * d.bar_colour.b));
+  };
   p.Font(10);
   double notes_y = R.y + R.h - 18 * s;
   if (L.map_bar_below) {
-    const double bw = 1.4 * r, bh = 12 * s, bx = cx - bw / 2, by = cy + r + 30 * s;
     for (int k = 0; k < steps; ++k) {
-      const double g = SrgbEncode((k + 0.5) / steps);
-      p.Colour(g, g, g);
-      cairo_rectangle(cr, bx + k * bw / steps, by, bw / steps + 0.5, bh);
+      bar_colour((k + 0.5) / steps);
+      cairo_rectangle(cr, B.x + k * B.w / steps, B.y, B.w / steps + 0.5, B.h);
       cairo_fill(cr);
     }
     p.Colour(0.2, 0.2, 0.2);
     p.Line(0.8);
-    cairo_rectangle(cr, bx, by, bw, bh);
+    cairo_rectangle(cr, B.x, B.y, B.w, B.h);
     cairo_stroke(cr);
     for (double frac : {0.0, 0.5, 1.0}) {
-      const double x = bx + frac * bw;
-      p.Segment(x, by + bh, x, by + bh + 4 * s);
-      p.Text(Tick(frac * fmax), x, by + bh + 16 * s, 0.5);
+      const double x = B.x + frac * B.w;
+      p.Segment(x, B.y + B.h, x, B.y + B.h + 4 * s);
+      p.Text(Tick(frac * fmax), x, B.y + B.h + 16 * s, 0.5);
     }
-    p.Text("grey of a flat f (1/sr); brighter saturates", cx, by + bh + 32 * s, 0.5);
-    notes_y = by + bh + 56 * s;
+    p.Text("luminance Y (1/sr) in the map's mean colour; brighter saturates", cx,
+           B.y + B.h + 32 * s, 0.5);
+    notes_y = B.y + B.h + 56 * s;
   } else {
-    const double bx = cx + r + 62 * s, bh = 1.5 * r, by = cy - bh / 2, bw = 14 * s;
     for (int k = 0; k < steps; ++k) {
-      const double g = SrgbEncode((k + 0.5) / steps);
-      p.Colour(g, g, g);
-      cairo_rectangle(cr, bx, by + bh - (k + 1) * bh / steps, bw, bh / steps + 0.5);
+      bar_colour((k + 0.5) / steps);
+      cairo_rectangle(cr, B.x, B.y + B.h - (k + 1) * B.h / steps, B.w, B.h / steps + 0.5);
       cairo_fill(cr);
     }
     p.Colour(0.2, 0.2, 0.2);
     p.Line(0.8);
-    cairo_rectangle(cr, bx, by, bw, bh);
+    cairo_rectangle(cr, B.x, B.y, B.w, B.h);
     cairo_stroke(cr);
     for (double frac : {0.0, 0.5, 1.0}) {
-      const double y = by + bh - frac * bh;
-      p.Segment(bx + bw, y, bx + bw + 4 * s, y);
-      p.Text(Tick(frac * fmax), bx + bw + 6 * s, y, 0, true);
+      const double y = B.y + B.h - frac * B.h;
+      p.Segment(B.x + B.w, y, B.x + B.w + 4 * s, y);
+      p.Text(Tick(frac * fmax), B.x + B.w + 6 * s, y, 0, true);
     }
-    p.Text("flat f (1/sr)", bx + bw / 2, by - 16 * s, 0.5);
-    p.Text("brighter: saturates", bx + bw / 2, by + bh + 16 * s, 0.5);
+    p.Text("Y (1/sr)", B.x + B.w / 2, B.y - 16 * s, 0.5);
+    p.Text("brighter: saturates", B.x + B.w / 2, B.y + B.h + 16 * s, 0.5);
   }
   p.Colour(kOrange[0], kOrange[1], kOrange[2]);
   p.Text("\u25cb light", R.x, notes_y);
@@ -692,7 +732,7 @@ PlotLayout ComputeLayout(const PlotData& d, int width, int height) {
   const double peak = SliceMax(d);
   if (d.log_scale) {
     A.r_max = peak > 0 ? std::pow(10.0, std::ceil(std::log10(peak) - 1e-9)) : 1;
-    A.r_min = A.r_max * 1e-4;
+    A.r_min = d.log_floor > 0 && d.log_floor < A.r_max ? d.log_floor : A.r_max * 1e-4;
   } else {
     const double step = NiceStep(peak > 0 ? peak : 1, 4);
     A.r_max = std::max(step, std::ceil((peak > 0 ? peak : 1) / step - 1e-9) * step);
@@ -737,6 +777,13 @@ PlotLayout ComputeLayout(const PlotData& d, int width, int height) {
     L.map_cx = M.x + 50 * s + L.map_radius;
   }
   L.map_cy = M.y + head + L.map_radius;
+  if (L.map_bar_below) {
+    const double bw = 1.4 * L.map_radius;
+    L.map_bar = {L.map_cx - bw / 2, L.map_cy + L.map_radius + 30 * s, bw, 12 * s};
+  } else {
+    const double bh = 1.5 * L.map_radius;
+    L.map_bar = {L.map_cx + L.map_radius + 62 * s, L.map_cy - bh / 2, 14 * s, bh};
+  }
   return L;
 }
 

@@ -61,6 +61,12 @@ class PlotCli : public ::testing::Test {
         {"run", "glass-pane", "--theta", "0,30,60", "--rays", "500", "-o", "pane.db", "--quiet"},
         dir_->path());
     ASSERT_EQ(pane.exit_code, 0) << pane.Describe();
+    // A mirror spike over a lobe (issue 30): the flat top's delta cell (~10^4 /sr) over the
+    // platelets' lobe (~1 /sr).
+    const testing::CommandResult irid = testing::Gonio(
+        {"run", "iridescent-blue", "--theta", "40", "--rays", "5000", "-o", "irid.db", "--quiet"},
+        dir_->path());
+    ASSERT_EQ(irid.exit_code, 0) << irid.Describe();
   }
   static void TearDownTestSuite() {
     delete dir_;
@@ -231,6 +237,78 @@ TEST_F(PlotCli, AlbedoErrorBarsComeFromTheStoredVariance) {
     }
     std::printf("theta %s: albedo sigma %.3g in bin 0\n", theta, sigma[0]);
   }
+}
+
+// iridescent-blue at 40 degrees with --log (issue 30): the spike is a marker, so the radius keeps
+// the lobe's scale, and the log floor comes from the data, so the platelets' lobe (~0.6 /sr) is
+// drawn decades above it. A four-decade floor under the spike's decade (10 /sr) hid it.
+TEST_F(PlotCli, LogSliceShowsThePlateletLobeAboveTheFloorUnderASpike) {
+  const testing::CommandResult r =
+      Plot({"irid.db", "--theta", "40", "--log", "-o", "irid.png", "--json", "--map-grid", "32"});
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  const testing::Json j = testing::ParseJson(r.out);
+  const testing::Json& spike = j["slice"]["spike"];
+  const testing::Json& polar = j["layout"]["polar"];
+  const double floor = polar["r_min"].number, r_max = polar["r_max"].number;
+  EXPECT_EQ(j["slice"]["log_floor"].number, floor);
+  // The lobe: the largest luminance within 15 degrees of the mirror direction, off the mirror.
+  const std::vector<double> y = j["slice"]["curves"].array.back()["values"].Numbers();
+  const testing::Json& dirs = j["slice"]["directions"];
+  double lobe = 0;
+  for (size_t k = 0; k < dirs.array.size(); ++k) {
+    const double a = dirs.array[k]["angle_deg"].number;
+    if (std::abs(a - 40) > 15 || a == 40) continue;
+    lobe = std::max(lobe, y[k]);
+  }
+  std::printf(
+      "iridescent-blue at 40: spike %s at %g deg, Y %.4g /sr; lobe %.4g /sr; axes %.3g "
+      "to %.3g /sr (log)\n",
+      spike["present"].boolean ? "marked" : "not marked", spike["angle_deg"].number,
+      spike["luminance"].number, lobe, floor, r_max);
+  EXPECT_TRUE(spike["present"].boolean);
+  EXPECT_EQ(spike["angle_deg"].number, 40);
+  EXPECT_GT(spike["luminance"].number, 1e3);
+  EXPECT_GT(lobe, 0.2);
+  EXPECT_LT(lobe, 5.0);
+  EXPECT_LE(floor, lobe / 10) << "the lobe must stand at least a decade above the floor";
+  // The radius: the decade above the largest value drawn off the spike (any curve), far below
+  // the spike.
+  double drawn = 0;
+  for (const testing::Json& c : j["slice"]["curves"].array) {
+    const std::vector<double> v = c["values"].Numbers();
+    for (size_t k = 0; k < v.size(); ++k) {
+      if (dirs.array[k]["angle_deg"].number != spike["angle_deg"].number) {
+        drawn = std::max(drawn, v[k]);
+      }
+    }
+  }
+  EXPECT_LE(r_max, 10 * drawn) << "the radius must keep the lobe's scale, not the spike's";
+  EXPECT_LT(r_max, spike["luminance"].number / 100);
+  // The PNG: ink on the lobe, where the layout puts its luminance at 45 degrees.
+  const testing::RgbImage img = testing::ReadPng(dir_->File("irid.png"));
+  ASSERT_TRUE(img.ok()) << img.error;
+  for (size_t k = 0; k < dirs.array.size(); ++k) {
+    if (dirs.array[k]["angle_deg"].number != 45) continue;
+    const double rr = polar["radius"].number * std::log10(y[k] / floor) / std::log10(r_max / floor);
+    const double t = 45 * kPi / 180;
+    EXPECT_GT(img.InkNear(polar["cx"].number + rr * std::sin(t),
+                          polar["cy"].number - rr * std::cos(t), 3),
+              120);
+  }
+  // The map's colour bar is in its colour: a blue paint's bar is blue.
+  const std::vector<double> bar = j["map"]["bar"]["linear_srgb"].Numbers();
+  ASSERT_EQ(bar.size(), 3u);
+  EXPECT_EQ(bar[2], 1.0);
+  EXPECT_LT(bar[0], 0.5);
+  // --floor sets the centre; a floor above the slice's values is refused by name.
+  const testing::CommandResult f =
+      Plot({"irid.db", "--theta", "40", "--log", "--floor", "0.01", "-o", "f.png", "--json"});
+  ASSERT_EQ(f.exit_code, 0) << f.Describe();
+  EXPECT_EQ(testing::ParseJson(f.out)["layout"]["polar"]["r_min"].number, 0.01);
+  const testing::CommandResult bad =
+      Plot({"irid.db", "--theta", "40", "--log", "--floor", "100", "-o", "f.png"});
+  EXPECT_EQ(bad.exit_code, 2) << bad.Describe();
+  EXPECT_THAT(bad.err, HasSubstr("--floor"));
 }
 
 TEST_F(PlotCli, SvgParsesAsXml) {

@@ -170,5 +170,79 @@ TEST(PlotLayout, LogRadiusIsDecades) {
   EXPECT_NEAR(y, 0, 1e-9);
 }
 
+// The map's colour bar is drawn in the map's mean chromaticity (PlotData::bar_colour), so its
+// pixel at fraction t is the encoded t * bar_colour -- a grey bar fails.
+TEST(PlotDrawBar, ColourBarIsInTheMapsColours) {
+  for (const auto& [w, h] : {std::make_pair(1200, 800), std::make_pair(900, 1400)}) {
+    gonio::testing::TempDir dir;
+    PlotData d = Lambertian();
+    d.bar_colour = {0.15, 0.45, 1.0};
+    d.bar_max_luminance = 0.12;
+    const std::string path = dir.File("bar.png");
+    ASSERT_TRUE(DrawPlot(d, w, h, path).ok());
+    const gonio::testing::RgbImage img = gonio::testing::ReadPng(path);
+    ASSERT_TRUE(img.ok()) << img.error;
+    const PlotLayout L = ComputeLayout(d, w, h);
+    const Rect& B = L.map_bar;
+    ASSERT_GT(B.w, 5);
+    ASSERT_GT(B.h, 5);
+    for (double t : {0.2, 0.5, 0.8}) {
+      const double x = L.map_bar_below ? B.x + t * B.w : B.x + 0.5 * B.w;
+      const double y = L.map_bar_below ? B.y + 0.5 * B.h : B.y + (1 - t) * B.h;
+      const uint8_t* px = img.At(int(x), int(y));
+      const double want[3] = {SrgbEncode(t * 0.15), SrgbEncode(t * 0.45), SrgbEncode(t * 1.0)};
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(px[c] / 255.0, want[c], 0.03)
+            << w << "x" << h << (L.map_bar_below ? " bar below" : " bar right") << ", t " << t
+            << ", channel " << c;
+      }
+    }
+  }
+}
+
+// A spike (PlotData::spike) is left out of the radius's scale and of the curves, and drawn as a
+// marker at the rim on its angle.
+TEST(PlotDrawSpike, SpikeIsAMarkerAndTheLobeKeepsTheScale) {
+  gonio::testing::TempDir dir;
+  PlotData d = Lambertian();
+  for (SlicePoint& p : d.slice) {
+    if (p.angle_deg == 30) {
+      p.value.assign(20, 3.7e4);
+      p.luminance = 3.7e4;
+      p.spike = true;
+    } else {  // a lobe of 0.13 /sr: its curve at 0.87 of the radius, clear of the marker
+      p.value.assign(20, 0.13);
+      p.luminance = 0.13;
+    }
+  }
+  d.spike = true;
+  d.spike_angle_deg = 30;
+  d.spike_luminance = 3.7e4;
+  d.spike_max_value = 3.7e4;
+  const PlotLayout L = ComputeLayout(d, 1200, 800);
+  EXPECT_NEAR(L.polar.r_max, 0.15, 1e-12);  // the lobe's scale, not the spike's
+  const std::string path = dir.File("spike.png");
+  ASSERT_TRUE(DrawPlot(d, 1200, 800, path).ok());
+  const gonio::testing::RgbImage img = gonio::testing::ReadPng(path);
+  ASSERT_TRUE(img.ok()) << img.error;
+  // The marker: dark ink just inside the rim on the 30 degree direction.
+  const PolarAxes& A = L.polar;
+  const double t = 30 * kPi / 180, r = A.radius - 10;
+  EXPECT_GT(img.InkNear(A.cx + r * std::sin(t), A.cy - r * std::cos(t), 1), 200);
+  // Unmarked, the spike point clipped to the rim would flatten the lobe; marked, the lobe's
+  // semicircle is still at its own radius.
+  d.spike = false;
+  for (SlicePoint& p : d.slice) p.spike = false;
+  EXPECT_GT(ComputeLayout(d, 1200, 800).polar.r_max, 1e4);
+}
+
+TEST(PlotLayout, LogFloorFromTheData) {
+  PlotData d = Lambertian();
+  d.log_scale = true;
+  EXPECT_NEAR(ComputeLayout(d, 1200, 800).polar.r_min, 1e-4, 1e-16);  // hand-made: 4 decades
+  d.log_floor = 1e-6;
+  EXPECT_NEAR(ComputeLayout(d, 1200, 800).polar.r_min, 1e-6, 1e-18);
+}
+
 }  // namespace
 }  // namespace gonio::client::plot
