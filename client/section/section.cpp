@@ -25,6 +25,15 @@ namespace {
 
 constexpr const char* kFont = "DejaVu Sans";
 constexpr double kTitleH = 58, kMargin = 16, kLabelW = 470, kFootH = 64;
+// The inset that magnifies one cut platelet's coating / mica / coating (materials with them).
+constexpr double kInsetW = 490, kInsetH = 120, kInsetGap = 30;
+
+bool HasPlatelets(const proto::Material& m) {
+  for (const proto::Layer& l : m.layers()) {
+    if (l.has_platelets()) return true;
+  }
+  return false;
+}
 
 std::string G(double v) { return absl::StrFormat("%.4g", v); }
 
@@ -74,7 +83,8 @@ absl::StatusOr<Layout> LayoutFor(const proto::Material& m, const worker::Microst
   L.section_w = o.width_px;
   L.section_h = (L.z_top_um - L.z_bottom_um) * L.scale;
   L.width = int(std::ceil(L.section_x + L.section_w + kLabelW));
-  L.height = int(std::ceil(L.section_y + L.section_h + kFootH));
+  L.height = int(std::ceil(L.section_y + L.section_h + kFootH +
+                           (HasPlatelets(m) ? kInsetH + kInsetGap : 0.0)));
   return L;
 }
 
@@ -273,6 +283,7 @@ void DrawSection(cairo_t* cr, const proto::Material& m, const worker::Microstruc
     if (std::abs(dy) >= s.radius) continue;
     const double rc = std::sqrt(s.radius * s.radius - dy * dy);
     if (s.center.x + rc < L.x0_um || s.center.x - rc > x1) continue;
+    if (s.center.z + rc < L.z_bottom_um) continue;  // below the frame
     const proto::PigmentSpheres& spec = m.layers(s.layer).spheres();
     p.Colour(Transmitted(spec.absorption(), 2 * s.radius, {0.75, 0.80, 0.88}));
     cairo_new_path(cr);
@@ -285,12 +296,19 @@ void DrawSection(cairo_t* cr, const proto::Material& m, const worker::Microstruc
   }
   // Platelets and flakes: the polygon the plane cuts from the box, with a stroke so the
   // thinnest stay visible.
+  const worker::PlacedPlatelet* inset = nullptr;  // the longest cut coated platelet
+  double inset_len = 0;
   for (const worker::PlacedPlatelet& q : g.platelets()) {
     const std::vector<Point> poly = CutPlatelet(q, y0, q.z[0], q.z[3]);
     if (poly.size() < 3) continue;
     double lo = poly[0].x, hi = poly[0].x;
     for (const Point& pt : poly) lo = std::min(lo, pt.x), hi = std::max(hi, pt.x);
     if (hi < L.x0_um || lo > x1) continue;
+    double top_z = poly[0].z;
+    for (const Point& pt : poly) top_z = std::max(top_z, pt.z);
+    if (top_z < L.z_bottom_um) continue;  // below the frame
+    const double visible = std::min(hi, x1) - std::max(lo, L.x0_um);
+    if (!q.flake && (!inset || visible > inset_len)) inset = &q, inset_len = visible;
     p.Colour(q.flake ? kFlakeColour : kPlateletColour);
     cairo_new_path(cr);
     for (const Point& pt : poly) cairo_line_to(cr, X(pt.x), Z(pt.z));
@@ -425,6 +443,53 @@ void DrawSection(cairo_t* cr, const proto::Material& m, const worker::Microstruc
   cairo_stroke(cr);
   p.Font(11);
   p.Text(absl::StrCat(G(bar), " \u00b5m"), L.section_x + bar * L.scale + 8, by + 4);
+  if (inset) {
+    // One platelet's three films, magnified so its total thickness is 60 px: the one with the
+    // longest cut in the frame (named by where its cut is).
+    const double ix = L.section_x, iy = by + 44, iw = kInsetW, ih = kInsetH;
+    const double t_um = inset->z[3] - inset->z[0], mag = 60 / t_um;
+    const double film_x = ix + 180, film_w = iw - 190, film_y = iy + 30;
+    const Colour coating{0.97, 0.80, 0.35}, mica{0.80, 0.50, 0.05};
+    const double h0 = (inset->z[1] - inset->z[0]) * mag, h1 = (inset->z[2] - inset->z[1]) * mag,
+                 h2 = (inset->z[3] - inset->z[2]) * mag;
+    p.Colour(LayerColour(m, inset->layer));
+    cairo_rectangle(cr, film_x, iy + 8, film_w, ih - 16);
+    cairo_fill(cr);
+    p.Colour(coating);
+    cairo_rectangle(cr, film_x, film_y, film_w, h2);
+    cairo_rectangle(cr, film_x, film_y + h2 + h1, film_w, h0);
+    cairo_fill(cr);
+    p.Colour(mica);
+    cairo_rectangle(cr, film_x, film_y + h2, film_w, h1);
+    cairo_fill(cr);
+    p.Grey(0.3);
+    cairo_set_line_width(cr, 0.8);
+    cairo_rectangle(cr, film_x, iy + 8, film_w, ih - 16);
+    cairo_stroke(cr);
+    p.Font(11, true);
+    p.Grey(0.1);
+    p.Text("one platelet's films", ix, iy + 20);
+    p.Font(10);
+    const std::vector<Point> cut = CutPlatelet(*inset, y0, inset->z[0], inset->z[3]);
+    double lo = cut[0].x, hi = cut[0].x, zs = 0;
+    for (const Point& pt : cut) lo = std::min(lo, pt.x), hi = std::max(hi, pt.x), zs += pt.z;
+    p.Text(absl::StrFormat("the one cut at x %.4g\u2013%.4g \u00b5m,", lo, hi), ix, iy + 36);
+    p.Text(absl::StrFormat("z %.3g \u00b5m; thickness \u00d7%.0f", zs / cut.size(), mag / L.scale),
+           ix, iy + 50);
+    const proto::Platelets& spec = m.layers(inset->layer).platelets();
+    const double ci = proto::CoatingIndex(spec), mi = proto::MicaIndex(spec);
+    p.Text(absl::StrFormat("coating n %.3g, %.0f nm", ci, 1000 * (inset->z[3] - inset->z[2])),
+           film_x + 6, film_y + h2 / 2 + 4);
+    p.Colour({1, 1, 1});
+    p.Text(absl::StrFormat("mica n %.3g, %.0f nm (this platelet's draw)", mi,
+                           1000 * (inset->z[2] - inset->z[1])),
+           film_x + 6, film_y + h2 + h1 / 2 + 4);
+    p.Grey(0.1);
+    p.Text(absl::StrFormat("coating n %.3g, %.0f nm", ci, 1000 * (inset->z[1] - inset->z[0])),
+           film_x + 6, film_y + h2 + h1 + h0 / 2 + 4);
+    p.Text(absl::StrFormat("%.4g \u00b5m wide", 2 * inset->half_width), film_x + film_w - 4,
+           iy + ih - 12, 1);
+  }
   p.Grey(0.35);
   p.Font(10);
   p.Text(absl::StrFormat("Positions as the worker places them (seeded); platelets and flakes are "
