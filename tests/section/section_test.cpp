@@ -236,6 +236,21 @@ TEST(SectionCli, PresetAndBadName) {
   const testing::RgbImage img = testing::ReadPng(dir.File("pearl.png"));
   EXPECT_TRUE(img.error.empty()) << img.error;
   EXPECT_GT(img.width, 1000);
+  // A material file: spheres under a rough top, the SVG.
+  dir.Write("paint.textproto", R"(name: "test-paint"
+tile_width_um: 200
+layers {
+  name: "binder" index: 1.5 thickness_um: 40
+  top { gaussian { rms_height_um: 1 correlation_length_um: 10 seed: 7 } }
+  spheres { diameter_um: 6 index: 2.0 count: 300 seed: 3 }
+}
+backing { kind: LAMBERTIAN reflectance { wavelength_nm: 380 value: 0.8 } }
+)");
+  const testing::CommandResult file = testing::Gonio(
+      {"section", "paint.textproto", "-o", "paint.svg", "--span-um", "100"}, dir.path());
+  ASSERT_EQ(file.exit_code, 0) << file.Describe();
+  pugi::xml_document doc;
+  EXPECT_TRUE(doc.load_file(dir.File("paint.svg").c_str()));
   const testing::CommandResult bad =
       testing::Gonio({"section", "no-such-paint", "-o", "x.png"}, dir.path());
   EXPECT_EQ(bad.exit_code, 2) << bad.Describe();
