@@ -216,6 +216,18 @@ absl::Status CheckCaptureTree(const proto::SamplingPlan& plan_in, uint32_t task_
       }
       sums[b][r.transmitted()] += v;
     }
+    if ((r.mueller_size() != 0 && size_t(r.mueller_size()) != 16 * bins.size()) ||
+        r.mueller_variance_size() != r.mueller_size()) {
+      return bad(f + ".mueller",
+                 absl::StrCat(r.mueller_size(), "/", r.mueller_variance_size(),
+                              " values (mueller/mueller_variance), not 16 per bin"));
+    }
+    for (int k = 0; k < r.mueller_size(); ++k) {
+      if (!std::isfinite(r.mueller(k)) || !(r.mueller_variance(k) >= 0.0) ||
+          !std::isfinite(r.mueller_variance(k))) {
+        return bad(absl::StrCat(f, ".mueller[", k, "]"), "not finite");
+      }
+    }
     for (int b = 0; b < r.variance_size(); ++b) {
       if (!(std::isfinite(r.variance(b)) && r.variance(b) >= 0.0 &&
             r.variance(b) <= kMaxPlausibleVariance)) {

@@ -20,6 +20,12 @@ void ExitSamples::Add(const Vec3& dir, bool is_transmitted, uint64_t source_ray,
   power.insert(power.end(), spectrum, spectrum + bins);
 }
 
+void ExitSamples::Add(const Vec3& dir, bool is_transmitted, uint64_t source_ray,
+                      const double* spectrum, const double* mueller16) {
+  Add(dir, is_transmitted, source_ray, spectrum);
+  mueller.insert(mueller.end(), mueller16, mueller16 + size_t(bins) * 16);
+}
+
 void ExitSamples::Expand() {
   if (repeat == 1) return;
   ExitSamples out;
@@ -29,9 +35,16 @@ void ExitSamples::Expand() {
   out.transmitted.reserve(n * repeat);
   out.source.reserve(n * repeat);
   out.power.reserve(n * repeat * bins);
+  const bool polar = !mueller.empty();
+  if (polar) out.mueller.reserve(n * repeat * bins * 16);
   for (uint64_t r = 0; r < repeat; ++r) {
     for (size_t i = 0; i < n; ++i) {
-      out.Add(direction[i], transmitted[i] != 0, source[i] + r, &power[i * bins]);
+      if (polar) {
+        out.Add(direction[i], transmitted[i] != 0, source[i] + r, &power[i * bins],
+                &mueller[i * bins * 16]);
+      } else {
+        out.Add(direction[i], transmitted[i] != 0, source[i] + r, &power[i * bins]);
+      }
     }
   }
   *this = std::move(out);
@@ -51,6 +64,7 @@ void ExitSamples::Append(const ExitSamples& other) {
   transmitted.insert(transmitted.end(), other.transmitted.begin(), other.transmitted.end());
   source.insert(source.end(), other.source.begin(), other.source.end());
   power.insert(power.end(), other.power.begin(), other.power.end());
+  mueller.insert(mueller.end(), other.mueller.begin(), other.mueller.end());
 }
 
 namespace {
@@ -390,6 +404,42 @@ class TreeBuilder {
       if (rays_ > 1) var = std::max(0.0, (sq[b] / nr - ratio * ratio) / (nr - 1));
       rec.add_ratio(ratio);
       rec.add_variance(var);
+    }
+    if (!s_.mueller.empty()) EmitMueller(lo, hi, &rec);
+  }
+
+  // The Mueller matrices' cell integrals and variances, as Emit takes the power's (M00 is set to
+  // the record's own ratio and variance, so the two agree to the bit).
+  void EmitMueller(size_t lo, size_t hi, proto::CellRecord* rec) {
+    const size_t n16 = size_t(bins_) * 16;
+    std::vector<double> sum(n16, 0.0), sq(n16, 0.0), run(n16, 0.0);
+    size_t i = lo;
+    while (i < hi) {
+      const uint64_t src = s_.source[idx_[i]];
+      std::fill(run.begin(), run.end(), 0.0);
+      for (; i < hi && s_.source[idx_[i]] == src; ++i) {
+        const double* m = &s_.mueller[idx_[i] * n16];
+        for (size_t k = 0; k < n16; ++k) run[k] += m[k];
+      }
+      for (size_t k = 0; k < n16; ++k) {
+        sum[k] += weight_ * run[k];
+        sq[k] += weight_ * run[k] * run[k];
+      }
+    }
+    const double nr = double(rays_);
+    rec->mutable_mueller()->Reserve(int(n16));
+    rec->mutable_mueller_variance()->Reserve(int(n16));
+    for (size_t k = 0; k < n16; ++k) {
+      const double v = sum[k] * inv_rays_;
+      double var = 0;
+      if (rays_ > 1) var = std::max(0.0, (sq[k] / nr - v * v) / (nr - 1));
+      if (k % 16 == 0) {
+        rec->add_mueller(rec->ratio(int(k / 16)));
+        rec->add_mueller_variance(rec->variance(int(k / 16)));
+      } else {
+        rec->add_mueller(v);
+        rec->add_mueller_variance(var);
+      }
     }
   }
 

@@ -38,6 +38,12 @@
 //                         ratio TEXT,               -- eq. 8, D_k / D_i, per bin
 //                         variance TEXT);           -- Var(ratio), Monte Carlo, per bin
 //   CREATE UNIQUE INDEX records_cell ON records (incident_idx, transmitted, cell_key);
+//   CREATE TABLE mueller (record_id INTEGER PRIMARY KEY REFERENCES records(id),
+//                         value TEXT,              -- 16 per bin, bin-major, row-major
+//                         variance TEXT);          -- per element
+//     Only in a database of a polarimetric plan (SamplingPlan.polarimetric): each record's Mueller
+//     matrix per bin (CellRecord.mueller; frames and signs in storage/mueller.h), element 0 of a
+//     bin equal to the record's ratio. A plain plan's database has no such table.
 //   CREATE VIEW record_values  -- one row per record and bin: record_id, incident_idx, theta_deg,
 //     phi_deg, cell_key, level, transmitted, ray_count, bin, center_nm, ratio, variance
 //   CREATE VIEW albedo         -- one row per incident direction and bin: incident_idx,
@@ -125,6 +131,12 @@ CREATE VIEW albedo AS
          total(CASE WHEN transmitted = 0 THEN ratio END) AS reflectance,
          total(CASE WHEN transmitted = 1 THEN ratio END) AS transmittance
   FROM record_values GROUP BY incident_idx, bin;
+)sql";
+
+// Only in a polarimetric plan's database (the schema above).
+constexpr const char* kMuellerSchema = R"sql(
+CREATE TABLE mueller (record_id INTEGER PRIMARY KEY REFERENCES records(id),
+                      value TEXT NOT NULL, variance TEXT NOT NULL);
 )sql";
 
 // --- SQLite handles (move-only RAII) -------------------------------------------------------
@@ -272,8 +284,15 @@ absl::Status CheckShape(const BrdfDatabase& db, size_t bins, const CaptureFrame&
                                                        r.ratio_size(), "/", r.variance_size(),
                                                        " values, the plan has ", bins, " bins"));
       }
-      if (!AllFinite(r.ratio()) || !AllFinite(r.variance())) {
+      if (!AllFinite(r.ratio()) || !AllFinite(r.variance()) || !AllFinite(r.mueller()) ||
+          !AllFinite(r.mueller_variance())) {
         return absl::InvalidArgumentError(absl::StrCat(field, ": not finite"));
+      }
+      if ((r.mueller_size() != 0 && size_t(r.mueller_size()) != 16 * bins) ||
+          r.mueller_variance_size() != r.mueller_size()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(field, ": mueller/mueller_variance have ", r.mueller_size(), "/",
+                         r.mueller_variance_size(), " values, not 16 per bin (", 16 * bins, ")"));
       }
       if (KeyLevel(r.key()) > kMaxLevel) {
         return absl::InvalidArgumentError(absl::StrCat(field, ".key: level above ", kMaxLevel));
@@ -372,6 +391,16 @@ absl::Status WriteContents(sqlite3* sql, const BrdfDatabase& db,
                      "ray_count, ratio, variance) VALUES (?, ?, ?, ?, ?, ?, ?)",
                      "records");
   if (!rec.ok()) return rec.status();
+  bool polarimetric = false;
+  for (const proto::IncidentSample& in : db.sphere.incident()) {
+    for (const proto::CellRecord& r : in.records()) polarimetric |= r.mueller_size() > 0;
+  }
+  absl::StatusOr<StmtPtr> mueller;
+  if (polarimetric) {
+    if (!(st = Exec(sql, kMuellerSchema, "mueller schema")).ok()) return st;
+    mueller = Prepare(sql, "INSERT INTO mueller VALUES (?, ?, ?)", "mueller");
+    if (!mueller.ok()) return mueller.status();
+  }
   for (int i = 0; i < db.sphere.incident_size(); ++i) {
     const proto::IncidentSample& in = db.sphere.incident(i);
     sqlite3_stmt* s = inc->get();
@@ -397,6 +426,15 @@ absl::Status WriteContents(sqlite3* sql, const BrdfDatabase& db,
       BindText(t, 7, EncodeJson(r.variance()));
       if (!(st = Step(sql, t, absl::StrCat("incident[", i, "] record ", r.key()))).ok()) {
         return st;
+      }
+      if (polarimetric) {
+        sqlite3_stmt* m = mueller->get();
+        sqlite3_bind_int64(m, 1, sqlite3_last_insert_rowid(sql));
+        BindText(m, 2, EncodeJson(r.mueller()));
+        BindText(m, 3, EncodeJson(r.mueller_variance()));
+        if (!(st = Step(sql, m, absl::StrCat("incident[", i, "] mueller ", r.key()))).ok()) {
+          return st;
+        }
       }
     }
   }
@@ -514,6 +552,45 @@ absl::StatusOr<DbPtr> OpenForReading(const std::string& path, int* version) {
 bool ParseDouble(const std::string& s, double* v) {
   const auto r = std::from_chars(s.data(), s.data() + s.size(), *v);
   return r.ec == std::errc() && r.ptr == s.data() + s.size();
+}
+
+// The mueller table of a polarimetric database, if it has one, into the records (in id order, as
+// ReadBrdfDatabase reads them).
+absl::Status ReadMueller(sqlite3* sql, const std::string& path, size_t bins,
+                         proto::BrdfSphere* sphere) {
+  {
+    auto s = Prepare(sql, "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'mueller'",
+                     "mueller");
+    if (!s.ok()) return Corrupt(path, std::string(s.status().message()));
+    if (sqlite3_step(s->get()) != SQLITE_ROW) return absl::OkStatus();
+  }
+  std::vector<proto::CellRecord*> by_id;
+  for (proto::IncidentSample& in : *sphere->mutable_incident()) {
+    for (proto::CellRecord& r : *in.mutable_records()) by_id.push_back(&r);
+  }
+  auto s = Prepare(sql,
+                   "SELECT r.id, m.value, m.variance FROM records r LEFT JOIN mueller m ON "
+                   "m.record_id = r.id ORDER BY r.id",
+                   "mueller");
+  if (!s.ok()) return Corrupt(path, std::string(s.status().message()));
+  size_t j = 0;
+  int rc;
+  while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+    if (j >= by_id.size()) return Corrupt(path, "mueller: more records than read");
+    proto::CellRecord* rec = by_id[j++];
+    if (sqlite3_column_type(s->get(), 1) == SQLITE_NULL) {
+      return Corrupt(path, absl::StrCat("record of cell ", rec->key(), ": no mueller row"));
+    }
+    if (!DecodeColumn(s->get(), 1, 2, rec->mutable_mueller()) ||
+        !DecodeColumn(s->get(), 2, 2, rec->mutable_mueller_variance()) ||
+        size_t(rec->mueller_size()) != 16 * bins ||
+        rec->mueller_variance_size() != rec->mueller_size()) {
+      return Corrupt(path, absl::StrCat("record of cell ", rec->key(), ": mueller is not ",
+                                        16 * bins, " numbers"));
+    }
+  }
+  if (rc != SQLITE_DONE) return Corrupt(path, SqliteError(sql));
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -679,6 +756,7 @@ absl::StatusOr<BrdfDatabase> ReadBrdfDatabase(const std::string& path) {
     }
     if (rc != SQLITE_DONE) return Corrupt(path, SqliteError(sql));
   }
+  if (absl::Status st = ReadMueller(sql, path, bins, &sphere); !st.ok()) return st;
   return out;
 }
 

@@ -12,6 +12,7 @@
 #include "absl/container/inlined_vector.h"
 #include "absl/strings/str_cat.h"
 #include "gonio/storage/cubature.h"
+#include "gonio/storage/mueller.h"
 #include "interpolation.h"
 #include "query_index.h"
 
@@ -89,7 +90,9 @@ struct BrdfQuery::Impl {
   // The albedo PCHIP gives on column c, flag t, at fraction u of theta interval i, per bin.
   void TargetAlbedo(bool t, int c, int i, double u, double* out) const;
   // f per bin at q for unit direction d (surface frame). raw: without kappa (the log mix).
-  void Evaluate(const internal::Bracket& q, const Vec3& d, double* value, bool raw) const;
+  // mueller (16 per bin), when given, gets the Mueller BRDF beside the value (EvaluateMueller).
+  void Evaluate(const internal::Bracket& q, const Vec3& d, double* value, bool raw,
+                double* mueller = nullptr) const;
   // Adds the hemisphere integrals of f |cos theta_o| at q for the flags in `flags` (bit 0
   // reflected, bit 1 transmitted) into r and t (bins each), quadrature down to `level`.
   absl::Status Integrate(const internal::Bracket& q, int level, bool raw, int flags,
@@ -213,6 +216,14 @@ absl::StatusOr<std::shared_ptr<const BrdfQuery>> BrdfQuery::Create(proto::BrdfSp
   q->min_theta_deg_ = impl->grid.min_theta_deg();
   q->max_theta_deg_ = impl->grid.max_theta_deg();
   q->wavelength_nm_.assign(sphere.wavelength_nm().begin(), sphere.wavelength_nm().end());
+  bool polar = false, all = true;
+  for (const proto::IncidentSample& s : sphere.incident()) {
+    for (const proto::CellRecord& r : s.records()) {
+      polar |= r.mueller_size() > 0;
+      all &= r.mueller_size() == 16 * impl->bins;
+    }
+  }
+  q->polarimetric_ = polar && all;
   q->sphere_ = std::move(sphere);
   q->impl_ = std::move(impl);
   return std::shared_ptr<const BrdfQuery>(std::move(q));
@@ -241,8 +252,8 @@ absl::Status BrdfQuery::Evaluate(const proto::Direction& in, const Vec3& out, do
   return absl::OkStatus();
 }
 
-void BrdfQuery::Impl::Evaluate(const internal::Bracket& q, const Vec3& d, double* value,
-                               bool raw) const {
+void BrdfQuery::Impl::Evaluate(const internal::Bracket& q, const Vec3& d, double* value, bool raw,
+                               double* mueller) const {
   // Decided by the vector, so that the flag and the hemisphere agree.
   const bool t = d.z < 0;
   const Rotation tq = NeedsTransform(q, t) ? Transform(q.theta_deg, q.phi_deg, t) : Rotation();
@@ -329,6 +340,7 @@ void BrdfQuery::Impl::Evaluate(const internal::Bracket& q, const Vec3& d, double
     linear += h.w / total * m;
     smooth_w += h.w / total;
   }
+  double mix = 1;  // the log mix's factor on the smooth hits (below), for the Mueller path
   if (hits.size() > 1 && linear > 0 && smooth_w > 0) {
     // Over the smooth hits alone, their weights renormalised: L' = linear / smooth_w.
     const double mean = linear / smooth_w;
@@ -339,6 +351,7 @@ void BrdfQuery::Impl::Evaluate(const internal::Bracket& q, const Vec3& d, double
     }
     const double c = std::exp(log_mean) / mean;
     for (int b = 0; b < bins; ++b) value[b] *= c;
+    mix = c;
   }
   if (deltas != nullptr) {
     for (int b = 0; b < bins; ++b) value[b] += deltas[b];
@@ -348,6 +361,68 @@ void BrdfQuery::Impl::Evaluate(const internal::Bracket& q, const Vec3& d, double
     Kappa(q, t, k.data());
     for (int b = 0; b < bins; ++b) value[b] *= k[size_t(b)];
   }
+  if (mueller == nullptr) return;
+  // The Mueller path (issue 32): each hit's normalised matrices weighted by its share of the
+  // value in each bin (the same point values and weights as above: kappa and the overall mix
+  // scale every share alike), times the value. A positive combination of the cells' matrices.
+  const size_t nb = size_t(bins);
+  std::vector<double> part(nb), wsum(nb, 0.0), acc(16 * nb, 0.0);
+  for (size_t j = 0; j < hits.size(); ++j) {
+    const Hit& h = hits[j];
+    const double* m = h.cell < 0 ? nullptr : h.index->NormalizedMueller(h.cell);
+    if (m == nullptr) continue;
+    std::fill(part.begin(), part.end(), 0.0);
+    const double scale = smooth[j] ? mix : std::abs(h.index->OwnZ(h.v)) / own_cos;
+    h.index->AddPointValue(h.cell, h.v, scale * h.w / total, part.data());
+    for (size_t b = 0; b < nb; ++b) {
+      wsum[b] += part[b];
+      for (size_t k = 0; k < 16; ++k) acc[16 * b + k] += part[b] * m[16 * b + k];
+    }
+  }
+  for (size_t b = 0; b < nb; ++b) {
+    for (size_t k = 0; k < 16; ++k) {
+      mueller[16 * b + k] = wsum[b] > 0 ? value[b] * acc[16 * b + k] / wsum[b] : 0.0;
+    }
+    mueller[16 * b] = value[b];
+  }
+}
+
+absl::Status BrdfQuery::EvaluateMueller(const proto::Direction& in, const Vec3& out,
+                                        double* mueller) const {
+  if (!polarimetric_) {
+    return absl::FailedPreconditionError(
+        "the database holds no Mueller matrices (run its plan with --polarimetric)");
+  }
+  absl::StatusOr<internal::Bracket> q = impl_->grid.Locate(in.theta_deg(), in.phi_deg());
+  if (!q.ok()) return q.status();
+  const double n2 = Dot(out, out);
+  if (!(n2 > 0) || !std::isfinite(n2)) return absl::InvalidArgumentError("out: not a direction");
+  std::vector<double> value(size_t(impl_->bins));
+  impl_->Evaluate(*q, out / std::sqrt(n2), value.data(), false, mueller);
+  return absl::OkStatus();
+}
+
+absl::Status BrdfQuery::EvaluateMueller(const Vec3& in, const Vec3& out, const Vec3& x_in,
+                                        const Vec3& x_out, double* mueller) const {
+  const proto::Direction a = AnglesOf(in);
+  absl::Status st = EvaluateMueller(a, out, mueller);
+  if (!st.ok()) return st;
+  const Vec3 k_in = -Normalize(in), k_out = Normalize(out);
+  // The fallback horizontal of light along the normal: the incident light's azimuth.
+  const double phi = Radians(a.phi_deg());
+  const Vec3 h(-std::cos(phi), -std::sin(phi), 0.0);
+  Vec3 xi, yi, xo, yo;
+  StokesFrame(k_in, h, &xi, &yi);
+  StokesFrame(k_out, h, &xo, &yo);
+  const Vec3 ui = Normalize(x_in - k_in * Dot(x_in, k_in));
+  const Vec3 uo = Normalize(x_out - k_out * Dot(x_out, k_out));
+  for (int b = 0; b < bins(); ++b) {
+    Mueller m;
+    std::copy(mueller + 16 * b, mueller + 16 * b + 16, m.begin());
+    m = RotateFrames(m, k_in, xi, ui, k_out, xo, uo);
+    std::copy(m.begin(), m.end(), mueller + 16 * b);
+  }
+  return absl::OkStatus();
 }
 
 absl::StatusOr<double> BrdfQuery::Pdf(const Vec3& in, const Vec3& out) const {

@@ -223,7 +223,17 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
     }
     mean.push_back(bins > 0 ? m / bins : 0.0);
     rays += double(rec.r->ray_count());
+    if (rec.r->mueller_size() == 16 * bins) {
+      for (int b = 0; b < bins; ++b) {
+        const double m00 = rec.r->mueller(16 * b);
+        for (int k = 0; k < 16; ++k) {
+          mueller_.push_back(m00 > 0 ? rec.r->mueller(16 * b + k) / m00 : (k == 0 ? 1.0 : 0.0));
+        }
+      }
+    }
   }
+  // Every record's cell has its matrices, or none has (NormalizedMueller).
+  if (mueller_.size() != cells_.size() * 16 * size_t(bins)) mueller_.clear();
 
   // Geometry and sampling data.
   double total = 0;

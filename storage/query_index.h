@@ -57,6 +57,13 @@ class SampleIndex {
   // acc[b] += w * f_b(v) for v inside cell `cell`.
   // Returns the point value's sum over the bins (unweighted).
   double AddPointValue(int cell, const Vec3& v, double w, double* acc) const;
+  // Polarimetric records (issue 32): cell `cell`'s Mueller matrices per bin normalised by M00
+  // (16 per bin, bin-major, row-major; storage/mueller.h), or null when the records hold none
+  // (and for the empty leaves, which come after the records' cells).
+  const double* NormalizedMueller(int cell) const {
+    const size_t at = size_t(cell) * 16 * size_t(bins_);
+    return at < mueller_.size() ? &mueller_[at] : nullptr;
+  }
   // Whether cell `cell` is flat as a delta (Cell::delta), and whether any cell is.
   bool IsDelta(int cell) const { return cells_[size_t(cell)].delta; }
   bool HasDeltas() const { return has_deltas_; }
@@ -132,6 +139,7 @@ class SampleIndex {
   std::vector<ChildSplitter> splitters_;
   std::vector<Cell> cells_;
   std::vector<double> coef_;
+  std::vector<double> mueller_;  // NormalizedMueller's, per cell: empty unless every cell has one
   std::vector<double> cdf_;
   double flux_ = 0;
   std::vector<double> albedo_;

@@ -7,6 +7,7 @@ add_library(gonio_worker
   coherence.cpp
   geometry.cpp
   ray_tree.cpp
+  ray_tree_polar.cpp
   tracer.cpp
   throughput.cpp
   worker_loop.cpp)

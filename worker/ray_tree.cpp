@@ -267,6 +267,9 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
     task.stacks.push_back(std::move(st));
   }
   task.azimuth_average = !flat && PlanAveragesOrientation(plan);
+  task.polarimetric = plan.polarimetric();
+  task.incident_horizontal = {-std::cos(Radians(incident.phi_deg())),
+                              -std::sin(Radians(incident.phi_deg())), 0.0};
   return task;
 }
 
@@ -398,6 +401,7 @@ void RayTreeTracer::Lambertian(const Ray& r, const double* amp, Rng& rng) {
   const double rr = std::sqrt(u1), phi = 2.0 * kPi * u2;
   const Vec3 d = Normalize(Vec3(rr * std::cos(phi), rr * std::sin(phi), std::sqrt(1.0 - u1)));
   Ray c = r;
+  if (t_.polarimetric) Depolarize(r, &c);
   c.dir = d;
   c.depth = r.depth + 1;
   c.group = ++next_group_;
@@ -813,6 +817,8 @@ void RayTreeTracer::Record(const Ray& r, const double* amp) {
   e.path_ref = r.path - t_.media[r.medium].index * Dot(r.pos + r.shift - origin_, r.dir);
   e.e1 = r.e1;
   e.e2 = r.e2;
+  e.depolarized = r.depolarized;
+  std::copy(r.row, r.row + 4, e.row);
   exits_.push_back(e);
   exit_amp_.insert(exit_amp_.end(), amp, amp + bins_);
 }
@@ -947,6 +953,7 @@ void RayTreeTracer::TraceIncident(uint64_t ray_index) {
   TransverseBasis(r.dir, &b1, &b2);
   r.e1 = Scaled(b1, Complex(1.0, 0.0));  // natural light: two orthogonal fields of amplitude 1
   r.e2 = Scaled(b2, Complex(1.0, 0.0));
+  if (t_.polarimetric) SetIncidentFrame(r.dir, b1, b2);
   next_group_ = 0;
   splits_left_ = t_.scatter_splits;
   platelet_splits_left_ = t_.platelet_splits;
@@ -1234,7 +1241,12 @@ void RayTreeTracer::SumCoherently(uint64_t ray_index) {
       d = {turn_cos_ * h.dir.x + turn_sin_ * h.dir.y, -turn_sin_ * h.dir.x + turn_cos_ * h.dir.y,
            h.dir.z};
     }
-    out_->samples.Add(d, transmitted, ray_index, power.data());
+    if (t_.polarimetric) {
+      ClusterMueller(members_, power.data());
+      out_->samples.Add(d, transmitted, ray_index, power.data(), mueller_.data());
+    } else {
+      out_->samples.Add(d, transmitted, ray_index, power.data());
+    }
     std::vector<double>& sink = transmitted ? out_->transmitted : out_->reflected;
     for (int b = 0; b < bins_; ++b) sink[b] += power[b];
   });

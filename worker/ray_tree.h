@@ -140,6 +140,12 @@ struct Task {
   // Per geometry medium (a layer holding platelets), its platelets' coating and mica N per bin
   // when they vary or absorb (PlateletIndices::coating_bins); empty otherwise.
   std::vector<std::vector<Complex>> platelet_coating, platelet_mica;
+  // Issue 32 (SamplingPlan.polarimetric): each exit also gets its Mueller matrix per bin
+  // (ray_tree_polar.cpp). `incident_horizontal` is the horizontal direction the incident light
+  // travels in, (-cos phi_i, -sin phi_i, 0): the Stokes frame of light along the normal
+  // (storage/mueller.h).
+  bool polarimetric = false;
+  Vec3 incident_horizontal;
 };
 
 // The task's media and bins for a validated material, plan (after WithDefaults) and incident
@@ -187,6 +193,11 @@ class RayTreeTracer {
     double peak = 0.0;
     double path = 0.0;  // optical path length P (um) from the incident wavefront through 0
     CVec3 e1, e2;       // the two incoherent fields of natural light, power-scaled
+    // Polarimetric tasks: a path that met a depolarizer (a Lambertian reflection) has lost its
+    // Jones matrix; `row` is then the first row of its Mueller matrix at the first depolarizer,
+    // per unit power there, and its fields are natural light (ray_tree_polar.cpp).
+    bool depolarized = false;
+    double row[4] = {1.0, 0.0, 0.0, 0.0};
   };
   // An exit (leaves the sample) or, for rays of planar trees, a sink: a segment through an
   // absorbing medium, or a wave entering a black backing. Parallel sinks of one incident ray
@@ -198,6 +209,8 @@ class RayTreeTracer {
     Vec3 dir;
     double path_ref;  // P' (um): P referred to the far-field wavefront plane through the origin
     CVec3 e1, e2;
+    bool depolarized = false;  // Ray::depolarized and Ray::row (polarimetric tasks)
+    double row[4] = {1.0, 0.0, 0.0, 0.0};
   };
 
   // max over bins of amp^2: a ray's power in its brightest bin is Peak(amp) FieldPower(e1, e2)
@@ -247,6 +260,16 @@ class RayTreeTracer {
   // bin-averaged coherent power per bin.
   bool LatticeSum(const std::vector<Exit>& list, const std::vector<double>& amps,
                   const std::vector<size_t>& members, std::vector<double>& power);
+  // Polarimetric tasks (ray_tree_polar.cpp): the incident ray's Stokes frame and field basis
+  // (b1, b2, its two fields' directions); the first row of `r`'s Mueller matrix into `child`
+  // as it meets a depolarizer; and the bin-averaged Mueller matrices of the coherent cluster
+  // `members` of exits_ into mueller_ (16 per bin), element 0 of bin b set to power[b].
+  void SetIncidentFrame(const Vec3& dir, const Vec3& b1, const Vec3& b2);
+  void Depolarize(const Ray& r, Ray* child) const;
+  void ClusterMueller(const std::vector<size_t>& members, const double* power);
+  // The 2x2 Jones matrix (row-major) of fields e1, e2 along `dir`, in the Stokes frames of the
+  // incident light and of `dir`.
+  void JonesOf(const CVec3& e1, const CVec3& e2, const Vec3& dir, Complex* j) const;
   template <typename Emit>
   void Clusters(const std::vector<Exit>& list, const std::vector<double>& amps,
                 const std::vector<double>* fractions, Emit emit);
@@ -281,6 +304,12 @@ class RayTreeTracer {
   std::vector<Complex> phase_, half_, lagsum_, fft_, twiddle_;
   std::vector<double> dpath_;
   std::vector<int64_t> lag_;
+  // Polarimetric tasks: the incident Stokes frame's projections on the fields' basis,
+  // in_basis_[c][m] = x_c . b_m, the turned fallback horizontal, and ClusterMueller's buffers.
+  double in_basis_[2][2] = {{1.0, 0.0}, {0.0, 1.0}};
+  Vec3 horizontal_;
+  std::vector<double> mueller_;
+  std::vector<Complex> jones_, kron_;
 };
 
 }  // namespace gonio::worker

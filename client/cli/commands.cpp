@@ -26,6 +26,7 @@
 #include "gonio/proto/plan.h"
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
+#include "gonio/storage/query.h"
 #include "gonio/worker/coherence.h"
 #include "google/protobuf/util/json_util.h"
 #include "index_command.h"
@@ -150,6 +151,7 @@ struct Options {
   std::string db;
   double theta = 0, phi = 0;
   std::string in_dir, out_dir;
+  bool mueller = false;  // eval --mueller (issue 32)
   // plot
   internal::PlotFlags plot;
 };
@@ -563,6 +565,58 @@ absl::Status EvalRemote(const Options& o, const proto::Direction& in, const prot
   return absl::OkStatus();
 }
 
+// eval --mueller: the Mueller BRDF (4 x 4 per bin, 1/sr; storage/mueller.h's frames) through
+// BrdfQuery::EvaluateMueller.
+absl::Status EvalMueller(const Options& o, const storage::BrdfDatabase& db,
+                         const proto::Direction& in, const proto::Direction& out) {
+  absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> q =
+      storage::BrdfQuery::Create(db.sphere);
+  if (!q.ok()) return q.status();
+  if (!(*q)->polarimetric()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat(o.db,
+                     ": eval --mueller: the database holds no Mueller matrices (run it with "
+                     "--polarimetric)"));
+  }
+  const int bins = (*q)->bins();
+  std::vector<double> m(16 * size_t(bins));
+  if (absl::Status s =
+          (*q)->EvaluateMueller(in, DirectionFromAngles(out.theta_deg(), out.phi_deg()), m.data());
+      !s.ok()) {
+    return s;
+  }
+  const std::vector<double>& nm = (*q)->wavelength_nm();
+  if (o.json) {
+    std::vector<std::string> per_bin;
+    for (int b = 0; b < bins; ++b) {
+      std::vector<std::string> rows;
+      for (int i = 0; i < 4; ++i) {
+        rows.push_back(internal::JsonNumbers(
+            std::vector<double>(m.begin() + 16 * b + 4 * i, m.begin() + 16 * b + 4 * i + 4)));
+      }
+      per_bin.push_back(internal::JsonArray(rows));
+    }
+    std::printf("%s\n", JsonObject()
+                            .Numbers("wavelengths_nm", nm)
+                            .Raw("mueller", internal::JsonArray(per_bin))
+                            .str()
+                            .c_str());
+    return absl::OkStatus();
+  }
+  std::printf(
+      "%s: Mueller BRDF (1/sr) from (%g, %g) to (%g, %g) degrees, frames s/p of the "
+      "planes of incidence and exit\n",
+      db.material.name().c_str(), in.theta_deg(), in.phi_deg(), out.theta_deg(), out.phi_deg());
+  for (int b = 0; b < bins; ++b) {
+    std::printf("%7.1f nm", nm[size_t(b)]);
+    for (int k = 0; k < 16; ++k) {
+      std::printf("%s%11.4g", k % 4 == 0 && k > 0 ? "  |" : " ", m[16 * size_t(b) + size_t(k)]);
+    }
+    std::printf("\n");
+  }
+  return absl::OkStatus();
+}
+
 absl::Status CmdEval(const Options& o) {
   absl::StatusOr<proto::Direction> in = internal::ParseDirection("--in", o.in_dir);
   if (!in.ok()) return in.status();
@@ -571,9 +625,15 @@ absl::Status CmdEval(const Options& o) {
   if (o.db.empty() == o.job.empty()) {
     return absl::InvalidArgumentError("eval: give either a database file DB or --job ID");
   }
-  if (!o.job.empty()) return EvalRemote(o, *in, *out);
+  if (!o.job.empty()) {
+    if (o.mueller) {
+      return absl::UnimplementedError("eval --mueller: with a database file only (not --job)");
+    }
+    return EvalRemote(o, *in, *out);
+  }
   absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(o.db);
   if (!db.ok()) return db.status();
+  if (o.mueller) return EvalMueller(o, *db, *in, *out);
   absl::StatusOr<std::vector<double>> value = storage::EvaluateBrdf(db->sphere, *in, *out);
   if (!value.ok()) return value.status();
   const std::vector<double> nm(db->sphere.wavelength_nm().begin(),
@@ -773,6 +833,9 @@ int RunCommandLine(int argc, char** argv) {
   eval->add_option("--out", o.out_dir, "outgoing direction THETA,PHI (theta > 90: BTDF)")
       ->type_name("T,P")
       ->required();
+  eval->add_flag("--mueller", o.mueller,
+                 "the Mueller BRDF, 4x4 per bin (1/sr), of a database run with --polarimetric; "
+                 "--json prints `mueller` as [bins][4][4]");
   add_json(eval);
   eval->footer(
       "Examples:\n"

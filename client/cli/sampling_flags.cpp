@@ -90,6 +90,9 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
              "(the tracer before issue 9) -- about the same BRDF noise per ray at 3 to 20 "
              "times the cost")
           ->type_name("roulette|split");
+  cmd->add_flag("--polarimetric", f->polarimetric,
+                "records also store each cell's Mueller matrix per bin (4x4, frames s/p of the "
+                "planes of incidence and exit; `gonio eval --mueller`)");
 }
 
 absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
@@ -141,6 +144,7 @@ absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
     plan.set_surface_splits(!split);
     plan.set_platelet_splits(split ? 1 : 0);
   }
+  if (f.polarimetric) plan.set_polarimetric(true);
   // The coordinator checks again; this spares a round trip and names the flag's field.
   if (absl::Status s = proto::ValidatePlan(proto::WithDefaults(plan)); !s.ok()) return s;
   return plan;

@@ -29,6 +29,7 @@ struct SamplingFlags {
   std::string theta, phi, rays, wavelengths, seed;  // parsed here: CLI11 would wrap "-5" around
   std::string orientation;                          // "averaged" or "fixed"
   std::string branching;                            // "split" or "roulette"
+  bool polarimetric = false;                        // --polarimetric (issue 32)
   CLI::Option *theta_opt = nullptr, *phi_opt = nullptr, *rays_opt = nullptr,
               *wavelengths_opt = nullptr, *seed_opt = nullptr, *orientation_opt = nullptr,
               *branching_opt = nullptr;

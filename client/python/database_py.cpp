@@ -264,6 +264,37 @@ class Database {
     return out;
   }
 
+  // BrdfQuery::EvaluateMueller (issue 32), what `gonio eval --mueller --json` prints: shape
+  // (N, bins, 4, 4) in 1/sr, (bins, 4, 4) for one pair; frames of storage/mueller.h.
+  py::array_t<double> EvalMueller(const py::handle& wi_obj, const py::handle& wo_obj) const {
+    if (!query_->polarimetric()) {
+      ThrowStatus(absl::FailedPreconditionError(
+          "eval_mueller: the database holds no Mueller matrices (run it with --polarimetric)"));
+    }
+    const Directions wi = ParseDirections("wi", wi_obj), wo = ParseDirections("wo", wo_obj);
+    const size_t n = PairCount("wi", wi, "wo", wo);
+    const size_t bins = size_t(query_->bins());
+    const py::ssize_t b = py::ssize_t(bins);
+    py::array_t<double> out =
+        (wi.single && wo.single)
+            ? py::array_t<double>({b, py::ssize_t(4), py::ssize_t(4)})
+            : py::array_t<double>({py::ssize_t(n), b, py::ssize_t(4), py::ssize_t(4)});
+    double* value = out.mutable_data();
+    FirstError error;
+    const storage::BrdfQuery& q = *query_;
+    ParallelFor(n, [&](size_t i) {
+      absl::StatusOr<proto::Direction> in = IncidentOf(wi, i);
+      if (!in.ok()) return error.Record(i, in.status());
+      absl::StatusOr<Vec3> o = OutgoingOf(wo, i);
+      if (!o.ok()) return error.Record(i, o.status());
+      if (absl::Status s = q.EvaluateMueller(*in, *o, value + i * bins * 16); !s.ok()) {
+        error.Record(i, s);
+      }
+    });
+    error.RaiseIfAny("eval_mueller: pair");
+    return out;
+  }
+
   // The density in solid angle over wi with which Sample(wo, u) returns wi: the query looks out
   // from wo (reciprocity, paper 3.5), so this is BrdfQuery::Pdf(wo, wi).
   py::object Pdf(const py::handle& wi_obj, const py::handle& wo_obj) const {
@@ -417,6 +448,9 @@ other. The loops release the GIL and run on all cores.)")
            "`gonio albedo --json`")
       .def("eval", &Database::Eval, py::arg("wi"), py::arg("wo"),
            "BRDF/BTDF f(wi, wo) in 1/sr, shape (N, bins), as `gonio eval --in wi --out wo`")
+      .def("eval_mueller", &Database::EvalMueller, py::arg("wi"), py::arg("wo"),
+           "Mueller BRDF in 1/sr, shape (N, bins, 4, 4), as `gonio eval --mueller` (a database "
+           "run with --polarimetric)")
       .def("pdf", &Database::Pdf, py::arg("wi"), py::arg("wo"),
            "density in solid angle with which sample(wo, u) returns wi, shape (N,)")
       .def("sample", &Database::Sample, py::arg("wo"), py::arg("u"),

@@ -82,3 +82,9 @@ add_test(NAME OpticalConstantsBench.PearlRutileWithinThreeTimesPearl
          COMMAND optical_constants_bench --rays 1000 --repeats 3)
 set_tests_properties(OpticalConstantsBench.PearlRutileWithinThreeTimesPearl PROPERTIES
                      LABELS physics TIMEOUT 300)
+
+# Polarimetric records (issue 32): CPU and records' bytes against a plain run (<= 1.5x, <= 17x).
+#   cmake --build BUILD --target polarimetric_cost_bench && BUILD/bin/polarimetric_cost_bench
+add_executable(polarimetric_cost_bench polarimetric_cost_bench.cpp)
+target_link_libraries(polarimetric_cost_bench PRIVATE gonio::client gonio::worker gonio::storage
+                      gonio::proto SQLite::SQLite3 gonio::warnings)

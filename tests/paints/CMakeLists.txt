@@ -47,3 +47,7 @@ target_include_directories(paints_coated_systems_test PRIVATE ${PROJECT_SOURCE_D
 # Issue 28: the presets with real optical constants.
 gonio_test(paints_metal_presets_test LABEL physics SOURCES metal_presets_test.cpp
            LIBS gonio_paints_test_util)
+# Issue 32: a paint's polarimetric records (rough-top lobe polarized, body depolarized).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+gonio_test(paints_polarimetric_test LABEL physics SOURCES polarimetric_paint_test.cpp
+           LIBS gonio_paints_test_util Eigen3::Eigen)

@@ -40,3 +40,11 @@ target_include_directories(worker_dispersion_test PRIVATE ${PROJECT_SOURCE_DIR}/
 # Issue 28 item 4: metallic flakes.
 gonio_test(worker_flakes_test LABEL physics SOURCES flakes_test.cpp LIBS gonio::worker)
 target_include_directories(worker_flakes_test PRIVATE ${PROJECT_SOURCE_DIR}/worker)
+# Issue 32: polarimetric records (Mueller matrices) against closed forms.
+gonio_test(worker_mueller_trace_test LABEL physics SOURCES mueller_trace_test.cpp
+           LIBS gonio::worker)
+# Eigen (libeigen3-dev, which Ceres brings) for the Cloude criterion's eigenvalues.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+target_link_libraries(worker_mueller_trace_test PRIVATE Eigen3::Eigen)
+gonio_test(worker_mueller_query_test LABEL physics SOURCES mueller_query_test.cpp
+           LIBS gonio::worker Eigen3::Eigen)

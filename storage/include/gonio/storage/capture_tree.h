@@ -24,6 +24,9 @@ struct ExitSamples {
   std::vector<uint8_t> transmitted;
   std::vector<uint64_t> source;
   std::vector<double> power;
+  // Polarimetric samples only (empty otherwise): mueller[(i * bins + b) * 16 + k], exit i's
+  // Mueller matrix in bin b (storage/mueller.h), element 0 equal to power[i * bins + b].
+  std::vector<double> mueller;
   // Above 1: these are the exits of one ray (every source 0) standing for `repeat` rays, sources
   // 0 .. repeat - 1, with exactly these exits each: a translation-invariant task's, whose rays
   // all give the same exits (worker/tracer.cpp). BuildCaptureRecords counts them `repeat` times
@@ -33,6 +36,9 @@ struct ExitSamples {
 
   size_t size() const { return direction.size(); }
   void Add(const Vec3& dir, bool is_transmitted, uint64_t source_ray, const double* spectrum);
+  // The same with the exit's Mueller matrices (16 per bin): every exit of a set has them or none.
+  void Add(const Vec3& dir, bool is_transmitted, uint64_t source_ray, const double* spectrum,
+           const double* mueller16);
   // Keeps order (deterministic concatenation). Both must have the same `bins`; an empty
   // ExitSamples with bins == 0 takes other's.
   void Append(const ExitSamples& other);
@@ -104,7 +110,8 @@ SubdivisionOptions SubdivisionFromPlan(const proto::SamplingPlan& plan,
 // order and the frame. `incident_rays` is the number of rays cast (the denominator of eq. 8); zero
 // gives no records. ratio[b] = (sum of power) / incident_rays; variance[b] estimates Var(ratio)
 // with the incident rays as independent trials (consecutive exits of one source ray are added
-// first).
+// first). Samples with Mueller matrices give records with `mueller` and `mueller_variance` (the
+// same sums and variances, element by element); the tree is the same as without them.
 std::vector<proto::CellRecord> BuildCaptureRecords(const ExitSamples& samples,
                                                    uint64_t incident_rays,
                                                    const SubdivisionOptions& options,

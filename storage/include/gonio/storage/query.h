@@ -87,6 +87,24 @@ class BrdfQuery {
                                     double u2) const;
   absl::StatusOr<Albedo> AlbedoAt(const proto::Direction& in) const;
 
+  // Polarimetric databases (SamplingPlan.polarimetric, issue 32): whether every record holds its
+  // Mueller matrices.
+  bool polarimetric() const { return polarimetric_; }
+  // The Mueller BRDF of (in, out) per bin, 16 per bin (bin-major, row-major) into
+  // mueller[0 .. 16 bins()), 1/sr, in the Stokes frames of storage/mueller.h: s/p of the planes
+  // holding the normal and the incident light (travelling along -in) and the exiting light
+  // (along out). Element 00 is Evaluate's value; the others are the bracketing cells' normalised
+  // matrices (M / M00) mixed with the weights of each cell's share of that value (Evaluate's own
+  // interpolation), so the matrix is as continuous as the value and a positive combination of the
+  // stored ones (realizable when they are). FAILED_PRECONDITION for a database without Mueller
+  // matrices; otherwise the errors of Evaluate.
+  absl::Status EvaluateMueller(const proto::Direction& in, const Vec3& out, double* mueller) const;
+  // The same in frames of the caller's: x_in (normal to in) and x_out (normal to out) are the
+  // x axes of the incident and exiting Stokes frames (each right-handed with its propagation
+  // direction, -in and out), the matrix turned into them by Stokes rotations.
+  absl::Status EvaluateMueller(const Vec3& in, const Vec3& out, const Vec3& x_in, const Vec3& x_out,
+                               double* mueller) const;
+
   const proto::BrdfSphere& sphere() const { return sphere_; }
 
  private:
@@ -97,6 +115,7 @@ class BrdfQuery {
   proto::BrdfSphere sphere_;
   std::vector<double> wavelength_nm_;
   double min_theta_deg_ = 0, max_theta_deg_ = 0;
+  bool polarimetric_ = false;
 };
 
 // Theta and phi in degrees of a unit direction (phi in [0, 360); 0 at the poles).
