@@ -22,7 +22,7 @@ TEST(PolarimetricPaintTest, RoughTopLobeIsPolarizedNearBrewsterBodyIsDepolarized
   absl::StatusOr<proto::Material> m = Preset("paint-rough-1.5");
   ASSERT_TRUE(m.ok()) << m.status();
   const double theta = 52.0;
-  proto::SamplingPlan plan = OnePlan(theta, 6000, 8);
+  proto::SamplingPlan plan = OnePlan(theta, 20000, 8);
   plan.set_polarimetric(true);
   const double start = Now();
   absl::StatusOr<proto::CaptureTree> t = Trace(*m, plan);

@@ -32,5 +32,9 @@ gonio_test(storage_query_energy_test LABEL physics SOURCES query_energy_test.cpp
 gonio_test(storage_query_cli_test LABEL physics SOURCES query_cli_test.cpp
   LIBS gonio_client_test_util gonio::storage)
 add_dependencies(storage_query_cli_test gonio)
+# Issue 32: gonio run --polarimetric and gonio eval --mueller --json.
+gonio_test(storage_mueller_cli_test LABEL integration SOURCES mueller_cli_test.cpp
+  LIBS gonio_client_test_util)
+add_dependencies(storage_mueller_cli_test gonio)
 # Issue 9 item 3: the subdivision's significance test sees structure in hue alone.
 gonio_test(storage_colour_guard_test LABEL unit SOURCES colour_guard_test.cpp LIBS gonio::storage)
