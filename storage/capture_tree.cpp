@@ -21,9 +21,11 @@ void ExitSamples::Add(const Vec3& dir, bool is_transmitted, uint64_t source_ray,
 }
 
 void ExitSamples::Add(const Vec3& dir, bool is_transmitted, uint64_t source_ray,
-                      const double* spectrum, const double* mueller16) {
+                      const double* spectrum, const double* mueller16, bool binned) {
   Add(dir, is_transmitted, source_ray, spectrum);
-  mueller.insert(mueller.end(), mueller16, mueller16 + size_t(bins) * 16);
+  mueller_at.push_back(mueller.size());
+  mueller_binned.push_back(binned ? 1 : 0);
+  mueller.insert(mueller.end(), mueller16, mueller16 + (binned ? size_t(bins) * 16 : 16));
 }
 
 void ExitSamples::Expand() {
@@ -36,12 +38,12 @@ void ExitSamples::Expand() {
   out.source.reserve(n * repeat);
   out.power.reserve(n * repeat * bins);
   const bool polar = !mueller.empty();
-  if (polar) out.mueller.reserve(n * repeat * bins * 16);
+  if (polar) out.mueller.reserve(mueller.size() * repeat);
   for (uint64_t r = 0; r < repeat; ++r) {
     for (size_t i = 0; i < n; ++i) {
       if (polar) {
         out.Add(direction[i], transmitted[i] != 0, source[i] + r, &power[i * bins],
-                &mueller[i * bins * 16]);
+                &mueller[mueller_at[i]], mueller_binned[i] != 0);
       } else {
         out.Add(direction[i], transmitted[i] != 0, source[i] + r, &power[i * bins]);
       }
@@ -64,6 +66,10 @@ void ExitSamples::Append(const ExitSamples& other) {
   transmitted.insert(transmitted.end(), other.transmitted.begin(), other.transmitted.end());
   source.insert(source.end(), other.source.begin(), other.source.end());
   power.insert(power.end(), other.power.begin(), other.power.end());
+  const size_t base = mueller.size();
+  for (size_t at : other.mueller_at) mueller_at.push_back(base + at);
+  mueller_binned.insert(mueller_binned.end(), other.mueller_binned.begin(),
+                        other.mueller_binned.end());
   mueller.insert(mueller.end(), other.mueller.begin(), other.mueller.end());
 }
 
@@ -418,8 +424,16 @@ class TreeBuilder {
       const uint64_t src = s_.source[idx_[i]];
       std::fill(run.begin(), run.end(), 0.0);
       for (; i < hi && s_.source[idx_[i]] == src; ++i) {
-        const double* m = &s_.mueller[idx_[i] * n16];
-        for (size_t k = 0; k < n16; ++k) run[k] += m[k];
+        const size_t e = idx_[i];
+        const double* m = &s_.mueller[s_.mueller_at[e]];
+        if (s_.mueller_binned[e]) {
+          for (size_t k = 0; k < n16; ++k) run[k] += m[k];
+        } else {
+          const double* p = &s_.power[e * size_t(bins_)];
+          for (size_t b = 0; b < size_t(bins_); ++b) {
+            for (size_t k = 0; k < 16; ++k) run[16 * b + k] += p[b] * m[k];
+          }
+        }
       }
       for (size_t k = 0; k < n16; ++k) {
         sum[k] += weight_ * run[k];

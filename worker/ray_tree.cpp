@@ -1242,8 +1242,8 @@ void RayTreeTracer::SumCoherently(uint64_t ray_index) {
            h.dir.z};
     }
     if (t_.polarimetric) {
-      ClusterMueller(members_, power.data());
-      out_->samples.Add(d, transmitted, ray_index, power.data(), mueller_.data());
+      const bool binned = ClusterMueller(members_, power.data());
+      out_->samples.Add(d, transmitted, ray_index, power.data(), mueller_.data(), binned);
     } else {
       out_->samples.Add(d, transmitted, ray_index, power.data());
     }

@@ -263,10 +263,11 @@ class RayTreeTracer {
   // Polarimetric tasks (ray_tree_polar.cpp): the incident ray's Stokes frame and field basis
   // (b1, b2, its two fields' directions); the first row of `r`'s Mueller matrix into `child`
   // as it meets a depolarizer; and the bin-averaged Mueller matrices of the coherent cluster
-  // `members` of exits_ into mueller_ (16 per bin), element 0 of bin b set to power[b].
+  // `members` of exits_ into mueller_: 16 per bin, element 0 of bin b set to power[b], and true;
+  // or for a lone exit one matrix normalised by its M00 (bin b's is power[b] times it), false.
   void SetIncidentFrame(const Vec3& dir, const Vec3& b1, const Vec3& b2);
   void Depolarize(const Ray& r, Ray* child) const;
-  void ClusterMueller(const std::vector<size_t>& members, const double* power);
+  bool ClusterMueller(const std::vector<size_t>& members, const double* power);
   // The 2x2 Jones matrix (row-major) of fields e1, e2 along `dir`, in the Stokes frames of the
   // incident light and of `dir`.
   void JonesOf(const CVec3& e1, const CVec3& e2, const Vec3& dir, Complex* j) const;

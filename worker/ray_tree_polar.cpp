@@ -49,10 +49,9 @@ void RayTreeTracer::Depolarize(const Ray& r, Ray* child) const {
   for (int k = 0; k < 4; ++k) child->row[k] = p > 0.0 ? m[k] / p : (k == 0 ? 1.0 : 0.0);
 }
 
-void RayTreeTracer::ClusterMueller(const std::vector<size_t>& members, const double* power) {
+bool RayTreeTracer::ClusterMueller(const std::vector<size_t>& members, const double* power) {
   const size_t nm = members.size();
   const size_t bins = size_t(bins_);
-  mueller_.assign(16 * bins, 0.0);
   const Exit& head = exits_[members[0]];
   jones_.resize(4 * nm);
   for (size_t jj = 0; jj < nm; ++jj) {
@@ -60,13 +59,23 @@ void RayTreeTracer::ClusterMueller(const std::vector<size_t>& members, const dou
     JonesOf(e.e1, e.e2, head.dir, &jones_[4 * jj]);
   }
   if (nm == 1) {
-    // A lone exit: one Mueller matrix, scaled per bin by its amplitude's square.
-    const storage::Mueller m = storage::MuellerFromJones(&jones_[0]);
-    const double* a = &exit_amp_[members[0] * bins];
-    for (size_t b = 0; b < bins; ++b) {
-      for (int k = 0; k < 16; ++k) mueller_[16 * b + k] = a[b] * a[b] * m[k];
+    // A lone exit: one Mueller matrix, the same in every bin up to its amplitude's square, kept
+    // once, normalised (ExitSamples::mueller_binned false).
+    storage::Mueller m = storage::MuellerFromJones(&jones_[0]);
+    if (head.depolarized) {
+      for (int i = 0; i < 4; ++i) {
+        const double col = m[4 * i];
+        for (int l = 0; l < 4; ++l) m[4 * i + l] = col * head.row[l];
+      }
     }
-  } else {
+    const double m00 = m[0];
+    mueller_.assign(16, 0.0);
+    for (int k = 0; k < 16; ++k) mueller_[k] = m00 > 0 ? m[k] / m00 : 0.0;
+    mueller_[0] = 1.0;
+    return false;
+  }
+  mueller_.assign(16 * bins, 0.0);
+  {
     kron_.assign(16 * bins, Complex(0.0, 0.0));
     Complex pair[16];
     for (size_t jj = 0; jj < nm; ++jj) {
@@ -110,6 +119,7 @@ void RayTreeTracer::ClusterMueller(const std::vector<size_t>& members, const dou
     }
     m[0] = power[b];  // the power's own sum (equal to rounding): M00 is the power
   }
+  return true;
 }
 
 }  // namespace gonio::worker

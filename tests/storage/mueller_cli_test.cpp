@@ -1,7 +1,8 @@
 // `gonio run --polarimetric` and `gonio eval --mueller --json` (issue 32): the thin film of Figure
 // 9 at 45 degrees, through the real binary and its database. `mueller` is [bins][4][4] in 1/sr,
 // its element 00 equal to `gonio eval`'s value, the symmetries of a film's matrix (a diattenuator
-// and a retarder, r_s conj(r_p) per bin) read back from the file's mueller table; a plain run's database has no mueller table and eval --mueller refuses it, naming why.
+// and a retarder, r_s conj(r_p) per bin) read back from the file's mueller table; a plain run's
+// database has no mueller table and eval --mueller refuses it, naming why.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -49,8 +50,7 @@ TEST(MuellerCliTest, EvalMuellerPrintsBinsByFourByFour) {
     EXPECT_NEAR(rows[2][2], rows[3][3], 1e-9 * m00);
     EXPECT_NEAR(rows[2][3], -rows[3][2], 1e-9 * m00);
     EXPECT_NEAR(rows[0][1], rows[1][0], 1e-9 * m00);
-    const double norm =
-        rows[0][1] * rows[0][1] + rows[2][2] * rows[2][2] + rows[2][3] * rows[2][3];
+    const double norm = rows[0][1] * rows[0][1] + rows[2][2] * rows[2][2] + rows[2][3] * rows[2][3];
     EXPECT_LE(norm, m00 * m00 * (1 + 1e-12)) << b;
     EXPECT_GE(norm, 0.99 * m00 * m00) << b;
     max_m23 = std::max(max_m23, std::abs(rows[2][3] / m00));

@@ -24,9 +24,13 @@ struct ExitSamples {
   std::vector<uint8_t> transmitted;
   std::vector<uint64_t> source;
   std::vector<double> power;
-  // Polarimetric samples only (empty otherwise): mueller[(i * bins + b) * 16 + k], exit i's
-  // Mueller matrix in bin b (storage/mueller.h), element 0 equal to power[i * bins + b].
+  // Polarimetric samples only (all empty otherwise): exit i's Mueller matrices (storage/mueller.h)
+  // start at mueller[mueller_at[i]]: with mueller_binned[i], 16 per bin (bin-major, element 0 of
+  // bin b equal to power[i * bins + b]); without, one matrix normalised by its M00, the same in
+  // every bin (bin b's is power[i * bins + b] times it) -- a lone exit's, 1/bins of the memory.
   std::vector<double> mueller;
+  std::vector<size_t> mueller_at;
+  std::vector<uint8_t> mueller_binned;
   // Above 1: these are the exits of one ray (every source 0) standing for `repeat` rays, sources
   // 0 .. repeat - 1, with exactly these exits each: a translation-invariant task's, whose rays
   // all give the same exits (worker/tracer.cpp). BuildCaptureRecords counts them `repeat` times
@@ -36,9 +40,10 @@ struct ExitSamples {
 
   size_t size() const { return direction.size(); }
   void Add(const Vec3& dir, bool is_transmitted, uint64_t source_ray, const double* spectrum);
-  // The same with the exit's Mueller matrices (16 per bin): every exit of a set has them or none.
+  // The same with the exit's Mueller matrices (16 per bin when `binned`, else 16 normalised):
+  // every exit of a set has them or none.
   void Add(const Vec3& dir, bool is_transmitted, uint64_t source_ray, const double* spectrum,
-           const double* mueller16);
+           const double* mueller16, bool binned);
   // Keeps order (deterministic concatenation). Both must have the same `bins`; an empty
   // ExitSamples with bins == 0 takes other's.
   void Append(const ExitSamples& other);
