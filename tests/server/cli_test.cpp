@@ -34,6 +34,15 @@ TEST(ServerCliTest, HelpAndVersion) {
       EXPECT_THAT(
           help, HasSubstr(std::string(binary) == "gonio-worker" ? "--coordinator" : "--data-dir"));
       EXPECT_EQ(p.Wait(), 0);
+      if (std::string(binary) == "gonio-coordinator") {
+        // Issue 30, first day: every listening flag says that port 0 picks a free port.
+        for (const char* flag : {"--listen ", "--metrics-listen ", "--http-listen "}) {
+          const size_t at = help.find(std::string("  ") + flag);
+          ASSERT_NE(at, std::string::npos) << flag << "\n" << help;
+          EXPECT_THAT(help.substr(at, help.find("\n  -", at + 3) - at), HasSubstr("port 0 picks"))
+              << flag;
+        }
+      }
     }
   }
   testing::Subprocess missing({kBin + "/gonio-coordinator", "--listen", "127.0.0.1:0"});
