@@ -252,12 +252,73 @@ void CameraRay(const Camera& camera, int width, int height, double x, double y, 
   *direction = Normalize(forward + right * sx + up * sy);
 }
 
+std::vector<bool> LitPixels(const std::vector<double>& y) {
+  double sum = 0;
+  size_t positive = 0;
+  for (double v : y) {
+    if (v > 0) sum += v, ++positive;
+  }
+  const double floor = positive > 0 ? kLitFraction * sum / double(positive) : 0.0;
+  std::vector<bool> lit(y.size());
+  for (size_t p = 0; p < y.size(); ++p) lit[p] = positive > 0 && y[p] > floor;
+  return lit;
+}
+
+double Speckle(const std::vector<double>& y, int width, int height) {
+  const std::vector<bool> lit = LitPixels(y);
+  double dev = 0, sum = 0;
+  size_t count = 0;
+  double window[9];
+  for (int r = 1; r + 1 < height; ++r) {
+    for (int c = 1; c + 1 < width; ++c) {
+      const size_t p = size_t(r) * width + c;
+      if (!lit[p]) continue;
+      int k = 0;
+      for (int dr = -1; dr <= 1; ++dr) {
+        for (int dc = -1; dc <= 1; ++dc) window[k++] = y[size_t(r + dr) * width + c + dc];
+      }
+      std::nth_element(window, window + 4, window + 9);
+      dev += std::abs(y[p] - window[4]);
+      sum += y[p];
+      ++count;
+    }
+  }
+  return sum > 0 ? dev / sum : 0.0;
+}
+
+namespace {
+std::vector<double> LuminanceOf(const RenderedImage& img) {
+  std::vector<double> y(size_t(img.width) * img.height);
+  for (size_t p = 0; p < y.size(); ++p) y[p] = img.xyz[3 * p + 1];
+  return y;
+}
+}  // namespace
+
+double Speckle(const RenderedImage& img) {
+  return Speckle(LuminanceOf(img), img.width, img.height);
+}
+
+double NoiseEstimate(const RenderedImage& img) {
+  const std::vector<double> y = LuminanceOf(img);
+  const std::vector<bool> lit = LitPixels(y);
+  double se = 0, sum = 0;
+  for (size_t p = 0; p < y.size(); ++p) {
+    if (!lit[p]) continue;
+    se += std::sqrt(img.y_variance[p]);
+    sum += y[p];
+  }
+  return sum > 0 ? se / sum : 0.0;
+}
+
 absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& opt) {
   if (opt.width <= 0 || opt.height <= 0) {
     return absl::InvalidArgumentError(
         absl::StrCat("size: must be at least 1x1, got ", opt.width, "x", opt.height));
   }
   if (opt.spp <= 0) return absl::InvalidArgumentError(absl::StrCat("spp: must be at least 1"));
+  if (opt.noise_target < 0 || !std::isfinite(opt.noise_target)) {
+    return absl::InvalidArgumentError("noise target: must be a positive number (e.g. 0.02)");
+  }
   if (absl::Status s = scene.Validate(); !s.ok()) return s;
   absl::StatusOr<std::vector<client::Xyz>> weights = client::XyzWeightsD65(scene.bins);
   if (!weights.ok()) return weights.status();
@@ -265,6 +326,9 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
   if (!accel.ok()) return accel.status();
 
   const auto start = std::chrono::steady_clock::now();
+  auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
   const int bins = int(scene.bins.size());
   Tracer tracer{scene, **accel, opt, LightTable(scene), bins, 1e-5};
   RenderedImage img;
@@ -273,58 +337,151 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
   img.xyz.assign(3 * pixels, 0.0);
   img.rgb.assign(3 * pixels, 0.0f);
   img.y_variance.assign(pixels, 0.0);
+  img.object.assign(pixels, -1);
+  img.spp.assign(pixels, 0);
+  // Per pixel: its random stream (kept across passes, so the image depends on the seed and the
+  // passes' sample counts, never on the threads), sums of XYZ, of Y^2, and the next pass's paths.
+  std::vector<Rng> rngs;
+  rngs.reserve(pixels);
+  for (size_t p = 0; p < pixels; ++p) rngs.emplace_back(opt.seed, p);
+  std::vector<double> y_sq(pixels, 0.0);
+  std::vector<int> add(pixels, opt.spp);
   std::atomic<uint64_t> segments{0}, shadows{0};
-  std::atomic<int> rows_done{0};
   std::mutex progress_mu;
-
-  auto render_rows = [&](const tbb::blocked_range<int>& rows) {
-    std::vector<double> L(bins);
-    uint64_t seg = 0, sh = 0;
-    for (int y = rows.begin(); y < rows.end(); ++y) {
-      for (int x = 0; x < opt.width; ++x) {
-        const size_t p = size_t(y) * opt.width + x;
-        Rng rng(opt.seed, p);
-        double sum[3] = {0, 0, 0}, y_sum = 0, y_sq = 0;
-        for (int s = 0; s < opt.spp; ++s) {
-          std::fill(L.begin(), L.end(), 0.0);
-          Vec3 o, d;
-          CameraRay(scene.camera, opt.width, opt.height, x + rng.Uniform(), y + rng.Uniform(), &o,
-                    &d);
-          tracer.Trace(o, d, rng, L.data(), &seg, &sh);
-          double X = 0, Y = 0, Z = 0;
-          for (int b = 0; b < bins; ++b) {
-            X += L[b] * (*weights)[b].x;
-            Y += L[b] * (*weights)[b].y;
-            Z += L[b] * (*weights)[b].z;
-          }
-          sum[0] += X, sum[1] += Y, sum[2] += Z;
-          y_sum += Y, y_sq += Y * Y;
-        }
-        const double n = opt.spp;
-        const client::Xyz xyz{sum[0] / n, sum[1] / n, sum[2] / n};
-        img.xyz[3 * p] = xyz.x, img.xyz[3 * p + 1] = xyz.y, img.xyz[3 * p + 2] = xyz.z;
-        const client::Rgb rgb = client::XyzToLinearSrgb(xyz);
-        img.rgb[3 * p] = float(rgb.r), img.rgb[3 * p + 1] = float(rgb.g);
-        img.rgb[3 * p + 2] = float(rgb.b);
-        const double mean = y_sum / n;
-        img.y_variance[p] = n > 1 ? std::max(0.0, (y_sq - n * mean * mean) / (n - 1)) / n : 0.0;
-      }
-      const int done = ++rows_done;
-      if (opt.progress) {
-        std::lock_guard<std::mutex> lock(progress_mu);
-        opt.progress(done, opt.height);
-      }
-    }
-    segments += seg;
-    shadows += sh;
-  };
   const int threads = opt.threads > 0 ? opt.threads : tbb::this_task_arena::max_concurrency();
   tbb::task_arena arena(threads);
-  arena.execute([&] { tbb::parallel_for(tbb::blocked_range<int>(0, opt.height, 1), render_rows); });
-  img.paths = uint64_t(pixels) * uint64_t(opt.spp);
+
+  // The object each pixel's centre sees, for per-object statistics (the gallery's CIELAB).
+  arena.execute([&] {
+    tbb::parallel_for(
+        tbb::blocked_range<int>(0, opt.height, 1), [&](const tbb::blocked_range<int>& rows) {
+          for (int y = rows.begin(); y < rows.end(); ++y) {
+            for (int x = 0; x < opt.width; ++x) {
+              Vec3 o, d;
+              CameraRay(scene.camera, opt.width, opt.height, x + 0.5, y + 0.5, &o, &d);
+              Hit h;
+              if ((*accel)->Intersect(o, d, 1e-5, INFINITY, &h) && h.light < 0) {
+                img.object[size_t(y) * opt.width + x] = h.object;
+              }
+            }
+          }
+        });
+  });
+
+  std::vector<double> sums(3 * pixels, 0.0);
+  uint64_t paths = 0;
+  for (int pass = 1;; ++pass) {
+    std::atomic<int> rows_done{0};
+    auto render_rows = [&](const tbb::blocked_range<int>& rows) {
+      std::vector<double> L(bins);
+      uint64_t seg = 0, sh = 0;
+      for (int y = rows.begin(); y < rows.end(); ++y) {
+        for (int x = 0; x < opt.width; ++x) {
+          const size_t p = size_t(y) * opt.width + x;
+          Rng& rng = rngs[p];
+          for (int s = 0; s < add[p]; ++s) {
+            std::fill(L.begin(), L.end(), 0.0);
+            Vec3 o, d;
+            CameraRay(scene.camera, opt.width, opt.height, x + rng.Uniform(), y + rng.Uniform(), &o,
+                      &d);
+            tracer.Trace(o, d, rng, L.data(), &seg, &sh);
+            double X = 0, Y = 0, Z = 0;
+            for (int b = 0; b < bins; ++b) {
+              X += L[b] * (*weights)[b].x;
+              Y += L[b] * (*weights)[b].y;
+              Z += L[b] * (*weights)[b].z;
+            }
+            sums[3 * p] += X, sums[3 * p + 1] += Y, sums[3 * p + 2] += Z;
+            y_sq[p] += Y * Y;
+          }
+          img.spp[p] += uint32_t(add[p]);
+          const double n = img.spp[p];
+          if (n == 0) continue;
+          const client::Xyz xyz{sums[3 * p] / n, sums[3 * p + 1] / n, sums[3 * p + 2] / n};
+          img.xyz[3 * p] = xyz.x, img.xyz[3 * p + 1] = xyz.y, img.xyz[3 * p + 2] = xyz.z;
+          const client::Rgb rgb = client::XyzToLinearSrgb(xyz);
+          img.rgb[3 * p] = float(rgb.r), img.rgb[3 * p + 1] = float(rgb.g);
+          img.rgb[3 * p + 2] = float(rgb.b);
+          const double mean = xyz.y;
+          img.y_variance[p] =
+              n > 1 ? std::max(0.0, (y_sq[p] - n * mean * mean) / (n - 1)) / n : 0.0;
+        }
+        const int done = ++rows_done;
+        if (opt.progress) {
+          std::lock_guard<std::mutex> lock(progress_mu);
+          opt.progress(done, opt.height);
+        }
+      }
+      segments += seg;
+      shadows += sh;
+    };
+    const double pass_start = elapsed();
+    uint64_t pass_paths = 0;
+    for (int a : add) pass_paths += uint64_t(a);
+    arena.execute(
+        [&] { tbb::parallel_for(tbb::blocked_range<int>(0, opt.height, 1), render_rows); });
+    paths += pass_paths;
+    img.passes = pass;
+    img.noise = NoiseEstimate(img);
+    if (opt.noise_target == 0) break;
+    img.reached_target = img.noise <= opt.noise_target;
+
+    // The next pass. The lit pixels' sum of standard errors must come down to
+    // S = target * (their sum of Y); n_p = c sigma_p^(2/3) with c = (sum sigma^(2/3) / S)^2
+    // minimises the total paths for it (Lagrange), sigma_p the per-path standard deviation. A
+    // pixel's sigma from few paths misses rare bright paths, so it is at least the mean of its
+    // 3x3 neighbourhood's.
+    const std::vector<double> yv = LuminanceOf(img);
+    const std::vector<bool> lit = LitPixels(yv);
+    std::vector<double> sigma(pixels, 0.0);
+    for (size_t p = 0; p < pixels; ++p) sigma[p] = std::sqrt(img.y_variance[p] * img.spp[p]);
+    double s23 = 0, y_lit = 0;
+    std::vector<double> reg(pixels, 0.0);
+    for (int y = 0; y < opt.height; ++y) {
+      for (int x = 0; x < opt.width; ++x) {
+        const size_t p = size_t(y) * opt.width + x;
+        if (!lit[p]) continue;
+        double nb = 0;
+        int k = 0;
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int yy = y + dy, xx = x + dx;
+            if (yy < 0 || xx < 0 || yy >= opt.height || xx >= opt.width) continue;
+            nb += sigma[size_t(yy) * opt.width + xx], ++k;
+          }
+        }
+        reg[p] = std::max(sigma[p], nb / k);
+        s23 += std::cbrt(reg[p] * reg[p]);
+        y_lit += yv[p];
+      }
+    }
+    const double S = opt.noise_target * y_lit;
+    const double c = S > 0 ? (s23 / S) * (s23 / S) : 0.0;
+    uint64_t planned_left = 0;
+    bool any = false;
+    for (size_t p = 0; p < pixels; ++p) {
+      add[p] = 0;
+      if (!lit[p]) continue;
+      const double want = std::min<double>(opt.max_spp, 1.1 * c * std::cbrt(reg[p] * reg[p]));
+      if (want <= img.spp[p]) continue;
+      planned_left += uint64_t(want - img.spp[p]);
+      // At most four times what the pixel has, so sigma is re-estimated on the way.
+      add[p] = int(std::min<double>(want - img.spp[p], 3.0 * img.spp[p]) + 0.999);
+      any |= add[p] > 0;
+    }
+    const double per_path = pass_paths > 0 ? (elapsed() - pass_start) / double(pass_paths) : 0.0;
+    const bool out_of_time = opt.max_seconds > 0 && elapsed() >= opt.max_seconds;
+    const bool stop = img.reached_target || !any || out_of_time;
+    if (opt.pass_report) {
+      opt.pass_report({pass, double(paths) / double(pixels), img.noise, elapsed(),
+                       stop ? 0.0 : per_path * double(planned_left)});
+    }
+    if (stop) break;
+  }
+  img.paths = paths;
   img.segments = segments;
   img.shadow_rays = shadows;
-  img.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  img.seconds = elapsed();
   return img;
 }
 

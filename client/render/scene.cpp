@@ -72,6 +72,16 @@ void EnvironmentRadiance(const Environment& env, const std::vector<proto::Wavele
       }
       return;
     }
+    case Environment::Kind::kStudio: {
+      // A photographer's studio, spectrally neutral so that it adds no colour of its own: a
+      // large soft light overhead (1 at the zenith, falling as cos^2 to 0.12 at the horizon)
+      // over a dark grey surround (0.12) and ground (0.06). A lustrous surface shows the
+      // overhead light as a broad sheen and its body colour against the dark sides.
+      const double z = d.z;
+      const double v = z >= 0 ? 0.12 + 0.88 * z * z : 0.06;
+      std::fill(out, out + n, env.scale * v);
+      return;
+    }
     case Environment::Kind::kPattern: {
       // A checkerboard of 15-degree cells in (theta, phi): white cells between coloured ones
       // (red, green, blue dyes), with a dark band every fourth row, so what a lens does to the

@@ -238,15 +238,22 @@ Scene Figure6Layout(const std::vector<std::shared_ptr<const Bsdf>>& materials,
   Scene s;
   s.bins = bins;
   s.materials = materials;
+  // The paper's Figure 6 (section 4): four tori, apart so that none shadows or reflects
+  // another, lit by one four-paned window in a dark room. The window is the only light: a
+  // smooth top shows the body colour with a sharp image of the window, a rough one spreads the
+  // window's white light over the body colour (issue 30: a grey surround and overlapping tori
+  // hid that).
   const Vec3 centre(0, 0, 1.4);
   for (int k = 0; k < int(materials.size()) && k < 4; ++k) {
-    const double x = (k % 2 == 0) ? -1.2 : 1.2, z = (k < 2) ? 2.1 : 0.7;
+    const double x = (k % 2 == 0) ? -1.3 : 1.3, z = (k < 2) ? 2.45 : 0.35;
     s.objects.push_back(MeshObject(TorusMesh({x, 0, z}, {0, -1, 1.1}, 0.72, 0.3, 96, 48), k));
   }
-  s.camera = {{0, -8.5, 2.2}, centre, {0, 0, 1}, 24};
-  s.lights = WindowLight({-2.2, -5.5, 5.5}, centre, 3.0, 3.0, 0.2, Flat(bins, 1.0));
+  s.camera = {{0, -8.5, 1.4}, centre, {0, 0, 1}, 30};
+  // The window far away (behind and above the camera, 9 units wide at 22 units) so that every
+  // torus sees it from nearly the same direction and at the same size: the four differ by their
+  // material, not by where they stand.
+  s.lights = WindowLight({-7.5, -19.5, 9.2}, centre, 9.0, 9.0, 0.6, Flat(bins, 1.0));
   NormaliseLights(&s.lights, centre);
-  s.environment = {Environment::Kind::kUniform, 0.06};
   return s;
 }
 
@@ -274,15 +281,20 @@ Scene Figure9Layout(const std::vector<std::shared_ptr<const Bsdf>>& materials,
 
 Scene TeapotLayout(std::shared_ptr<const Bsdf> material,
                    const std::vector<proto::WavelengthBin>& bins) {
+  // A neutral studio (issue 30: the blue sky tinted the pot and the floor).
   absl::StatusOr<Scene> s =
-      BuildStandardScene({"teapot", "window", "sky"}, std::move(material), bins);
+      BuildStandardScene({"teapot", "window", "none"}, std::move(material), bins);
+  s->environment = {Environment::Kind::kStudio, 0.6};
   return *std::move(s);  // the names are known
 }
 
 Scene PearlLayout(std::shared_ptr<const Bsdf> material,
                   const std::vector<proto::WavelengthBin>& bins) {
+  // A neutral studio that shows luster: the overhead soft light as a broad sheen, the window as
+  // the highlight, the grey floor neutral.
   absl::StatusOr<Scene> s =
-      BuildStandardScene({"sphere", "window", "sky"}, std::move(material), bins);
+      BuildStandardScene({"sphere", "window", "none"}, std::move(material), bins);
+  s->environment = {Environment::Kind::kStudio, 0.8};
   return *std::move(s);
 }
 

@@ -22,15 +22,35 @@ enum class Strategy {
   kBsdfOnly,   // emission reached only by BSDF-sampled rays
 };
 
+// What a noise-targeted render reports after each pass (RenderOptions::pass_report).
+struct PassReport {
+  int pass = 0;             // 1 for the first pass
+  double mean_spp = 0;      // paths per pixel so far, averaged over the image
+  double noise = 0;         // NoiseEstimate after this pass
+  double seconds = 0;       // since the render started
+  double seconds_left = 0;  // estimated time to reach the target (0 once reached or stopped)
+};
+
 struct RenderOptions {
   int width = 320, height = 240;
-  int spp = 16;  // paths per pixel
+  int spp = 16;  // paths per pixel (with noise_target: the first pass's)
   uint64_t seed = 1;
   Strategy strategy = Strategy::kMis;
   int max_depth = 8;  // surface interactions per path; Russian roulette from the fourth
   int threads = 0;    // 0: all cores (TBB)
   // Called from worker threads (serialised by the renderer) as rows finish; may be empty.
+  // With noise_target it is called again for every pass.
   std::function<void(int rows_done, int rows_total)> progress;
+  // A quality target instead of a sample count (issue 30): when > 0, render in passes until
+  // NoiseEstimate is at most noise_target, each pass giving paths only to the lit pixels whose
+  // own standard error still counts (n_p proportional to sigma_p^(2/3), which minimises the
+  // paths spent for a given sum of standard errors). Stops early at max_spp per pixel or after
+  // max_seconds (0: no limit); RenderedImage::reached_target says which.
+  double noise_target = 0;
+  int max_spp = 8192;
+  double max_seconds = 0;
+  // Called from the calling thread after each pass of a noise-targeted render; may be empty.
+  std::function<void(const PassReport&)> pass_report;
 };
 
 struct RenderedImage {
@@ -40,8 +60,15 @@ struct RenderedImage {
   std::vector<float> rgb;
   // Per pixel: the variance of the pixel's mean Y (sample variance / spp), for noise tests.
   std::vector<double> y_variance;
-  uint64_t paths = 0;     // path samples traced
-  uint64_t segments = 0;  // closest-hit rays cast (camera and bounce rays)
+  // Per pixel: the index into Scene::objects that the ray through the pixel's centre hits
+  // first, -1 for none (environment) or a light; and the paths the pixel received.
+  std::vector<int> object;
+  std::vector<uint32_t> spp;
+  double noise = 0;  // NoiseEstimate of the result
+  int passes = 1;
+  bool reached_target = false;  // noise <= noise_target (with a target)
+  uint64_t paths = 0;           // path samples traced
+  uint64_t segments = 0;        // closest-hit rays cast (camera and bounce rays)
   uint64_t shadow_rays = 0;
   double seconds = 0;
 };
@@ -49,6 +76,21 @@ struct RenderedImage {
 // Renders `scene` (validated first: INVALID_ARGUMENT as Scene::Validate, or for a zero size
 // or spp).
 absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& options);
+
+// The pixels the image quality measures count: Y above kLitFraction of the mean of the
+// image's positive Y (a dark surround and an unlit background do not dilute the measure).
+inline constexpr double kLitFraction = 0.05;
+std::vector<bool> LitPixels(const std::vector<double>& y);
+
+// Speckle (issue 30): mean |Y - (3x3 median of Y)| / mean Y over the lit pixels away from the
+// border. Image structure contributes too (edges, highlights): a clean render of the gallery's
+// figures measures about 0.01-0.02. `y` holds width x height values, rows top to bottom.
+double Speckle(const std::vector<double>& y, int width, int height);
+// The same of a rendering's Y.
+double Speckle(const RenderedImage& image);
+// Monte Carlo noise alone: mean over the lit pixels of the standard error of the pixel's Y
+// (sqrt(y_variance)) divided by their mean Y.
+double NoiseEstimate(const RenderedImage& image);
 
 // The camera ray through image position (x, y) in pixels (0, 0 the top-left corner), unit
 // direction, for tests that compare pixels against closed forms.

@@ -52,6 +52,7 @@ struct Environment {
     kUniform,  // `scale` in every direction and bin
     kSky,      // a bluish zenith over a white horizon, a dark ground below it
     kPattern,  // a procedural coloured checkerboard with stripes (to look through lenses)
+    kStudio,   // neutral (flat spectrum) grey: a bright overhead, a dim horizon and ground
   };
   Kind kind = Kind::kNone;
   double scale = 1.0;

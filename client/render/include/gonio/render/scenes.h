@@ -54,10 +54,11 @@ const std::vector<std::string>& StandardSceneNames();
 inline constexpr double kNeededMaxTheta = 60.0;
 absl::Status CheckIncidentCoverage(const storage::BrdfQuery& query, const std::string& what);
 
-// The paper's layouts. Figures 6 and 7: 2 x 2 tori (materials in reading order) under one
-// four-paned window. Figure 9: 2 x 4 spheres under two windows. Figure 12: a teapot. Figure 13:
-// a sphere (the pearl). Figure 8: a pair of lenses in front of a procedural patterned
-// environment, so that their transmission shows what is behind them.
+// The paper's layouts. Figures 6 and 7: 2 x 2 tori apart (materials in reading order) under one
+// distant four-paned window in a dark room. Figure 9: 2 x 4 spheres under two windows. Figure
+// 12: a teapot, Figure 13: a sphere (the pearl), each on a grey floor in a neutral studio
+// (Environment::kStudio) with a window. Figure 8: a pair of lenses in front of a procedural
+// patterned environment, so that their transmission shows what is behind them.
 Scene Figure6Layout(const std::vector<std::shared_ptr<const Bsdf>>& materials,
                     const std::vector<proto::WavelengthBin>& bins);
 Scene Figure9Layout(const std::vector<std::shared_ptr<const Bsdf>>& materials,
