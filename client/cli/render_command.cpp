@@ -3,11 +3,13 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
 
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
@@ -126,7 +128,8 @@ struct RenderFlags {
   std::string scene = "sphere", light = "window", env = "none", size = "320x240", out;
   int spp = 16, threads = 0;
   uint64_t seed = 1;
-  double exposure = 0;
+  double exposure = 0, noise = 0;
+  int max_spp = 8192;
   bool quiet = false;
 };
 
@@ -138,6 +141,14 @@ absl::Status RunRender(const RenderFlags& f) {
   render::RenderOptions opt;
   if (absl::Status s = ParseSize(f.size, &opt.width, &opt.height); !s.ok()) return s;
   if (f.spp < 1) return absl::InvalidArgumentError(absl::StrCat("--spp: must be at least 1"));
+  if (f.noise < 0 || !std::isfinite(f.noise) || f.noise >= 1) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--noise: must be a fraction between 0 and 1 (e.g. 0.02 for 2%), got ", f.noise));
+  }
+  if (f.max_spp < f.spp) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--max-spp: must be at least --spp (", f.spp, "), got ", f.max_spp));
+  }
   if (!render::IsImagePath(f.out)) {
     return absl::InvalidArgumentError(
         absl::StrCat("-o: '", f.out, "' must end in .png, .exr or .pfm"));
@@ -163,14 +174,33 @@ absl::Status RunRender(const RenderFlags& f) {
   opt.spp = f.spp;
   opt.seed = f.seed;
   opt.threads = f.threads;
-  if (!f.quiet) opt.progress = RenderProgress("render");
+  opt.noise_target = f.noise;
+  opt.max_spp = f.max_spp;
+  // A PNG clips at Y = 2^-exposure; EXR and PFM keep everything.
+  const bool png = absl::EndsWithIgnoreCase(f.out, ".png");
+  opt.display_white = png ? std::exp2(-f.exposure) : 0.0;
+  if (!f.quiet) {
+    opt.progress = RenderProgress("render");
+    opt.pass_report = [&f](const render::PassReport& r) {
+      std::fprintf(stderr, "render: pass %d: %.1f paths per pixel, noise %.2f%% (target %.2f%%)",
+                   r.pass, r.mean_spp, 100 * r.noise, 100 * f.noise);
+      if (r.seconds_left > 0) std::fprintf(stderr, ", estimated %.0f s more", r.seconds_left);
+      std::fprintf(stderr, "\n");
+    };
+  }
   absl::StatusOr<render::RenderedImage> img = render::Render(*scene, opt);
   if (!img.ok()) return img.status();
   render::RgbImage rgb{img->width, img->height, img->rgb};
   if (absl::Status s = render::WriteImage(f.out, rgb, f.exposure); !s.ok()) return s;
-  std::printf("wrote %s (%dx%d, %d spp, %s, %.1f s, %.3g path samples/s)\n", f.out.c_str(),
-              img->width, img->height, f.spp, db->material.name().c_str(), img->seconds,
-              img->seconds > 0 ? double(img->paths) / img->seconds : 0.0);
+  const double pixels = double(img->width) * img->height;
+  std::printf(
+      "wrote %s (%dx%d, %.1f spp in %d pass%s, noise %.2f%%%s, speckle %.2f%%, %s, %.1f s, "
+      "%.3g path samples/s)\n",
+      f.out.c_str(), img->width, img->height, double(img->paths) / pixels, img->passes,
+      img->passes == 1 ? "" : "es", 100 * img->noise,
+      f.noise > 0 ? (img->reached_target ? " (target reached)" : " (target NOT reached)") : "",
+      100 * render::Speckle(*img, opt.display_white), db->material.name().c_str(), img->seconds,
+      img->seconds > 0 ? double(img->paths) / img->seconds : 0.0);
   return absl::OkStatus();
 }
 
@@ -195,7 +225,17 @@ void AddRenderCommand(CLI::App* app, const SelectCommand& select) {
   cmd->add_option("--env", f->env,
                   "none, white (uniform, no floor: a white furnace) or sky (default none)");
   cmd->add_option("--size", f->size, "image size (default 320x240)")->type_name("WxH");
-  cmd->add_option("--spp", f->spp, "paths per pixel (default 16)")->type_name("N");
+  cmd->add_option("--spp", f->spp, "paths per pixel (default 16; with --noise, the first pass's)")
+      ->type_name("N");
+  cmd->add_option("--noise", f->noise,
+                  "render in passes, more paths where the noise is, until the noise estimate "
+                  "(mean standard error of the lit pixels' Y over their mean Y) is at most "
+                  "TARGET, e.g. 0.02; prints each pass and the estimated time left")
+      ->type_name("TARGET");
+  cmd->add_option("--max-spp", f->max_spp,
+                  "with --noise: at most this many paths in a pixel "
+                  "(default 8192)")
+      ->type_name("N");
   cmd->add_option("--seed", f->seed, "random seed; the same seed gives the same image (default 1)")
       ->type_name("S");
   cmd->add_option("--exposure", f->exposure, "exposure in stops (default 0)")->type_name("STOPS");

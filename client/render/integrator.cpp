@@ -287,24 +287,33 @@ double Speckle(const std::vector<double>& y, int width, int height) {
 }
 
 namespace {
-std::vector<double> LuminanceOf(const RenderedImage& img) {
+// Y as the picture shows it: clipped at `white` (no clipping when 0).
+std::vector<double> LuminanceOf(const RenderedImage& img, double white) {
   std::vector<double> y(size_t(img.width) * img.height);
-  for (size_t p = 0; p < y.size(); ++p) y[p] = img.xyz[3 * p + 1];
+  for (size_t p = 0; p < y.size(); ++p) {
+    y[p] = white > 0 ? std::min(img.xyz[3 * p + 1], white) : img.xyz[3 * p + 1];
+  }
   return y;
 }
 }  // namespace
 
-double Speckle(const RenderedImage& img) {
-  return Speckle(LuminanceOf(img), img.width, img.height);
+double Speckle(const RenderedImage& img, double white) {
+  return Speckle(LuminanceOf(img, white), img.width, img.height);
 }
 
-double NoiseEstimate(const RenderedImage& img) {
-  const std::vector<double> y = LuminanceOf(img);
+double NoiseEstimate(const RenderedImage& img, double white) {
+  const std::vector<double> y = LuminanceOf(img, white);
   const std::vector<bool> lit = LitPixels(y);
+  // Only the pixels that see an object: the environment and the lights seen directly are
+  // exact, and counting them would let a small noisy object pass in a bright surround.
+  bool objects = false;
+  for (int o : img.object) objects |= o >= 0;
   double se = 0, sum = 0;
   for (size_t p = 0; p < y.size(); ++p) {
-    if (!lit[p]) continue;
-    se += std::sqrt(img.y_variance[p]);
+    if (!lit[p] || (objects && img.object[p] < 0)) continue;
+    const double s = std::sqrt(img.y_variance[p]);
+    // A pixel that is white in the picture whatever its noise shows none of it.
+    if (!(white > 0 && img.xyz[3 * p + 1] - 2 * s >= white)) se += s;
     sum += y[p];
   }
   return sum > 0 ? se / sum : 0.0;
@@ -422,7 +431,7 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
         [&] { tbb::parallel_for(tbb::blocked_range<int>(0, opt.height, 1), render_rows); });
     paths += pass_paths;
     img.passes = pass;
-    img.noise = NoiseEstimate(img);
+    img.noise = NoiseEstimate(img, opt.display_white);
     if (opt.noise_target == 0) break;
     img.reached_target = img.noise <= opt.noise_target;
 
@@ -431,28 +440,44 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
     // minimises the total paths for it (Lagrange), sigma_p the per-path standard deviation. A
     // pixel's sigma from few paths misses rare bright paths, so it is at least the mean of its
     // 3x3 neighbourhood's.
-    const std::vector<double> yv = LuminanceOf(img);
-    const std::vector<bool> lit = LitPixels(yv);
+    const std::vector<double> yv = LuminanceOf(img, opt.display_white);
+    std::vector<bool> lit = LitPixels(yv);
+    bool objects = false;
+    for (int o : img.object) objects |= o >= 0;
+    if (objects) {
+      for (size_t p = 0; p < pixels; ++p) lit[p] = lit[p] && img.object[p] >= 0;  // as the estimate
+    }
     std::vector<double> sigma(pixels, 0.0);
-    for (size_t p = 0; p < pixels; ++p) sigma[p] = std::sqrt(img.y_variance[p] * img.spp[p]);
+    for (size_t p = 0; p < pixels; ++p) {
+      sigma[p] = std::sqrt(img.y_variance[p] * img.spp[p]);
+      const double w = opt.display_white;
+      if (w > 0 && img.xyz[3 * p + 1] - 2 * std::sqrt(img.y_variance[p]) >= w) sigma[p] = 0;
+    }
     double s23 = 0, y_lit = 0;
     std::vector<double> reg(pixels, 0.0);
+    // A pixel next to a lit one is refined too: one whose first paths all came back dark (a
+    // shadow lit by a little sky) would otherwise stay a black dot.
+    std::vector<bool> refine(pixels, false);
     for (int y = 0; y < opt.height; ++y) {
       for (int x = 0; x < opt.width; ++x) {
         const size_t p = size_t(y) * opt.width + x;
-        if (!lit[p]) continue;
         double nb = 0;
         int k = 0;
+        bool near_lit = false;
         for (int dy = -1; dy <= 1; ++dy) {
           for (int dx = -1; dx <= 1; ++dx) {
             const int yy = y + dy, xx = x + dx;
             if (yy < 0 || xx < 0 || yy >= opt.height || xx >= opt.width) continue;
-            nb += sigma[size_t(yy) * opt.width + xx], ++k;
+            const size_t q = size_t(yy) * opt.width + xx;
+            nb += sigma[q], ++k;
+            near_lit |= lit[q];
           }
         }
+        if (!near_lit) continue;
+        refine[p] = true;
         reg[p] = std::max(sigma[p], nb / k);
         s23 += std::cbrt(reg[p] * reg[p]);
-        y_lit += yv[p];
+        if (lit[p]) y_lit += yv[p];
       }
     }
     const double S = opt.noise_target * y_lit;
@@ -461,7 +486,7 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
     bool any = false;
     for (size_t p = 0; p < pixels; ++p) {
       add[p] = 0;
-      if (!lit[p]) continue;
+      if (!refine[p]) continue;
       const double want = std::min<double>(opt.max_spp, 1.1 * c * std::cbrt(reg[p] * reg[p]));
       if (want <= img.spp[p]) continue;
       planned_left += uint64_t(want - img.spp[p]);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "gonio/render/image.h"
+#include "gonio/render/renderer.h"
 #include "test_util.h"
 
 namespace gonio {
@@ -172,41 +174,190 @@ TEST_F(RenderCli, JobOverGrpcRendersTheSameBytesAsTheDownloadedFile) {
   EXPECT_TRUE(ReadAll(dir.File("job2.png")) == a);
 }
 
-// A gallery run through the CLI: every picture index.html lists exists and decodes as a PNG,
-// and the captions name the materials and the plan.
-void CheckGallery(const std::string& size_flag) {
-  testing::TempDir dir;
-  const auto start = std::chrono::steady_clock::now();
+// `render --noise`: passes until the target, saying so.
+TEST_F(RenderCli, NoiseTargetRendersInPassesAndSaysItReachedIt) {
   const testing::CommandResult r =
-      testing::Gonio({"gallery", "-o", "g", size_flag, "-q"}, dir.path(), 900);
+      testing::Gonio({"render", "white.db", "--size", "24x18", "--spp", "2", "--noise", "0.05",
+                      "--env", "sky", "-o", "n.png"},
+                     dir_->path());
   ASSERT_EQ(r.exit_code, 0) << r.Describe();
-  std::printf("gallery %s: %.1f s wall\n", size_flag.c_str(),
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  const std::string html = ReadAll(dir.File("g/index.html"));
-  const std::regex img(R"re(<img src="([^"]+)")re");
-  int count = 0;
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), img); it != std::sregex_iterator();
-       ++it) {
-    const std::string file = dir.File("g/" + (*it)[1].str());
-    ASSERT_TRUE(std::filesystem::exists(file)) << file;
-    absl::StatusOr<render::Png8> png = render::ReadPng(file);
-    ASSERT_TRUE(png.ok()) << png.status();
-    EXPECT_GT(png->width, 0);
-    ++count;
-  }
-  EXPECT_EQ(count, 8) << html;  // Figures 6, 7, 8, 9, 10, 12 and 13, and the coated systems
-  for (const char* caption :
-       {"Figure 6", "Figure 9", "Figure 13", "paint-rough-1.5", "rays per direction",
-        "Coated systems", "pearl-3coat", "Materials: thin-film-218.5"}) {
-    EXPECT_THAT(html, HasSubstr(caption));
-  }
+  EXPECT_THAT(r.out, HasSubstr("(target reached)"));
+  EXPECT_THAT(r.err, HasSubstr("render: pass 1: 2.0 paths per pixel"));
+  EXPECT_THAT(r.err, HasSubstr("estimated"));  // the time left, after the first pass
+  const testing::CommandResult bad =
+      testing::Gonio({"render", "white.db", "--noise", "2", "-o", "x.png"}, dir_->path());
+  EXPECT_EQ(bad.exit_code, 2) << bad.Describe();
+  EXPECT_THAT(bad.err, HasSubstr("--noise: must be a fraction between 0 and 1"));
 }
 
-// The smallest gallery that still makes every figure.
-TEST(Gallery, TinyGalleryWritesEveryListedPictureAndTheyDecode) { CheckGallery("--tiny"); }
+// Linear Y of an 8-bit sRGB PNG (IEC 61966-2-1 decoding, BT.709 luminance weights).
+std::vector<double> PngLuminance(const render::Png8& png) {
+  auto lin = [](uint8_t v) {
+    const double c = v / 255.0;
+    return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+  };
+  std::vector<double> y(size_t(png.width) * png.height);
+  for (size_t p = 0; p < y.size(); ++p) {
+    y[p] = 0.2126 * lin(png.rgb[3 * p]) + 0.7152 * lin(png.rgb[3 * p + 1]) +
+           0.0722 * lin(png.rgb[3 * p + 2]);
+  }
+  return y;
+}
 
-// The user's `gonio gallery --quick` as it ships (about 50 s on 2 idle cores).
-TEST(Gallery, QuickGalleryWritesEveryListedPictureAndTheyDecode) { CheckGallery("--quick"); }
+struct GalleryRun {
+  std::string html;
+  testing::Json figures;
+  double seconds = 0;
+};
+
+// A gallery run through the CLI: every picture index.html lists exists and decodes as a PNG,
+// the captions name the materials and the plan, and figures.json lists the figures in order
+// with each panel's material and plan (and CIELAB for a rendered one).
+GalleryRun CheckGallery(const testing::TempDir& dir, const std::vector<std::string>& flags,
+                        int expected_pictures) {
+  GalleryRun run;
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<std::string> args = {"gallery", "-o", "g", "-q"};
+  args.insert(args.end(), flags.begin(), flags.end());
+  const testing::CommandResult r = testing::Gonio(args, dir.path(), 900);
+  EXPECT_EQ(r.exit_code, 0) << r.Describe();
+  if (r.exit_code != 0) return run;
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("gallery %s: %.1f s wall\n", flags[0].c_str(), run.seconds);
+  run.html = ReadAll(dir.File("g/index.html"));
+  const std::regex img(R"re(<img src="([^"]+)")re");
+  int count = 0;
+  for (auto it = std::sregex_iterator(run.html.begin(), run.html.end(), img);
+       it != std::sregex_iterator(); ++it) {
+    const std::string file = dir.File("g/" + (*it)[1].str());
+    EXPECT_TRUE(std::filesystem::exists(file)) << file;
+    absl::StatusOr<render::Png8> png = render::ReadPng(file);
+    EXPECT_TRUE(png.ok()) << png.status();
+    if (png.ok()) {
+      EXPECT_GT(png->width, 0);
+    }
+    ++count;
+  }
+  EXPECT_EQ(count, expected_pictures) << run.html;
+  run.figures = testing::ParseJson(ReadAll(dir.File("g/figures.json")));
+  return run;
+}
+
+const testing::Json* FindFigure(const testing::Json& figures, const std::string& id) {
+  for (const testing::Json& f : figures["figures"].array) {
+    if (f["id"].string == id) return &f;
+  }
+  return nullptr;
+}
+
+std::vector<double> PanelChromas(const testing::Json& figure) {
+  std::vector<double> c;
+  for (const testing::Json& p : figure["panels"].array) {
+    const std::vector<double> lab = p["lab"].Numbers();
+    c.push_back(std::hypot(lab[1], lab[2]));
+  }
+  return c;
+}
+
+// The smallest gallery that still makes every figure: figures.json in the paper's order, panels
+// in the paper's order, CIELAB for the rendered figures and none for Figure 10's plot.
+TEST(Gallery, TinyGalleryWritesEveryListedPictureAndFiguresJson) {
+  testing::TempDir dir;
+  const GalleryRun run = CheckGallery(dir, {"--tiny"}, 8);
+  ASSERT_FALSE(run.html.empty());
+  for (const char* caption :
+       {"Figure 6", "Figure 9", "Figure 13", "paint-rough-1.5", "rays per direction",
+        "Coated systems", "pearl-3coat", "Materials: thin-film-218.5", "Figure 11's"}) {
+    EXPECT_THAT(run.html, HasSubstr(caption));
+  }
+  // Figure 11 (gonio section's drawing) is added by the lead where the gallery marks its place.
+  std::vector<std::string> ids;
+  for (const testing::Json& f : run.figures["figures"].array) ids.push_back(f["id"].string);
+  EXPECT_EQ(ids, (std::vector<std::string>{"6", "7", "8", "9", "10", "12", "13", "coated"}));
+  const testing::Json* fig6 = FindFigure(run.figures, "6");
+  ASSERT_NE(fig6, nullptr);
+  EXPECT_EQ((*fig6)["figure"].number, 6);
+  EXPECT_EQ((*fig6)["png"].string, "fig6.png");
+  std::vector<std::string> materials;
+  for (const testing::Json& p : (*fig6)["panels"].array) {
+    materials.push_back(p["material"].string);
+    EXPECT_EQ(p["lab"].Numbers().size(), 3u);
+    EXPECT_GT(p["plan"]["rays"].number, 0);
+  }
+  EXPECT_EQ(materials, (std::vector<std::string>{"paint-rough-0", "paint-rough-1.5",
+                                                 "paint-rough-3", "paint-rough-6"}));
+  const testing::Json* fig10 = FindFigure(run.figures, "10");
+  ASSERT_NE(fig10, nullptr);
+  ASSERT_EQ((*fig10)["panels"].array.size(), 2u);
+  EXPECT_EQ((*fig10)["panels"].array[1]["material"].string, "thin-film-586.5");
+  EXPECT_FALSE((*fig10)["panels"].array[0].Has("lab"));  // a plot
+  EXPECT_EQ((*FindFigure(run.figures, "coated"))["figure"].type, testing::Json::kNull);
+}
+
+// --only and --size pick figures and size; an unknown figure is a clear error.
+TEST(Gallery, OnlyAndSizePickFiguresAndSize) {
+  testing::TempDir dir;
+  const GalleryRun run = CheckGallery(dir, {"--tiny", "--only", "6,9", "--size", "64x48"}, 2);
+  ASSERT_FALSE(run.html.empty());
+  ASSERT_EQ(run.figures["figures"].array.size(), 2u);
+  EXPECT_EQ(run.figures["figures"].array[1]["id"].string, "9");
+  absl::StatusOr<render::Png8> png = render::ReadPng(dir.File("g/fig9.png"));
+  ASSERT_TRUE(png.ok());
+  EXPECT_EQ(png->width, 64);
+  EXPECT_EQ(png->height, 48);
+  const testing::CommandResult bad =
+      testing::Gonio({"gallery", "-o", "h", "--tiny", "--only", "6,5"}, dir.path());
+  EXPECT_EQ(bad.exit_code, 2) << bad.Describe();
+  EXPECT_THAT(bad.err, HasSubstr("--only: unknown figure '5'"));
+}
+
+// The user's `gonio gallery --quick` as it ships, on two threads (the suite's one long test):
+// at most 5 minutes; every rendered picture at least 320x240 with speckle at most 4%, measured
+// from the PNG itself; Figure 7's chroma falls strictly with particle size; Figure 6's roughest
+// torus is less saturated than the smooth one, or the caption says by how much the physics
+// differs and gives the numbers figures.json holds.
+TEST(Gallery, QuickGalleryMeetsItsQualityTargets) {
+  testing::TempDir dir;
+  const GalleryRun run = CheckGallery(dir, {"--quick", "--threads", "2"}, 8);
+  ASSERT_FALSE(run.html.empty());
+  EXPECT_LE(run.seconds, 300);
+  for (const testing::Json& f : run.figures["figures"].array) {
+    if (!f.Has("speckle")) continue;  // a plot
+    absl::StatusOr<render::Png8> png = render::ReadPng(dir.File("g/" + f["png"].string));
+    ASSERT_TRUE(png.ok()) << png.status();
+    const double speckle = render::Speckle(PngLuminance(*png), png->width, png->height);
+    std::printf(
+        "%s: %dx%d, speckle %.4f (PNG) %.4f (linear), noise %.4f, %.1f paths per pixel, "
+        "%.1f s\n",
+        f["png"].string.c_str(), png->width, png->height, speckle, f["speckle"].number,
+        f["noise"].number, f["mean_spp"].number, f["seconds"].number);
+    EXPECT_GE(png->width, 320);
+    EXPECT_GE(png->height, 240);
+    EXPECT_LE(speckle, 0.04) << f["png"].string;
+    EXPECT_LE(f["speckle"].number, 0.04) << f["png"].string;
+  }
+  for (const char* id : {"6", "7", "8", "9", "10", "12", "13"}) {
+    EXPECT_NE(FindFigure(run.figures, id), nullptr) << "figure " << id;
+  }
+  const std::vector<double> c7 = PanelChromas(*FindFigure(run.figures, "7"));
+  const std::vector<double> c6 = PanelChromas(*FindFigure(run.figures, "6"));
+  std::printf("Fig. 7 C*ab: %.2f %.2f %.2f %.2f; Fig. 6 C*ab: %.2f %.2f %.2f %.2f\n", c7[0], c7[1],
+              c7[2], c7[3], c6[0], c6[1], c6[2], c6[3]);
+  ASSERT_EQ(c7.size(), 4u);
+  for (int k = 0; k + 1 < 4; ++k) EXPECT_GT(c7[k], c7[k + 1]) << "Fig. 7 panel " << k;
+  ASSERT_EQ(c6.size(), 4u);
+  const std::string caption6 = (*FindFigure(run.figures, "6"))["caption"].string;
+  char numbers[64];
+  std::snprintf(numbers, sizeof numbers, "%.1f, %.1f, %.1f, %.1f", c6[0], c6[1], c6[2], c6[3]);
+  EXPECT_THAT(caption6, HasSubstr(numbers));
+  if (c6[3] < c6[0]) {
+    std::snprintf(numbers, sizeof numbers, "%.1f C*ab units", c6[0] - c6[3]);
+    EXPECT_THAT(caption6, HasSubstr(std::string("the roughest torus is ") + numbers));
+  } else {
+    std::snprintf(numbers, sizeof numbers, "%.1f C*ab units more", c6[3] - c6[0]);
+    EXPECT_THAT(caption6, HasSubstr(numbers));
+  }
+}
 
 }  // namespace
 }  // namespace gonio

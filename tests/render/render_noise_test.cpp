@@ -32,8 +32,8 @@ Scene OneSphere(double rho) {
 
 // The white furnace (a Lambertian of albedo 1 in a uniform environment of radiance 1: every
 // pixel is exactly 1) rendered to a target: the estimate is at most the target, and the
-// estimate is honest: the true mean |Y - 1| of the lit pixels is what a Gaussian of the
-// estimated standard errors gives (sqrt(2/pi) of them), within 25%.
+// estimate is honest: the true mean |Y - 1| of the sphere's pixels is what a Gaussian of the
+// estimated standard errors gives (sqrt(2/pi) of them), within 25%, and below the target.
 TEST(NoiseTarget, FurnaceReachesTheTargetAndTheEstimateIsHonest) {  // 0.3%
   Scene s = OneSphere(1.0);
   s.environment = {Environment::Kind::kUniform, 1.0};
@@ -66,6 +66,7 @@ TEST(NoiseTarget, FurnaceReachesTheTargetAndTheEstimateIsHonest) {  // 0.3%
   EXPECT_EQ(reports, img->passes);
   EXPECT_GT(lit, 400);
   EXPECT_NEAR(err / lit, std::sqrt(2 / kPi) * se / lit, 0.25 * std::sqrt(2 / kPi) * se / lit);
+  EXPECT_LE(err / lit, o.noise_target);  // the estimate counts the sphere's pixels only
 }
 
 // The same target on a harder scene (a grey sphere under a small area light and a dim sky: light

@@ -49,6 +49,10 @@ struct RenderOptions {
   double noise_target = 0;
   int max_spp = 8192;
   double max_seconds = 0;
+  // The Y at which the picture clips to white (PNG at exposure e: 2^-e); 0 for none (an EXR).
+  // The noise a picture shows is measured on Y clipped there: a highlight that is white
+  // whatever its noise needs no more paths.
+  double display_white = 1.0;
   // Called from the calling thread after each pass of a noise-targeted render; may be empty.
   std::function<void(const PassReport&)> pass_report;
 };
@@ -83,14 +87,17 @@ inline constexpr double kLitFraction = 0.05;
 std::vector<bool> LitPixels(const std::vector<double>& y);
 
 // Speckle (issue 30): mean |Y - (3x3 median of Y)| / mean Y over the lit pixels away from the
-// border. Image structure contributes too (edges, highlights): a clean render of the gallery's
-// figures measures about 0.01-0.02. `y` holds width x height values, rows top to bottom.
+// border, of the picture's Y (clipped at `white`, as the PNG shows it; 0: not clipped). Image
+// structure contributes too (edges, highlights): a clean render of the gallery's figures measures
+// about 0.01-0.02. `y` holds width x height values, rows top to bottom.
 double Speckle(const std::vector<double>& y, int width, int height);
 // The same of a rendering's Y.
-double Speckle(const RenderedImage& image);
-// Monte Carlo noise alone: mean over the lit pixels of the standard error of the pixel's Y
-// (sqrt(y_variance)) divided by their mean Y.
-double NoiseEstimate(const RenderedImage& image);
+double Speckle(const RenderedImage& image, double white = 1.0);
+// Monte Carlo noise alone: mean over the lit pixels that see an object (all lit pixels when
+// `object` is empty or none does) of the standard error of the pixel's Y (sqrt(y_variance))
+// divided by their mean Y, Y clipped at `white` (0: not clipped); a pixel
+// more than two standard errors above `white` counts with no error.
+double NoiseEstimate(const RenderedImage& image, double white = 1.0);
 
 // The camera ray through image position (x, y) in pixels (0, 0 the top-left corner), unit
 // direction, for tests that compare pixels against closed forms.
