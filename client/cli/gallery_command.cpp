@@ -371,7 +371,7 @@ absl::Status Gallery::PlotFigure10(const std::vector<Db>& films, const std::stri
       cairo_fill(cr);
     }
     // Legend: a line sample in the curve's style, then its label.
-    const double ly = kT + 18 + 18 * i, lx = kW - kR - 250;
+    const double ly = kT + 18 + 18 * i, lx = kW - kR - 275;
     cairo_move_to(cr, lx, ly - 4);
     cairo_line_to(cr, lx + 28, ly - 4);
     cairo_stroke(cr);
@@ -508,7 +508,7 @@ absl::Status Gallery::Run() {
             : absl::StrCat(budget_.spp, " paths per pixel").c_str(),
         budget_.name == "full"    ? "about 1-2 hours on two cores (the presets at 100,000 "
                                     "rays per direction, then the renders)"
-        : budget_.name == "quick" ? "about 3-4 minutes on two cores"
+        : budget_.name == "quick" ? "about 4 minutes of CPU: 2-3 minutes on two idle cores"
                                   : "seconds");
   }
 
@@ -684,7 +684,9 @@ absl::Status Gallery::Run() {
   // Beyond the paper: coated systems (issue 25), a film or clear coat over what scatters.
   const std::vector<std::string> coated = {"clearcoat-paint", "pearl-3coat", "ar-coated-matte",
                                            "film-on-lambertian"};
-  if (Wanted("coated")) {
+  // Not in --quick unless asked for: the paper's figures come first, and these four are the
+  // slowest to converge (about a third of the quick gallery's time on their own).
+  if (only_.empty() ? budget_.name != "quick" : Wanted("coated")) {
     if (absl::Status s = compute_all(coated, false); !s.ok()) return s;
     if (absl::Status s = RenderFigure("coated", "coated.png",
                                       render::Figure6Layout(materials(), bins()), panels());
@@ -720,9 +722,10 @@ void AddGalleryCommand(CLI::App* app, const SelectCommand& select) {
       "presets)");
   cmd->add_option("-o,--out", f->out_dir, "directory to write")->required();
   cmd->add_flag("--quick", f->quick,
-                "320x240 pictures to a 3% noise estimate (4% speckle) from presets at 2,000 rays "
-                "per direction: about 3-4 minutes on two cores (default: 640x480 to 1.5%, "
-                "100,000 rays, an hour or more)");
+                "the paper's figures at 320x240 to a 3% noise estimate (at most 4% speckle) from "
+                "presets at 2,000 rays per direction: about 4 minutes of CPU, 2-3 minutes on two "
+                "idle cores; without the coated systems unless --only names them (default: "
+                "640x480 to 1.5%, 100,000 rays, hours)");
   cmd->add_flag("--tiny", f->tiny, "the smallest gallery that still makes every figure (tests)");
   cmd->add_option("--size", f->size, "picture size (default 640x480, --quick 320x240)")
       ->type_name("WxH");

@@ -105,6 +105,7 @@ TEST(NoiseTarget, HarderSceneTakesMorePathsAndASimplerOneStopsEarlier) {
     if (b->object[p] != 0) continue;
     lo = std::min(lo, b->spp[p]), hi = std::max(hi, b->spp[p]);
   }
+  std::printf("lit sphere: %u to %u paths per pixel on the sphere\n", lo, hi);
   EXPECT_GT(hi, 2 * lo);
 
   o.noise_target = 0;
