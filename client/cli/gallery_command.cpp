@@ -506,8 +506,9 @@ absl::Status Gallery::Run() {
         budget_.noise > 0
             ? absl::StrFormat("rendered to a noise estimate of %.1f%%", 100 * budget_.noise).c_str()
             : absl::StrCat(budget_.spp, " paths per pixel").c_str(),
-        budget_.name == "full"    ? "about 1-2 hours on two cores (the presets at 100,000 "
-                                    "rays per direction, then the renders)"
+        budget_.name == "full"    ? "hours on two cores (the presets at 100,000 rays per "
+                                    "direction); each render prints its time left after its "
+                                    "first pass"
         : budget_.name == "quick" ? "about 4 minutes of CPU: 2-3 minutes on two idle cores"
                                   : "seconds");
   }
