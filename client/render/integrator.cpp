@@ -484,22 +484,15 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
     const double c = S > 0 ? (s23 / S) * (s23 / S) : 0.0;
     uint64_t planned_left = 0;
     bool any = false;
-    // The plan is from noisy sigmas: when it asks for nothing more while the target is still
-    // missed, every pixel's share grows by (noise / target)^2 until some pixel wants more.
-    for (double boost = 1.1; !any && boost < 1e4;
-         boost *= std::max(1.2, std::pow(img.noise / opt.noise_target, 2))) {
-      planned_left = 0;
-      for (size_t p = 0; p < pixels; ++p) {
-        add[p] = 0;
-        if (!refine[p]) continue;
-        const double want = std::min<double>(opt.max_spp, boost * c * std::cbrt(reg[p] * reg[p]));
-        if (want <= img.spp[p]) continue;
-        planned_left += uint64_t(want - img.spp[p]);
-        // At most four times what the pixel has, so sigma is re-estimated on the way.
-        add[p] = int(std::min<double>(want - img.spp[p], 3.0 * img.spp[p]) + 0.999);
-        any |= add[p] > 0;
-      }
-      if (img.reached_target || c == 0) break;
+    for (size_t p = 0; p < pixels; ++p) {
+      add[p] = 0;
+      if (!refine[p]) continue;
+      const double want = std::min<double>(opt.max_spp, 1.1 * c * std::cbrt(reg[p] * reg[p]));
+      if (want <= img.spp[p]) continue;
+      planned_left += uint64_t(want - img.spp[p]);
+      // At most four times what the pixel has, so sigma is re-estimated on the way.
+      add[p] = int(std::min<double>(want - img.spp[p], 3.0 * img.spp[p]) + 0.999);
+      any |= add[p] > 0;
     }
     const double per_path = pass_paths > 0 ? (elapsed() - pass_start) / double(pass_paths) : 0.0;
     const bool out_of_time = opt.max_seconds > 0 && elapsed() >= opt.max_seconds;
