@@ -101,6 +101,10 @@ absl::Status ValidatePlan(const SamplingPlan& p, const PlanLimits& limits) {
     return Invalid("scatter_splits",
                    absl::StrCat("at most ", kMaxScatterSplits, ", got ", p.scatter_splits()));
   }
+  if (p.spectral_splits() > kMaxScatterSplits) {
+    return Invalid("spectral_splits",
+                   absl::StrCat("at most ", kMaxScatterSplits, ", got ", p.spectral_splits()));
+  }
   if (p.platelet_splits() > kMaxScatterSplits) {
     return Invalid("platelet_splits",
                    absl::StrCat("at most ", kMaxScatterSplits, ", got ", p.platelet_splits()));

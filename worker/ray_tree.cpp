@@ -171,6 +171,15 @@ Task MakeTask(const SampleGeometry* geometry, const proto::Material& material,
   if (plan.has_scatter_splits()) task.scatter_splits = static_cast<int>(plan.scatter_splits());
   if (plan.has_surface_splits()) task.surface_splits = plan.surface_splits();
   if (plan.has_platelet_splits()) task.platelet_splits = static_cast<int>(plan.platelet_splits());
+  // sampling.proto: the default tree's, never the split tree's (nor a plan's before issue 31).
+  task.spectral_splits = plan.has_spectral_splits()   ? static_cast<int>(plan.spectral_splits())
+                         : plan.scatter_splits() == 0 ? kSpectralSplits
+                                                      : 0;
+  task.layer_thickness.assign(geometry->media().size(), 0.0);
+  for (int k = 0; k < layer_count && k + 1 < static_cast<int>(geometry->surfaces().size()); ++k) {
+    task.layer_thickness[size_t(k + 1)] =
+        geometry->surfaces()[size_t(k)].z_um - geometry->surfaces()[size_t(k + 1)].z_um;
+  }
   task.platelet_trees = plan.platelet_trees();
   task.task_seed = proto::TaskSeed(plan.seed(), task_index);
   task.incident_dir = -DirectionFromAngles(incident.theta_deg(), incident.phi_deg());
@@ -502,9 +511,17 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
   // the weak child is the internal reflection, a whole path through the paint for a few % of
   // the power, which roulette follows in proportion at no variance worth its cost.
   const bool surface = t_.surface_splits && r.medium == 0;
-  if ((surface || splits_left_ > 0) && peak * fr >= t_.power_threshold &&
+  // Issue 31: past the budget, a split where the transmitted child's medium would part the bins
+  // (kSpectralSplits says why).
+  const bool spectral = !surface && splits_left_ <= 0 && spectral_splits_left_ > 0 &&
+                        SpectralDivergence(amp, peak, frame, other, other_instance);
+  if ((surface || splits_left_ > 0 || spectral) && peak * fr >= t_.power_threshold &&
       peak * ft >= t_.power_threshold) {
-    if (!surface) --splits_left_;
+    if (spectral) {
+      --spectral_splits_left_;
+    } else if (!surface) {
+      --splits_left_;
+    }
     Ray refl = reflected(), trans = transmitted();
     refl.scattered = trans.scattered = true;
     if (ev.planar) {
@@ -538,6 +555,38 @@ void RayTreeTracer::Interact(const Ray& r, const double* amp, double peak, const
   // choice and no scaling, and the ray stays in its group.
   if (fr > 0.0 && ft > 0.0) c.group = ++next_group_;
   Spawn(c, amp, peak, 0.0, &rng);
+}
+
+bool RayTreeTracer::SpectralDivergence(const double* amp, double peak, const InterfaceFrame& frame,
+                                       int medium, int instance) {
+  const Medium& m = t_.media[size_t(medium)];
+  if (m.alpha.empty() || !(peak > 0.0)) return false;
+  // The refracted direction's cosine (Snell); a sphere's chord along it is 2 R cos(theta_t), a
+  // layer's crossing its thickness / cos(theta_t).
+  const double eta = frame.n1 / frame.n2;
+  const double ct2 = 1.0 - eta * eta * (1.0 - frame.ci * frame.ci);
+  if (!(ct2 > 0.0)) return false;
+  const double ct = std::sqrt(ct2);
+  double length = 0.0;
+  if (instance >= 0) {
+    length = 2.0 * t_.geometry->spheres()[size_t(instance)].shape.radius * ct;
+  } else if (t_.layer_thickness[size_t(medium)] > 0.0) {
+    length = t_.layer_thickness[size_t(medium)] / ct;
+  } else {
+    return false;
+  }
+  scratch3_.resize(bins_);
+  double* kept = scratch3_.data();  // amplitude factors: K_b = kept_b^2
+  Kept(m, length, kept);
+  double top = 0.0;
+  for (int b = 0; b < bins_; ++b) {
+    if (amp[b] > 0.0) top = std::max(top, kept[b] * kept[b]);
+  }
+  if (!(top > 0.0)) return false;  // it takes every bin the ray carries alike
+  for (int b = 0; b < bins_; ++b) {
+    if (amp[b] * amp[b] * (1.0 - kept[b] * kept[b] / top) >= kSpectralContrast * peak) return true;
+  }
+  return false;
 }
 
 void RayTreeTracer::BookBeamResidual(const double* amp, double in_power,
@@ -950,6 +999,7 @@ void RayTreeTracer::TraceIncident(uint64_t ray_index) {
   next_group_ = 0;
   splits_left_ = t_.scatter_splits;
   platelet_splits_left_ = t_.platelet_splits;
+  spectral_splits_left_ = t_.spectral_splits;
   exits_.clear();
   exit_amp_.clear();
   sinks_.clear();

@@ -32,6 +32,20 @@ inline constexpr bool kSurfaceSplits = true;
 // The same for platelets, whose every hit costs a whole thin-film tree: 1 would trace all the
 // beams of an incident ray's first hit.
 inline constexpr int kPlateletSplits = 0;
+// Spectral splits (issue 31; plan.spectral_splits): past the scatter_splits budget, a Fresnel
+// event whose transmitted child enters an absorbing sphere or layer traces both children when
+// the medium would take at least kSpectralContrast of the ray's power in some bin more than it
+// takes in the bin it spares most (SpectralDivergence), up to kSpectralSplits times per incident
+// ray, for the default tree (no scatter_splits). Power-proportional roulette follows one child
+// for every bin: right for bins the medium spares, where both children's futures are alike, but
+// in the bins a pigment absorbs nearly all that comes back out went by the weak reflection off a
+// sphere, which roulette picks in a few % of the rays at the parent's whole power
+// (tests/bench/spectral_efficiency_bench.cpp: the albedo's variance x CPU 1.6-1.7x the split
+// tree's in paint-rough-3's 550-770 nm bins without them, 0.35-0.8x with one; two cost more than
+// they save, 0.43-1.03x). Events that carry a path across several spheres are not split again:
+// by then the bins the pigment absorbs carry little.
+inline constexpr int kSpectralSplits = 1;
+inline constexpr double kSpectralContrast = 0.5;
 // Planar (flat-layer and platelet) trees are cut at min(plan threshold, this), relative to the
 // incident power: a cut branch drops the interference cross terms it would have added, which
 // are of order 2 sqrt(cut), so the coherent sums balance to ~1e-7 (paths with the same film
@@ -119,6 +133,10 @@ struct Task {
   bool surface_splits = kSurfaceSplits;
   int platelet_splits = kPlateletSplits;  // plan.platelet_splits, unset: kPlateletSplits
   bool platelet_trees = false;            // plan.platelet_trees (platelet_optics.h)
+  // plan.spectral_splits (MakeTask gives its default), and per geometry medium its thickness
+  // (um) when it is a layer, else 0 (SpectralDivergence).
+  int spectral_splits = 0;
+  std::vector<double> layer_thickness;
   uint64_t task_seed = 0;
   Vec3 incident_dir;  // propagation direction, z < 0
   // A periodic stack of flat Fresnel boundaries (thin films, glass): no spheres, platelets,
@@ -213,6 +231,14 @@ class RayTreeTracer {
   // `start` must stay put while it runs (it is a member of level_, and children go to next_).
   void Propagate(const Ray& start, double* amp, Rng& rng);
   void Interact(const Ray& r, const double* amp, double peak, const Event& ev, Rng& rng);
+  // Whether the child transmitted at `frame` into `medium` (inside sphere `instance`, or -1) of a
+  // ray of amplitudes `amp` (Peak(amp) = `peak`) diverges spectrally (kSpectralContrast):
+  // crossing the medium once along that child's direction would take, in some bin b, at least
+  // that share of the ray's peak power more than the bin it spares most -- max_b amp_b^2 (1 - K_b
+  // / max K) >= kSpectralContrast peak, K_b the Bouguer factor over the sphere's chord or the
+  // layer's thickness. Uses scratch3_.
+  bool SpectralDivergence(const double* amp, double peak, const InterfaceFrame& frame, int medium,
+                          int instance);
   void Lambertian(const Ray& r, const double* amp, Rng& rng);
   void InteractPlatelet(const Ray& r, const double* amp, const Event& ev, Rng& rng);
   // A metallic flake's face or edge (issue 28): complex Fresnel per bin, nothing transmitted.
@@ -262,7 +288,7 @@ class RayTreeTracer {
   Vec3 origin_;  // the current incident ray's start: the reference point of P and P'
   // The current ray's azimuth turn (Task::azimuth_average).
   double turn_cos_ = 1.0, turn_sin_ = 0.0;
-  int splits_left_ = 0, platelet_splits_left_ = 0;
+  int splits_left_ = 0, platelet_splits_left_ = 0, spectral_splits_left_ = 0;
   uint32_t next_group_ = 0;
   std::vector<Ray> level_, next_;
   std::vector<double> level_amp_, next_amp_;

@@ -85,10 +85,11 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
       cmd->add_option(
              "--branching", f->branching,
              "roulette (default): one path per ray inside the paint (Russian roulette, exact "
-             "in expectation), splitting only where light meets the surface from outside; "
+             "in expectation), splitting where light meets the surface from outside and once "
+             "where a pigment sphere would absorb some bins far more than others; "
              "split: a scattered ray also splits at its first 8 events and first platelet "
-             "(the tracer before issue 9) -- about the same BRDF noise per ray at 3 to 20 "
-             "times the cost")
+             "(the tracer before issue 9) -- no less noise per CPU second in any bin, at 3 to "
+             "20 times the cost per ray")
           ->type_name("roulette|split");
 }
 
@@ -140,6 +141,9 @@ absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
     plan.set_scatter_splits(split ? 8 : 0);
     plan.set_surface_splits(!split);
     plan.set_platelet_splits(split ? 1 : 0);
+    // Field 24 (issue 31): the split tree takes no spectral splits; roulette leaves it unset,
+    // the default tree's (sampling.proto).
+    if (split) plan.set_spectral_splits(0);
   }
   // The coordinator checks again; this spares a round trip and names the flag's field.
   if (absl::Status s = proto::ValidatePlan(proto::WithDefaults(plan)); !s.ok()) return s;

@@ -82,3 +82,18 @@ add_test(NAME OpticalConstantsBench.PearlRutileWithinThreeTimesPearl
          COMMAND optical_constants_bench --rays 1000 --repeats 3)
 set_tests_properties(OpticalConstantsBench.PearlRutileWithinThreeTimesPearl PROPERTIES
                      LABELS physics TIMEOUT 300)
+# Per-bin efficiency of the ray tree (issue 31 item 1): variance x CPU per wavelength bin of the
+# default tree against the split tree's, paint-rough-3, pearl and paint-particle-10 at theta 30;
+# exits 1 above --max-ratio (1.5) in any bin.
+#   cmake --build BUILD --target spectral_efficiency_bench && BUILD/bin/spectral_efficiency_bench
+add_executable(spectral_efficiency_bench spectral_efficiency_bench.cpp)
+target_link_libraries(spectral_efficiency_bench PRIVATE gonio::storage gonio::worker gonio::proto
+                      gonio::warnings)
+target_compile_definitions(spectral_efficiency_bench PRIVATE
+                           GONIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The suite runs it short: paint-rough-3 only, 5000 rays, 4 seeds (~6 s; the records figure, the
+# capture's own error, is as stable there as in the full run: sp0 1.60x in 570-770 nm).
+add_test(NAME SpectralEfficiencyBench.DefaultWithinOneAndAHalfOfSplit
+         COMMAND spectral_efficiency_bench --presets paint-rough-3 --rays 5000 --seeds 4)
+set_tests_properties(SpectralEfficiencyBench.DefaultWithinOneAndAHalfOfSplit PROPERTIES
+                     LABELS physics TIMEOUT 300)

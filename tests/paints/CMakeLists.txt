@@ -32,6 +32,10 @@ gonio_test(paints_depth_convergence_test LABEL physics SOURCES depth_convergence
 # the default one.
 gonio_test(paints_scatter_splits_test LABEL physics SOURCES scatter_splits_test.cpp
            LIBS gonio_paints_test_util)
+# Issue 31 item 1: the spectrally aware default tree against the split tree on every paint
+# preset at theta 0 and 60, its ledger, and where it splits.
+gonio_test(paints_spectral_splits_test LABEL physics SOURCES spectral_splits_test.cpp
+           LIBS gonio_paints_test_util)
 gonio_test(paints_sunglasses_test LABEL physics SOURCES sunglasses_test.cpp LIBS gonio_paints_test_util)
 # Issue 10: the preset figures against closed forms (iridescent-blue's colour shift against the
 # oblique transfer matrices of its platelets, paint-rough-* gloss against Walter's microfacet BRDF).

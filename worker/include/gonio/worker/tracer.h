@@ -37,8 +37,10 @@ struct TraceOptions {
 // interference comes out complete. Everywhere else (rough facets, spheres, platelets, anything
 // after them) both children are traced while both carry plan.power_threshold and the incident
 // ray has splits left (plan.scatter_splits at Fresnel events and plan.platelet_splits at
-// platelets, none by default; and, with plan.surface_splits, the default, at every event met from
-// the ambient whatever the budget); otherwise Russian roulette picks
+// platelets, none by default; with plan.surface_splits, the default, at every event met from
+// the ambient whatever the budget; and, plan.spectral_splits times per ray (once by default in
+// the default tree), where the transmitted child would enter an absorbing sphere or layer that
+// takes much more of some of the ray's bins than of others); otherwise Russian roulette picks
 // one child with probability proportional to its power and scales it to carry its parent's
 // power (for platelet beams, whose spectra differ, bin by bin with one random number), so no
 // power is created or lost by it; the survivor starts a new coherence group (a rouletted
