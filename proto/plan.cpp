@@ -19,6 +19,12 @@ uint64_t Mix(uint64_t z) {  // SplitMix64 finaliser (Steele, Lea and Flood 2014)
 }
 }  // namespace
 
+uint64_t TargetErrorRays(const SamplingPlan& plan, uint32_t doublings) {
+  const uint64_t first =
+      (plan.rays() + kTargetErrorRoundRays - 1) / kTargetErrorRoundRays * kTargetErrorRoundRays;
+  return first << std::min<uint32_t>(doublings, 40);
+}
+
 SamplingPlan WithDefaults(const SamplingPlan& in) {
   SamplingPlan p = in;
   if (p.theta_deg_size() == 0) p.add_theta_deg(0.0);
@@ -100,6 +106,17 @@ absl::Status ValidatePlan(const SamplingPlan& p, const PlanLimits& limits) {
   if (p.scatter_splits() > kMaxScatterSplits) {
     return Invalid("scatter_splits",
                    absl::StrCat("at most ", kMaxScatterSplits, ", got ", p.scatter_splits()));
+  }
+  if (!std::isfinite(p.target_error()) || p.target_error() < 0 || p.target_error() >= 1) {
+    return Invalid(
+        "target_error",
+        absl::StrCat("must be in [0, 1) (a relative error; 0: off), got ", p.target_error()));
+  }
+  if (p.target_error() > 0 && TargetErrorRays(p, kTargetErrorMaxDoublings) > max_rays) {
+    return Invalid("target_error",
+                   absl::StrCat("rays ", p.rays(), " may double ", kTargetErrorMaxDoublings,
+                                " times to ", TargetErrorRays(p, kTargetErrorMaxDoublings),
+                                ", past the limit of ", max_rays));
   }
   if (p.spectral_splits() > kMaxScatterSplits) {
     return Invalid("spectral_splits",

@@ -8,6 +8,7 @@ add_library(gonio_storage
   incident_brdf.cpp
   query.cpp
   query_index.cpp
+  capture_error.cpp
   database.cpp)
 add_library(gonio::storage ALIAS gonio_storage)
 target_include_directories(gonio_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

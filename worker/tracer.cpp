@@ -20,6 +20,7 @@
 #include "geometry.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
+#include "gonio/storage/capture_error.h"
 #include "gonio/storage/capture_tree.h"
 #include "gonio/storage/vec3.h"
 #include "gonio/worker/coherence.h"
@@ -139,6 +140,32 @@ absl::StatusOr<std::shared_ptr<const SampleGeometry>> GeometryFor(const proto::M
   return cache->geometry;
 }
 
+// SubdivisionOptions of a plan: its own where set, else storage::kDefaultSubdivision's.
+storage::SubdivisionOptions SubdivisionOf(const proto::SamplingPlan& plan) {
+  storage::SubdivisionOptions sub = storage::kDefaultSubdivision;
+  if (plan.subdivision_tolerance() > 0) sub.tolerance = plan.subdivision_tolerance();
+  if (plan.min_rays_per_cell() > 0) sub.min_rays = plan.min_rays_per_cell();
+  if (plan.max_level() > 0) sub.max_level = plan.max_level();
+  return storage::SubdivisionFromPlan(plan, sub);
+}
+
+// After a round of `*rays` (issue 31 item 2): false when the records of `samples` have reached
+// plan.target_error (storage::EstimateCaptureError) or the rounds are used up; else the next
+// round's total into *rays and true.
+bool MoreRays(const storage::ExitSamples& samples, const proto::SamplingPlan& plan,
+              const proto::Material& material, const proto::Direction& incident, int bins,
+              uint32_t* round, uint64_t* rays) {
+  if (*round >= proto::kTargetErrorMaxDoublings) return false;
+  google::protobuf::RepeatedPtrField<proto::CellRecord> records;
+  for (proto::CellRecord& rec : storage::BuildCaptureRecords(
+           samples, *rays, SubdivisionOf(plan), storage::CaptureFrameFor(material, incident))) {
+    *records.Add() = std::move(rec);
+  }
+  if (storage::EstimateCaptureError(records, bins).worst() <= plan.target_error()) return false;
+  *rays = proto::TargetErrorRays(plan, ++*round);
+  return true;
+}
+
 void AddInto(std::vector<double>& total, const std::vector<double>& part) {
   for (size_t b = 0; b < total.size(); ++b) total[b] += part[b];
 }
@@ -171,8 +198,13 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
   const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
   const Task task = MakeTask(geometry->get(), material, plan, task_index, incident);
 
-  const uint64_t rays = plan.rays();
-  const uint64_t chunks = (rays + kChunkRays - 1) / kChunkRays;
+  // Issue 31 item 2: with a target error, rounds of whole chunks, each doubling the rays, until
+  // the capture's own error is at most the target (sampling.proto target_error; MoreRays).
+  const double target_error = plan.target_error();
+  static_assert(proto::kTargetErrorRoundRays % kChunkRays == 0, "rounds of whole chunks");
+  uint64_t rays = target_error > 0 ? proto::TargetErrorRays(plan, 0) : plan.rays();
+  uint64_t chunks = (rays + kChunkRays - 1) / kChunkRays;
+  uint32_t round = 0;
   const int threads = options.threads > 0 ? options.threads : tbb::info::default_concurrency();
   tbb::task_arena arena(threads);
   const uint64_t wave = static_cast<uint64_t>(threads) * 4;  // chunks between progress calls
@@ -225,6 +257,11 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
     if (options.progress &&
         !options.progress(static_cast<double>(std::min(rays, last * kChunkRays)) / rays)) {
       return absl::CancelledError(absl::StrCat("task ", task_index, ": cancelled"));
+    }
+    if (target_error > 0 && last == chunks &&
+        MoreRays(total.samples, plan, material, incident, task.bins, &round, &rays)) {
+      chunks = (rays + kChunkRays - 1) / kChunkRays;
+      first = last - wave;  // the loop's step lands on `last` (unsigned: modulo 2^64)
     }
   }
   if (absl::Status s = (*geometry)->status(); !s.ok()) return s;

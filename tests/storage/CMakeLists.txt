@@ -12,6 +12,9 @@ gonio_test(storage_interpolation_test LABEL physics SOURCES interpolation_test.c
   LIBS gonio::storage gonio::worker)
 gonio_test(storage_sampling_test LABEL physics SOURCES sampling_test.cpp
   LIBS gonio::storage gonio::worker)
+# Issue 31 item 2: the capture's own error and SamplingPlan.target_error's rounds.
+gonio_test(storage_capture_error_test LABEL physics SOURCES capture_error_test.cpp
+  LIBS gonio::storage gonio::worker)
 # The sphere through the real CLI (`gonio run`, `albedo`, `eval`, `info`) and a sqlite3 shell.
 gonio_test(storage_cli_test LABEL integration SOURCES cli_test.cpp
   LIBS gonio_client_test_util gonio::storage)

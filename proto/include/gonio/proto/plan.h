@@ -28,6 +28,12 @@ inline constexpr int kDefaultMaxDirections = 100'000;
 inline constexpr uint32_t kMaxWavelengths = 400;
 inline constexpr uint32_t kMaxLevelCap = 20;
 inline constexpr uint32_t kMaxScatterSplits = 64;
+// SamplingPlan.target_error: rounds are whole chunks of the tracer's (worker/tracer.cpp
+// kChunkRays), so a task that stops after N rays traced exactly what a plan of N rays traces.
+inline constexpr uint64_t kTargetErrorRoundRays = 1024;
+inline constexpr uint32_t kTargetErrorMaxDoublings = 6;
+// The rays of a task of `plan` after `doublings` rounds past the first, with a target error.
+uint64_t TargetErrorRays(const SamplingPlan& plan, uint32_t doublings);
 
 // Fills unset or zero fields with defaults (an explicit `rays: 0` stays 0 and fails validation).
 SamplingPlan WithDefaults(const SamplingPlan& plan);
