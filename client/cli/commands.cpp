@@ -25,6 +25,7 @@
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
 #include "gonio/storage/brdf.h"
+#include "gonio/storage/capture_error.h"
 #include "gonio/storage/database.h"
 #include "gonio/worker/coherence.h"
 #include "google/protobuf/util/json_util.h"
@@ -427,11 +428,17 @@ absl::Status CmdInfo(const Options& o) {
     }
     std::vector<std::string> incident;
     for (const proto::IncidentSample& s : sphere.incident()) {
+      // Issue 31: the capture's own error, what --target-error stops on.
+      const storage::CaptureError err =
+          storage::EstimateCaptureError(s.records(), sphere.wavelength_nm_size());
       incident.push_back(JsonObject()
                              .Number("theta_deg", s.incident().theta_deg())
                              .Number("phi_deg", s.incident().phi_deg())
                              .Integer("rays", static_cast<int64_t>(s.rays()))
                              .Integer("records", s.records_size())
+                             .Number("error", err.worst())
+                             .Number("albedo_error", err.albedo_worst)
+                             .Number("records_error", err.records)
                              .Raw("energy", EnergyJson(s.energy()))
                              .str());
     }
@@ -473,12 +480,18 @@ absl::Status CmdInfo(const Options& o) {
     std::printf("%s layers[%zu]%s%s: %s\n", k == 0 ? "layers      " : "            ", k,
                 name.empty() ? "" : " ", name.c_str(), coherence[k].note.c_str());
   }
-  std::printf("incident     %d directions (theta, phi in degrees; rays):\n",
-              sphere.incident_size());
+  std::printf(
+      "incident     %d directions (theta, phi in degrees; rays)%s:\n", sphere.incident_size(),
+      db->plan.target_error() > 0 ? absl::StrCat(", target error ", db->plan.target_error()).c_str()
+                                  : "");
   for (const proto::IncidentSample& s : sphere.incident()) {
-    std::printf("             (%g, %g)  %llu rays, %d records\n", s.incident().theta_deg(),
-                s.incident().phi_deg(), static_cast<unsigned long long>(s.rays()),
-                s.records_size());
+    const storage::CaptureError err =
+        storage::EstimateCaptureError(s.records(), sphere.wavelength_nm_size());
+    std::printf(
+        "             (%g, %g)  %llu rays, %d records, error %.3g (albedo's worst bin %.3g, "
+        "records carrying half the flux %.3g)\n",
+        s.incident().theta_deg(), s.incident().phi_deg(), static_cast<unsigned long long>(s.rays()),
+        s.records_size(), err.worst(), err.albedo_worst, err.records);
     const proto::EnergyBalance& e = s.energy();
     std::printf(
         "               energy, mean over bins: reflected %.6g, transmitted %.6g, "

@@ -68,6 +68,13 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
                                 absl::StrCat("rays per incident direction (default ",
                                              proto::kDefaultRays, ")"))
                     ->type_name("N");
+  f->target_error_opt =
+      cmd->add_option("--target-error", f->target_error,
+                      "trace each incident direction in rounds (--rays rounded up to a multiple of "
+                      "1024, then doubled, at most 6 times) until the relative standard error of "
+                      "its albedo per bin and of the records carrying half its flux is at most E "
+                      "(e.g. 0.05); `gonio info` shows the error reached and the rays used")
+          ->type_name("E");
   f->wavelengths_opt = cmd->add_option("--wavelengths", f->wavelengths,
                                        absl::StrCat("equal spectral bins over 380-780 nm (default ",
                                                     proto::kDefaultWavelengths, ")"))
@@ -109,6 +116,11 @@ absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
     absl::StatusOr<uint64_t> v = ParseCount("--rays", f.rays);
     if (!v.ok()) return v.status();
     plan.set_rays(*v);
+  }
+  if (f.target_error_opt->count()) {
+    absl::StatusOr<double> v = ParseNumber("--target-error", f.target_error);
+    if (!v.ok()) return v.status();
+    plan.set_target_error(*v);  // ValidatePlan below names plan.target_error when out of range
   }
   if (f.wavelengths_opt->count()) {
     absl::StatusOr<uint64_t> v = ParseCount("--wavelengths", f.wavelengths);

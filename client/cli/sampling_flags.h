@@ -29,9 +29,10 @@ struct SamplingFlags {
   std::string theta, phi, rays, wavelengths, seed;  // parsed here: CLI11 would wrap "-5" around
   std::string orientation;                          // "averaged" or "fixed"
   std::string branching;                            // "split" or "roulette"
+  std::string target_error;                         // issue 31: a relative error
   CLI::Option *theta_opt = nullptr, *phi_opt = nullptr, *rays_opt = nullptr,
               *wavelengths_opt = nullptr, *seed_opt = nullptr, *orientation_opt = nullptr,
-              *branching_opt = nullptr;
+              *branching_opt = nullptr, *target_error_opt = nullptr;
 };
 // `f` must outlive the parse.
 void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f);

@@ -157,6 +157,30 @@ std::string RunThenEval(const TempDir& dir, const std::string& preset, const std
   return e.out;
 }
 
+// --target-error (issue 31 item 2): rounds of doubled rays per direction until the capture's own
+// error is at most E; `gonio info` reports the rays taken and the error reached, and a target
+// out of range is refused naming the plan field.
+TEST(CliSmoke, TargetErrorTracesInRoundsAndInfoReportsTheErrorReached) {
+  TempDir dir;
+  const testing::CommandResult run = Gonio({"run", "paint-rough-3", "--theta", "30", "--rays",
+                                            "500", "--target-error", "0.06", "-o", "target.db"},
+                                           dir.path());
+  ASSERT_EQ(run.exit_code, 0) << run.Describe();
+  const testing::CommandResult r = Gonio({"info", "target.db", "--json"}, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  const auto j = ParseJson(r.out);
+  const auto& in = j["incident"].array.at(0);
+  EXPECT_GT(in["rays"].number, 1024.0);  // more than the first round
+  EXPECT_LE(in["error"].number, 0.06);
+  EXPECT_GT(in["error"].number, 0.0);
+  const testing::CommandResult text = Gonio({"info", "target.db"}, dir.path());
+  EXPECT_THAT(text.out, HasSubstr("target error 0.06"));
+  const testing::CommandResult bad =
+      Gonio({"run", "paint-rough-3", "--target-error", "2", "-o", "bad.db"}, dir.path());
+  EXPECT_EQ(bad.exit_code, 2) << bad.Describe();
+  EXPECT_THAT(bad.err, HasSubstr("target_error"));
+}
+
 // --orientation: a plan of one azimuth averages the sample over its orientations by default
 // (SamplingPlan.azimuth_average); "fixed" traces the tile as placed, "averaged" says the default
 // aloud, and anything else is a usage error naming the flag.
