@@ -68,6 +68,13 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
                                 absl::StrCat("rays per incident direction (default ",
                                              proto::kDefaultRays, ")"))
                     ->type_name("N");
+  f->target_error_opt =
+      cmd->add_option("--target-error", f->target_error,
+                      "trace each incident direction in rounds (--rays rounded up to a multiple of "
+                      "1024, then doubled, at most 6 times) until the relative standard error of "
+                      "its albedo per bin and of the records carrying half its flux is at most E "
+                      "(e.g. 0.05); `gonio info` shows the error reached and the rays used")
+          ->type_name("E");
   f->wavelengths_opt = cmd->add_option("--wavelengths", f->wavelengths,
                                        absl::StrCat("equal spectral bins over 380-780 nm (default ",
                                                     proto::kDefaultWavelengths, ")"))
@@ -85,10 +92,11 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
       cmd->add_option(
              "--branching", f->branching,
              "roulette (default): one path per ray inside the paint (Russian roulette, exact "
-             "in expectation), splitting only where light meets the surface from outside; "
+             "in expectation), splitting where light meets the surface from outside and once "
+             "where a pigment sphere would absorb some bins far more than others; "
              "split: a scattered ray also splits at its first 8 events and first platelet "
-             "(the tracer before issue 9) -- about the same BRDF noise per ray at 3 to 20 "
-             "times the cost")
+             "(the tracer before issue 9) -- no less noise per CPU second in any bin, at 3 to "
+             "20 times the cost per ray")
           ->type_name("roulette|split");
   cmd->add_flag("--polarimetric", f->polarimetric,
                 "records also store each cell's Mueller matrix per bin (4x4, frames s/p of the "
@@ -111,6 +119,11 @@ absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
     absl::StatusOr<uint64_t> v = ParseCount("--rays", f.rays);
     if (!v.ok()) return v.status();
     plan.set_rays(*v);
+  }
+  if (f.target_error_opt->count()) {
+    absl::StatusOr<double> v = ParseNumber("--target-error", f.target_error);
+    if (!v.ok()) return v.status();
+    plan.set_target_error(*v);  // ValidatePlan below names plan.target_error when out of range
   }
   if (f.wavelengths_opt->count()) {
     absl::StatusOr<uint64_t> v = ParseCount("--wavelengths", f.wavelengths);
@@ -143,6 +156,9 @@ absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
     plan.set_scatter_splits(split ? 8 : 0);
     plan.set_surface_splits(!split);
     plan.set_platelet_splits(split ? 1 : 0);
+    // Field 24 (issue 31): the split tree takes no spectral splits; roulette leaves it unset,
+    // the default tree's (sampling.proto).
+    if (split) plan.set_spectral_splits(0);
   }
   if (f.polarimetric) plan.set_polarimetric(true);
   // The coordinator checks again; this spares a round trip and names the flag's field.

@@ -30,9 +30,10 @@ struct SamplingFlags {
   std::string orientation;                          // "averaged" or "fixed"
   std::string branching;                            // "split" or "roulette"
   bool polarimetric = false;                        // --polarimetric (issue 32)
+  std::string target_error;                         // issue 31: a relative error
   CLI::Option *theta_opt = nullptr, *phi_opt = nullptr, *rays_opt = nullptr,
               *wavelengths_opt = nullptr, *seed_opt = nullptr, *orientation_opt = nullptr,
-              *branching_opt = nullptr;
+              *branching_opt = nullptr, *target_error_opt = nullptr;
 };
 // `f` must outlive the parse.
 void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f);
