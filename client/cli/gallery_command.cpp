@@ -31,6 +31,7 @@
 #include "json_writer.h"
 #include "progress.h"
 #include "render_command.h"
+#include "section.h"
 
 namespace gonio::client::internal {
 namespace {
@@ -61,10 +62,10 @@ Budget BudgetFor(const GalleryFlags& f) {
   return {"full", {0, 10, 20, 30, 40, 50, 60, 70, 80, 89}, 100000, 64, 640, 480, 16, 0.015};
 }
 
-// The figures `--only` can name, in the gallery's order. Figure 11 (the pearl's cross-section,
-// drawn by client/section) joins this list where the gallery calls it.
+// The figures `--only` can name, in the gallery's order.
 const std::vector<std::string>& GalleryFigureIds() {
-  static const std::vector<std::string> ids = {"6", "7", "8", "9", "10", "12", "13", "coated"};
+  static const std::vector<std::string> ids = {"6",  "7",  "8",  "9",     "10",
+                                               "11", "12", "13", "coated"};
   return ids;
 }
 
@@ -645,10 +646,28 @@ absl::Status Gallery::Run() {
                  Describe({"thin-film-310.5", "thin-film-586.5"}, film_plan));
   }
 
-  // ---- Figure 11: the pearl's microstructure, a to-scale cross-section (client/section, `gonio
-  // section pearl`). The lead wires it here at the merge: draw it into "fig11.png", record
-  // FigureRecord{id "11", png "fig11.png", panels {{"pearl", plan}}} (no CIELAB: a drawing),
-  // AddEntry("Figure 11: ...", "fig11.png", caption) and add "11" to GalleryFigureIds(). ----
+  // Figure 11: the microstructure of the interference paint of Figure 12 (the paper: "Figure 11
+  // shows the geometry of the modeled surface structure"), a to-scale cross-section drawn from
+  // the worker's own placement (client/section, `gonio section iridescent-blue`).
+  if (Wanted("11")) {
+    absl::StatusOr<proto::Material> m = LoadPreset("iridescent-blue");
+    if (!m.ok()) return m.status();
+    if (absl::Status s = section::Draw(*m, section::Options{}, f_.out_dir + "/fig11.png");
+        !s.ok()) {
+      return s;
+    }
+    FigureRecord rec;  // a drawing: its material, no plan traced and no CIELAB
+    rec.id = "11", rec.png = "fig11.png";
+    rec.panels = {{"iridescent-blue", proto::SamplingPlan(), false, {}, 0}};
+    figures_.push_back(std::move(rec));
+    AddEntry("Figure 11: microstructure of the interference paint", "fig11.png",
+             "A to-scale cross-section of Figure 12's paint as gonio traces it: TiO2-coated mica "
+             "platelets (coating n 2.3, optical thickness 310 nm each face; mica n 1.58, 10-300 "
+             "nm; 20 um wide) placed and tilted slightly out of parallel in a 30 um matrix of "
+             "index 1.3 over a black backing, cut through the middle of the 400 um tile; the "
+             "inset magnifies one platelet's films. The positions are the worker's own, from the "
+             "material's seed.");
+  }
 
   // Figure 12: the iridescent blue teapot.
   if (Wanted("12")) {

@@ -264,17 +264,25 @@ std::vector<double> PanelChromas(const testing::Json& figure) {
 // in the paper's order, CIELAB for the rendered figures and none for Figure 10's plot.
 TEST(Gallery, TinyGalleryWritesEveryListedPictureAndFiguresJson) {
   testing::TempDir dir;
-  const GalleryRun run = CheckGallery(dir, {"--tiny"}, 8);
+  const GalleryRun run = CheckGallery(dir, {"--tiny"}, 9);
   ASSERT_FALSE(run.html.empty());
   for (const char* caption :
        {"Figure 6", "Figure 9", "Figure 13", "paint-rough-1.5", "rays per direction",
         "Coated systems", "pearl-3coat", "Materials: thin-film-218.5", "Figure 11's"}) {
     EXPECT_THAT(run.html, HasSubstr(caption));
   }
-  // Figure 11 (gonio section's drawing) is added by the lead where the gallery marks its place.
   std::vector<std::string> ids;
   for (const testing::Json& f : run.figures["figures"].array) ids.push_back(f["id"].string);
-  EXPECT_EQ(ids, (std::vector<std::string>{"6", "7", "8", "9", "10", "12", "13", "coated"}));
+  EXPECT_EQ(ids,
+            (std::vector<std::string>{"6", "7", "8", "9", "10", "11", "12", "13", "coated"}));
+  // Figure 11 is gonio section's drawing of Figure 12's paint: a picture, no CIELAB.
+  const testing::Json* fig11 = FindFigure(run.figures, "11");
+  ASSERT_NE(fig11, nullptr);
+  EXPECT_EQ((*fig11)["png"].string, "fig11.png");
+  ASSERT_EQ((*fig11)["panels"].array.size(), 1u);
+  EXPECT_EQ((*fig11)["panels"].array[0]["material"].string, "iridescent-blue");
+  EXPECT_FALSE((*fig11)["panels"].array[0].Has("lab"));
+  EXPECT_TRUE(std::filesystem::exists(dir.File("g/fig11.png")));
   const testing::Json* fig6 = FindFigure(run.figures, "6");
   ASSERT_NE(fig6, nullptr);
   EXPECT_EQ((*fig6)["figure"].number, 6);
@@ -321,7 +329,7 @@ TEST(Gallery, QuickGalleryMeetsItsQualityTargets) {
   testing::TempDir dir;
   rusage before{}, after{};
   getrusage(RUSAGE_CHILDREN, &before);
-  const GalleryRun run = CheckGallery(dir, {"--quick", "--threads", "2"}, 7);
+  const GalleryRun run = CheckGallery(dir, {"--quick", "--threads", "2"}, 8);
   getrusage(RUSAGE_CHILDREN, &after);
   ASSERT_FALSE(run.html.empty());
   auto cpu = [](const rusage& r) {
@@ -349,7 +357,7 @@ TEST(Gallery, QuickGalleryMeetsItsQualityTargets) {
     EXPECT_LE(speckle, 0.04) << f["png"].string;
     EXPECT_LE(f["speckle"].number, 0.04) << f["png"].string;
   }
-  for (const char* id : {"6", "7", "8", "9", "10", "12", "13"}) {
+  for (const char* id : {"6", "7", "8", "9", "10", "11", "12", "13"}) {
     EXPECT_NE(FindFigure(run.figures, id), nullptr) << "figure " << id;
   }
   const std::vector<double> c7 = PanelChromas(*FindFigure(run.figures, "7"));
