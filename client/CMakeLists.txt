@@ -55,6 +55,7 @@ add_library(gonio_client
   cli/index_command.cpp
   cli/delete_command.cpp
   cli/terminal_text.cpp
+  cli/json_output.cpp
   cli/commands.cpp)
 add_library(gonio::client ALIAS gonio_client)
 target_include_directories(gonio_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

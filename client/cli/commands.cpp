@@ -29,6 +29,7 @@
 #include "gonio/storage/query.h"
 #include "gonio/worker/coherence.h"
 #include "google/protobuf/util/json_util.h"
+#include "json_output.h"
 #include "index_command.h"
 #include "json_writer.h"
 #include "logs_command.h"
@@ -695,9 +696,9 @@ void ConfigureLogging(bool verbose) {
   spdlog::set_level(verbose ? spdlog::level::info : spdlog::level::warn);
 }
 
-}  // namespace
-
-int RunCommandLine(int argc, char** argv) {
+// RunCommandLine's body. In process (RunCommandForJson) logging is left as the host set it and a
+// parse error is returned as INVALID_ARGUMENT rather than printed.
+int RunApp(int argc, char** argv, bool in_process, absl::Status* status) {
   CLI::App app{
       "gonio: a virtual goniospectrophotometer. Computes spectral BRDFs and BTDFs of layered\n"
       "materials by tracing polarized, phase-tracking rays (Gondek, Meyer and Newman 1994),\n"
@@ -893,11 +894,15 @@ int RunCommandLine(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
+    if (in_process) {
+      *status = absl::InvalidArgumentError(e.what());
+      return 2;
+    }
     if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
     std::fprintf(stderr, "gonio: %s\nRun 'gonio --help' for usage.\n", e.what());
     return 2;
   }
-  ConfigureLogging(verbose);
+  if (!in_process) ConfigureLogging(verbose);
   SetChannelSecurity(security);
   for (CLI::App* cmd : remote_commands) {
     if (!cmd->parsed()) continue;
@@ -909,11 +914,37 @@ int RunCommandLine(int argc, char** argv) {
     }
   }
   const absl::Status s = command(o);
-  if (!s.ok()) {
+  *status = s;
+  if (!s.ok() && !in_process) {
     std::fflush(stdout);
     std::fprintf(stderr, "gonio: %s\n", internal::TerminalSafe(std::string(s.message())).c_str());
   }
   return ExitCode(s);
+}
+
+}  // namespace
+
+int RunCommandLine(int argc, char** argv) {
+  absl::Status status;
+  return RunApp(argc, argv, false, &status);
+}
+
+absl::StatusOr<std::string> RunCommandForJson(const std::vector<std::string>& args) {
+  std::vector<std::string> copy = args;
+  copy.insert(copy.begin(), "gonio");
+  std::vector<char*> argv;
+  for (std::string& a : copy) argv.push_back(a.data());
+  std::string json;
+  internal::SetJsonCapture(&json);
+  absl::Status status;
+  RunApp(int(argv.size()), argv.data(), true, &status);
+  internal::SetJsonCapture(nullptr);
+  if (!status.ok()) return status;
+  if (json.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("gonio ", args.empty() ? "" : args[0], ": printed no JSON (give --json)"));
+  }
+  return json;
 }
 
 }  // namespace gonio::client

@@ -4,6 +4,9 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
 #include <memory>
 #include <string>
 #include <system_error>
@@ -14,11 +17,15 @@
 #include "gonio/client/embedded.h"
 #include "gonio/client/presets.h"
 #include "gonio/design/design.h"
+#include "gonio/instruments/measure.h"
+#include "gonio/proto/plan.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
 #include "gonio/sweep/field_path.h"
+#include "json_output.h"
 #include "json_writer.h"
+#include "sampling_flags.h"
 
 namespace gonio::client::internal {
 namespace {
@@ -26,6 +33,8 @@ namespace {
 struct DesignFlags {
   std::string material, target_db, target_json;
   std::vector<std::string> vary;
+  SamplingFlags sampling;
+  int samples = 1 << 14;
   int grid = 9, max_local = 40, threads = 0;
   bool json = false;
 };
@@ -53,12 +62,165 @@ struct ScratchDir {
   }
 };
 
-absl::Status RunDesign(const DesignFlags& f) {
-  if (!f.target_json.empty()) {
-    return absl::UnimplementedError(
-        "--target: a target given as measure JSON is not implemented yet; use --target-db");
+// The target's text: the JSON itself, or "@path" for a file holding it.
+absl::StatusOr<std::string> TargetText(const std::string& arg) {
+  if (arg.empty() || arg[0] != '@') return arg;
+  std::ifstream in(arg.substr(1));
+  if (!in) return absl::NotFoundError(absl::StrCat("--target ", arg, ": cannot read the file"));
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::string PathJson(const std::vector<design::Evaluation>& path) {
+  std::vector<std::string> rows;
+  for (const design::Evaluation& e : path) {
+    rows.push_back(
+        JsonObject().Numbers("x", e.x).Number("residual", e.residual).String("stage", e.stage).str());
   }
-  if (f.target_db.empty()) return absl::InvalidArgumentError("design: give --target-db DB");
+  return JsonArray(rows);
+}
+
+void PrintPath(const std::vector<design::Variable>& vars, const design::DesignResult& result) {
+  std::printf("%5s  %-7s", "eval", "stage");
+  for (const design::Variable& v : vars) std::printf("  %24s", v.field.c_str());
+  std::printf("  %12s\n", "residual");
+  for (size_t i = 0; i < result.path.size(); ++i) {
+    const design::Evaluation& e = result.path[i];
+    std::printf("%5zu  %-7s", i + 1, e.stage.c_str());
+    for (double x : e.x) std::printf("  %24.6g", x);
+    std::printf("  %12.6g\n", e.residual);
+  }
+  for (size_t k = 0; k < vars.size(); ++k) {
+    std::printf("%s = %.6g\n", vars[k].field.c_str(), result.x[k]);
+  }
+}
+
+absl::Status MakeScratch(ScratchDir* scratch) {
+  scratch->path =
+      std::filesystem::temp_directory_path() / absl::StrCat("gonio-design-", getpid());
+  std::error_code ec;
+  std::filesystem::create_directories(scratch->path, ec);
+  if (ec) {
+    return absl::PermissionDeniedError(absl::StrCat(scratch->path.string(), ": ", ec.message()));
+  }
+  return absl::OkStatus();
+}
+
+// --target: minimise design::ReadingsDistance from the readings of `gonio measure --json`. Every
+// evaluation is an embedded run of the plan the instruments need (theta 20, 60, 85 for gloss, 45
+// for colour, phi 0) with the plan flags' rays, wavelengths and seed, the same for all: common
+// random numbers.
+absl::Status DesignToReadings(const DesignFlags& f, const proto::Material& base,
+                              const std::vector<design::Variable>& vars) {
+  absl::StatusOr<std::string> text = TargetText(f.target_json);
+  if (!text.ok()) return text.status();
+  absl::StatusOr<instruments::Readings> target = instruments::ReadingsFromJson(*text);
+  if (!target.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("--target: ", target.status().message()));
+  }
+  instruments::MeasureOptions options;
+  options.gloss = !target->gloss.empty();
+  options.multiangle = target->multiangle.has_value();
+  options.specular = false;
+  options.samples = f.samples;
+  if (target->multiangle && target->multiangle->observer == "2") {
+    options.observer = Observer::kTwoDegree;
+  }
+  absl::StatusOr<proto::SamplingPlan> flags_plan = BuildPlan(f.sampling);
+  if (!flags_plan.ok()) return flags_plan.status();
+  proto::SamplingPlan plan = proto::WithDefaults(*flags_plan);
+  plan.clear_theta_deg();
+  plan.clear_phi_deg();
+  for (double t : instruments::NeededIncidentAngles(options)) plan.add_theta_deg(t);
+  if (absl::Status s = proto::ValidatePlan(plan); !s.ok()) return s;
+  ScratchDir scratch;
+  if (absl::Status s = MakeScratch(&scratch); !s.ok()) return s;
+  int n = 0;
+  auto run = [&](const std::vector<double>& x, const proto::SamplingPlan& p)
+      -> absl::StatusOr<design::ReadingsResidual> {
+    absl::StatusOr<proto::Material> m = Apply(base, vars, x);
+    if (!m.ok()) return m.status();
+    const std::string path = (scratch.path / absl::StrCat("eval-", n++, ".db")).string();
+    absl::StatusOr<EmbeddedResult> r = RunEmbedded(*m, p, path, f.threads, {});
+    if (!r.ok()) return r.status();
+    absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(path);
+    std::error_code ec;
+    std::filesystem::remove(path, ec);
+    if (!db.ok()) return db.status();
+    absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> q =
+        storage::BrdfQuery::Create(db->sphere);
+    if (!q.ok()) return q.status();
+    absl::StatusOr<instruments::Readings> readings = instruments::Measure(**q, options);
+    if (!readings.ok()) return readings.status();
+    return design::ReadingsDistance(*readings, *target);
+  };
+  design::DesignOptions o;
+  o.grid_points = f.grid;
+  o.max_local = f.max_local;
+  std::map<std::vector<double>, design::ReadingsResidual> terms;  // of every evaluation
+  absl::StatusOr<design::DesignResult> result = design::Minimise(
+      vars,
+      [&](const std::vector<double>& x) -> absl::StatusOr<double> {
+        absl::StatusOr<design::ReadingsResidual> d = run(x, plan);
+        if (!d.ok()) return d.status();
+        terms[x] = *d;
+        return d->total();
+      },
+      o);
+  if (!result.ok()) return result.status();
+  const design::ReadingsResidual* best = &terms.at(result->x);
+  proto::SamplingPlan other = plan;
+  other.set_seed(plan.seed() + 1);
+  absl::StatusOr<design::ReadingsResidual> confirm = run(result->x, other);
+  if (!confirm.ok()) return confirm.status();
+  if (f.json) {
+    JsonObject values;
+    for (size_t k = 0; k < vars.size(); ++k) values.Number(vars[k].field, result->x[k]);
+    EmitJson(JsonObject()
+                            .Raw("values", values.str())
+                            .Number("residual", result->residual)
+                            .Number("colour_residual", best->colour)
+                            .Number("gloss_residual", best->gloss)
+                            .Integer("evaluations", result->evaluations)
+                            .Number("confirmation_residual", confirm->total())
+                            .Raw("path", PathJson(result->path))
+                 .str());
+    return absl::OkStatus();
+  }
+  PrintPath(vars, *result);
+  std::printf(
+      "residual %.6g (RMS dE2000 %.4g + gloss sum |dGU|/%g %.4g) after %d evaluations "
+      "(confirmation with seed %llu: %.6g)\n",
+      result->residual, best->colour, design::kGlossUnitsPerDeltaE, best->gloss,
+      result->evaluations, static_cast<unsigned long long>(other.seed()), confirm->total());
+  return absl::OkStatus();
+}
+
+absl::Status RunDesign(const DesignFlags& f) {
+  if (f.target_json.empty() == f.target_db.empty()) {
+    return absl::InvalidArgumentError(
+        "design: give either --target-db DB or --target 'MEASURE_JSON' (or @file.json)");
+  }
+  if (!f.target_db.empty()) {
+    for (const CLI::Option* o : {f.sampling.theta_opt, f.sampling.phi_opt, f.sampling.rays_opt,
+                                 f.sampling.wavelengths_opt, f.sampling.seed_opt,
+                                 f.sampling.orientation_opt, f.sampling.branching_opt}) {
+      if (o != nullptr && o->count() > 0) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(o->get_name(), ": plan flags go with --target; with --target-db every "
+                                        "evaluation runs the target's own plan"));
+      }
+    }
+  }
+  if (f.sampling.theta_opt->count() > 0 || f.sampling.phi_opt->count() > 0) {
+    return absl::InvalidArgumentError(
+        "--theta/--phi: --target runs the instruments' own incident angles (theta 20, 45, 60, 85 "
+        "at phi 0)");
+  }
+  if (f.samples < 1 || f.samples > (1 << 24)) {
+    return absl::InvalidArgumentError("--samples: must be in [1, 16777216]");
+  }
   if (f.grid < 2 || f.grid > 100) return absl::InvalidArgumentError("--grid: must be in [2, 100]");
   if (f.max_local < 1 || f.max_local > 1000) {
     return absl::InvalidArgumentError("--max-local: must be in [1, 1000]");
@@ -86,17 +248,15 @@ absl::Status RunDesign(const DesignFlags& f) {
         return absl::InvalidArgumentError(absl::StrCat("--vary ", v.field, ": ", s.message()));
     }
   }
+  if (!f.target_json.empty()) return DesignToReadings(f, *base, vars);
   absl::StatusOr<storage::BrdfDatabase> target = storage::ReadBrdfDatabase(f.target_db);
   if (!target.ok()) return target.status();
   absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> tq =
       storage::BrdfQuery::Create(target->sphere);
   if (!tq.ok()) return tq.status();
   ScratchDir scratch;
-  scratch.path = std::filesystem::temp_directory_path() / absl::StrCat("gonio-design-", getpid());
+  if (absl::Status s = MakeScratch(&scratch); !s.ok()) return s;
   std::error_code ec;
-  std::filesystem::create_directories(scratch.path, ec);
-  if (ec)
-    return absl::PermissionDeniedError(absl::StrCat(scratch.path.string(), ": ", ec.message()));
   int n = 0;
   // Every evaluation runs the target's own plan, seed included: common random numbers, so two
   // nearby values see the same rays and the objective is smooth in them.
@@ -130,36 +290,16 @@ absl::Status RunDesign(const DesignFlags& f) {
   if (f.json) {
     JsonObject values;
     for (size_t k = 0; k < vars.size(); ++k) values.Number(vars[k].field, result->x[k]);
-    std::vector<std::string> path;
-    for (const design::Evaluation& e : result->path) {
-      path.push_back(JsonObject()
-                         .Numbers("x", e.x)
-                         .Number("residual", e.residual)
-                         .String("stage", e.stage)
-                         .str());
-    }
-    std::printf("%s\n", JsonObject()
+    EmitJson(JsonObject()
                             .Raw("values", values.str())
                             .Number("residual", result->residual)
                             .Integer("evaluations", result->evaluations)
                             .Number("confirmation_residual", *confirm)
-                            .Raw("path", JsonArray(path))
-                            .str()
-                            .c_str());
+                            .Raw("path", PathJson(result->path))
+                 .str());
     return absl::OkStatus();
   }
-  std::printf("%5s  %-7s", "eval", "stage");
-  for (const design::Variable& v : vars) std::printf("  %24s", v.field.c_str());
-  std::printf("  %12s\n", "residual");
-  for (size_t i = 0; i < result->path.size(); ++i) {
-    const design::Evaluation& e = result->path[i];
-    std::printf("%5zu  %-7s", i + 1, e.stage.c_str());
-    for (double x : e.x) std::printf("  %24.6g", x);
-    std::printf("  %12.6g\n", e.residual);
-  }
-  for (size_t k = 0; k < vars.size(); ++k) {
-    std::printf("%s = %.6g\n", vars[k].field.c_str(), result->x[k]);
-  }
+  PrintPath(vars, *result);
   std::printf("residual %.6g after %d evaluations (confirmation with seed %llu: %.6g)\n",
               result->residual, result->evaluations, static_cast<unsigned long long>(other.seed()),
               *confirm);
@@ -174,26 +314,36 @@ void AddDesignCommand(CLI::App* app,
   CLI::App* cmd = app->add_subcommand(
       "design",
       "inverse design: the values of the --vary fields (FIELD=LO:HI, paths as in gonio sweep) "
-      "whose BRDF is closest to a target database's -- the RMS of the albedo differences plus "
-      "that of pi f in the plane of incidence, over the target's incident directions. A grid "
-      "pass, then NLopt's BOBYQA; every evaluation an embedded run of the target's plan and seed "
-      "(common random numbers), and a confirmation run with another seed");
+      "whose BRDF is closest to a target database's (--target-db: the RMS of the albedo "
+      "differences plus that of pi f in the plane of incidence, over the target's incident "
+      "directions), or whose instrument readings are closest to a target's (--target, the JSON "
+      "of gonio measure --json: the RMS CIEDE2000 over the multi-angle readings plus |dGU|/10 "
+      "per gloss angle). A grid pass, then NLopt's BOBYQA; every evaluation an embedded run with "
+      "one plan and seed (common random numbers), and a confirmation run with another seed");
   cmd->add_option("MATERIAL", f->material, "a material file or a preset name")->required();
   cmd->add_option("--vary", f->vary, "FIELD=LO:HI (repeatable)")->type_name("SPEC")->required();
   cmd->add_option("--target-db", f->target_db, "the target BRDF database")->type_name("DB");
-  cmd->add_option("--target", f->target_json, "a measure JSON target (not implemented yet)")
+  cmd->add_option("--target", f->target_json,
+                  "target readings: the JSON gonio measure --json prints, or @file.json; each "
+                  "evaluation runs theta 20, 45, 60, 85 at phi 0 with the plan flags")
       ->type_name("JSON");
+  cmd->add_option("--samples", f->samples, "points per gloss aperture (default 16384)")
+      ->type_name("N");
+  AddSamplingFlags(cmd, &f->sampling);
   cmd->add_option("--grid", f->grid, "global-pass points per variable (default 9)")->type_name("N");
   cmd->add_option("--max-local", f->max_local, "BOBYQA evaluations after it (default 40)")
       ->type_name("N");
   cmd->add_option("--threads", f->threads, "tracing threads (default: all)")->type_name("N");
   cmd->add_flag("--json", f->json,
                 "print JSON: values {FIELD: value}, residual, evaluations, "
-                "confirmation_residual, path");
+                "confirmation_residual, path (and with --target colour_residual, "
+                "gloss_residual)");
   cmd->footer(
       "Example:\n"
       "  gonio design paint-rough-3 --vary 'layers[0].top.gaussian.rms_height_um=1:6' "
-      "--target-db measured.db --json");
+      "--target-db measured.db --json\n"
+      "  gonio design paint-rough-3 --vary 'layers[0].top.gaussian.rms_height_um=1:6' "
+      "--vary 'layers[0].spheres.diameter_um=40:120' --target @readings.json --rays 2000");
   cmd->callback([f, select] { select([f] { return RunDesign(*f); }); });
 }
 

@@ -10,6 +10,7 @@
 #include "gonio/client/remote.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
+#include "json_output.h"
 #include "json_writer.h"
 #include "plot_command.h"
 
@@ -125,7 +126,7 @@ absl::Status RunMeasure(MeasureFlags f) {
                                .str(),
                            "}");
     }
-    std::printf("%s\n", json.c_str());
+    EmitJson(json);
   } else {
     PrintReadings(f.db, *r);
     if (cmp) {

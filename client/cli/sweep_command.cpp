@@ -23,6 +23,7 @@
 #include "gonio/storage/query.h"
 #include "gonio/sweep/field_path.h"
 #include "gonio/sweep/grid.h"
+#include "json_output.h"
 #include "json_writer.h"
 #include "measure_command.h"
 #include "progress.h"
@@ -277,7 +278,7 @@ absl::Status RunSweep(SweepFlags f) {
     return s;
   }
   if (f.json) {
-    std::printf("%s\n", json.c_str());
+    EmitJson(json);
   } else {
     std::printf("%s", Csv(params, runs).c_str());
     std::printf("wrote %zu databases, sweep.json and sweep.csv in %s\n", runs.size(), dir.c_str());

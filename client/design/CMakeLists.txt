@@ -8,5 +8,5 @@ add_library(gonio_design design.cpp)
 add_library(gonio::design ALIAS gonio_design)
 target_include_directories(gonio_design PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gonio_design
-  PUBLIC gonio::storage gonio::proto absl::status absl::statusor
+  PUBLIC gonio::storage gonio::proto gonio::instruments gonio::colour absl::status absl::statusor
   PRIVATE NLopt::nlopt absl::strings absl::str_format gonio::warnings)

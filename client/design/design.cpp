@@ -80,6 +80,35 @@ absl::StatusOr<double> BrdfDistance(const storage::BrdfQuery& a, const storage::
   return r;
 }
 
+absl::StatusOr<ReadingsResidual> ReadingsDistance(const instruments::Readings& a,
+                                                  const instruments::Readings& target) {
+  ReadingsResidual r;
+  if (target.multiangle) {
+    if (!a.multiangle) return absl::FailedPreconditionError("no multi-angle readings to compare");
+    double sum = 0;
+    const instruments::MultiAngle& t = *target.multiangle;
+    for (size_t i = 0; i < t.aspecular_deg.size(); ++i) {
+      const auto& asp = a.multiangle->aspecular_deg;
+      const auto it = std::find(asp.begin(), asp.end(), t.aspecular_deg[i]);
+      if (it == asp.end()) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("no reading at aspecular ", t.aspecular_deg[i], " degrees"));
+      }
+      const double d = client::DeltaE2000(a.multiangle->lab[size_t(it - asp.begin())], t.lab[i]);
+      sum += d * d;
+    }
+    r.colour = std::sqrt(sum / double(t.aspecular_deg.size()));
+  }
+  for (const auto& [angle, gu] : target.gloss) {
+    const auto it = a.gloss.find(angle);
+    if (it == a.gloss.end()) {
+      return absl::FailedPreconditionError(absl::StrCat("no gloss reading at ", angle, " degrees"));
+    }
+    r.gloss += std::abs(it->second - gu) / kGlossUnitsPerDeltaE;
+  }
+  return r;
+}
+
 absl::StatusOr<DesignResult> Minimise(const std::vector<Variable>& variables,
                                       const Objective& objective, const DesignOptions& options) {
   const size_t n = variables.size();

@@ -5,6 +5,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "google/protobuf/struct.pb.h"
+#include "google/protobuf/util/json_util.h"
 #include "gonio/proto/plan.h"
 #include "gonio/storage/brdf.h"
 
@@ -149,6 +151,178 @@ absl::StatusOr<Comparison> Compare(const Readings& a, const Readings& b) {
     c.max_delta_e = std::max(c.max_delta_e, d);
   }
   return c;
+}
+
+namespace {
+
+using google::protobuf::Value;
+
+absl::Status Bad(const std::string& field, absl::string_view what) {
+  return absl::InvalidArgumentError(absl::StrCat(field, ": ", what));
+}
+
+absl::StatusOr<double> NumberAt(const Value& v, const std::string& field) {
+  if (v.kind_case() != Value::kNumberValue) return Bad(field, "expected a number");
+  return v.number_value();
+}
+
+absl::StatusOr<client::Lab> LabAt(const Value& v, const std::string& field) {
+  if (v.kind_case() != Value::kListValue || v.list_value().values_size() != 3) {
+    return Bad(field, "expected [L, a, b]");
+  }
+  double c[3];
+  for (int k = 0; k < 3; ++k) {
+    absl::StatusOr<double> x = NumberAt(v.list_value().values(k), field);
+    if (!x.ok()) return Bad(field, "expected [L, a, b] of numbers");
+    c[k] = *x;
+  }
+  return client::Lab{c[0], c[1], c[2]};
+}
+
+absl::Status CheckKeys(const google::protobuf::Struct& s, const std::string& field,
+                       const std::vector<std::string>& known) {
+  for (const auto& [key, value] : s.fields()) {
+    if (std::find(known.begin(), known.end(), key) == known.end()) {
+      return Bad(field, absl::StrCat("unknown key '", key, "' (known: ", absl::StrJoin(known, ", "),
+                                     ")"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<Readings> ReadingsFromJson(const std::string& json) {
+  Value root;
+  if (auto st = google::protobuf::util::JsonStringToMessage(json, &root); !st.ok()) {
+    return Bad("target", absl::StrCat("not JSON: ", st.message()));
+  }
+  if (root.kind_case() != Value::kStructValue) {
+    return Bad("target", "expected a JSON object, as gonio measure --json prints");
+  }
+  const google::protobuf::Struct& top = root.struct_value();
+  if (absl::Status s = CheckKeys(
+          top, "target", {"gloss", "haze", "multiangle", "flop_index", "specular", "compare"});
+      !s.ok()) {
+    return s;
+  }
+  auto present = [&top](const std::string& key) -> const Value* {
+    auto it = top.fields().find(key);
+    if (it == top.fields().end() || it->second.kind_case() == Value::kNullValue) return nullptr;
+    return &it->second;
+  };
+  Readings r;
+  if (const Value* g = present("gloss")) {
+    if (g->kind_case() != Value::kStructValue) return Bad("target.gloss", "expected an object");
+    std::vector<std::string> angles;
+    for (const GlossGeometry& geometry : StandardGlossGeometries()) {
+      angles.push_back(absl::StrCat(geometry.theta_deg));
+    }
+    if (absl::Status s = CheckKeys(g->struct_value(), "target.gloss", angles); !s.ok()) return s;
+    for (const auto& [angle, value] : g->struct_value().fields()) {
+      absl::StatusOr<double> gu = NumberAt(value, absl::StrCat("target.gloss.", angle));
+      if (!gu.ok()) return gu.status();
+      r.gloss[angle] = *gu;
+    }
+  }
+  if (const Value* m = present("multiangle")) {
+    if (m->kind_case() != Value::kStructValue) {
+      return Bad("target.multiangle", "expected an object");
+    }
+    const google::protobuf::Struct& ms = m->struct_value();
+    if (absl::Status s = CheckKeys(ms, "target.multiangle",
+                                   {"incidence_deg", "aspecular_deg", "lab", "illuminant",
+                                    "observer"});
+        !s.ok()) {
+      return s;
+    }
+    MultiAngle ma;
+    auto field = [&ms](const std::string& key) -> const Value* {
+      auto it = ms.fields().find(key);
+      return it == ms.fields().end() ? nullptr : &it->second;
+    };
+    if (const Value* v = field("incidence_deg")) {
+      absl::StatusOr<double> x = NumberAt(*v, "target.multiangle.incidence_deg");
+      if (!x.ok()) return x.status();
+      if (*x != kMultiAngleIncidenceDeg) {
+        return Bad("target.multiangle.incidence_deg",
+                   absl::StrCat(*x, " is not the instrument's ", kMultiAngleIncidenceDeg));
+      }
+    }
+    const Value* asp = field("aspecular_deg");
+    const Value* lab = field("lab");
+    if (asp == nullptr || asp->kind_case() != Value::kListValue) {
+      return Bad("target.multiangle.aspecular_deg", "expected a list of angles");
+    }
+    if (lab == nullptr || lab->kind_case() != Value::kListValue) {
+      return Bad("target.multiangle.lab", "expected a list of [L, a, b]");
+    }
+    if (asp->list_value().values_size() != lab->list_value().values_size() ||
+        asp->list_value().values_size() == 0) {
+      return Bad("target.multiangle.lab",
+                 absl::StrCat(lab->list_value().values_size(), " colours for ",
+                              asp->list_value().values_size(), " aspecular angles"));
+    }
+    const std::vector<double>& standard = StandardAspecularAngles();
+    for (int i = 0; i < asp->list_value().values_size(); ++i) {
+      const std::string name = absl::StrCat("target.multiangle.aspecular_deg[", i, "]");
+      absl::StatusOr<double> a = NumberAt(asp->list_value().values(i), name);
+      if (!a.ok()) return a.status();
+      if (std::find(standard.begin(), standard.end(), *a) == standard.end()) {
+        return Bad(name, absl::StrCat(*a, " is not one of the instrument's (",
+                                      absl::StrJoin(standard, ", "), ")"));
+      }
+      absl::StatusOr<client::Lab> c =
+          LabAt(lab->list_value().values(i), absl::StrCat("target.multiangle.lab[", i, "]"));
+      if (!c.ok()) return c.status();
+      ma.aspecular_deg.push_back(*a);
+      ma.lab.push_back(*c);
+    }
+    ma.observer = "10";
+    if (const Value* v = field("observer")) {
+      if (v->kind_case() != Value::kStringValue ||
+          (v->string_value() != "10" && v->string_value() != "2")) {
+        return Bad("target.multiangle.observer", "expected \"10\" or \"2\" (degrees)");
+      }
+      ma.observer = v->string_value();
+    }
+    if (const Value* v = field("illuminant")) {
+      if (v->kind_case() != Value::kStringValue || v->string_value() != "D65") {
+        return Bad("target.multiangle.illuminant", "only \"D65\" is tabulated");
+      }
+    }
+    r.multiangle = ma;
+  }
+  if (const Value* f = present("flop_index")) {
+    absl::StatusOr<double> x = NumberAt(*f, "target.flop_index");
+    if (!x.ok()) return x.status();
+    r.flop_index = *x;
+  }
+  if (const Value* s = present("specular")) {
+    if (s->kind_case() != Value::kListValue) return Bad("target.specular", "expected a list");
+    for (int i = 0; i < s->list_value().values_size(); ++i) {
+      const std::string name = absl::StrCat("target.specular[", i, "]");
+      const Value& e = s->list_value().values(i);
+      if (e.kind_case() != Value::kStructValue) return Bad(name, "expected an object");
+      if (absl::Status st = CheckKeys(e.struct_value(), name, {"theta_deg", "lab"}); !st.ok()) {
+        return st;
+      }
+      auto it = e.struct_value().fields().find("theta_deg");
+      auto il = e.struct_value().fields().find("lab");
+      if (it == e.struct_value().fields().end() || il == e.struct_value().fields().end()) {
+        return Bad(name, "expected theta_deg and lab");
+      }
+      absl::StatusOr<double> t = NumberAt(it->second, name + ".theta_deg");
+      if (!t.ok()) return t.status();
+      absl::StatusOr<client::Lab> c = LabAt(il->second, name + ".lab");
+      if (!c.ok()) return c.status();
+      r.specular.push_back({*t, *c});
+    }
+  }
+  if (r.gloss.empty() && !r.multiangle) {
+    return Bad("target", "no readings: neither gloss nor multiangle is given");
+  }
+  return r;
 }
 
 }  // namespace gonio::instruments

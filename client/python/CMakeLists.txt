@@ -21,7 +21,8 @@ pybind11_add_module(gonio_python MODULE
   module.cpp
   database_py.cpp
   jobs_py.cpp
-  colour_py.cpp)
+  colour_py.cpp
+  tools_py.cpp)
 set_target_properties(gonio_python PROPERTIES
   OUTPUT_NAME _gonio
   LIBRARY_OUTPUT_DIRECTORY ${GONIO_PY_PKG})
@@ -91,4 +92,5 @@ if(BUILD_TESTING)
   gonio_pytest(python_isolation_test integration test_isolation.py)
   gonio_pytest(python_bad_input_test fault test_bad_input.py)
   gonio_pytest(python_examples_test integration test_examples.py)
+  gonio_pytest(python_tools_test integration test_tools.py)
 endif()

@@ -28,6 +28,7 @@ namespace py = pybind11;
 void BindDatabase(py::module_& m);
 void BindJobs(py::module_& m);
 void BindColour(py::module_& m);
+void BindTools(py::module_& m);
 
 }  // namespace gonio::python
 

@@ -66,4 +66,5 @@ PYBIND11_MODULE(_gonio, m) {
   gonio::python::BindDatabase(m);
   gonio::python::BindJobs(m);
   gonio::python::BindColour(m);
+  gonio::python::BindTools(m);
 }

@@ -3,7 +3,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cstdio>
 #include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
 
 #include "test_util.h"
 
@@ -31,6 +36,94 @@ TEST(DesignCli, RecoversAThinFilmsOpticalThickness) {
   EXPECT_NEAR(t, 310.5, 3.0);
   EXPECT_LT(j["residual"].number, 0.02);  // 0.0036 at 310.46 nm
   EXPECT_GT(j["evaluations"].number, 9);
+}
+
+// Issue 29's two-parameter case: a paint's top roughness and pigment size back from its own
+// instrument readings (gonio measure --json of a run at known values, off the design grid), at
+// small ray counts. The gloss readings pin the roughness and the multi-angle colour the sphere
+// size; with either term left out of the objective the other parameter wanders.
+constexpr double kTrueRms = 2.6, kTrueDiameter = 70;
+constexpr const char* kPaintRays = "RAYS";
+
+TEST(DesignCli, RecoversAPaintsRoughnessAndSphereSizeFromItsReadings) {
+  testing::TempDir dir;
+  const testing::CommandResult made = testing::Gonio(
+      {"sweep", "paint-rough-3", "--set",
+       absl::StrCat("layers[0].top.gaussian.rms_height_um=", kTrueRms), "--set",
+       absl::StrCat("layers[0].spheres.diameter_um=", kTrueDiameter), "--theta", "20,45,60,85",
+       "--rays", kPaintRays, "--threads", "2", "--quiet", "-o", "made", "--json"},
+      dir.path());
+  ASSERT_EQ(made.exit_code, 0) << made.Describe();
+  const std::string db = testing::ParseJson(made.out)["runs"].array.at(0)["database"].string;
+  const testing::CommandResult measured = testing::Gonio(
+      {"measure", db, "--only", "gloss,multiangle", "--samples", "16384", "--json"}, dir.path());
+  ASSERT_EQ(measured.exit_code, 0) << measured.Describe();
+  dir.Write("target.json", measured.out);
+  const auto start = std::chrono::steady_clock::now();
+  const testing::CommandResult r = testing::Gonio(
+      {"design", "paint-rough-3", "--vary", "layers[0].top.gaussian.rms_height_um=1:6", "--vary",
+       "layers[0].spheres.diameter_um=40:120", "--target", "@target.json", "--rays", kPaintRays,
+       "--grid", "GRID", "--max-local", "MAXLOCAL", "--threads", "2", "--json"},
+      dir.path(), 170);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  const testing::Json j = testing::ParseJson(r.out);
+  const double rms = j["values"]["layers[0].top.gaussian.rms_height_um"].number;
+  const double d = j["values"]["layers[0].spheres.diameter_um"].number;
+  std::printf(
+      "recovered rms %.4f um (true %g), diameter %.3f um (true %g) in %g evaluations, %.1f s; "
+      "residual %.4g (colour %.4g, gloss %.4g), confirmation %.4g\n",
+      rms, kTrueRms, d, kTrueDiameter, j["evaluations"].number, seconds, j["residual"].number,
+      j["colour_residual"].number, j["gloss_residual"].number, j["confirmation_residual"].number);
+  EXPECT_NEAR(rms, kTrueRms, 0.1 * kTrueRms);
+  EXPECT_NEAR(d, kTrueDiameter, 0.1 * kTrueDiameter);
+  EXPECT_LT(seconds, 180);
+}
+
+TEST(DesignCli, BadTargetReadingsAreAClearError) {
+  testing::TempDir dir;
+  const std::string vary = "layers[0].top.gaussian.rms_height_um=1:6";
+  struct Case {
+    std::string target, expected;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"{\"gloss\": null, \"multiangle\": null}", "target: no readings"},
+           {"{}", "target: no readings"},
+           {"{\"glos\": {\"20\": 50}}", "target: unknown key 'glos'"},
+           {"{\"gloss\": {\"30\": 50}}", "target.gloss: unknown key '30'"},
+           {"{\"gloss\": {\"20\": \"high\"}}", "target.gloss.20: expected a number"},
+           {"{\"multiangle\": {\"aspecular_deg\": [15, 45], \"lab\": [[50, 1, 2]]}}",
+            "target.multiangle.lab: 1 colours for 2 aspecular angles"},
+           {"{\"multiangle\": {\"aspecular_deg\": [15], \"lab\": [[50, 1]]}}",
+            "target.multiangle.lab[0]: expected [L, a, b]"},
+           {"{\"multiangle\": {\"aspecular_deg\": [33], \"lab\": [[50, 1, 2]]}}",
+            "target.multiangle.aspecular_deg[0]: 33 is not one of"},
+           {"{\"multiangle\": {\"aspecular_deg\": [15], \"lab\": [[50, 1, 2]], "
+            "\"observer\": \"5\"}}",
+            "target.multiangle.observer"},
+           {"[1, 2]", "expected a JSON object"},
+           {"gloss 20", "target: not JSON"},
+           {"@absent.json", "cannot read the file"}}) {
+    const testing::CommandResult r = testing::Gonio(
+        {"design", "paint-rough-3", "--vary", vary, "--target", c.target, "--rays", "10"},
+        dir.path());
+    EXPECT_NE(r.exit_code, 0) << c.target << "\n" << r.Describe();
+    EXPECT_EQ(r.out, "") << c.target;
+    EXPECT_THAT(r.err, HasSubstr(c.expected)) << c.target;
+  }
+  // Both targets, neither, and plan flags with --target-db.
+  for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
+           {"design", "paint-rough-3", "--vary", vary, "--target", "{}", "--target-db", "t.db"},
+           {"design", "paint-rough-3", "--vary", vary},
+           {"design", "paint-rough-3", "--vary", vary, "--target-db", "t.db", "--rays", "10"},
+           {"design", "paint-rough-3", "--vary", vary, "--target", "{\"gloss\": {\"20\": 5}}",
+            "--theta", "30"}}) {
+    const testing::CommandResult r = testing::Gonio(args, dir.path());
+    EXPECT_NE(r.exit_code, 0) << r.Describe();
+    EXPECT_EQ(r.out, "");
+    EXPECT_FALSE(r.err.empty());
+  }
 }
 
 TEST(DesignCli, BadInputIsAClearError) {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "gonio/instruments/measure.h"
 #include "gonio/storage/query.h"
 
 namespace gonio::design {
@@ -27,6 +28,24 @@ absl::StatusOr<Variable> ParseVary(const std::string& spec);
 // own +-2.5 degrees left out, where a specular cell's height says more about the cell than the
 // material). FAILED_PRECONDITION when `a` lacks a direction of `target` or the bins differ.
 absl::StatusOr<double> BrdfDistance(const storage::BrdfQuery& a, const storage::BrdfQuery& target);
+
+// The distance of readings `a` from a target's (`gonio design --target`): the RMS over the
+// target's aspecular angles of CIEDE2000(a, target) plus, for each of the target's gloss angles,
+// |GU_a - GU_target| / 10. The weight makes a 10 GU step count as much as a colour difference of
+// 1 (about a just perceptible one): gloss meters repeat to about 1 GU at high gloss and to a few
+// at low, so a smaller weight would let gloss noise drive the search, and a larger one would let
+// the gloss reading, which moves steeply with roughness, swamp the colour that moves with the
+// pigment. With it both terms fall within a factor of a few of each other for the paint presets
+// (paint-rough-*: dGU/10 ~ 0.5-5 per step of roughness; dE00 ~ 1-5 per step of sphere size).
+// FAILED_PRECONDITION when `a` lacks a reading the target has.
+inline constexpr double kGlossUnitsPerDeltaE = 10.0;
+struct ReadingsResidual {
+  double colour = 0;  // the RMS CIEDE2000 over the aspecular angles
+  double gloss = 0;   // sum of |dGU| / kGlossUnitsPerDeltaE
+  double total() const { return colour + gloss; }
+};
+absl::StatusOr<ReadingsResidual> ReadingsDistance(const instruments::Readings& a,
+                                                  const instruments::Readings& target);
 
 struct Evaluation {
   std::vector<double> x;

@@ -73,6 +73,14 @@ struct Comparison {
 };
 absl::StatusOr<Comparison> Compare(const Readings& a, const Readings& b);
 
+// The readings back from the JSON `gonio measure --json` prints (keys gloss, haze, multiangle,
+// flop_index, specular, compare; a null one is absent): a design target. INVALID_ARGUMENT naming
+// the field for what is not that format -- not JSON, an unknown key ("target: unknown key
+// 'glos'"), a value of the wrong type ("target.multiangle.lab[2]: expected [L, a, b]"), lab and
+// aspecular_deg of different lengths, an observer other than "10" or "2", an illuminant other
+// than D65, or neither gloss nor multiangle readings ("target: no readings").
+absl::StatusOr<Readings> ReadingsFromJson(const std::string& json);
+
 }  // namespace gonio::instruments
 
 #endif  // GONIO_INSTRUMENTS_MEASURE_H_
