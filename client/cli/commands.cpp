@@ -29,8 +29,8 @@
 #include "gonio/storage/query.h"
 #include "gonio/worker/coherence.h"
 #include "google/protobuf/util/json_util.h"
-#include "json_output.h"
 #include "index_command.h"
+#include "json_output.h"
 #include "json_writer.h"
 #include "logs_command.h"
 #include "measure_command.h"
@@ -698,7 +698,7 @@ void ConfigureLogging(bool verbose) {
 
 // RunCommandLine's body. In process (RunCommandForJson) logging is left as the host set it and a
 // parse error is returned as INVALID_ARGUMENT rather than printed.
-int RunApp(int argc, char** argv, bool in_process, absl::Status* status) {
+int RunApp(int argc, char** argv, bool in_process, absl::Status* result) {
   CLI::App app{
       "gonio: a virtual goniospectrophotometer. Computes spectral BRDFs and BTDFs of layered\n"
       "materials by tracing polarized, phase-tracking rays (Gondek, Meyer and Newman 1994),\n"
@@ -895,7 +895,7 @@ int RunApp(int argc, char** argv, bool in_process, absl::Status* status) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     if (in_process) {
-      *status = absl::InvalidArgumentError(e.what());
+      *result = absl::InvalidArgumentError(e.what());
       return 2;
     }
     if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
@@ -914,7 +914,7 @@ int RunApp(int argc, char** argv, bool in_process, absl::Status* status) {
     }
   }
   const absl::Status s = command(o);
-  *status = s;
+  *result = s;
   if (!s.ok() && !in_process) {
     std::fflush(stdout);
     std::fprintf(stderr, "gonio: %s\n", internal::TerminalSafe(std::string(s.message())).c_str());

@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -18,8 +18,8 @@
 #include "gonio/client/presets.h"
 #include "gonio/design/design.h"
 #include "gonio/instruments/measure.h"
-#include "gonio/proto/plan.h"
 #include "gonio/proto/material_io.h"
+#include "gonio/proto/plan.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
 #include "gonio/sweep/field_path.h"
@@ -75,8 +75,11 @@ absl::StatusOr<std::string> TargetText(const std::string& arg) {
 std::string PathJson(const std::vector<design::Evaluation>& path) {
   std::vector<std::string> rows;
   for (const design::Evaluation& e : path) {
-    rows.push_back(
-        JsonObject().Numbers("x", e.x).Number("residual", e.residual).String("stage", e.stage).str());
+    rows.push_back(JsonObject()
+                       .Numbers("x", e.x)
+                       .Number("residual", e.residual)
+                       .String("stage", e.stage)
+                       .str());
   }
   return JsonArray(rows);
 }
@@ -97,8 +100,7 @@ void PrintPath(const std::vector<design::Variable>& vars, const design::DesignRe
 }
 
 absl::Status MakeScratch(ScratchDir* scratch) {
-  scratch->path =
-      std::filesystem::temp_directory_path() / absl::StrCat("gonio-design-", getpid());
+  scratch->path = std::filesystem::temp_directory_path() / absl::StrCat("gonio-design-", getpid());
   std::error_code ec;
   std::filesystem::create_directories(scratch->path, ec);
   if (ec) {
@@ -137,8 +139,8 @@ absl::Status DesignToReadings(const DesignFlags& f, const proto::Material& base,
   ScratchDir scratch;
   if (absl::Status s = MakeScratch(&scratch); !s.ok()) return s;
   int n = 0;
-  auto run = [&](const std::vector<double>& x, const proto::SamplingPlan& p)
-      -> absl::StatusOr<design::ReadingsResidual> {
+  auto run = [&](const std::vector<double>& x,
+                 const proto::SamplingPlan& p) -> absl::StatusOr<design::ReadingsResidual> {
     absl::StatusOr<proto::Material> m = Apply(base, vars, x);
     if (!m.ok()) return m.status();
     const std::string path = (scratch.path / absl::StrCat("eval-", n++, ".db")).string();
@@ -178,13 +180,13 @@ absl::Status DesignToReadings(const DesignFlags& f, const proto::Material& base,
     JsonObject values;
     for (size_t k = 0; k < vars.size(); ++k) values.Number(vars[k].field, result->x[k]);
     EmitJson(JsonObject()
-                            .Raw("values", values.str())
-                            .Number("residual", result->residual)
-                            .Number("colour_residual", best->colour)
-                            .Number("gloss_residual", best->gloss)
-                            .Integer("evaluations", result->evaluations)
-                            .Number("confirmation_residual", confirm->total())
-                            .Raw("path", PathJson(result->path))
+                 .Raw("values", values.str())
+                 .Number("residual", result->residual)
+                 .Number("colour_residual", best->colour)
+                 .Number("gloss_residual", best->gloss)
+                 .Integer("evaluations", result->evaluations)
+                 .Number("confirmation_residual", confirm->total())
+                 .Raw("path", PathJson(result->path))
                  .str());
     return absl::OkStatus();
   }
@@ -203,13 +205,14 @@ absl::Status RunDesign(const DesignFlags& f) {
         "design: give either --target-db DB or --target 'MEASURE_JSON' (or @file.json)");
   }
   if (!f.target_db.empty()) {
-    for (const CLI::Option* o : {f.sampling.theta_opt, f.sampling.phi_opt, f.sampling.rays_opt,
-                                 f.sampling.wavelengths_opt, f.sampling.seed_opt,
-                                 f.sampling.orientation_opt, f.sampling.branching_opt}) {
+    for (const CLI::Option* o :
+         {f.sampling.theta_opt, f.sampling.phi_opt, f.sampling.rays_opt, f.sampling.wavelengths_opt,
+          f.sampling.seed_opt, f.sampling.orientation_opt, f.sampling.branching_opt}) {
       if (o != nullptr && o->count() > 0) {
         return absl::InvalidArgumentError(
-            absl::StrCat(o->get_name(), ": plan flags go with --target; with --target-db every "
-                                        "evaluation runs the target's own plan"));
+            absl::StrCat(o->get_name(),
+                         ": plan flags go with --target; with --target-db every "
+                         "evaluation runs the target's own plan"));
       }
     }
   }
@@ -291,11 +294,11 @@ absl::Status RunDesign(const DesignFlags& f) {
     JsonObject values;
     for (size_t k = 0; k < vars.size(); ++k) values.Number(vars[k].field, result->x[k]);
     EmitJson(JsonObject()
-                            .Raw("values", values.str())
-                            .Number("residual", result->residual)
-                            .Integer("evaluations", result->evaluations)
-                            .Number("confirmation_residual", *confirm)
-                            .Raw("path", PathJson(result->path))
+                 .Raw("values", values.str())
+                 .Number("residual", result->residual)
+                 .Integer("evaluations", result->evaluations)
+                 .Number("confirmation_residual", *confirm)
+                 .Raw("path", PathJson(result->path))
                  .str());
     return absl::OkStatus();
   }

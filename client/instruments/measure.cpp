@@ -5,10 +5,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
-#include "google/protobuf/struct.pb.h"
-#include "google/protobuf/util/json_util.h"
 #include "gonio/proto/plan.h"
 #include "gonio/storage/brdf.h"
+#include "google/protobuf/struct.pb.h"
+#include "google/protobuf/util/json_util.h"
 
 namespace gonio::instruments {
 namespace {
@@ -183,8 +183,8 @@ absl::Status CheckKeys(const google::protobuf::Struct& s, const std::string& fie
                        const std::vector<std::string>& known) {
   for (const auto& [key, value] : s.fields()) {
     if (std::find(known.begin(), known.end(), key) == known.end()) {
-      return Bad(field, absl::StrCat("unknown key '", key, "' (known: ", absl::StrJoin(known, ", "),
-                                     ")"));
+      return Bad(field,
+                 absl::StrCat("unknown key '", key, "' (known: ", absl::StrJoin(known, ", "), ")"));
     }
   }
   return absl::OkStatus();
@@ -195,7 +195,7 @@ absl::Status CheckKeys(const google::protobuf::Struct& s, const std::string& fie
 absl::StatusOr<Readings> ReadingsFromJson(const std::string& json) {
   Value root;
   if (auto st = google::protobuf::util::JsonStringToMessage(json, &root); !st.ok()) {
-    return Bad("target", absl::StrCat("not JSON: ", st.message()));
+    return Bad("target", absl::StrCat("not JSON: ", std::string(st.message())));
   }
   if (root.kind_case() != Value::kStructValue) {
     return Bad("target", "expected a JSON object, as gonio measure --json prints");
@@ -230,9 +230,9 @@ absl::StatusOr<Readings> ReadingsFromJson(const std::string& json) {
       return Bad("target.multiangle", "expected an object");
     }
     const google::protobuf::Struct& ms = m->struct_value();
-    if (absl::Status s = CheckKeys(ms, "target.multiangle",
-                                   {"incidence_deg", "aspecular_deg", "lab", "illuminant",
-                                    "observer"});
+    if (absl::Status s =
+            CheckKeys(ms, "target.multiangle",
+                      {"incidence_deg", "aspecular_deg", "lab", "illuminant", "observer"});
         !s.ok()) {
       return s;
     }

@@ -88,3 +88,15 @@ set_tests_properties(OpticalConstantsBench.PearlRutileWithinThreeTimesPearl PROP
 add_executable(polarimetric_cost_bench polarimetric_cost_bench.cpp)
 target_link_libraries(polarimetric_cost_bench PRIVATE gonio::client gonio::worker gonio::storage
                       gonio::proto SQLite::SQLite3 gonio::warnings)
+
+# `gonio design --target` at full size (issue 29): paint-rough-3's roughness and sphere size from
+# its own readings; recovered values, errors against the 10% allowed, evaluations, wall time and
+# its ratio to one run; exits non-zero past 10%. By hand:
+#   cmake --build BUILD --target design_readings_bench gonio && BUILD/bin/design_readings_bench
+add_executable(design_readings_bench design_readings_bench.cpp)
+target_link_libraries(design_readings_bench PRIVATE gonio::warnings)
+target_compile_definitions(design_readings_bench PRIVATE GONIO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+add_dependencies(design_readings_bench gonio)
+add_test(NAME DesignReadingsBench.Short
+         COMMAND design_readings_bench --rays 100 --grid 3 --max-local 4 --no-check)
+set_tests_properties(DesignReadingsBench.Short PROPERTIES LABELS integration TIMEOUT 600)

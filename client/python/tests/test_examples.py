@@ -64,3 +64,14 @@ def test_plots(paint_db, tmp_path):
                       ("spectrum", gonio.plot.spectrum(paint_db, 0))):
         fig.savefig(tmp_path / f"{name}.png", dpi=80)
         assert_figure(tmp_path / f"{name}.png", min_colours=20)
+
+
+def test_paint_design(tmp_path):
+    out = run_example("paint_design.py", ["--rays", "RAYS", "--grid", "5", "--max-local", "20",
+                                          "-o", "design.png"], tmp_path)
+    print(out)
+    assert "wrote design.png" in out
+    line = next(l for l in out.splitlines() if l.startswith("recovered "))
+    rms = float(line.split(" = ")[1].split()[0])
+    assert abs(rms - 2.6) < 0.26, line
+    assert_figure(tmp_path / "design.png", min_colours=20)

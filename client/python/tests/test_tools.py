@@ -46,7 +46,7 @@ def test_sweep_is_the_clis_json(tmp_path):
 
 
 def test_design_is_the_clis_json(film_db, tmp_path):
-    target = gonio.measure(film_db, only=["multiangle"])
+    target = gonio.measure(film_db)
     args = dict(vary={FIELD: (250, 400)}, target=target, rays=40, grid=5, max_local=8, threads=2)
     py = gonio.design("thin-film-310.5", **args)
     (tmp_path / "target.json").write_text(json.dumps(target))
