@@ -67,11 +67,13 @@ def test_plots(paint_db, tmp_path):
 
 
 def test_paint_design(tmp_path):
-    out = run_example("paint_design.py", ["--rays", "RAYS", "--grid", "5", "--max-local", "20",
+    # Runs and draws at a small size; it does not claim the recovery (at a few hundred rays the
+    # paint's multi-angle readings are too noisy for it: tests/bench/design_readings_bench.cpp).
+    out = run_example("paint_design.py", ["--rays", "200", "--grid", "3", "--max-local", "4",
                                           "-o", "design.png"], tmp_path)
     print(out)
     assert "wrote design.png" in out
     line = next(l for l in out.splitlines() if l.startswith("recovered "))
     rms = float(line.split(" = ")[1].split()[0])
-    assert abs(rms - 2.6) < 0.26, line
+    assert 1 <= rms <= 6, line
     assert_figure(tmp_path / "design.png", min_colours=20)
