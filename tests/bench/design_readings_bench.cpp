@@ -5,6 +5,10 @@
 // of the search in runs. Exits non-zero when a value misses by 10% or more.
 //   cmake --build BUILD --target design_readings_bench gonio
 //   BUILD/bin/design_readings_bench [--rays 20000] [--grid 9] [--max-local 40] [--threads 2]
+// Today it does not recover them: at 200-1000 rays the grid's residuals are 5-15 dE00 with no
+// structure (pointwise multi-angle readings of a diffuse paint are noisy at that count, and a new
+// diameter re-places every sphere, so the common random numbers do not make the objective smooth
+// in it); see the figures of the last run in the notes.
 // The suite runs a short version (--rays 100 --grid 3 --max-local 4 --no-check: it runs and
 // prints; tests/design's DesignCli checks the recovery at its own small size).
 #include <unistd.h>

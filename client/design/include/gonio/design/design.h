@@ -34,9 +34,9 @@ absl::StatusOr<double> BrdfDistance(const storage::BrdfQuery& a, const storage::
 // |GU_a - GU_target| / 10. The weight makes a 10 GU step count as much as a colour difference of
 // 1 (about a just perceptible one): gloss meters repeat to about 1 GU at high gloss and to a few
 // at low, so a smaller weight would let gloss noise drive the search, and a larger one would let
-// the gloss reading, which moves steeply with roughness, swamp the colour that moves with the
-// pigment. With it both terms fall within a factor of a few of each other for the paint presets
-// (paint-rough-*: dGU/10 ~ 0.5-5 per step of roughness; dE00 ~ 1-5 per step of sphere size).
+// the gloss reading swamp the colour. For glossy targets (a film, a lightly rough coat) gloss
+// then drives the roughness; for matte ones (paint-rough-3 reads 0.1, 1.4, 0.6 GU at 20, 60, 85)
+// the term is small and the near-specular colour (aspecular -15, 15) carries the roughness.
 // FAILED_PRECONDITION when `a` lacks a reading the target has.
 inline constexpr double kGlossUnitsPerDeltaE = 10.0;
 struct ReadingsResidual {
