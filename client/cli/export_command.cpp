@@ -49,23 +49,28 @@ void AddExportCommand(CLI::App* app, const SelectCommand& select) {
   std::string help = "What each format keeps and loses:\n";
   for (exports::Format fmt :
        {exports::Format::kRgl, exports::Format::kRglRgb, exports::Format::kMerl,
-        exports::Format::kKlems, exports::Format::kCsv}) {
+        exports::Format::kKlems, exports::Format::kCsv, exports::Format::kPbsdf}) {
     help += "  " + exports::FormatSummary(fmt) + "\n";
   }
-  help += "RGL (both), MERL and Klems need at least 2 sampled incident thetas, CSV 1.\n";
+  help +=
+      "RGL (both), MERL, Klems and pbsdf need at least 2 sampled incident thetas, CSV 1; pbsdf "
+      "a database traced with --polarimetric.\n";
   help +=
       "Examples:\n"
       "  gonio export paint.db --format rgl -o paint.bsdf      # Mitsuba 3's measured plugin\n"
-      "  gonio export glass.db --format klems --side both -o glass.xml";
+      "  gonio export glass.db --format klems --side both -o glass.xml\n"
+      "  gonio export paint-p.db --format pbsdf -o paint.pbsdf  # Mitsuba 3's measured_polarized";
   CLI::App* cmd = app->add_subcommand(
       "export",
-      "a file other tools open: RGL .bsdf, MERL binary, Radiance/WINDOW6 Klems XML or CSV");
+      "a file other tools open: RGL .bsdf, MERL binary, Radiance/WINDOW6 Klems XML, CSV or "
+      "Mitsuba's polarized .pbsdf");
   cmd->footer(help);
   cmd->add_option("DB", f->db, "BRDF database file")->required();
-  cmd->add_option("--format", f->format, "rgl, rgl-rgb, merl, klems or csv")->required();
+  cmd->add_option("--format", f->format, "rgl, rgl-rgb, merl, klems, csv or pbsdf")->required();
   cmd->add_option(
       "--side", f->side,
-      "reflection, transmission or both (default: reflection for rgl, rgl-rgb and merl, which "
+      "reflection, transmission or both (default: reflection for rgl, rgl-rgb, merl and pbsdf, "
+      "which "
       "hold nothing else; both for klems and csv)");
   cmd->add_option("-o,--out", f->out, "file to write")->required();
   cmd->callback([f, select] { select([f] { return RunExport(*f); }); });

@@ -3,7 +3,7 @@
 # CLI in tests/export.
 find_package(pugixml REQUIRED)
 add_library(gonio_export export.cpp export_util.cpp marginal2d.cpp rgl.cpp merl.cpp klems.cpp
-                         csv.cpp)
+                         csv.cpp pbsdf.cpp)
 add_library(gonio::export ALIAS gonio_export)
 target_include_directories(gonio_export PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gonio_export

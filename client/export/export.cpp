@@ -28,8 +28,10 @@ absl::StatusOr<Format> ParseFormat(std::string_view name) {
   if (name == "klems") return Format::kKlems;
   if (name == "csv") return Format::kCsv;
   if (name == "rgl-rgb") return Format::kRglRgb;
-  return absl::InvalidArgumentError(absl::StrCat("--format: unknown format '", std::string(name),
-                                                 "' (known: rgl, merl, klems, csv, rgl-rgb)"));
+  if (name == "pbsdf") return Format::kPbsdf;
+  return absl::InvalidArgumentError(
+      absl::StrCat("--format: unknown format '", std::string(name),
+                   "' (known: rgl, merl, klems, csv, rgl-rgb, pbsdf)"));
 }
 
 absl::StatusOr<Side> ParseSide(std::string_view name) {
@@ -52,6 +54,8 @@ std::string FormatName(Format f) {
       return "csv";
     case Format::kRglRgb:
       return "rgl-rgb";
+    case Format::kPbsdf:
+      return "pbsdf";
   }
   return "?";
 }
@@ -87,6 +91,12 @@ std::string FormatSummary(Format f) {
       return "rgl-rgb: the rgl file with linear sRGB (CIE 1931, D65; a flat spectrum gives "
              "r = g = b) in place of the spectrum, for Mitsuba 3's RGB variants; loses the "
              "spectrum as well.";
+    case Format::kPbsdf:
+      return "pbsdf: Mitsuba 3's `measured_polarized` tensor file (Baek et al. 2020): keeps the "
+             "Mueller pBRDF (1/sr, Stokes frames in the plane of reflection) of a polarimetric "
+             "database (gonio run --polarimetric) on a phi_d x theta_d x theta_h grid "
+             "(37 x 46 x 46) at five wavelengths spanning the bins (the plugin reads five); "
+             "loses transmission, anisotropy and anything finer than the grid.";
   }
   return "";
 }
@@ -102,7 +112,13 @@ absl::Status Export(const storage::BrdfDatabase& db, const storage::BrdfQuery& q
         " sampled incident thetas (its readers interpolate over incident angle); the database has ",
         thetas.size(), " (", absl::StrJoin(thetas, ", "), "): run it with e.g. --theta 0,30,60"));
   }
-  const bool reflection_only = f == Format::kRgl || f == Format::kRglRgb || f == Format::kMerl;
+  if (f == Format::kPbsdf && !query.polarimetric()) {
+    return absl::InvalidArgumentError(
+        "--format pbsdf needs a polarimetric database (Mueller matrices per record): the "
+        "database has power only; trace it with gonio run --polarimetric");
+  }
+  const bool reflection_only =
+      f == Format::kRgl || f == Format::kRglRgb || f == Format::kMerl || f == Format::kPbsdf;
   Side side = options.side;
   if (side == Side::kDefault) side = reflection_only ? Side::kReflection : Side::kBoth;
   if (reflection_only && side != Side::kReflection) {
@@ -130,6 +146,8 @@ absl::Status Export(const storage::BrdfDatabase& db, const storage::BrdfQuery& q
       return WriteKlems(db, query, want_r, want_t, options, path);
     case Format::kCsv:
       return WriteCsv(db, query, want_r, want_t, path);
+    case Format::kPbsdf:
+      return WritePbsdf(db, query, options, path);
     case Format::kRglRgb: {
       Options rgb = options;
       rgb.rgl_rgb = true;

@@ -10,6 +10,7 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -21,12 +22,15 @@ namespace gonio::exports {
 // kRglRgb: the RGL .bsdf with linear sRGB (`rgb`) in place of the spectrum, for Mitsuba 3's RGB
 // variants (which refuse a file holding `wavelengths`, as its spectral variants refuse one
 // without): `--format rgl-rgb`.
-enum class Format { kRgl, kMerl, kKlems, kCsv, kRglRgb };
+// kPbsdf: Mitsuba 3's `measured_polarized` tensor file (Mueller pBRDF per Rusinkiewicz angle and
+// five wavelengths) from a polarimetric database: `--format pbsdf`.
+enum class Format { kRgl, kMerl, kKlems, kCsv, kRglRgb, kPbsdf };
 // Which scattering to write: kDefault is each format's own (reflection for RGL and MERL, both
 // for Klems and CSV).
 enum class Side { kDefault, kReflection, kTransmission, kBoth };
 
-// "rgl", "merl", "klems", "csv", "rgl-rgb": INVALID_ARGUMENT naming the known formats otherwise.
+// "rgl", "merl", "klems", "csv", "rgl-rgb", "pbsdf": INVALID_ARGUMENT naming the known formats
+// otherwise.
 absl::StatusOr<Format> ParseFormat(std::string_view name);
 // "reflection", "transmission", "both".
 absl::StatusOr<Side> ParseSide(std::string_view name);
@@ -54,6 +58,11 @@ struct Options {
   // averages; the hemispherical sums are exact means of these, each patch's value is noisy as
   // 1 / sqrt(the draws that land in it).
   int klems_samples = 16384;
+  // pbsdf: grid sizes over theta_h ((k / (n - 1))^2 90 degrees), theta_d (equal steps over
+  // 0..90 degrees) and phi_d (equal steps over -180..180 degrees).
+  int pbsdf_theta_h = 46;
+  int pbsdf_theta_d = 46;
+  int pbsdf_phi_d = 37;
 };
 
 // Checks the request against the database (format's minimum incident thetas, the side the format
@@ -70,6 +79,11 @@ absl::Status WriteMerl(const storage::BrdfDatabase& db, const storage::BrdfQuery
 absl::Status WriteKlems(const storage::BrdfDatabase& db, const storage::BrdfQuery& query,
                         bool reflection, bool transmission, const Options& options,
                         const std::string& path);
+// The file's five wavelengths (nm, integers): equal steps over the bins' centres (the bins'
+// values there by linear interpolation).
+std::vector<double> PbsdfWavelengths(const storage::BrdfQuery& query);
+absl::Status WritePbsdf(const storage::BrdfDatabase& db, const storage::BrdfQuery& query,
+                        const Options& options, const std::string& path);
 absl::Status WriteCsv(const storage::BrdfDatabase& db, const storage::BrdfQuery& query,
                       bool reflection, bool transmission, const std::string& path);
 

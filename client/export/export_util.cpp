@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 
 #include "absl/strings/str_cat.h"
@@ -135,6 +136,49 @@ std::vector<double> SampledPhis(const proto::BrdfSphere& sphere) { return Distin
 
 void ParallelFor(int n, const std::function<void(int)>& fn) {
   tbb::parallel_for(0, n, [&fn](int i) { fn(i); });
+}
+
+namespace {
+template <typename T>
+void Put(std::string* out, T v) {  // little-endian: the machines gonio builds on are
+  char b[sizeof(T)];
+  std::memcpy(b, &v, sizeof(T));
+  out->append(b, sizeof(T));
+}
+
+}  // namespace
+
+TensorField F32Field(std::string name, std::vector<uint64_t> shape, const std::vector<float>& v) {
+  TensorField f{std::move(name), kFloat32, std::move(shape), {}};
+  f.bytes.assign(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
+  return f;
+}
+
+std::string TensorFile(const std::vector<TensorField>& fields) {
+  size_t header = 12 + 2 + 4;
+  for (const TensorField& f : fields) header += 2 + f.name.size() + 2 + 1 + 8 + 8 * f.shape.size();
+  auto align = [](size_t n) { return (n + 7) / 8 * 8; };
+  std::string out;
+  out.append("tensor_file", 11);
+  out.push_back('\0');
+  Put<uint8_t>(&out, 1);
+  Put<uint8_t>(&out, 0);
+  Put<uint32_t>(&out, uint32_t(fields.size()));
+  size_t offset = align(header);
+  for (const TensorField& f : fields) {
+    Put<uint16_t>(&out, uint16_t(f.name.size()));
+    out += f.name;
+    Put<uint16_t>(&out, uint16_t(f.shape.size()));
+    Put<uint8_t>(&out, f.dtype);
+    Put<uint64_t>(&out, offset);
+    for (uint64_t s : f.shape) Put<uint64_t>(&out, s);
+    offset = align(offset + f.bytes.size());
+  }
+  for (const TensorField& f : fields) {
+    out.resize(align(out.size()), '\0');
+    out += f.bytes;
+  }
+  return out;
 }
 
 absl::Status WriteFileBytes(const std::string& path, const std::string& bytes) {

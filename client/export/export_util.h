@@ -3,6 +3,7 @@
 #ifndef GONIO_CLIENT_EXPORT_EXPORT_UTIL_H_
 #define GONIO_CLIENT_EXPORT_EXPORT_UTIL_H_
 
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -46,6 +47,21 @@ std::vector<double> SampledPhis(const proto::BrdfSphere& sphere);
 
 // fn(i) for i in [0, n), spread over TBB's threads (fn must be thread-safe).
 void ParallelFor(int n, const std::function<void(int)>& fn);
+
+// Mitsuba's tensor_file (the RGL .bsdf and the polarized .pbsdf container): "tensor_file\0",
+// version 1.0, u32 field count, then per field u16 name length, name, u16 ndim, u8 type
+// (Struct::Type: UInt8 = 1, UInt16 = 3, Float32 = 10), u64 offset of its data from the start of
+// the file, ndim x u64 shape; the data little-endian, C order, 8-aligned.
+struct TensorField {
+  std::string name;
+  uint8_t dtype;
+  std::vector<uint64_t> shape;
+  std::string bytes;
+};
+constexpr uint8_t kUInt8 = 1, kUInt16 = 3, kFloat32 = 10;
+TensorField F32Field(std::string name, std::vector<uint64_t> shape, const std::vector<float>& v);
+// The whole file's bytes.
+std::string TensorFile(const std::vector<TensorField>& fields);
 
 // Writes `bytes` to `path` (replacing it): INTERNAL naming the path on failure.
 absl::Status WriteFileBytes(const std::string& path, const std::string& bytes);

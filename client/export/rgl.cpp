@@ -28,6 +28,12 @@
 namespace gonio::exports {
 namespace {
 
+using internal::F32Field;
+using internal::kFloat32;
+using internal::kUInt8;
+using internal::TensorField;
+using internal::TensorFile;
+
 constexpr double kHalfPi = kPi / 2;
 double UToTheta(double u) { return u * u * kHalfPi; }
 double VToPhi(double v) { return (2 * v - 1) * kPi; }
@@ -50,57 +56,6 @@ struct Grid {
            ty * ((1 - tx) * v[(y + 1) * w + x] + tx * v[(y + 1) * w + x + 1]);
   }
 };
-
-// Mitsuba's tensor_file: "tensor_file\0", version 1.0, u32 field count, then per field u16 name
-// length, name, u16 ndim, u8 type (Struct::Type: UInt8 = 1, Float32 = 10), u64 offset of its data
-// from the start of the file, ndim x u64 shape; the data little-endian, C order, 8-aligned.
-struct TensorField {
-  std::string name;
-  uint8_t dtype;
-  std::vector<uint64_t> shape;
-  std::string bytes;
-};
-constexpr uint8_t kUInt8 = 1, kFloat32 = 10;
-
-template <typename T>
-void Put(std::string* out, T v) {  // little-endian: the machines gonio builds on are
-  char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));
-  out->append(b, sizeof(T));
-}
-
-TensorField F32Field(std::string name, std::vector<uint64_t> shape, const std::vector<float>& v) {
-  TensorField f{std::move(name), kFloat32, std::move(shape), {}};
-  f.bytes.assign(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
-  return f;
-}
-
-std::string TensorFile(const std::vector<TensorField>& fields) {
-  size_t header = 12 + 2 + 4;
-  for (const TensorField& f : fields) header += 2 + f.name.size() + 2 + 1 + 8 + 8 * f.shape.size();
-  auto align = [](size_t n) { return (n + 7) / 8 * 8; };
-  std::string out;
-  out.append("tensor_file", 11);
-  out.push_back('\0');
-  Put<uint8_t>(&out, 1);
-  Put<uint8_t>(&out, 0);
-  Put<uint32_t>(&out, uint32_t(fields.size()));
-  size_t offset = align(header);
-  for (const TensorField& f : fields) {
-    Put<uint16_t>(&out, uint16_t(f.name.size()));
-    out += f.name;
-    Put<uint16_t>(&out, uint16_t(f.shape.size()));
-    Put<uint8_t>(&out, f.dtype);
-    Put<uint64_t>(&out, offset);
-    for (uint64_t s : f.shape) Put<uint64_t>(&out, s);
-    offset = align(offset + f.bytes.size());
-  }
-  for (const TensorField& f : fields) {
-    out.resize(align(out.size()), '\0');
-    out += f.bytes;
-  }
-  return out;
-}
 
 }  // namespace
 

@@ -10,3 +10,7 @@ gonio_test(export_cli_test LABEL unit SOURCES export_cli_test.cpp
            LIBS gonio_client_test_util pugixml::pugixml)
 target_include_directories(export_cli_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 add_dependencies(export_cli_test gonio)
+gonio_test(pbsdf_test LABEL physics SOURCES pbsdf_test.cpp
+           LIBS gonio::export gonio::storage gonio_client_test_util)
+target_include_directories(pbsdf_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+add_dependencies(pbsdf_test gonio)

@@ -34,7 +34,7 @@ struct Tensor {
   int dtype = 0;
   std::vector<uint64_t> shape;
   std::vector<float> f;  // Float32 fields
-  std::string bytes;     // UInt8 fields
+  std::string bytes;     // UInt8 and UInt16 fields (raw)
 };
 
 inline std::map<std::string, Tensor> ReadTensorFile(const std::string& path) {
@@ -75,8 +75,8 @@ inline std::map<std::string, Tensor> ReadTensorFile(const std::string& path) {
     if (dtype == 10) {
       t.f.resize(n);
       std::memcpy(t.f.data(), s.data() + offset, n * 4);
-    } else if (dtype == 1) {
-      t.bytes = s.substr(offset, n);
+    } else if (dtype == 1 || dtype == 3) {  // UInt8, UInt16
+      t.bytes = s.substr(offset, n * (dtype == 3 ? 2 : 1));
     } else {
       throw std::runtime_error(name + ": unexpected dtype");
     }
@@ -318,6 +318,149 @@ inline bool MerlLookup(const std::string& file, const std::array<double, 3>& wi,
   }
   return true;
 }
+
+// ---- Mitsuba 3 measured_polarized .pbsdf (tensor_file) -----------------------------------------
+//
+// As the plugin (mitsuba3 src/bsdfs/measured_polarized.cpp) reads it: theta_h, theta_d, phi_d
+// (Float32, (1, N)), wvls (UInt16, (5)), M (Float32, [phi_d][theta_d][theta_h][wvls][4][4]),
+// interpolated multilinearly over (phi_d, theta_d, theta_h, wavelength) with clamped weights
+// (Marginal2D), any NaN among the corners making the value zero. Its eval, with l the direction
+// to the light and v the viewer's (both away from the surface): turn both about z by -phi(v);
+// Rusinkiewicz angles h = normalize(l + v), b = normalize(n x h), t = normalize(b x h),
+// theta_h = acos(n.h), theta_d = acos(h.l), phi_d = atan2(b.l', t.l') (l' = normalize(l - (l.h)h));
+// Stokes frames in the plane of reflection: incident light (along -l) x = y x (-l),
+// y = normalize(t_i x (-l)), t_i = normalize((l - v) x (-l)); exiting light (along v) x = y x v,
+// y = normalize(t_o x v), t_o = normalize((v - l) x v); each frame (x, y, k) right-handed; turned
+// back about z by phi(v). Eval returns that matrix (1/sr, M[4 i + j], not times cos) and its
+// frames' x axes; ToFrames turns it into other frames with Mitsuba's mueller::rotator.
+class PbsdfReader {
+ public:
+  using V = std::array<double, 3>;
+  explicit PbsdfReader(const std::string& path) : t_(ReadTensorFile(path)) {
+    for (const char* f : {"theta_h", "theta_d", "phi_d"}) {
+      const Tensor& x = t_.at(f);
+      if (x.dtype != 10 || x.shape.size() != 2 || x.shape[0] != 1)
+        throw std::runtime_error(std::string(f) + ": not Float32 (1, N)");
+    }
+    const Tensor& w = t_.at("wvls");
+    if (w.dtype != 3 || w.shape.size() != 1) throw std::runtime_error("wvls: not UInt16 (N)");
+    for (size_t k = 0; k < w.shape[0]; ++k) {
+      uint16_t u;
+      std::memcpy(&u, w.bytes.data() + 2 * k, 2);
+      wvls_.push_back(u);
+    }
+    const Tensor& m = t_.at("M");
+    if (m.dtype != 10 || m.shape.size() != 6 || m.shape[0] != t_.at("phi_d").shape[1] ||
+        m.shape[1] != t_.at("theta_d").shape[1] || m.shape[2] != t_.at("theta_h").shape[1] ||
+        m.shape[3] != wvls_.size() || m.shape[4] != 4 || m.shape[5] != 4)
+      throw std::runtime_error("M: not [phi_d][theta_d][theta_h][wvls][4][4]");
+  }
+  const std::vector<double>& wavelengths() const { return wvls_; }
+
+  static V Cross(const V& a, const V& b) {
+    return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+  }
+  static double Dot(const V& a, const V& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+  static V Norm(const V& a) {
+    const double l = std::sqrt(Dot(a, a));
+    return {a[0] / l, a[1] / l, a[2] / l};
+  }
+  static V Sub(const V& a, const V& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+  static V Neg(const V& a) { return {-a[0], -a[1], -a[2]}; }
+  static V RotZ(const V& a, double ang) {
+    const double c = std::cos(ang), s = std::sin(ang);
+    return {c * a[0] - s * a[1], s * a[0] + c * a[1], a[2]};
+  }
+
+  // The matrix at (l, v) and wavelength nm into m; false where the plugin gives zero (below the
+  // horizon or a NaN corner). x_in / x_out: the x axes of its incident / exiting frames.
+  bool Eval(const V& l, const V& v, double nm, double* m, V* x_in, V* x_out) const {
+    if (l[2] <= 0 || v[2] <= 0) return false;
+    double phi_v = std::atan2(v[1], v[0]);
+    if (phi_v < 0) phi_v += 2 * M_PI;
+    const V ls = RotZ(l, -phi_v), vs = RotZ(v, -phi_v);
+    const V h = Norm({ls[0] + vs[0], ls[1] + vs[1], ls[2] + vs[2]});
+    const V n{0, 0, 1};
+    const V b = Norm(Cross(n, h)), t = Norm(Cross(b, h));
+    const double td = std::acos(std::clamp(Dot(h, ls), -1.0, 1.0));
+    const double th = std::acos(std::clamp(Dot(n, h), -1.0, 1.0));
+    const double lh = Dot(ls, h);
+    const V lp = Norm({ls[0] - lh * h[0], ls[1] - lh * h[1], ls[2] - lh * h[2]});
+    const double pd =
+        std::atan2(std::clamp(Dot(b, lp), -1.0, 1.0), std::clamp(Dot(t, lp), -1.0, 1.0));
+    const double params[4] = {pd, td, th, nm};
+    const std::vector<double> axes[4] = {Axis("phi_d"), Axis("theta_d"), Axis("theta_h"), wvls_};
+    int idx[4];
+    double wt[4];
+    for (int d = 0; d < 4; ++d) {
+      const std::vector<double>& a = axes[d];
+      int i = 0;
+      while (i + 2 < int(a.size()) && a[i + 1] <= params[d]) ++i;
+      idx[d] = i;
+      wt[d] = std::clamp((params[d] - a[i]) / (a[i + 1] - a[i]), 0.0, 1.0);
+    }
+    const Tensor& mt = t_.at("M");
+    const uint64_t s3 = 16, s2 = s3 * mt.shape[3], s1 = s2 * mt.shape[2], s0 = s1 * mt.shape[1];
+    for (int e = 0; e < 16; ++e) m[e] = 0;
+    for (int c = 0; c < 16; ++c) {
+      double w = 1;
+      uint64_t off = 0;
+      const uint64_t strides[4] = {s0, s1, s2, s3};
+      for (int d = 0; d < 4; ++d) {
+        const int hi = (c >> d) & 1;
+        w *= hi ? wt[d] : 1 - wt[d];
+        off += strides[d] * uint64_t(idx[d] + hi);
+      }
+      for (int e = 0; e < 16; ++e) {
+        const float x = mt.f[off + e];
+        if (std::isnan(x)) return false;
+        m[e] += w * x;
+      }
+    }
+    const V zo = Neg(ls), to = Norm(Cross(Sub(ls, vs), zo)), yo = Norm(Cross(to, zo));
+    const V zi = vs, ti = Norm(Cross(Sub(vs, ls), zi)), yi = Norm(Cross(ti, zi));
+    *x_in = RotZ(Cross(yo, zo), phi_v);
+    *x_out = RotZ(Cross(yi, zi), phi_v);
+    return true;
+  }
+
+  // Mitsuba's rotator(theta): the Stokes vector in a frame whose x is turned by theta about k.
+  static std::array<double, 16> Rotator(double theta) {
+    const double c = std::cos(2 * theta), s = std::sin(2 * theta);
+    return {1, 0, 0, 0, 0, c, s, 0, 0, -s, c, 0, 0, 0, 0, 1};
+  }
+  static double Angle(const V& from, const V& to, const V& k) {
+    return std::atan2(Dot(Cross(from, to), k), Dot(from, to));
+  }
+  // m (frames x_in about k_in = -l, x_out about k_out = v) in frames with x axes y_in, y_out:
+  // R(out) m R(-in), as mueller::rotate_mueller_basis.
+  static void ToFrames(const double* m, const V& k_in, const V& x_in, const V& y_in, const V& k_out,
+                       const V& x_out, const V& y_out, double* r) {
+    const std::array<double, 16> ro = Rotator(Angle(x_out, y_out, k_out));
+    const std::array<double, 16> ri = Rotator(-Angle(x_in, y_in, k_in));
+    double tmp[16];
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) {
+        double s = 0;
+        for (int k = 0; k < 4; ++k) s += m[4 * i + k] * ri[4 * k + j];
+        tmp[4 * i + j] = s;
+      }
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) {
+        double s = 0;
+        for (int k = 0; k < 4; ++k) s += ro[4 * i + k] * tmp[4 * k + j];
+        r[4 * i + j] = s;
+      }
+  }
+
+ private:
+  std::vector<double> Axis(const char* name) const {
+    const std::vector<float>& f = t_.at(name).f;
+    return std::vector<double>(f.begin(), f.end());
+  }
+  std::map<std::string, Tensor> t_;
+  std::vector<double> wvls_;
+};
 
 }  // namespace gonio::testing
 
