@@ -514,7 +514,24 @@ class BrdfServiceImpl final : public proto::BrdfService::Service {
     std::shared_ptr<const storage::BrdfQuery> q;
     if (grpc::Status s = Prepare(*ctx, req->job_id(), req->incoming(), 8, &q); !s.ok()) return s;
     *resp->mutable_wavelength_nm() = {q->wavelength_nm().begin(), q->wavelength_nm().end()};
+    if (req->mueller() && !q->polarimetric()) {
+      return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                          absl::StrCat("mueller: job ", req->job_id(),
+                                       " holds no Mueller matrices (submit it with "
+                                       "--polarimetric)"));
+    }
     for (int i = 0; i < req->incoming_size(); ++i) {
+      if (req->mueller()) {
+        // As `gonio eval DB --mueller`: the incident direction by its angles, the outgoing one
+        // as the unit vector of its angles, so the two agree bit for bit.
+        google::protobuf::RepeatedField<double>* m = resp->add_mueller()->mutable_value();
+        m->Resize(16 * q->bins(), 0.0);
+        if (absl::Status st =
+                q->EvaluateMueller(req->incoming(i), ToVec(req->outgoing(i)), m->mutable_data());
+            !st.ok()) {
+          return Item(st, "pair", i);
+        }
+      }
       google::protobuf::RepeatedField<double>* v = resp->add_value()->mutable_value();
       v->Resize(q->bins(), 0.0);
       if (absl::Status st =

@@ -534,6 +534,46 @@ absl::Status CmdAlbedo(const Options& o) {
   return absl::OkStatus();
 }
 
+// eval --mueller's output (local and --job alike): `mueller` as [bins][4][4] with --json.
+absl::Status PrintMueller(const Options& o, const std::vector<double>& nm,
+                          const std::vector<double>& m, const std::string& name,
+                          const proto::Direction& in, const proto::Direction& out) {
+  const int bins = int(nm.size());
+  if (m.size() != 16 * nm.size()) {
+    return absl::InternalError(
+        absl::StrCat("eval --mueller: ", m.size(), " elements for ", nm.size(), " bins"));
+  }
+  if (o.json) {
+    std::vector<std::string> per_bin;
+    for (int b = 0; b < bins; ++b) {
+      std::vector<std::string> rows;
+      for (int i = 0; i < 4; ++i) {
+        rows.push_back(internal::JsonNumbers(
+            std::vector<double>(m.begin() + 16 * b + 4 * i, m.begin() + 16 * b + 4 * i + 4)));
+      }
+      per_bin.push_back(internal::JsonArray(rows));
+    }
+    std::printf("%s\n", JsonObject()
+                            .Numbers("wavelengths_nm", nm)
+                            .Raw("mueller", internal::JsonArray(per_bin))
+                            .str()
+                            .c_str());
+    return absl::OkStatus();
+  }
+  std::printf(
+      "%s: Mueller BRDF (1/sr) from (%g, %g) to (%g, %g) degrees, frames s/p of the "
+      "planes of incidence and exit\n",
+      name.c_str(), in.theta_deg(), in.phi_deg(), out.theta_deg(), out.phi_deg());
+  for (int b = 0; b < bins; ++b) {
+    std::printf("%7.1f nm", nm[size_t(b)]);
+    for (int k = 0; k < 16; ++k) {
+      std::printf("%s%11.4g", k % 4 == 0 && k > 0 ? "  |" : " ", m[16 * size_t(b) + size_t(k)]);
+    }
+    std::printf("\n");
+  }
+  return absl::OkStatus();
+}
+
 // `gonio eval --job ID`: the same pair evaluated by the coordinator (BrdfService.Evaluate, from
 // the job's loaded storage::BrdfQuery) instead of a local file.
 absl::Status EvalRemote(const Options& o, const proto::Direction& in, const proto::Direction& out) {
@@ -542,6 +582,7 @@ absl::Status EvalRemote(const Options& o, const proto::Direction& in, const prot
   request.set_job_id(o.job);
   *request.add_incoming() = in;
   *request.add_outgoing() = out;
+  request.set_mueller(o.mueller);
   proto::EvaluateResponse response;
   grpc::ClientContext context;
   SetDeadline(context, kCallSeconds);
@@ -551,6 +592,12 @@ absl::Status EvalRemote(const Options& o, const proto::Direction& in, const prot
     return s;
   }
   if (response.value_size() != 1) return absl::InternalError("eval: the reply has no value");
+  if (o.mueller) {
+    if (response.mueller_size() != 1) return absl::InternalError("eval: the reply has no mueller");
+    return PrintMueller(o, {response.wavelength_nm().begin(), response.wavelength_nm().end()},
+                        {response.mueller(0).value().begin(), response.mueller(0).value().end()},
+                        absl::StrCat("job ", o.job), in, out);
+  }
   const std::vector<double> nm(response.wavelength_nm().begin(), response.wavelength_nm().end());
   const std::vector<double> value(response.value(0).value().begin(),
                                   response.value(0).value().end());
@@ -586,36 +633,7 @@ absl::Status EvalMueller(const Options& o, const storage::BrdfDatabase& db,
       !s.ok()) {
     return s;
   }
-  const std::vector<double>& nm = (*q)->wavelength_nm();
-  if (o.json) {
-    std::vector<std::string> per_bin;
-    for (int b = 0; b < bins; ++b) {
-      std::vector<std::string> rows;
-      for (int i = 0; i < 4; ++i) {
-        rows.push_back(internal::JsonNumbers(
-            std::vector<double>(m.begin() + 16 * b + 4 * i, m.begin() + 16 * b + 4 * i + 4)));
-      }
-      per_bin.push_back(internal::JsonArray(rows));
-    }
-    std::printf("%s\n", JsonObject()
-                            .Numbers("wavelengths_nm", nm)
-                            .Raw("mueller", internal::JsonArray(per_bin))
-                            .str()
-                            .c_str());
-    return absl::OkStatus();
-  }
-  std::printf(
-      "%s: Mueller BRDF (1/sr) from (%g, %g) to (%g, %g) degrees, frames s/p of the "
-      "planes of incidence and exit\n",
-      db.material.name().c_str(), in.theta_deg(), in.phi_deg(), out.theta_deg(), out.phi_deg());
-  for (int b = 0; b < bins; ++b) {
-    std::printf("%7.1f nm", nm[size_t(b)]);
-    for (int k = 0; k < 16; ++k) {
-      std::printf("%s%11.4g", k % 4 == 0 && k > 0 ? "  |" : " ", m[16 * size_t(b) + size_t(k)]);
-    }
-    std::printf("\n");
-  }
-  return absl::OkStatus();
+  return PrintMueller(o, (*q)->wavelength_nm(), m, db.material.name(), in, out);
 }
 
 absl::Status CmdEval(const Options& o) {
@@ -627,9 +645,6 @@ absl::Status CmdEval(const Options& o) {
     return absl::InvalidArgumentError("eval: give either a database file DB or --job ID");
   }
   if (!o.job.empty()) {
-    if (o.mueller) {
-      return absl::UnimplementedError("eval --mueller: with a database file only (not --job)");
-    }
     return EvalRemote(o, *in, *out);
   }
   absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(o.db);

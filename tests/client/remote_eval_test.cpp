@@ -67,6 +67,13 @@ TEST(RemoteEval, EvalByJobMatchesTheDownloadedFileAndRefusesBadInput) {
 
   const testing::CommandResult unknown =
       remote({"eval", "--job", "no-such-job", "--in", "10,0", "--out", "10,180"});
+  {
+    // A plain job has no Mueller matrices (issue 32): refused, naming --polarimetric.
+    const testing::CommandResult m =
+        remote({"eval", "--job", job, "--in", "30,0", "--out", "30,180", "--mueller"});
+    EXPECT_NE(m.exit_code, 0);
+    EXPECT_THAT(m.err, HasSubstr("--polarimetric")) << m.Describe();
+  }
   EXPECT_EQ(unknown.exit_code, 2) << unknown.Describe();
   EXPECT_THAT(unknown.err, HasSubstr("no-such-job")) << unknown.Describe();
 
@@ -84,4 +91,41 @@ TEST(RemoteEval, EvalByJobMatchesTheDownloadedFileAndRefusesBadInput) {
 }
 
 }  // namespace
+// gRPC Evaluate's Mueller option (issue 32): `gonio eval --job ID --mueller --json` prints what
+// the local `gonio eval DB --mueller --json` of the downloaded database prints, byte for byte.
+TEST(RemoteEval, MuellerByJobIsTheLocalMuellerBitForBit) {
+  testing::TempDir dir;
+  testing::Coordinator coordinator = testing::StartCoordinator(dir.File("data"), dir.path());
+  testing::BackgroundProcess worker({testing::BinaryPath("gonio-worker"), "--coordinator",
+                                     coordinator.address, "--threads", "1", "--name", "w"},
+                                    dir.path(), dir.File("w"));
+  auto remote = [&](std::vector<std::string> args) {
+    args.insert(args.end(), {"--coordinator", coordinator.address});
+    return testing::Gonio(args, dir.path(), 120);
+  };
+  const testing::CommandResult submit =
+      remote({"submit", "rough-interface-6", "--theta", "0,30", "--rays", "2000", "--wavelengths",
+              "4", "--polarimetric", "--json"});
+  ASSERT_EQ(submit.exit_code, 0) << submit.Describe();
+  const std::string job = testing::ParseJson(submit.out)["job_id"].string;
+  ASSERT_EQ(remote({"watch", job}).exit_code, 0);
+  ASSERT_EQ(remote({"download", job, "-o", "p.db"}).exit_code, 0);
+  for (const auto& [in, out] : std::vector<std::pair<std::string, std::string>>{
+           {"30,0", "30,180"}, {"12,0", "40,100"}, {"25,40", "55,250"}}) {
+    SCOPED_TRACE(in + " -> " + out);
+    const testing::CommandResult r =
+        remote({"eval", "--job", job, "--in", in, "--out", out, "--mueller", "--json"});
+    const testing::CommandResult l = testing::Gonio(
+        {"eval", "p.db", "--in", in, "--out", out, "--mueller", "--json"}, dir.path());
+    ASSERT_EQ(r.exit_code, 0) << r.Describe();
+    ASSERT_EQ(l.exit_code, 0) << l.Describe();
+    EXPECT_EQ(r.out, l.out);
+    const testing::Json j = testing::ParseJson(r.out);
+    ASSERT_EQ(j["mueller"].array.size(), 4u);
+    // Not the power's trivial matrix: the rough dielectric polarizes.
+    EXPECT_GT(std::abs(j["mueller"].array[0].array[0].Numbers()[1]),
+              0.01 * j["mueller"].array[0].array[0].Numbers()[0]);
+  }
+}
+
 }  // namespace gonio
