@@ -273,8 +273,7 @@ TEST(Gallery, TinyGalleryWritesEveryListedPictureAndFiguresJson) {
   }
   std::vector<std::string> ids;
   for (const testing::Json& f : run.figures["figures"].array) ids.push_back(f["id"].string);
-  EXPECT_EQ(ids,
-            (std::vector<std::string>{"6", "7", "8", "9", "10", "11", "12", "13", "coated"}));
+  EXPECT_EQ(ids, (std::vector<std::string>{"6", "7", "8", "9", "10", "11", "12", "13", "coated"}));
   // Figure 11 is gonio section's drawing of Figure 12's paint: a picture, no CIELAB.
   const testing::Json* fig11 = FindFigure(run.figures, "11");
   ASSERT_NE(fig11, nullptr);
@@ -318,6 +317,21 @@ TEST(Gallery, OnlyAndSizePickFiguresAndSize) {
       testing::Gonio({"gallery", "-o", "h", "--tiny", "--only", "6,5"}, dir.path());
   EXPECT_EQ(bad.exit_code, 2) << bad.Describe();
   EXPECT_THAT(bad.err, HasSubstr("--only: unknown figure '5'"));
+}
+
+// Issue 30, first day: the gallery says what it computes and shows each preset's progress bar
+// (it was minutes of silence), and Figure 11 draws without tracing anything.
+TEST(Gallery, ShowsProgressWhileItComputesPresets) {
+  testing::TempDir dir;
+  const testing::CommandResult r = testing::Gonio(
+      {"gallery", "-o", "g", "--tiny", "--only", "10,11", "--size", "64x48"}, dir.path(), 600);
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  EXPECT_THAT(r.err, HasSubstr("gallery: computing thin-film-310.5"));
+  EXPECT_THAT(r.err, HasSubstr("gallery: computing thin-film-586.5"));
+  // The job's progress line, as `gonio run` prints it without a terminal.
+  EXPECT_THAT(r.err, ::testing::ContainsRegex(R"(SUCCEEDED \[#+\] +[0-9]+/[0-9]+ tasks 100%)"));
+  EXPECT_TRUE(std::filesystem::exists(dir.File("g/fig11.png")));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("computing iridescent-blue")));
 }
 
 // The user's `gonio gallery --quick` as it ships, on two threads (the suite's one long test):
