@@ -44,30 +44,11 @@ async function login(page, url, token) {
   await page.waitForSelector('#main table.jobs, #main h1', { timeout: TIMEOUT });
 }
 
-// Non-background pixels of a PNG screenshot, counted by drawing it into a 2D canvas.
-async function drawnPixels(page, png, bg) {
-  return page.evaluate(async (b64, bg) => {
-    const img = new Image();
-    img.src = `data:image/png;base64,${b64}`;
-    await img.decode();
-    const c = document.createElement('canvas');
-    c.width = img.width; c.height = img.height;
-    const ctx = c.getContext('2d');
-    ctx.drawImage(img, 0, 0);
-    const d = ctx.getImageData(0, 0, c.width, c.height).data;
-    let n = 0, coloured = 0;
-    for (let i = 0; i < d.length; i += 4) {
-      const diff = Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]);
-      if (diff > 40) ++n;
-      if (Math.max(d[i], d[i + 1], d[i + 2]) - Math.min(d[i], d[i + 1], d[i + 2]) > 40) ++coloured;
-    }
-    return { total: d.length / 4, drawn: n, coloured };
-  }, png.toString('base64'), bg);
-}
-
-// Distinct grey levels (8-bit luma) of a screenshot's non-background pixels, each level counted
-// only if it holds at least `min` pixels (antialiased edges blend into a few sparse levels).
-async function shades(page, png, bg, min) {
+// A PNG screenshot's pixels against the background colour `bg`, counted by drawing it into a 2D
+// canvas: how many differ from it (drawn), how many of those are coloured, and the distinct grey
+// levels (8-bit luma) of the drawn ones, a level counted only if it holds at least `min` pixels
+// (antialiased edges blend into a few sparse levels).
+async function pixelStats(page, png, bg, min = 1) {
   return page.evaluate(async (b64, bg, min) => {
     const img = new Image();
     img.src = `data:image/png;base64,${b64}`;
@@ -78,14 +59,15 @@ async function shades(page, png, bg, min) {
     ctx.drawImage(img, 0, 0);
     const d = ctx.getImageData(0, 0, c.width, c.height).data;
     const count = new Array(256).fill(0);
-    let lobe = 0;
+    let n = 0, coloured = 0;
     for (let i = 0; i < d.length; i += 4) {
       const diff = Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]);
       if (diff <= 40) continue;
-      ++lobe;
+      ++n;
+      if (Math.max(d[i], d[i + 1], d[i + 2]) - Math.min(d[i], d[i + 1], d[i + 2]) > 40) ++coloured;
       ++count[Math.round(0.2126 * d[i] + 0.7152 * d[i + 1] + 0.0722 * d[i + 2])];
     }
-    return { pixels: lobe, levels: count.filter((n) => n >= min).length };
+    return { total: d.length / 4, drawn: n, coloured, pixels: n, levels: count.filter((k) => k >= min).length };
   }, png.toString('base64'), bg, min);
 }
 
@@ -134,7 +116,7 @@ async function watch(url, token, job, shots, go) {
     await page.waitForFunction(() => document.querySelector('#albedo circle') !== null);
     const canvas = await page.$('#lobe');
     const png = await canvas.screenshot({ path: path.join(shots, 'lobe.png') });
-    const pixels = await drawnPixels(page, png, [0x10, 0x12, 0x18]);
+    const pixels = await pixelStats(page, png, [0x10, 0x12, 0x18]);
     // Lit shading: the lobe alone in one plain grey, lit, then flat (the shades a flat lobe shows
     // come from its antialiased rim only).
     const frames = () => page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
@@ -146,8 +128,9 @@ async function watch(url, token, job, shots, go) {
     const flatPng = await canvas.screenshot({ path: path.join(shots, 'lobe-flat.png') });
     await page.evaluate(() => { window.gonioViewer.setLit(true); window.gonioViewer.setGuides(true); window.gonioViewer.setColouring('value'); });
     await frames();
-    const shading = { lit: await shades(page, litPng, [0x10, 0x12, 0x18], 8),
-                      flat: await shades(page, flatPng, [0x10, 0x12, 0x18], 8) };
+    const { pixels: litPixels, levels: litLevels } = await pixelStats(page, litPng, [0x10, 0x12, 0x18], 8);
+    const { pixels: flatPixels, levels: flatLevels } = await pixelStats(page, flatPng, [0x10, 0x12, 0x18], 8);
+    const shading = { lit: { pixels: litPixels, levels: litLevels }, flat: { pixels: flatPixels, levels: flatLevels } };
 
     // The value under the cursor at the lobe's brightest visible point (its peak may lie near the
     // horizon behind the rest of the lobe, where no pointer reaches it).
