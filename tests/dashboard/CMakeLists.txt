@@ -13,8 +13,10 @@ add_test(NAME DashboardSetup.NpmCi
 set_tests_properties(DashboardSetup.NpmCi PROPERTIES
   FIXTURES_SETUP dashboard_node LABELS integration TIMEOUT 900)
 
+# RUN_SERIAL: the lobe viewer is timed (ready within 3 s, issue 30), so no other test shares the
+# two cores with its browser.
 gonio_test(dashboard_test LABEL integration TIMEOUT 1200
-  PROPERTIES FIXTURES_REQUIRED dashboard_node
+  PROPERTIES FIXTURES_REQUIRED dashboard_node RUN_SERIAL TRUE
   SOURCES dashboard_test.cpp
   LIBS gonio::proto gonio_test_common PkgConfig::httplib nlohmann_json::nlohmann_json gRPC::grpc++)
 add_dependencies(dashboard_test gonio-coordinator gonio-worker gonio)
