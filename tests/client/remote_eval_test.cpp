@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "test_util.h"
@@ -17,16 +18,25 @@ namespace {
 using ::testing::HasSubstr;
 using ::testing::StartsWith;
 
-TEST(RemoteEval, EvalByJobMatchesTheDownloadedFileAndRefusesBadInput) {
+// A coordinator and one worker on loopback, and `gonio ARGS --coordinator ADDRESS`.
+struct Farm {
   testing::TempDir dir;
   testing::Coordinator coordinator = testing::StartCoordinator(dir.File("data"), dir.path());
-  testing::BackgroundProcess worker({testing::BinaryPath("gonio-worker"), "--coordinator",
+  testing::BackgroundProcess worker{{testing::BinaryPath("gonio-worker"), "--coordinator",
                                      coordinator.address, "--threads", "1", "--name", "w"},
-                                    dir.path(), dir.File("w"));
-  auto remote = [&](std::vector<std::string> args) {
+                                    dir.path(),
+                                    dir.File("w")};
+  testing::CommandResult Remote(std::vector<std::string> args) {
     args.insert(args.end(), {"--coordinator", coordinator.address});
     return testing::Gonio(args, dir.path(), 120);
-  };
+  }
+};
+
+TEST(RemoteEval, EvalByJobMatchesTheDownloadedFileAndRefusesBadInput) {
+  Farm farm;
+  testing::TempDir& dir = farm.dir;
+  testing::Coordinator& coordinator = farm.coordinator;
+  auto remote = [&](std::vector<std::string> args) { return farm.Remote(std::move(args)); };
   const testing::CommandResult submit = remote({"submit", "thin-film-310.5", "--theta", "0,30",
                                                 "--rays", "400", "--wavelengths", "4", "--json"});
   ASSERT_EQ(submit.exit_code, 0) << submit.Describe();
@@ -90,19 +100,12 @@ TEST(RemoteEval, EvalByJobMatchesTheDownloadedFileAndRefusesBadInput) {
   EXPECT_TRUE(coordinator.process->running());
 }
 
-}  // namespace
 // gRPC Evaluate's Mueller option (issue 32): `gonio eval --job ID --mueller --json` prints what
 // the local `gonio eval DB --mueller --json` of the downloaded database prints, byte for byte.
 TEST(RemoteEval, MuellerByJobIsTheLocalMuellerBitForBit) {
-  testing::TempDir dir;
-  testing::Coordinator coordinator = testing::StartCoordinator(dir.File("data"), dir.path());
-  testing::BackgroundProcess worker({testing::BinaryPath("gonio-worker"), "--coordinator",
-                                     coordinator.address, "--threads", "1", "--name", "w"},
-                                    dir.path(), dir.File("w"));
-  auto remote = [&](std::vector<std::string> args) {
-    args.insert(args.end(), {"--coordinator", coordinator.address});
-    return testing::Gonio(args, dir.path(), 120);
-  };
+  Farm farm;
+  testing::TempDir& dir = farm.dir;
+  auto remote = [&](std::vector<std::string> args) { return farm.Remote(std::move(args)); };
   const testing::CommandResult submit =
       remote({"submit", "rough-interface-6", "--theta", "0,30", "--rays", "2000", "--wavelengths",
               "4", "--polarimetric", "--json"});
@@ -128,4 +131,5 @@ TEST(RemoteEval, MuellerByJobIsTheLocalMuellerBitForBit) {
   }
 }
 
+}  // namespace
 }  // namespace gonio
