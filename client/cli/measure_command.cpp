@@ -47,6 +47,11 @@ void PrintReadings(const std::string& name, const instruments::Readings& r) {
     for (const auto& [angle, gu] : r.gloss) std::printf("  %s deg %7.2f", angle.c_str(), gu);
     std::printf("\n");
   }
+  if (r.haze) {
+    std::printf("haze (ASTM E430 B, 20 deg) %.2f HU", r.haze->e430_20);
+    if (r.haze->d4039) std::printf("   haze index (ASTM D4039: G60 - G20) %.2f", *r.haze->d4039);
+    std::printf("\n");
+  }
   if (r.multiangle) {
     std::printf("multi-angle CIELAB (D65, %s deg observer), incidence %g deg:\n",
                 r.multiangle->observer.c_str(), r.multiangle->incidence_deg);
@@ -94,7 +99,8 @@ absl::Status RunMeasure(MeasureFlags f) {
         options.specular = true;
       } else {
         return absl::InvalidArgumentError(
-            absl::StrCat("--only: '", part, "' is not one of gloss, multiangle, specular"));
+            absl::StrCat("--only: '", part, "' is not one of gloss, multiangle, specular",
+                         part == "haze" ? " (haze is read with the gloss: --only gloss)" : ""));
       }
     }
   }
@@ -148,7 +154,14 @@ std::string ReadingsJson(const instruments::Readings& r) {
     for (const auto& [angle, gu] : r.gloss) g.Number(angle, gu);
     o.Raw("gloss", g.str());
   }
-  o.Raw("haze", "null");
+  if (r.haze) {
+    o.Raw("haze", JsonObject()
+                      .Number("e430_20", r.haze->e430_20)
+                      .Raw("d4039", r.haze->d4039 ? JsonNumber(*r.haze->d4039) : "null")
+                      .str());
+  } else {
+    o.Raw("haze", "null");
+  }
   if (r.multiangle) {
     std::vector<std::string> labs;
     for (const Lab& c : r.multiangle->lab) labs.push_back(LabJson(c));
@@ -178,7 +191,9 @@ void AddMeasureCommand(CLI::App* app,
       "measure",
       "instrument readings of a database, integrated over each instrument's apertures: specular "
       "gloss in GU at 20, 60 and 85 degrees (ISO 2813 / ASTM D523, relative to black glass of n "
-      "1.567 by the same Fresnel code), multi-angle CIELAB of pi f at 45 degrees incidence and "
+      "1.567 by the same Fresnel code), reflection haze (ASTM E430 method B's windows 1.9 "
+      "degrees either side of the 20 degree mirror direction, and ASTM D4039's G60 - G20), "
+      "multi-angle CIELAB of pi f at 45 degrees incidence and "
       "aspecular -15, 15, 25, 45, 75, 110 (ASTM E2194; D65), the flop index, and the colour of "
       "the specular reflection at each sampled theta. Needs incident theta 20, 45, 60, 85 at phi "
       "0 (gonio run MATERIAL --theta 20,45,60,85)");
@@ -196,14 +211,16 @@ void AddMeasureCommand(CLI::App* app,
   cmd->add_option("--observer", f->observer, "CIE standard observer: 10 (default) or 2 degrees")
       ->type_name("10|2");
   cmd->add_option("--only", f->only,
-                  "take only these readings: gloss, multiangle, specular (comma separated); "
+                  "take only these readings: gloss (with the haze), multiangle, specular (comma "
+                  "separated); "
                   "then only their angles are needed")
       ->type_name("LIST");
   cmd->add_option("--samples", f->samples, "importance samples per gloss aperture (default 65536)")
       ->type_name("N");
-  cmd->add_flag("--json", f->json,
-                "print JSON: gloss {\"20\",\"60\",\"85\"}, haze, multiangle {incidence_deg, "
-                "aspecular_deg, lab, illuminant, observer}, flop_index, specular");
+  cmd->add_flag(
+      "--json", f->json,
+      "print JSON: gloss {\"20\",\"60\",\"85\"}, haze {e430_20, d4039}, multiangle {incidence_deg, "
+      "aspecular_deg, lab, illuminant, observer}, flop_index, specular");
   cmd->footer(
       "Examples:\n"
       "  gonio run paint-rough-3 --theta 20,45,60,85 -o paint.db && gonio measure paint.db\n"

@@ -106,6 +106,10 @@ absl::StatusOr<ReadingsResidual> ReadingsDistance(const instruments::Readings& a
     }
     r.gloss += std::abs(it->second - gu) / kGlossUnitsPerDeltaE;
   }
+  // Haze units are on the gloss scale (100 times a ratio to the same standard): the same weight.
+  if (target.haze && a.haze) {
+    r.gloss += std::abs(a.haze->e430_20 - target.haze->e430_20) / kGlossUnitsPerDeltaE;
+  }
   return r;
 }
 

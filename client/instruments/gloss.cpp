@@ -111,4 +111,60 @@ absl::StatusOr<double> Gloss(const storage::BrdfQuery& q, const GlossGeometry& g
   return 100.0 * (num / den) / MirrorApertureReflectance(standard_index, g);
 }
 
+const HazeGeometry& E430HazeGeometry() {
+  static const HazeGeometry kGeometry = {20, 1.9, 0.75, 2.5, 0.44, 3.6};
+  return kGeometry;
+}
+
+absl::StatusOr<std::vector<double>> WindowReflectance(const storage::BrdfQuery& q,
+                                                      const HazeGeometry& g, double offset_deg,
+                                                      int n) {
+  if (!storage::FindIncident(q.sphere(), g.theta_deg, 0.0).ok()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("no sampled incident direction at theta ", g.theta_deg, ", phi 0"));
+  }
+  const GlossGeometry w{g.theta_deg, g.source_in_plane_deg, g.source_perpendicular_deg,
+                        g.window_in_plane_deg, g.window_perpendicular_deg};
+  const double t = g.theta_deg * kDeg;
+  const Vec3 in(std::sin(t), 0.0, std::cos(t));
+  // The weight's support: the window widened by the source on each side.
+  const double ha = 0.5 * (g.window_in_plane_deg + g.source_in_plane_deg);
+  const double hb = 0.5 * (g.window_perpendicular_deg + g.source_perpendicular_deg);
+  const double da = 2 * ha / n, db = 2 * hb / n;
+  std::vector<double> sum(q.bins(), 0.0), f(q.bins());
+  for (int i = 0; i < n; ++i) {
+    const double alpha = -ha + (i + 0.5) * da;  // from the window's centre
+    const double polar = (g.theta_deg + offset_deg + alpha) * kDeg;
+    for (int j = 0; j < n; ++j) {
+      const double beta = -hb + (j + 0.5) * db;
+      const double weight = ApertureWeight(w, alpha, beta);
+      if (weight <= 0) continue;
+      const double cb = std::cos(beta * kDeg);
+      // In-plane polar angle `polar` on the mirror side (phi 180), latitude beta across the
+      // plane: the parametrisation ApertureReflectance inverts; its solid angle is cos(beta).
+      const Vec3 d(-std::sin(polar) * cb, std::sin(beta * kDeg), std::cos(polar) * cb);
+      if (d.z <= 0) continue;
+      if (absl::Status s = q.Evaluate(in, d, f.data()); !s.ok()) return s;
+      const double scale = weight * d.z * cb * (da * kDeg) * (db * kDeg);
+      for (int b = 0; b < q.bins(); ++b) sum[b] += scale * f[b];
+    }
+  }
+  return sum;
+}
+
+absl::StatusOr<double> Haze(const storage::BrdfQuery& q, const HazeGeometry& g,
+                            double standard_index) {
+  const std::vector<double> y = LuminousWeights(q);
+  double num = 0, den = 0;
+  for (double offset : {-g.offset_deg, g.offset_deg}) {
+    absl::StatusOr<std::vector<double>> r = WindowReflectance(q, g, offset);
+    if (!r.ok()) return r.status();
+    for (int b = 0; b < q.bins(); ++b) num += 0.5 * y[b] * (*r)[b];
+  }
+  for (int b = 0; b < q.bins(); ++b) den += y[b];
+  const GlossGeometry w{g.theta_deg, g.source_in_plane_deg, g.source_perpendicular_deg,
+                        g.window_in_plane_deg, g.window_perpendicular_deg};
+  return 100.0 * (num / den) / MirrorApertureReflectance(standard_index, w);
+}
+
 }  // namespace gonio::instruments

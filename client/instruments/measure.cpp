@@ -83,6 +83,11 @@ absl::StatusOr<Readings> Measure(const storage::BrdfQuery& q, const MeasureOptio
       if (!gu.ok()) return gu.status();
       r.gloss[absl::StrCat(g.theta_deg)] = *gu;
     }
+    absl::StatusOr<double> h = Haze(q);
+    if (!h.ok()) return h.status();
+    HazeReadings haze{*h, std::nullopt};
+    if (r.gloss.count("20") && r.gloss.count("60")) haze.d4039 = r.gloss["60"] - r.gloss["20"];
+    r.haze = haze;
   }
   if (options.multiangle) {
     MultiAngle m;
@@ -224,6 +229,28 @@ absl::StatusOr<Readings> ReadingsFromJson(const std::string& json) {
       if (!gu.ok()) return gu.status();
       r.gloss[angle] = *gu;
     }
+  }
+  if (const Value* h = present("haze")) {
+    if (h->kind_case() != Value::kStructValue) return Bad("target.haze", "expected an object");
+    if (absl::Status s = CheckKeys(h->struct_value(), "target.haze", {"e430_20", "d4039"});
+        !s.ok()) {
+      return s;
+    }
+    HazeReadings haze;
+    bool any = false;
+    for (const auto& [key, value] : h->struct_value().fields()) {
+      if (value.kind_case() == Value::kNullValue) continue;
+      absl::StatusOr<double> x = NumberAt(value, absl::StrCat("target.haze.", key));
+      if (!x.ok()) return x.status();
+      if (key == "e430_20") {
+        haze.e430_20 = *x;
+        any = true;
+      } else {
+        haze.d4039 = *x;
+      }
+    }
+    if (!any) return Bad("target.haze.e430_20", "expected a number");
+    r.haze = haze;
   }
   if (const Value* m = present("multiangle")) {
     if (m->kind_case() != Value::kStructValue) {

@@ -4,7 +4,7 @@
 # through the real binary (fault).
 gonio_test(instruments_colour_test LABEL unit SOURCES colour_test.cpp LIBS gonio::colour)
 
-gonio_test(instruments_physics_test LABEL physics SOURCES gloss_test.cpp measure_test.cpp
+gonio_test(instruments_physics_test LABEL physics SOURCES gloss_test.cpp measure_test.cpp haze_test.cpp
            LIBS gonio_client_test_util gonio::instruments gonio::storage gonio::colour)
 add_dependencies(instruments_physics_test gonio)
 

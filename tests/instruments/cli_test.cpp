@@ -2,6 +2,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 
 #include "test_util.h"
@@ -33,7 +34,8 @@ TEST_F(MeasureCli, JsonHasTheIssuesKeys) {
   EXPECT_NEAR(j["gloss"]["20"].number, 100, 0.5);
   EXPECT_NEAR(j["gloss"]["60"].number, 100, 0.5);
   EXPECT_NEAR(j["gloss"]["85"].number, 100, 0.5);
-  EXPECT_EQ(j["haze"].type, testing::Json::kNull);
+  EXPECT_LT(std::abs(j["haze"]["e430_20"].number), 0.01);  // a mirror: no halo
+  EXPECT_NEAR(j["haze"]["d4039"].number, j["gloss"]["60"].number - j["gloss"]["20"].number, 1e-9);
   EXPECT_EQ(j["multiangle"]["incidence_deg"].number, 45);
   EXPECT_EQ(j["multiangle"]["aspecular_deg"].Numbers(),
             (std::vector<double>{-15, 15, 25, 45, 75, 110}));

@@ -16,15 +16,7 @@ namespace {
 
 using instruments::GlossGeometry;
 using instruments::StandardGlossGeometries;
-
-// Fresnel reflectance of natural light from air onto a clear half-space, written out here (Born
-// and Wolf 1.5.2) so the test does not lean on the code under test's worker::Fresnel.
-double FresnelR(double n, double theta_deg) {
-  const double ci = std::cos(theta_deg * M_PI / 180), si = std::sin(theta_deg * M_PI / 180);
-  const double ct = std::sqrt(1 - si * si / (n * n));
-  const double rs = (ci - n * ct) / (ci + n * ct), rp = (n * ci - ct) / (n * ci + ct);
-  return 0.5 * (rs * rs + rp * rp);
-}
+using testing::FresnelR;
 
 TEST(ApertureWeight, IsOneAboutTheMirrorAndIntegratesToTheReceptor) {
   for (const GlossGeometry& g : StandardGlossGeometries()) {
@@ -110,10 +102,7 @@ TEST_F(GlossTraced, RoughInterfacesReadLessInTheOrderOfTheirRoughness) {
 // the aperture weight times cos(theta_o) over solid angle, here with ISO 2813's 60 degree sizes
 // written out (source 0.75 x 2.5, receptor 4.4 x 11.7) so a wrong aperture in the code fails.
 TEST_F(GlossTraced, LambertianReadsItsApertureIntegral) {
-  const std::string m = dir_.Write(
-      "lambert.textproto",
-      "name: \"lambert\"\nbacking { kind: LAMBERTIAN index: 1.0 reflectance { wavelength_nm: 380 "
-      "wavelength_nm: 780 value: 0.5 value: 0.5 } }\n");
+  const std::string m = testing::Lambertian(dir_, "lambert", 0.5);
   auto q = testing::Traced(dir_, m, "60", "20000");
   ASSERT_TRUE(q);
   auto overlap = [](double s, double w, double x) {

@@ -29,10 +29,7 @@ TEST(FlopIndex, IsTheFormula) {
 }
 
 TEST_F(MeasureTraced, IdealLambertianHalfIsGreyL7607AtEveryAngleWithNoFlop) {
-  const std::string m = dir_.Write(
-      "lambert.textproto",
-      "name: \"lambert\"\nbacking { kind: LAMBERTIAN index: 1.0 reflectance { wavelength_nm: 380 "
-      "wavelength_nm: 780 value: 0.5 value: 0.5 } }\n");
+  const std::string m = testing::Lambertian(dir_, "lambert", 0.5);
   auto q = testing::Traced(dir_, m, "45", "20000");
   ASSERT_TRUE(q);
   instruments::MeasureOptions o;

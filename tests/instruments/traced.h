@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
 #include <string>
 
@@ -40,6 +41,25 @@ inline std::string BlackHalfSpace(const TempDir& dir, const std::string& name, d
   return dir.Write(name + ".textproto",
                    "name: \"" + name + "\"\nambient_index: 1.0\nbacking { kind: BLACK index: " +
                        std::to_string(n) + " }\n");
+}
+
+// An ideal Lambertian backing of reflectance `rho` at every wavelength, in air.
+inline std::string Lambertian(const TempDir& dir, const std::string& name, double rho) {
+  const std::string r = std::to_string(rho);
+  return dir.Write(name + ".textproto",
+                   "name: \"" + name +
+                       "\"\nbacking { kind: LAMBERTIAN index: 1.0 reflectance { wavelength_nm: 380 "
+                       "wavelength_nm: 780 value: " +
+                       r + " value: " + r + " } }\n");
+}
+
+// Fresnel reflectance of natural light from air onto a clear half-space, written out here (Born
+// and Wolf 1.5.2) so the tests do not lean on the code under test's worker::Fresnel.
+inline double FresnelR(double n, double theta_deg) {
+  const double ci = std::cos(theta_deg * M_PI / 180), si = std::sin(theta_deg * M_PI / 180);
+  const double ct = std::sqrt(1 - si * si / (n * n));
+  const double rs = (ci - n * ct) / (ci + n * ct), rp = (n * ci - ct) / (n * ci + ct);
+  return 0.5 * (rs * rs + rp * rp);
 }
 
 }  // namespace gonio::testing

@@ -84,8 +84,8 @@ def _material_arg(material):
 
 def measure(db, observer="10", samples=None, only=None, compare=None):
     """The instrument readings of a database, as ``gonio measure DB --json``: a dict with gloss
-    {"20", "60", "85"} in GU, haze, multiangle {incidence_deg, aspecular_deg, lab, illuminant,
-    observer}, flop_index, specular (and compare with ``compare=OTHER_DB``). only: a list of
+    {"20", "60", "85"} in GU, haze {e430_20, d4039}, multiangle {incidence_deg, aspecular_deg,
+    lab, illuminant, observer}, flop_index, specular (and compare with ``compare=OTHER_DB``). only: a list of
     "gloss", "multiangle", "specular". ValueError for a database lacking the angles."""
     args = ["measure", os.fspath(db), "--json", "--observer", str(observer)]
     if samples is not None:

@@ -55,6 +55,37 @@ double MirrorApertureReflectance(double index, const GlossGeometry& g);
 absl::StatusOr<double> Gloss(const storage::BrdfQuery& q, const GlossGeometry& g, int samples,
                              double standard_index = kBlackGlassIndex);
 
+// Reflection haze by ASTM E430 Method B: light incident at 20 degrees, the flux collected by
+// two narrow windows centred 1.9 degrees either side of the mirror direction in the plane of
+// measurement (reflection angles 18.1 and 21.9 degrees), relative to the flux the standard's
+// black glass sends into the same window centred on the mirror, times 100 (haze units): 0 for a
+// mirror, large where a glossy finish scatters a halo about its highlight. The windows' sizes are
+// not in the sources at hand; we take E430's 0.44 degree slit in the plane and the 20 degree
+// gloss receptor's 3.6 degrees across it, with the 20 degree gloss source (0.75 x 2.5 degrees).
+struct HazeGeometry {
+  double theta_deg;
+  double offset_deg;  // of each window's centre from the mirror direction, in the plane
+  double source_in_plane_deg, source_perpendicular_deg;
+  double window_in_plane_deg, window_perpendicular_deg;
+};
+const HazeGeometry& E430HazeGeometry();
+
+// The spectral reflectance (per bin) one window collects about in-plane offset `offset_deg` from
+// the mirror (positive away from the source): the integral of f cos(theta_o) ApertureWeight over
+// the window, by the midpoint rule on a fixed grid of `n` x `n` directions over the window's
+// support convolved with the source. Unlike ApertureReflectance this needs no lobe to find: a
+// window off the mirror sees the smooth flank of a lobe (and nothing of a mirror), so a grid of
+// the query's values integrates it with no sampling noise.
+absl::StatusOr<std::vector<double>> WindowReflectance(const storage::BrdfQuery& q,
+                                                      const HazeGeometry& g, double offset_deg,
+                                                      int n = 64);
+
+// E430 Method B's haze in haze units: 100 times the luminous mean of the two windows' reflectance
+// over what black glass of `standard_index` sends into one window centred on the mirror.
+// FAILED_PRECONDITION when the database has no sampled incident direction (g.theta_deg, 0).
+absl::StatusOr<double> Haze(const storage::BrdfQuery& q, const HazeGeometry& g = E430HazeGeometry(),
+                            double standard_index = kBlackGlassIndex);
+
 }  // namespace gonio::instruments
 
 #endif  // GONIO_INSTRUMENTS_GLOSS_H_

@@ -24,7 +24,7 @@ inline constexpr double kMultiAngleIncidenceDeg = 45.0;
 const std::vector<double>& StandardAspecularAngles();
 
 struct MeasureOptions {
-  bool gloss = true;       // needs incident theta 20, 60, 85
+  bool gloss = true;       // needs incident theta 20, 60, 85 (and gives the haze)
   bool multiangle = true;  // needs incident theta 45
   bool specular = true;    // the specular colour at every sampled theta in (0, 90)
   client::Observer observer = client::Observer::kTenDegree;
@@ -48,8 +48,15 @@ struct SpecularColour {
   client::Lab lab;
 };
 
+// Reflection haze, read with the gloss (it needs incident theta 20, and 60 for ASTM D4039).
+struct HazeReadings {
+  double e430_20 = 0;           // ASTM E430 Method B, haze units (gloss.h, Haze)
+  std::optional<double> d4039;  // ASTM D4039's haze index: gloss at 60 minus gloss at 20, GU
+};
+
 struct Readings {
   std::map<std::string, double> gloss;  // "20", "60", "85" in GU
+  std::optional<HazeReadings> haze;
   std::optional<MultiAngle> multiangle;
   std::optional<double> flop_index;
   std::vector<SpecularColour> specular;
