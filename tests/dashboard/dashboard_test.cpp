@@ -326,6 +326,65 @@ TEST_F(DashboardTest, BrowserWatchesAJobToTheEndAndShowsItsLobeWithGonioEvalValu
   }
 }
 
+// A `gonio sweep` on the coordinator (issue 29): its variants are jobs of one sweep, which the
+// job list shows as one line with one bar over all their tasks, moving to 100% and SUCCEEDED
+// while the page stays; each job's row names the sweep; the sweep downloads every database.
+TEST_F(DashboardTest, BrowserWatchesASweepsOneBarToTheEnd) {
+  const std::string out = dir_->File("sweep");
+  BackgroundProcess sweep({BinaryPath("gonio"), "sweep", "thin-film-310.5", "--set",
+                           "layers[0].optical_thickness_nm=250,310.5,370", "--theta", "0,30,60",
+                           "--rays", "2000", "--coordinator", address_, "-o", out, "--json"},
+                          dir_->File("gonio-sweep"), {"GONIO_TOKEN=" + std::string(kAlice)});
+  // Every variant is submitted before the worker starts, so the bar starts at 0.
+  ASSERT_TRUE(test_common::WaitUntil(
+      [&] {
+        const std::string e = sweep.Stderr();
+        size_t n = 0;
+        for (size_t at = e.find(": submitted "); at != std::string::npos;
+             at = e.find(": submitted ", at + 1)) {
+          ++n;
+        }
+        return n == 3;
+      },
+      120))
+      << sweep.Stderr() << Log();
+  const std::string err = sweep.Stderr();
+  const size_t at = err.find("sweep ") + 6;
+  const std::string id = err.substr(at, err.find(':', at) - at);
+  ASSERT_EQ(id.rfind("s-", 0), 0u) << err;
+  BackgroundProcess browser(NodeArgv({"sweep", url_, kAlice, id, "3", shots_}),
+                            dir_->File("node-sweep"), NodeEnv());
+  std::string before;
+  try {
+    before = browser.WaitForStdoutLine("WATCHING ", 600);
+  } catch (const std::exception& e) {
+    FAIL() << e.what() << Log();
+  }
+  StartWorker();
+  const std::optional<int> exit = browser.WaitExit(900);
+  const json r = ResultOf(browser.Stdout());
+  ASSERT_TRUE(exit.has_value() && *exit == 0 && r.is_object())
+      << "e2e.js: " << browser.Stdout() << browser.Stderr() << Log();
+  std::printf("browser: %s\n", r.dump().c_str());
+  EXPECT_EQ(before, "0") << "the sweep's bar before the worker started";
+  ASSERT_FALSE(r["seen"].empty());
+  EXPECT_EQ(r["seen"].front().get<int>(), 0);
+  EXPECT_EQ(r["seen"].back().get<int>(), 100);
+  // Three jobs of three incident angles: 9 tasks under one bar; each job's row names the sweep.
+  EXPECT_THAT(r["line"].get<std::string>(), HasSubstr("sweep " + id + ": 3 jobs"));
+  EXPECT_THAT(r["label"].get<std::string>(), HasSubstr("(9/9)"));
+  EXPECT_EQ(r["rows"].get<int>(), 3);
+  EXPECT_TRUE(r["errors"].empty()) << r["errors"].dump();
+  const std::optional<int> done = sweep.WaitExit(300);
+  ASSERT_TRUE(done.has_value() && *done == 0) << sweep.Stderr() << Log();
+  const json s = json::parse(sweep.Stdout());
+  EXPECT_EQ(s.at("sweep_id").get<std::string>(), id);
+  ASSERT_EQ(s.at("runs").size(), 3u);
+  for (const json& run : s.at("runs")) {
+    EXPECT_TRUE(std::filesystem::exists(run.at("database").get<std::string>())) << run.dump();
+  }
+}
+
 TEST_F(DashboardTest, AClientCannotCancelAnotherClientsJobAnAdminCanAndNoTokenGetsTheLogin) {
   const std::string job = Submit();  // no worker: it stays QUEUED
   const json r = Browser({"roles", url_, kBob, kRoot, job, shots_});

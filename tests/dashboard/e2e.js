@@ -7,6 +7,11 @@
 //                                                test stops its load then), open the job, time
 //                                                the viewer, check the lobe's lit shading, hover
 //                                                its brightest visible point
+//   node e2e.js sweep  URL TOKEN SWEEP JOBS SHOTS_DIR
+//                                                log in, print "WATCHING" once SWEEP's line
+//                                                shows (issue 29), watch its one bar over its
+//                                                JOBS jobs reach 100% and SUCCEEDED without a
+//                                                reload; each job's row names the sweep
 //   node e2e.js roles  URL CLIENT_TOKEN ADMIN_TOKEN JOB SHOTS_DIR
 //                                                another client cannot see or cancel JOB (issue
 //                                                27), an admin can; no token gets the login page
@@ -169,6 +174,43 @@ async function watch(url, token, job, shots, go) {
   }
 }
 
+async function sweep(url, token, id, jobs, shots) {
+  const browser = await launch();
+  try {
+    const page = await browser.newPage();
+    page.setDefaultTimeout(TIMEOUT);
+    const errors = [];
+    page.on('pageerror', (e) => errors.push(String(e)));
+    await login(page, url, token);
+    const bar = `li[data-sweep="${id}"] .bar`;
+    await page.waitForSelector(bar);
+    await page.evaluate(() => { window.__gonioSameDocument = true; });
+    console.log(`WATCHING ${await page.$eval(bar, (b) => b.getAttribute('aria-valuenow'))}`);
+    const seen = [];
+    const start = Date.now();
+    for (;;) {
+      const v = await page.$eval(bar, (b) => Number(b.getAttribute('aria-valuenow')));
+      if (seen[seen.length - 1] !== v) seen.push(v);
+      if (v >= 100) break;
+      if (Date.now() - start > TIMEOUT) throw new Error(`sweep bar stuck at ${v}%`);
+      await new Promise((r) => setTimeout(r, 200));
+    }
+    await page.waitForFunction((s) => {
+      const st = document.querySelector(`li[data-sweep="${s}"] .state`);
+      return st && st.textContent === 'SUCCEEDED';
+    }, {}, id);
+    const same = await page.evaluate(() => window.__gonioSameDocument === true);
+    if (!same) throw new Error('the page reloaded while the sweep ran');
+    const line = await page.$eval(`li[data-sweep="${id}"]`, (li) => li.textContent);
+    const label = await page.$eval(bar, (b) => b.querySelector('em').textContent);
+    const rows = await page.$$eval(`tr[data-job] span[data-sweep="${id}"]`, (s) => s.length);
+    await page.screenshot({ path: path.join(shots, 'sweep.png') });
+    console.log(`RESULT ${JSON.stringify({ seen, line, label, rows, jobs: Number(jobs), errors })}`);
+  } finally {
+    await browser.close();
+  }
+}
+
 async function roles(url, clientToken, adminToken, job, shots) {
   const browser = await launch();
   try {
@@ -243,5 +285,6 @@ async function roles(url, clientToken, adminToken, job, shots) {
   const [mode, ...args] = process.argv.slice(2);
   if (mode === 'watch') await watch(...args);
   else if (mode === 'roles') await roles(...args);
+  else if (mode === 'sweep') await sweep(...args);
   else throw new Error(`unknown mode ${mode}`);
 })().catch((e) => { console.error(e && e.stack ? e.stack : String(e)); process.exit(1); });
