@@ -47,6 +47,7 @@ add_library(gonio_client
   cli/fit_command.cpp
   cli/measure_command.cpp
   cli/sweep_command.cpp
+  cli/farm_jobs.cpp
   cli/design_command.cpp
   cli/section_command.cpp
   cli/remote_command.cpp

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -14,8 +15,11 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "farm_jobs.h"
 #include "gonio/client/embedded.h"
 #include "gonio/client/presets.h"
+#include "gonio/client/remote.h"
 #include "gonio/design/design.h"
 #include "gonio/instruments/measure.h"
 #include "gonio/proto/material_io.h"
@@ -31,12 +35,13 @@ namespace gonio::client::internal {
 namespace {
 
 struct DesignFlags {
-  std::string material, target_db, target_json;
+  std::string material, target_db, target_json, coordinator;
   std::vector<std::string> vary;
   SamplingFlags sampling;
+  CLI::Option* coordinator_opt = nullptr;
   int samples = 1 << 14;
   int grid = 9, max_local = 40, threads = 0;
-  bool json = false;
+  bool json = false, quiet = false;
 };
 
 absl::StatusOr<proto::Material> Apply(const proto::Material& base,
@@ -71,6 +76,55 @@ absl::StatusOr<std::string> TargetText(const std::string& arg) {
   text << in.rdbuf();
   return text.str();
 }
+
+// Runs the material at each of `xs` with `plan` into the scratch directory and returns their
+// queries in order: embedded one after the other, or on the coordinator all at once as jobs of one
+// sweep (`sweep_id`), whose databases are the embedded runs' byte for byte.
+struct Runner {
+  const DesignFlags& f;
+  const proto::Material& base;
+  const std::vector<design::Variable>& vars;
+  std::filesystem::path scratch;
+  std::string sweep_id;  // empty: embedded
+  int n = 0;
+
+  absl::StatusOr<std::vector<std::shared_ptr<const storage::BrdfQuery>>> Run(
+      const std::vector<std::vector<double>>& xs, const proto::SamplingPlan& plan) {
+    std::vector<FarmJob> jobs;
+    for (const std::vector<double>& x : xs) {
+      absl::StatusOr<proto::Material> m = Apply(base, vars, x);
+      if (!m.ok()) return m.status();
+      std::vector<std::string> values;
+      for (double v : x) values.push_back(absl::StrFormat("%.6g", v));
+      jobs.push_back(
+          {*m, absl::StrJoin(values, ","), (scratch / absl::StrCat("eval-", n++, ".db")).string()});
+    }
+    if (!sweep_id.empty()) {
+      if (absl::Status s = RunJobsOnCoordinator(f.coordinator, plan, sweep_id, jobs, f.quiet);
+          !s.ok()) {
+        return s;
+      }
+    } else {
+      for (const FarmJob& job : jobs) {
+        absl::StatusOr<EmbeddedResult> r =
+            RunEmbedded(job.material, plan, job.database, f.threads, {});
+        if (!r.ok()) return r.status();
+      }
+    }
+    std::vector<std::shared_ptr<const storage::BrdfQuery>> queries;
+    for (const FarmJob& job : jobs) {
+      absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(job.database);
+      std::error_code ec;
+      std::filesystem::remove(job.database, ec);
+      if (!db.ok()) return db.status();
+      absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> q =
+          storage::BrdfQuery::Create(db->sphere);
+      if (!q.ok()) return q.status();
+      queries.push_back(*q);
+    }
+    return queries;
+  }
+};
 
 std::string PathJson(const std::vector<design::Evaluation>& path) {
   std::vector<std::string> rows;
@@ -109,6 +163,14 @@ absl::Status MakeScratch(ScratchDir* scratch) {
   return absl::OkStatus();
 }
 
+// The coordinator mode, as gonio sweep's: --coordinator or $GONIO_COORDINATOR names one; then the
+// evaluations are jobs of one sweep id. Empty: embedded.
+std::string SweepIdFor(const DesignFlags& f) {
+  const char* env = std::getenv("GONIO_COORDINATOR");
+  const bool remote = (f.coordinator_opt && f.coordinator_opt->count() > 0) || (env && *env);
+  return remote ? NewSweepId() : std::string();
+}
+
 // --target: minimise design::ReadingsDistance from the readings of `gonio measure --json`. Every
 // evaluation is an embedded run of the plan the instruments need (theta 20, 60, 85 for gloss, 45
 // for colour, phi 0) with the plan flags' rays, wavelengths and seed, the same for all: common
@@ -138,24 +200,21 @@ absl::Status DesignToReadings(const DesignFlags& f, const proto::Material& base,
   if (absl::Status s = proto::ValidatePlan(plan); !s.ok()) return s;
   ScratchDir scratch;
   if (absl::Status s = MakeScratch(&scratch); !s.ok()) return s;
-  int n = 0;
-  auto run = [&](const std::vector<double>& x,
-                 const proto::SamplingPlan& p) -> absl::StatusOr<design::ReadingsResidual> {
-    absl::StatusOr<proto::Material> m = Apply(base, vars, x);
-    if (!m.ok()) return m.status();
-    const std::string path = (scratch.path / absl::StrCat("eval-", n++, ".db")).string();
-    absl::StatusOr<EmbeddedResult> r = RunEmbedded(*m, p, path, f.threads, {});
-    if (!r.ok()) return r.status();
-    absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(path);
-    std::error_code ec;
-    std::filesystem::remove(path, ec);
-    if (!db.ok()) return db.status();
-    absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> q =
-        storage::BrdfQuery::Create(db->sphere);
-    if (!q.ok()) return q.status();
-    absl::StatusOr<instruments::Readings> readings = instruments::Measure(**q, options);
-    if (!readings.ok()) return readings.status();
-    return design::ReadingsDistance(*readings, *target);
+  Runner runner{f, base, vars, scratch.path, SweepIdFor(f)};
+  auto run =
+      [&](const std::vector<std::vector<double>>& xs,
+          const proto::SamplingPlan& p) -> absl::StatusOr<std::vector<design::ReadingsResidual>> {
+    absl::StatusOr<std::vector<std::shared_ptr<const storage::BrdfQuery>>> qs = runner.Run(xs, p);
+    if (!qs.ok()) return qs.status();
+    std::vector<design::ReadingsResidual> out;
+    for (const auto& q : *qs) {
+      absl::StatusOr<instruments::Readings> readings = instruments::Measure(*q, options);
+      if (!readings.ok()) return readings.status();
+      absl::StatusOr<design::ReadingsResidual> d = design::ReadingsDistance(*readings, *target);
+      if (!d.ok()) return d.status();
+      out.push_back(*d);
+    }
+    return out;
   };
   design::DesignOptions o;
   o.grid_points = f.grid;
@@ -163,19 +222,25 @@ absl::Status DesignToReadings(const DesignFlags& f, const proto::Material& base,
   std::map<std::vector<double>, design::ReadingsResidual> terms;  // of every evaluation
   absl::StatusOr<design::DesignResult> result = design::Minimise(
       vars,
-      [&](const std::vector<double>& x) -> absl::StatusOr<double> {
-        absl::StatusOr<design::ReadingsResidual> d = run(x, plan);
-        if (!d.ok()) return d.status();
-        terms[x] = *d;
-        return d->total();
-      },
+      design::BatchObjective(
+          [&](const std::vector<std::vector<double>>& xs) -> absl::StatusOr<std::vector<double>> {
+            absl::StatusOr<std::vector<design::ReadingsResidual>> d = run(xs, plan);
+            if (!d.ok()) return d.status();
+            std::vector<double> totals;
+            for (size_t i = 0; i < xs.size(); ++i) {
+              terms[xs[i]] = (*d)[i];
+              totals.push_back((*d)[i].total());
+            }
+            return totals;
+          }),
       o);
   if (!result.ok()) return result.status();
   const design::ReadingsResidual* best = &terms.at(result->x);
   proto::SamplingPlan other = plan;
   other.set_seed(plan.seed() + 1);
-  absl::StatusOr<design::ReadingsResidual> confirm = run(result->x, other);
-  if (!confirm.ok()) return confirm.status();
+  absl::StatusOr<std::vector<design::ReadingsResidual>> confirms = run({result->x}, other);
+  if (!confirms.ok()) return confirms.status();
+  const design::ReadingsResidual* confirm = &confirms->front();
   if (f.json) {
     JsonObject values;
     for (size_t k = 0; k < vars.size(); ++k) values.Number(vars[k].field, result->x[k]);
@@ -199,7 +264,7 @@ absl::Status DesignToReadings(const DesignFlags& f, const proto::Material& base,
   return absl::OkStatus();
 }
 
-absl::Status RunDesign(const DesignFlags& f) {
+absl::Status RunDesign(DesignFlags f) {
   if (f.target_json.empty() == f.target_db.empty()) {
     return absl::InvalidArgumentError(
         "design: give either --target-db DB or --target 'MEASURE_JSON' (or @file.json)");
@@ -230,6 +295,7 @@ absl::Status RunDesign(const DesignFlags& f) {
   }
   absl::StatusOr<proto::Material> base = ResolveMaterial(f.material);
   if (!base.ok()) return base.status();
+  if (f.coordinator.empty()) f.coordinator = DefaultCoordinator();
   std::vector<design::Variable> vars;
   for (const std::string& v : f.vary) {
     absl::StatusOr<design::Variable> p = design::ParseVary(v);
@@ -259,37 +325,38 @@ absl::Status RunDesign(const DesignFlags& f) {
   if (!tq.ok()) return tq.status();
   ScratchDir scratch;
   if (absl::Status s = MakeScratch(&scratch); !s.ok()) return s;
-  std::error_code ec;
-  int n = 0;
+  Runner runner{f, *base, vars, scratch.path, SweepIdFor(f)};
   // Every evaluation runs the target's own plan, seed included: common random numbers, so two
   // nearby values see the same rays and the objective is smooth in them.
-  auto run = [&](const std::vector<double>& x,
-                 const proto::SamplingPlan& plan) -> absl::StatusOr<double> {
-    absl::StatusOr<proto::Material> m = Apply(*base, vars, x);
-    if (!m.ok()) return m.status();
-    const std::string path = (scratch.path / absl::StrCat("eval-", n++, ".db")).string();
-    absl::StatusOr<EmbeddedResult> r = RunEmbedded(*m, plan, path, f.threads, {});
-    if (!r.ok()) return r.status();
-    absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(path);
-    std::filesystem::remove(path, ec);
-    if (!db.ok()) return db.status();
-    absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> q =
-        storage::BrdfQuery::Create(db->sphere);
-    if (!q.ok()) return q.status();
-    return design::BrdfDistance(**q, **tq);
+  auto run = [&](const std::vector<std::vector<double>>& xs,
+                 const proto::SamplingPlan& plan) -> absl::StatusOr<std::vector<double>> {
+    absl::StatusOr<std::vector<std::shared_ptr<const storage::BrdfQuery>>> qs =
+        runner.Run(xs, plan);
+    if (!qs.ok()) return qs.status();
+    std::vector<double> out;
+    for (const auto& q : *qs) {
+      absl::StatusOr<double> d = design::BrdfDistance(*q, **tq);
+      if (!d.ok()) return d.status();
+      out.push_back(*d);
+    }
+    return out;
   };
   design::DesignOptions options;
   options.grid_points = f.grid;
   options.max_local = f.max_local;
   absl::StatusOr<design::DesignResult> result = design::Minimise(
-      vars, [&](const std::vector<double>& x) { return run(x, target->plan); }, options);
+      vars, design::BatchObjective([&](const std::vector<std::vector<double>>& xs) {
+        return run(xs, target->plan);
+      }),
+      options);
   if (!result.ok()) return result.status();
   // A confirmation run at the optimum with another seed: what the residual is without the
   // shared noise.
   proto::SamplingPlan other = target->plan;
   other.set_seed(target->plan.seed() + 1);
-  absl::StatusOr<double> confirm = run(result->x, other);
-  if (!confirm.ok()) return confirm.status();
+  absl::StatusOr<std::vector<double>> confirms = run({result->x}, other);
+  if (!confirms.ok()) return confirms.status();
+  const double* confirm = &confirms->front();
   if (f.json) {
     JsonObject values;
     for (size_t k = 0; k < vars.size(); ++k) values.Number(vars[k].field, result->x[k]);
@@ -337,6 +404,12 @@ void AddDesignCommand(CLI::App* app,
   cmd->add_option("--max-local", f->max_local, "BOBYQA evaluations after it (default 40)")
       ->type_name("N");
   cmd->add_option("--threads", f->threads, "tracing threads (default: all)")->type_name("N");
+  f->coordinator_opt =
+      cmd->add_option("--coordinator", f->coordinator,
+                      "run the evaluations as jobs on this coordinator: the grid pass all at once, "
+                      "as one sweep (default: $GONIO_COORDINATOR when set, else embedded)")
+          ->type_name("ADDR");
+  cmd->add_flag("-q,--quiet", f->quiet, "no progress (on a coordinator)");
   cmd->add_flag("--json", f->json,
                 "print JSON: values {FIELD: value}, residual, evaluations, "
                 "confirmation_residual, path (and with --target colour_residual, "

@@ -5,7 +5,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <random>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -13,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "farm_jobs.h"
 #include "gonio/client/embedded.h"
 #include "gonio/client/presets.h"
 #include "gonio/client/remote.h"
@@ -148,66 +148,13 @@ absl::Status WriteFile(const std::string& path, const std::string& text) {
   return absl::OkStatus();
 }
 
-// Every variant submitted at once, then followed and downloaded in turn.
-// A sweep id: "s-" and 12 random hex digits, which gonio status and the dashboard show.
-std::string NewSweepId() {
-  std::random_device rd;
-  return absl::StrFormat("s-%06x%06x", rd() & 0xffffff, rd() & 0xffffff);
-}
-
 absl::Status RunOnCoordinator(const SweepFlags& f, const proto::SamplingPlan& plan,
                               const std::string& sweep_id, std::vector<Run>* runs) {
-  std::shared_ptr<grpc::Channel> channel = MakeChannel(f.coordinator);
-  auto jobs = proto::JobService::NewStub(channel);
-  auto brdf = proto::BrdfService::NewStub(channel);
-  std::vector<std::string> ids;
-  for (Run& r : *runs) {
-    proto::SubmitRequest request;
-    *request.mutable_material() = r.variant->material;
-    *request.mutable_plan() = plan;
-    request.set_sweep_id(sweep_id);
-    proto::SubmitResponse response;
-    grpc::ClientContext context;
-    SetDeadline(context, kCallSeconds);
-    const grpc::Status s = jobs->Submit(&context, request, &response);
-    if (!s.ok()) {
-      return FromGrpc(s, absl::StrCat("coordinator at ", f.coordinator, ": submit of variant ",
-                                      absl::StrJoin(r.variant->values, ",")));
-    }
-    ids.push_back(response.job_id());
-    if (!f.quiet) {
-      std::fprintf(stderr, "sweep %s: submitted %s: %s\n", sweep_id.c_str(),
-                   response.job_id().c_str(), absl::StrJoin(r.variant->values, ",").c_str());
-    }
+  std::vector<FarmJob> jobs;
+  for (const Run& r : *runs) {
+    jobs.push_back({r.variant->material, absl::StrJoin(r.variant->values, ","), r.database});
   }
-  // One progress bar for the whole sweep: the tasks of every job, done over total.
-  ProgressBar bar(stderr);
-  std::vector<proto::JobStatus> latest(runs->size());
-  auto update = [&](size_t i, const proto::JobStatus& s) {
-    latest[i] = s;
-    proto::JobStatus sum;
-    sum.set_job_id(sweep_id);
-    sum.set_state(proto::RUNNING);
-    for (const proto::JobStatus& l : latest) {
-      sum.set_tasks_total(sum.tasks_total() + l.tasks_total());
-      sum.set_tasks_done(sum.tasks_done() + l.tasks_done());
-      sum.set_tasks_running(sum.tasks_running() + l.tasks_running());
-    }
-    if (!f.quiet) bar.Update(sum);
-  };
-  for (size_t i = 0; i < runs->size(); ++i) {
-    absl::StatusOr<proto::JobStatus> st =
-        WatchJob(*jobs, ids[i], [&, i](const proto::JobStatus& s) { update(i, s); });
-    if (!st.ok()) return st.status();
-    if (st->state() != proto::SUCCEEDED) {
-      return absl::AbortedError(absl::StrCat("job ", ids[i], " ended ",
-                                             proto::JobState_Name(st->state()), ": ", st->error()));
-    }
-    absl::StatusOr<DownloadResult> d = DownloadDatabase(*brdf, ids[i], (*runs)[i].database);
-    if (!d.ok()) return d.status();
-  }
-  bar.Finish();
-  return absl::OkStatus();
+  return RunJobsOnCoordinator(f.coordinator, plan, sweep_id, jobs, f.quiet);
 }
 
 absl::Status RunSweep(SweepFlags f) {

@@ -115,6 +115,23 @@ absl::StatusOr<ReadingsResidual> ReadingsDistance(const instruments::Readings& a
 
 absl::StatusOr<DesignResult> Minimise(const std::vector<Variable>& variables,
                                       const Objective& objective, const DesignOptions& options) {
+  return Minimise(variables,
+                  BatchObjective([&objective](const std::vector<std::vector<double>>& xs)
+                                     -> absl::StatusOr<std::vector<double>> {
+                    std::vector<double> values;
+                    for (const std::vector<double>& x : xs) {
+                      absl::StatusOr<double> v = objective(x);
+                      if (!v.ok()) return v.status();
+                      values.push_back(*v);
+                    }
+                    return values;
+                  }),
+                  options);
+}
+
+absl::StatusOr<DesignResult> Minimise(const std::vector<Variable>& variables,
+                                      const BatchObjective& objective,
+                                      const DesignOptions& options) {
   const size_t n = variables.size();
   if (n == 0) return absl::InvalidArgumentError("--vary: give at least one FIELD=LO:HI");
   const int g = std::max(2, options.grid_points);
@@ -124,22 +141,27 @@ absl::StatusOr<DesignResult> Minimise(const std::vector<Variable>& variables,
   DesignResult result;
   result.residual = HUGE_VAL;
   absl::Status failure = absl::OkStatus();
+  auto record = [&](const std::vector<double>& x, double r, const char* stage) {
+    ++result.evaluations;
+    result.path.push_back({x, r, stage});
+    if (r < result.residual) {
+      result.residual = r;
+      result.x = x;
+    }
+  };
   auto evaluate = [&](const std::vector<double>& x, const char* stage) -> double {
     if (!failure.ok()) return HUGE_VAL;
-    absl::StatusOr<double> r = objective(x);
-    ++result.evaluations;
+    absl::StatusOr<std::vector<double>> r = objective({x});
     if (!r.ok()) {
+      ++result.evaluations;
       failure = r.status();
       return HUGE_VAL;
     }
-    result.path.push_back({x, *r, stage});
-    if (*r < result.residual) {
-      result.residual = *r;
-      result.x = x;
-    }
-    return *r;
+    record(x, r->at(0), stage);
+    return r->at(0);
   };
-  // The global pass: cell centres of a g^n grid over the box.
+  // The global pass: cell centres of a g^n grid over the box, all in one call.
+  std::vector<std::vector<double>> grid;
   std::vector<int> at(n, 0);
   for (int i = 0; i < int(points); ++i) {
     std::vector<double> x(n);
@@ -147,13 +169,19 @@ absl::StatusOr<DesignResult> Minimise(const std::vector<Variable>& variables,
       const Variable& v = variables[k];
       x[k] = v.lo + (v.hi - v.lo) * (at[k] + 0.5) / g;
     }
-    evaluate(x, "grid");
-    if (!failure.ok()) return failure;
+    grid.push_back(x);
     for (size_t k = n; k-- > 0;) {
       if (++at[k] < g) break;
       at[k] = 0;
     }
   }
+  absl::StatusOr<std::vector<double>> values = objective(grid);
+  if (!values.ok()) return values.status();
+  if (values->size() != grid.size()) {
+    return absl::InternalError(absl::StrCat("the objective gave ", values->size(), " values for ",
+                                            grid.size(), " points"));
+  }
+  for (size_t i = 0; i < grid.size(); ++i) record(grid[i], (*values)[i], "grid");
   // The local pass: BOBYQA (Powell 2009) in a box of one grid step about the best grid point.
   nlopt::opt local(nlopt::LN_BOBYQA, unsigned(n));
   std::vector<double> lo(n), hi(n), x = result.x, step(n);

@@ -64,7 +64,7 @@ TEST(Minimise, AnObjectiveErrorStopsTheSearch) {
                        },
                        {});
   EXPECT_EQ(r.status().message(), "boom");
-  EXPECT_FALSE(design::Minimise({}, nullptr, {}).ok());
+  EXPECT_FALSE(design::Minimise({}, design::Objective(nullptr), {}).ok());
 }
 
 }  // namespace

@@ -72,6 +72,14 @@ struct DesignOptions {
 using Objective = std::function<absl::StatusOr<double>(const std::vector<double>&)>;
 absl::StatusOr<DesignResult> Minimise(const std::vector<Variable>& variables,
                                       const Objective& objective, const DesignOptions& options);
+// The same with an objective that takes many points at once (a coordinator runs them side by
+// side): the whole grid pass is one call, each BOBYQA step a call of one point. It returns one
+// value per point, in order; the search and its result are those of the one-point form.
+using BatchObjective =
+    std::function<absl::StatusOr<std::vector<double>>(const std::vector<std::vector<double>>&)>;
+absl::StatusOr<DesignResult> Minimise(const std::vector<Variable>& variables,
+                                      const BatchObjective& objective,
+                                      const DesignOptions& options);
 
 }  // namespace gonio::design
 
