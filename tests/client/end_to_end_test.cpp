@@ -21,13 +21,7 @@ using ::testing::HasSubstr;
 TEST(EndToEnd, DistributedJobMatchesEmbeddedRunBitForBit) {
   testing::TempDir dir;
   testing::Coordinator coordinator = testing::StartCoordinator(dir.File("data"), dir.path());
-  std::vector<std::unique_ptr<testing::BackgroundProcess>> workers;
-  for (const char* name : {"w1", "w2"}) {
-    workers.push_back(std::make_unique<testing::BackgroundProcess>(
-        std::vector<std::string>{testing::BinaryPath("gonio-worker"), "--coordinator",
-                                 coordinator.address, "--threads", "1", "--name", name},
-        dir.path(), dir.File(name)));
-  }
+  const auto workers = testing::StartWorkers(coordinator, 2, dir);
   const std::vector<std::string> remote = {"--coordinator", coordinator.address};
   auto with_remote = [&](std::vector<std::string> args) {
     args.insert(args.end(), remote.begin(), remote.end());

@@ -214,6 +214,19 @@ Coordinator StartCoordinator(const std::string& data_dir, const std::string& log
   return c;
 }
 
+std::vector<std::unique_ptr<BackgroundProcess>> StartWorkers(const Coordinator& c, int n,
+                                                             const TempDir& dir) {
+  std::vector<std::unique_ptr<BackgroundProcess>> workers;
+  for (int i = 1; i <= n; ++i) {
+    const std::string name = "w" + std::to_string(i);
+    workers.push_back(std::make_unique<BackgroundProcess>(
+        std::vector<std::string>{BinaryPath("gonio-worker"), "--coordinator", c.address,
+                                 "--threads", "1", "--name", name},
+        dir.path(), dir.File(name)));
+  }
+  return workers;
+}
+
 // ---------------------------------------------------------------------------------------------
 // JSON
 

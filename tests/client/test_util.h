@@ -80,6 +80,9 @@ struct Coordinator {
   std::string address;
 };
 Coordinator StartCoordinator(const std::string& data_dir, const std::string& log_dir);
+// `n` gonio-worker processes of one thread each on `c`, named w1 ... wn, logs in `dir`.
+std::vector<std::unique_ptr<BackgroundProcess>> StartWorkers(const Coordinator& c, int n,
+                                                             const TempDir& dir);
 
 // A parsed JSON value.
 struct Json {

@@ -76,16 +76,23 @@ async function pixelStats(page, png, bg, min = 1) {
   }, png.toString('base64'), bg, min);
 }
 
+// A logged-in page that collects its script errors, once `selector` shows; marked so that a
+// reload (which would drop the mark) is seen.
+async function openAt(browser, url, token, selector) {
+  const page = await browser.newPage();
+  page.setDefaultTimeout(TIMEOUT);
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(String(e)));
+  await login(page, url, token);
+  await page.waitForSelector(selector);
+  await page.evaluate(() => { window.__gonioSameDocument = true; });
+  return { page, errors };
+}
+
 async function watch(url, token, job, shots, go) {
   const browser = await launch();
   try {
-    const page = await browser.newPage();
-    page.setDefaultTimeout(TIMEOUT);
-    const errors = [];
-    page.on('pageerror', (e) => errors.push(String(e)));
-    await login(page, url, token);
-    await page.waitForSelector(`.bar[data-job="${job}"]`);
-    await page.evaluate(() => { window.__gonioSameDocument = true; });
+    const { page, errors } = await openAt(browser, url, token, `.bar[data-job="${job}"]`);
     // The test starts the worker when it reads this line, so the bar is seen moving.
     const before = await page.$eval(`.bar[data-job="${job}"]`, (b) => b.getAttribute('aria-valuenow'));
     console.log(`WATCHING ${before}`);
@@ -177,14 +184,8 @@ async function watch(url, token, job, shots, go) {
 async function sweep(url, token, id, jobs, shots) {
   const browser = await launch();
   try {
-    const page = await browser.newPage();
-    page.setDefaultTimeout(TIMEOUT);
-    const errors = [];
-    page.on('pageerror', (e) => errors.push(String(e)));
-    await login(page, url, token);
     const bar = `li[data-sweep="${id}"] .bar`;
-    await page.waitForSelector(bar);
-    await page.evaluate(() => { window.__gonioSameDocument = true; });
+    const { page, errors } = await openAt(browser, url, token, bar);
     console.log(`WATCHING ${await page.$eval(bar, (b) => b.getAttribute('aria-valuenow'))}`);
     const seen = [];
     const start = Date.now();

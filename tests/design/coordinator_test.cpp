@@ -23,13 +23,7 @@ TEST(DesignCoordinator, TwoWorkersGiveTheEmbeddedSearchDigitForDigit) {
                      dir.path());
   ASSERT_EQ(target.exit_code, 0) << target.Describe();
   testing::Coordinator coordinator = testing::StartCoordinator(dir.File("data"), dir.path());
-  std::vector<std::unique_ptr<testing::BackgroundProcess>> workers;
-  for (const char* name : {"w1", "w2"}) {
-    workers.push_back(std::make_unique<testing::BackgroundProcess>(
-        std::vector<std::string>{testing::BinaryPath("gonio-worker"), "--coordinator",
-                                 coordinator.address, "--threads", "1", "--name", name},
-        dir.path(), dir.File(name)));
-  }
+  const auto workers = testing::StartWorkers(coordinator, 2, dir);
   const std::vector<std::string> design = {"design",      "thin-film-310.5",
                                            "--vary",      "layers[0].optical_thickness_nm=250:400",
                                            "--target-db", "target.db",

@@ -24,13 +24,7 @@ std::string Bytes(const std::string& path) {
 TEST(SweepCoordinator, TwoWorkersGiveTheEmbeddedDatabasesByteForByte) {
   testing::TempDir dir;
   testing::Coordinator coordinator = testing::StartCoordinator(dir.File("data"), dir.path());
-  std::vector<std::unique_ptr<testing::BackgroundProcess>> workers;
-  for (const char* name : {"w1", "w2"}) {
-    workers.push_back(std::make_unique<testing::BackgroundProcess>(
-        std::vector<std::string>{testing::BinaryPath("gonio-worker"), "--coordinator",
-                                 coordinator.address, "--threads", "1", "--name", name},
-        dir.path(), dir.File(name)));
-  }
+  const auto workers = testing::StartWorkers(coordinator, 2, dir);
   const std::vector<std::string> sweep = {"sweep",   "thin-film-310.5",
                                           "--set",   "layers[0].optical_thickness_nm=250,310.5,370",
                                           "--theta", "0,30",
