@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <memory>
 
 #include "absl/strings/match.h"
@@ -131,6 +132,8 @@ struct RenderFlags {
   double exposure = 0, noise = 0;
   int max_spp = 8192;
   bool quiet = false;
+  bool stokes = false;
+  double polarizer_deg = std::numeric_limits<double>::quiet_NaN();  // NaN: none
 };
 
 absl::Status RunRender(const RenderFlags& f) {
@@ -152,6 +155,14 @@ absl::Status RunRender(const RenderFlags& f) {
   if (!render::IsImagePath(f.out)) {
     return absl::InvalidArgumentError(
         absl::StrCat("-o: '", f.out, "' must end in .png, .exr or .pfm"));
+  }
+  if (f.stokes && !absl::EndsWithIgnoreCase(f.out, ".exr")) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--stokes: the four Stokes images are EXR layers: -o must end in .exr, got '", f.out,
+        "' (for a picture through a polarizer: --polarizer ANGLE -o IMAGE.png)"));
+  }
+  if (std::isinf(f.polarizer_deg)) {
+    return absl::InvalidArgumentError("--polarizer: must be an angle in degrees");
   }
   std::string path = f.db;
   if (!f.job.empty()) {
@@ -176,6 +187,14 @@ absl::Status RunRender(const RenderFlags& f) {
   opt.threads = f.threads;
   opt.noise_target = f.noise;
   opt.max_spp = f.max_spp;
+  opt.stokes = f.stokes;
+  opt.polarizer_deg = f.polarizer_deg;
+  if (opt.polarized() && !(*query)->polarimetric()) {
+    std::fprintf(stderr,
+                 "render: %s has no Mueller records (run it with --polarimetric): it renders as "
+                 "an ideal depolarizer\n",
+                 what.c_str());
+  }
   // A PNG clips at Y = 2^-exposure; EXR and PFM keep everything.
   const bool png = absl::EndsWithIgnoreCase(f.out, ".png");
   opt.display_white = png ? std::exp2(-f.exposure) : 0.0;
@@ -190,8 +209,16 @@ absl::Status RunRender(const RenderFlags& f) {
   }
   absl::StatusOr<render::RenderedImage> img = render::Render(*scene, opt);
   if (!img.ok()) return img.status();
-  render::RgbImage rgb{img->width, img->height, img->rgb};
-  if (absl::Status s = render::WriteImage(f.out, rgb, f.exposure); !s.ok()) return s;
+  if (f.stokes) {
+    if (absl::Status s =
+            render::WriteStokesExr(f.out, img->width, img->height, img->stokes_rgb, f.exposure);
+        !s.ok()) {
+      return s;
+    }
+  } else {
+    render::RgbImage rgb{img->width, img->height, img->rgb};
+    if (absl::Status s = render::WriteImage(f.out, rgb, f.exposure); !s.ok()) return s;
+  }
   const double pixels = double(img->width) * img->height;
   std::printf(
       "wrote %s (%dx%d, %.1f spp in %d pass%s, noise %.2f%%%s, speckle %.2f%%, %s, %.1f s, "
@@ -241,11 +268,22 @@ void AddRenderCommand(CLI::App* app, const SelectCommand& select) {
   cmd->add_option("--exposure", f->exposure, "exposure in stops (default 0)")->type_name("STOPS");
   cmd->add_option("--threads", f->threads, "threads (default: all)")->type_name("N");
   cmd->add_flag("-q,--quiet", f->quiet, "no progress bar");
+  cmd->add_flag("--stokes", f->stokes,
+                "polarized paths: write the Stokes images S0..S3 as layers of the EXR (camera "
+                "frame x = image right, y = image up; R, G, B = S0); needs a database run with "
+                "--polarimetric to show polarization");
+  cmd->add_option("--polarizer", f->polarizer_deg,
+                  "an ideal linear polarizer in front of the camera, its transmission axis at "
+                  "ANGLE degrees from image right towards image up: the image is the light "
+                  "through it, (S0 + S1 cos 2a + S2 sin 2a) / 2")
+      ->type_name("ANGLE");
   cmd->add_option("-o,--out", f->out, "IMAGE.png (sRGB), .exr or .pfm (linear sRGB)")->required();
   cmd->footer(
       "Examples:\n"
       "  gonio render pearl.db --scene teapot --size 640x480 -o pearl.png\n"
-      "  gonio render paint.db --env white --scene sphere -o furnace.exr");
+      "  gonio render paint.db --env white --scene sphere -o furnace.exr\n"
+      "  gonio render glass-p.db --scene plane --stokes -o stokes.exr\n"
+      "  gonio render glass-p.db --scene plane --polarizer 90 -o through-polarizer.png");
   cmd->callback([f, select] { select([f] { return RunRender(*f); }); });
 }
 

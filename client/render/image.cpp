@@ -110,6 +110,48 @@ absl::Status WriteExr(const std::string& path, const RgbImage& img, double gain)
 
 }  // namespace
 
+absl::Status WriteStokesExr(const std::string& path, int width, int height,
+                            const std::vector<float>& stokes, double exposure) {
+  if (width <= 0 || height <= 0 || stokes.size() != size_t(width) * height * 12) {
+    return absl::InvalidArgumentError("stokes image: empty or inconsistent size");
+  }
+  if (Extension(path) != "exr") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("-o: '", path, "' must end in .exr for the Stokes images (layers S0..S3)"));
+  }
+  const float gain = float(std::exp2(exposure));
+  const size_t pixels = size_t(width) * height;
+  // Planes: S0.R .. S3.B (12), then R, G, B as S0.
+  std::vector<std::vector<float>> planes(15, std::vector<float>(pixels));
+  std::vector<std::string> names;
+  const char* rgb[3] = {"R", "G", "B"};
+  for (int i = 0; i < 4; ++i) {
+    for (int c = 0; c < 3; ++c) {
+      names.push_back(absl::StrCat("S", i, ".", rgb[c]));
+      for (size_t p = 0; p < pixels; ++p) planes[3 * i + c][p] = gain * stokes[12 * p + 3 * i + c];
+    }
+  }
+  for (int c = 0; c < 3; ++c) {
+    names.push_back(rgb[c]);
+    planes[12 + c] = planes[c];
+  }
+  try {
+    Imf::Header header(width, height);
+    Imf::FrameBuffer fb;
+    for (size_t k = 0; k < planes.size(); ++k) {
+      header.channels().insert(names[k], Imf::Channel(Imf::FLOAT));
+      fb.insert(names[k], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(planes[k].data()),
+                                     sizeof(float), sizeof(float) * width));
+    }
+    Imf::OutputFile out(path.c_str(), header);
+    out.setFrameBuffer(fb);
+    out.writePixels(height);
+  } catch (const std::exception& e) {
+    return absl::InternalError(absl::StrCat(path, ": OpenEXR: ", e.what()));
+  }
+  return absl::OkStatus();
+}
+
 bool IsImagePath(const std::string& path) {
   const std::string e = Extension(path);
   return e == "png" || e == "exr" || e == "pfm";

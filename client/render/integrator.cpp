@@ -4,6 +4,7 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -54,6 +55,22 @@ struct Frame {
   Vec3 ToLocal(const Vec3& v) const { return {Dot(v, t), Dot(v, b), Dot(v, n)}; }
   Vec3 ToWorld(const Vec3& v) const { return t * v.x + b * v.y + n * v.z; }
 };
+
+// A unit vector normal to w (local frame): the s axis of storage/mueller.h, z cross w, or x along
+// the normal.
+Vec3 SAxis(const Vec3& w) {
+  const Vec3 s(-w.y, w.x, 0);
+  const double l = Length(s);
+  return l > 1e-9 ? s * (1.0 / l) : Vec3(1, 0, 0);
+}
+
+// The Mueller matrix of an ideal linear polarizer, transmission axis at `angle` (rad) from x
+// towards y: (1/2) [1 c s 0; c c^2 cs 0; s cs s^2 0; 0 0 0 0], c = cos 2a, s = sin 2a.
+std::array<double, 16> LinearPolarizer(double angle) {
+  const double c = std::cos(2 * angle), s = std::sin(2 * angle);
+  return {0.5,     0.5 * c,     0.5 * s,     0, 0.5 * c, 0.5 * c * c, 0.5 * c * s, 0,
+          0.5 * s, 0.5 * c * s, 0.5 * s * s, 0, 0,       0,           0,           0};
+}
 
 double PowerHeuristic(double a, double b) {
   const double a2 = a * a, b2 = b * b;
@@ -107,9 +124,25 @@ struct Tracer {
     return cos > 0 ? lights.p_env * cos / kPi : 0.0;
   }
 
-  // One path; adds its radiance per bin into L. Counts rays.
-  void Trace(Vec3 o, Vec3 d, Rng& rng, double* L, uint64_t* segments, uint64_t* shadows) const {
+  // One path; adds its radiance per bin into L. Counts rays. Polarized (RenderOptions::stokes):
+  // also adds the Stokes vector the camera records per bin into Ls[4 b + i]; `x_seg` is the
+  // camera frame's x axis (normal to d) and `camera` the Mueller matrix in front of the camera
+  // (a polarizer, or the identity).
+  void Trace(Vec3 o, Vec3 d, Rng& rng, double* L, uint64_t* segments, uint64_t* shadows,
+             double* Ls = nullptr, Vec3 x_seg = {}, const double* camera = nullptr) const {
     std::vector<double> beta(bins, 1.0), f(bins), le(bins);
+    // Polarized paths: P maps, per bin, the Stokes vector of light arriving at the ray's origin
+    // along -d, in the frame of x axis x_seg (world, normal to d), to what the camera records.
+    // Each vertex takes its exit frame from the segment towards the camera and gives the next
+    // segment its incident frame (Bsdf::Mueller in those frames), so no other rotation is
+    // needed. P00 is beta bit for bit while at most one vertex of a path polarizes (every
+    // other product then meets exact zeros), so S0 is the plain render there.
+    std::vector<double> P, m;
+    if (Ls) {
+      P.resize(16 * size_t(bins));
+      m.resize(16 * size_t(bins));
+      for (int b = 0; b < bins; ++b) std::copy(camera, camera + 16, &P[16 * size_t(b)]);
+    }
     double pdf_prev = 0;      // 0: the previous vertex was the camera (no MIS)
     double env_pdf_prev = 0;  // the environment's light-sampling density of the last direction
     for (int depth = 0; depth <= opt.max_depth; ++depth) {
@@ -127,6 +160,11 @@ struct Tracer {
         EnvironmentRadiance(scene.environment, scene.bins, d, le.data());
         const double w = weight_bsdf_hit(env_pdf_prev);
         for (int b = 0; b < bins; ++b) L[b] += beta[b] * le[b] * w;
+        if (Ls) {
+          for (int b = 0; b < bins; ++b) {
+            for (int i = 0; i < 4; ++i) Ls[4 * b + i] += P[16 * size_t(b) + 4 * i] * le[b] * w;
+          }
+        }
         break;
       }
       if (h.light >= 0) {
@@ -136,6 +174,13 @@ struct Tracer {
           const double pdf_l = lights.p_light[h.light] * h.t * h.t / (lights.area[h.light] * cos_l);
           const double w = weight_bsdf_hit(pdf_l);
           for (int b = 0; b < bins; ++b) L[b] += beta[b] * l.radiance[b] * w;
+          if (Ls) {
+            for (int b = 0; b < bins; ++b) {
+              for (int i = 0; i < 4; ++i) {
+                Ls[4 * b + i] += P[16 * size_t(b) + 4 * i] * l.radiance[b] * w;
+              }
+            }
+          }
         }
         break;
       }
@@ -154,6 +199,14 @@ struct Tracer {
       const double scale =
           1 + std::max({std::abs(h.point.x), std::abs(h.point.y), std::abs(h.point.z)});
       const double offset = eps * scale;
+      // The exit frame towards the camera: the segment's x axis, normal to wo.
+      Vec3 x_o;
+      const bool polarizing = Ls && bsdf.polarizing();
+      if (polarizing) {
+        x_o = frame.ToLocal(x_seg);
+        x_o = x_o - wo * Dot(x_o, wo);
+        x_o = Length(x_o) > 1e-9 ? Normalize(x_o) : SAxis(wo);
+      }
 
       // Light sampling.
       if (opt.strategy != Strategy::kBsdfOnly) {
@@ -208,6 +261,21 @@ struct Tracer {
                                      : PowerHeuristic(pdf_l, bsdf.Pdf(wo, wl));
                 const double c = std::abs(wl.z) * w / pdf_l;
                 for (int b = 0; b < bins; ++b) L[b] += beta[b] * f[b] * radiance[b] * c;
+                if (Ls) {
+                  // Unpolarized light: the first column of M (any incident frame).
+                  if (polarizing) bsdf.Mueller(wo, wl, x_o, SAxis(wl), f.data(), m.data());
+                  for (int b = 0; b < bins; ++b) {
+                    const double* pb = &P[16 * size_t(b)];
+                    const double* mb = &m[16 * size_t(b)];
+                    for (int i = 0; i < 4; ++i) {
+                      const double s = polarizing
+                                           ? pb[4 * i] * mb[0] + pb[4 * i + 1] * mb[4] +
+                                                 pb[4 * i + 2] * mb[8] + pb[4 * i + 3] * mb[12]
+                                           : pb[4 * i] * f[b];
+                      Ls[4 * b + i] += s * radiance[b] * c;
+                    }
+                  }
+                }
               }
             }
           }
@@ -224,11 +292,40 @@ struct Tracer {
         beta[b] *= f[b] * c;
         peak = std::max(peak, beta[b]);
       }
+      if (Ls) {
+        // P <- P (M c): the next segment's frame is the vertex's incident frame, x = s of wi.
+        const Vec3 x_i = SAxis(s->wi);
+        if (polarizing) bsdf.Mueller(wo, s->wi, x_o, x_i, f.data(), m.data());
+        double row[16];
+        for (int b = 0; b < bins; ++b) {
+          double* pb = &P[16 * size_t(b)];
+          if (!polarizing) {
+            const double fc = f[b] * c;
+            for (int i = 0; i < 4; ++i) {
+              pb[4 * i] *= fc;
+              pb[4 * i + 1] = pb[4 * i + 2] = pb[4 * i + 3] = 0;
+            }
+            continue;
+          }
+          double mc[16];
+          const double* mb = &m[16 * size_t(b)];
+          for (int k = 0; k < 16; ++k) mc[k] = mb[k] * c;
+          for (int i = 0; i < 4; ++i) {
+            for (int j = 0; j < 4; ++j) {
+              row[4 * i + j] = pb[4 * i] * mc[j] + pb[4 * i + 1] * mc[4 + j] +
+                               pb[4 * i + 2] * mc[8 + j] + pb[4 * i + 3] * mc[12 + j];
+            }
+          }
+          std::copy(row, row + 16, pb);
+        }
+        x_seg = frame.ToWorld(x_i);
+      }
       if (!(peak > 0)) break;
       if (depth >= 3) {
         const double q = std::min(0.95, peak);
         if (rng.Uniform() >= q) break;
         for (double& x : beta) x /= q;
+        for (double& x : P) x /= q;
       }
       d = Normalize(frame.ToWorld(s->wi));
       o = h.point + ng * (Dot(d, ng) > 0 ? offset : -offset);
@@ -379,10 +476,22 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
 
   std::vector<double> sums(3 * pixels, 0.0);
   uint64_t paths = 0;
+  // Polarized paths: per pixel the sums of S0..S3 as XYZ; the camera frame's x is image right
+  // (the pixel's ray's y is then image up); in front of the camera a polarizer or nothing.
+  const bool polarized = opt.polarized();
+  std::vector<double> stokes_sums(polarized ? 12 * pixels : 0, 0.0);
+  const Vec3 cam_forward = Normalize(scene.camera.target - scene.camera.eye);
+  const Vec3 cam_right = Normalize(Cross(cam_forward, scene.camera.up));
+  std::array<double, 16> camera_mueller = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  if (!std::isnan(opt.polarizer_deg)) camera_mueller = LinearPolarizer(Radians(opt.polarizer_deg));
+  if (opt.stokes) {
+    img.stokes_xyz.assign(12 * pixels, 0.0);
+    img.stokes_rgb.assign(12 * pixels, 0.0f);
+  }
   for (int pass = 1;; ++pass) {
     std::atomic<int> rows_done{0};
     auto render_rows = [&](const tbb::blocked_range<int>& rows) {
-      std::vector<double> L(bins);
+      std::vector<double> L(bins), Ls(polarized ? 4 * size_t(bins) : 0);
       uint64_t seg = 0, sh = 0;
       for (int y = rows.begin(); y < rows.end(); ++y) {
         for (int x = 0; x < opt.width; ++x) {
@@ -393,12 +502,29 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
             Vec3 o, d;
             CameraRay(scene.camera, opt.width, opt.height, x + rng.Uniform(), y + rng.Uniform(), &o,
                       &d);
-            tracer.Trace(o, d, rng, L.data(), &seg, &sh);
             double X = 0, Y = 0, Z = 0;
-            for (int b = 0; b < bins; ++b) {
-              X += L[b] * (*weights)[b].x;
-              Y += L[b] * (*weights)[b].y;
-              Z += L[b] * (*weights)[b].z;
+            if (!polarized) {
+              tracer.Trace(o, d, rng, L.data(), &seg, &sh);
+              for (int b = 0; b < bins; ++b) {
+                X += L[b] * (*weights)[b].x;
+                Y += L[b] * (*weights)[b].y;
+                Z += L[b] * (*weights)[b].z;
+              }
+            } else {
+              std::fill(Ls.begin(), Ls.end(), 0.0);
+              const Vec3 x_cam = Normalize(cam_right - d * Dot(d, cam_right));
+              tracer.Trace(o, d, rng, L.data(), &seg, &sh, Ls.data(), x_cam, camera_mueller.data());
+              for (int i = 0; i < 4; ++i) {
+                double Xi = 0, Yi = 0, Zi = 0;
+                for (int b = 0; b < bins; ++b) {
+                  Xi += Ls[4 * b + i] * (*weights)[b].x;
+                  Yi += Ls[4 * b + i] * (*weights)[b].y;
+                  Zi += Ls[4 * b + i] * (*weights)[b].z;
+                }
+                double* st = &stokes_sums[12 * p + 3 * i];
+                st[0] += Xi, st[1] += Yi, st[2] += Zi;
+                if (i == 0) X = Xi, Y = Yi, Z = Zi;
+              }
             }
             sums[3 * p] += X, sums[3 * p + 1] += Y, sums[3 * p + 2] += Z;
             y_sq[p] += Y * Y;
@@ -414,6 +540,17 @@ absl::StatusOr<RenderedImage> Render(const Scene& scene, const RenderOptions& op
           const double mean = xyz.y;
           img.y_variance[p] =
               n > 1 ? std::max(0.0, (y_sq[p] - n * mean * mean) / (n - 1)) / n : 0.0;
+          if (opt.stokes) {
+            for (int i = 0; i < 4; ++i) {
+              const double* st = &stokes_sums[12 * p + 3 * i];
+              const client::Xyz si{st[0] / n, st[1] / n, st[2] / n};
+              double* sx = &img.stokes_xyz[12 * p + 3 * i];
+              sx[0] = si.x, sx[1] = si.y, sx[2] = si.z;
+              const client::Rgb c = client::XyzToLinearSrgb(si);
+              float* sr = &img.stokes_rgb[12 * p + 3 * i];
+              sr[0] = float(c.r), sr[1] = float(c.g), sr[2] = float(c.b);
+            }
+          }
         }
         const int done = ++rows_done;
         if (opt.progress) {

@@ -112,6 +112,32 @@ TEST_F(RenderCli, ZeroSizeAndBadOutputAreClearErrors) {
   EXPECT_THAT(r.err, HasSubstr("--spp: must be at least 1"));
 }
 
+// `--stokes` (issue 32) writes the Stokes layers into an EXR and refuses other formats, naming
+// the flag; `--polarizer` writes the picture through it in any format; a database without Mueller
+// records renders as a depolarizer, and the command says so.
+TEST_F(RenderCli, StokesWritesExrLayersAndPolarizerAPicture) {
+  testing::CommandResult r = testing::Gonio(
+      {"render", "white.db", "--size", "8x6", "--spp", "1", "-q", "--stokes", "-o", "s.exr"},
+      dir_->path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  EXPECT_THAT(r.err, HasSubstr("has no Mueller records (run it with --polarimetric)"));
+  const std::string exr = ReadAll(dir_->File("s.exr"));
+  for (const char* layer : {"S0.R", "S1.G", "S2.B", "S3.R"}) {
+    EXPECT_NE(exr.find(std::string(layer) + '\0'), std::string::npos) << layer;
+  }
+  r = testing::Gonio({"render", "white.db", "--size", "8x6", "--spp", "1", "-q", "--polarizer",
+                      "45", "-o", "p.png"},
+                     dir_->path());
+  ASSERT_EQ(r.exit_code, 0) << r.Describe();
+  absl::StatusOr<render::Png8> png = render::ReadPng(dir_->File("p.png"));
+  ASSERT_TRUE(png.ok()) << png.status();
+  r = testing::Gonio({"render", "white.db", "--stokes", "-o", "s.png"}, dir_->path());
+  EXPECT_EQ(r.exit_code, 2) << r.Describe();
+  EXPECT_THAT(r.err, HasSubstr("--stokes: the four Stokes images are EXR layers: -o must end in "
+                               ".exr"));
+  EXPECT_FALSE(std::filesystem::exists(dir_->File("s.png")));
+}
+
 // Over gRPC: a coordinator and a worker on loopback; `render --job` fetches the finished job's
 // database (checksum verified, cached by its SHA-256) and renders the same bytes as rendering
 // the file `gonio download` wrote, with the same seed.

@@ -33,6 +33,18 @@ class Bsdf {
   // A direction from three uniform numbers, f(wo, wi) written into f; empty when none exists.
   virtual std::optional<BsdfSample> Sample(const Vec3& wo, double u0, double u1, double u2,
                                            double* f) const = 0;
+
+  // Polarization (issue 32). Whether Mueller can differ from an ideal depolarizer.
+  virtual bool polarizing() const { return false; }
+  // The Mueller BSDF per bin, 16 per bin (bin-major, row-major), 1/sr, into m[0 .. 16 bins()):
+  // it maps the Stokes vector of the light arriving along -wi, in the frame whose x axis is x_i
+  // (unit, normal to wi; y = -wi cross x_i), to that of the light leaving along wo, in the frame
+  // of x axis x_o (unit, normal to wo; y = wo cross x_o): the frames of storage/mueller.h, each
+  // right-handed with its direction of propagation. `f` is Evaluate(wo, wi) (or Sample's value),
+  // which element 00 of each bin equals exactly. The default is an ideal depolarizer,
+  // diag(f, 0, 0, 0), what a material without polarimetric records is.
+  virtual void Mueller(const Vec3& wo, const Vec3& wi, const Vec3& x_o, const Vec3& x_i,
+                       const double* f, double* m) const;
 };
 
 // A measured BRDF/BTDF from a gonio database, through storage::BrdfQuery. By reciprocity (3.5,
@@ -49,6 +61,12 @@ class DatabaseBsdf final : public Bsdf {
   double Pdf(const Vec3& wo, const Vec3& wi) const override;
   std::optional<BsdfSample> Sample(const Vec3& wo, double u0, double u1, double u2,
                                    double* f) const override;
+  // A database with Mueller records (SamplingPlan.polarimetric) polarizes; one without is a
+  // depolarizer. The query's matrix is the reciprocal path's (view as `in`, as Evaluate): the
+  // light's path is the reverse, M = Q M_query^T Q, Q = diag(1, 1, -1, 1), in the same x axes.
+  bool polarizing() const override { return query_->polarimetric(); }
+  void Mueller(const Vec3& wo, const Vec3& wi, const Vec3& x_o, const Vec3& x_i, const double* f,
+               double* m) const override;
   const storage::BrdfQuery& query() const { return *query_; }
 
  private:

@@ -24,6 +24,15 @@ absl::Status WriteImage(const std::string& path, const RgbImage& image, double e
 // Whether WriteImage takes this path's extension.
 bool IsImagePath(const std::string& path);
 
+// The four Stokes images of a polarized render (issue 32; RenderOptions::stokes) as one OpenEXR
+// file of 32-bit float channels, linear sRGB: layers S0, S1, S2, S3 (channels S0.R, S0.G, S0.B,
+// S1.R, ..., S3.B, OpenEXR's layer.channel naming, as Mitsuba 3 names its Stokes layers) and
+// R, G, B equal to S0, what a viewer shows. `stokes` holds 12 floats per pixel (S0 RGB, S1 RGB,
+// S2 RGB, S3 RGB; rows top to bottom); all four are scaled by 2^exposure. INVALID_ARGUMENT for a
+// path not ending in .exr or an inconsistent size; INTERNAL naming the path on I/O failure.
+absl::Status WriteStokesExr(const std::string& path, int width, int height,
+                            const std::vector<float>& stokes, double exposure = 0);
+
 // Reading back, for tests and the gallery's checks: an 8-bit PNG (as 0-255 values, RGB), a PFM
 // (linear floats, rows top to bottom).
 struct Png8 {

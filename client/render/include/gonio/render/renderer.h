@@ -7,8 +7,10 @@
 #ifndef GONIO_RENDER_RENDERER_H_
 #define GONIO_RENDER_RENDERER_H_
 
+#include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -55,6 +57,20 @@ struct RenderOptions {
   double display_white = 1.0;
   // Called from the calling thread after each pass of a noise-targeted render; may be empty.
   std::function<void(const PassReport&)> pass_report;
+  // Polarization (issue 32). With `stokes`, paths carry a Stokes vector per bin: lights emit
+  // unpolarized light; at each vertex the material's Mueller BSDF (Bsdf::Mueller: a database with
+  // Mueller records, else an ideal depolarizer) maps it in frames that follow the path, and at
+  // the camera it is taken in the camera's frame, x = image right, y = image up (each projected
+  // normal to the pixel's ray), light travelling towards the eye: S1 > 0 is light polarized
+  // horizontally in the picture, S2 > 0 along the diagonal from bottom left to top right.
+  // RenderedImage::stokes_xyz/stokes_rgb hold the four images; xyz/rgb hold S0.
+  bool stokes = false;
+  // An ideal linear polarizer in front of the camera, its transmission axis at this angle
+  // (degrees, from image right towards image up); NaN for none. With it xyz/rgb (and the Stokes
+  // images) are the light behind the polarizer: (S0 + S1 cos 2a + S2 sin 2a) / 2 in S0. Implies
+  // polarized paths (as `stokes`).
+  double polarizer_deg = std::numeric_limits<double>::quiet_NaN();
+  bool polarized() const { return stokes || !std::isnan(polarizer_deg); }
 };
 
 struct RenderedImage {
@@ -64,6 +80,10 @@ struct RenderedImage {
   std::vector<float> rgb;
   // Per pixel: the variance of the pixel's mean Y (sample variance / spp), for noise tests.
   std::vector<double> y_variance;
+  // With RenderOptions::stokes: per pixel S0, S1, S2, S3, each as CIE XYZ (12 doubles) and as
+  // linear sRGB (12 floats); empty otherwise.
+  std::vector<double> stokes_xyz;
+  std::vector<float> stokes_rgb;
   // Per pixel: the index into Scene::objects that the ray through the pixel's centre hits
   // first, -1 for none (environment) or a light; and the paths the pixel received.
   std::vector<int> object;
