@@ -178,9 +178,11 @@ TEST(StokesRender, HighlightDolpIsFresnelsAndAopIsTheSDirection) {
         "theta %.2f: %zu highlight pixels, DoLP expected %.6f, worst |error| %.2e; "
         "worst AoP error %.3f deg; sum|S3|/sum S0 %.2e\n",
         view, hl.size(), dolp_expected, worst_dolp, worst_aop, s3 / s0);
-    // Every path that reaches the highlight carries the mirror record's normalised matrix, so
-    // the pixels carry no Monte Carlo noise in DoLP: what is left is the record's error against
-    // Fresnel (3e-6 at Brewster, 7e-7 at 70 degrees).
+    // Every path that reaches the highlight carries the mirror record's normalised matrix (its
+    // DoLP Fresnel's within 1e-15 here), so the pixels carry no Monte Carlo noise in DoLP: what
+    // is left is the spread of the s direction over a pixel's paths (about 0.1 degree), whose
+    // Stokes vectors add to a slightly smaller DoLP, 1 - cos 2(0.1 deg): 3e-6 at Brewster, 7e-7
+    // at 70 degrees. In the surface's own frame (no rotation to the camera's) it would be 0.
     EXPECT_LT(worst_dolp, 2e-5);
     // The s direction turns across the highlight (the camera's 8-degree view): each pixel's own is
     // checked at its centre, its paths spread over the pixel (0.16 degrees of it).
