@@ -336,6 +336,67 @@ TEST(StokesRender, S0IsThePlainRenderAndTheDepolarizingFloorIsUnpolarized) {
   EXPECT_GT(sphere_lin / sphere_s0, 0.05) << "the sphere's reflection is polarized";
 }
 
+// The renderer's Mueller BRDF is the light's own path. It asks the query from the view (in =
+// wo, as for power) and turns the matrix round by reciprocity, Q M^T Q; that must equal asking
+// the query for the light's path directly, EvaluateMueller(in = wi, out = wo), in the same
+// frames. On a rough dielectric at pairs out of the plane of incidence the two sides' s
+// directions turn differently, so the plain matrix without the transpose differs by far more: it
+// flips the sign of every element that the frames' rotations mix in (m02, m12, m20, m21 ...).
+// The frames are turned by arbitrary angles (the query rotates them). What is left is the
+// database's own non-reciprocity at these pairs between cells (up to 0.18 here; e.g. the
+// diattenuation |(m01, m02)| / m00 is 0.39 one way and 0.35 the other at 20 and 40 degrees, 120
+// apart, with 20000 or 100000 rays alike), which the tolerance allows; every element above 0.1
+// must have the sign of the light's path.
+TEST(StokesRender, MaterialMuellerIsTheLightsPathByReciprocity) {
+  proto::SamplingPlan plan = testing::MakePlan({20, 40}, 20000, 2);
+  plan.set_polarimetric(true);
+  storage::BrdfDatabase db = testing::TraceJob(testing::Preset("rough-interface-3"), plan);
+  std::shared_ptr<const Bsdf> m = testing::DatabaseMaterial(db.sphere);
+  const auto* dbm = dynamic_cast<const DatabaseBsdf*>(m.get());
+  ASSERT_TRUE(m->polarizing());
+  const storage::BrdfQuery& q = dbm->query();
+  auto turned = [](const Vec3& w, double deg) {
+    const Vec3 s = Normalize(Cross(Vec3(0, 0, 1), w)), p = Cross(w, s);
+    return s * std::cos(Radians(deg)) + p * std::sin(Radians(deg));
+  };
+  double worst = 0, worst_plain = 0;
+  int signs = 0, signs_plain = 0, compared = 0;
+  struct Pair {
+    double to, po, ti, pi;
+  };
+  for (const Pair& pr :
+       {Pair{20, 0, 40, 120}, Pair{40, 0, 20, 230}, Pair{20, 0, 40, 250}, Pair{40, 0, 20, 140}}) {
+    const Vec3 wo = DirectionFromAngles(pr.to, pr.po), wi = DirectionFromAngles(pr.ti, pr.pi);
+    const Vec3 x_o = turned(wo, 25), x_i = turned(wi, -40);
+    std::vector<double> f(q.bins()), mr(16 * q.bins()), md(16 * q.bins()), mp(16 * q.bins());
+    m->Evaluate(wo, wi, f.data());
+    m->Mueller(wo, wi, x_o, x_i, f.data(), mr.data());
+    ASSERT_TRUE(q.EvaluateMueller(wi, wo, x_i, x_o, md.data()).ok());
+    ASSERT_TRUE(q.EvaluateMueller(wo, wi, x_o, x_i, mp.data()).ok());  // not turned round
+    for (int b = 0; b < q.bins(); ++b) {
+      ASSERT_GT(mr[16 * b], 0);
+      for (int k = 1; k < 16; ++k) {
+        const double r = mr[16 * b + k] / mr[16 * b], d = md[16 * b + k] / md[16 * b];
+        worst = std::max(worst, std::abs(r - d));
+        const double p = mp[16 * b + k] / mp[16 * b];
+        worst_plain = std::max(worst_plain, std::abs(p - d));
+        if (std::abs(d) > 0.1) {
+          ++compared;
+          signs += (r > 0) != (d > 0);
+          signs_plain += (p > 0) != (d > 0);
+        }
+      }
+    }
+  }
+  std::printf(
+      "normalised Mueller, renderer's (Q M^T Q) vs the light's path: worst %.4f, %d of %d "
+      "signs differ; without the transpose %.4f, %d signs differ\n",
+      worst, signs, compared, worst_plain, signs_plain);
+  EXPECT_LT(worst, 0.25);
+  EXPECT_EQ(signs, 0);
+  EXPECT_GT(compared, 40);
+}
+
 // The EXR of the four Stokes images, read back by a reader written from the file format's
 // definition (not the OpenEXR library): layers S0..S3 with R, G, B each, plus R, G, B (= S0),
 // the values those of the render.
