@@ -143,6 +143,18 @@ std::vector<Direction> IncidentDirections(const SamplingPlan& p) {
   return out;
 }
 
+uint64_t IncidentDirectionCount(const SamplingPlan& p) {
+  return uint64_t(p.theta_deg_size()) * uint64_t(std::max(1, p.phi_deg_size()));
+}
+
+Direction IncidentDirection(const SamplingPlan& p, uint64_t i) {
+  const uint64_t nphi = uint64_t(std::max(1, p.phi_deg_size()));
+  Direction d;
+  d.set_theta_deg(p.theta_deg(int(i / nphi)));
+  d.set_phi_deg(p.phi_deg_size() ? p.phi_deg(int(i % nphi)) : 0.0);
+  return d;
+}
+
 std::vector<WavelengthBin> WavelengthBins(const SamplingPlan& p) {
   std::vector<WavelengthBin> bins(p.wavelengths());
   const double w = (p.max_nm() - p.min_nm()) / p.wavelengths();

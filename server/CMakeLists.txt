@@ -22,4 +22,5 @@ target_link_libraries(gonio_server
 add_subdirectory(dashboard)
 
 add_executable(gonio-coordinator main.cpp)
-target_link_libraries(gonio-coordinator PRIVATE gonio::server gonio::dashboard CLI11::CLI11 spdlog::spdlog gonio::warnings)
+target_link_libraries(gonio-coordinator PRIVATE gonio::server gonio::dashboard CLI11::CLI11 spdlog::spdlog
+                      absl::synchronization gonio::warnings)

@@ -47,6 +47,8 @@ constexpr double kWatchPollSeconds = 0.2;
 // allows stays near 2.5 MB, inside any client's default 4 MiB receive limit.
 constexpr int kDefaultListLimit = 100;
 constexpr uint32_t kMaxListLimit = 500;
+// Idle server threads kept polling for calls (see Init).
+constexpr int kMaxPollers = 256;
 
 grpc::Status ToGrpc(const absl::Status& s) {
   if (s.ok()) return grpc::Status::OK;
@@ -755,6 +757,10 @@ class CoordinatorImpl final : public CoordinatorServer {
     // gRPC sets SO_REUSEPORT by default: a second coordinator on the same port would silently
     // share the clients with the first instead of failing to start.
     builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+    // Issue 27: the synchronous server keeps at most MAX_POLLERS idle threads (default 2); with a
+    // thousand workers every call past those started a thread and ended it after (a clone and
+    // an munmap per call). Keep enough to serve a burst of calls without creating threads.
+    builder.SetSyncServerOption(grpc::ServerBuilder::SyncServerOption::MAX_POLLERS, kMaxPollers);
     builder.SetMaxReceiveMessageSize(static_cast<int>(options_.max_message_bytes));
     builder.SetMaxSendMessageSize(static_cast<int>(options_.max_message_bytes));
     builder.RegisterService(jobs_.get());

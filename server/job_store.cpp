@@ -213,6 +213,18 @@ JobStore::JobStore(const JobStoreOptions& options, std::unique_ptr<Database> db)
 }
 
 JobStore::~JobStore() {
+  if (committer_.joinable()) {
+    {
+      std::lock_guard lock(commit_mu_);
+      stop_committer_ = true;
+    }
+    commit_cv_.notify_all();
+    committer_.join();
+  }
+  if (db_ != nullptr) {
+    std::lock_guard lock(mu_);
+    db_->FlushBatch().IgnoreError();
+  }
   db_.reset();
   if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the flock
 }
@@ -319,7 +331,77 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const JobStoreOptions& 
   }
   GONIO_RETURN_IF_ERROR(store->ExtendLeasesByDowntime());
   GONIO_RETURN_IF_ERROR(store->ResumeUnfinished());
+  JobStore* raw = store.get();
+  store->db_->set_on_batch_end(
+      [raw](uint64_t batch, const absl::Status& s) { raw->OnBatchEnd(batch, s); });
+  if (store->options_.group_commit_ms > 0) {
+    store->committer_ = std::thread([raw] { raw->CommitLoop(); });
+  }
   return store;
+}
+
+absl::StatusOr<std::unique_ptr<Transaction>> JobStore::BatchedLocked() {
+  return Transaction::BeginBatched(db_.get(), std::max(1, options_.max_batch));
+}
+
+void JobStore::QueueLocked(uint64_t batch) {
+  if (batch == 0) return;
+  if (!committer_.joinable()) {
+    db_->FlushBatch().IgnoreError();  // AwaitBatch reports how it went
+    return;
+  }
+  {
+    std::lock_guard lock(commit_mu_);
+    batch_queued_ = true;
+  }
+  commit_cv_.notify_one();
+}
+
+absl::Status JobStore::AwaitBatch(uint64_t batch) {
+  if (batch == 0) return absl::OkStatus();
+  std::unique_lock lock(commit_mu_);
+  durable_cv_.wait(lock, [&] { return ended_batch_ >= batch; });
+  if (auto it = failed_batches_.find(batch); it != failed_batches_.end()) return it->second;
+  return absl::OkStatus();
+}
+
+void JobStore::OnBatchEnd(uint64_t batch, const absl::Status& s) {
+  {
+    std::lock_guard lock(commit_mu_);
+    ended_batch_ = std::max(ended_batch_, batch);
+    if (s.ok()) ++batches_committed_;
+    if (!s.ok()) {
+      spdlog::error("job store: batch {} did not commit: {}", batch, s.ToString());
+      failed_batches_[batch] = s;
+      // Waiters read their batch's entry as soon as it ends; keep the last few only.
+      while (failed_batches_.size() > 1024) failed_batches_.erase(failed_batches_.begin());
+    }
+  }
+  durable_cv_.notify_all();
+}
+
+uint64_t JobStore::BatchesCommitted() const {
+  std::lock_guard lock(commit_mu_);
+  return batches_committed_;
+}
+
+void JobStore::CommitLoop() {
+  const auto delay = std::chrono::duration<double, std::milli>(options_.group_commit_ms);
+  std::unique_lock lock(commit_mu_);
+  for (;;) {
+    commit_cv_.wait(lock, [&] { return batch_queued_ || stop_committer_; });
+    if (!batch_queued_) break;  // stopping, nothing left
+    batch_queued_ = false;
+    const bool stopping = stop_committer_;
+    lock.unlock();
+    // The bounded delay: calls arriving meanwhile join the batch and share its commit.
+    if (!stopping) std::this_thread::sleep_for(delay);
+    {
+      std::lock_guard db_lock(mu_);
+      db_->FlushBatch().IgnoreError();  // OnBatchEnd tells the waiters
+    }
+    lock.lock();
+  }
 }
 
 absl::Status JobStore::ExtendLeasesByDowntime() {
@@ -406,6 +488,8 @@ absl::Status JobStore::CreateSchema() {
 }
 
 void JobStore::CheckpointLocked(bool truncate) {
+  // A checkpoint cannot run inside the open batch.
+  db_->FlushBatch().IgnoreError();
   // WAL frames pile up between checkpoints and every read looks pages up in them; SQLite's
   // automatic checkpoint is PASSIVE and can leave the file long. TRUNCATE after a job ends.
   absl::Status s =
@@ -634,9 +718,12 @@ absl::StatusOr<JobArtifact> JobStore::GetArtifact(const std::string& job_id) {
 
 absl::StatusOr<std::string> JobStore::RegisterWorker(const std::string& name, uint32_t threads) {
   std::string id;
+  uint64_t batch = 0;
   {
     std::lock_guard lock(mu_);
     const int64_t now = Now();
+    // A thousand workers starting at once share commits too.
+    GONIO_ASSIGN_OR_RETURN(tx, BatchedLocked());
     const int64_t horizon_ms =
         std::max<int64_t>(60'000, std::llround(options_.lease_seconds * 2000));
     GONIO_ASSIGN_OR_RETURN(c, db_->Prepare("SELECT COUNT(*) FROM workers WHERE last_seen_ms >= ?"));
@@ -679,7 +766,11 @@ absl::StatusOr<std::string> JobStore::RegisterWorker(const std::string& name, ui
         .Bind(4, now)
         .Bind(5, now);
     GONIO_RETURN_IF_ERROR(q.Run());
+    GONIO_RETURN_IF_ERROR(tx->Commit());
+    batch = tx->batch();
+    QueueLocked(batch);
   }
+  GONIO_RETURN_IF_ERROR(AwaitBatch(batch));
   Bump();
   spdlog::info("worker {} registered: '{}', {} thread(s)", id, name, threads);
   return id;
@@ -804,10 +895,11 @@ absl::StatusOr<int> JobStore::SweepExpiredLeases() {
 absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string& worker_id) {
   std::optional<proto::Task> task;
   std::shared_ptr<const JobSpec> spec;
+  uint64_t batch = 0;
   {
     std::lock_guard lock(mu_);
     const int64_t now = Now();
-    GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+    GONIO_ASSIGN_OR_RETURN(tx, BatchedLocked());
     GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
     (void)known;
     GONIO_ASSIGN_OR_RETURN(swept, MaybeSweepLocked(now));
@@ -835,7 +927,9 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
     }
     jq.Reset();
     if (!found) {
+      // Nothing leased: the worker's touch and a sweep's changes can wait for the batch.
       GONIO_RETURN_IF_ERROR(tx->Commit());
+      QueueLocked(tx->batch());
       if (swept > 0) Bump();
       return task;
     }
@@ -870,8 +964,12 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
     GONIO_RETURN_IF_ERROR(
         StartAttemptLocked(t.job_id(), int(t.task_index()), t.lease_id(), worker_id, now));
     GONIO_RETURN_IF_ERROR(tx->Commit());
+    batch = tx->batch();
+    QueueLocked(batch);
     task = std::move(t);
   }
+  // The lease is handed out once it is in the store (a restart keeps it).
+  GONIO_RETURN_IF_ERROR(AwaitBatch(batch));
   *task->mutable_material() = spec->material;
   *task->mutable_plan() = spec->plan;
   Bump();
@@ -885,7 +983,7 @@ absl::StatusOr<bool> JobStore::Heartbeat(const std::string& worker_id,
   {
     std::lock_guard lock(mu_);
     const int64_t now = Now();
-    GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+    GONIO_ASSIGN_OR_RETURN(tx, BatchedLocked());
     GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
     (void)known;
     GONIO_ASSIGN_OR_RETURN(n, MaybeSweepLocked(now));
@@ -900,6 +998,9 @@ absl::StatusOr<bool> JobStore::Heartbeat(const std::string& worker_id,
     GONIO_RETURN_IF_ERROR(u.Run());
     alive = db_->Changes() > 0;
     GONIO_RETURN_IF_ERROR(tx->Commit());
+    // Persisted lazily, with the batch: an extension lost in a crash is given back at restart
+    // (every live lease is extended by the downtime).
+    QueueLocked(tx->batch());
   }
   if (swept > 0) Bump();
   return alive;
@@ -917,15 +1018,22 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
   std::shared_ptr<const JobSpec> spec;
   {
     std::lock_guard lock(mu_);
-    const int64_t now = Now();
-    GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
-    (void)known;
+    // Read only: the worker is touched with the completion, in its batch.
     GONIO_ASSIGN_OR_RETURN(
         q, db_->Prepare("SELECT t.job_id, t.idx FROM tasks t JOIN jobs j ON j.id = t.job_id "
                         "WHERE t.lease_id = ? AND t.worker_id = ? AND t.state = 'LEASED' AND "
                         "j.state = 'RUNNING'"));
     q.Bind(1, lease_id).Bind(2, worker_id);
     GONIO_ASSIGN_OR_RETURN(row, q.Step());
+    if (!row) {
+      GONIO_ASSIGN_OR_RETURN(w, db_->Prepare("SELECT 1 FROM workers WHERE id = ?"));
+      w.Bind(1, worker_id);
+      GONIO_ASSIGN_OR_RETURN(wrow, w.Step());
+      if (!wrow) {
+        return absl::NotFoundError(
+            absl::StrCat("worker_id: worker ", worker_id, " is not registered"));
+      }
+    }
     if (row) {
       job_id = q.Text(0);
       idx = static_cast<int>(q.Int(1));
@@ -952,10 +1060,13 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
 
   int64_t remaining = -1;
   bool accepted = false;
+  uint64_t batch = 0;
   {
     std::lock_guard lock(mu_);
     const int64_t now = Now();
-    GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+    GONIO_ASSIGN_OR_RETURN(tx, BatchedLocked());
+    GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
+    (void)known;
     GONIO_ASSIGN_OR_RETURN(swept, MaybeSweepLocked(now));
     // Still this worker's lease of a running job (it may have expired, or the job ended,
     // while the tree was checked)?
@@ -967,6 +1078,7 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
     GONIO_ASSIGN_OR_RETURN(row, q.Step());
     if (!row) {
       GONIO_RETURN_IF_ERROR(tx->Commit());
+      QueueLocked(tx->batch());
       if (swept > 0) Bump();
       spdlog::info("ignored a late or duplicate completion (lease {}, worker {})", lease_id,
                    worker_id);
@@ -1014,7 +1126,11 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
       GONIO_RETURN_IF_ERROR(EndAttemptLocked(lease_id, "succeeded", "", now));
     }
     GONIO_RETURN_IF_ERROR(tx->Commit());
+    batch = tx->batch();
+    QueueLocked(batch);
   }
+  // Acknowledged only once committed: a crash after this keeps the result.
+  GONIO_RETURN_IF_ERROR(AwaitBatch(batch));
   Bump();
   if (remaining == 0) FinalizeJob(job_id);
   return accepted;
@@ -1042,10 +1158,11 @@ absl::Status JobStore::FailTask(const std::string& worker_id, const std::string&
                                 const std::string& reason_in, bool released) {
   const std::string reason =
       reason_in.empty() ? std::string("failed without a reason") : reason_in.substr(0, kMaxReason);
+  uint64_t batch = 0;
   {
     std::lock_guard lock(mu_);
     const int64_t now = Now();
-    GONIO_ASSIGN_OR_RETURN(tx, Transaction::Begin(db_.get()));
+    GONIO_ASSIGN_OR_RETURN(tx, BatchedLocked());
     GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
     (void)known;
     GONIO_RETURN_IF_ERROR(MaybeSweepLocked(now).status());
@@ -1077,7 +1194,10 @@ absl::Status JobStore::FailTask(const std::string& worker_id, const std::string&
           FailAttemptLocked(q.Text(0), static_cast<int>(q.Int(1)), reason, "failed", now));
     }
     GONIO_RETURN_IF_ERROR(tx->Commit());
+    batch = tx->batch();
+    QueueLocked(batch);
   }
+  GONIO_RETURN_IF_ERROR(AwaitBatch(batch));
   Bump();
   return absl::OkStatus();
 }

@@ -38,6 +38,11 @@
 // are logged as key=value lines (job=, task=, attempt=, worker=, outcome=).
 //
 // Thread-safe: one connection behind a mutex; the merge of a finished job runs outside it.
+// Group commit (issue 27): registrations, leases, heartbeats, completions and failures are
+// transactions (SAVEPOINTs) inside one shared SQLite transaction, committed by a committer thread
+// group_commit_ms after the first joined; each of these calls but Heartbeat returns only after
+// its batch committed (its error if the commit failed). Every other write commits at once, with
+// the open batch before it.
 #ifndef GONIO_SERVER_JOB_STORE_H_
 #define GONIO_SERVER_JOB_STORE_H_
 
@@ -51,6 +56,7 @@
 #include <random>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -67,6 +73,7 @@
 namespace gonio::server {
 
 class Database;
+class Transaction;
 
 inline constexpr int kMinPriority = proto::kMinJobPriority;
 inline constexpr int kMaxPriority = proto::kMaxJobPriority;
@@ -86,6 +93,12 @@ struct JobStoreOptions {
   int max_workers = 10000;              // workers seen within the ListWorkers horizon
   // Counters and histograms to feed (server/metrics.h); may be null. Must outlive the store.
   Metrics* metrics = nullptr;
+  // Group commit (issue 27): leases, completions, failures and heartbeats join one SQLite
+  // transaction that a committer thread commits this long after the first of them joined (or at
+  // max_batch of them); a lease, completion or failure is answered only once its batch is
+  // committed, so an acknowledged result survives a crash. 0: each commits on its own.
+  double group_commit_ms = 2.0;
+  int max_batch = 256;
   // Fault injection for tests: called after a merge failed, just before its failure is recorded.
   std::function<void()> before_recording_merge_failure;
 };
@@ -201,6 +214,9 @@ class JobStore {
   // Waits until ChangeCount() != seen or the timeout passes; returns ChangeCount().
   uint64_t WaitForChange(uint64_t seen, double timeout_seconds) const;
 
+  // Batches (group commit) committed so far; fewer than the calls in them under load.
+  uint64_t BatchesCommitted() const;
+
   double lease_seconds() const { return options_.lease_seconds; }
   double heartbeat_seconds() const { return options_.lease_seconds / 3.0; }
   double idle_retry_seconds() const { return options_.idle_retry_seconds; }
@@ -215,7 +231,16 @@ class JobStore {
   void Bump();
   absl::Status ExtendLeasesByDowntime();
   void MarkAliveLocked(int64_t now, bool force = false);  // caller holds mu_
-  void RecordHeldFailuresLocked();                        // caller holds mu_
+  // Group commit. BatchedLocked opens a transaction in the current batch (caller holds mu_);
+  // after its Commit, QueueLocked hands its batch to the committer (or, without group commit,
+  // commits it now); AwaitBatch (without mu_) waits until the batch is committed and returns
+  // how that went.
+  absl::StatusOr<std::unique_ptr<Transaction>> BatchedLocked();
+  void QueueLocked(uint64_t batch);
+  absl::Status AwaitBatch(uint64_t batch);
+  void CommitLoop();
+  void OnBatchEnd(uint64_t batch, const absl::Status& s);
+  void RecordHeldFailuresLocked();  // caller holds mu_
 
   // Callers hold mu_.
   absl::StatusOr<int> SweepLocked(int64_t now);
@@ -265,6 +290,16 @@ class JobStore {
   int64_t last_alive_mark_ms_ = 0;                    // guarded by mu_
   int64_t last_inline_sweep_ms_ = 0;                  // guarded by mu_
   int64_t dropped_registrations_ = 0;                 // guarded by mu_
+  // The committer (group commit): commit_mu_ is taken after mu_, never before.
+  std::thread committer_;
+  mutable std::mutex commit_mu_;
+  std::condition_variable commit_cv_;   // the committer waits for a batch to commit
+  std::condition_variable durable_cv_;  // callers wait for their batch's end
+  bool batch_queued_ = false;           // guarded by commit_mu_
+  bool stop_committer_ = false;         // guarded by commit_mu_
+  uint64_t ended_batch_ = 0;            // guarded by commit_mu_: every batch up to it ended
+  uint64_t batches_committed_ = 0;      // guarded by commit_mu_
+  std::map<uint64_t, absl::Status> failed_batches_;  // guarded by commit_mu_, the last few
   mutable std::mutex change_mu_;
   mutable std::condition_variable change_cv_;
   uint64_t changes_ = 0;  // guarded by change_mu_

@@ -8,12 +8,16 @@
 #include <string>
 
 #include "CLI/CLI.hpp"
+#include "absl/synchronization/mutex.h"
 #include "gonio/dashboard/dashboard.h"
 #include "gonio/server/coordinator.h"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
 
 int main(int argc, char** argv) {
+  // Issue 27: the Debian build of Abseil checks every absl::Mutex lock (gRPC's, thousands per
+  // second at a thousand workers) for lock-order cycles, a few percent of the coordinator's CPU.
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   CLI::App app{"gonio-coordinator: runs the gonio job coordinator"};
   gonio::server::CoordinatorOptions options;
   options.listen_address = "localhost:50051";

@@ -139,17 +139,56 @@ absl::StatusOr<Statement> Database::Prepare(std::string_view sql) {
 
 int64_t Database::Changes() const { return sqlite3_changes64(db_); }
 
+absl::Status Database::FlushBatch() {
+  if (open_batch_ == 0) return absl::OkStatus();
+  const uint64_t batch = open_batch_;
+  open_batch_ = 0;
+  batch_size_ = 0;
+  absl::Status s = Exec("COMMIT");
+  if (!s.ok()) Exec("ROLLBACK").IgnoreError();
+  if (on_batch_end_) on_batch_end_(batch, s);
+  return s;
+}
+
 absl::StatusOr<std::unique_ptr<Transaction>> Transaction::Begin(Database* db) {
+  // Its own commit must not carry the batch's changes, nor wait for them: flush them first.
+  if (absl::Status s = db->FlushBatch(); !s.ok()) return s;
   if (absl::Status s = db->Exec("BEGIN IMMEDIATE"); !s.ok()) return s;
-  return std::unique_ptr<Transaction>(new Transaction(db));
+  return std::unique_ptr<Transaction>(new Transaction(db, 0));
+}
+
+absl::StatusOr<std::unique_ptr<Transaction>> Transaction::BeginBatched(Database* db,
+                                                                       int max_batch) {
+  // A batch SQLite rolled back on its own (a full disk can) is over: its commit reports that.
+  if (db->open_batch_ != 0 &&
+      (db->batch_size_ >= max_batch || sqlite3_get_autocommit(db->db_) != 0)) {
+    db->FlushBatch().IgnoreError();  // its callers hear of a failure through on_batch_end
+  }
+  if (db->open_batch_ == 0) {
+    if (absl::Status s = db->Exec("BEGIN IMMEDIATE"); !s.ok()) return s;
+    db->open_batch_ = ++db->last_batch_;
+  }
+  if (absl::Status s = db->Exec("SAVEPOINT batched"); !s.ok()) return s;
+  ++db->batch_size_;
+  return std::unique_ptr<Transaction>(new Transaction(db, db->open_batch_));
 }
 
 Transaction::~Transaction() {
-  if (!done_) db_->Exec("ROLLBACK").IgnoreError();
+  if (done_) return;
+  if (batch_ != 0) {
+    db_->Exec("ROLLBACK TO batched; RELEASE batched").IgnoreError();
+  } else {
+    db_->Exec("ROLLBACK").IgnoreError();
+  }
 }
 
 absl::Status Transaction::Commit() {
   done_ = true;
+  if (batch_ != 0) {
+    absl::Status s = db_->Exec("RELEASE batched");
+    if (!s.ok()) db_->Exec("ROLLBACK TO batched; RELEASE batched").IgnoreError();
+    return s;
+  }
   absl::Status s = db_->Exec("COMMIT");
   if (!s.ok()) db_->Exec("ROLLBACK").IgnoreError();
   return s;

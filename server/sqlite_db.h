@@ -4,6 +4,7 @@
 #define GONIO_SERVER_SQLITE_DB_H_
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -75,28 +76,52 @@ class Database {
   absl::StatusOr<Statement> Prepare(std::string_view sql);
   int64_t Changes() const;  // rows changed by the last statement
 
+  // Group commit (issue 27): Transaction::BeginBatched puts many callers' transactions into one
+  // SQLite transaction, the batch, committed by FlushBatch (one WAL append for the pages they
+  // share, one sync with synchronous=FULL). Batches are numbered from 1; a statement run outside
+  // a Transaction while a batch is open joins the batch.
+  uint64_t open_batch() const { return open_batch_; }  // 0: none open
+  int batch_size() const { return batch_size_; }       // transactions in the open batch
+  // Commits the open batch, if any (rolled back when the commit fails); `on_batch_end` hears of
+  // the batch's number and outcome either way.
+  absl::Status FlushBatch();
+  void set_on_batch_end(std::function<void(uint64_t, const absl::Status&)> f) {
+    on_batch_end_ = std::move(f);
+  }
+
  private:
   friend class Statement;
+  friend class Transaction;
   explicit Database(sqlite3* db) : db_(db) {}
   void Release(sqlite3_stmt* stmt);  // from ~Statement: keep it, or finalize past the cap
   sqlite3* db_;
+  uint64_t open_batch_ = 0, last_batch_ = 0;
+  int batch_size_ = 0;
+  std::function<void(uint64_t, const absl::Status&)> on_batch_end_;
   // Idle prepared statements by their SQL text, at most kMaxCached (dynamic SQL stays bounded).
   std::unordered_multimap<std::string, sqlite3_stmt*> idle_;
   static constexpr size_t kMaxCached = 512;
 };
 
-// A write transaction (BEGIN IMMEDIATE); rolled back on destruction unless committed.
+// A write transaction; rolled back on destruction unless committed.
 class Transaction {
  public:
+  // A transaction of its own (BEGIN IMMEDIATE), after flushing an open batch; Commit commits it.
   static absl::StatusOr<std::unique_ptr<Transaction>> Begin(Database* db);
+  // A transaction inside the open batch (a SAVEPOINT), opening one if none is (or flushing the
+  // open one first once it holds max_batch transactions). Commit makes its changes part of the
+  // batch: durable once batch() is flushed. Rolled back on its own (ROLLBACK TO) otherwise.
+  static absl::StatusOr<std::unique_ptr<Transaction>> BeginBatched(Database* db, int max_batch);
   Transaction(const Transaction&) = delete;
   Transaction& operator=(const Transaction&) = delete;
   ~Transaction();
   absl::Status Commit();
+  uint64_t batch() const { return batch_; }  // 0 for a transaction of its own
 
  private:
-  explicit Transaction(Database* db) : db_(db) {}
+  Transaction(Database* db, uint64_t batch) : db_(db), batch_(batch) {}
   Database* db_;
+  uint64_t batch_;
   bool done_ = false;
 };
 

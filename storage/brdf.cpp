@@ -156,20 +156,22 @@ absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::SamplingPlan& p
 absl::Status CheckCaptureTree(const proto::SamplingPlan& plan_in, uint32_t task_index,
                               const proto::CaptureTree& tree) {
   const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
-  const std::vector<proto::Direction> dirs = proto::IncidentDirections(plan);
+  // One direction, not the job's list (issue 27: building it made each completion cost the
+  // size of its job).
+  const uint64_t ndirs = proto::IncidentDirectionCount(plan);
   const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
   auto bad = [](const std::string& field, const std::string& what) {
     return absl::InvalidArgumentError(absl::StrCat(field, ": ", what));
   };
-  if (task_index >= dirs.size()) {
-    return bad("task_index", absl::StrCat(task_index, " is out of range, the plan has ",
-                                          dirs.size(), " incident directions"));
+  if (task_index >= ndirs) {
+    return bad("task_index", absl::StrCat(task_index, " is out of range, the plan has ", ndirs,
+                                          " incident directions"));
   }
   if (tree.task_index() != task_index) {
     return bad("task_index", absl::StrCat("result is for task ", tree.task_index(),
                                           ", the lease is for task ", task_index));
   }
-  const proto::Direction& want = dirs[task_index];
+  const proto::Direction want = proto::IncidentDirection(plan, task_index);
   if (!SameDirection(tree.incident().theta_deg(), tree.incident().phi_deg(), want.theta_deg(),
                      want.phi_deg(), kMergeAngleTolDeg)) {
     return bad("incident", absl::StrCat(DirText(tree.incident()), " is not task ", task_index,

@@ -2,11 +2,14 @@
 #include "job_store.h"
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
+#include <thread>
 
 #include "gmock/gmock.h"
 #include "gonio/storage/database.h"
 #include "gtest/gtest.h"
+#include "sql_util.h"
 #include "sqlite_db.h"
 #include "test_util.h"
 
@@ -18,11 +21,12 @@ using ::testing::StartsWith;
 
 class JobStoreTest : public ::testing::Test {
  protected:
-  std::unique_ptr<JobStore> Open(int max_attempts = 3) {
+  std::unique_ptr<JobStore> Open(int max_attempts = 3, double group_commit_ms = 2.0) {
     JobStoreOptions o;
     o.data_dir = dir_.path();
     o.lease_seconds = 10;
     o.max_task_attempts = max_attempts;
+    o.group_commit_ms = group_commit_ms;
     o.now_ms = [this] { return now_ms_.load(); };
     absl::StatusOr<std::unique_ptr<JobStore>> store = JobStore::Open(o);
     EXPECT_TRUE(store.ok()) << store.status();
@@ -137,6 +141,83 @@ TEST_F(JobStoreTest, CompletingEveryTaskWritesTheDatabase) {
   ASSERT_EQ(workers->size(), 1u);
   EXPECT_EQ((*workers)[0].tasks_completed(), 3u);
   EXPECT_FALSE((*workers)[0].busy());
+}
+
+// Group commit (issue 27): a lease and a completion are answered only once their batch is in
+// the file, which another connection (a restarted coordinator) reads; a long delay makes an
+// answer given before the commit show.
+TEST_F(JobStoreTest, ALeaseAndACompletionAreInTheFileWhenAnswered) {
+  auto store = Open(3, /*group_commit_ms=*/300);
+  const proto::SamplingPlan plan = testing::SmallPlan();
+  const std::string job = Submit(*store);
+  const std::string w = Register(*store);
+  const std::string file = (std::filesystem::path(dir_.path()) / "jobs.sqlite").string();
+  const proto::Task t = Lease(*store, w);
+  EXPECT_EQ(testing::SqlInt(file,
+                            "SELECT COUNT(*) FROM tasks WHERE state = 'LEASED' AND "
+                            "lease_id = '" +
+                                t.lease_id() + "'"),
+            1);
+  const auto t0 = std::chrono::steady_clock::now();
+  absl::StatusOr<bool> ok = store->CompleteTask(w, t.lease_id(), testing::FakeTree(plan, 0));
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(ok.ok()) << ok.status();
+  EXPECT_TRUE(*ok);
+  EXPECT_EQ(testing::SqlInt(file, "SELECT COUNT(*) FROM tasks WHERE state = 'DONE' AND idx = " +
+                                      std::to_string(t.task_index())),
+            1);
+  EXPECT_EQ(testing::SqlInt(file, "SELECT COUNT(*) FROM task_results"), 1);
+  EXPECT_EQ(testing::SqlInt(file, "SELECT tasks_done FROM jobs WHERE id = '" + job + "'"), 1);
+  // It waited for the committer's delay, not longer than a few of them.
+  EXPECT_GE(waited, 0.25);
+  EXPECT_LT(waited, 3.0);
+}
+
+// Calls arriving together share a commit: 24 workers leasing and completing at once take far
+// fewer commits than calls, and each completion still counts once.
+TEST_F(JobStoreTest, ConcurrentCallsShareCommits) {
+  auto store = Open(3, /*group_commit_ms=*/20);
+  proto::SamplingPlan plan;
+  for (int i = 0; i < 24; ++i) plan.add_theta_deg(2.5 * i);
+  plan.set_rays(100);
+  plan.set_wavelengths(4);
+  absl::StatusOr<std::string> job = store->SubmitJob(testing::FilmMaterial(), plan);
+  ASSERT_TRUE(job.ok()) << job.status();
+  std::vector<std::string> workers;
+  for (int i = 0; i < 24; ++i) workers.push_back(Register(*store, "w" + std::to_string(i)));
+  const uint64_t commits0 = store->BatchesCommitted();
+  std::atomic<int> accepted{0}, errors{0};
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 24; ++i) {
+    threads.emplace_back([&, i] {
+      absl::StatusOr<std::optional<proto::Task>> t = store->LeaseTask(workers[i]);
+      if (!t.ok() || !t->has_value()) {
+        ++errors;
+        return;
+      }
+      proto::CaptureTree tree = testing::FakeTree(plan, (*t)->task_index());
+      for (int b = 0; b < tree.records(0).ratio_size(); ++b) {
+        tree.mutable_records(0)->set_ratio(b, 0.05);  // plausible at every angle
+      }
+      testing::FillLedger(&tree);
+      absl::StatusOr<bool> ok = store->CompleteTask(workers[i], (*t)->lease_id(), tree);
+      if (ok.ok() && *ok) {
+        ++accepted;
+      } else {
+        ++errors;
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  EXPECT_EQ(errors.load(), 0);
+  EXPECT_EQ(accepted.load(), 24);
+  const uint64_t commits = store->BatchesCommitted() - commits0;
+  EXPECT_GE(commits, 2u);
+  EXPECT_LE(commits, 24u) << "48 calls, " << commits << " commits";
+  const proto::JobStatus st = Status(*store, *job);
+  EXPECT_EQ(st.state(), proto::SUCCEEDED) << st.error();
+  EXPECT_EQ(st.tasks_done(), 24u);
 }
 
 TEST_F(JobStoreTest, DuplicateAndLateCompletionsAreIgnored) {

@@ -51,6 +51,10 @@ absl::Status ValidatePlan(const SamplingPlan& plan, const PlanLimits& limits = {
 
 // Incident directions of a plan, theta-major then phi: task i traces IncidentDirections(p)[i].
 std::vector<Direction> IncidentDirections(const SamplingPlan& plan);
+// Their number, and direction i alone (i < IncidentDirectionCount), without building the list:
+// a check of one task's result must not cost the size of its job (issue 27).
+uint64_t IncidentDirectionCount(const SamplingPlan& plan);
+Direction IncidentDirection(const SamplingPlan& plan, uint64_t i);
 
 // Spectral bins (DESIGN.md): N equal bins in wavelength spanning [min, max] nm, reported at their
 // centres. A bin's value is the average over the bin taken uniformly in wavenumber 1/lambda.
