@@ -748,6 +748,7 @@ absl::StatusOr<std::string> JobStore::RegisterWorker(const std::string& name, ui
       GONIO_ASSIGN_OR_RETURN(d, db_->Prepare("DELETE FROM workers WHERE id = ?"));
       d.Bind(1, dropped);
       GONIO_RETURN_IF_ERROR(d.Run());
+      touched_ms_.erase(dropped);
       ++dropped_registrations_;
       if (dropped_registrations_ % 1000 == 1) {
         spdlog::warn(
@@ -777,12 +778,23 @@ absl::StatusOr<std::string> JobStore::RegisterWorker(const std::string& name, ui
 }
 
 absl::StatusOr<bool> JobStore::TouchWorkerLocked(const std::string& worker_id, int64_t now) {
+  // Issue 27: every call rewrote the worker's row and its last_seen_ms index entry; a second's
+  // staleness is nothing to ListWorkers' horizon (a minute at least) or to the downtime measured
+  // at restart, so a worker seen less than a second ago is not written again.
+  constexpr int64_t kTouchEveryMs = 1000;
+  if (auto it = touched_ms_.find(worker_id);
+      it != touched_ms_.end() && now >= it->second && now - it->second < kTouchEveryMs) {
+    return true;
+  }
   GONIO_ASSIGN_OR_RETURN(q, db_->Prepare("UPDATE workers SET last_seen_ms = ? WHERE id = ?"));
   q.Bind(1, now).Bind(2, worker_id);
   GONIO_RETURN_IF_ERROR(q.Run());
   if (db_->Changes() == 0) {
+    touched_ms_.erase(worker_id);
     return absl::NotFoundError(absl::StrCat("worker_id: worker ", worker_id, " is not registered"));
   }
+  if (touched_ms_.size() >= size_t(2 * std::max(1, options_.max_workers))) touched_ms_.clear();
+  touched_ms_[worker_id] = now;
   return true;
 }
 

@@ -57,6 +57,7 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <unordered_map>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -97,7 +98,7 @@ struct JobStoreOptions {
   // transaction that a committer thread commits this long after the first of them joined (or at
   // max_batch of them); a lease, completion or failure is answered only once its batch is
   // committed, so an acknowledged result survives a crash. 0: each commits on its own.
-  double group_commit_ms = 2.0;
+  double group_commit_ms = 4.0;
   int max_batch = 256;
   // Fault injection for tests: called after a merge failed, just before its failure is recorded.
   std::function<void()> before_recording_merge_failure;
@@ -290,6 +291,8 @@ class JobStore {
   int64_t last_alive_mark_ms_ = 0;                    // guarded by mu_
   int64_t last_inline_sweep_ms_ = 0;                  // guarded by mu_
   int64_t dropped_registrations_ = 0;                 // guarded by mu_
+  // When each worker's last_seen_ms was last written (TouchWorkerLocked).
+  std::unordered_map<std::string, int64_t> touched_ms_;  // guarded by mu_
   // The committer (group commit): commit_mu_ is taken after mu_, never before.
   std::thread committer_;
   mutable std::mutex commit_mu_;

@@ -168,7 +168,10 @@ absl::StatusOr<std::unique_ptr<Transaction>> Transaction::BeginBatched(Database*
     if (absl::Status s = db->Exec("BEGIN IMMEDIATE"); !s.ok()) return s;
     db->open_batch_ = ++db->last_batch_;
   }
-  if (absl::Status s = db->Exec("SAVEPOINT batched"); !s.ok()) return s;
+  // Prepared once and kept (Exec would parse it at every call).
+  absl::StatusOr<Statement> savepoint = db->Prepare("SAVEPOINT batched");
+  if (!savepoint.ok()) return savepoint.status();
+  if (absl::Status s = savepoint->Run(); !s.ok()) return s;
   ++db->batch_size_;
   return std::unique_ptr<Transaction>(new Transaction(db, db->open_batch_));
 }
@@ -185,7 +188,8 @@ Transaction::~Transaction() {
 absl::Status Transaction::Commit() {
   done_ = true;
   if (batch_ != 0) {
-    absl::Status s = db_->Exec("RELEASE batched");
+    absl::StatusOr<Statement> release = db_->Prepare("RELEASE batched");
+    absl::Status s = release.ok() ? release->Run() : release.status();
     if (!s.ok()) db_->Exec("ROLLBACK TO batched; RELEASE batched").IgnoreError();
     return s;
   }
