@@ -316,10 +316,24 @@ class JobServiceImpl final : public proto::JobService::Service {
     return grpc::Status::OK;
   }
 
-  grpc::Status ListWorkers(grpc::ServerContext*, const proto::ListWorkersRequest*,
+  grpc::Status ListWorkers(grpc::ServerContext* ctx, const proto::ListWorkersRequest*,
                            proto::ListWorkersResponse* resp) override {
+    // Issue 27, isolation: a worker busy on a job the caller may not see shows as busy, without
+    // the job's id or task (the dashboard's worker list is this call too).
+    std::optional<std::set<std::string>> owners;
+    if (grpc::Status s = access_.VisibleOwners(*ctx, &owners); !s.ok()) return s;
     absl::StatusOr<std::vector<proto::WorkerInfo>> workers = store_->ListWorkers();
     if (!workers.ok()) return ToGrpc(workers.status());
+    if (owners) {
+      for (proto::WorkerInfo& w : *workers) {
+        if (w.current_job_id().empty()) continue;
+        const absl::StatusOr<std::string> owner = store_->JobOwner(w.current_job_id());
+        if (!owner.ok() || owners->count(*owner) == 0) {
+          w.clear_current_job_id();
+          w.clear_current_task_index();
+        }
+      }
+    }
     for (proto::WorkerInfo& w : *workers) *resp->add_workers() = std::move(w);
     return grpc::Status::OK;
   }

@@ -223,5 +223,56 @@ TEST_F(IsolationTest, AClientSeesOnlyItsOwnAndItsGroupsJobs) {
   EXPECT_EQ(r.exit_code, 0) << r.Describe();
 }
 
+// The worker list (gRPC ListWorkers and the dashboard's /api/workers) names the job each worker
+// is busy on: bob sees the worker busy but not alice's job id; alice, carol (her group) and root
+// see it. A worker leases alice's task and holds it, so the worker is busy throughout.
+TEST_F(IsolationTest, TheWorkerListNamesOnlyJobsTheCallerMaySee) {
+  const std::string job = Submit(kAlice);
+  ASSERT_FALSE(job.empty());
+  auto workers = proto::WorkerService::NewStub(Channel());
+  std::string worker_id;
+  {
+    grpc::ClientContext ctx;
+    As(ctx, kWorker);
+    proto::RegisterRequest q;
+    q.set_name("w1");
+    q.set_threads(1);
+    proto::RegisterResponse r;
+    const grpc::Status s = workers->Register(&ctx, q, &r);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    worker_id = r.worker_id();
+  }
+  {
+    grpc::ClientContext ctx;
+    As(ctx, kWorker);
+    proto::LeaseRequest q;
+    q.set_worker_id(worker_id);
+    proto::LeaseResponse r;
+    const grpc::Status s = workers->Lease(&ctx, q, &r);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    ASSERT_EQ(r.task().job_id(), job);
+  }
+  auto jobs = proto::JobService::NewStub(Channel());
+  for (const char* who : {kBob, kAlice, kCarol, kRoot}) {
+    grpc::ClientContext ctx;
+    As(ctx, who);
+    proto::ListWorkersResponse r;
+    const grpc::Status s = jobs->ListWorkers(&ctx, proto::ListWorkersRequest(), &r);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    ASSERT_EQ(r.workers_size(), 1);
+    EXPECT_TRUE(r.workers(0).busy());
+    EXPECT_EQ(r.workers(0).current_job_id(), who == kBob ? "" : job);
+    httplib::Result web = Web("/api/workers", who);
+    ASSERT_TRUE(web) << "no answer from the dashboard";
+    EXPECT_EQ(web->status, 200) << web->body;
+    if (who == kBob) {
+      EXPECT_THAT(web->body, Not(HasSubstr(job)));
+      std::printf("bob: /api/workers: %s\n", web->body.c_str());
+    } else {
+      EXPECT_THAT(web->body, HasSubstr(job));
+    }
+  }
+}
+
 }  // namespace
 }  // namespace gonio
