@@ -36,6 +36,7 @@ add_library(gonio_client
   ${GONIO_PRESETS_CPP}
   embedded.cpp
   remote.cpp
+  theta_auto.cpp
   # The CLI (DESIGN.md: client/cli/ holds main, the command table, one file per command,
   # progress and flags).
   cli/progress.cpp

@@ -22,6 +22,7 @@
 #include "gonio/client/embedded.h"
 #include "gonio/client/presets.h"
 #include "gonio/client/remote.h"
+#include "gonio/client/theta_auto.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
 #include "gonio/storage/brdf.h"
@@ -176,13 +177,42 @@ absl::Status CmdRun(const Options& o) {
   if (!plan.ok()) return plan.status();
   const std::string out = o.out.empty() ? DefaultDatabasePath(*material, o.material) : o.out;
 
-  internal::ProgressBar bar(stderr);
-  absl::StatusOr<EmbeddedResult> result =
-      RunEmbedded(*material, *plan, out, o.threads, [&](const proto::JobStatus& s) {
-        if (!o.quiet) bar.Update(s);
-      });
-  bar.Finish();
-  if (!result.ok()) return result.status();
+  uint64_t bytes = 0;
+  if (plan->has_theta_auto()) {
+    // Issue 31 item 3: passes of ordinary embedded runs, each into a file beside OUT, merged.
+    const std::string pass_path = out + ".pass";
+    absl::StatusOr<storage::BrdfDatabase> merged = RunThetaAuto(
+        *plan,
+        [&](const proto::SamplingPlan& pass_plan, int) -> absl::StatusOr<storage::BrdfDatabase> {
+          internal::ProgressBar bar(stderr);
+          absl::StatusOr<EmbeddedResult> result = RunEmbedded(
+              *material, pass_plan, pass_path, o.threads, [&](const proto::JobStatus& s) {
+                if (!o.quiet) bar.Update(s);
+              });
+          bar.Finish();
+          if (!result.ok()) return result.status();
+          absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(pass_path);
+          std::error_code ec;
+          std::filesystem::remove(pass_path, ec);
+          return db;
+        },
+        [&](const std::string& line) {
+          if (!o.quiet) std::fprintf(stderr, "theta auto %s\n", line.c_str());
+        });
+    if (!merged.ok()) return merged.status();
+    if (absl::Status s = storage::WriteBrdfDatabase(out, *merged); !s.ok()) return s;
+    std::error_code ec;
+    bytes = std::filesystem::file_size(out, ec);
+  } else {
+    internal::ProgressBar bar(stderr);
+    absl::StatusOr<EmbeddedResult> result =
+        RunEmbedded(*material, *plan, out, o.threads, [&](const proto::JobStatus& s) {
+          if (!o.quiet) bar.Update(s);
+        });
+    bar.Finish();
+    if (!result.ok()) return result.status();
+    bytes = result->bytes;
+  }
 
   // The spectrum a person wants first: normal incidence when sampled, else the first direction.
   absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(out);
@@ -200,8 +230,7 @@ absl::Status CmdRun(const Options& o) {
               sample->incident().phi_deg(), static_cast<unsigned long long>(sample->rays()));
   PrintSpectrumTable(albedo->wavelength_nm, albedo->reflectance, albedo->transmittance,
                      "reflectance", "transmittance");
-  std::printf("wrote %s (%llu bytes)\n", out.c_str(),
-              static_cast<unsigned long long>(result->bytes));
+  std::printf("wrote %s (%llu bytes)\n", out.c_str(), static_cast<unsigned long long>(bytes));
   return absl::OkStatus();
 }
 
@@ -210,6 +239,10 @@ absl::Status CmdSubmit(const Options& o) {
   if (!material.ok()) return material.status();
   absl::StatusOr<proto::SamplingPlan> plan = internal::BuildPlan(o.submit_sampling);
   if (!plan.ok()) return plan.status();
+  if (plan->has_theta_auto()) {
+    return absl::UnimplementedError(
+        "--theta auto: gonio submit cannot choose angles on a coordinator yet (gonio run can)");
+  }
   int priority = 0;
   if (!o.priority.empty()) {
     absl::StatusOr<int> p = internal::ParsePriority("--priority", o.priority);
@@ -378,6 +411,54 @@ std::string EnergyJson(const proto::EnergyBalance& e) {
       .str();
 }
 
+// Issue 31 item 3: which thetas `--theta auto` chose and why (null without it).
+std::string ThetaAutoJson(const proto::SamplingPlan& plan) {
+  if (!plan.has_theta_auto()) return "null";
+  const proto::ThetaAuto& a = plan.theta_auto();
+  std::vector<std::string> choices;
+  for (const proto::ThetaChoice& c : plan.theta_choices()) {
+    JsonObject j;
+    j.Number("theta_deg", c.theta_deg()).Integer("pass", c.pass()).String("outcome", c.outcome());
+    if (c.pass() > 0) {
+      j.Number("lo_deg", c.lo_deg())
+          .Number("hi_deg", c.hi_deg())
+          .Number("error", c.error())
+          .Number("albedo_error", c.albedo_error())
+          .Number("lobe_error", c.lobe_error());
+    }
+    choices.push_back(j.str());
+  }
+  return JsonObject()
+      .Numbers("start_deg", std::vector<double>(a.start_deg().begin(), a.start_deg().end()))
+      .Integer("max_angles", a.max_angles())
+      .Number("min_spacing_deg", a.min_spacing_deg())
+      .Number("target_error", plan.target_error())
+      .Integer("angles", plan.theta_deg_size())
+      .Raw("choices", internal::JsonArray(choices))
+      .str();
+}
+
+void PrintThetaAuto(const proto::SamplingPlan& plan) {
+  if (!plan.has_theta_auto()) return;
+  const proto::ThetaAuto& a = plan.theta_auto();
+  std::printf(
+      "theta auto   %d angles from %s (at most %u, min spacing %g deg), interpolation error "
+      "target %g:\n",
+      plan.theta_deg_size(), absl::StrJoin(a.start_deg(), ",").c_str(), a.max_angles(),
+      a.min_spacing_deg(), plan.target_error());
+  for (const proto::ThetaChoice& c : plan.theta_choices()) {
+    if (c.pass() == 0) {
+      std::printf("             %-8g pass 0  start\n", c.theta_deg());
+      continue;
+    }
+    std::printf(
+        "             %-8g pass %u  midpoint of [%g, %g]: error %.3g (albedo %.3g, lobe %.3g) "
+        "-> %s\n",
+        c.theta_deg(), c.pass(), c.lo_deg(), c.hi_deg(), c.error(), c.albedo_error(),
+        c.lobe_error(), c.outcome().c_str());
+  }
+}
+
 absl::Status CmdInfo(const Options& o) {
   absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(o.db);
   if (!db.ok()) return db.status();
@@ -458,6 +539,7 @@ absl::Status CmdInfo(const Options& o) {
                     .Number("min_nm", sphere.min_nm())
                     .Number("max_nm", sphere.max_nm())
                     .Raw("incident", internal::JsonArray(incident))
+                    .Raw("theta_auto", ThetaAutoJson(db->plan))
                     .Raw("layers", internal::JsonArray(layers))
                     .String("orientation", orientation)
                     .Integer("records", static_cast<int64_t>(info->records))
@@ -503,6 +585,7 @@ absl::Status CmdInfo(const Options& o) {
         BinMean(e.reflected()), BinMean(e.transmitted()), BinMean(e.absorbed()),
         BinMean(e.cut_off()), BinMean(e.lost()));
   }
+  PrintThetaAuto(db->plan);
   std::printf("records      %llu (%llu reflected, %llu transmitted) in %llu cells, %s frame\n",
               static_cast<unsigned long long>(info->records),
               static_cast<unsigned long long>(info->reflected_records),

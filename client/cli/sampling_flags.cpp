@@ -7,6 +7,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "gonio/client/theta_auto.h"
 #include "gonio/proto/plan.h"
 
 namespace gonio::client::internal {
@@ -58,9 +59,25 @@ absl::StatusOr<proto::Direction> ParseDirection(const std::string& flag, const s
 }
 
 void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
-  f->theta_opt = cmd->add_option("--theta", f->theta,
-                                 "incident polar angles, degrees, comma separated (default 0)")
-                     ->type_name("LIST");
+  f->theta_opt =
+      cmd->add_option("--theta", f->theta,
+                      "incident polar angles, degrees, comma separated (default 0); or auto "
+                      "(with --target-error): from 0,30,60,85, halve the intervals whose "
+                      "midpoint's interpolation error exceeds E, in passes (`gonio info` says "
+                      "why each angle is there)")
+          ->type_name("LIST|auto");
+  f->theta_max_angles_opt =
+      cmd->add_option("--theta-max-angles", f->theta_max_angles,
+                      absl::StrCat("--theta auto: at most N incident angles in all (default ",
+                                   kThetaAutoMaxAngles, ")"))
+          ->type_name("N");
+  f->theta_min_spacing_opt =
+      cmd->add_option("--theta-min-spacing", f->theta_min_spacing,
+                      absl::StrCat("--theta auto: no two angles closer than about DEG (an "
+                                   "interval is halved only if its halves' midpoints stay DEG "
+                                   "apart; default ",
+                                   kThetaAutoMinSpacingDeg, ")"))
+          ->type_name("DEG");
   f->phi_opt =
       cmd->add_option("--phi", f->phi, "incident azimuths, degrees, comma separated (default 0)")
           ->type_name("LIST");
@@ -105,7 +122,26 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
 
 absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
   proto::SamplingPlan plan;
-  if (f.theta_opt->count()) {
+  const bool theta_auto =
+      f.theta_opt->count() && absl::AsciiStrToLower(absl::StripAsciiWhitespace(f.theta)) == "auto";
+  if (theta_auto) {
+    *plan.mutable_theta_auto() = DefaultThetaAuto();
+    if (f.theta_max_angles_opt->count()) {
+      absl::StatusOr<uint64_t> v = ParseCount("--theta-max-angles", f.theta_max_angles);
+      if (!v.ok()) return v.status();
+      plan.mutable_theta_auto()->set_max_angles(
+          static_cast<uint32_t>(std::min<uint64_t>(*v, UINT32_MAX)));
+    }
+    if (f.theta_min_spacing_opt->count()) {
+      absl::StatusOr<double> v = ParseNumber("--theta-min-spacing", f.theta_min_spacing);
+      if (!v.ok()) return v.status();
+      plan.mutable_theta_auto()->set_min_spacing_deg(*v);
+    }
+  } else if (f.theta_max_angles_opt->count() || f.theta_min_spacing_opt->count()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(f.theta_max_angles_opt->count() ? "--theta-max-angles" : "--theta-min-spacing",
+                     ": only with --theta auto"));
+  } else if (f.theta_opt->count()) {
     absl::StatusOr<std::vector<double>> v = ParseList("--theta", f.theta);
     if (!v.ok()) return v.status();
     for (double t : *v) plan.add_theta_deg(t);
@@ -161,6 +197,15 @@ absl::StatusOr<proto::SamplingPlan> BuildPlan(const SamplingFlags& f) {
     if (split) plan.set_spectral_splits(0);
   }
   if (f.polarimetric) plan.set_polarimetric(true);
+  if (theta_auto) {
+    if (absl::Status s = ValidateThetaAuto(plan); !s.ok()) return s;
+    // What each pass sends: the start angles stand for the thetas in the check below.
+    proto::SamplingPlan first = plan;
+    first.clear_theta_auto();
+    for (double t : plan.theta_auto().start_deg()) first.add_theta_deg(t);
+    if (absl::Status s = proto::ValidatePlan(proto::WithDefaults(first)); !s.ok()) return s;
+    return plan;
+  }
   // The coordinator checks again; this spares a round trip and names the flag's field.
   if (absl::Status s = proto::ValidatePlan(proto::WithDefaults(plan)); !s.ok()) return s;
   return plan;

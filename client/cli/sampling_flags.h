@@ -31,9 +31,11 @@ struct SamplingFlags {
   std::string branching;                            // "split" or "roulette"
   bool polarimetric = false;                        // --polarimetric (issue 32)
   std::string target_error;                         // issue 31: a relative error
+  std::string theta_max_angles, theta_min_spacing;  // --theta auto (issue 31 item 3)
   CLI::Option *theta_opt = nullptr, *phi_opt = nullptr, *rays_opt = nullptr,
               *wavelengths_opt = nullptr, *seed_opt = nullptr, *orientation_opt = nullptr,
-              *branching_opt = nullptr, *target_error_opt = nullptr;
+              *branching_opt = nullptr, *target_error_opt = nullptr,
+              *theta_max_angles_opt = nullptr, *theta_min_spacing_opt = nullptr;
 };
 // `f` must outlive the parse.
 void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f);

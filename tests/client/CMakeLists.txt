@@ -45,3 +45,8 @@ add_dependencies(client_render_cli_test gonio gonio-coordinator gonio-worker)
 # Issue 30: the progress line's times.
 gonio_test(client_progress_test LABEL unit SOURCES progress_test.cpp LIBS gonio::client)
 target_include_directories(client_progress_test PRIVATE ${PROJECT_SOURCE_DIR}/client/cli)
+
+# Issue 31 item 3: `gonio run --theta auto` picks incident angles where interpolation needs them.
+gonio_test(client_theta_auto_test LABEL physics SOURCES theta_auto_test.cpp
+           LIBS gonio_client_test_util gonio::storage)
+add_dependencies(client_theta_auto_test gonio)
