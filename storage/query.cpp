@@ -262,6 +262,7 @@ void BrdfQuery::Impl::Evaluate(const internal::Bracket& q, const Vec3& d, double
     int cell;
     const internal::SampleIndex* index;
     Vec3 v;
+    Rotation r;  // the lookup that took d to v (for the Mueller path's frames)
   };
   absl::InlinedVector<Hit, 4> hits;
   double total = 0;
@@ -269,13 +270,14 @@ void BrdfQuery::Impl::Evaluate(const internal::Bracket& q, const Vec3& d, double
     const internal::SampleIndex& idx = index[t][e.incident];
     const bool partial = gamma[t] < 1 && samples[e.incident].specular && !e.normal_row;
     // Lined up fully for a delta cell only: without deltas the lookup goes straight to Partial.
-    const Rotation lined = partial && !idx.HasDeltas() ? Partial(q, e, t) : Lookup(q, e, t, tq);
+    Rotation lined = partial && !idx.HasDeltas() ? Partial(q, e, t) : Lookup(q, e, t, tq);
     Vec3 v = ToCaptureFrame(lined, d);
     double z = t ? -idx.OwnZ(v) : idx.OwnZ(v);
     total += e.weight;
     int cv = z > 0 ? idx.Find(v) : -1;
     if (partial && idx.HasDeltas() && !(cv >= 0 && idx.IsDelta(cv))) {
-      v = ToCaptureFrame(Partial(q, e, t), d);
+      lined = Partial(q, e, t);
+      v = ToCaptureFrame(lined, d);
       z = t ? -idx.OwnZ(v) : idx.OwnZ(v);
       cv = z > 0 ? idx.Find(v) : -1;
     }
@@ -285,14 +287,15 @@ void BrdfQuery::Impl::Evaluate(const internal::Bracket& q, const Vec3& d, double
     // fallback near its horizon) has no delta at d -- its own mirror spike lies elsewhere.
     const bool delta_v = cv >= 0 && idx.IsDelta(cv);
     if (delta_v) {
-      hits.push_back({e.weight, cv, &idx, v});
+      hits.push_back({e.weight, cv, &idx, v, lined});
     } else if (s > 0) {
-      hits.push_back({e.weight * s, cv, &idx, v});
+      hits.push_back({e.weight * s, cv, &idx, v, lined});
     }
     if (s < 1) {  // near or below its horizon the sample gives its own BRDF at d
-      const Vec3 u = ToCaptureFrame(Fixed(q, e, t), d);
+      const Rotation fixed = Fixed(q, e, t);
+      const Vec3 u = ToCaptureFrame(fixed, d);
       const int cu = idx.Find(u);
-      if (cu < 0 || !idx.IsDelta(cu)) hits.push_back({e.weight * (1 - s), cu, &idx, u});
+      if (cu < 0 || !idx.IsDelta(cu)) hits.push_back({e.weight * (1 - s), cu, &idx, u, fixed});
     }
   }
   std::fill(value, value + bins, 0.0);
@@ -362,15 +365,22 @@ void BrdfQuery::Impl::Evaluate(const internal::Bracket& q, const Vec3& d, double
     for (int b = 0; b < bins; ++b) value[b] *= k[size_t(b)];
   }
   if (mueller == nullptr) return;
-  // The Mueller path (issue 32): each hit's normalised matrices weighted by its share of the
-  // value in each bin (the same point values and weights as above: kappa and the overall mix
-  // scale every share alike), times the value. A positive combination of the cells' matrices.
+  // The Mueller path (issue 32): each hit's normalised matrices at its point (continuous over
+  // its sample's sphere, SampleIndex::MuellerAt), turned into the query's Stokes frames, weighted
+  // by its share of the value in each bin (the same point values and weights as above: kappa and
+  // the overall mix scale every share alike), times the value. A positive combination of
+  // rotated stored matrices.
   const size_t nb = size_t(bins);
-  std::vector<double> part(nb), wsum(nb, 0.0), acc(16 * nb, 0.0);
+  std::vector<double> part(nb), wsum(nb, 0.0), acc(16 * nb, 0.0), at(16 * nb);
+  const double phi_q = Radians(q.phi_deg);
+  const Vec3 h_q(-std::cos(phi_q), -std::sin(phi_q), 0.0);
+  Vec3 x_in, x_out, y;
+  StokesFrame(-DirectionFromAngles(q.theta_deg, q.phi_deg), h_q, &x_in, &y);
+  StokesFrame(d, h_q, &x_out, &y);
   for (size_t j = 0; j < hits.size(); ++j) {
     const Hit& h = hits[j];
-    const double* m = h.cell < 0 ? nullptr : h.index->NormalizedMueller(h.cell);
-    if (m == nullptr) continue;
+    if (h.cell < 0 || !h.index->MuellerAt(h.cell, h.v, h.r, x_in, x_out, at.data())) continue;
+    const double* m = at.data();
     std::fill(part.begin(), part.end(), 0.0);
     const double scale = smooth[j] ? mix : std::abs(h.index->OwnZ(h.v)) / own_cos;
     h.index->AddPointValue(h.cell, h.v, scale * h.w / total, part.data());

@@ -12,6 +12,7 @@
 
 #include "absl/container/inlined_vector.h"
 #include "gonio/storage/cubature.h"
+#include "gonio/storage/mueller.h"
 
 namespace gonio::storage::internal {
 namespace {
@@ -156,6 +157,16 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
                          int bins)
     : transmitted_(transmitted), bins_(bins) {
   own_z_ = {own.r0.z, own.r1.z, own.r2.z};
+  own_ = own;
+  {
+    // The capture's incident Stokes frame (storage/mueller.h; the worker's Task's
+    // incident_horizontal for light along the normal).
+    const double phi = Radians(sample.incident().phi_deg());
+    horizontal_ = {-std::cos(phi), -std::sin(phi), 0.0};
+    k_in_ = -DirectionFromAngles(sample.incident().theta_deg(), sample.incident().phi_deg());
+    Vec3 y;
+    StokesFrame(k_in_, horizontal_, &x_in_, &y);
+  }
   albedo_.assign(size_t(bins), 0.0);
   root_.fill(-1);
   struct Rec {
@@ -448,6 +459,182 @@ SampleIndex::SampleIndex(const proto::IncidentSample& sample, bool transmitted, 
   for (double m : mean) ratio_sum += m;
   const double quantum = rays > 0 ? ratio_sum / rays : 0.0;
   Assemble(tri, level, key_of, node_of, flat, spread, est, spike, quantum, own);
+  if (!mueller_.empty()) MuellerNodes(tri, level, node_of, flat);
+}
+
+namespace {
+
+// The Stokes x axis `x` carried to light along unit k: projected onto the plane normal to k
+// (zero when x is along k).
+Vec3 Transverse(const Vec3& x, const Vec3& k) {
+  const Vec3 p = x - k * Dot(x, k);
+  const double l = Length(p);
+  return l > 1e-9 ? p / l : Vec3(0, 0, 0);
+}
+
+// The smooth frame field MuellerAt interpolates in: for light along unit d (the sample's surface
+// frame), the lab's x turned by the smallest rotation taking the pole w0 (+z for reflected
+// light, -z for transmitted) to d. Smooth everywhere but at -w0, which the flag's light never
+// reaches; normal to d.
+Vec3 FieldX(const Vec3& d, bool transmitted) {
+  const Vec3 w = transmitted ? -d : d;  // the turn of +z to w, applied to x, is normal to w
+  const double c = 1 + w.z;
+  if (!(c > 1e-12)) return Vec3(1, 0, 0);
+  return Normalize(Vec3(1 - w.x * w.x / c, -w.x * w.y / c, -w.x));
+}
+
+// m (16 per bin, `bins` bins) with its exiting light's frame turned by `angle` (FrameRotation's
+// sense), times w, added to acc.
+void AddTurnedOut(const double* m, double angle, double w, int bins, double* acc) {
+  const double c = std::cos(2 * angle), s = std::sin(2 * angle);
+  for (int b = 0; b < bins; ++b) {
+    const double* mb = m + 16 * b;
+    double* ab = acc + 16 * b;
+    for (int j = 0; j < 4; ++j) {
+      ab[j] += w * mb[j];
+      ab[4 + j] += w * (c * mb[4 + j] + s * mb[8 + j]);
+      ab[8 + j] += w * (-s * mb[4 + j] + c * mb[8 + j]);
+      ab[12 + j] += w * mb[12 + j];
+    }
+  }
+}
+
+}  // namespace
+
+// Issue 32: the Mueller BRDF continuous between cells. A record's matrices are its exits' sum,
+// each in the Stokes frames of its own (wi, wo): the exiting frame's x is s = z x wo, which turns
+// with wo across the cell, by the whole azimuth around the normal. A cell's matrix is taken as
+// the one at its centre in the centre's frame, and turned from there into a smooth frame field
+// (FieldX) -- one frame per direction, not per cell, so that neighbouring cells' matrices mean
+// the same light. At each vertex of the leaves the mean Mueller BRDF (matrix over projected
+// solid angle) of the cells meeting there is shared, in the field's frames. Inside a cell
+// MuellerAt takes the linear map of R^3 that sends each vertex direction to its value (weights:
+// v's coefficients on the vertices, [a b c]^-1 v), which two cells sharing an edge agree on
+// along it (the arc spans one plane); a vertex of finer cells inside a coarser cell's edge takes
+// that edge's map there (the midpoint (a + b) / |a + b| of an edge of ends a, b gets
+// (V_a + V_b) / |a + b|, coarse edges first and recursively), so it is continuous across cells of
+// any levels. The normalised matrix is that map over its M00, turned from the field's frame into
+// the Stokes frames at the point: continuous wherever the field is. Every value is a positive
+// combination of turned stored matrices (realizable when they are). Delta cells (a smooth top's
+// mirror spike, an isolated record) keep their own matrix and are left out of their vertices'
+// means.
+void SampleIndex::MuellerNodes(const std::vector<Triangle>& tri, const std::vector<int>& level,
+                               const std::vector<int32_t>& node_of,
+                               const std::vector<double>& flat) {
+  const size_t nb = size_t(bins_), n16 = 16 * nb;
+  std::unordered_map<Bits, int32_t, BitsHash> id;
+  std::vector<Vec3> pos;  // capture frame, the exact bits of the subdivision
+  auto node = [&](const Vec3& p) {
+    auto [it, added] = id.try_emplace(BitsOf(p), int32_t(pos.size()));
+    if (added) pos.push_back(p);
+    return it->second;
+  };
+  struct Leaf {
+    int level;
+    std::array<int32_t, 3> v;
+  };
+  std::vector<Leaf> leaves;
+  for (size_t n = 0; n < nodes_.size(); ++n) {
+    if (nodes_[n].child >= 0) continue;
+    const Triangle& t = tri[n];
+    leaves.push_back({level[n], {node(t.a), node(t.b), node(t.c)}});
+  }
+  node_mueller_.assign(pos.size() * n16, 0.0);
+  std::vector<double> count(pos.size(), 0.0);
+  cell_nodes_.assign(cells_.size(), {-1, -1, -1});
+  // The records' cells (the empty leaves, after them, hold no matrices).
+  const size_t records = std::min(node_of.size(), mueller_.size() / n16);
+  std::vector<double> brdf(n16);
+  for (size_t i = 0; i < records; ++i) {
+    if (cells_[i].delta) continue;
+    const Triangle& t = tri[size_t(node_of[i])];
+    const std::array<int32_t, 3> v = {node(t.a), node(t.b), node(t.c)};
+    cell_nodes_[i] = v;
+    const Vec3 c = Normalize(own_.ApplyInverse(Normalize(t.a + t.b + t.c)));
+    Vec3 xc, yc;
+    StokesFrame(c, horizontal_, &xc, &yc);
+    std::fill(brdf.begin(), brdf.end(), 0.0);
+    AddTurnedOut(&mueller_[i * n16], FrameAngle(xc, FieldX(c, transmitted_), c), 1.0, bins_,
+                 brdf.data());
+    for (size_t b = 0; b < nb; ++b) {
+      for (size_t k = 0; k < 16; ++k) brdf[16 * b + k] *= flat[i * nb + b];
+    }
+    for (int32_t n : v) {
+      for (size_t k = 0; k < n16; ++k) node_mueller_[size_t(n) * n16 + k] += brdf[k];
+      count[size_t(n)] += 1;
+    }
+  }
+  for (size_t n = 0; n < count.size(); ++n) {
+    if (count[n] > 1) {
+      for (size_t k = 0; k < n16; ++k) node_mueller_[n * n16 + k] /= count[n];
+    }
+  }
+  // Vertices of finer leaves inside a coarser leaf's edge: the edge's map, coarse leaves first
+  // (a finer edge inside it is then derived again from the same values).
+  std::vector<size_t> order(leaves.size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return leaves[a].level < leaves[b].level; });
+  std::function<void(int32_t, int32_t, int)> split = [&](int32_t a, int32_t b, int depth) {
+    if (depth > kMaxLevel) return;
+    const Vec3 sum = pos[size_t(a)] + pos[size_t(b)];
+    auto it = id.find(BitsOf(Normalize(sum)));
+    if (it == id.end()) return;
+    const int32_t m = it->second;
+    const double w = 1 / Length(sum);
+    for (size_t k = 0; k < n16; ++k) {
+      node_mueller_[size_t(m) * n16 + k] =
+          w * (node_mueller_[size_t(a) * n16 + k] + node_mueller_[size_t(b) * n16 + k]);
+    }
+    split(a, m, depth + 1);
+    split(m, b, depth + 1);
+  };
+  for (size_t k : order) {
+    const Leaf& leaf = leaves[k];
+    for (int e = 0; e < 3; ++e) split(leaf.v[size_t(e)], leaf.v[size_t((e + 1) % 3)], 0);
+  }
+}
+
+bool SampleIndex::MuellerAt(int cell, const Vec3& v, const Rotation& r, const Vec3& x_in,
+                            const Vec3& x_out, double* m) const {
+  const double* own_m = NormalizedMueller(cell);
+  if (own_m == nullptr) return false;
+  const size_t nb = size_t(bins_), n16 = 16 * nb;
+  // The sample's exiting direction and Stokes frame at v.
+  const Vec3 d = Normalize(own_.ApplyInverse(v));
+  Vec3 xd, yd;
+  StokesFrame(d, horizontal_, &xd, &yd);
+  const std::array<int32_t, 3>& nodes = cell_nodes_[size_t(cell)];
+  std::fill(m, m + n16, 0.0);
+  if (nodes[0] >= 0) {
+    const std::array<double, 3> l = Barycentric(cells_[size_t(cell)].inv, v);
+    for (int k = 0; k < 3; ++k) {
+      const double* nv = &node_mueller_[size_t(nodes[size_t(k)]) * n16];
+      for (size_t q = 0; q < n16; ++q) m[q] += l[size_t(k)] * nv[q];
+    }
+  }
+  // The query's frames carried into the sample's surface frame by the lookup (own^-1 r), then
+  // onto the sample's transverse planes.
+  const Vec3 to_in = Transverse(own_.ApplyInverse(r.Apply(x_in)), k_in_);
+  const Vec3 to_out = Transverse(own_.ApplyInverse(r.Apply(x_out)), d);
+  const double a_in = Length(to_in) > 0 ? FrameAngle(x_in_, to_in, k_in_) : 0.0;
+  const Vec3 field = FieldX(d, transmitted_);
+  const Mueller r_in_inv = FrameRotation(-a_in);
+  for (size_t b = 0; b < nb; ++b) {
+    Mueller mb;
+    const double m00 = m[16 * b];
+    const Vec3* from = &field;
+    if (m00 > 0) {
+      for (size_t k = 0; k < 16; ++k) mb[k] = m[16 * b + k] / m00;
+    } else {  // a delta, or no light at the vertices: the cell's own matrix, in s/p at d
+      std::copy(own_m + 16 * b, own_m + 16 * b + 16, mb.begin());
+      from = &xd;
+    }
+    const double a_out = Length(to_out) > 0 ? FrameAngle(*from, to_out, d) : 0.0;
+    mb = Multiply(FrameRotation(a_out), Multiply(mb, r_in_inv));
+    std::copy(mb.begin(), mb.end(), m + 16 * b);
+  }
+  return true;
 }
 
 // Issue 26 item 1: f continuous (C0) over the whole sphere -- across cells of any levels, octant

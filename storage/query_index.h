@@ -64,6 +64,16 @@ class SampleIndex {
     const size_t at = size_t(cell) * 16 * size_t(bins_);
     return at < mueller_.size() ? &mueller_[at] : nullptr;
   }
+  // The normalised Mueller matrices (16 per bin) at capture-frame direction v = r d inside cell
+  // `cell`, in the query's Stokes frames: r is the lookup rotation that took the query's
+  // outgoing direction d (its surface frame) to v, x_in and x_out the query's Stokes x axes
+  // (its surface frame) of the incident light (normal to the query's k_in) and of the exiting
+  // light (normal to d). Continuous over the sphere (query_index.cpp, MuellerNodes): linear in
+  // the cell's barycentric coordinates between Mueller BRDFs shared at the leaves' vertices in
+  // one smooth frame field, then turned into the frames at v; a delta cell keeps its own matrix.
+  // False when the records hold none.
+  bool MuellerAt(int cell, const Vec3& v, const Rotation& r, const Vec3& x_in, const Vec3& x_out,
+                 double* m) const;
   // Whether cell `cell` is flat as a delta (Cell::delta), and whether any cell is.
   bool IsDelta(int cell) const { return cells_[size_t(cell)].delta; }
   bool HasDeltas() const { return has_deltas_; }
@@ -130,6 +140,10 @@ class SampleIndex {
                 const std::vector<double>& est, const std::vector<char>& spike, double quantum,
                 const Rotation& own);
 
+  // The shared Mueller BRDFs at the leaves' vertices (MuellerAt).
+  void MuellerNodes(const std::vector<Triangle>& tri, const std::vector<int>& level,
+                    const std::vector<int32_t>& node_of, const std::vector<double>& flat);
+
   bool transmitted_ = false;
   bool has_deltas_ = false;
   int bins_ = 0;
@@ -140,6 +154,14 @@ class SampleIndex {
   std::vector<Cell> cells_;
   std::vector<double> coef_;
   std::vector<double> mueller_;  // NormalizedMueller's, per cell: empty unless every cell has one
+  // MuellerAt's: the sample's own transform and incident light (direction of travel k_in and
+  // its Stokes x axis, the fallback horizontal for light along the normal); per vertex node the
+  // mean Mueller BRDF of the cells meeting there (16 per bin) in the frames of query_index.cpp's
+  // field; per cell its three vertex nodes (-1: a delta, its own matrix).
+  Rotation own_;
+  Vec3 k_in_{0, 0, -1}, x_in_{0, 1, 0}, horizontal_{-1, 0, 0};
+  std::vector<double> node_mueller_;
+  std::vector<std::array<int32_t, 3>> cell_nodes_;
   std::vector<double> cdf_;
   double flux_ = 0;
   std::vector<double> albedo_;

@@ -48,3 +48,6 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 target_link_libraries(worker_mueller_trace_test PRIVATE Eigen3::Eigen)
 gonio_test(worker_mueller_query_test LABEL physics SOURCES mueller_query_test.cpp
            LIBS gonio::worker Eigen3::Eigen)
+# Issue 32 item 2: the Mueller BRDF between cells (mirror symmetry, azimuth continuity, frames).
+gonio_test(worker_mueller_continuity_test LABEL physics SOURCES mueller_continuity_test.cpp
+           LIBS gonio::worker)
