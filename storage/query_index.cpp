@@ -564,6 +564,14 @@ void SampleIndex::MuellerNodes(const std::vector<Triangle>& tri, const std::vect
       count[size_t(n)] += 1;
     }
   }
+  // The empty leaves (no record, but point values: at most a captured ray's flux) take their
+  // vertices' values too, so the polarization goes on as far as the power's point values do.
+  for (size_t n = 0; n < nodes_.size(); ++n) {
+    const int32_t cell = nodes_[n].cell;
+    if (nodes_[n].child >= 0 || cell < int32_t(records) || size_t(cell) >= cells_.size()) continue;
+    const Triangle& t = tri[n];
+    cell_nodes_[size_t(cell)] = {node(t.a), node(t.b), node(t.c)};
+  }
   for (size_t n = 0; n < count.size(); ++n) {
     if (count[n] > 1) {
       for (size_t k = 0; k < n16; ++k) node_mueller_[n * n16 + k] /= count[n];
@@ -597,8 +605,8 @@ void SampleIndex::MuellerNodes(const std::vector<Triangle>& tri, const std::vect
 
 bool SampleIndex::MuellerAt(int cell, const Vec3& v, const Rotation& r, const Vec3& x_in,
                             const Vec3& x_out, double* m) const {
-  const double* own_m = NormalizedMueller(cell);
-  if (own_m == nullptr) return false;
+  if (mueller_.empty() || size_t(cell) >= cell_nodes_.size()) return false;
+  const double* own_m = NormalizedMueller(cell);  // null for an empty leaf
   const size_t nb = size_t(bins_), n16 = 16 * nb;
   // The sample's exiting direction and Stokes frame at v.
   const Vec3 d = Normalize(own_.ApplyInverse(v));
@@ -626,9 +634,11 @@ bool SampleIndex::MuellerAt(int cell, const Vec3& v, const Rotation& r, const Ve
     const Vec3* from = &field;
     if (m00 > 0) {
       for (size_t k = 0; k < 16; ++k) mb[k] = m[16 * b + k] / m00;
-    } else {  // a delta, or no light at the vertices: the cell's own matrix, in s/p at d
+    } else if (own_m != nullptr) {  // a delta, or no light at the vertices: its own matrix
       std::copy(own_m + 16 * b, own_m + 16 * b + 16, mb.begin());
       from = &xd;
+    } else {  // an empty leaf with no light at its vertices: nothing to say
+      return false;
     }
     const double a_out = Length(to_out) > 0 ? FrameAngle(*from, to_out, d) : 0.0;
     mb = Multiply(FrameRotation(a_out), Multiply(mb, r_in_inv));

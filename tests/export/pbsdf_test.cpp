@@ -46,32 +46,27 @@ Db Trace(const TempDir& dir, const std::vector<std::string>& args, const std::st
 
 PbsdfReader::V Arr(const Vec3& v) { return {v.x, v.y, v.z}; }
 
-// A rough dielectric (RMS 6 um over a clear matrix on black): a broad lobe with strong linear
-// polarization (|M01| / M00 up to ~0.5 near Brewster), so both the frames and the grid matter.
-TEST(PbsdfExport, ReadsBackAsEvaluateMuellerAtRandomPairs) {
-  TempDir dir;
-  const Db d = Trace(dir,
-                     {"run", "rough-interface-6", "--theta", "0,15,30,45,60", "--rays", "20000",
-                      "--wavelengths", "5", "--polarimetric"},
-                     "ri6.db");
-  ASSERT_TRUE(d.query->polarimetric());
-  const std::string path = dir.File("ri6.pbsdf");
-  absl::Status s = exports::Export(d.db, *d.query, exports::Format::kPbsdf, {}, path);
-  ASSERT_TRUE(s.ok()) << s;
+// The errors of a pbsdf file against EvaluateMueller at random pairs (M00 above 1% of the peak),
+// per pair and wavelength relative to the query's M00: the largest over the 16 elements, each
+// element's, and M00's own; the mean |M01| / M00 (how polarizing the sample is).
+struct PairErrors {
+  std::vector<double> worst, element[16], m00;
+  double polar = 0;
+  int rejected = 0, tried = 0;
+};
+
+PairErrors CompareAtRandomPairs(const Db& d, const std::string& path) {
+  PairErrors out;
   PbsdfReader r(path);
   const std::vector<double> wvls = r.wavelengths();
-  ASSERT_EQ(wvls.size(), 5u);
+  EXPECT_EQ(wvls.size(), 5u);
   // Five bins: the file's wavelengths are their centres.
-  for (int k = 0; k < 5; ++k) ASSERT_NEAR(wvls[k], d.query->wavelength_nm()[k], 0.5);
+  for (int k = 0; k < 5; ++k) EXPECT_NEAR(wvls[k], d.query->wavelength_nm()[k], 0.5);
   const int bins = d.query->bins();
   std::mt19937_64 rng(32);
   std::uniform_real_distribution<double> u(0, 1);
   std::vector<double> mq(16 * bins);
-  // Per pair and wavelength: the largest element error relative to M00 (the query's), and
-  // the relative error of M00; the mean |M01| / M00 (how polarizing the sample is).
-  std::vector<double> err, err00;
-  double polar = 0, top = 0;
-  int rejected = 0, tried = 0;
+  double top = 0;
   struct Pair {
     Vec3 in, out;
   };
@@ -80,13 +75,13 @@ TEST(PbsdfExport, ReadsBackAsEvaluateMuellerAtRandomPairs) {
     const Vec3 in = DirectionFromAngles(u(rng) * d.query->max_theta_deg(), 360 * u(rng));
     const Vec3 out = DirectionFromAngles(u(rng) * 75, 360 * u(rng));
     pairs.push_back({in, out});
-    ASSERT_TRUE(d.query->Evaluate(in, out, mq.data()).ok());
+    EXPECT_TRUE(d.query->Evaluate(in, out, mq.data()).ok());
     top = std::max(top, mq[0]);
   }
   for (const Pair& p : pairs) {
-    ASSERT_TRUE(d.query->EvaluateMueller(storage::AnglesOf(p.in), p.out, mq.data()).ok());
+    EXPECT_TRUE(d.query->EvaluateMueller(storage::AnglesOf(p.in), p.out, mq.data()).ok());
     if (mq[0] < 0.01 * top) continue;
-    ++tried;
+    ++out.tried;
     // The query's frames: s/p of the planes holding the normal (storage/mueller.h).
     Vec3 xi, yi, xo, yo;
     storage::StokesFrame(-p.in, Vec3(1, 0, 0), &xi, &yi);
@@ -95,40 +90,77 @@ TEST(PbsdfExport, ReadsBackAsEvaluateMuellerAtRandomPairs) {
       double mf[16], mr[16];
       PbsdfReader::V fx_in, fx_out;
       if (!r.Eval(Arr(p.in), Arr(p.out), wvls[b], mf, &fx_in, &fx_out)) {
-        ++rejected;
+        ++out.rejected;
         continue;
       }
       PbsdfReader::ToFrames(mf, Arr(-p.in), fx_in, Arr(xi), Arr(p.out), fx_out, Arr(xo), mr);
       const double* q = &mq[16 * b];
       double e = 0;
-      for (int i = 0; i < 16; ++i) e = std::max(e, std::abs(mr[i] - q[i]) / q[0]);
-      err.push_back(e);
-      err00.push_back(std::abs(mr[0] / q[0] - 1));
-      polar += std::abs(q[1]) / q[0];
+      for (int i = 0; i < 16; ++i) {
+        const double ei = std::abs(mr[i] - q[i]) / q[0];
+        e = std::max(e, ei);
+        out.element[i].push_back(ei);
+      }
+      out.worst.push_back(e);
+      out.m00.push_back(std::abs(mr[0] / q[0] - 1));
+      out.polar += std::abs(q[1]) / q[0];
     }
   }
-  ASSERT_GT(err.size(), 2000u);
-  polar /= err.size();
-  std::sort(err.begin(), err.end());
-  std::sort(err00.begin(), err00.end());
-  auto pct = [](const std::vector<double>& v, double f) { return v[size_t(f * (v.size() - 1))]; };
-  std::printf(
-      "pbsdf vs EvaluateMueller, %zu (pair, wavelength) with M00 > 1%% of the peak (%d of the "
-      "pairs' bins rejected as NaN corners): max_ij |dM_ij| / M00 median %.3f%%, 90th %.3f%%, "
-      "99th %.3f%%, max %.2f%%; M00 relative median %.3f%%, 90th %.3f%%; mean |M01| / M00 %.3f\n",
-      err.size(), rejected, 100 * pct(err, 0.5), 100 * pct(err, 0.9), 100 * pct(err, 0.99),
-      100 * err.back(), 100 * pct(err00, 0.5), 100 * pct(err00, 0.9), polar);
-  EXPECT_GT(polar, 0.1) << "the sample must polarize for the frames to matter";
-  EXPECT_LE(rejected, int(0.02 * tried * bins));
-  // M00 (the power BRDF) within 2% at 90% of the pairs (0.97% measured). The other elements are
-  // printed, not asserted here: EvaluateMueller's off-diagonal elements jump where its bracketing
-  // cells change (e.g. theta_i 30, theta_o 35: m01 / m00 0.07 at 145 degrees of relative azimuth,
-  // 0.55 at 148), which no smooth grid follows; the nodes' test below checks all 16 exactly.
-  EXPECT_LE(pct(err00, 0.5), 0.005);
-  EXPECT_LE(pct(err00, 0.9), 0.02);
-  // Half of the pairs within 5% in every element (2.9% measured; 57% with the frames' rotation
-  // left out of the writer).
-  EXPECT_LE(pct(err, 0.5), 0.05);
+  out.polar /= std::max<size_t>(1, out.worst.size());
+  std::sort(out.worst.begin(), out.worst.end());
+  std::sort(out.m00.begin(), out.m00.end());
+  for (std::vector<double>& e : out.element) std::sort(e.begin(), e.end());
+  return out;
+}
+
+double Pct(const std::vector<double>& v, double f) { return v[size_t(f * (v.size() - 1))]; }
+
+// A rough dielectric (RMS 6 um over a clear matrix on black): a broad lobe with strong linear
+// polarization (|M01| / M00 up to ~0.5 near Brewster), so both the frames and the grid matter.
+// The "within 2%" taken per element relative to M00: each of the 16 elements within 2% at
+// 90% of the (pair, wavelength); and the worst of the 16 at a pair within 2% at 90% of them on a
+// grid of twice the default's phi_d (the azimuthal difference is what the grid resolves least:
+// 2.6% at the default 37 phi_d, 1.7% at 73; 1.7% and 1.5% doubling theta_d or theta_h instead).
+TEST(PbsdfExport, ReadsBackAsEvaluateMuellerAtRandomPairs) {
+  TempDir dir;
+  const Db d = Trace(dir,
+                     {"run", "rough-interface-6", "--theta", "0,15,30,45,60", "--rays", "20000",
+                      "--wavelengths", "5", "--polarimetric"},
+                     "ri6.db");
+  ASSERT_TRUE(d.query->polarimetric());
+  for (int phi_d : {37, 73}) {
+    exports::Options o;
+    o.pbsdf_phi_d = phi_d;
+    const std::string path = dir.File("ri6.pbsdf");
+    absl::Status s = exports::Export(d.db, *d.query, exports::Format::kPbsdf, o, path);
+    ASSERT_TRUE(s.ok()) << s;
+    const PairErrors e = CompareAtRandomPairs(d, path);
+    ASSERT_GT(e.worst.size(), 2000u);
+    double element90 = 0;
+    int element_at = 0;
+    for (int i = 0; i < 16; ++i) {
+      if (Pct(e.element[i], 0.9) > element90) element90 = Pct(e.element[i], 0.9), element_at = i;
+    }
+    std::printf(
+        "pbsdf (phi_d %d) vs EvaluateMueller, %zu (pair, wavelength) with M00 > 1%% of the peak "
+        "(%d of the pairs' bins rejected as NaN corners): max_ij |dM_ij| / M00 median %.3f%%, "
+        "90th %.3f%%, 99th %.3f%%, max %.2f%%; per element 90th at most %.3f%% (m%d%d); M00 "
+        "relative median %.3f%%, 90th %.3f%%; mean |M01| / M00 %.3f\n",
+        phi_d, e.worst.size(), e.rejected, 100 * Pct(e.worst, 0.5), 100 * Pct(e.worst, 0.9),
+        100 * Pct(e.worst, 0.99), 100 * e.worst.back(), 100 * element90, element_at / 4,
+        element_at % 4, 100 * Pct(e.m00, 0.5), 100 * Pct(e.m00, 0.9), e.polar);
+    EXPECT_GT(e.polar, 0.1) << "the sample must polarize for the frames to matter";
+    EXPECT_LE(e.rejected, int(0.02 * e.tried * d.query->bins()));
+    // M00 (the power BRDF) within 2% at 90% of the pairs (0.97% measured at phi_d 37).
+    EXPECT_LE(Pct(e.m00, 0.5), 0.005);
+    EXPECT_LE(Pct(e.m00, 0.9), 0.02);
+    // Every element within 2% of M00 at 90% of the pairs (1.5% measured at phi_d 37; before
+    // EvaluateMueller was continuous between cells, half the pairs were 2.9% off in some element
+    // and a tenth 30%).
+    for (int i = 0; i < 16; ++i) EXPECT_LE(Pct(e.element[i], 0.9), 0.02) << "m" << i / 4 << i % 4;
+    EXPECT_LE(Pct(e.worst, 0.5), 0.01);                   // 0.45% measured at phi_d 37
+    if (phi_d == 73) EXPECT_LE(Pct(e.worst, 0.9), 0.02);  // 1.7% measured
+  }
 }
 
 // The file's grid nodes, reached by random (l, v) built from the plugin's Rusinkiewicz definition
@@ -167,9 +199,9 @@ TEST(PbsdfExport, GridNodesAreEvaluateMuellerInEveryElement) {
   int n = 0, beside_horizon = 0, compared = 0;
   while (n < 400) {
     // phi_d = 0 and +-180 degrees left out: l and v in the plane of incidence, where
-    // EvaluateMueller's m02 is not zero (0.15 at theta_i 30, theta_o 35, where mirror symmetry
-    // asks 0) and so takes the side of a 1e-16 azimuth (the writer's rounding against this
-    // test's); there the two differ by the mirror's sign of m02, m12, m20, m21 only.
+    // EvaluateMueller's m02 is zero only within its noise (mirror symmetry asks 0) and so takes
+    // the side of a 1e-16 azimuth (the writer's rounding against this test's); there the two
+    // differ by the mirror's sign of m02, m12, m20, m21 only.
     // theta_d = 0 and theta_h = 0 are the plugin's own degenerate frames.
     const int ip = 1 + int(u(rng) * 23), id = 1 + int(u(rng) * 18), ih = 1 + int(u(rng) * 22);
     if (ip == 12) continue;
