@@ -90,6 +90,12 @@ namespace {
 
 std::string RgbJson(const Rgb& c) { return JsonNumbers({c.r, c.g, c.b}); }
 
+// --polarization's numbers of one direction (null without the flag or where no light leaves).
+std::string PolarJson(const plot::Polarization& p) {
+  if (!p.lit) return "null";
+  return JsonObject().Number("dolp", p.dolp).Number("aop_deg", p.aop_deg).str();
+}
+
 std::string PlotJson(const plot::PlotData& d, const plot::PlotLayout& L, const std::string& db,
                      const std::string& out) {
   std::vector<std::string> directions, curves;
@@ -129,6 +135,7 @@ std::string PlotJson(const plot::PlotData& d, const plot::PlotLayout& L, const s
                         .Numbers("value", c.value)
                         .Number("luminance", c.luminance)
                         .Raw("srgb", RgbJson(c.colour))
+                        .Raw("polarization", PolarJson(c.polar))
                         .str());
   }
   const plot::PolarAxes& A = L.polar;
@@ -150,6 +157,7 @@ std::string PlotJson(const plot::PlotData& d, const plot::PlotLayout& L, const s
                                            .Numbers("value", d.mirror.value)
                                            .Number("luminance", d.mirror.luminance)
                                            .Bool("peak_marked_on_map", d.mirror_peak)
+                                           .Raw("polarization", PolarJson(d.mirror.polar))
                                            .str())
                         .Number("log_floor", d.log_floor)
                         .Raw("spike", JsonObject()
@@ -197,6 +205,13 @@ std::string PlotJson(const plot::PlotData& d, const plot::PlotLayout& L, const s
                                          .Number("cy", L.map_cy)
                                          .Number("radius", L.map_radius)
                                          .str())
+                         .Raw("polarization", JsonObject()
+                                                  .Bool("drawn", d.polarization)
+                                                  .Number("dolp_cx", L.dolp_cx)
+                                                  .Number("aop_cx", L.aop_cx)
+                                                  .Number("cy", L.polar_cy)
+                                                  .Number("radius", L.polar_radius)
+                                                  .str())
                          .str())
       .str();
 }
@@ -218,7 +233,9 @@ void AddPlotFlags(CLI::App* cmd, PlotFlags* f) {
       ->type_name("DIR");
   cmd->add_option("--phi", f->phi, "incident phi, degrees (default 0)")->type_name("P");
   cmd->add_option("-o,--out", f->out, "picture to write: FILE.png or FILE.svg")->required();
-  cmd->add_option("--size", f->size, "picture size in pixels (default 1200x800)")->type_name("WxH");
+  cmd->add_option("--size", f->size,
+                  "picture size in pixels (default 1200x800; 1200x1200 with --polarization)")
+      ->type_name("WxH");
   cmd->add_option("--wavelengths-nm", f->wavelengths,
                   "wavelengths of the slice's curves (default: five bins across the spectrum)")
       ->type_name("LIST");
@@ -230,12 +247,18 @@ void AddPlotFlags(CLI::App* cmd, PlotFlags* f) {
       ->type_name("N");
   cmd->add_option("--step", f->step, "angular step of the slice, degrees (default 1)")
       ->type_name("DEG");
+  cmd->add_flag("--polarization", f->polarization,
+                "also draw the degree and angle of linear polarization for unpolarized light "
+                "over the hemisphere (a database run with --polarimetric)");
   cmd->add_flag("--json", f->json, "also print the plotted numbers as JSON");
 }
 
 absl::Status RunPlot(const PlotFlags& f) {
   int width = 0, height = 0;
-  if (absl::Status s = ParseSize(f.size, &width, &height); !s.ok()) return s;
+  const std::string size = !f.size.empty()  ? f.size
+                           : f.polarization ? std::string("1200x1200")
+                                            : "1200x800";
+  if (absl::Status s = ParseSize(size, &width, &height); !s.ok()) return s;
   if (absl::StatusOr<plot::ImageFormat> fmt = plot::FormatForPath(f.out); !fmt.ok()) {
     return fmt.status();
   }
@@ -288,6 +311,7 @@ absl::Status RunPlot(const PlotFlags& f) {
   request.log_floor = f.floor;
   request.map_grid = f.map_grid;
   request.slice_step_deg = f.step;
+  request.polarization = f.polarization;
   if (!f.wavelengths.empty()) {
     absl::StatusOr<std::vector<double>> nm = ParseList("--wavelengths-nm", f.wavelengths);
     if (!nm.ok()) return nm.status();

@@ -12,13 +12,14 @@
 namespace gonio::client::internal {
 
 struct PlotFlags {
-  std::string db, job, out, size = "1200x800", wavelengths;
+  std::string db, job, out, size, wavelengths;  // size: 1200x800, 1200x1200 with --polarization
   double theta = 0, phi = 0, step = 1;
   double floor = 0;  // --floor: the log slice's centre value; 0: from the data
   int map_grid = 64;
   bool log = false, json = false;
-  std::string coordinator;  // for --job; set by the caller from the shared --coordinator
-  std::string sweep;        // --sweep DIR: a sweep's readings instead of a database
+  bool polarization = false;  // --polarization: DoLP and AoP discs (polarimetric databases)
+  std::string coordinator;    // for --job; set by the caller from the shared --coordinator
+  std::string sweep;          // --sweep DIR: a sweep's readings instead of a database
   CLI::Option* theta_opt = nullptr;
 };
 

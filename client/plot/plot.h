@@ -35,6 +35,19 @@ struct PlotRequest {
   double log_floor = 0;       // --floor: the log radius's centre value (1/sr); 0: from the data
   double slice_step_deg = 1;  // angular step of the slice (directions at multiples of it)
   int map_grid = 64;          // map cells across the disc's diameter
+  // --polarization (issue 32 item 3): the degree and angle of linear polarization over the
+  // hemisphere beside the power map. Needs a polarimetric database (--polarimetric).
+  bool polarization = false;
+};
+
+// What leaves towards one direction for unpolarized incident light: the first column of the
+// Mueller BRDF (storage::BrdfQuery::EvaluateMueller), its bins weighted by CIE Y under D65 as
+// the luminance is, in the exit's s/p Stokes frame (storage/mueller.h).
+struct Polarization {
+  bool lit = false;    // some light leaves there (m00 > 0)
+  double dolp = 0;     // degree of linear polarization hypot(m10, m20) / m00, in [0, 1]
+  double aop_deg = 0;  // angle of polarization 0.5 atan2(m20, m10) in (-90, 90]: 0 along s
+                       // (normal to the plane holding the normal and the exit), +-90 along p
 };
 
 // One outgoing direction of the slice. The in-plane angle runs from the normal, positive towards
@@ -46,6 +59,7 @@ struct SlicePoint {
   double luminance = 0;               // Y of f (CIE 1931 under D65, white = 1), 1/sr
   Rgb colour;                         // encoded sRGB of f's chromaticity, brightest component 1
   bool spike = false;                 // part of PlotData's spike: not drawn as a curve
+  Polarization polar;                 // --polarization: the mirror direction's only
 };
 
 // Slice points within this angle of the mirror direction may form a spike (PlotData::spike).
@@ -60,6 +74,7 @@ struct MapCell {
   std::vector<double> value;  // f per bin, 1/sr
   double luminance = 0;       // Y of f, 1/sr
   Rgb colour;                 // encoded sRGB of f times the map's display scale, clipped
+  Polarization polar;         // --polarization
 };
 
 struct PlotData {
@@ -112,12 +127,28 @@ struct PlotData {
   Rgb bar_colour{1, 1, 1};
   double bar_max_luminance = 0;  // Y (1/sr) at the bar's top: bar_colour's Y / map_scale
                                  // (0, hand-made data: 1 / map_scale)
+
+  // (d), (e) --polarization: the map's cells' (and the mirror's) Polarization, drawn as two more
+  // discs under the rest (DoLP in grey levels, AoP in hues; PolarizationColour).
+  bool polarization = false;
 };
+
+// The discs' colours (encoded sRGB bytes' values in [0, 1]): DoLP as grey level dolp (black 0,
+// white 1); AoP as the hue 2 aop_deg on the HSV circle at full saturation and value (red along
+// s, cyan along p), grey 0.5 where DoLP < kAopMinDolp (no meaningful angle); cells with no light
+// (below kPolarDark of the brightest) in both discs as kNoLight.
+inline constexpr double kAopMinDolp = 0.02;
+// Map cells with a luminance below this fraction of the brightest cell's count as no light.
+inline constexpr double kPolarDark = 1e-3;
+inline constexpr Rgb kNoLight{0.16, 0.24, 0.42};
+Rgb DolpColour(const Polarization& p);
+Rgb AopColour(const Polarization& p);
 
 // Everything a plot shows, from a database's query object and its material and plan (for the
 // title). Errors: OUT_OF_RANGE for an incident direction outside the sampled range (naming it),
 // INVALID_ARGUMENT for a wavelength outside the bins, a step or grid out of bounds, a log floor
-// that is not positive or not below the slice's largest drawn value.
+// that is not positive or not below the slice's largest drawn value, --polarization on a
+// database without Mueller matrices (naming --polarimetric).
 absl::StatusOr<PlotData> ComputePlotData(const storage::BrdfQuery& query,
                                          const proto::Material& material,
                                          const proto::SamplingPlan& plan,
@@ -136,7 +167,11 @@ struct PolarAxes {
 };
 struct PlotLayout {
   int width = 0, height = 0;
+  double scale = 1;  // of the fonts and lines: 1 at 1200x800 (without the --polarization band)
   Rect title, slice_panel, albedo_panel, map_panel;
+  Rect polar_panel;  // --polarization: the band under the rest holding (d) and (e)
+  double dolp_cx = 0, aop_cx = 0, polar_cy = 0, polar_radius = 0;  // the two discs
+  Rect dolp_bar, aop_bar;  // their scales (0 at the left, 1 or +90 degrees at the right)
   PolarAxes polar;
   double legend_y = 0;                            // baseline of the slice legend's first line
   double map_cx = 0, map_cy = 0, map_radius = 0;  // theta_o = 90 at map_radius

@@ -106,6 +106,11 @@ absl::StatusOr<PlotData> ComputePlotData(const BrdfQuery& query, const proto::Ma
   if (absl::Status s = query.CheckIncident(in); !s.ok()) return s;
   const int bins = query.bins();
   if (bins == 0) return absl::FailedPreconditionError("the database has no wavelength bins");
+  if (request.polarization && !query.polarimetric()) {
+    return absl::InvalidArgumentError(
+        "--polarization: the database holds no Mueller matrices; run its plan with "
+        "--polarimetric (gonio run MATERIAL --polarimetric ...)");
+  }
   absl::StatusOr<std::vector<Xyz>> weights = XyzWeightsD65(BinsOf(sphere));
   if (!weights.ok()) return weights.status();
 
@@ -120,6 +125,29 @@ absl::StatusOr<PlotData> ComputePlotData(const BrdfQuery& query, const proto::Ma
   d.min_nm = sphere.min_nm();
   d.max_nm = sphere.max_nm();
   d.log_scale = request.log_scale;
+  d.polarization = request.polarization;
+  std::vector<double> mueller(16 * size_t(bins));
+  auto polarize = [&](double theta_o, double phi_o, Polarization* out) -> absl::Status {
+    if (!request.polarization) return absl::OkStatus();
+    if (absl::Status s = query.EvaluateMueller(storage::AnglesOf(in),
+                                               DirectionFromAngles(theta_o, phi_o), mueller.data());
+        !s.ok()) {
+      return s;
+    }
+    // The first column (natural light in), its bins weighted as the luminance's.
+    double s0 = 0, s1 = 0, s2 = 0;
+    for (int b = 0; b < bins; ++b) {
+      const double w = (*weights)[size_t(b)].y;
+      s0 += w * mueller[16 * size_t(b)];
+      s1 += w * mueller[16 * size_t(b) + 4];
+      s2 += w * mueller[16 * size_t(b) + 8];
+    }
+    out->lit = s0 > 0;
+    out->dolp = out->lit ? std::min(1.0, std::hypot(s1, s2) / s0) : 0.0;
+    out->aop_deg = out->lit ? gonio::Degrees(0.5 * std::atan2(s2, s1)) : 0.0;
+    if (out->aop_deg <= -90) out->aop_deg += 180;
+    return absl::OkStatus();
+  };
 
   // Curves: the bins holding the requested wavelengths, or five spread over the spectrum.
   const double width = (d.max_nm - d.min_nm) / bins;
@@ -181,7 +209,10 @@ absl::StatusOr<PlotData> ComputePlotData(const BrdfQuery& query, const proto::Ma
     const Xyz xyz = XyzOf(*weights, p.value);
     p.luminance = xyz.y;
     p.colour = Chromatic(xyz);
-    if (angle == request.theta_deg) d.mirror = p;
+    if (angle == request.theta_deg) {
+      if (absl::Status s = polarize(p.theta_deg, p.phi_deg, &p.polar); !s.ok()) return s;
+      d.mirror = p;
+    }
     d.slice.push_back(std::move(p));
   }
 
@@ -287,6 +318,7 @@ absl::StatusOr<PlotData> ComputePlotData(const BrdfQuery& query, const proto::Ma
       phi = std::fmod(std::fmod(phi, 360.0) + 360.0, 360.0);
       c.phi_deg = phi;
       if (absl::Status s = fill(c.theta_deg, c.phi_deg, &c.value); !s.ok()) return s;
+      if (absl::Status s = polarize(c.theta_deg, c.phi_deg, &c.polar); !s.ok()) return s;
       const Xyz xyz = XyzOf(*weights, c.value);
       c.luminance = xyz.y;
       const Rgb lin = XyzToLinearSrgb(xyz);
@@ -302,6 +334,8 @@ absl::StatusOr<PlotData> ComputePlotData(const BrdfQuery& query, const proto::Ma
   d.map_scale = top > 0 ? 1.0 / top : highest > 0 ? 1.0 / highest : 1.0;
   double brightest = 0;
   for (const MapCell& c : d.map) brightest = std::max(brightest, c.luminance);
+  // --polarization: a cell as dark as the power map's black says nothing of polarization.
+  for (MapCell& c : d.map) c.polar.lit &= c.luminance > kPolarDark * brightest;
   d.mirror_peak = d.mirror.luminance > 1.5 * brightest;
   Xyz sum;
   for (MapCell& c : d.map) {
@@ -321,6 +355,35 @@ absl::StatusOr<PlotData> ComputePlotData(const BrdfQuery& query, const proto::Ma
     d.bar_max_luminance = y / d.map_scale;
   }
   return d;
+}
+
+Rgb DolpColour(const Polarization& p) {
+  if (!p.lit) return kNoLight;
+  const double g = std::clamp(p.dolp, 0.0, 1.0);
+  return {g, g, g};
+}
+
+Rgb AopColour(const Polarization& p) {
+  if (!p.lit) return kNoLight;
+  if (p.dolp < kAopMinDolp) return {0.5, 0.5, 0.5};
+  // HSV at S = V = 1, hue 2 aop in degrees (a polarization angle is defined modulo 180).
+  double h = std::fmod(2 * p.aop_deg + 360.0, 360.0) / 60.0;
+  const int k = int(h) % 6;
+  const double f = h - std::floor(h);
+  switch (k) {
+    case 0:
+      return {1, f, 0};
+    case 1:
+      return {1 - f, 1, 0};
+    case 2:
+      return {0, 1, f};
+    case 3:
+      return {0, 1 - f, 1};
+    case 4:
+      return {f, 0, 1};
+    default:
+      return {1, 0, 1 - f};
+  }
 }
 
 }  // namespace gonio::client::plot

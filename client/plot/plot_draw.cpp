@@ -511,43 +511,43 @@ void DrawAlbedo(Painter& p, const PlotData& d, const Rect& R) {
 // ---------------------------------------------------------------------------------------------
 // (c) The hemisphere map.
 
-void DrawMap(Painter& p, const PlotData& d, const PlotLayout& L) {
+// The map's cells in a disc of radius r at (cx, cy), each in colour_of(cell), black between.
+template <typename F>
+void DrawDisc(Painter& p, const PlotData& d, double cx, double cy, double r, const F& colour_of) {
+  cairo_t* cr = p.cr();
+  const int n = d.map_grid;
+  if (n <= 0) return;
+  cairo_surface_t* img = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, n, n);
+  cairo_surface_flush(img);
+  unsigned char* data = cairo_image_surface_get_data(img);
+  const int stride = cairo_image_surface_get_stride(img);
+  for (int j = 0; j < n; ++j) std::fill(data + j * stride, data + j * stride + 4 * n, 0);
+  auto byte = [](double v) { return uint32_t(std::lround(std::clamp(v, 0.0, 1.0) * 255)); };
+  for (const MapCell& c : d.map) {
+    const Rgb col = colour_of(c);
+    auto* px = reinterpret_cast<uint32_t*>(data + c.j * stride) + c.i;
+    *px = 0xFF000000u | byte(col.r) << 16 | byte(col.g) << 8 | byte(col.b);
+  }
+  cairo_surface_mark_dirty(img);
+  cairo_save(cr);
+  cairo_new_path(cr);
+  cairo_arc(cr, cx, cy, r, 0, 2 * kPi);
+  cairo_clip(cr);
+  p.Colour(0, 0, 0);
+  cairo_paint(cr);
+  cairo_translate(cr, cx - r, cy - r);
+  cairo_scale(cr, 2 * r / n, 2 * r / n);
+  cairo_set_source_surface(cr, img, 0, 0);
+  cairo_pattern_set_filter(cairo_get_source(cr), CAIRO_FILTER_NEAREST);
+  cairo_paint(cr);
+  cairo_restore(cr);
+  cairo_surface_destroy(img);
+}
+
+// Rings at 30 and 60 degrees, spokes every 90 degrees of phi, labelled with phi_o; the rim.
+void DrawDiscGrid(Painter& p, const PlotData& d, double cx, double cy, double r) {
   cairo_t* cr = p.cr();
   const double s = p.s();
-  const Rect& R = L.map_panel;
-  const double cx = L.map_cx, cy = L.map_cy, r = L.map_radius;
-  p.Colour(0.1, 0.1, 0.1);
-  p.Font(14, true);
-  p.Text("(c) BRDF over the hemisphere, true colour", R.x, R.y + 14 * s);
-
-  const int n = d.map_grid;
-  if (n > 0) {
-    cairo_surface_t* img = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, n, n);
-    cairo_surface_flush(img);
-    unsigned char* data = cairo_image_surface_get_data(img);
-    const int stride = cairo_image_surface_get_stride(img);
-    for (int j = 0; j < n; ++j) std::fill(data + j * stride, data + j * stride + 4 * n, 0);
-    auto byte = [](double v) { return uint32_t(std::lround(std::clamp(v, 0.0, 1.0) * 255)); };
-    for (const MapCell& c : d.map) {
-      auto* px = reinterpret_cast<uint32_t*>(data + c.j * stride) + c.i;
-      *px = 0xFF000000u | byte(c.colour.r) << 16 | byte(c.colour.g) << 8 | byte(c.colour.b);
-    }
-    cairo_surface_mark_dirty(img);
-    cairo_save(cr);
-    cairo_new_path(cr);
-    cairo_arc(cr, cx, cy, r, 0, 2 * kPi);
-    cairo_clip(cr);
-    p.Colour(0, 0, 0);
-    cairo_paint(cr);
-    cairo_translate(cr, cx - r, cy - r);
-    cairo_scale(cr, 2 * r / n, 2 * r / n);
-    cairo_set_source_surface(cr, img, 0, 0);
-    cairo_pattern_set_filter(cairo_get_source(cr), CAIRO_FILTER_NEAREST);
-    cairo_paint(cr);
-    cairo_restore(cr);
-    cairo_surface_destroy(img);
-  }
-  // Rings at 30 and 60 degrees, spokes every 90 degrees of phi, labelled with phi_o.
   p.Colour(0.6, 0.6, 0.6, 0.55);
   p.Line(0.7);
   for (double t : {30.0, 60.0}) {
@@ -575,6 +575,31 @@ void DrawMap(Painter& p, const PlotData& d, const PlotLayout& L) {
   p.Colour(0.85, 0.85, 0.85);
   p.Text("30\u00b0", cx + 2 * s, cy - r * 30 / 90 - 2 * s);
   p.Text("60\u00b0", cx + 2 * s, cy - r * 60 / 90 - 2 * s);
+}
+
+// A specular peak narrower than a cell: a dot in colour c with a grey outline.
+void MirrorDot(Painter& p, double x, double y, const Rgb& c) {
+  cairo_t* cr = p.cr();
+  p.Colour(c);
+  cairo_new_sub_path(cr);
+  cairo_arc(cr, x, y, 5 * p.s(), 0, 2 * kPi);
+  cairo_fill_preserve(cr);
+  p.Colour(0.6, 0.6, 0.6);
+  p.Line(1);
+  cairo_stroke(cr);
+}
+
+void DrawMap(Painter& p, const PlotData& d, const PlotLayout& L) {
+  cairo_t* cr = p.cr();
+  const double s = p.s();
+  const Rect& R = L.map_panel;
+  const double cx = L.map_cx, cy = L.map_cy, r = L.map_radius;
+  p.Colour(0.1, 0.1, 0.1);
+  p.Font(14, true);
+  p.Text("(c) BRDF over the hemisphere, true colour", R.x, R.y + 14 * s);
+
+  DrawDisc(p, d, cx, cy, r, [](const MapCell& c) { return c.colour; });
+  DrawDiscGrid(p, d, cx, cy, r);
   // The light's direction (left) and the mirror direction (right).
   const double ri = r * d.theta_deg / 90;
   p.Colour(kOrange[0], kOrange[1], kOrange[2]);
@@ -584,13 +609,7 @@ void DrawMap(Painter& p, const PlotData& d, const PlotLayout& L) {
   cairo_stroke(cr);
   if (d.mirror_peak) {
     // A peak narrower than a cell: a dot in its colour, with its value.
-    p.Colour(d.mirror.colour);
-    cairo_new_sub_path(cr);
-    cairo_arc(cr, cx + ri, cy, 5 * s, 0, 2 * kPi);
-    cairo_fill_preserve(cr);
-    p.Colour(0.6, 0.6, 0.6);
-    p.Line(1);
-    cairo_stroke(cr);
+    MirrorDot(p, cx + ri, cy, d.mirror.colour);
   } else {
     // Dark under light, dashed: visible on a black map and on a saturated one.
     p.Line(2.4);
@@ -666,6 +685,76 @@ void DrawMap(Painter& p, const PlotData& d, const PlotLayout& L) {
   p.Text("seen from above; radius \u221d \u03b8o, 90\u00b0 at the rim", R.x, notes_y + 15 * s);
 }
 
+// (d), (e) --polarization: DoLP and AoP of what leaves for unpolarized light, over the same
+// hemisphere as (c), each with its scale.
+void DrawPolarization(Painter& p, const PlotData& d, const PlotLayout& L) {
+  cairo_t* cr = p.cr();
+  const double s = p.s();
+  const Rect& R = L.polar_panel;
+  const double r = L.polar_radius, cy = L.polar_cy;
+  const double ri = r * d.theta_deg / 90;
+  struct Disc {
+    double cx;
+    const char* title;
+    Rgb (*colour)(const Polarization&);
+    const Rect* bar;
+  };
+  const Disc discs[2] = {
+      {L.dolp_cx, "(d) degree of linear polarization, unpolarized light", &DolpColour, &L.dolp_bar},
+      {L.aop_cx, "(e) angle of polarization (0\u00b0: s, \u00b190\u00b0: p)", &AopColour,
+       &L.aop_bar}};
+  for (int k = 0; k < 2; ++k) {
+    const Disc& disc = discs[k];
+    p.Colour(0.1, 0.1, 0.1);
+    p.Font(14, true);
+    p.Text(p.Fit(disc.title, R.w / 2 - 8 * s), disc.cx - r - 40 * s, R.y + 14 * s);
+    DrawDisc(p, d, disc.cx, cy, r, [&](const MapCell& c) { return disc.colour(c.polar); });
+    DrawDiscGrid(p, d, disc.cx, cy, r);
+    p.Colour(kOrange[0], kOrange[1], kOrange[2]);
+    p.Line(2);
+    cairo_new_sub_path(cr);
+    cairo_arc(cr, disc.cx - ri, cy, 5 * s, 0, 2 * kPi);
+    cairo_stroke(cr);
+    if (d.mirror_peak && d.mirror.polar.lit) {
+      MirrorDot(p, disc.cx + ri, cy, disc.colour(d.mirror.polar));
+    }
+    // The scale: vertical, 0 at the bottom.
+    const Rect& B = *disc.bar;
+    const int steps = 90;
+    for (int q = 0; q < steps; ++q) {
+      const double t = (q + 0.5) / steps;
+      Polarization pol;
+      pol.lit = true;
+      pol.dolp = k == 0 ? t : 1.0;
+      pol.aop_deg = -90 + 180 * t;
+      p.Colour(disc.colour(pol));
+      cairo_rectangle(cr, B.x, B.y + B.h - (q + 1) * B.h / steps, B.w, B.h / steps + 0.5);
+      cairo_fill(cr);
+    }
+    p.Colour(0.2, 0.2, 0.2);
+    p.Line(0.8);
+    cairo_rectangle(cr, B.x, B.y, B.w, B.h);
+    cairo_stroke(cr);
+    p.Font(10);
+    for (double frac : {0.0, 0.5, 1.0}) {
+      const double y = B.y + B.h - frac * B.h;
+      p.Segment(B.x + B.w, y, B.x + B.w + 4 * s, y);
+      p.Text(k == 0 ? Tick(frac) : absl::StrFormat("%g\u00b0", -90 + 180 * frac), B.x + B.w + 6 * s,
+             y, 0, true);
+    }
+    p.Text(k == 0 ? "DoLP" : "AoP", B.x + B.w / 2, B.y - 16 * s, 0.5);
+  }
+  p.Colour(kNoLight);
+  cairo_rectangle(cr, R.x, R.y + R.h - 12 * s, 10 * s, 10 * s);
+  cairo_fill(cr);
+  p.Colour(0.3, 0.3, 0.3);
+  p.Font(10);
+  p.Text(absl::StrFormat("no light; AoP grey where DoLP < %g. Stokes frames s/p of the plane "
+                         "holding the normal and the exit; bins weighted by CIE Y (D65)",
+                         kAopMinDolp),
+         R.x + 16 * s, R.y + R.h - 3 * s);
+}
+
 void DrawTitle(Painter& p, const PlotData& d, const Rect& T) {
   const double s = p.s();
   p.Colour(0.05, 0.05, 0.05);
@@ -682,14 +771,14 @@ void DrawTitle(Painter& p, const PlotData& d, const Rect& T) {
 }
 
 void Draw(cairo_t* cr, const PlotData& d, const PlotLayout& L) {
-  const double s = std::min(L.width / 1200.0, L.height / 800.0);
-  Painter p(cr, s);
+  Painter p(cr, L.scale);
   cairo_set_source_rgb(cr, 1, 1, 1);
   cairo_paint(cr);
   DrawTitle(p, d, L.title);
   DrawSlice(p, d, L);
   DrawAlbedo(p, d, L.albedo_panel);
   DrawMap(p, d, L);
+  if (d.polarization) DrawPolarization(p, d, L);
 }
 
 absl::Status CairoError(cairo_status_t status, const std::string& path) {
@@ -714,9 +803,31 @@ void PolarPoint(const PolarAxes& a, double angle_deg, double f, double* x, doubl
 }
 
 PlotLayout ComputeLayout(const PlotData& d, int width, int height) {
+  if (d.polarization) {
+    // The plot's panels in the top two thirds, (d) and (e) side by side in the band under them.
+    PlotData plain = d;
+    plain.polarization = false;
+    const int band = height / 3;
+    PlotLayout L = ComputeLayout(plain, width, height - band);
+    L.height = height;
+    const double s = L.scale, m = 16 * s;
+    L.polar_panel = {m, double(height - band), width - 2 * m, band - m};
+    const Rect& P = L.polar_panel;
+    const double head = 26 * s + 18 * s, foot = 18 * s;
+    L.polar_radius =
+        std::max(10.0, std::min((P.w / 2 - 150 * s) / 2, (P.h - head - foot - 10 * s) / 2));
+    L.polar_cy = P.y + head + L.polar_radius;
+    L.dolp_cx = P.x + 60 * s + L.polar_radius;
+    L.aop_cx = P.x + P.w / 2 + 60 * s + L.polar_radius;
+    const double bh = 1.5 * L.polar_radius;
+    L.dolp_bar = {L.dolp_cx + L.polar_radius + 62 * s, L.polar_cy - bh / 2, 14 * s, bh};
+    L.aop_bar = {L.aop_cx + L.polar_radius + 62 * s, L.polar_cy - bh / 2, 14 * s, bh};
+    return L;
+  }
   PlotLayout L;
   L.width = width, L.height = height;
   const double s = std::min(width / 1200.0, height / 800.0);
+  L.scale = s;
   const double m = 16 * s;
   L.title = {m, m, width - 2 * m, 58 * s};
   const double top = m + 70 * s, bottom = height - m;
