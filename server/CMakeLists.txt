@@ -2,6 +2,7 @@ add_library(gonio_server
   sqlite_db.cpp
   job_store.cpp
   job_finish.cpp
+  job_rounds.cpp
   job_attempts.cpp
   job_detail.cpp
   job_listing.cpp

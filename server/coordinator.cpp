@@ -378,8 +378,8 @@ class WorkerServiceImpl final : public proto::WorkerService::Service {
   grpc::Status Complete(grpc::ServerContext*, const proto::CompleteRequest* req,
                         proto::CompleteResponse* resp) override {
     if (grpc::Status s = RequireId(req->worker_id(), "worker_id"); !s.ok()) return s;
-    absl::StatusOr<bool> accepted =
-        store_->CompleteTask(req->worker_id(), req->lease_id(), req->tree());
+    absl::StatusOr<bool> accepted = store_->CompleteTask(
+        req->worker_id(), req->lease_id(), req->tree(), req->has_piece() ? &req->piece() : nullptr);
     if (!accepted.ok()) return ToGrpc(accepted.status());
     resp->set_accepted(*accepted);
     return grpc::Status::OK;

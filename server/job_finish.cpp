@@ -91,7 +91,8 @@ absl::Status JobStore::MergeAndWrite(const std::string& job_id) {
     GONIO_ASSIGN_OR_RETURN(
         t, db_->Prepare("SELECT t.idx, t.state, r.result FROM tasks t LEFT JOIN task_results r "
                         "ON r.job_id = t.job_id AND r.idx = t.idx WHERE t.job_id = ? "
-                        "ORDER BY t.idx"));
+                        // A target-error direction's tree is its round-0 task's (job_rounds.cpp).
+                        "AND (t.direction IS NULL OR t.idx = t.direction) ORDER BY t.idx"));
     t.Bind(1, job_id);
     for (;;) {
       GONIO_ASSIGN_OR_RETURN(trow, t.Step());

@@ -113,7 +113,8 @@ absl::StatusOr<std::string> JobStore::DeleteJobLocked(const std::string& job_id)
     return absl::FailedPreconditionError(
         absl::StrCat("job ", job_id, " is being merged; try again in a moment"));
   }
-  for (const char* table : {"task_attempts", "task_results", "tasks", "job_owners"}) {
+  for (const char* table :
+       {"task_attempts", "task_results", "round_results", "tasks", "job_owners"}) {
     GONIO_ASSIGN_OR_RETURN(d,
                            db_->Prepare(absl::StrCat("DELETE FROM ", table, " WHERE job_id = ?")));
     d.Bind(1, job_id);

@@ -18,6 +18,7 @@
 #include "gonio/proto/plan.h"
 #include "gonio/proto/unknown_fields.h"
 #include "gonio/storage/brdf.h"
+#include "gonio/storage/rounds.h"
 #include "spdlog/spdlog.h"
 #include "sqlite_db.h"
 #include "status_macros.h"
@@ -71,6 +72,10 @@ CREATE TABLE IF NOT EXISTS tasks (
   leased_ms INTEGER,
   done_ms INTEGER,
   last_error TEXT NOT NULL DEFAULT '',
+  direction INTEGER,
+  round INTEGER NOT NULL DEFAULT 0,
+  first_ray INTEGER NOT NULL DEFAULT 0,
+  end_ray INTEGER NOT NULL DEFAULT 0,
   PRIMARY KEY (job_id, idx)
 );
 CREATE TABLE IF NOT EXISTS task_results (
@@ -79,6 +84,19 @@ CREATE TABLE IF NOT EXISTS task_results (
   result BLOB NOT NULL,
   PRIMARY KEY (job_id, idx)
 );
+-- Issue 31 item 2: the pieces of a target-error direction's rounds (server/job_rounds.cpp), each
+-- a task row of its own (direction, round, rays [first_ray, end_ray)), whose exits wait here until
+-- the direction is done; its capture tree then goes to task_results under idx = direction.
+CREATE TABLE IF NOT EXISTS round_results (
+  job_id TEXT NOT NULL REFERENCES jobs(id),
+  idx INTEGER NOT NULL,
+  direction INTEGER NOT NULL,
+  round INTEGER NOT NULL,
+  first_ray INTEGER NOT NULL,
+  result BLOB NOT NULL,
+  PRIMARY KEY (job_id, idx)
+);
+CREATE INDEX IF NOT EXISTS round_results_by_direction ON round_results(job_id, direction, first_ray);
 CREATE INDEX IF NOT EXISTS tasks_by_lease ON tasks(lease_id);
 CREATE INDEX IF NOT EXISTS tasks_by_state ON tasks(state, lease_expiry_ms);
 CREATE INDEX IF NOT EXISTS tasks_queue ON tasks(job_id, state, idx);
@@ -120,7 +138,7 @@ CREATE TABLE IF NOT EXISTS job_owners (
 );
 )sql";
 
-constexpr int kSchemaVersion = 4;
+constexpr int kSchemaVersion = 5;
 
 // A store written by schema version 1 (results in tasks.result, no counters) brought to 2.
 constexpr char kMigrateFrom1[] = R"sql(
@@ -153,6 +171,14 @@ INSERT INTO task_attempts (job_id, idx, attempt, lease_id, worker_id, worker_nam
 // Schema 3 brought to 4 (issue 29): the sweep a job belongs to.
 constexpr char kMigrateFrom3[] = R"sql(
 ALTER TABLE jobs ADD COLUMN sweep_id TEXT NOT NULL DEFAULT '';
+)sql";
+
+// Schema 4 brought to 5 (issue 31 item 2): tasks that are pieces of a target-error round.
+constexpr char kMigrateFrom4[] = R"sql(
+ALTER TABLE tasks ADD COLUMN direction INTEGER;
+ALTER TABLE tasks ADD COLUMN round INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE tasks ADD COLUMN first_ray INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE tasks ADD COLUMN end_ray INTEGER NOT NULL DEFAULT 0;
 )sql";
 
 // After any migration: the lease order (highest priority, then oldest job).
@@ -396,8 +422,9 @@ absl::Status JobStore::CreateSchema() {
   GONIO_RETURN_IF_ERROR(db_->Exec(kOwnersSchema));
   if (version == 1) GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom1));
   if (version == 1 || version == 2) GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom2));
-  if (version >= 1 && version <= 3) {
-    GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom3));
+  if (version >= 1 && version <= 3) GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom3));
+  if (version >= 1 && version <= 4) {
+    GONIO_RETURN_IF_ERROR(db_->Exec(kMigrateFrom4));
     spdlog::info("job store: migrated schema {} to {}", version, kSchemaVersion);
   }
   GONIO_RETURN_IF_ERROR(db_->Exec(kIndexes));
@@ -505,11 +532,20 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
         .Bind(8, int64_t(priority))
         .Bind(9, sweep_id);
     GONIO_RETURN_IF_ERROR(job.Run());
-    GONIO_ASSIGN_OR_RETURN(task, db_->Prepare("INSERT INTO tasks (job_id, idx, theta_deg, phi_deg, "
-                                              "state) VALUES (?, ?, ?, ?, 'QUEUED')"));
+    // With rounds as tasks (issue 31 item 2), task i is round 0 of direction i (job_rounds.cpp).
+    const bool rounds = storage::RoundsAsTasks(plan);
+    const storage::RayRange first = storage::RoundPieces(plan, 0).front();
+    GONIO_ASSIGN_OR_RETURN(
+        task, db_->Prepare("INSERT INTO tasks (job_id, idx, theta_deg, phi_deg, state, direction, "
+                           "round, first_ray, end_ray) VALUES (?, ?, ?, ?, 'QUEUED', ?, 0, ?, ?)"));
     for (size_t i = 0; i < dirs.size(); ++i) {
       task.Reset();
       task.Bind(1, id).Bind(2, int64_t(i)).Bind(3, dirs[i].theta_deg()).Bind(4, dirs[i].phi_deg());
+      if (rounds) {
+        task.Bind(5, int64_t(i)).Bind(6, int64_t(first.first_ray)).Bind(7, int64_t(first.end_ray));
+      } else {
+        task.BindNull(5).Bind(6, int64_t(0)).Bind(7, int64_t(0));
+      }
       GONIO_RETURN_IF_ERROR(task.Run());
     }
     GONIO_ASSIGN_OR_RETURN(own,
@@ -820,7 +856,8 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
                          "tasks_total > tasks_done + tasks_leased "
                          "ORDER BY priority DESC, created_ms, rowid"));
     GONIO_ASSIGN_OR_RETURN(
-        tq, db_->Prepare("SELECT job_id, idx, theta_deg, phi_deg FROM tasks "
+        tq, db_->Prepare("SELECT job_id, idx, theta_deg, phi_deg, IFNULL(direction, idx), "
+                         "first_ray, end_ray FROM tasks "
                          "WHERE job_id = ? AND state = 'QUEUED' ORDER BY idx LIMIT 1"));
     for (;;) {
       GONIO_ASSIGN_OR_RETURN(jrow, jq.Step());
@@ -842,9 +879,13 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
     Statement& q = *found;
     proto::Task t;
     t.set_job_id(q.Text(0));
-    t.set_task_index(static_cast<uint32_t>(q.Int(1)));
+    // A piece of a round (issue 31) traces its direction's rays: the direction is its task index.
+    const int64_t idx = q.Int(1);
+    t.set_task_index(static_cast<uint32_t>(q.Int(4)));
     t.mutable_incident()->set_theta_deg(q.Double(2));
     t.mutable_incident()->set_phi_deg(q.Double(3));
+    t.set_first_ray(static_cast<uint64_t>(q.Int(5)));
+    t.set_end_ray(static_cast<uint64_t>(q.Int(6)));
     found.reset();
     // Material and plan are copied into the task after the lock is released.
     GONIO_ASSIGN_OR_RETURN(got, SpecLocked(t.job_id()));
@@ -859,7 +900,7 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
         .Bind(3, now + int64_t(std::llround(options_.lease_seconds * 1000)))
         .Bind(4, now)
         .Bind(5, t.job_id())
-        .Bind(6, int64_t(t.task_index()));
+        .Bind(6, idx);
     GONIO_RETURN_IF_ERROR(u.Run());
     GONIO_ASSIGN_OR_RETURN(
         j, db_->Prepare("UPDATE jobs SET tasks_leased = tasks_leased + 1, updated_ms = CASE WHEN "
@@ -867,8 +908,7 @@ absl::StatusOr<std::optional<proto::Task>> JobStore::LeaseTask(const std::string
                         "WHERE id = ?"));
     j.Bind(1, now).Bind(2, t.job_id());
     GONIO_RETURN_IF_ERROR(j.Run());
-    GONIO_RETURN_IF_ERROR(
-        StartAttemptLocked(t.job_id(), int(t.task_index()), t.lease_id(), worker_id, now));
+    GONIO_RETURN_IF_ERROR(StartAttemptLocked(t.job_id(), int(idx), t.lease_id(), worker_id, now));
     GONIO_RETURN_IF_ERROR(tx->Commit());
     task = std::move(t);
   }
@@ -907,13 +947,15 @@ absl::StatusOr<bool> JobStore::Heartbeat(const std::string& worker_id,
 
 absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
                                             const std::string& lease_id,
-                                            const proto::CaptureTree& tree) {
+                                            const proto::CaptureTree& tree,
+                                            const proto::RoundPiece* piece) {
   // Issue 27: the checks, the material and plan parsing and the tree's serialization ran under
   // the store's one lock, every completion waiting on every other. Now the lease is looked up
   // under the lock, checked and serialized without it, and recorded under it again only if the
   // lease is still the task's.
   std::string job_id;
   int idx = -1;
+  int64_t direction = -1, round = 0, first_ray = 0, end_ray = 0;
   std::shared_ptr<const JobSpec> spec;
   {
     std::lock_guard lock(mu_);
@@ -921,7 +963,8 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
     GONIO_ASSIGN_OR_RETURN(known, TouchWorkerLocked(worker_id, now));
     (void)known;
     GONIO_ASSIGN_OR_RETURN(
-        q, db_->Prepare("SELECT t.job_id, t.idx FROM tasks t JOIN jobs j ON j.id = t.job_id "
+        q, db_->Prepare("SELECT t.job_id, t.idx, IFNULL(t.direction, t.idx), t.round, "
+                        "t.first_ray, t.end_ray FROM tasks t JOIN jobs j ON j.id = t.job_id "
                         "WHERE t.lease_id = ? AND t.worker_id = ? AND t.state = 'LEASED' AND "
                         "j.state = 'RUNNING'"));
     q.Bind(1, lease_id).Bind(2, worker_id);
@@ -929,6 +972,10 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
     if (row) {
       job_id = q.Text(0);
       idx = static_cast<int>(q.Int(1));
+      direction = q.Int(2);
+      round = q.Int(3);
+      first_ray = q.Int(4);
+      end_ray = q.Int(5);
       GONIO_ASSIGN_OR_RETURN(got, SpecLocked(job_id));
       spec = std::move(got);
     }
@@ -941,14 +988,20 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
   // Issue 13, B2: a result is checked before it counts, so a forged or broken tree fails this
   // attempt (and names the worker) instead of the whole job at merge, or worse, being served.
   std::string bad;
-  if (tree.task_index() != static_cast<uint32_t>(idx)) {
+  if (end_ray > 0) {  // a piece of a round (issue 31): its exits, checked as they parse
+    bad = CheckPiece(*spec, uint32_t(direction), uint64_t(first_ray), uint64_t(end_ray), piece);
+  } else if (piece != nullptr) {
+    bad = absl::StrCat("result is a piece of a round, task ", idx, " is a whole task");
+  } else if (tree.task_index() != static_cast<uint32_t>(idx)) {
     bad = absl::StrCat("result is for task ", tree.task_index(), ", leased task ", idx);
   } else if (absl::Status s =
                  storage::CheckCaptureTree(spec->material, spec->plan, uint32_t(idx), tree);
              !s.ok()) {
     bad = std::string(s.message());
   }
-  const std::string result = bad.empty() ? tree.SerializeAsString() : std::string();
+  const std::string result = !bad.empty()  ? std::string()
+                             : end_ray > 0 ? piece->SerializeAsString()
+                                           : tree.SerializeAsString();
 
   int64_t remaining = -1;
   bool accepted = false;
@@ -989,11 +1042,24 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
                           "WHERE job_id = ? AND idx = ?"));
       u.Bind(1, now).Bind(2, job_id).Bind(3, int64_t(idx));
       GONIO_RETURN_IF_ERROR(u.Run());
-      GONIO_ASSIGN_OR_RETURN(
-          r, db_->Prepare(
-                 "INSERT OR REPLACE INTO task_results (job_id, idx, result) VALUES (?, ?, ?)"));
-      r.Bind(1, job_id).Bind(2, int64_t(idx)).BindBlob(3, result);
-      GONIO_RETURN_IF_ERROR(r.Run());
+      if (end_ray > 0) {
+        GONIO_ASSIGN_OR_RETURN(
+            r, db_->Prepare("INSERT OR REPLACE INTO round_results (job_id, idx, direction, round, "
+                            "first_ray, result) VALUES (?, ?, ?, ?, ?, ?)"));
+        r.Bind(1, job_id)
+            .Bind(2, int64_t(idx))
+            .Bind(3, direction)
+            .Bind(4, round)
+            .Bind(5, first_ray)
+            .BindBlob(6, result);
+        GONIO_RETURN_IF_ERROR(r.Run());
+      } else {
+        GONIO_ASSIGN_OR_RETURN(
+            r, db_->Prepare(
+                   "INSERT OR REPLACE INTO task_results (job_id, idx, result) VALUES (?, ?, ?)"));
+        r.Bind(1, job_id).Bind(2, int64_t(idx)).BindBlob(3, result);
+        GONIO_RETURN_IF_ERROR(r.Run());
+      }
       GONIO_ASSIGN_OR_RETURN(
           w, db_->Prepare("UPDATE workers SET tasks_completed = tasks_completed + 1 WHERE id = ?"));
       w.Bind(1, worker_id);
@@ -1004,6 +1070,12 @@ absl::StatusOr<bool> JobStore::CompleteTask(const std::string& worker_id,
                           "done_ms_total = done_ms_total + ? WHERE id = ?"));
       j.Bind(1, now).Bind(2, now - leased_ms).Bind(3, job_id);
       GONIO_RETURN_IF_ERROR(j.Run());
+      // The round's last piece: merge the direction's pieces and queue its next round, or keep
+      // its tree (job_rounds.cpp); in this transaction, so a restart finds one or the other.
+      if (end_ray > 0) {
+        GONIO_RETURN_IF_ERROR(
+            RoundPieceDoneLocked(job_id, *spec, uint32_t(direction), uint32_t(round), now));
+      }
       GONIO_ASSIGN_OR_RETURN(
           c, db_->Prepare("SELECT tasks_total - tasks_done FROM jobs WHERE id = ?"));
       c.Bind(1, job_id);

@@ -180,8 +180,16 @@ class JobStore {
   // with the worker's name; it never reaches the merge. The
   // completion of a job's last task merges and writes the job's database before returning; a
   // merge or write error fails the job, not the call.
+  //
+  // A task that is a piece of a target-error round (issue 31 item 2, server/job_rounds.cpp:
+  // Task.end_ray > 0) completes with `piece` instead (its tree is ignored); a piece that does not
+  // parse, or is for other rays, is refused like a bad tree. When a round's last piece lands, the
+  // direction's pieces are joined in ray order (storage::MergeRoundPieces), whatever order they
+  // arrived in, and either the next round's pieces are queued (tasks_total grows) or the
+  // direction's capture tree is kept as task `direction`'s result, in the same transaction.
   absl::StatusOr<bool> CompleteTask(const std::string& worker_id, const std::string& lease_id,
-                                    const proto::CaptureTree& tree);
+                                    const proto::CaptureTree& tree,
+                                    const proto::RoundPiece* piece = nullptr);
   // Ends the attempt with `reason`: re-queued, or the job FAILED with
   // "task I (theta T, phi P): reason" once the task has used max_task_attempts. A stale lease is
   // ignored.
@@ -248,6 +256,14 @@ class JobStore {
     proto::SamplingPlan plan;
   };
   absl::StatusOr<std::shared_ptr<const JobSpec>> SpecLocked(const std::string& job_id);
+
+  // Rounds as tasks (job_rounds.cpp). Why `piece` is no result of the piece task of `direction`
+  // for rays [first_ray, end_ray) (empty: it is).
+  static std::string CheckPiece(const JobSpec& spec, uint32_t direction, uint64_t first_ray,
+                                uint64_t end_ray, const proto::RoundPiece* piece);
+  // After a piece of (direction, round) is DONE: when it was the round's last, merge and decide.
+  absl::Status RoundPieceDoneLocked(const std::string& job_id, const JobSpec& spec,
+                                    uint32_t direction, uint32_t round, int64_t now);
 
   // Merges and writes a job whose tasks are all DONE; takes mu_ itself, not during the merge.
   void FinalizeJob(const std::string& job_id);

@@ -9,6 +9,7 @@ add_library(gonio_storage
   query.cpp
   query_index.cpp
   capture_error.cpp
+  rounds.cpp
   database.cpp)
 add_library(gonio::storage ALIAS gonio_storage)
 target_include_directories(gonio_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numeric>
 
+#include "gonio/storage/sphere.h"
+
 namespace gonio::storage {
 
 CaptureError EstimateCaptureError(
@@ -49,6 +51,33 @@ CaptureError EstimateCaptureError(
     ss += flux[i] * rel[i] * rel[i];
   }
   e.records = weight > 0.0 ? std::sqrt(ss / weight) : 0.0;
+
+  // The point values' error, per side: with g_c = ratio_c / omega_c a cell's flux density and
+  // w_c = omega_c / 2 pi the share of the hemisphere's directions that read it, the relative
+  // RMS of the point values' noise is sqrt(sum_c w_c Var(g_c)) / sum_c w_c g_c
+  //   = sqrt(2 pi sum_c variance_c / omega_c) / sum_c ratio_c.
+  for (int side = 0; side < 2; ++side) {
+    std::vector<double> ratio(nb, 0.0), noise(nb, 0.0);
+    for (const proto::CellRecord& r : records) {
+      if (int(r.transmitted()) != side) continue;
+      const double omega = CellSolidAngle(r.key());
+      if (!(omega > 0.0)) continue;
+      for (size_t b = 0; b < nb && int(b) < r.ratio_size(); ++b) {
+        ratio[b] += r.ratio(int(b));
+        if (int(b) < r.variance_size()) noise[b] += r.variance(int(b)) / omega;
+      }
+    }
+    const double side_top = nb ? *std::max_element(ratio.begin(), ratio.end()) : 0.0;
+    if (!(side_top > 0.0) || side_top < kErrorBinShare * top) continue;  // a dark side
+    double sum = 0.0;
+    int counted = 0;
+    for (size_t b = 0; b < nb; ++b) {
+      if (!(ratio[b] >= kErrorBinShare * side_top)) continue;
+      sum += 2.0 * M_PI * noise[b] / (ratio[b] * ratio[b]);
+      ++counted;
+    }
+    if (counted > 0) e.points = std::max(e.points, std::sqrt(sum / counted));
+  }
   return e;
 }
 

@@ -22,6 +22,7 @@
 #include "gonio/proto/plan.h"
 #include "gonio/storage/capture_error.h"
 #include "gonio/storage/capture_tree.h"
+#include "gonio/storage/rounds.h"
 #include "gonio/storage/vec3.h"
 #include "gonio/worker/coherence.h"
 #include "ray_tree.h"
@@ -166,19 +167,10 @@ bool MoreRays(const storage::ExitSamples& samples, const proto::SamplingPlan& pl
   return true;
 }
 
-void AddInto(std::vector<double>& total, const std::vector<double>& part) {
-  for (size_t b = 0; b < total.size(); ++b) total[b] += part[b];
-}
-
-}  // namespace
-
-absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
-                                             const proto::SamplingPlan& plan_in,
-                                             uint32_t task_index, const proto::Direction& incident,
-                                             const TraceOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
+// What TraceTask and TracePiece refuse before tracing (`plan` after proto::WithDefaults).
+absl::Status ValidateInputs(const proto::Material& material, const proto::SamplingPlan& plan,
+                            const proto::Direction& incident) {
   if (absl::Status s = proto::ValidateMaterial(material); !s.ok()) return s;
-  const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
   if (absl::Status s = proto::ValidatePlan(plan); !s.ok()) return s;
   if (absl::Status s = proto::ValidateMaterialOver(material, plan.min_nm(), plan.max_nm());
       !s.ok()) {
@@ -189,8 +181,118 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
         "plan.platelet_trees: face hits traced as ray trees take one index per film; with "
         "indices that vary or absorb (refractive_index) only the closed form is traced");
   }
+  return ValidateIncident(incident);
+}
 
-  if (absl::Status s = ValidateIncident(incident); !s.ok()) return s;
+void AddInto(std::vector<double>& total, const std::vector<double>& part) {
+  for (size_t b = 0; b < total.size(); ++b) total[b] += part[b];
+}
+
+void AddEnergy(const ChunkResult& r, proto::EnergyBalance* e) {
+  for (double v : r.reflected) e->add_reflected(v);
+  for (double v : r.transmitted) e->add_transmitted(v);
+  for (double v : r.absorbed) e->add_absorbed(v);
+  for (double v : r.cut_off) e->add_cut_off(v);
+  for (double v : r.lost) e->add_lost(v);
+}
+
+}  // namespace
+
+absl::StatusOr<proto::RoundPiece> TracePiece(const proto::Material& material,
+                                             const proto::SamplingPlan& plan_in,
+                                             uint32_t task_index, const proto::Direction& incident,
+                                             uint64_t first_ray, uint64_t end_ray,
+                                             const TraceOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
+  if (absl::Status s = ValidateInputs(material, plan, incident); !s.ok()) return s;
+  if (!storage::RoundsAsTasks(plan)) {
+    return absl::InvalidArgumentError(
+        "plan.target_error: a piece of a round needs a target error on a plain plan");
+  }
+  if (first_ray % kChunkRays != 0 || end_ray % kChunkRays != 0 || end_ray <= first_ray ||
+      end_ray > proto::TargetErrorRays(plan, proto::kTargetErrorMaxDoublings)) {
+    return absl::InvalidArgumentError(absl::StrCat("task.first_ray, end_ray: [", first_ray, ", ",
+                                                   end_ray, ") is no piece of whole chunks of ",
+                                                   kChunkRays, " rays within the plan's rounds"));
+  }
+  absl::StatusOr<std::shared_ptr<const SampleGeometry>> geometry = GeometryFor(material);
+  if (!geometry.ok()) return geometry.status();
+  const Task task = MakeTask(geometry->get(), material, plan, task_index, incident);
+  const int threads = options.threads > 0 ? options.threads : tbb::info::default_concurrency();
+  tbb::task_arena arena(threads);
+  const uint64_t wave = static_cast<uint64_t>(threads) * 4;
+
+  proto::RoundPiece piece;
+  piece.set_task_index(task_index);
+  piece.set_first_ray(first_ray);
+  piece.set_end_ray(end_ray);
+  ChunkResult total;
+  total.Reset(task.bins);
+  if (task.translation_invariant && options.reuse_flat_trees && first_ray == 0) {
+    // As TraceTask: one tree standing for every ray; its energy as one entry, the sums of the
+    // chunks in order (the coordinator adds it to zero: the same bits).
+    ChunkResult one;
+    one.Reset(task.bins);
+    RayTreeTracer tracer(task, &one);
+    tracer.TraceIncident(0);
+    bool replayed = false;
+    try {
+      replayed = Replay(one, end_ray, task.bins, &total, options.progress);
+    } catch (const std::exception& e) {
+      return absl::ResourceExhaustedError(absl::StrCat("task ", task_index, ": ", e.what()));
+    }
+    if (!replayed || (options.progress && !options.progress(1.0))) {
+      return absl::CancelledError(absl::StrCat("task ", task_index, ": cancelled"));
+    }
+    AddEnergy(total, piece.add_chunk_energy());
+  } else {
+    const uint64_t begin = first_ray / kChunkRays, chunks = end_ray / kChunkRays;
+    std::vector<ChunkResult> results;
+    for (uint64_t first = begin; first < chunks; first += wave) {
+      const uint64_t last = std::min(chunks, first + wave);
+      results.assign(last - first, ChunkResult());
+      try {
+        arena.execute([&] {
+          tbb::parallel_for(tbb::blocked_range<uint64_t>(first, last, 1),
+                            [&](const tbb::blocked_range<uint64_t>& range) {
+                              for (uint64_t c = range.begin(); c != range.end(); ++c) {
+                                TraceChunk(task, c, end_ray, &results[c - first]);
+                              }
+                            });
+        });
+      } catch (const std::exception& e) {
+        return absl::ResourceExhaustedError(absl::StrCat("task ", task_index, ": ", e.what()));
+      }
+      for (const ChunkResult& r : results) {  // chunk order: deterministic
+        total.samples.Append(r.samples);
+        AddEnergy(r, piece.add_chunk_energy());
+        total.segments += r.segments;
+      }
+      results.clear();
+      if (options.progress &&
+          !options.progress(double((last - begin) * kChunkRays) / double(end_ray - first_ray))) {
+        return absl::CancelledError(absl::StrCat("task ", task_index, ": cancelled"));
+      }
+    }
+  }
+  if (absl::Status s = (*geometry)->status(); !s.ok()) return s;
+  absl::StatusOr<std::string> exits = storage::PackExits(total.samples);
+  if (!exits.ok()) return exits.status();
+  piece.set_exits(*std::move(exits));
+  piece.set_segments(total.segments);
+  piece.set_trace_seconds(
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  return piece;
+}
+
+absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
+                                             const proto::SamplingPlan& plan_in,
+                                             uint32_t task_index, const proto::Direction& incident,
+                                             const TraceOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
+  if (absl::Status s = ValidateInputs(material, plan, incident); !s.ok()) return s;
 
   absl::StatusOr<std::shared_ptr<const SampleGeometry>> geometry = GeometryFor(material);
   if (!geometry.ok()) return geometry.status();

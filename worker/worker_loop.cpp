@@ -207,9 +207,17 @@ class Worker {
   }
 
   void RunTask(const proto::Task& task) {
-    spdlog::info("task {}/{} (theta {}, phi {}): {} rays", task.job_id(), task.task_index(),
-                 task.incident().theta_deg(), task.incident().phi_deg(), task.plan().rays());
-    absl::StatusOr<proto::CaptureTree> tree;
+    if (task.end_ray() > 0) {
+      spdlog::info("task {}/{} (theta {}, phi {}): rays {} to {} of its rounds", task.job_id(),
+                   task.task_index(), task.incident().theta_deg(), task.incident().phi_deg(),
+                   task.first_ray(), task.end_ray());
+    } else {
+      spdlog::info("task {}/{} (theta {}, phi {}): {} rays", task.job_id(), task.task_index(),
+                   task.incident().theta_deg(), task.incident().phi_deg(), task.plan().rays());
+    }
+    // A piece of a target-error round (issue 31 item 2) comes back as a RoundPiece, in a
+    // CaptureTree's place; either way the request's result.
+    absl::StatusOr<proto::CompleteRequest> tree;
     bool abandoned = false;
     bool keeper_alive = true;
     {
@@ -223,13 +231,28 @@ class Worker {
         }
         return true;
       };
-      tree = TraceTask(task.material(), task.plan(), task.task_index(), task.incident(), trace);
+      tree = [&]() -> absl::StatusOr<proto::CompleteRequest> {
+        proto::CompleteRequest req;
+        if (task.end_ray() > 0) {
+          absl::StatusOr<proto::RoundPiece> piece =
+              TracePiece(task.material(), task.plan(), task.task_index(), task.incident(),
+                         task.first_ray(), task.end_ray(), trace);
+          if (!piece.ok()) return piece.status();
+          *req.mutable_piece() = *std::move(piece);
+        } else {
+          absl::StatusOr<proto::CaptureTree> whole =
+              TraceTask(task.material(), task.plan(), task.task_index(), task.incident(), trace);
+          if (!whole.ok()) return whole.status();
+          *req.mutable_tree() = *std::move(whole);
+        }
+        return req;
+      }();
       keeper_alive = keeper.keep_going();
       abandoned = abandoned || !keeper_alive;
       if (!abandoned && tree.ok()) {
         // The keeper goes on heartbeating while the result is sent (and sent again), so the
         // lease stays alive however long the coordinator takes to answer (issue 13, B5).
-        Complete(task, *tree);
+        Complete(task, *std::move(tree));
         return;
       }
       keeper.Stop();
@@ -256,11 +279,10 @@ class Worker {
   // coordinator answers it: through an outage (UNAVAILABLE, DEADLINE_EXCEEDED) and a coordinator
   // draining on SIGTERM (CANCELLED); the coordinator gives live leases their downtime back, so
   // the result still counts when it returns. Stopping ourselves, we keep trying for a few seconds.
-  void Complete(const proto::Task& task, const proto::CaptureTree& tree) {
-    proto::CompleteRequest req;
+  void Complete(const proto::Task& task, proto::CompleteRequest req) {
     req.set_worker_id(worker_id_);
     req.set_lease_id(task.lease_id());
-    *req.mutable_tree() = tree;
+    const proto::CaptureTree& tree = req.tree();
     std::optional<Clock::time_point> stop_by;
     for (;;) {
       if (stop_.load() && !stop_by) {
@@ -274,7 +296,8 @@ class Worker {
         Reachable();
         if (resp.accepted()) {
           spdlog::info("task {}/{} done: {} records, {:.2f} s", task.job_id(), task.task_index(),
-                       tree.records_size(), tree.trace_seconds());
+                       tree.records_size(),
+                       req.has_piece() ? req.piece().trace_seconds() : tree.trace_seconds());
         } else {
           spdlog::info("task {}/{}: completion not accepted (late, duplicate or invalid)",
                        task.job_id(), task.task_index());

@@ -443,6 +443,7 @@ absl::Status CmdInfo(const Options& o) {
                              .Number("error", err.worst())
                              .Number("albedo_error", err.albedo_worst)
                              .Number("records_error", err.records)
+                             .Number("points_error", err.points)
                              .Raw("energy", EnergyJson(s.energy()))
                              .str());
     }
@@ -493,9 +494,9 @@ absl::Status CmdInfo(const Options& o) {
         storage::EstimateCaptureError(s.records(), sphere.wavelength_nm_size());
     std::printf(
         "             (%g, %g)  %llu rays, %d records, error %.3g (albedo's worst bin %.3g, "
-        "records carrying half the flux %.3g)\n",
+        "point values %.3g; records carrying half the flux %.3g)\n",
         s.incident().theta_deg(), s.incident().phi_deg(), static_cast<unsigned long long>(s.rays()),
-        s.records_size(), err.worst(), err.albedo_worst, err.records);
+        s.records_size(), err.worst(), err.albedo_worst, err.points, err.records);
     const proto::EnergyBalance& e = s.energy();
     std::printf(
         "               energy, mean over bins: reflected %.6g, transmitted %.6g, "

@@ -115,3 +115,11 @@ add_dependencies(design_readings_bench gonio)
 add_test(NAME DesignReadingsBench.Short
          COMMAND design_readings_bench --rays 100 --grid 3 --max-local 4 --no-check)
 set_tests_properties(DesignReadingsBench.Short PROPERTIES LABELS integration TIMEOUT 600)
+# Full BRDF to a target (issue 31): `gonio run paint-rough-3 --theta 0,5,...,85 --target-error
+# 0.05` on two cores against a 10^6-ray reference at theta 30 (traced once, kept in the build tree):
+# wall time and relative RMS over 45 directions, with their ratios to 15 s and 0.06.
+#   cmake --build BUILD --target target_error_bench gonio && BUILD/bin/target_error_bench [--runs 3]
+add_executable(target_error_bench target_error_bench.cpp)
+target_link_libraries(target_error_bench PRIVATE gonio::storage gonio::proto gonio::warnings)
+target_compile_definitions(target_error_bench PRIVATE GONIO_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(target_error_bench gonio)

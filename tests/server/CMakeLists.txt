@@ -113,3 +113,8 @@ gonio_test(outage_test LABEL fault
   SOURCES outage_test.cpp
   LIBS gonio_test_common)
 add_dependencies(outage_test gonio gonio-coordinator gonio-worker)
+# Issue 31 item 2: a target-error job's rounds as tasks, on real processes (127.0.0.1).
+gonio_test(rounds_test LABEL integration
+  SOURCES rounds_test.cpp
+  LIBS gonio_test_common)
+add_dependencies(rounds_test gonio-coordinator gonio-worker gonio)

@@ -12,6 +12,8 @@
 
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/plan.h"
+#include "gonio/storage/rounds.h"
+#include "gonio/storage/sphere.h"
 #include "gonio/worker/tracer.h"
 
 namespace gonio::storage {
@@ -19,6 +21,7 @@ namespace {
 
 proto::CellRecord Record(std::vector<double> ratio, std::vector<double> variance) {
   proto::CellRecord r;
+  r.set_key(ChildKey(RootKey(0), 0));
   for (double v : ratio) r.add_ratio(v);
   for (double v : variance) r.add_variance(v);
   return r;
@@ -38,7 +41,13 @@ TEST(CaptureError, ClosedFormOnRecordsByHand) {
   // Half the flux is in the first record alone: its sqrt(mean variance) / mean ratio.
   const double f = (0.2 + 0.1 + 1e-5) / 3, v = (4e-4 + 1e-4 + 1e-8) / 3;
   EXPECT_NEAR(e.records, std::sqrt(v) / f, 1e-12);
-  EXPECT_DOUBLE_EQ(e.worst(), std::max(e.albedo_worst, e.records));
+  // The point values: sqrt(2 pi sum_c variance_c / omega_c) / sum_c ratio_c per bin (bins 0 and
+  // 1; bin 2 below kErrorBinShare), RMS over them. Both records are the first level-1 cell.
+  const double omega = CellSolidAngle(records[0].key());
+  const double p0 = std::sqrt(2 * M_PI * 5e-4 / omega) / 0.3,
+               p1 = std::sqrt(2 * M_PI * 1.25e-4 / omega) / 0.15;
+  EXPECT_NEAR(e.points, std::sqrt((p0 * p0 + p1 * p1) / 2), 1e-12);
+  EXPECT_DOUBLE_EQ(e.worst(), std::max(e.albedo_worst, e.points));
 }
 
 proto::Material Paint() {
@@ -89,15 +98,45 @@ TEST(CaptureError, TargetErrorStopsAtTheFirstRoundBelowIt) {
               reached);
   EXPECT_LE(reached, 0.06);
   EXPECT_GT(t->rays(), 1024u);
-  // The round before it had not reached the target; the tree is a plan of its rays, exactly.
-  proto::SamplingPlan before, exact;
-  before.set_rays(t->rays() / 2);
-  exact.set_rays(t->rays());
-  absl::StatusOr<proto::CaptureTree> b = Trace(m, before), x = Trace(m, exact);
-  ASSERT_TRUE(b.ok()) << b.status();
-  ASSERT_TRUE(x.ok()) << x.status();
-  EXPECT_GT(EstimateCaptureError(b->records(), 20).worst(), 0.06);
-  EXPECT_TRUE(x->SerializeAsString() == t->SerializeAsString());
+  // The rounds as the coordinator runs them (issue 31 item 2): pieces traced apart
+  // (worker::TracePiece), joined in ray order (storage::MergeRoundPieces). The round before the
+  // last had not reached the target; the last gives the task's tree byte for byte.
+  proto::SamplingPlan plan = p;
+  plan.add_theta_deg(30);
+  plan.set_wavelengths(20);
+  plan = proto::WithDefaults(plan);
+  const proto::Direction in = proto::IncidentDirections(plan).at(0);
+  worker::TraceOptions o;
+  o.threads = 2;
+  std::vector<proto::RoundPiece> pieces;
+  bool done = false;
+  for (uint32_t round = 0; !done && round <= proto::kTargetErrorMaxDoublings; ++round) {
+    for (const RayRange& r : RoundPieces(plan, round)) {
+      absl::StatusOr<proto::RoundPiece> piece =
+          worker::TracePiece(m, plan, 0, in, r.first_ray, r.end_ray, o);
+      ASSERT_TRUE(piece.ok()) << piece.status();
+      pieces.push_back(*std::move(piece));
+    }
+    absl::StatusOr<RoundMerge> merged = MergeRoundPieces(m, plan, 0, in, round, pieces);
+    ASSERT_TRUE(merged.ok()) << merged.status();
+    std::printf("round %u: %llu rays in %zu pieces, error %.4f\n", round,
+                static_cast<unsigned long long>(merged->tree.rays()), pieces.size(), merged->error);
+    if (merged->tree.rays() < t->rays()) {
+      EXPECT_TRUE(merged->more);
+      EXPECT_GT(merged->error, 0.06);
+      continue;
+    }
+    done = true;
+    EXPECT_FALSE(merged->more);
+    merged->tree.clear_trace_seconds();
+    EXPECT_TRUE(merged->tree.SerializeAsString() == t->SerializeAsString());
+  }
+  EXPECT_TRUE(done);
+  // Pieces out of ray order are refused, not merged in arrival order.
+  if (pieces.size() >= 3) {
+    std::swap(pieces[1], pieces[2]);
+    EXPECT_FALSE(MergeRoundPieces(m, plan, 0, in, 2, {pieces[0], pieces[1], pieces[2]}).ok());
+  }
   // The same seed and target: the same bytes; a target already met: the first round only.
   absl::StatusOr<proto::CaptureTree> again = Trace(m, p);
   ASSERT_TRUE(again.ok()) << again.status();

@@ -23,7 +23,14 @@ struct CaptureError {
   // half the total): the RMS over them, weighted by their flux, of each one's relative standard
   // error, sqrt(mean_b variance_b) / mean_b ratio_b.
   double records = 0.0;
-  double worst() const { return albedo_worst > records ? albedo_worst : records; }
+  // The noise of the BRDF's point values over the hemisphere (issue 31: what a relative RMS over
+  // directions measures), per side holding at least kErrorBinShare of the albedo: per bin,
+  // sqrt(2 pi sum_c variance_c / omega_c) / sum_c ratio_c (omega_c the cell's solid angle: the
+  // cells' flux densities read by directions spread evenly over a hemisphere), the RMS over the
+  // bins holding kErrorBinShare of the side's brightest; the larger side's.
+  double points = 0.0;
+  // What --target-error stops on: the albedo's worst bin or the point values, the larger.
+  double worst() const { return albedo_worst > points ? albedo_worst : points; }
 };
 inline constexpr double kErrorBinShare = 0.01;
 

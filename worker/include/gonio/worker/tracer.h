@@ -10,6 +10,7 @@
 #include "gonio/capture.pb.h"
 #include "gonio/material.pb.h"
 #include "gonio/sampling.pb.h"
+#include "gonio/service.pb.h"
 
 namespace gonio::worker {
 
@@ -69,6 +70,17 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
                                              const proto::SamplingPlan& plan, uint32_t task_index,
                                              const proto::Direction& incident,
                                              const TraceOptions& options = {});
+
+// One piece of a round of a target-error plan (issue 31 item 2; storage::RoundsAsTasks): rays
+// [first_ray, end_ray) of task `task_index`, whole chunks, each ray as TraceTask traces it, and
+// their exits packed (storage::PackExits) with each chunk's energy sums, for the coordinator to
+// join to the direction's other pieces (storage::MergeRoundPieces). A range that is not whole
+// chunks within the plan's rounds, or a plan without a target error (or polarimetric), is
+// INVALID_ARGUMENT; otherwise as TraceTask.
+absl::StatusOr<proto::RoundPiece> TracePiece(const proto::Material& material,
+                                             const proto::SamplingPlan& plan, uint32_t task_index,
+                                             const proto::Direction& incident, uint64_t first_ray,
+                                             uint64_t end_ray, const TraceOptions& options = {});
 
 }  // namespace gonio::worker
 
