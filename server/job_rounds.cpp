@@ -75,7 +75,7 @@ absl::Status JobStore::RoundPieceDoneLocked(const std::string& job_id, const Job
   incident.set_phi_deg(d.Double(1));
 
   absl::StatusOr<storage::RoundMerge> merged =
-      storage::MergeRoundPieces(spec.material, spec.plan, direction, incident, round, pieces);
+      storage::MergeRoundPieces(spec.material, spec.plan, direction, incident, pieces);
   absl::Status checked =
       merged.ok() ? storage::CheckCaptureTree(spec.material, spec.plan, direction, merged->tree)
                   : merged.status();
@@ -86,10 +86,11 @@ absl::Status JobStore::RoundPieceDoneLocked(const std::string& job_id, const Job
                      incident.phi_deg(), "): round ", round, ": ", checked.message()),
         now);
   }
-  spdlog::info("round done job={} task={} round={} rays={} error={:.4f} more={}", job_id, direction,
-               round, merged->tree.rays(), merged->error, merged->more);
-  if (merged->more) {
-    const std::vector<storage::RayRange> next = storage::RoundPieces(spec.plan, round + 1);
+  spdlog::info("round done job={} task={} round={} rays={} error={:.4f} next_rays={}", job_id,
+               direction, round, merged->tree.rays(), merged->error, merged->next_rays);
+  if (merged->next_rays > 0) {
+    const std::vector<storage::RayRange> next =
+        storage::RoundPieces(spec.plan, merged->tree.rays(), merged->next_rays);
     GONIO_ASSIGN_OR_RETURN(m, db_->Prepare("SELECT MAX(idx) FROM tasks WHERE job_id = ?"));
     m.Bind(1, job_id);
     GONIO_ASSIGN_OR_RETURN(mrow, m.Step());

@@ -534,7 +534,7 @@ absl::StatusOr<std::string> JobStore::SubmitJob(const proto::Material& material,
     GONIO_RETURN_IF_ERROR(job.Run());
     // With rounds as tasks (issue 31 item 2), task i is round 0 of direction i (job_rounds.cpp).
     const bool rounds = storage::RoundsAsTasks(plan);
-    const storage::RayRange first = storage::RoundPieces(plan, 0).front();
+    const storage::RayRange first{0, proto::TargetErrorRays(plan, 0)};
     GONIO_ASSIGN_OR_RETURN(
         task, db_->Prepare("INSERT INTO tasks (job_id, idx, theta_deg, phi_deg, state, direction, "
                            "round, first_ray, end_ray) VALUES (?, ?, ?, ?, 'QUEUED', ?, 0, ?, ?)"));

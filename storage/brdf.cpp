@@ -175,15 +175,14 @@ absl::Status CheckCaptureTree(const proto::SamplingPlan& plan_in, uint32_t task_
     return bad("incident", absl::StrCat(DirText(tree.incident()), " is not task ", task_index,
                                         "'s direction ", DirText(want)));
   }
-  if (plan.target_error() > 0) {  // issue 31: rounds, each doubling the last
-    bool round = false;
-    for (uint32_t k = 0; k <= proto::kTargetErrorMaxDoublings; ++k) {
-      round |= tree.rays() == proto::TargetErrorRays(plan, k);
-    }
-    if (!round) {
+  if (plan.target_error() > 0) {  // issue 31: rounds of whole kTargetErrorRoundRays
+    const uint64_t first = proto::TargetErrorRays(plan, 0),
+                   limit = proto::TargetErrorRays(plan, proto::kTargetErrorMaxDoublings);
+    if (tree.rays() < first || tree.rays() > limit ||
+        tree.rays() % proto::kTargetErrorRoundRays != 0) {
       return bad("rays", absl::StrCat(tree.rays(), " is no round of the plan's target error (",
-                                      proto::TargetErrorRays(plan, 0), " doubled at most ",
-                                      proto::kTargetErrorMaxDoublings, " times)"));
+                                      "a multiple of ", proto::kTargetErrorRoundRays, " from ",
+                                      first, " to ", limit, ")"));
     }
   } else if (tree.rays() != plan.rays()) {
     return bad("rays", absl::StrCat(tree.rays(), ", the plan traces ", plan.rays()));

@@ -90,7 +90,6 @@ class TreeBuilder {
         weight_(double(repeat_)),
         max_level_(std::min<uint32_t>(options.max_level, kMaxLevel)),
         min_rays_(options.min_rays),
-        max_child_error_(options.max_child_error),
         tolerance_(options.tolerance),
         local_tolerance_(options.local_factor * options.tolerance),
         raw_(options.significance >= 1),
@@ -181,7 +180,6 @@ class TreeBuilder {
     std::vector<double> q;     // bins: sum of squared powers over the node
     std::array<double, 4> mean_sum{};
     double mean_q = 0;
-    std::array<double, 4> child_mean_q{};  // mean_q per child (the noise floor's test)
     std::array<size_t, 4> count{};
   };
 
@@ -233,7 +231,6 @@ class TreeBuilder {
         sp.q = uniform->q;
         sp.mean_sum[c] = uniform->mean_sum;
         sp.mean_q = uniform->mean_q;
-        sp.child_mean_q[c] = uniform->mean_q;
         sp.count[c] = n;
         std::array<double, 4> child_omega;
         for (int k = 0; k < 4; ++k) child_omega[k] = Measure(key, k, child[k]);
@@ -258,7 +255,6 @@ class TreeBuilder {
         }
         sp.mean_sum[c] += weight_ * mean_[e];
         sp.mean_q += weight_ * mean_[e] * mean_[e];
-        sp.child_mean_q[c] += weight_ * mean_[e] * mean_[e];
       }
       std::array<double, 4> child_omega;
       for (int c = 0; c < 4; ++c) child_omega[c] = Measure(key, c, child[c]);
@@ -290,16 +286,6 @@ class TreeBuilder {
   bool ShouldSplit(const double* sum, const std::array<double, 4>& child_omega,
                    const Split& sp) const {
     if (tolerance_ < 0) return true;
-    // The noise floor (max_child_error, issue 31): no child that holds exits may be noisier
-    // than that, its relative standard error sqrt(Q_c) / S_c over wavelength-mean powers.
-    if (max_child_error_ > 0) {
-      for (int c = 0; c < 4; ++c) {
-        if (sp.count[c] > 0 &&
-            !(std::sqrt(sp.child_mean_q[c]) <= max_child_error_ * sp.mean_sum[c])) {
-          return false;
-        }
-      }
-    }
     const double omega = child_omega[0] + child_omega[1] + child_omega[2] + child_omega[3];
     if (!(omega > 0)) return false;
     // A child wholly beyond the horizon (measure 0) can hold no exits; it takes no part.
@@ -478,7 +464,6 @@ class TreeBuilder {
   const uint64_t repeat_;  // ExitSamples::repeat (at least 1)
   const double weight_;    // the same as a double: each exit's multiplicity in the sums
   const uint32_t max_level_, min_rays_;
-  const double max_child_error_;
   const double tolerance_;
   const double local_tolerance_;
   const bool raw_;  // significance >= 1: the paper's criterion without noise handling
@@ -538,8 +523,6 @@ SubdivisionOptions SubdivisionFromPlan(const proto::SamplingPlan& plan,
   if (plan.subdivision_significance() > 0 && std::isfinite(plan.subdivision_significance())) {
     o.significance = plan.subdivision_significance();
   }
-  // Issue 31: a target-error plan's cells are only as fine as their noise allows.
-  if (plan.target_error() > 0) o.max_child_error = plan.target_error();
   return o;
 }
 

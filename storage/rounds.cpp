@@ -1,5 +1,6 @@
 #include "gonio/storage/rounds.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -115,25 +116,35 @@ absl::StatusOr<ExitSamples> UnpackExits(std::string_view in, int bins, uint64_t 
   return s;
 }
 
-std::vector<RayRange> RoundPieces(const proto::SamplingPlan& plan, uint32_t round) {
+uint64_t NextRoundRays(const proto::SamplingPlan& plan, uint64_t rays, double error) {
+  const double target = plan.target_error();
+  const uint64_t limit = proto::TargetErrorRays(plan, proto::kTargetErrorMaxDoublings);
+  if (!(target > 0) || error <= target || rays >= limit) return 0;
+  const uint64_t unit = proto::kTargetErrorRoundRays;
+  const double ratio = std::isfinite(error) ? error / target : 2.0;
+  const double want = std::min(4.0 * double(rays), double(rays) * ratio * ratio * 1.1);
+  uint64_t next = (uint64_t(std::ceil(want / double(unit))) * unit);
+  next = std::max(next, rays + unit);
+  return std::min(next, limit);
+}
+
+std::vector<RayRange> RoundPieces(const proto::SamplingPlan& plan, uint64_t first_ray,
+                                  uint64_t end_ray) {
   const uint64_t step = proto::TargetErrorRays(plan, 0);
-  if (round == 0) return {RayRange{0, step}};
   std::vector<RayRange> out;
-  const uint64_t end = proto::TargetErrorRays(plan, round);
-  for (uint64_t r = proto::TargetErrorRays(plan, round - 1); r < end; r += step) {
-    out.push_back(RayRange{r, std::min(end, r + step)});
+  for (uint64_t r = first_ray; r < end_ray; r += step) {
+    out.push_back(RayRange{r, std::min(end_ray, r + step)});
   }
   return out;
 }
 
 absl::StatusOr<RoundMerge> MergeRoundPieces(const proto::Material& material,
                                             const proto::SamplingPlan& plan_in, uint32_t task_index,
-                                            const proto::Direction& incident, uint32_t round,
+                                            const proto::Direction& incident,
                                             const std::vector<proto::RoundPiece>& pieces) {
   const proto::SamplingPlan plan = proto::WithDefaults(plan_in);
   const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
   const int nb = static_cast<int>(bins.size());
-  const uint64_t rays = proto::TargetErrorRays(plan, round);
   ExitSamples samples;
   std::vector<double> sums[5];
   for (std::vector<double>& v : sums) v.assign(bins.size(), 0.0);
@@ -167,10 +178,8 @@ absl::StatusOr<RoundMerge> MergeRoundPieces(const proto::Material& material,
     segments += p.segments();
     seconds += p.trace_seconds();
   }
-  if (next != rays) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("pieces: rays end at ", next, ", round ", round, " ends at ", rays));
-  }
+  if (next == 0) return absl::InvalidArgumentError("pieces: none");
+  const uint64_t rays = next;
   RoundMerge m;
   proto::CaptureTree& tree = m.tree;
   tree.set_task_index(task_index);
@@ -193,7 +202,7 @@ absl::StatusOr<RoundMerge> MergeRoundPieces(const proto::Material& material,
   tree.set_segments(segments);
   tree.set_trace_seconds(seconds);
   m.error = EstimateCaptureError(tree.records(), nb).worst();
-  m.more = round < proto::kTargetErrorMaxDoublings && !(m.error <= plan.target_error());
+  m.next_rays = NextRoundRays(plan, rays, m.error);
   return m;
 }
 

@@ -151,19 +151,20 @@ storage::SubdivisionOptions SubdivisionOf(const proto::SamplingPlan& plan) {
 }
 
 // After a round of `*rays` (issue 31 item 2): false when the records of `samples` have reached
-// plan.target_error (storage::EstimateCaptureError) or the rounds are used up; else the next
-// round's total into *rays and true.
+// plan.target_error (storage::EstimateCaptureError) or the rays their limit; else the next
+// round's total (storage::NextRoundRays, as the coordinator's rounds take it) into *rays and true.
 bool MoreRays(const storage::ExitSamples& samples, const proto::SamplingPlan& plan,
               const proto::Material& material, const proto::Direction& incident, int bins,
-              uint32_t* round, uint64_t* rays) {
-  if (*round >= proto::kTargetErrorMaxDoublings) return false;
+              uint64_t* rays) {
   google::protobuf::RepeatedPtrField<proto::CellRecord> records;
   for (proto::CellRecord& rec : storage::BuildCaptureRecords(
            samples, *rays, SubdivisionOf(plan), storage::CaptureFrameFor(material, incident))) {
     *records.Add() = std::move(rec);
   }
-  if (storage::EstimateCaptureError(records, bins).worst() <= plan.target_error()) return false;
-  *rays = proto::TargetErrorRays(plan, ++*round);
+  const uint64_t next =
+      storage::NextRoundRays(plan, *rays, storage::EstimateCaptureError(records, bins).worst());
+  if (next == 0) return false;
+  *rays = next;
   return true;
 }
 
@@ -300,13 +301,12 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
   const std::vector<proto::WavelengthBin> bins = proto::WavelengthBins(plan);
   const Task task = MakeTask(geometry->get(), material, plan, task_index, incident);
 
-  // Issue 31 item 2: with a target error, rounds of whole chunks, each doubling the rays, until
-  // the capture's own error is at most the target (sampling.proto target_error; MoreRays).
+  // Issue 31 item 2: with a target error, rounds of whole chunks, each taking the rays the last
+  // one's error asks for, until the capture's own error is at most the target (MoreRays).
   const double target_error = plan.target_error();
   static_assert(proto::kTargetErrorRoundRays % kChunkRays == 0, "rounds of whole chunks");
   uint64_t rays = target_error > 0 ? proto::TargetErrorRays(plan, 0) : plan.rays();
   uint64_t chunks = (rays + kChunkRays - 1) / kChunkRays;
-  uint32_t round = 0;
   const int threads = options.threads > 0 ? options.threads : tbb::info::default_concurrency();
   tbb::task_arena arena(threads);
   const uint64_t wave = static_cast<uint64_t>(threads) * 4;  // chunks between progress calls
@@ -361,7 +361,7 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
       return absl::CancelledError(absl::StrCat("task ", task_index, ": cancelled"));
     }
     if (target_error > 0 && last == chunks &&
-        MoreRays(total.samples, plan, material, incident, task.bins, &round, &rays)) {
+        MoreRays(total.samples, plan, material, incident, task.bins, &rays)) {
       chunks = (rays + kChunkRays - 1) / kChunkRays;
       first = last - wave;  // the loop's step lands on `last` (unsigned: modulo 2^64)
     }

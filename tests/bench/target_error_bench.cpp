@@ -17,6 +17,7 @@
 //   target_error_bench [--target 0.05] [--rays N (a plain run instead)] [--runs K]
 //     [--thetas 0,5,...,85] [--threads 2] [--reference DB] [--reference-rays 1e6]
 //     [--max-seconds 15] [--max-rms 0.06] [--extra "FLAGS"]
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -42,11 +43,21 @@ struct Values {
   uint64_t rays = 0;
 };
 
-// Runs `command` through the shell; its wall time in seconds, or < 0 when it failed.
-double Timed(const std::string& command) {
+double ChildrenCpu() {
+  struct rusage u;
+  getrusage(RUSAGE_CHILDREN, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+// Runs `command` through the shell; its wall time in seconds, or < 0 when it failed; its CPU
+// seconds (user + system) into *cpu.
+double Timed(const std::string& command, double* cpu = nullptr) {
   const auto start = std::chrono::steady_clock::now();
+  const double cpu0 = ChildrenCpu();
   const int rc = std::system(command.c_str());
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (cpu) *cpu = ChildrenCpu() - cpu0;
   if (rc != 0) {
     std::fprintf(stderr, "failed (%d): %s\n", rc, command.c_str());
     return -1;
@@ -73,8 +84,7 @@ bool Evaluate(const std::string& path, Values* out) {
   for (int t = 0; t <= 80; t += 10) {
     for (int p = 0; p <= 180; p += 45) {
       std::vector<double> f((*q)->bins());
-      if (absl::Status s = (*q)->Evaluate(in, storage::DirectionFromAngles(t, p), f.data());
-          !s.ok()) {
+      if (absl::Status s = (*q)->Evaluate(in, DirectionFromAngles(t, p), f.data()); !s.ok()) {
         std::fprintf(stderr, "%s: %s\n", path.c_str(), s.ToString().c_str());
         return false;
       }
@@ -174,14 +184,18 @@ int main(int argc, char** argv) {
     const std::string cmd = base + " --theta " + thetas + flags + " --seed " +
                             std::to_string(k + 1) + " " + extra + " -o " + out + " > /dev/null";
     if (k == 0) std::printf("command: %s\n", cmd.c_str());
-    const double s = Timed(cmd);
+    double cpu = 0;
+    const double s = Timed(cmd, &cpu);
     Values v;
     const bool ok = s >= 0 && Evaluate(out, &v);
     std::filesystem::remove(out);
     if (!ok) return 1;
     const double rms = RelativeRms(v, ref, ref);
-    std::printf("run %d (seed %d): %.2f s wall, %llu rays, relative RMS %.4f\n", k, k + 1, s,
-                static_cast<unsigned long long>(v.rays), rms);
+    // The CPU time says what the wall would be on two idle cores (a shared machine's wall is not).
+    std::printf(
+        "run %d (seed %d): %.2f s wall, %.2f s CPU (%.2f s on %d idle threads), %llu "
+        "rays, relative RMS %.4f\n",
+        k, k + 1, s, cpu, cpu / threads, threads, static_cast<unsigned long long>(v.rays), rms);
     walls.push_back(s);
     rmss.push_back(rms);
     got.push_back(std::move(v));

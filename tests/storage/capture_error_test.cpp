@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -110,24 +111,34 @@ TEST(CaptureError, TargetErrorStopsAtTheFirstRoundBelowIt) {
   o.threads = 2;
   std::vector<proto::RoundPiece> pieces;
   bool done = false;
-  for (uint32_t round = 0; !done && round <= proto::kTargetErrorMaxDoublings; ++round) {
-    for (const RayRange& r : RoundPieces(plan, round)) {
+  uint64_t rays = proto::TargetErrorRays(plan, 0), traced = 0;
+  for (int round = 0; !done && round < 64; ++round) {
+    for (const RayRange& r : RoundPieces(plan, traced, rays)) {
       absl::StatusOr<proto::RoundPiece> piece =
           worker::TracePiece(m, plan, 0, in, r.first_ray, r.end_ray, o);
       ASSERT_TRUE(piece.ok()) << piece.status();
       pieces.push_back(*std::move(piece));
     }
-    absl::StatusOr<RoundMerge> merged = MergeRoundPieces(m, plan, 0, in, round, pieces);
+    traced = rays;
+    absl::StatusOr<RoundMerge> merged = MergeRoundPieces(m, plan, 0, in, pieces);
     ASSERT_TRUE(merged.ok()) << merged.status();
-    std::printf("round %u: %llu rays in %zu pieces, error %.4f\n", round,
-                static_cast<unsigned long long>(merged->tree.rays()), pieces.size(), merged->error);
+    std::printf("round %d: %llu rays in %zu pieces, error %.4f, next %llu\n", round,
+                static_cast<unsigned long long>(merged->tree.rays()), pieces.size(), merged->error,
+                static_cast<unsigned long long>(merged->next_rays));
     if (merged->tree.rays() < t->rays()) {
-      EXPECT_TRUE(merged->more);
       EXPECT_GT(merged->error, 0.06);
+      // The next round asks for what the 1 / sqrt(rays) law says reaches the target, +10%, in
+      // whole rounds' units, at least one more and at most 4x.
+      const double want =
+          std::min(4.0 * double(rays), double(rays) * std::pow(merged->error / 0.06, 2) * 1.1);
+      const uint64_t unit = proto::kTargetErrorRoundRays;
+      EXPECT_EQ(merged->next_rays,
+                std::max<uint64_t>(rays + unit, uint64_t(std::ceil(want / unit)) * unit));
+      rays = merged->next_rays;
       continue;
     }
     done = true;
-    EXPECT_FALSE(merged->more);
+    EXPECT_EQ(merged->next_rays, 0u);
     merged->tree.clear_trace_seconds();
     EXPECT_TRUE(merged->tree.SerializeAsString() == t->SerializeAsString());
   }
@@ -135,7 +146,7 @@ TEST(CaptureError, TargetErrorStopsAtTheFirstRoundBelowIt) {
   // Pieces out of ray order are refused, not merged in arrival order.
   if (pieces.size() >= 3) {
     std::swap(pieces[1], pieces[2]);
-    EXPECT_FALSE(MergeRoundPieces(m, plan, 0, in, 2, {pieces[0], pieces[1], pieces[2]}).ok());
+    EXPECT_FALSE(MergeRoundPieces(m, plan, 0, in, pieces).ok());
   }
   // The same seed and target: the same bytes; a target already met: the first round only.
   absl::StatusOr<proto::CaptureTree> again = Trace(m, p);

@@ -93,23 +93,18 @@ struct ExitSamples {
 // significance >= 1 turns the noise handling off: no X^2 test and the raw RMSD (the paper's
 // criterion as printed). tolerance < 0 (API only; plans cannot say it) skips both tests: every
 // cell holding at least min_rays exits splits down to max_level.
-// max_child_error (issue 31, 0: off): above 0, a cell also splits only when each child that
-// holds exits would estimate its ratio to that relative standard error, sqrt(sum p_i^2) / sum p_i
-// over its exits' wavelength-mean powers: cells only as fine as their noise allows, so a point
-// value is no noisier than the target. SubdivisionFromPlan sets it to a plan's target_error.
 struct SubdivisionOptions {
   double tolerance = 0.2;
   uint32_t min_rays = 64;
   uint32_t max_level = 10;
   double significance = 1e-3;
   double local_factor = 1.5;
-  double max_child_error = 0.0;
 };
 inline constexpr SubdivisionOptions kDefaultSubdivision{};
 
 // `base` with the plan's subdivision fields applied where they are set (non-zero):
-// subdivision_tolerance, min_rays_per_cell, max_level and subdivision_significance, and
-// target_error as max_child_error. A negative or non-finite significance is ignored.
+// subdivision_tolerance, min_rays_per_cell, max_level and subdivision_significance. A negative
+// or non-finite significance is ignored.
 SubdivisionOptions SubdivisionFromPlan(const proto::SamplingPlan& plan,
                                        const SubdivisionOptions& base = kDefaultSubdivision);
 

@@ -31,27 +31,35 @@ absl::StatusOr<std::string> PackExits(const ExitSamples& samples);
 absl::StatusOr<ExitSamples> UnpackExits(std::string_view bytes, int bins, uint64_t first_ray,
                                         uint64_t end_ray);
 
-// The pieces of round `round` (0: the first) of a plan: [first_ray, end_ray) each, in ray order.
-// Round 0 is one piece of proto::TargetErrorRays(plan, 0) rays; round k > 0 adds the rays from
-// TargetErrorRays(plan, k - 1) to TargetErrorRays(plan, k) in pieces of TargetErrorRays(plan, 0).
+// The rays a direction takes next after a round of `rays` whose error was `error` (issue 31):
+// 0 when error <= plan.target_error or `rays` is the plan's limit,
+// proto::TargetErrorRays(plan, proto::kTargetErrorMaxDoublings) (64 x the first round); else
+// what the Monte Carlo law (error ~ 1 / sqrt(rays)) says reaches the target with 10% to spare,
+// rays (error / target)^2 x 1.1, rounded up to whole kTargetErrorRoundRays, at least one of them
+// more and at most 4 x rays, within the limit. The first round is TargetErrorRays(plan, 0).
+uint64_t NextRoundRays(const proto::SamplingPlan& plan, uint64_t rays, double error);
+
+// The pieces of the rays [first_ray, end_ray) of a round: at most TargetErrorRays(plan, 0) rays
+// each (the first round's), in ray order.
 struct RayRange {
   uint64_t first_ray = 0, end_ray = 0;
 };
-std::vector<RayRange> RoundPieces(const proto::SamplingPlan& plan, uint32_t round);
+std::vector<RayRange> RoundPieces(const proto::SamplingPlan& plan, uint64_t first_ray,
+                                  uint64_t end_ray);
 
-// The direction's capture tree after the pieces so far (all of rounds 0 .. round, in ray order,
-// contiguous from ray 0): the tree worker::TraceTask gives for a plan of that many rays, byte for
-// byte (trace_seconds aside: the pieces' sum), and whether it needs another round (its error,
-// storage/capture_error.h, above plan.target_error and rounds left). Pieces that do not tile the
-// rays from 0 are INVALID_ARGUMENT.
+// The direction's capture tree after the pieces so far (every round's, in ray order, contiguous
+// from ray 0): the tree worker::TraceTask gives for the same rays, byte for byte (trace_seconds
+// aside: the pieces' sum), its error (storage/capture_error.h: CaptureError::worst) and the rays
+// to take next (NextRoundRays; 0: the direction is done). Pieces that do not tile the rays from 0
+// are INVALID_ARGUMENT.
 struct RoundMerge {
   proto::CaptureTree tree;
   double error = 0.0;
-  bool more = false;
+  uint64_t next_rays = 0;
 };
 absl::StatusOr<RoundMerge> MergeRoundPieces(const proto::Material& material,
                                             const proto::SamplingPlan& plan, uint32_t task_index,
-                                            const proto::Direction& incident, uint32_t round,
+                                            const proto::Direction& incident,
                                             const std::vector<proto::RoundPiece>& pieces);
 
 }  // namespace gonio::storage
