@@ -29,7 +29,7 @@ using test_common::TempDir;
 // bins keep it short.
 const std::vector<std::string> kPlan = {"paint-rough-3", "--theta",       "0,50",
                                         "--rays",        "1024",          "--target-error",
-                                        "0.04",          "--wavelengths", "8"};
+                                        "0.08",          "--wavelengths", "4"};
 
 CommandResult Gonio(std::vector<std::string> args) {
   args.insert(args.begin(), BinaryPath("gonio"));

@@ -32,7 +32,8 @@ inline constexpr uint32_t kMaxScatterSplits = 64;
 // kChunkRays), so a task that stops after N rays traced exactly what a plan of N rays traces.
 inline constexpr uint64_t kTargetErrorRoundRays = 1024;
 inline constexpr uint32_t kTargetErrorMaxDoublings = 6;
-// The rays of a task of `plan` after `doublings` rounds past the first, with a target error.
+// plan.rays rounded up to whole rounds, times 2^doublings: the first round (doublings 0) and the
+// limit (kTargetErrorMaxDoublings) of a target-error task; storage::NextRoundRays sizes the rest.
 uint64_t TargetErrorRays(const SamplingPlan& plan, uint32_t doublings);
 
 // Fills unset or zero fields with defaults (an explicit `rays: 0` stays 0 and fails validation).
