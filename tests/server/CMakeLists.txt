@@ -118,3 +118,8 @@ gonio_test(rounds_test LABEL integration
   SOURCES rounds_test.cpp
   LIBS gonio_test_common)
 add_dependencies(rounds_test gonio-coordinator gonio-worker gonio)
+# Issue 31 item 2: a target-error job's rounds resume across a restart of the job store.
+gonio_test(rounds_store_test LABEL fault
+  SOURCES rounds_store_test.cpp
+  LIBS gonio::server gonio::worker gonio::storage gonio_test_common)
+target_include_directories(rounds_store_test PRIVATE ${CMAKE_SOURCE_DIR}/server)
