@@ -261,12 +261,18 @@ TEST_F(JobOpsTest, ASchemaTwoStoreIsMigrated) {
   {
     auto db = Database::Open(dir_.path() + "/jobs.sqlite");
     ASSERT_TRUE(db.ok()) << db.status();
-    ASSERT_TRUE((*db)
-                    ->Exec("DROP INDEX jobs_lease_order; DROP INDEX jobs_active_lease_order; "
-                           "DROP TABLE task_attempts; "
-                           "ALTER TABLE jobs DROP COLUMN priority; "
-                           "ALTER TABLE jobs DROP COLUMN sweep_id; PRAGMA user_version = 2;")
-                    .ok());
+    ASSERT_TRUE(
+        (*db)
+            ->Exec("DROP INDEX jobs_lease_order; DROP INDEX jobs_active_lease_order; "
+                   "DROP TABLE task_attempts; "
+                   "ALTER TABLE jobs DROP COLUMN priority; "
+                   "ALTER TABLE jobs DROP COLUMN sweep_id; "
+                   // Schema 5's round pieces (issue 31) came after 2.
+                   "ALTER TABLE tasks DROP COLUMN direction; ALTER TABLE tasks DROP COLUMN round; "
+                   "ALTER TABLE tasks DROP COLUMN first_ray; "
+                   "ALTER TABLE tasks DROP COLUMN end_ray; "
+                   "PRAGMA user_version = 2;")
+            .ok());
   }
   auto store = Open();
   ASSERT_NE(store, nullptr);
@@ -294,7 +300,13 @@ TEST_F(JobOpsTest, SweepIdsAreKeptAndASchemaThreeStoreIsMigrated) {
     auto db = Database::Open(dir_.path() + "/jobs.sqlite");
     ASSERT_TRUE(db.ok()) << db.status();
     ASSERT_TRUE(
-        (*db)->Exec("ALTER TABLE jobs DROP COLUMN sweep_id; PRAGMA user_version = 3;").ok());
+        (*db)
+            ->Exec(
+                "ALTER TABLE jobs DROP COLUMN sweep_id; "
+                "ALTER TABLE tasks DROP COLUMN direction; ALTER TABLE tasks DROP COLUMN round; "
+                "ALTER TABLE tasks DROP COLUMN first_ray; ALTER TABLE tasks DROP COLUMN end_ray; "
+                "PRAGMA user_version = 3;")
+            .ok());
   }
   auto store = Open();
   ASSERT_NE(store, nullptr);
