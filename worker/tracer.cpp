@@ -197,6 +197,26 @@ void AddEnergy(const ChunkResult& r, proto::EnergyBalance* e) {
   for (double v : r.lost) e->add_lost(v);
 }
 
+// A translation-invariant task (a flat stack): one tree traced once stands for `rays` rays
+// (Replay) in `total`. RESOURCE_EXHAUSTED or CANCELLED naming the task.
+absl::Status TraceFlat(const Task& task, uint32_t task_index, uint64_t rays,
+                       const TraceOptions& options, ChunkResult* total) {
+  ChunkResult one;
+  one.Reset(task.bins);
+  RayTreeTracer tracer(task, &one);
+  tracer.TraceIncident(0);
+  bool replayed = false;
+  try {
+    replayed = Replay(one, rays, task.bins, total, options.progress);
+  } catch (const std::exception& e) {
+    return absl::ResourceExhaustedError(absl::StrCat("task ", task_index, ": ", e.what()));
+  }
+  if (!replayed || (options.progress && !options.progress(1.0))) {
+    return absl::CancelledError(absl::StrCat("task ", task_index, ": cancelled"));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::StatusOr<proto::RoundPiece> TracePiece(const proto::Material& material,
@@ -233,19 +253,7 @@ absl::StatusOr<proto::RoundPiece> TracePiece(const proto::Material& material,
   if (task.translation_invariant && options.reuse_flat_trees && first_ray == 0) {
     // As TraceTask: one tree standing for every ray; its energy as one entry, the sums of the
     // chunks in order (the coordinator adds it to zero: the same bits).
-    ChunkResult one;
-    one.Reset(task.bins);
-    RayTreeTracer tracer(task, &one);
-    tracer.TraceIncident(0);
-    bool replayed = false;
-    try {
-      replayed = Replay(one, end_ray, task.bins, &total, options.progress);
-    } catch (const std::exception& e) {
-      return absl::ResourceExhaustedError(absl::StrCat("task ", task_index, ": ", e.what()));
-    }
-    if (!replayed || (options.progress && !options.progress(1.0))) {
-      return absl::CancelledError(absl::StrCat("task ", task_index, ": cancelled"));
-    }
+    if (absl::Status s = TraceFlat(task, task_index, end_ray, options, &total); !s.ok()) return s;
     AddEnergy(total, piece.add_chunk_energy());
   } else {
     const uint64_t begin = first_ray / kChunkRays, chunks = end_ray / kChunkRays;
@@ -316,19 +324,7 @@ absl::StatusOr<proto::CaptureTree> TraceTask(const proto::Material& material,
   // A translation-invariant task (a flat stack): one tree serves every ray.
   const bool reuse = task.translation_invariant && options.reuse_flat_trees;
   if (reuse) {
-    ChunkResult one;
-    one.Reset(task.bins);
-    RayTreeTracer tracer(task, &one);
-    tracer.TraceIncident(0);
-    bool replayed = false;
-    try {
-      replayed = Replay(one, rays, task.bins, &total, options.progress);
-    } catch (const std::exception& e) {
-      return absl::ResourceExhaustedError(absl::StrCat("task ", task_index, ": ", e.what()));
-    }
-    if (!replayed || (options.progress && !options.progress(1.0))) {
-      return absl::CancelledError(absl::StrCat("task ", task_index, ": cancelled"));
-    }
+    if (absl::Status s = TraceFlat(task, task_index, rays, options, &total); !s.ok()) return s;
   }
   std::vector<ChunkResult> results;
   for (uint64_t first = 0; !reuse && first < chunks; first += wave) {
