@@ -303,8 +303,25 @@ LoadFigures LoadRun(const gonio::proto::Material& m, const std::string& dir,
   std::atomic<bool> done{false};
   std::mutex mu;
   std::vector<double> lease_ms;
-  std::atomic<int> completed{0}, refused{0}, errors{0}, heartbeats{0};
+  std::atomic<int> completed{0}, refused{0}, errors{0}, heartbeats{0}, transient{0};
   std::atomic<int> registered{0};
+  // A failed call: UNAVAILABLE or a deadline is the transport (a connection refused or reset on
+  // a loaded machine; a CI run once met one among ~6000 calls), which gonio-worker waits out
+  // and retries (worker/worker_loop.cpp, Unreachable), and so do these; any other code is an
+  // error of the coordinator's and fails the run. Both are counted and the first few named.
+  std::vector<std::string> failures;
+  auto failed = [&](const char* rpc, const grpc::Status& s) {
+    const bool retry = s.error_code() == grpc::StatusCode::UNAVAILABLE ||
+                       s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED;
+    ++(retry ? transient : errors);
+    std::lock_guard l(mu);
+    if (failures.size() < 5) {
+      failures.push_back(std::string(rpc) + ": code " + std::to_string(int(s.error_code())) + ", " +
+                         s.error_message() + (retry ? " (retried)" : ""));
+    }
+    if (retry) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return retry;
+  };
   std::atomic<double> heartbeat_seconds{10.0};
   struct SimWorker {
     std::unique_ptr<gonio::proto::WorkerService::Stub> stub;
@@ -322,14 +339,15 @@ LoadFigures LoadRun(const gonio::proto::Material& m, const std::string& dir,
     threads.emplace_back([&, w] {
       SimWorker& me = *sim[w];
       {
-        grpc::ClientContext ctx;
         gonio::proto::RegisterRequest req;
         req.set_name("sim-" + std::to_string(w));
         req.set_threads(1);
         gonio::proto::RegisterResponse resp;
-        if (!me.stub->Register(&ctx, req, &resp).ok()) {
-          ++errors;
-          return;
+        for (;;) {
+          grpc::ClientContext ctx;
+          const grpc::Status s = me.stub->Register(&ctx, req, &resp);
+          if (s.ok()) break;
+          if (!failed("Register", s)) return;
         }
         me.id = resp.worker_id();
         if (resp.heartbeat_seconds() > 0) heartbeat_seconds = resp.heartbeat_seconds();
@@ -346,7 +364,7 @@ LoadFigures LoadRun(const gonio::proto::Material& m, const std::string& dir,
           const grpc::Status s = me.stub->Lease(&ctx, req, &lease);
           const double ms = 1000 * Seconds(Clock::now() - t0);
           if (!s.ok()) {
-            ++errors;
+            failed("Lease", s);
             continue;
           }
           if (!lease.has_task()) {
@@ -360,14 +378,18 @@ LoadFigures LoadRun(const gonio::proto::Material& m, const std::string& dir,
           std::lock_guard l(me.mu);
           me.lease = lease.task().lease_id();
         }
-        grpc::ClientContext ctx;
         gonio::proto::CompleteRequest req;
         req.set_worker_id(me.id);
         req.set_lease_id(lease.task().lease_id());
         *req.mutable_tree() = trees.at(lease.task().task_index());
         gonio::proto::CompleteResponse resp;
-        if (!me.stub->Complete(&ctx, req, &resp).ok()) {
-          ++errors;
+        grpc::Status s;
+        do {
+          grpc::ClientContext ctx;
+          s = me.stub->Complete(&ctx, req, &resp);
+        } while (!s.ok() && failed("Complete", s));
+        if (!s.ok()) {
+          // counted by failed()
         } else if (resp.accepted()) {
           ++completed;
         } else {
@@ -403,10 +425,10 @@ LoadFigures LoadRun(const gonio::proto::Material& m, const std::string& dir,
         req.set_worker_id(sim[w]->id);
         req.set_lease_id(lease);
         gonio::proto::HeartbeatResponse resp;
-        if (sim[w]->stub->Heartbeat(&ctx, req, &resp).ok()) {
+        if (const grpc::Status s = sim[w]->stub->Heartbeat(&ctx, req, &resp); s.ok()) {
           ++heartbeats;
         } else {
-          ++errors;
+          failed("Heartbeat", s);  // the next round heartbeats again, as gonio-worker does
         }
       }
     }
@@ -435,12 +457,13 @@ LoadFigures LoadRun(const gonio::proto::Material& m, const std::string& dir,
   f.p99_ms = pct(0.99);
   f.heartbeats = heartbeats.load();
   std::printf(
-      "  job %s in %.2f s: %.0f tasks/s (%d accepted, %d refused, %d RPC errors, %d heartbeats); "
-      "lease p50 %.2f ms, p99 %.2f ms; coordinator CPU %.3f ms per task (%.0f%% of one core), "
-      "peak RSS %.0f MiB\n",
+      "  job %s in %.2f s: %.0f tasks/s (%d accepted, %d refused, %d RPC errors, %d transient "
+      "ones retried, %d heartbeats); lease p50 %.2f ms, p99 %.2f ms; coordinator CPU %.3f ms "
+      "per task (%.0f%% of one core), peak RSS %.0f MiB\n",
       gonio::proto::JobState_Name(st.state()).c_str(), wall, f.tasks_per_s, completed.load(),
-      refused.load(), errors.load(), f.heartbeats, f.p50_ms, f.p99_ms, f.cpu_ms_per_task,
-      100 * cpu / wall, f.rss_mib);
+      refused.load(), errors.load(), transient.load(), f.heartbeats, f.p50_ms, f.p99_ms,
+      f.cpu_ms_per_task, 100 * cpu / wall, f.rss_mib);
+  for (const std::string& e : failures) std::printf("    %s\n", e.c_str());
   std::fflush(stdout);
   return f;
 }
