@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "test_util.h"
+#include "cli_process.h"
 
 namespace gonio {
 namespace {

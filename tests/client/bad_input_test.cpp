@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "gonio/service.grpc.pb.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

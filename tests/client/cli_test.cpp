@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "gonio/client/presets.h"
 #include "gonio/proto/material_io.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "gonio/client/remote.h"
 #include "gonio/service.grpc.pb.h"
 #include "gonio/storage/database.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

@@ -16,9 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "gonio/storage/database.h"
 #include "image_util.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

@@ -17,9 +17,9 @@
 #include <thread>
 #include <vector>
 
+#include "cli_process.h"
 #include "gonio/render/image.h"
 #include "gonio/render/renderer.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

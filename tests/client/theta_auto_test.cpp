@@ -12,10 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/interpolation_error.h"
 #include "gonio/storage/query.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

@@ -38,7 +38,8 @@ Clock::time_point After(double seconds) {
 // a kill reaches anything it starts) and gets SIGKILL if the test process dies first. The
 // environment is built before the fork: after it, only async-signal-safe calls.
 pid_t Spawn(const std::vector<std::string>& argv, const std::string& out_path,
-            const std::string& err_path, const std::vector<std::string>& extra_env) {
+            const std::string& err_path, const std::vector<std::string>& extra_env,
+            const std::string& cwd) {
   std::string program = argv.at(0);
   if (program.find('/') == std::string::npos) {
     const std::string found = FindProgram(program);
@@ -64,6 +65,7 @@ pid_t Spawn(const std::vector<std::string>& argv, const std::string& out_path,
     const int err = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     const int null = ::open("/dev/null", O_RDONLY);
     if (out < 0 || err < 0 || null < 0) ::_exit(126);
+    if (!cwd.empty() && ::chdir(cwd.c_str()) != 0) ::_exit(126);
     ::dup2(null, 0);
     ::dup2(out, 1);
     ::dup2(err, 2);
@@ -132,16 +134,22 @@ TempDir::~TempDir() {
   std::filesystem::remove_all(path_, ec);
 }
 
+std::string TempDir::Write(const std::string& name, const std::string& text) const {
+  const std::string path = File(name);
+  WriteFile(path, text);
+  return path;
+}
+
 std::string CommandResult::Describe() const {
   return "exit code " + std::to_string(exit_code) + "\n--- stdout ---\n" + out +
          "\n--- stderr ---\n" + err;
 }
 
 CommandResult RunCommand(const std::vector<std::string>& argv, double timeout_seconds,
-                         const std::vector<std::string>& extra_env) {
+                         const std::vector<std::string>& extra_env, const std::string& cwd) {
   TempDir dir("gonio-cmd");
   const std::string out_path = dir.File("out"), err_path = dir.File("err");
-  const pid_t pid = Spawn(argv, out_path, err_path, extra_env);
+  const pid_t pid = Spawn(argv, out_path, err_path, extra_env, cwd);
   const auto deadline = After(timeout_seconds);
   int status = 0;
   CommandResult result;
@@ -167,9 +175,10 @@ CommandResult RunCommand(const std::vector<std::string>& argv, double timeout_se
 
 BackgroundProcess::BackgroundProcess(const std::vector<std::string>& argv,
                                      const std::string& log_prefix,
-                                     const std::vector<std::string>& extra_env)
+                                     const std::vector<std::string>& extra_env,
+                                     const std::string& cwd)
     : out_path_(log_prefix + ".out"), err_path_(log_prefix + ".err") {
-  pid_ = Spawn(argv, out_path_, err_path_, extra_env);
+  pid_ = Spawn(argv, out_path_, err_path_, extra_env, cwd);
 }
 
 BackgroundProcess::~BackgroundProcess() { Kill(); }

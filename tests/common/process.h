@@ -33,6 +33,8 @@ class TempDir {
   TempDir& operator=(const TempDir&) = delete;
   const std::string& path() const { return path_; }
   std::string File(const std::string& name) const { return path_ + "/" + name; }
+  // Writes `text` to File(name) and returns that path.
+  std::string Write(const std::string& name, const std::string& text) const;
 
  private:
   std::string path_;
@@ -46,15 +48,18 @@ struct CommandResult {
 
 // Runs argv[0] (a path, or a name looked up on $PATH) with stdout and stderr captured, killed
 // with its process group after timeout_seconds. The child dies with the test (PR_SET_PDEATHSIG).
+// It runs in `cwd` when given, else in the test's own.
 CommandResult RunCommand(const std::vector<std::string>& argv, double timeout_seconds = 60,
-                         const std::vector<std::string>& extra_env = {});
+                         const std::vector<std::string>& extra_env = {},
+                         const std::string& cwd = "");
 
-// A process in the background, leading its own process group, stdout and stderr in files.
-// Destruction sends SIGTERM to the group, then SIGKILL after 5 s, and reaps it.
+// A process in the background, leading its own process group, stdout and stderr in files
+// (log_prefix.out, .err), in `cwd` when given. Destruction sends SIGTERM to the group, then
+// SIGKILL after 5 s, and reaps it.
 class BackgroundProcess {
  public:
   BackgroundProcess(const std::vector<std::string>& argv, const std::string& log_prefix,
-                    const std::vector<std::string>& extra_env = {});
+                    const std::vector<std::string>& extra_env = {}, const std::string& cwd = "");
   ~BackgroundProcess();
   BackgroundProcess(const BackgroundProcess&) = delete;
   BackgroundProcess& operator=(const BackgroundProcess&) = delete;

@@ -4,9 +4,9 @@
 # coordinator with two workers, digit for digit (integration).
 gonio_test(design_unit_test LABEL unit SOURCES design_test.cpp LIBS gonio::design)
 
-gonio_test(design_cli_test LABEL physics SOURCES cli_test.cpp LIBS gonio_client_test_util)
+gonio_test(design_cli_test LABEL physics SOURCES cli_test.cpp LIBS gonio_test_common)
 add_dependencies(design_cli_test gonio)
 
 gonio_test(design_coordinator_test LABEL integration SOURCES coordinator_test.cpp
-           LIBS gonio_client_test_util)
+           LIBS gonio_test_common)
 add_dependencies(design_coordinator_test gonio gonio-coordinator gonio-worker)

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
-#include "test_util.h"
+#include "cli_process.h"
 
 namespace gonio {
 namespace {

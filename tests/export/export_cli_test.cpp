@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "readers.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

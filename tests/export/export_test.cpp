@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "colour.h"
 #include "export_util.h"
 #include "gonio/storage/database.h"
@@ -25,7 +26,6 @@
 #include "gonio/storage/sphere.h"
 #include "gonio/storage/transform.h"
 #include "readers.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

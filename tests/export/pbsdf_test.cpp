@@ -13,12 +13,12 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "export.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/mueller.h"
 #include "gonio/storage/query.h"
 #include "readers.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

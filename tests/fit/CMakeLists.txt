@@ -6,9 +6,9 @@ gonio_test(fit_model_test LABEL physics SOURCES model_test.cpp synthetic_fit_tes
 target_include_directories(fit_model_test PRIVATE ${CMAKE_SOURCE_DIR}/tests/storage)
 
 gonio_test(fit_database_test LABEL physics SOURCES database_fit_test.cpp
-           LIBS gonio_client_test_util gonio::fit gonio::storage)
+           LIBS gonio_test_common gonio::fit gonio::storage)
 add_dependencies(fit_database_test gonio)
 
 gonio_test(fit_cli_test LABEL fault SOURCES cli_test.cpp
-           LIBS gonio_client_test_util gonio::storage)
+           LIBS gonio_test_common gonio::storage)
 add_dependencies(fit_cli_test gonio)

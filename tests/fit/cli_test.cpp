@@ -4,8 +4,8 @@
 
 #include <string>
 
+#include "cli_process.h"
 #include "gonio/storage/database.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

@@ -23,10 +23,10 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "gonio/fit/fit.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
-#include "test_util.h"
 
 namespace gonio::fit {
 namespace {

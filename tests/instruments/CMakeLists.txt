@@ -5,8 +5,8 @@
 gonio_test(instruments_colour_test LABEL unit SOURCES colour_test.cpp LIBS gonio::colour)
 
 gonio_test(instruments_physics_test LABEL physics SOURCES gloss_test.cpp measure_test.cpp haze_test.cpp
-           LIBS gonio_client_test_util gonio::instruments gonio::storage gonio::colour)
+           LIBS gonio_test_common gonio::instruments gonio::storage gonio::colour)
 add_dependencies(instruments_physics_test gonio)
 
-gonio_test(instruments_cli_test LABEL fault SOURCES cli_test.cpp LIBS gonio_client_test_util)
+gonio_test(instruments_cli_test LABEL fault SOURCES cli_test.cpp LIBS gonio_test_common)
 add_dependencies(instruments_cli_test gonio)

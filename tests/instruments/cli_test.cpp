@@ -5,7 +5,7 @@
 #include <cmath>
 #include <string>
 
-#include "test_util.h"
+#include "cli_process.h"
 
 namespace gonio {
 namespace {

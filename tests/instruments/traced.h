@@ -8,9 +8,9 @@
 #include <memory>
 #include <string>
 
+#include "cli_process.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
-#include "test_util.h"
 
 namespace gonio::testing {
 

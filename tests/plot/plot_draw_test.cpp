@@ -10,9 +10,9 @@
 #include <pugixml.hpp>
 #include <string>
 
+#include "cli_process.h"
 #include "image_util.h"
 #include "plot.h"
-#include "test_util.h"
 
 namespace gonio::client::plot {
 namespace {

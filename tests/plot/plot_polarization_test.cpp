@@ -17,8 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "image_util.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

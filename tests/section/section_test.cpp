@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/worker/microstructure.h"
 #include "image_util.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

@@ -31,7 +31,7 @@ gonio_test(coordinator_test LABEL integration
 
 gonio_test(server_cli_test LABEL integration
   SOURCES cli_test.cpp
-  LIBS gonio::storage gonio_test_health)
+  LIBS gonio::storage gonio_test_health gonio_test_common)
 add_dependencies(server_cli_test gonio-coordinator gonio-worker)
 
 gonio_test(worker_fault_test LABEL fault

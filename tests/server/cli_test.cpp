@@ -2,6 +2,8 @@
 // health over TCP, a job run by a worker process, clean exit on SIGTERM.
 #include <signal.h>
 
+#include <cctype>
+#include <string>
 #include <thread>
 
 #include "gmock/gmock.h"
@@ -9,7 +11,7 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
-#include "subprocess.h"
+#include "process.h"
 #include "test_util.h"
 
 namespace gonio {
@@ -23,17 +25,17 @@ const std::string kBin = GONIO_BIN_DIR;
 TEST(ServerCliTest, HelpAndVersion) {
   for (const char* binary : {"gonio-coordinator", "gonio-worker"}) {
     {
-      testing::Subprocess p({kBin + "/" + binary, "--version"});
-      ASSERT_TRUE(p.started());
-      EXPECT_THAT(p.ReadAll(), HasSubstr(std::string(binary) + " " + GONIO_VERSION));
-      EXPECT_EQ(p.Wait(), 0);
+      const test_common::CommandResult r =
+          test_common::RunCommand({kBin + "/" + binary, "--version"});
+      EXPECT_THAT(r.out, HasSubstr(std::string(binary) + " " + GONIO_VERSION));
+      EXPECT_EQ(r.exit_code, 0) << r.Describe();
     }
     {
-      testing::Subprocess p({kBin + "/" + binary, "--help"});
-      const std::string help = p.ReadAll();
+      const test_common::CommandResult r = test_common::RunCommand({kBin + "/" + binary, "--help"});
+      const std::string& help = r.out;
       EXPECT_THAT(
           help, HasSubstr(std::string(binary) == "gonio-worker" ? "--coordinator" : "--data-dir"));
-      EXPECT_EQ(p.Wait(), 0);
+      EXPECT_EQ(r.exit_code, 0) << r.Describe();
       if (std::string(binary) == "gonio-coordinator") {
         // Issue 30, first day: every listening flag says that port 0 picks a free port.
         for (const char* flag : {"--listen ", "--metrics-listen ", "--http-listen "}) {
@@ -45,19 +47,22 @@ TEST(ServerCliTest, HelpAndVersion) {
       }
     }
   }
-  testing::Subprocess missing({kBin + "/gonio-coordinator", "--listen", "127.0.0.1:0"});
-  EXPECT_NE(missing.Wait(), 0);  // --data-dir is required
+  const test_common::CommandResult missing =
+      test_common::RunCommand({kBin + "/gonio-coordinator", "--listen", "127.0.0.1:0"});
+  EXPECT_NE(missing.exit_code, 0) << missing.Describe();  // --data-dir is required
 }
 
 TEST(ServerCliTest, CoordinatorAndWorkerProcessesRunAJob) {
-  testing::ScratchDir dir;
-  testing::Subprocess coordinator({kBin + "/gonio-coordinator", "--listen", "127.0.0.1:0",
-                                   "--data-dir", dir.path(), "--lease-seconds", "5"});
-  ASSERT_TRUE(coordinator.started());
-  std::optional<std::string> line = coordinator.ReadLine(20);
-  ASSERT_TRUE(line.has_value());
-  ASSERT_THAT(*line, StartsWith("listening on 127.0.0.1:"));
-  const std::string address = line->substr(std::string("listening on ").size());
+  test_common::TempDir dir;
+  test_common::BackgroundProcess coordinator(
+      {kBin + "/gonio-coordinator", "--listen", "127.0.0.1:0", "--data-dir", dir.path(),
+       "--lease-seconds", "5"},
+      dir.File("coordinator"));
+  std::string address = coordinator.WaitForStdoutLine("listening on ", 20);
+  while (!address.empty() && std::isspace(static_cast<unsigned char>(address.back()))) {
+    address.pop_back();
+  }
+  ASSERT_THAT(address, StartsWith("127.0.0.1:"));
   EXPECT_NE(address, "127.0.0.1:0");
 
   auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
@@ -80,8 +85,9 @@ TEST(ServerCliTest, CoordinatorAndWorkerProcessesRunAJob) {
     ASSERT_TRUE(jobs->Submit(&ctx, req, &submitted).ok());
   }
 
-  testing::Subprocess worker(
-      {kBin + "/gonio-worker", "--coordinator", address, "--threads", "1", "--name", "cli"});
+  test_common::BackgroundProcess worker(
+      {kBin + "/gonio-worker", "--coordinator", address, "--threads", "1", "--name", "cli"},
+      dir.File("worker"));
   proto::JobStatus st;
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   do {
@@ -104,13 +110,13 @@ TEST(ServerCliTest, CoordinatorAndWorkerProcessesRunAJob) {
   }
 
   worker.Signal(SIGTERM);
-  EXPECT_EQ(worker.Wait(10), 0);
+  EXPECT_EQ(worker.WaitExit(10), 0) << worker.Stderr();
   // An idle client process only answers the server's shutdown GOAWAY/ping at gRPC's 5 s backup
   // poll, which would hold the coordinator's graceful shutdown that long; hang up first.
   jobs.reset();
   channel.reset();
   coordinator.Signal(SIGTERM);
-  EXPECT_EQ(coordinator.Wait(10), 0);
+  EXPECT_EQ(coordinator.WaitExit(10), 0) << coordinator.Stderr();
 }
 
 }  // namespace

@@ -17,7 +17,7 @@ gonio_test(storage_capture_error_test LABEL physics SOURCES capture_error_test.c
   LIBS gonio::storage gonio::worker)
 # The sphere through the real CLI (`gonio run`, `albedo`, `eval`, `info`) and a sqlite3 shell.
 gonio_test(storage_cli_test LABEL integration SOURCES cli_test.cpp
-  LIBS gonio_client_test_util gonio::storage)
+  LIBS gonio_test_common gonio::storage)
 add_dependencies(storage_cli_test gonio)
 # storage::BrdfQuery, the renderer's interface, against the sphere's own evaluation.
 gonio_test(storage_query_test LABEL unit SOURCES query_test.cpp LIBS gonio::storage gonio::worker)
@@ -33,11 +33,11 @@ gonio_test(storage_query_energy_test LABEL physics SOURCES query_energy_test.cpp
   LIBS gonio::storage gonio::worker)
 # Issue 7: a Lambertian reflector and a diffuse transmitter through `gonio eval`, up to 89 deg.
 gonio_test(storage_query_cli_test LABEL physics SOURCES query_cli_test.cpp
-  LIBS gonio_client_test_util gonio::storage)
+  LIBS gonio_test_common gonio::storage)
 add_dependencies(storage_query_cli_test gonio)
 # Issue 32: gonio run --polarimetric and gonio eval --mueller --json.
 gonio_test(storage_mueller_cli_test LABEL integration SOURCES mueller_cli_test.cpp
-  LIBS gonio_client_test_util)
+  LIBS gonio_test_common)
 add_dependencies(storage_mueller_cli_test gonio)
 # Issue 9 item 3: the subdivision's significance test sees structure in hue alone.
 gonio_test(storage_colour_guard_test LABEL unit SOURCES colour_guard_test.cpp LIBS gonio::storage)

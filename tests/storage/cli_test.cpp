@@ -12,10 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "cli_process.h"
 #include "fresnel.h"
 #include "gonio/storage/sphere.h"
 #include "gonio/storage/transform.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

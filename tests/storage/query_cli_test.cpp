@@ -17,13 +17,13 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "cli_process.h"
 #include "gonio/proto/plan.h"
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/capture_tree.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/sphere.h"
 #include "gonio/storage/transform.h"
-#include "test_util.h"
 
 namespace gonio {
 namespace {

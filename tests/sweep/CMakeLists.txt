@@ -5,9 +5,9 @@ gonio_test(sweep_grid_test LABEL unit SOURCES field_path_test.cpp grid_test.cpp
            LIBS gonio::sweep gonio::proto)
 
 gonio_test(sweep_cli_test LABEL physics SOURCES cli_test.cpp
-           LIBS gonio_client_test_util gonio::storage)
+           LIBS gonio_test_common gonio::storage)
 add_dependencies(sweep_cli_test gonio)
 
 gonio_test(sweep_coordinator_test LABEL integration SOURCES coordinator_test.cpp
-           LIBS gonio_client_test_util)
+           LIBS gonio_test_common)
 add_dependencies(sweep_coordinator_test gonio gonio-coordinator gonio-worker)

@@ -10,10 +10,10 @@
 #include <sstream>
 #include <string>
 
+#include "cli_process.h"
 #include "gonio/proto/plan.h"
 #include "gonio/storage/brdf.h"
 #include "gonio/storage/database.h"
-#include "test_util.h"
 #include "thin_stack.h"
 
 namespace gonio {
