@@ -158,8 +158,10 @@ TEST(PbsdfExport, ReadsBackAsEvaluateMuellerAtRandomPairs) {
     // EvaluateMueller was continuous between cells, half the pairs were 2.9% off in some element
     // and a tenth 30%).
     for (int i = 0; i < 16; ++i) EXPECT_LE(Pct(e.element[i], 0.9), 0.02) << "m" << i / 4 << i % 4;
-    EXPECT_LE(Pct(e.worst, 0.5), 0.01);                   // 0.45% measured at phi_d 37
-    if (phi_d == 73) EXPECT_LE(Pct(e.worst, 0.9), 0.02);  // 1.7% measured
+    EXPECT_LE(Pct(e.worst, 0.5), 0.01);  // 0.45% measured at phi_d 37
+    if (phi_d == 73) {
+      EXPECT_LE(Pct(e.worst, 0.9), 0.02);  // 1.7% measured
+    }
   }
 }
 

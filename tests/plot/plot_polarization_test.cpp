@@ -103,7 +103,9 @@ TEST(PlotPolarization, SmoothDielectricMirrorIsFresnelAndSPolarized) {
     EXPECT_EQ(g[1], g[2]);
     EXPECT_GE(h[0], 250) << theta;
     EXPECT_LE(std::max(h[1], h[2]), 8) << theta;
-    if (theta == 56.31) EXPECT_GT(dolp, 0.999);
+    if (theta == 56.31) {
+      EXPECT_GT(dolp, 0.999);
+    }
   }
 }
 
