@@ -244,24 +244,10 @@ class Database {
   }
 
   py::array_t<double> Eval(const py::handle& wi_obj, const py::handle& wo_obj) const {
-    const Directions wi = ParseDirections("wi", wi_obj), wo = ParseDirections("wo", wo_obj);
-    const size_t n = PairCount("wi", wi, "wo", wo);
-    const size_t bins = size_t(query_->bins());
-    py::array_t<double> out = (wi.single && wo.single)
-                                  ? py::array_t<double>(py::ssize_t(bins))
-                                  : py::array_t<double>({py::ssize_t(n), py::ssize_t(bins)});
-    double* value = out.mutable_data();
-    FirstError error;
-    const storage::BrdfQuery& q = *query_;
-    ParallelFor(n, [&](size_t i) {
-      absl::StatusOr<proto::Direction> in = IncidentOf(wi, i);
-      if (!in.ok()) return error.Record(i, in.status());
-      absl::StatusOr<Vec3> o = OutgoingOf(wo, i);
-      if (!o.ok()) return error.Record(i, o.status());
-      if (absl::Status s = q.Evaluate(*in, *o, value + i * bins); !s.ok()) error.Record(i, s);
-    });
-    error.RaiseIfAny("eval: pair");
-    return out;
+    return EvalPairs("eval", wi_obj, wo_obj, {py::ssize_t(query_->bins())},
+                     [&](const proto::Direction& in, const Vec3& o, double* value) {
+                       return query_->Evaluate(in, o, value);
+                     });
   }
 
   // BrdfQuery::EvaluateMueller (issue 32), what `gonio eval --mueller --json` prints: shape
@@ -271,28 +257,10 @@ class Database {
       ThrowStatus(absl::FailedPreconditionError(
           "eval_mueller: the database holds no Mueller matrices (run it with --polarimetric)"));
     }
-    const Directions wi = ParseDirections("wi", wi_obj), wo = ParseDirections("wo", wo_obj);
-    const size_t n = PairCount("wi", wi, "wo", wo);
-    const size_t bins = size_t(query_->bins());
-    const py::ssize_t b = py::ssize_t(bins);
-    py::array_t<double> out =
-        (wi.single && wo.single)
-            ? py::array_t<double>({b, py::ssize_t(4), py::ssize_t(4)})
-            : py::array_t<double>({py::ssize_t(n), b, py::ssize_t(4), py::ssize_t(4)});
-    double* value = out.mutable_data();
-    FirstError error;
-    const storage::BrdfQuery& q = *query_;
-    ParallelFor(n, [&](size_t i) {
-      absl::StatusOr<proto::Direction> in = IncidentOf(wi, i);
-      if (!in.ok()) return error.Record(i, in.status());
-      absl::StatusOr<Vec3> o = OutgoingOf(wo, i);
-      if (!o.ok()) return error.Record(i, o.status());
-      if (absl::Status s = q.EvaluateMueller(*in, *o, value + i * bins * 16); !s.ok()) {
-        error.Record(i, s);
-      }
-    });
-    error.RaiseIfAny("eval_mueller: pair");
-    return out;
+    return EvalPairs("eval_mueller", wi_obj, wo_obj, {py::ssize_t(query_->bins()), 4, 4},
+                     [&](const proto::Direction& in, const Vec3& o, double* value) {
+                       return query_->EvaluateMueller(in, o, value);
+                     });
   }
 
   // The density in solid angle over wi with which Sample(wo, u) returns wi: the query looks out
@@ -396,6 +364,32 @@ class Database {
   }
 
  private:
+  // eval and eval_mueller: the pairs of wi and wo (one each, or N of one and N or 1 of the
+  // other) evaluated in parallel into an array of shape (N, *shape), or `shape` for one pair;
+  // the first bad pair raises, naming `what` and its index.
+  template <typename F>
+  py::array_t<double> EvalPairs(const char* what, const py::handle& wi_obj,
+                                const py::handle& wo_obj, std::vector<py::ssize_t> shape,
+                                F evaluate) const {
+    const Directions wi = ParseDirections("wi", wi_obj), wo = ParseDirections("wo", wo_obj);
+    const size_t n = PairCount("wi", wi, "wo", wo);
+    size_t per_pair = 1;
+    for (py::ssize_t d : shape) per_pair *= size_t(d);
+    if (!(wi.single && wo.single)) shape.insert(shape.begin(), py::ssize_t(n));
+    py::array_t<double> out(shape);
+    double* value = out.mutable_data();
+    FirstError error;
+    ParallelFor(n, [&](size_t i) {
+      absl::StatusOr<proto::Direction> in = IncidentOf(wi, i);
+      if (!in.ok()) return error.Record(i, in.status());
+      absl::StatusOr<Vec3> o = OutgoingOf(wo, i);
+      if (!o.ok()) return error.Record(i, o.status());
+      if (absl::Status s = evaluate(*in, *o, value + i * per_pair); !s.ok()) error.Record(i, s);
+    });
+    error.RaiseIfAny(absl::StrCat(what, ": pair").c_str());
+    return out;
+  }
+
   static py::array_t<double> ToArray(const std::vector<double>& v) {
     py::array_t<double> out(py::ssize_t(v.size()));
     std::copy(v.begin(), v.end(), out.mutable_data());
