@@ -357,6 +357,15 @@ std::string MaterialToText(const Material& material) {
   return out;
 }
 
+bool IsFlatLayerStack(const Material& material) {
+  if (material.sides() != Material::TILE) return false;
+  if (material.backing().kind() == Backing::LAMBERTIAN) return false;
+  return std::none_of(material.layers().begin(), material.layers().end(), [](const Layer& l) {
+    const bool rough_top = l.top().has_gaussian() && l.top().gaussian().rms_height_um() > 0.0;
+    return rough_top || l.has_spheres() || l.has_platelets() || l.has_flakes();
+  });
+}
+
 double LayerThicknessUm(const Layer& layer) {
   if (layer.has_optical_thickness_nm()) {
     return layer.optical_thickness_nm() / (1000.0 * LayerIndex(layer));

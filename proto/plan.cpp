@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "gonio/proto/material_io.h"
 
 namespace gonio::proto {
 namespace {
@@ -23,6 +24,19 @@ uint64_t TargetErrorRays(const SamplingPlan& plan, uint32_t doublings) {
   const uint64_t first =
       (plan.rays() + kTargetErrorRoundRays - 1) / kTargetErrorRoundRays * kTargetErrorRoundRays;
   return first << std::min<uint32_t>(doublings, 40);
+}
+
+bool AveragesOrientation(const SamplingPlan& plan) {
+  return plan.has_azimuth_average() ? plan.azimuth_average() : true;
+}
+
+bool LegacyAveragesOrientation(const SamplingPlan& plan) {
+  return plan.has_azimuth_average() ? plan.azimuth_average() : plan.phi_deg_size() <= 1;
+}
+
+Orientation OrientationOf(const Material& material, const SamplingPlan& plan) {
+  if (IsFlatLayerStack(material)) return ORIENTATION_FLAT;
+  return AveragesOrientation(plan) ? ORIENTATION_AVERAGED : ORIENTATION_FIXED;
 }
 
 SamplingPlan WithDefaults(const SamplingPlan& in) {

@@ -299,6 +299,7 @@ absl::StatusOr<proto::BrdfSphere> MergeCaptureTrees(const proto::Material& mater
   const CaptureFrame f = CaptureFrameFor(material, proto::Direction());
   sphere->set_ambient_index(f.n_ambient);
   sphere->set_backing_index(f.n_backing);
+  sphere->set_orientation(proto::OrientationOf(material, plan));
   return sphere;
 }
 

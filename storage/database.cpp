@@ -14,6 +14,9 @@
 //     min_nm, max_nm  the spectral range, "%.17g" (round-trips)
 //     ambient_index   n_a and n_b of Tt below: the ambient medium's index and the backing's
 //     backing_index   (the ambient's again for an opaque backing), "%.17g"
+//     orientation     "averaged", "fixed" or "flat": how the tracer met the tile's orientation
+//                     (proto/gonio/capture.proto Orientation, proto::OrientationOf). Optional:
+//                     a file written before issue 26 has none and reads as UNRECORDED.
 //   CREATE TABLE wavelengths (idx INTEGER PRIMARY KEY,           -- bin b of every spectrum
 //                             center_nm REAL, lo_nm REAL, hi_nm REAL);
 //   CREATE TABLE incident (idx INTEGER PRIMARY KEY,              -- plan order, 0..n-1
@@ -255,6 +258,20 @@ bool AllFinite(const Doubles& v) {
   return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
 }
 
+const char* OrientationName(proto::Orientation o) {
+  switch (o) {
+    case proto::ORIENTATION_AVERAGED:
+      return "averaged";
+    case proto::ORIENTATION_FIXED:
+      return "fixed";
+    case proto::ORIENTATION_FLAT:
+      return "flat";
+    default:
+      break;
+  }
+  return "unrecorded";
+}
+
 absl::Status CheckShape(const BrdfDatabase& db, size_t bins, const CaptureFrame& indices) {
   const proto::BrdfSphere& s = db.sphere;
   if (size_t(s.wavelength_nm_size()) != bins) {
@@ -333,6 +350,9 @@ absl::Status WriteContents(sqlite3* sql, const BrdfDatabase& db,
       {"max_nm", RoundTrip(db.sphere.max_nm())},
       {"ambient_index", RoundTrip(indices.n_ambient)},
       {"backing_index", RoundTrip(indices.n_backing)},
+      {"orientation", OrientationName(db.sphere.orientation() != proto::ORIENTATION_UNRECORDED
+                                          ? db.sphere.orientation()
+                                          : proto::OrientationOf(db.material, db.plan))},
   };
   {
     auto s = Prepare(sql, "INSERT INTO meta (key, value) VALUES (?, ?)", "meta");
@@ -679,6 +699,19 @@ absl::StatusOr<BrdfDatabase> ReadBrdfDatabase(const std::string& path) {
     const CaptureFrame f = CaptureFrameFor(out.material, proto::Direction());
     sphere.set_ambient_index(f.n_ambient);
     sphere.set_backing_index(f.n_backing);
+  }
+
+  if (auto o = meta.find("orientation"); o != meta.end()) {
+    proto::Orientation parsed = proto::ORIENTATION_UNRECORDED;
+    for (proto::Orientation k :
+         {proto::ORIENTATION_AVERAGED, proto::ORIENTATION_FIXED, proto::ORIENTATION_FLAT}) {
+      if (o->second == OrientationName(k)) parsed = k;
+    }
+    if (parsed == proto::ORIENTATION_UNRECORDED) {
+      return Corrupt(path, absl::StrCat("meta.orientation '", o->second,
+                                        "' is none of averaged, fixed, flat"));
+    }
+    sphere.set_orientation(parsed);
   }
 
   {

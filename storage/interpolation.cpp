@@ -79,6 +79,10 @@ absl::StatusOr<IncidentGrid> IncidentGrid::Create(const proto::BrdfSphere& spher
   IncidentGrid g;
   g.thetas_ = Distinct(all_theta);
   g.phis_ = Distinct(all_phi);
+  // Issue 26 item 4: only a sphere of the isotropic BRDF (averaged or flat) may turn an azimuth
+  // it did not sample onto the one it did. A sphere that does not say (written before issue 26)
+  // reads as it always did: one sampled azimuth means isotropic.
+  g.isotropic_ = g.phis_.size() == 1 && sphere.orientation() != proto::ORIENTATION_FIXED;
   for (double t : g.thetas_) {
     if (!std::isfinite(t)) return absl::FailedPreconditionError("sphere.incident: bad theta");
   }
@@ -116,9 +120,11 @@ absl::StatusOr<Bracket> IncidentGrid::Locate(double theta_deg, double phi_deg) c
   // Built only for an error message (the hot path allocates nothing).
   auto phi_range = [this] {
     return isotropic() ? std::string("any (isotropic: one azimuth sampled)")
-                       : absl::StrCat(wrap_ ? absl::StrCat(Range(phis_), " and round through 360")
-                                            : Range(phis_),
-                                      " modulo 360");
+           : phis_.size() == 1
+               ? absl::StrCat(phis_.front(), " only (one azimuth of a fixed-orientation sphere)")
+               : absl::StrCat(
+                     wrap_ ? absl::StrCat(Range(phis_), " and round through 360") : Range(phis_),
+                     " modulo 360");
   };
   if (theta_deg < thetas_.front() - kSnapDeg || theta_deg > thetas_.back() + kSnapDeg) {
     return absl::OutOfRangeError(absl::StrCat("incident theta ", theta_deg,

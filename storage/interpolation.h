@@ -43,17 +43,20 @@ class IncidentGrid {
   static absl::StatusOr<IncidentGrid> Create(const proto::BrdfSphere& sphere);
 
   // Bilinear weights (3.4) of the samples bracketing (theta, phi) in degrees. theta must lie in
-  // [min, max] of the sampled thetas. One sampled phi: the sphere is isotropic and any phi is
-  // accepted (the query's own frame does the rotation). Several: phi is taken modulo 360 into
-  // [min, max] of the sampled phis; when the sampled phis go round the circle (the gap from the
-  // last back to the first is no wider than the widest gap between neighbours) the last and the
-  // first (+ 360) bracket the rest, so a plan need not list 360. The theta = 0 row of such a
-  // sphere is one physical direction sampled once per phi: it enters with its theta weight
+  // [min, max] of the sampled thetas. One sampled phi of a sphere whose orientation is not FIXED
+  // (BrdfSphere.orientation): the sphere is isotropic and any phi is accepted (the query's own
+  // frame does the rotation). One of a FIXED sphere: that phi only (any at theta 0), else
+  // OUT_OF_RANGE: one realisation as placed is not turned as if isotropic. Several: phi is taken
+  // modulo 360 into [min, max] of the sampled phis; when the sampled phis go round the circle (the
+  // gap from the last back to the first is no wider than the widest gap between neighbours) the
+  // last and the first (+ 360) bracket the rest, so a plan need not list 360. The theta = 0 row of
+  // such a sphere is one physical direction sampled once per phi: it enters with its theta weight
   // shared equally by all its phis (each in its own frame), so the value is continuous through
   // theta = 0 whatever phi the query approaches from. Errors: OUT_OF_RANGE naming the range.
   absl::StatusOr<Bracket> Locate(double theta_deg, double phi_deg) const;
 
-  bool isotropic() const { return phis_.size() == 1; }
+  // One sampled azimuth of an isotropic sphere (see Locate).
+  bool isotropic() const { return isotropic_; }
   const std::vector<double>& thetas() const { return thetas_; }
   const std::vector<double>& phis() const { return phis_; }
   // The incident sample at sampled theta `a` and phi `b`.
@@ -65,6 +68,7 @@ class IncidentGrid {
   std::vector<double> thetas_, phis_;  // sorted, distinct
   std::vector<int> grid_;              // [theta index * phis + phi index] -> incident index
   bool wrap_ = false;
+  bool isotropic_ = false;
 };
 
 // Per bin sums of one sample's ratios, reflected into *r and transmitted into *t (resized to

@@ -27,7 +27,7 @@ std::array<double, 2> InterfaceReflection(double na, double nb, double s) {
 // A stack of flat layers of real, constant indices: the bound below holds for it. Flakes scatter
 // like inclusions, and a refractive_index override (issue 28: a metal's complex index, a
 // dispersive one) reflects more than any real index would -- no bound there.
-bool IsFlatStack(const proto::Material& m) {
+bool IsRealIndexFlatStack(const proto::Material& m) {
   if (m.backing().kind() == proto::Backing::LAMBERTIAN) return false;
   if (m.backing().has_refractive_index() || m.has_ambient_refractive_index()) return false;
   for (const proto::Layer& l : m.layers()) {
@@ -41,7 +41,7 @@ bool IsFlatStack(const proto::Material& m) {
 }  // namespace
 
 double FlatStackReflectanceBound(const proto::Material& m, double theta_deg) {
-  if (!IsFlatStack(m)) return 1.0;
+  if (!IsRealIndexFlatStack(m)) return 1.0;
   // Reflection coefficients compose like tanh of sums: two reflectors |ra|, |rb| with any phase
   // between them reflect at most (|ra| + |rb|) / (1 + |ra||rb|) = tanh(atanh|ra| + atanh|rb|)
   // (Airy summation; absorption between them only lowers it, and incoherent addition is an

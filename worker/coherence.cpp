@@ -7,6 +7,7 @@
 #include "absl/strings/str_format.h"
 #include "gonio/proto/material_io.h"
 #include "gonio/proto/optical_constants.h"
+#include "gonio/proto/plan.h"
 
 namespace gonio::worker {
 namespace {
@@ -21,12 +22,7 @@ bool HasInclusions(const proto::Layer& l) {
 
 }  // namespace
 
-bool IsFlatStack(const proto::Material& material) {
-  if (material.sides() != proto::Material::TILE) return false;
-  if (material.backing().kind() == proto::Backing::LAMBERTIAN) return false;
-  return std::none_of(material.layers().begin(), material.layers().end(),
-                      [](const proto::Layer& l) { return RoughTop(l) || HasInclusions(l); });
-}
+bool IsFlatStack(const proto::Material& material) { return proto::IsFlatLayerStack(material); }
 
 bool PerBinIndex(const proto::RefractiveIndex& r) {
   absl::StatusOr<proto::RefractiveIndex> resolved = proto::ResolveLibrary(r);
@@ -54,7 +50,7 @@ bool HasPerBinOptics(const proto::Material& material) {
 }
 
 bool PlanAveragesOrientation(const proto::SamplingPlan& plan) {
-  return plan.has_azimuth_average() ? plan.azimuth_average() : plan.phi_deg_size() <= 1;
+  return proto::AveragesOrientation(plan);
 }
 
 std::vector<LayerCoherence> ClassifyLayers(const proto::Material& material,

@@ -482,24 +482,36 @@ absl::Status CmdInfo(const Options& o) {
     }
     return "incoherent";
   };
-  // Orientation (issue 26 item 4, as far as it goes today): how the tracer met the tile.
-  const bool flat_stack = worker::IsFlatStack(db->material);
-  const bool averaged = !flat_stack && worker::PlanAveragesOrientation(db->plan);
-  const char* orientation = flat_stack ? "flat" : averaged ? "averaged" : "fixed";
+  // Orientation (issue 26 item 4): what the database records (BrdfSphere.orientation); a file
+  // written before issue 26 records none, so it is named by the rule it was traced with, and its
+  // queries read as they always did (one sampled azimuth: isotropic).
+  bool one_phi = true;
+  for (const proto::IncidentSample& s : sphere.incident()) {
+    one_phi &= s.incident().phi_deg() == sphere.incident(0).incident().phi_deg();
+  }
+  const bool recorded = sphere.orientation() != proto::ORIENTATION_UNRECORDED;
+  const proto::Orientation kind = recorded                            ? sphere.orientation()
+                                  : worker::IsFlatStack(db->material) ? proto::ORIENTATION_FLAT
+                                  : proto::LegacyAveragesOrientation(db->plan)
+                                      ? proto::ORIENTATION_AVERAGED
+                                      : proto::ORIENTATION_FIXED;
+  const char* orientation = kind == proto::ORIENTATION_FLAT       ? "flat"
+                            : kind == proto::ORIENTATION_AVERAGED ? "averaged"
+                                                                  : "fixed";
+  const bool isotropic = kind != proto::ORIENTATION_FIXED;
   std::string orientation_text =
-      flat_stack ? "isotropic: a flat stack, never turned"
-      : averaged ? "averaged: each ray met the tile turned by its own random azimuth (the BRDF "
-                   "averaged over the sample's orientations)"
-                 : "fixed: the tile as placed";
-  if (!flat_stack && !averaged && sphere.incident_size() > 0) {
-    bool one_phi = true;
-    for (const proto::IncidentSample& s : sphere.incident()) {
-      one_phi &= s.incident().phi_deg() == sphere.incident(0).incident().phi_deg();
-    }
-    if (one_phi) {
-      orientation_text +=
-          " (one incident azimuth: queries still turn other azimuths to it as if isotropic)";
-    }
+      kind == proto::ORIENTATION_FLAT ? "flat: isotropic, a flat stack, never turned"
+      : kind == proto::ORIENTATION_AVERAGED
+          ? "averaged: isotropic, each ray met the tile turned by its own random azimuth (the "
+            "BRDF averaged over the sample's orientations)"
+          : "fixed: the tile as placed (one realisation, not assumed isotropic)";
+  if (one_phi && recorded) {
+    orientation_text += isotropic ? "; queries turn any incident azimuth to the sampled one"
+                                  : "; one incident azimuth: queries at any other are out of range";
+  } else if (!recorded) {
+    orientation_text += absl::StrCat(
+        " (not recorded: a database written before issue 26, named by its plan",
+        one_phi ? "; one incident azimuth, so queries turn any other to it as if isotropic)" : ")");
   }
   if (o.json) {
     std::vector<std::string> layers;
@@ -543,6 +555,8 @@ absl::Status CmdInfo(const Options& o) {
                     .Raw("theta_auto", ThetaAutoJson(db->plan))
                     .Raw("layers", internal::JsonArray(layers))
                     .String("orientation", orientation)
+                    .Bool("orientation_recorded", recorded)
+                    .Bool("isotropic", isotropic)
                     .Integer("records", static_cast<int64_t>(info->records))
                     .Integer("reflected_records", static_cast<int64_t>(info->reflected_records))
                     .Integer("transmitted_records", static_cast<int64_t>(info->transmitted_records))

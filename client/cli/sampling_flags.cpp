@@ -102,8 +102,8 @@ void AddSamplingFlags(CLI::App* cmd, SamplingFlags* f) {
   f->orientation_opt =
       cmd->add_option("--orientation", f->orientation,
                       "averaged: each ray meets the sample turned by a random azimuth, the BRDF "
-                      "of the isotropic material (default with one --phi); fixed: the tile as "
-                      "placed (default with several)")
+                      "of the isotropic material (the default, whatever --phi); fixed: the tile as "
+                      "placed, one realisation, which queries do not turn as if isotropic")
           ->type_name("averaged|fixed");
   f->branching_opt =
       cmd->add_option(

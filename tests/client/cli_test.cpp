@@ -197,9 +197,11 @@ TEST(CliSmoke, TargetErrorTracesInRoundsAndInfoReportsTheErrorReached) {
   EXPECT_THAT(bad.err, HasSubstr("target_error"));
 }
 
-// --orientation: a plan of one azimuth averages the sample over its orientations by default
-// (SamplingPlan.azimuth_average); "fixed" traces the tile as placed, "averaged" says the default
-// aloud, and anything else is a usage error naming the flag.
+// --orientation: a plan averages the sample over its orientations by default, whatever its
+// azimuth list (SamplingPlan.azimuth_average, issue 26 item 4); "fixed" traces the tile as placed,
+// "averaged" says the default aloud, and anything else is a usage error naming the flag. The
+// database records which (gonio info), and a fixed one's single azimuth is not turned as if
+// isotropic: another incident azimuth is out of range (normal incidence excepted).
 TEST(CliSmoke, OrientationFlagChoosesAveragedOrFixedTiles) {
   TempDir dir;
   auto eval = [&](const std::vector<std::string>& extra, const std::string& name) {
@@ -207,21 +209,45 @@ TEST(CliSmoke, OrientationFlagChoosesAveragedOrFixedTiles) {
   };
   const std::string by_default = eval({}, "default.db");
   EXPECT_EQ(eval({"--orientation", "averaged"}, "averaged.db"), by_default);
-  EXPECT_NE(eval({"--orientation", "fixed"}, "fixed.db"), by_default);
-  // gonio info states it (issue 26 item 4): averaged, fixed, or a flat stack's never turned.
-  auto orientation = [&](const std::string& db) {
+  const std::string fixed = eval({"--orientation", "fixed"}, "fixed.db");
+  EXPECT_NE(fixed, by_default);
+  // Several azimuths average too: the (30, 0) task of a --phi 0,90 plan is the one-azimuth
+  // plan's task 0, traced alike; with --orientation fixed it is the tile as placed.
+  EXPECT_EQ(eval({"--phi", "0,90"}, "two.db"), by_default);
+  EXPECT_EQ(eval({"--phi", "0,90", "--orientation", "fixed"}, "two-fixed.db"), fixed);
+  // gonio info states it: averaged, fixed, or a flat stack's never turned.
+  auto info = [&](const std::string& db) {
     const testing::CommandResult r = Gonio({"info", db, "--json"}, dir.path());
     EXPECT_EQ(r.exit_code, 0) << r.Describe();
-    return ParseJson(r.out)["orientation"].string;
+    return ParseJson(r.out);
   };
-  EXPECT_EQ(orientation("default.db"), "averaged");
-  EXPECT_EQ(orientation("averaged.db"), "averaged");
-  EXPECT_EQ(orientation("fixed.db"), "fixed");
+  for (const char* db : {"default.db", "averaged.db", "two.db"}) {
+    EXPECT_EQ(info(db)["orientation"].string, "averaged") << db;
+    EXPECT_TRUE(info(db)["isotropic"].boolean) << db;
+    EXPECT_TRUE(info(db)["orientation_recorded"].boolean) << db;
+  }
+  for (const char* db : {"fixed.db", "two-fixed.db"}) {
+    EXPECT_EQ(info(db)["orientation"].string, "fixed") << db;
+    EXPECT_FALSE(info(db)["isotropic"].boolean) << db;
+  }
   const testing::CommandResult text = Gonio({"info", "fixed.db"}, dir.path());
-  EXPECT_THAT(text.out, HasSubstr("orientation  fixed: the tile as placed (one incident azimuth"));
+  EXPECT_THAT(text.out,
+              HasSubstr("orientation  fixed: the tile as placed (one realisation, not assumed "
+                        "isotropic); one incident azimuth: queries at any other are out of range"));
+  EXPECT_THAT(Gonio({"info", "default.db"}, dir.path()).out,
+              HasSubstr("orientation  averaged: isotropic, each ray met the tile turned"));
+  // The fixed database answers at its azimuth and at normal incidence only.
+  const testing::CommandResult turned =
+      Gonio({"eval", "fixed.db", "--in", "30,90", "--out", "25,290", "--json"}, dir.path());
+  EXPECT_NE(turned.exit_code, 0) << turned.Describe();
+  EXPECT_THAT(turned.err, HasSubstr("one azimuth of a fixed-orientation sphere"));
+  EXPECT_EQ(Gonio({"eval", "default.db", "--in", "30,90", "--out", "25,290", "--json"}, dir.path())
+                .exit_code,
+            0);
   ASSERT_EQ(Gonio({"run", "thin-film-310.5", "--rays", "1", "-o", "flat.db"}, dir.path()).exit_code,
             0);
-  EXPECT_EQ(orientation("flat.db"), "flat");
+  EXPECT_EQ(info("flat.db")["orientation"].string, "flat");
+  EXPECT_TRUE(info("flat.db")["isotropic"].boolean);
   const testing::CommandResult bad =
       Gonio({"run", "rough-interface-3", "--orientation", "sideways"}, dir.path());
   EXPECT_EQ(bad.exit_code, 2) << bad.Describe();

@@ -19,6 +19,9 @@ gonio_test(storage_capture_error_test LABEL physics SOURCES capture_error_test.c
 gonio_test(storage_cli_test LABEL integration SOURCES cli_test.cpp
   LIBS gonio_client_test_util gonio::storage)
 add_dependencies(storage_cli_test gonio)
+# Issue 26 item 4: the orientation a database records, and a fixed single azimuth not turned.
+gonio_test(storage_orientation_test LABEL unit SOURCES orientation_test.cpp
+  LIBS gonio::storage SQLite::SQLite3)
 # storage::BrdfQuery, the renderer's interface, against the sphere's own evaluation.
 gonio_test(storage_query_test LABEL unit SOURCES query_test.cpp LIBS gonio::storage gonio::worker)
 # Issue 7: BrdfQuery's point values against Walter et al. 2007 (reflected and transmitted lobes,
@@ -41,3 +44,6 @@ gonio_test(storage_mueller_cli_test LABEL integration SOURCES mueller_cli_test.c
 add_dependencies(storage_mueller_cli_test gonio)
 # Issue 9 item 3: the subdivision's significance test sees structure in hue alone.
 gonio_test(storage_colour_guard_test LABEL unit SOURCES colour_guard_test.cpp LIBS gonio::storage)
+# Issue 26: the BTDF of a rough glass half-space (alpha 0.15, n 1.5) against Walter's; traced.
+gonio_test(storage_rough_glass_btdf_test LABEL physics SOURCES rough_glass_btdf_test.cpp
+  LIBS gonio::storage gonio::worker)

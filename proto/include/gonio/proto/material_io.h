@@ -50,6 +50,10 @@ absl::Status ValidateMaterial(const Material& material, const MaterialLimits& li
 // (proto/optical_constants.h). The coordinator runs it at submit beside ValidateMaterial.
 absl::Status ValidateMaterialOver(const Material& material, double min_nm, double max_nm);
 
+// True for a stack of flat layers without inclusions over a black or transparent backing, in a
+// tiled sample: isotropic and translation invariant, so the tracer never turns it.
+bool IsFlatLayerStack(const Material& material);
+
 // Physical thickness of a layer in micrometres (optical_thickness_nm / (1000 n) when given so).
 double LayerThicknessUm(const Layer& layer);
 

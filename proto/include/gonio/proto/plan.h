@@ -7,6 +7,7 @@
 
 #include "absl/status/status.h"
 #include "gonio/capture.pb.h"
+#include "gonio/material.pb.h"
 #include "gonio/sampling.pb.h"
 
 namespace gonio::proto {
@@ -35,6 +36,16 @@ inline constexpr uint32_t kTargetErrorMaxDoublings = 6;
 // plan.rays rounded up to whole rounds, times 2^doublings: the first round (doublings 0) and the
 // limit (kTargetErrorMaxDoublings) of a target-error task; storage::NextRoundRays sizes the rest.
 uint64_t TargetErrorRays(const SamplingPlan& plan, uint32_t doublings);
+
+// Whether each ray meets the tile turned by its own random azimuth (SamplingPlan.azimuth_average):
+// unset means yes, whatever the azimuth list, since every material gonio describes is
+// statistically isotropic (issue 26 item 4). Before issue 26 unset meant yes only for a plan of
+// one azimuth (LegacyAveragesOrientation, what databases written then were traced with).
+bool AveragesOrientation(const SamplingPlan& plan);
+bool LegacyAveragesOrientation(const SamplingPlan& plan);
+// What a job of this material and plan is traced as (never UNRECORDED): FLAT for a flat stack
+// (IsFlatLayerStack, never turned), else AVERAGED or FIXED by AveragesOrientation.
+Orientation OrientationOf(const Material& material, const SamplingPlan& plan);
 
 // Fills unset or zero fields with defaults (an explicit `rays: 0` stays 0 and fails validation).
 SamplingPlan WithDefaults(const SamplingPlan& plan);

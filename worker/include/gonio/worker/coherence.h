@@ -45,8 +45,8 @@ bool PerBinIndex(const proto::RefractiveIndex& index);
 bool HasPerBinOptics(const proto::Material& material);
 
 // Whether a plan has each ray meet the tile turned by its own random azimuth
-// (SamplingPlan.azimuth_average; unset: a plan of one azimuth), so the database holds the BRDF
-// averaged over the sample's orientations. A flat stack is never turned (it is isotropic).
+// (SamplingPlan.azimuth_average; unset: yes, proto::AveragesOrientation), so the database holds the
+// BRDF averaged over the sample's orientations. A flat stack is never turned (it is isotropic).
 bool PlanAveragesOrientation(const proto::SamplingPlan& plan);
 
 // One entry per layer of a validated material, for a job of these bins.

@@ -52,8 +52,8 @@ struct TraceOptions {
 // last material traced is kept for the next task of the same material (it does not depend on
 // the incident direction), so a job's tasks build it once per process.
 // Any other sample is turned by a random azimuth per incident ray, its exits turned back, when
-// the plan asks for orientation averaging (SamplingPlan.azimuth_average; by default for a plan
-// of one azimuth): the BRDF averaged over the sample's orientations.
+// the plan asks for orientation averaging (SamplingPlan.azimuth_average; by default, whatever
+// the azimuth list): the BRDF averaged over the sample's orientations.
 //
 // `energy` accounts for the incident power per bin, exactly ray by ray: coherent exits
 // (reflected, transmitted); absorbed (Bouguer in layers and spheres, BLACK backing, Lambertian
