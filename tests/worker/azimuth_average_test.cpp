@@ -105,24 +105,26 @@ TEST(AzimuthAverage, OneTileLitFromTwoAzimuthsAgreesOnlyWhenAveraged) {
   EXPECT_GT(raw, 10.0);
 }
 
-TEST(AzimuthAverage, DefaultsFollowThePlansAzimuths) {
+// Issue 26 item 4: averaging is the default for the (statistically isotropic) material whatever
+// the plan's azimuths, so a plan of two azimuths that does not say equals the explicit on, and
+// the explicit off (--orientation fixed) traces the tile as placed.
+TEST(AzimuthAverage, DefaultIsAveragedWhateverThePlansAzimuths) {
   const proto::Material m = SmallRoughTile();
-  // Two azimuths in the plan: not averaged unless asked, so the result equals the explicit off.
   proto::SamplingPlan two = UniformPlan(0, false, false);
   two.add_phi_deg(90);
   proto::SamplingPlan two_off = two;
   two_off.set_azimuth_average(false);
   proto::SamplingPlan two_on = two;
   two_on.set_azimuth_average(true);
-  const proto::CaptureTree a = Trace(m, two, 0), b = Trace(m, two_off, 0), c = Trace(m, two_on, 0);
+  const proto::CaptureTree a = Trace(m, two, 0), b = Trace(m, two_on, 0), c = Trace(m, two_off, 0);
   ASSERT_EQ(a.records_size(), b.records_size());
   for (int i = 0; i < a.records_size(); ++i)
     EXPECT_EQ(a.records(i).ratio(0), b.records(i).ratio(0));
-  bool differs = false;
+  bool differs = a.records_size() != c.records_size();
   for (int i = 0; i < std::min(a.records_size(), c.records_size()); ++i) {
     differs |= a.records(i).ratio(0) != c.records(i).ratio(0);
   }
-  EXPECT_TRUE(differs) << "azimuth_average: true must turn the rays";
+  EXPECT_TRUE(differs) << "azimuth_average: false must trace the tile as placed";
 }
 
 TEST(AzimuthAverage, FlatStacksAreNeverTurned) {
