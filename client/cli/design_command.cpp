@@ -35,7 +35,7 @@ namespace gonio::client::internal {
 namespace {
 
 struct DesignFlags {
-  std::string material, target_db, target_json, coordinator;
+  std::string material, target_db, target_json, coordinator, method = "search";
   std::vector<std::string> vary;
   SamplingFlags sampling;
   CLI::Option* coordinator_opt = nullptr;
@@ -171,6 +171,87 @@ std::string SweepIdFor(const DesignFlags& f) {
   return remote ? NewSweepId() : std::string();
 }
 
+// --target --method surface: design::MinimiseSurface over the readings of runs of `plan` (the
+// noise pair's second run with the next seed), then a confirmation run at the optimum with the
+// seed after that.
+absl::Status SurfaceToReadings(const DesignFlags& f, const std::vector<design::Variable>& vars,
+                               const instruments::Readings& target,
+                               const instruments::MeasureOptions& options,
+                               const proto::SamplingPlan& plan, Runner& runner) {
+  absl::StatusOr<design::ReadingVector> target_vector = design::FlattenReadings(target, target);
+  if (!target_vector.ok()) return target_vector.status();
+  std::vector<instruments::Readings> last;  // of the latest call
+  auto run = [&](const std::vector<std::vector<double>>& xs,
+                 int seed_offset) -> absl::StatusOr<std::vector<std::vector<double>>> {
+    proto::SamplingPlan p = plan;
+    p.set_seed(plan.seed() + uint64_t(seed_offset));
+    absl::StatusOr<std::vector<std::shared_ptr<const storage::BrdfQuery>>> qs = runner.Run(xs, p);
+    if (!qs.ok()) return qs.status();
+    std::vector<std::vector<double>> out;
+    last.clear();
+    for (const auto& q : *qs) {
+      absl::StatusOr<instruments::Readings> readings = instruments::Measure(*q, options);
+      if (!readings.ok()) return readings.status();
+      absl::StatusOr<design::ReadingVector> v = design::FlattenReadings(*readings, target);
+      if (!v.ok()) return v.status();
+      out.push_back(v->values);
+      last.push_back(*readings);
+    }
+    return out;
+  };
+  design::SurfaceOptions o;
+  o.grid_points = f.grid;
+  absl::StatusOr<design::SurfaceResult> result =
+      design::MinimiseSurface(vars, run, *target_vector, o);
+  if (!result.ok()) return result.status();
+  absl::StatusOr<std::vector<std::vector<double>>> confirm = run({result->x}, 2);
+  if (!confirm.ok()) return confirm.status();
+  const double confirmation = design::ChiSquare(*result, confirm->front());
+  absl::StatusOr<design::ReadingsResidual> distance =
+      design::ReadingsDistance(last.front(), target);
+  if (!distance.ok()) return distance.status();
+  const int evaluations = result->evaluations + 1;
+  if (f.json) {
+    JsonObject values;
+    for (size_t k = 0; k < vars.size(); ++k) values.Number(vars[k].field, result->x[k]);
+    std::vector<std::string> rows;
+    for (const design::SurfaceReading& r : result->readings) {
+      rows.push_back(JsonObject()
+                         .String("name", r.name)
+                         .Number("target", r.target)
+                         .Number("fitted", r.fitted)
+                         .Number("sigma", r.sigma)
+                         .str());
+    }
+    EmitJson(JsonObject()
+                 .String("method", "surface")
+                 .Raw("values", values.str())
+                 .Number("residual", result->residual)
+                 .Number("colour_residual", distance->colour)
+                 .Number("gloss_residual", distance->gloss)
+                 .Integer("evaluations", evaluations)
+                 .Number("confirmation_residual", confirmation)
+                 .Raw("readings", JsonArray(rows))
+                 .Raw("path", PathJson(result->path))
+                 .str());
+    return absl::OkStatus();
+  }
+  design::DesignResult shown;
+  shown.x = result->x;
+  shown.path = result->path;
+  PrintPath(vars, shown);
+  std::printf("%-22s  %10s  %10s  %8s\n", "reading", "target", "fitted", "sigma");
+  for (const design::SurfaceReading& r : result->readings) {
+    std::printf("%-22s  %10.4g  %10.4g  %8.3g\n", r.name.c_str(), r.target, r.fitted, r.sigma);
+  }
+  std::printf(
+      "chi-square per reading %.4g at the fitted optimum after %d runs; confirmation with seed "
+      "%llu: %.4g (RMS dE2000 %.4g, gloss sum |dGU|/%g %.4g)\n",
+      result->residual, evaluations, static_cast<unsigned long long>(plan.seed() + 2), confirmation,
+      distance->colour, design::kGlossUnitsPerDeltaE, distance->gloss);
+  return absl::OkStatus();
+}
+
 // --target: minimise design::ReadingsDistance from the readings of `gonio measure --json`. Every
 // evaluation is an embedded run of the plan the instruments need (theta 20, 60, 85 for gloss, 45
 // for colour, phi 0) with the plan flags' rays, wavelengths and seed, the same for all: common
@@ -185,7 +266,7 @@ absl::Status DesignToReadings(const DesignFlags& f, const proto::Material& base,
   }
   instruments::MeasureOptions options;
   options.gloss = !target->gloss.empty();
-  options.multiangle = target->multiangle.has_value();
+  options.multiangle = target->multiangle.has_value() || target->hemispherical.has_value();
   options.specular = false;
   options.samples = f.samples;
   if (target->multiangle && target->multiangle->observer == "2") {
@@ -216,6 +297,7 @@ absl::Status DesignToReadings(const DesignFlags& f, const proto::Material& base,
     }
     return out;
   };
+  if (f.method == "surface") return SurfaceToReadings(f, vars, *target, options, plan, runner);
   design::DesignOptions o;
   o.grid_points = f.grid;
   o.max_local = f.max_local;
@@ -290,6 +372,16 @@ absl::Status RunDesign(DesignFlags f) {
     return absl::InvalidArgumentError("--samples: must be in [1, 16777216]");
   }
   if (f.grid < 2 || f.grid > 100) return absl::InvalidArgumentError("--grid: must be in [2, 100]");
+  if (f.method != "search" && f.method != "surface") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--method: '", f.method, "' is not one of search, surface"));
+  }
+  if (f.method == "surface" && f.target_json.empty()) {
+    return absl::InvalidArgumentError("--method surface: goes with --target (readings)");
+  }
+  if (f.method == "surface" && f.grid < 3) {
+    return absl::InvalidArgumentError("--grid: --method surface needs at least 3 points");
+  }
   if (f.max_local < 1 || f.max_local > 1000) {
     return absl::InvalidArgumentError("--max-local: must be in [1, 1000]");
   }
@@ -403,6 +495,13 @@ void AddDesignCommand(CLI::App* app,
   cmd->add_option("--grid", f->grid, "global-pass points per variable (default 9)")->type_name("N");
   cmd->add_option("--max-local", f->max_local, "BOBYQA evaluations after it (default 40)")
       ->type_name("N");
+  cmd->add_option("--method", f->method,
+                  "search (default): the grid pass then BOBYQA on the runs' residuals; surface "
+                  "(with --target): a quadratic fitted to each reading over the grid, each "
+                  "reading weighted by its own noise (the fit's residual and two seeds at the "
+                  "box's centre), BOBYQA on the fitted chi-square -- for noisy smooth readings "
+                  "such as a paint's")
+      ->type_name("NAME");
   cmd->add_option("--threads", f->threads, "tracing threads (default: all)")->type_name("N");
   f->coordinator_opt =
       cmd->add_option("--coordinator", f->coordinator,
@@ -413,13 +512,15 @@ void AddDesignCommand(CLI::App* app,
   cmd->add_flag("--json", f->json,
                 "print JSON: values {FIELD: value}, residual, evaluations, "
                 "confirmation_residual, path (and with --target colour_residual, "
-                "gloss_residual)");
+                "gloss_residual; with --method surface also method and readings [{name, "
+                "target, fitted, sigma}])");
   cmd->footer(
       "Example:\n"
       "  gonio design paint-rough-3 --vary 'layers[0].top.gaussian.rms_height_um=1:6' "
       "--target-db measured.db --json\n"
       "  gonio design paint-rough-3 --vary 'layers[0].top.gaussian.rms_height_um=1:6' "
-      "--vary 'layers[0].spheres.diameter_um=40:120' --target @readings.json --rays 2000");
+      "--vary 'layers[0].spheres.diameter_um=40:120' --target @readings.json --rays 2000 "
+      "--method surface --grid 5");
   cmd->callback([f, select] { select([f] { return RunDesign(*f); }); });
 }
 

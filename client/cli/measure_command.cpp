@@ -61,6 +61,11 @@ void PrintReadings(const std::string& name, const instruments::Readings& r) {
       std::printf("  %10g  %8.2f  %8.2f  %8.2f\n", r.multiangle->aspecular_deg[i], c.l, c.a, c.b);
     }
   }
+  if (r.hemispherical) {
+    const Lab& c = r.hemispherical->lab;
+    std::printf("hemispherical (SCI) CIELAB at %g deg   %8.2f  %8.2f  %8.2f\n",
+                r.hemispherical->incidence_deg, c.l, c.a, c.b);
+  }
   if (r.flop_index) std::printf("flop index             %.2f\n", *r.flop_index);
   if (!r.specular.empty()) {
     std::printf("specular colour (20 deg gloss receptor):\n");
@@ -174,6 +179,14 @@ std::string ReadingsJson(const instruments::Readings& r) {
                             .str());
   } else {
     o.Raw("multiangle", "null");
+  }
+  if (r.hemispherical) {
+    o.Raw("hemispherical", JsonObject()
+                               .Number("incidence_deg", r.hemispherical->incidence_deg)
+                               .Raw("lab", LabJson(r.hemispherical->lab))
+                               .str());
+  } else {
+    o.Raw("hemispherical", "null");
   }
   o.Raw("flop_index", r.flop_index ? JsonNumber(*r.flop_index) : "null");
   std::vector<std::string> spec;

@@ -218,4 +218,231 @@ absl::StatusOr<DesignResult> Minimise(const std::vector<Variable>& variables,
   return result;
 }
 
+absl::StatusOr<ReadingVector> FlattenReadings(const instruments::Readings& a,
+                                              const instruments::Readings& target) {
+  ReadingVector v;
+  auto add = [&v](std::string name, double value) {
+    v.names.push_back(std::move(name));
+    v.values.push_back(value);
+  };
+  auto add_lab = [&add](const std::string& name, const client::Lab& c) {
+    add(absl::StrCat("L* ", name), c.l);
+    add(absl::StrCat("a* ", name), c.a);
+    add(absl::StrCat("b* ", name), c.b);
+  };
+  for (const auto& [angle, gu] : target.gloss) {
+    const auto it = a.gloss.find(angle);
+    if (it == a.gloss.end()) {
+      return absl::FailedPreconditionError(absl::StrCat("no gloss reading at ", angle, " degrees"));
+    }
+    add(absl::StrCat("ln gloss ", angle), std::log(std::max(it->second, 0.01)));
+  }
+  if (target.haze) {
+    if (!a.haze) return absl::FailedPreconditionError("no haze reading to compare");
+    add("ln haze", std::log(std::max(a.haze->e430_20, 0.01)));
+  }
+  if (target.multiangle) {
+    if (!a.multiangle) return absl::FailedPreconditionError("no multi-angle readings to compare");
+    const instruments::MultiAngle& t = *target.multiangle;
+    const auto& asp = a.multiangle->aspecular_deg;
+    for (double angle : t.aspecular_deg) {
+      const auto it = std::find(asp.begin(), asp.end(), angle);
+      if (it == asp.end()) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("no reading at aspecular ", angle, " degrees"));
+      }
+      add_lab(absl::StrCat(angle), a.multiangle->lab[size_t(it - asp.begin())]);
+    }
+  }
+  if (target.hemispherical) {
+    if (!a.hemispherical) {
+      return absl::FailedPreconditionError("no hemispherical colour reading to compare");
+    }
+    add_lab("hemispherical", a.hemispherical->lab);
+  }
+  if (v.values.empty()) return absl::InvalidArgumentError("target: no readings");
+  return v;
+}
+
+namespace {
+
+// The quadratic's basis at `x`: 1, u_k, u_k u_l (k <= l), u scaled to [-1, 1] over the box.
+std::vector<double> QuadraticBasis(const std::vector<Variable>& box, const std::vector<double>& x) {
+  const size_t n = box.size();
+  std::vector<double> u(n), b = {1.0};
+  for (size_t k = 0; k < n; ++k) {
+    u[k] = 2 * (x[k] - box[k].lo) / (box[k].hi - box[k].lo) - 1;
+    b.push_back(u[k]);
+  }
+  for (size_t k = 0; k < n; ++k) {
+    for (size_t l = k; l < n; ++l) b.push_back(u[k] * u[l]);
+  }
+  return b;
+}
+
+}  // namespace
+
+double Quadratic::operator()(const std::vector<double>& x) const {
+  const std::vector<double> b = QuadraticBasis(box, x);
+  double y = 0;
+  for (size_t j = 0; j < b.size(); ++j) y += coefficients[j] * b[j];
+  return y;
+}
+
+absl::StatusOr<Quadratic> FitQuadratic(const std::vector<Variable>& box,
+                                       const std::vector<std::vector<double>>& x,
+                                       const std::vector<double>& y) {
+  const size_t n = box.size(), terms = 1 + n + n * (n + 1) / 2;
+  if (x.size() != y.size() || x.size() <= terms) {
+    return absl::InvalidArgumentError(absl::StrCat("a quadratic in ", n,
+                                                   " variables needs more than ", terms,
+                                                   " points; ", x.size(), " given"));
+  }
+  // The normal equations A^T A c = A^T y, by Gaussian elimination with partial pivoting (at
+  // most 10 terms for 3 variables; the grid's points scaled to [-1, 1] keep them well posed).
+  std::vector<std::vector<double>> m(terms, std::vector<double>(terms + 1, 0.0));
+  for (size_t i = 0; i < x.size(); ++i) {
+    const std::vector<double> b = QuadraticBasis(box, x[i]);
+    for (size_t j = 0; j < terms; ++j) {
+      for (size_t k = 0; k < terms; ++k) m[j][k] += b[j] * b[k];
+      m[j][terms] += b[j] * y[i];
+    }
+  }
+  for (size_t c = 0; c < terms; ++c) {
+    size_t pivot = c;
+    for (size_t r = c + 1; r < terms; ++r) {
+      if (std::abs(m[r][c]) > std::abs(m[pivot][c])) pivot = r;
+    }
+    if (!(std::abs(m[pivot][c]) > 1e-12 * double(x.size()))) {
+      return absl::InvalidArgumentError("the points do not determine a quadratic");
+    }
+    std::swap(m[c], m[pivot]);
+    for (size_t r = 0; r < terms; ++r) {
+      if (r == c) continue;
+      const double f = m[r][c] / m[c][c];
+      for (size_t k = c; k <= terms; ++k) m[r][k] -= f * m[c][k];
+    }
+  }
+  Quadratic q{box, std::vector<double>(terms)};
+  for (size_t c = 0; c < terms; ++c) q.coefficients[c] = m[c][terms] / m[c][c];
+  return q;
+}
+
+double ChiSquare(const SurfaceResult& r, const std::vector<double>& values) {
+  double sum = 0;
+  for (size_t i = 0; i < r.readings.size(); ++i) {
+    const double z = (values[i] - r.readings[i].target) / r.readings[i].sigma;
+    sum += z * z;
+  }
+  return r.readings.empty() ? 0.0 : sum / double(r.readings.size());
+}
+
+absl::StatusOr<SurfaceResult> MinimiseSurface(const std::vector<Variable>& variables,
+                                              const ReadingsObjective& readings,
+                                              const ReadingVector& target,
+                                              const SurfaceOptions& options) {
+  const size_t n = variables.size();
+  if (n == 0) return absl::InvalidArgumentError("--vary: give at least one FIELD=LO:HI");
+  const int g = options.grid_points;
+  if (g < 3) return absl::InvalidArgumentError("--grid: the surface needs at least 3 points");
+  double points = 1;
+  for (size_t k = 0; k < n; ++k) points *= g;
+  if (points > 10000) return absl::InvalidArgumentError("the grid exceeds 10000 points");
+  std::vector<std::vector<double>> grid;
+  std::vector<int> at(n, 0);
+  for (int i = 0; i < int(points); ++i) {
+    std::vector<double> x(n);
+    for (size_t k = 0; k < n; ++k) {
+      x[k] = variables[k].lo + (variables[k].hi - variables[k].lo) * (at[k] + 0.5) / g;
+    }
+    grid.push_back(x);
+    for (size_t k = n; k-- > 0;) {
+      if (++at[k] < g) break;
+      at[k] = 0;
+    }
+  }
+  const size_t m = target.values.size();
+  absl::StatusOr<std::vector<std::vector<double>>> values = readings(grid, 0);
+  if (!values.ok()) return values.status();
+  std::vector<double> centre(n);
+  for (size_t k = 0; k < n; ++k) centre[k] = 0.5 * (variables[k].lo + variables[k].hi);
+  absl::StatusOr<std::vector<std::vector<double>>> pair0 = readings({centre}, 0);
+  if (!pair0.ok()) return pair0.status();
+  absl::StatusOr<std::vector<std::vector<double>>> pair1 = readings({centre}, 1);
+  if (!pair1.ok()) return pair1.status();
+  for (const auto* set : {&*values, &*pair0, &*pair1}) {
+    for (const std::vector<double>& v : *set) {
+      if (v.size() != m) {
+        return absl::InternalError(
+            absl::StrCat("a run gave ", v.size(), " readings for the target's ", m));
+      }
+    }
+  }
+  SurfaceResult result;
+  std::vector<Quadratic> fits;
+  const size_t terms = 1 + n + n * (n + 1) / 2;
+  for (size_t i = 0; i < m; ++i) {
+    std::vector<double> y;
+    for (const std::vector<double>& v : *values) y.push_back(v[i]);
+    absl::StatusOr<Quadratic> q = FitQuadratic(variables, grid, y);
+    if (!q.ok()) return q.status();
+    double ss = 0;
+    for (size_t p = 0; p < grid.size(); ++p) ss += std::pow(y[p] - (*q)(grid[p]), 2);
+    const double fit_sigma = std::sqrt(ss / double(grid.size() - terms));
+    const double seed_sigma = std::abs((*pair0)[0][i] - (*pair1)[0][i]) / std::sqrt(2.0);
+    const double sigma = options.noise_weighted ? std::max({fit_sigma, seed_sigma, 0.02}) : 1.0;
+    result.readings.push_back({target.names[i], target.values[i], 0.0, sigma});
+    fits.push_back(*q);
+  }
+  for (size_t p = 0; p < grid.size(); ++p) {
+    result.path.push_back({grid[p], ChiSquare(result, (*values)[p]), "grid"});
+  }
+  result.path.push_back({centre, ChiSquare(result, (*pair0)[0]), "noise"});
+  result.path.push_back({centre, ChiSquare(result, (*pair1)[0]), "noise"});
+  result.evaluations = int(grid.size()) + 2;
+  auto surrogate = [&](const std::vector<double>& x) {
+    std::vector<double> f(m);
+    for (size_t i = 0; i < m; ++i) f[i] = fits[i](x);
+    return ChiSquare(result, f);
+  };
+  // BOBYQA (Powell 2009) on the fitted chi-square from every grid point: the fits cost nothing
+  // to evaluate, and a sum of squared quadratics can have more than one minimum in the box.
+  std::vector<double> lo(n), hi(n), step(n), xtol(n);
+  for (size_t k = 0; k < n; ++k) {
+    lo[k] = variables[k].lo;
+    hi[k] = variables[k].hi;
+    step[k] = 0.25 * (hi[k] - lo[k]) / g;
+    xtol[k] = 1e-6 * (hi[k] - lo[k]);
+  }
+  struct Context {
+    decltype(surrogate)* f;
+  } context{&surrogate};
+  result.residual = HUGE_VAL;
+  for (const std::vector<double>& start : grid) {
+    nlopt::opt local(nlopt::LN_BOBYQA, unsigned(n));
+    local.set_lower_bounds(lo);
+    local.set_upper_bounds(hi);
+    local.set_initial_step(step);
+    local.set_maxeval(500);
+    local.set_xtol_abs(xtol);
+    local.set_min_objective([](const std::vector<double>& xs, std::vector<double>&,
+                               void* data) { return (*static_cast<Context*>(data)->f)(xs); },
+                            &context);
+    std::vector<double> x = start;
+    double value = surrogate(x);
+    try {
+      local.optimize(x, value);
+    } catch (const std::exception&) {
+      // A roundoff-limited step: the best point so far stands.
+    }
+    value = surrogate(x);
+    if (value < result.residual) {
+      result.residual = value;
+      result.x = x;
+    }
+  }
+  for (size_t i = 0; i < m; ++i) result.readings[i].fitted = fits[i](result.x);
+  return result;
+}
+
 }  // namespace gonio::design

@@ -110,6 +110,12 @@ absl::StatusOr<Readings> Measure(const storage::BrdfQuery& q, const MeasureOptio
     };
     r.flop_index = FlopIndex(l_at(15), l_at(45), l_at(110));
     r.multiangle = m;
+    absl::StatusOr<storage::Albedo> albedo = q.AlbedoAt(in);
+    if (!albedo.ok()) return albedo.status();
+    absl::StatusOr<client::Lab> lab =
+        client::ReflectanceToLab(bins, albedo->reflectance, options.observer);
+    if (!lab.ok()) return lab.status();
+    r.hemispherical = Hemispherical{kMultiAngleIncidenceDeg, *lab};
   }
   if (options.specular) {
     const GlossGeometry& g20 = StandardGlossGeometries()[0];
@@ -207,7 +213,8 @@ absl::StatusOr<Readings> ReadingsFromJson(const std::string& json) {
   }
   const google::protobuf::Struct& top = root.struct_value();
   if (absl::Status s = CheckKeys(
-          top, "target", {"gloss", "haze", "multiangle", "flop_index", "specular", "compare"});
+          top, "target",
+          {"gloss", "haze", "multiangle", "hemispherical", "flop_index", "specular", "compare"});
       !s.ok()) {
     return s;
   }
@@ -319,6 +326,29 @@ absl::StatusOr<Readings> ReadingsFromJson(const std::string& json) {
       }
     }
     r.multiangle = ma;
+  }
+  if (const Value* h = present("hemispherical")) {
+    if (h->kind_case() != Value::kStructValue) {
+      return Bad("target.hemispherical", "expected an object");
+    }
+    const google::protobuf::Struct& hs = h->struct_value();
+    if (absl::Status s = CheckKeys(hs, "target.hemispherical", {"incidence_deg", "lab"}); !s.ok()) {
+      return s;
+    }
+    auto it = hs.fields().find("incidence_deg");
+    if (it != hs.fields().end()) {
+      absl::StatusOr<double> x = NumberAt(it->second, "target.hemispherical.incidence_deg");
+      if (!x.ok()) return x.status();
+      if (*x != kMultiAngleIncidenceDeg) {
+        return Bad("target.hemispherical.incidence_deg",
+                   absl::StrCat(*x, " is not the instrument's ", kMultiAngleIncidenceDeg));
+      }
+    }
+    auto il = hs.fields().find("lab");
+    if (il == hs.fields().end()) return Bad("target.hemispherical.lab", "expected [L, a, b]");
+    absl::StatusOr<client::Lab> c = LabAt(il->second, "target.hemispherical.lab");
+    if (!c.ok()) return c.status();
+    r.hemispherical = Hemispherical{kMultiAngleIncidenceDeg, *c};
   }
   if (const Value* f = present("flop_index")) {
     absl::StatusOr<double> x = NumberAt(*f, "target.flop_index");

@@ -104,16 +104,16 @@ add_test(NAME SpectralEfficiencyBench.DefaultWithinOneAndAHalfOfSplit
 set_tests_properties(SpectralEfficiencyBench.DefaultWithinOneAndAHalfOfSplit PROPERTIES
                      LABELS physics TIMEOUT 300)
 
-# `gonio design --target` at full size (issue 29): paint-rough-3's roughness and sphere size from
-# its own readings; recovered values, errors against the 10% allowed, evaluations, wall time and
-# its ratio to one run; exits non-zero past 10%. By hand:
+# `gonio design --target --method surface` at full size (issue 29): paint-rough-3's roughness and
+# sphere size from its own readings; recovered values, errors against the 10% allowed, runs, wall
+# time and its ratio to one run; exits non-zero past 10%. By hand:
 #   cmake --build BUILD --target design_readings_bench gonio && BUILD/bin/design_readings_bench
 add_executable(design_readings_bench design_readings_bench.cpp)
 target_link_libraries(design_readings_bench PRIVATE gonio::warnings)
 target_compile_definitions(design_readings_bench PRIVATE GONIO_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 add_dependencies(design_readings_bench gonio)
 add_test(NAME DesignReadingsBench.Short
-         COMMAND design_readings_bench --rays 100 --grid 3 --max-local 4 --no-check)
+         COMMAND design_readings_bench --rays 500 --grid 3 --no-check)
 set_tests_properties(DesignReadingsBench.Short PROPERTIES LABELS integration TIMEOUT 600)
 # Full BRDF to a target (issue 31): `gonio run paint-rough-3 --theta 0,5,...,85 --target-error
 # 0.05` on two cores against a 10^6-ray reference at theta 30 (traced once, kept in the build tree):

@@ -1,16 +1,14 @@
-// `gonio design --target` at full size (issue 29): paint-rough-3's top roughness and pigment
-// size recovered from the readings (gonio measure --json) of a run at known values. Prints the
-// recovered values and their errors against the 10% of the Must show, the evaluations, the wall
-// time, and that time over one evaluation's (a single `gonio run` of the same plan) -- the cost
-// of the search in runs. Exits non-zero when a value misses by 10% or more.
+// `gonio design --target --method surface` at full size (issue 29): paint-rough-3's top roughness
+// and pigment size recovered from the readings (gonio measure --json) of a run at known values
+// off the grid's nodes. Prints the recovered values and their errors against the 10% of the Must
+// show, the runs, the wall time, and that time over one run's (a single `gonio sweep` variant of
+// the same plan) -- the cost of the search in runs. Exits non-zero when a value misses by 10% or
+// more (unless --no-check).
 //   cmake --build BUILD --target design_readings_bench gonio
-//   BUILD/bin/design_readings_bench [--rays 20000] [--grid 9] [--max-local 40] [--threads 2]
-// Today it does not recover them: at 200-1000 rays the grid's residuals are 5-15 dE00 with no
-// structure (pointwise multi-angle readings of a diffuse paint are noisy at that count, and a new
-// diameter re-places every sphere, so the common random numbers do not make the objective smooth
-// in it); see the figures of the last run in the issue's notes.
-// The suite runs a short version (--rays 100 --grid 3 --max-local 4 --no-check: it runs and
-// prints; tests/design's DesignCli checks the recovery at its own small size).
+//   BUILD/bin/design_readings_bench [--rays 20000] [--grid 7] [--rms 1.5:4.5] [--diameter 40:120]
+//       [--method surface|search] [--max-local 40] [--threads 2]
+// The suite runs a short version (--rays 500 --grid 3 --no-check: it runs and prints);
+// tests/design's design_paint_test checks the recovery at 2000 rays over 2:4 x 50:100.
 #include <unistd.h>
 
 #include <chrono>
@@ -59,7 +57,8 @@ double NumberAfter(const std::string& json, const std::string& key) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string rays = "20000", grid = "9", max_local = "40", threads = "2";
+  std::string rays = "20000", grid = "7", max_local = "40", threads = "2", method = "surface";
+  std::string rms_box = "1.5:4.5", diameter_box = "40:120";
   bool check = true;
   for (int i = 1; i < argc; i += 2) {
     const std::string flag = argv[i];
@@ -80,6 +79,12 @@ int main(int argc, char** argv) {
       max_local = argv[i + 1];
     else if (flag == "--threads")
       threads = argv[i + 1];
+    else if (flag == "--method")
+      method = argv[i + 1];
+    else if (flag == "--rms")
+      rms_box = argv[i + 1];
+    else if (flag == "--diameter")
+      diameter_box = argv[i + 1];
     else {
       std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
       return 2;
@@ -102,9 +107,10 @@ int main(int argc, char** argv) {
   Run(gonio + " measure '" + db + "' --only gloss,multiangle --samples 16384 --json",
       d + "/target.json");
   t0 = Now();
-  Run(gonio + " design paint-rough-3 --vary layers[0].top.gaussian.rms_height_um=1:6 --vary " +
-          "layers[0].spheres.diameter_um=40:120 --target @" + d + "/target.json --rays " + rays +
-          " --grid " + grid + " --max-local " + max_local + " --threads " + threads + " --json",
+  Run(gonio + " design paint-rough-3 --vary layers[0].top.gaussian.rms_height_um=" + rms_box +
+          " --vary layers[0].spheres.diameter_um=" + diameter_box + " --target @" + d +
+          "/target.json --rays " + rays + " --grid " + grid + " --max-local " + max_local +
+          " --method " + method + " --threads " + threads + " --json",
       d + "/design.json");
   const double seconds = Now() - t0;
   const std::string j = Slurp(d + "/design.json");
@@ -113,8 +119,11 @@ int main(int argc, char** argv) {
   const double evaluations = NumberAfter(j, "evaluations");
   const double rms_error = std::abs(rms / kTrueRms - 1),
                d_error = std::abs(diameter / kTrueDiameter - 1);
-  std::printf("paint-rough-3, %s rays per direction, grid %s, max-local %s, %s threads\n",
-              rays.c_str(), grid.c_str(), max_local.c_str(), threads.c_str());
+  std::printf(
+      "paint-rough-3, %s rays per direction, method %s, grid %s, box rms %s x diameter %s, %s "
+      "threads\n",
+      rays.c_str(), method.c_str(), grid.c_str(), rms_box.c_str(), diameter_box.c_str(),
+      threads.c_str());
   std::printf("rms_height_um: recovered %.4f, true %g, error %.2f%% (%.2f of the 10%% allowed)\n",
               rms, kTrueRms, 100 * rms_error, rms_error / 0.1);
   std::printf("diameter_um:   recovered %.3f, true %g, error %.2f%% (%.2f of the 10%% allowed)\n",
@@ -122,10 +131,8 @@ int main(int argc, char** argv) {
   std::printf("residual %.4g (colour %.4g, gloss %.4g), confirmation %.4g\n",
               NumberAfter(j, "residual"), NumberAfter(j, "colour_residual"),
               NumberAfter(j, "gloss_residual"), NumberAfter(j, "confirmation_residual"));
-  std::printf(
-      "%g evaluations in %.1f s; one run %.2f s; time / one run %.1f (evaluations + "
-      "confirmation %g)\n",
-      evaluations, seconds, one_run, seconds / one_run, evaluations + 1);
+  std::printf("%g runs in %.1f s; one run %.2f s; time / one run %.1f\n", evaluations, seconds,
+              one_run, seconds / one_run);
   std::filesystem::remove_all(dir);
   return !check || (rms_error < 0.1 && d_error < 0.1) ? 0 : 1;
 }

@@ -1,10 +1,12 @@
-// client/design without the CLI: --vary parsing and the grid + BOBYQA minimiser.
+// client/design without the CLI: --vary parsing, the grid + BOBYQA minimiser and the
+// noise-weighted response surface.
 #include "gonio/design/design.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 namespace gonio {
 namespace {
@@ -65,6 +67,100 @@ TEST(Minimise, AnObjectiveErrorStopsTheSearch) {
                        {});
   EXPECT_EQ(r.status().message(), "boom");
   EXPECT_FALSE(design::Minimise({}, design::Objective(nullptr), {}).ok());
+}
+
+TEST(FitQuadratic, ReproducesAQuadraticAndRefusesTooFewPoints) {
+  const std::vector<design::Variable> box = {{"a", 0, 10}, {"b", 1, 5}};
+  auto f = [](const std::vector<double>& x) {
+    return 2 - 0.5 * x[0] + 0.25 * x[1] + 0.1 * x[0] * x[0] - 0.3 * x[0] * x[1] + 0.7 * x[1] * x[1];
+  };
+  std::vector<std::vector<double>> xs;
+  std::vector<double> ys;
+  for (double a : {0.5, 3.0, 7.0, 9.5}) {
+    for (double b : {1.5, 2.5, 4.5}) {
+      xs.push_back({a, b});
+      ys.push_back(f({a, b}));
+    }
+  }
+  absl::StatusOr<design::Quadratic> q = design::FitQuadratic(box, xs, ys);
+  ASSERT_TRUE(q.ok()) << q.status();
+  for (const std::vector<double>& x :
+       std::vector<std::vector<double>>{{0, 1}, {4.2, 3.3}, {10, 5}}) {
+    EXPECT_NEAR((*q)(x), f(x), 1e-10);
+  }
+  xs.resize(6);
+  ys.resize(6);
+  EXPECT_THAT(design::FitQuadratic(box, xs, ys).status().message(), HasSubstr("more than 6"));
+}
+
+// Readings like a paint's: two that carry the values, read to 0.05 (the gloss, the
+// hemispherical colour), and six that scatter by 3 run to run (point colours of few-ray cells)
+// and move by as much over the box. Weighted by each reading's own noise, the surface recovers
+// the point (0.37, 0.61) -- off the 5 x 5 grid's nodes -- to about 0.01; with every sigma 1 the
+// noisy six, ten times more numerous in the squares, drag it off by several times that.
+struct NoisyReadings {
+  bool weighted = true;
+  std::vector<double> truth = {0.37, 0.61};
+  std::vector<double> Clean(const std::vector<double>& x) const {
+    std::vector<double> r = {5 * x[0], 4 * x[1] + x[0] * x[0]};
+    for (int k = 0; k < 6; ++k) r.push_back(3 * std::sin(1.3 * x[0] + 2.1 * x[1] + k));
+    return r;
+  }
+  std::vector<double> Noisy(const std::vector<double>& x, std::mt19937_64& rng) const {
+    std::normal_distribution<double> unit(0, 1);
+    std::vector<double> r = Clean(x);
+    for (size_t i = 0; i < r.size(); ++i) r[i] += (i < 2 ? 0.05 : 3.0) * unit(rng);
+    return r;
+  }
+  absl::StatusOr<design::SurfaceResult> Run(uint64_t seed) const {
+    std::mt19937_64 target_rng(seed);
+    design::ReadingVector target;
+    target.values = Noisy(truth, target_rng);
+    for (size_t i = 0; i < target.values.size(); ++i) target.names.push_back(std::to_string(i));
+    std::mt19937_64 rng(seed + 1000);
+    design::SurfaceOptions options;
+    options.noise_weighted = weighted;
+    return design::MinimiseSurface(
+        {{"a", 0, 1}, {"b", 0, 1}},
+        [&](const std::vector<std::vector<double>>& xs,
+            int) -> absl::StatusOr<std::vector<std::vector<double>>> {
+          std::vector<std::vector<double>> out;
+          for (const std::vector<double>& x : xs) out.push_back(Noisy(x, rng));
+          return out;
+        },
+        target, options);
+  }
+};
+
+TEST(MinimiseSurface, WeightsEachReadingByItsOwnNoise) {
+  NoisyReadings weighted, unweighted;
+  unweighted.weighted = false;
+  double worst = 0, worst_unweighted = 0;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    absl::StatusOr<design::SurfaceResult> r = weighted.Run(seed);
+    ASSERT_TRUE(r.ok()) << r.status();
+    EXPECT_EQ(r->evaluations, 27);  // 25 grid points and the two-seed pair
+    EXPECT_EQ(r->path.size(), 27u);
+    ASSERT_EQ(r->readings.size(), 8u);
+    EXPECT_NEAR(r->readings[0].sigma, 0.05, 0.03);  // the fit's residual RMS
+    EXPECT_GT(r->readings[2].sigma, 1.5);
+    const double e = std::hypot(r->x[0] - 0.37, r->x[1] - 0.61);
+    worst = std::max(worst, e);
+    absl::StatusOr<design::SurfaceResult> u = unweighted.Run(seed);
+    ASSERT_TRUE(u.ok()) << u.status();
+    worst_unweighted = std::max(worst_unweighted, std::hypot(u->x[0] - 0.37, u->x[1] - 0.61));
+  }
+  std::printf("worst distance from the truth over 8 seeds: weighted %.4f, unweighted %.4f\n", worst,
+              worst_unweighted);
+  EXPECT_LT(worst, 0.03);
+  EXPECT_GT(worst_unweighted, 0.05);
+}
+
+TEST(MinimiseSurface, RefusesTooSmallAGrid) {
+  design::SurfaceOptions options;
+  options.grid_points = 2;
+  EXPECT_THAT(design::MinimiseSurface({{"a", 0, 1}}, nullptr, {}, options).status().message(),
+              HasSubstr("at least 3"));
 }
 
 }  // namespace

@@ -46,6 +46,41 @@ TEST_F(MeasureTraced, IdealLambertianHalfIsGreyL7607AtEveryAngleWithNoFlop) {
     EXPECT_LE(std::abs(c.b), 0.5);
   }
   EXPECT_NEAR(*r->flop_index, 0.0, 0.3);
+  // The hemispherical colour: the whole reflected flux, rho = 0.5 in every bin.
+  ASSERT_TRUE(r->hemispherical);
+  std::printf("Lambertian 0.5: hemispherical L*a*b* %.4f %.4f %.4f\n", r->hemispherical->lab.l,
+              r->hemispherical->lab.a, r->hemispherical->lab.b);
+  EXPECT_NEAR(r->hemispherical->lab.l, 76.07, 0.1);
+  EXPECT_LE(std::abs(r->hemispherical->lab.a), 0.1);
+  EXPECT_LE(std::abs(r->hemispherical->lab.b), 0.1);
+}
+
+// A film over black reflects only specularly: its hemispherical colour at 45 degrees is that of
+// Airy's reflectance there, averaged over each bin.
+TEST_F(MeasureTraced, ThinFilmHemisphericalColourIsAirys) {
+  auto q = testing::Traced(dir_, "thin-film-310.5", "45", "200");
+  ASSERT_TRUE(q);
+  instruments::MeasureOptions o;
+  o.gloss = o.specular = false;
+  absl::StatusOr<instruments::Readings> r = instruments::Measure(*q, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_TRUE(r->hemispherical);
+  proto::SamplingPlan plan;
+  plan.set_wavelengths(20);
+  plan.set_min_nm(380);
+  plan.set_max_nm(780);
+  std::vector<double> airy;
+  for (const proto::WavelengthBin& b : proto::WavelengthBins(plan)) {
+    airy.push_back(testing::SimpsonMean(1.0 / b.hi_nm, 1.0 / b.lo_nm, 64, [&](double sigma) {
+      return testing::ThinStackRT(1.0, 1.0, M_PI / 4, {{2.3, 310.5 / 2.3}}, sigma).R();
+    }));
+  }
+  absl::StatusOr<client::Lab> expected =
+      client::ReflectanceToLab(proto::WavelengthBins(plan), airy, client::Observer::kTenDegree);
+  ASSERT_TRUE(expected.ok());
+  const double de = client::DeltaE2000(r->hemispherical->lab, *expected);
+  std::printf("thin-film-310.5 hemispherical at 45: CIEDE2000 from Airy %.5f\n", de);
+  EXPECT_LT(de, 0.05);
 }
 
 // The eight films of the paper's Figure 9 (index 2.3, free-standing over black): the colour of the

@@ -4,9 +4,11 @@
 A "lab sample" is paint-rough-3 made with a top RMS height and a sphere diameter the script keeps
 to itself; gonio.measure reads it as an appearance lab would (gloss at 20, 60, 85 degrees and
 CIELAB at 45 degrees incidence, aspecular -15 ... 110). gonio.sweep shows how gloss falls with
-roughness, and gonio.design finds both values back from the readings alone (RMS CIEDE2000 over
-the angles plus |dGU|/10 per gloss angle). The figure: gloss against roughness from the sweep,
-the sample's readings and the recovered roughness.
+roughness, and gonio.design finds both values back from the readings alone by the response
+surface (method="surface": a quadratic fitted to each reading over a grid of runs, each reading
+weighted by its own noise; the gloss carries the roughness, the hemispherical colour the sphere
+size). The figure: gloss against roughness from the sweep, the sample's readings and the
+recovered roughness.
 
     PYTHONPATH=build/client/python /usr/bin/python3 client/python/examples/paint_design.py
 """
@@ -26,10 +28,10 @@ DIAMETER = "layers[0].spheres.diameter_um"
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rays", type=int, default=2000)
-    ap.add_argument("--grid", type=int, default=7)
+    ap.add_argument("--grid", type=int, default=5)
     ap.add_argument("--max-local", type=int, default=30)
-    ap.add_argument("--rms", type=float, default=2.6, help="the sample's RMS height, um")
-    ap.add_argument("--diameter", type=float, default=70, help="the sample's sphere size, um")
+    ap.add_argument("--rms", type=float, default=2.7, help="the sample's RMS height, um")
+    ap.add_argument("--diameter", type=float, default=66, help="the sample's sphere size, um")
     ap.add_argument("-o", "--out", default="paint_design.png")
     args = ap.parse_args()
     plan = dict(theta=[20, 45, 60, 85], rays=args.rays)
@@ -45,11 +47,12 @@ def main():
         series = gonio.sweep("paint-rough-3", {RMS: [1, 2, 3, 4, 6]}, os.path.join(tmp, "rms"),
                              **plan)
 
-    found = gonio.design("paint-rough-3", {RMS: (1, 6), DIAMETER: (40, 120)}, target=readings,
-                         rays=args.rays, grid=args.grid, max_local=args.max_local)
+    found = gonio.design("paint-rough-3", {RMS: (2, 4), DIAMETER: (50, 100)}, target=readings,
+                         rays=args.rays, grid=args.grid, max_local=args.max_local,
+                         method="surface")
     print(f"recovered {RMS} = {found['values'][RMS]:.3f} (sample {args.rms:g}), "
           f"{DIAMETER} = {found['values'][DIAMETER]:.2f} (sample {args.diameter:g}) in "
-          f"{found['evaluations']} evaluations; residual {found['residual']:.4g}, "
+          f"{found['evaluations']} runs; residual {found['residual']:.4g}, "
           f"confirmation {found['confirmation_residual']:.4g}")
 
     fig = Figure(figsize=(7, 4.5))

@@ -116,11 +116,13 @@ def sweep(material, set, out, theta=None, rays=None, wavelengths=None, seed=None
 
 
 def design(material, vary, target=None, target_db=None, rays=None, wavelengths=None, seed=None,
-           grid=None, max_local=None, threads=0, samples=None):
+           grid=None, max_local=None, threads=0, samples=None, method=None):
     """Inverse design, as ``gonio design MATERIAL --vary FIELD=LO:HI ... --json``: the dict with
     values {FIELD: value}, residual, evaluations, confirmation_residual, path (and with a readings
     target colour_residual, gloss_residual). vary: {FIELD: (LO, HI)}. target: readings as
-    :func:`measure` returns them (a dict, or the JSON text); or target_db: a database path."""
+    :func:`measure` returns them (a dict, or the JSON text); or target_db: a database path.
+    method: "search" (the default) or "surface" (with a readings target: the noise-weighted
+    response surface, which adds method and readings to the dict)."""
     with _material_arg(material) as m:
         args = ["design", m, "--json"]
         for field, (lo, hi) in vary.items():
@@ -130,7 +132,8 @@ def design(material, vary, target=None, target_db=None, rays=None, wavelengths=N
         if target_db is not None:
             args += ["--target-db", os.fspath(target_db)]
         args += _plan_flags(None, rays, wavelengths, seed, threads)
-        for flag, value in (("--grid", grid), ("--max-local", max_local), ("--samples", samples)):
+        for flag, value in (("--grid", grid), ("--max-local", max_local), ("--samples", samples),
+                            ("--method", method)):
             if value is not None:
                 args += [flag, str(value)]
         return json.loads(_command_json(args))

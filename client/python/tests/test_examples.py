@@ -67,8 +67,8 @@ def test_plots(paint_db, tmp_path):
 
 
 def test_paint_design(tmp_path):
-    # Runs and draws at a small size; it does not claim the recovery (at a few hundred rays the
-    # paint's multi-angle readings are too noisy for it: tests/bench/design_readings_bench.cpp).
+    # Runs and draws at a small size; it does not claim the recovery (tests/design/paint_test.cpp
+    # does, at 2000 rays and a grid of 5).
     out = run_example("paint_design.py", ["--rays", "200", "--grid", "3", "--max-local", "4",
                                           "-o", "design.png"], tmp_path)
     print(out)

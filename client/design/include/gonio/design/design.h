@@ -81,6 +81,68 @@ absl::StatusOr<DesignResult> Minimise(const std::vector<Variable>& variables,
                                       const BatchObjective& objective,
                                       const DesignOptions& options);
 
+// The response-surface search (`gonio design --target --method surface`), for targets whose
+// readings are smooth in the values but noisy run by run (a paint's: a new sphere diameter
+// re-places every sphere, so common random numbers do not smooth it, and at a few thousand rays
+// the point values of its multi-angle readings scatter by several CIELAB units).
+//
+// The readings as numbers, in the target's order: ln GU per gloss angle, ln HU of the haze
+// (each floored at 0.01: a relative scale, as a meter's repeatability is), L*, a*, b* per
+// aspecular angle, and L*, a*, b* of the hemispherical colour. FAILED_PRECONDITION when `a`
+// lacks a reading the target has.
+struct ReadingVector {
+  std::vector<std::string> names;
+  std::vector<double> values;
+};
+absl::StatusOr<ReadingVector> FlattenReadings(const instruments::Readings& a,
+                                              const instruments::Readings& target);
+
+// The quadratic in the variables scaled to [-1, 1] over the box (1, u_k, u_k u_l for k <= l)
+// that fits `y` at the points `x` in least squares; INVALID_ARGUMENT when there are no more
+// points than terms or the points do not determine it.
+struct Quadratic {
+  std::vector<Variable> box;
+  std::vector<double> coefficients;
+  double operator()(const std::vector<double>& x) const;
+};
+absl::StatusOr<Quadratic> FitQuadratic(const std::vector<Variable>& box,
+                                       const std::vector<std::vector<double>>& x,
+                                       const std::vector<double>& y);
+
+struct SurfaceOptions {
+  int grid_points = 5;         // per variable, cell centres as Minimise's grid (at least 3)
+  bool noise_weighted = true;  // residuals over each reading's sigma (false: sigma 1 for all)
+};
+struct SurfaceReading {
+  std::string name;
+  double target = 0, fitted = 0, sigma = 0;
+};
+struct SurfaceResult {
+  std::vector<double> x;
+  double residual = 0;  // the fitted readings' chi-square at x per reading (about 1 at the truth)
+  int evaluations = 0;  // runs: the grid and the two-seed noise pair
+  std::vector<Evaluation> path;  // the runs' own chi-square per reading, "grid" and "noise"
+  std::vector<SurfaceReading> readings;
+};
+// Readings (FlattenReadings' values) of the material at each point, the plan's seed advanced by
+// `seed_offset`.
+using ReadingsObjective = std::function<absl::StatusOr<std::vector<std::vector<double>>>(
+    const std::vector<std::vector<double>>& xs, int seed_offset)>;
+// Runs the grid in one call, fits every reading with FitQuadratic, and takes each reading's
+// sigma as the larger of the fit's residual RMS (over the points less the terms: the run-to-run
+// noise across variants plus what a quadratic misses) and the difference of two runs at the
+// box's centre with two seeds over sqrt 2 (the noise the common random numbers hide from the
+// fit: one seed's roughness shows the same rays at every point, a target's need not), at least
+// 0.02. Then BOBYQA from every grid point on chi^2(x) = mean_i ((fit_i(x) - target_i) /
+// sigma_i)^2 over the box; the lowest wins. Each reading counts by how well the runs determine
+// it: the hemispherical colour and the gloss carry the values, the point colours barely.
+absl::StatusOr<SurfaceResult> MinimiseSurface(const std::vector<Variable>& variables,
+                                              const ReadingsObjective& readings,
+                                              const ReadingVector& target,
+                                              const SurfaceOptions& options);
+// chi^2 per reading of `values` against the result's target and sigmas.
+double ChiSquare(const SurfaceResult& r, const std::vector<double>& values);
+
 }  // namespace gonio::design
 
 #endif  // GONIO_DESIGN_DESIGN_H_

@@ -42,6 +42,17 @@ struct MultiAngle {
   std::string observer;  // "10" or "2" (degrees)
 };
 
+// The colour an integrating-sphere spectrophotometer reads with the specular component included
+// (SCI): CIELAB of the directional-hemispherical reflectance, the whole reflected flux per bin.
+// A sphere instrument's di:8 equals 8:di by reciprocity; we read 45:di, at the multi-angle
+// instrument's incidence, which the plan already samples. It is the body colour the multi-angle
+// angles sample pointwise, integrated over the hemisphere, so a run of a few thousand rays reads it
+// to a fraction of a CIELAB unit where the point values scatter by several (a cell holds few rays).
+struct Hemispherical {
+  double incidence_deg = kMultiAngleIncidenceDeg;
+  client::Lab lab;
+};
+
 // CIELAB of the reflectance the 20 degree gloss receptor collects at incidence theta.
 struct SpecularColour {
   double theta_deg = 0;
@@ -58,6 +69,7 @@ struct Readings {
   std::map<std::string, double> gloss;  // "20", "60", "85" in GU
   std::optional<HazeReadings> haze;
   std::optional<MultiAngle> multiangle;
+  std::optional<Hemispherical> hemispherical;  // read with the multi-angle colour
   std::optional<double> flop_index;
   std::vector<SpecularColour> specular;
 };
@@ -81,11 +93,11 @@ struct Comparison {
 absl::StatusOr<Comparison> Compare(const Readings& a, const Readings& b);
 
 // The readings back from the JSON `gonio measure --json` prints (keys gloss, haze, multiangle,
-// flop_index, specular, compare; a null one is absent): a design target. INVALID_ARGUMENT naming
-// the field for what is not that format -- not JSON, an unknown key ("target: unknown key
-// 'glos'"), a value of the wrong type ("target.multiangle.lab[2]: expected [L, a, b]"), lab and
-// aspecular_deg of different lengths, an observer other than "10" or "2", an illuminant other
-// than D65, or neither gloss nor multiangle readings ("target: no readings").
+// hemispherical, flop_index, specular, compare; a null one is absent): a design target.
+// INVALID_ARGUMENT naming the field for what is not that format -- not JSON, an unknown key
+// ("target: unknown key 'glos'"), a value of the wrong type ("target.multiangle.lab[2]: expected
+// [L, a, b]"), lab and aspecular_deg of different lengths, an observer other than "10" or "2", an
+// illuminant other than D65, or neither gloss nor multiangle readings ("target: no readings").
 absl::StatusOr<Readings> ReadingsFromJson(const std::string& json);
 
 }  // namespace gonio::instruments
