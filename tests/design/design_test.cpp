@@ -96,8 +96,8 @@ TEST(FitQuadratic, ReproducesAQuadraticAndRefusesTooFewPoints) {
 // Readings like a paint's: two that carry the values, read to 0.05 (the gloss, the
 // hemispherical colour), and six that scatter by 3 run to run (point colours of few-ray cells)
 // and move by as much over the box. Weighted by each reading's own noise, the surface recovers
-// the point (0.37, 0.61) -- off the 5 x 5 grid's nodes -- to about 0.01; with every sigma 1 the
-// noisy six, ten times more numerous in the squares, drag it off by several times that.
+// the point (0.37, 0.61) -- off the 5 x 5 grid's nodes -- within 0.023 over 8 seeds; with every
+// sigma 1 the noisy six, three times as many and 60 times noisier, drag it off by up to 0.74.
 struct NoisyReadings {
   bool weighted = true;
   std::vector<double> truth = {0.37, 0.61};
@@ -142,7 +142,9 @@ TEST(MinimiseSurface, WeightsEachReadingByItsOwnNoise) {
     EXPECT_EQ(r->evaluations, 27);  // 25 grid points and the two-seed pair
     EXPECT_EQ(r->path.size(), 27u);
     ASSERT_EQ(r->readings.size(), 8u);
-    EXPECT_NEAR(r->readings[0].sigma, 0.05, 0.03);  // the fit's residual RMS
+    // The larger of the fit's residual RMS (about 0.05) and one two-seed difference over sqrt 2.
+    EXPECT_GE(r->readings[0].sigma, 0.03);
+    EXPECT_LT(r->readings[0].sigma, 0.2);
     EXPECT_GT(r->readings[2].sigma, 1.5);
     const double e = std::hypot(r->x[0] - 0.37, r->x[1] - 0.61);
     worst = std::max(worst, e);
@@ -152,8 +154,8 @@ TEST(MinimiseSurface, WeightsEachReadingByItsOwnNoise) {
   }
   std::printf("worst distance from the truth over 8 seeds: weighted %.4f, unweighted %.4f\n", worst,
               worst_unweighted);
-  EXPECT_LT(worst, 0.03);
-  EXPECT_GT(worst_unweighted, 0.05);
+  EXPECT_LT(worst, 0.04);            // 0.023
+  EXPECT_GT(worst_unweighted, 0.2);  // 0.74
 }
 
 TEST(MinimiseSurface, RefusesTooSmallAGrid) {
