@@ -46,13 +46,14 @@ TEST_F(MeasureTraced, IdealLambertianHalfIsGreyL7607AtEveryAngleWithNoFlop) {
     EXPECT_LE(std::abs(c.b), 0.5);
   }
   EXPECT_NEAR(*r->flop_index, 0.0, 0.3);
-  // The hemispherical colour: the whole reflected flux, rho = 0.5 in every bin.
+  // The hemispherical colour: the whole reflected flux, rho = 0.5 in every bin, so Y = 0.5 and
+  // L* = 116 cbrt(0.5) - 16 whatever the bins' weights (the tracer conserves each ray's energy).
   ASSERT_TRUE(r->hemispherical);
-  std::printf("Lambertian 0.5: hemispherical L*a*b* %.4f %.4f %.4f\n", r->hemispherical->lab.l,
+  std::printf("Lambertian 0.5: hemispherical L*a*b* %.8f %.3g %.3g\n", r->hemispherical->lab.l,
               r->hemispherical->lab.a, r->hemispherical->lab.b);
-  EXPECT_NEAR(r->hemispherical->lab.l, 76.07, 0.1);
-  EXPECT_LE(std::abs(r->hemispherical->lab.a), 0.1);
-  EXPECT_LE(std::abs(r->hemispherical->lab.b), 0.1);
+  EXPECT_NEAR(r->hemispherical->lab.l, 116 * std::cbrt(0.5) - 16, 1e-6);
+  EXPECT_LE(std::abs(r->hemispherical->lab.a), 1e-6);
+  EXPECT_LE(std::abs(r->hemispherical->lab.b), 1e-6);
 }
 
 // A film over black reflects only specularly: its hemispherical colour at 45 degrees is that of
@@ -79,8 +80,8 @@ TEST_F(MeasureTraced, ThinFilmHemisphericalColourIsAirys) {
       client::ReflectanceToLab(proto::WavelengthBins(plan), airy, client::Observer::kTenDegree);
   ASSERT_TRUE(expected.ok());
   const double de = client::DeltaE2000(r->hemispherical->lab, *expected);
-  std::printf("thin-film-310.5 hemispherical at 45: CIEDE2000 from Airy %.5f\n", de);
-  EXPECT_LT(de, 0.05);
+  std::printf("thin-film-310.5 hemispherical at 45: CIEDE2000 from Airy %.3g\n", de);
+  EXPECT_LT(de, 1e-6);
 }
 
 // The eight films of the paper's Figure 9 (index 2.3, free-standing over black): the colour of the
