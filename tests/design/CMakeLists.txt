@@ -13,5 +13,5 @@ add_dependencies(design_coordinator_test gonio gonio-coordinator gonio-worker)
 
 # A paint's roughness and sphere diameter from its readings by the noise-weighted response
 # surface (physics; about a minute on two cores).
-gonio_test(design_paint_test LABEL physics SOURCES paint_test.cpp LIBS gonio_client_test_util)
+gonio_test(design_paint_test LABEL physics SOURCES paint_test.cpp LIBS gonio_test_common)
 add_dependencies(design_paint_test gonio)

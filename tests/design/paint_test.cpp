@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "test_util.h"
+#include "cli_process.h"
 
 namespace gonio {
 namespace {
