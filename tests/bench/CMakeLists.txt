@@ -122,4 +122,4 @@ set_tests_properties(DesignReadingsBench.Short PROPERTIES LABELS integration TIM
 add_executable(target_error_bench target_error_bench.cpp)
 target_link_libraries(target_error_bench PRIVATE gonio::storage gonio::proto gonio::warnings)
 target_compile_definitions(target_error_bench PRIVATE GONIO_BINARY_DIR="${PROJECT_BINARY_DIR}")
-add_dependencies(target_error_bench gonio)
+add_dependencies(target_error_bench gonio gonio-coordinator gonio-worker)

@@ -11,12 +11,18 @@
 // same relative RMS; what the RMS holds beyond it is resolution (the cells' bias) and the
 // reference's own noise.
 //
-// Prints per run the wall time, the rays traced (sum over directions) and the RMS; then the
-// medians and their ratios to the targets (--max-seconds 15, --max-rms 0.06). Exits 1 past either.
+// Prints per run the wall time, the rays traced (sum over directions, and per incident theta) and
+// the RMS; then the medians and their ratios to the targets (--max-seconds 15, --max-rms 0.06).
+// Exits 1 past either. `--time cpu` judges the CPU seconds over the threads instead of the wall
+// (what the wall would be on idle cores: a machine shared with other work stretches the wall).
+// `--farm 1`: the first run's plan also goes to a gonio-coordinator with two one-thread
+// gonio-workers on 127.0.0.1 (submit, watch, download), whose database must be the embedded
+// run's bytes (exit 1 if not).
 //
 //   target_error_bench [--target 0.05] [--rays N (a plain run instead)] [--runs K]
 //     [--thetas 0,5,...,85] [--threads 2] [--reference DB] [--reference-rays 1e6]
-//     [--max-seconds 15] [--max-rms 0.06] [--extra "FLAGS"]
+//     [--max-seconds 15] [--max-rms 0.06] [--extra "FLAGS"] [--time wall|cpu] [--farm 0|1]
+#include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -27,8 +33,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <numeric>
+#include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "gonio/storage/database.h"
@@ -41,6 +50,7 @@ namespace {
 struct Values {
   std::vector<std::vector<double>> f;  // [direction][bin]
   uint64_t rays = 0;
+  std::vector<std::pair<double, uint64_t>> per_theta;  // incident theta, its rays
 };
 
 double ChildrenCpu() {
@@ -65,13 +75,92 @@ double Timed(const std::string& command, double* cpu = nullptr) {
   return s;
 }
 
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// `command` through /bin/sh in the background (exec'd: the pid is the program's), its stdout
+// and stderr into `log`.
+pid_t Spawn(const std::string& command, const std::string& log) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const std::string c = "exec " + command + " > " + log + " 2>&1";
+    ::execl("/bin/sh", "sh", "-c", c.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  return pid;
+}
+
+void Stop(pid_t pid) {
+  if (pid <= 0) return;
+  ::kill(pid, SIGTERM);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+}
+
+// The same plan on a gonio-coordinator with two one-thread gonio-workers on 127.0.0.1: submit,
+// watch, download into `out`. Its wall seconds (submit to download), < 0 on a failure.
+double OnFarm(const std::string& bin, const std::string& plan_flags, const std::string& dir,
+              const std::string& out) {
+  const std::string data = dir + "/farm-data";
+  std::filesystem::remove_all(data);
+  const pid_t coordinator = Spawn(
+      bin + "/gonio-coordinator --listen 127.0.0.1:0 --data-dir " + data, dir + "/farm-c.log");
+  std::string address;
+  for (int i = 0; i < 300 && address.empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const std::string log = Slurp(dir + "/farm-c.log");
+    const size_t at = log.find("listening on ");
+    if (at == std::string::npos) continue;
+    const size_t end = log.find('\n', at);
+    if (end != std::string::npos) address = log.substr(at + 13, end - at - 13);
+  }
+  if (address.empty()) {
+    std::fprintf(stderr, "the coordinator did not listen: %s\n",
+                 Slurp(dir + "/farm-c.log").c_str());
+    Stop(coordinator);
+    return -1;
+  }
+  std::vector<pid_t> workers;
+  for (int w = 0; w < 2; ++w) {
+    workers.push_back(Spawn(bin + "/gonio-worker --coordinator " + address +
+                                " --threads 1 --name w" + std::to_string(w),
+                            dir + "/farm-w" + std::to_string(w) + ".log"));
+  }
+  const std::string job_file = dir + "/farm-job.txt";
+  const auto start = std::chrono::steady_clock::now();
+  double s = -1;
+  if (Timed(bin + "/gonio submit paint-rough-3 " + plan_flags + " --coordinator " + address +
+            " > " + job_file) >= 0) {
+    std::string job = Slurp(job_file);
+    const size_t at = job.find("j-");
+    job = at == std::string::npos ? "" : job.substr(at, job.find_first_of(" \n", at) - at);
+    if (!job.empty() &&
+        Timed(bin + "/gonio watch " + job + " --coordinator " + address + " > /dev/null") >= 0 &&
+        Timed(bin + "/gonio download " + job + " -o " + out + " --coordinator " + address +
+              " > /dev/null") >= 0) {
+      s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
+  }
+  for (pid_t w : workers) Stop(w);
+  Stop(coordinator);
+  std::filesystem::remove_all(data);
+  return s;
+}
+
 bool Evaluate(const std::string& path, Values* out) {
   absl::StatusOr<storage::BrdfDatabase> db = storage::ReadBrdfDatabase(path);
   if (!db.ok()) {
     std::fprintf(stderr, "%s: %s\n", path.c_str(), db.status().ToString().c_str());
     return false;
   }
-  for (const proto::IncidentSample& s : db->sphere.incident()) out->rays += s.rays();
+  for (const proto::IncidentSample& s : db->sphere.incident()) {
+    out->rays += s.rays();
+    out->per_theta.emplace_back(s.incident().theta_deg(), s.rays());
+  }
   absl::StatusOr<std::shared_ptr<const storage::BrdfQuery>> q =
       storage::BrdfQuery::Create(db->sphere);
   if (!q.ok()) {
@@ -126,6 +215,7 @@ int main(int argc, char** argv) {
   double target = 0.05, max_seconds = 15, max_rms = 0.06, reference_rays = 1e6;
   long rays = 0;
   int runs = 1, threads = 2;
+  bool farm = false, cpu_time = false;
   std::string thetas, extra, reference = std::string(GONIO_BINARY_DIR) + "/target_error_ref.db";
   for (int t = 0; t <= 85; t += 5) thetas += (thetas.empty() ? "" : ",") + std::to_string(t);
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -150,6 +240,10 @@ int main(int argc, char** argv) {
       max_rms = std::atof(v.c_str());
     else if (a == "--extra")
       extra = v;
+    else if (a == "--farm")
+      farm = v == "1";
+    else if (a == "--time")
+      cpu_time = v == "cpu";
     else {
       std::fprintf(stderr, "unknown flag %s\n", a.c_str());
       return 2;
@@ -172,6 +266,7 @@ int main(int argc, char** argv) {
   const std::string dir = std::filesystem::temp_directory_path().string();
   std::vector<double> walls, rmss;
   std::vector<Values> got;
+  bool farm_same = true;
   for (int k = 0; k < runs; ++k) {
     const std::string out =
         dir + "/target_error_bench_" + std::to_string(::getpid()) + "_" + std::to_string(k) + ".db";
@@ -181,13 +276,22 @@ int main(int argc, char** argv) {
     } else {
       std::snprintf(flags, sizeof flags, " --target-error %g", target);
     }
-    const std::string cmd = base + " --theta " + thetas + flags + " --seed " +
-                            std::to_string(k + 1) + " " + extra + " -o " + out + " > /dev/null";
+    const std::string plan_flags =
+        "--theta " + thetas + flags + " --seed " + std::to_string(k + 1) + " " + extra;
+    const std::string cmd = base + " " + plan_flags + " -o " + out + " > /dev/null";
     if (k == 0) std::printf("command: %s\n", cmd.c_str());
     double cpu = 0;
     const double s = Timed(cmd, &cpu);
     Values v;
     const bool ok = s >= 0 && Evaluate(out, &v);
+    if (ok && farm && k == 0) {
+      const std::string farm_out = out + ".farm";
+      const double fs = OnFarm(std::string(GONIO_BINARY_DIR) + "/bin", plan_flags, dir, farm_out);
+      farm_same = fs >= 0 && Slurp(farm_out) == Slurp(out);
+      std::printf("the same plan on a coordinator with two one-thread workers: %.2f s wall, %s\n",
+                  fs, farm_same ? "the same bytes" : "DIFFERENT BYTES (or failed)");
+      std::filesystem::remove(farm_out);
+    }
     std::filesystem::remove(out);
     if (!ok) return 1;
     const double rms = RelativeRms(v, ref, ref);
@@ -196,7 +300,11 @@ int main(int argc, char** argv) {
         "run %d (seed %d): %.2f s wall, %.2f s CPU (%.2f s on %d idle threads), %llu "
         "rays, relative RMS %.4f\n",
         k, k + 1, s, cpu, cpu / threads, threads, static_cast<unsigned long long>(v.rays), rms);
-    walls.push_back(s);
+    std::printf("  rays per theta:");
+    for (const auto& [theta, n] : v.per_theta)
+      std::printf(" %g:%llu", theta, (unsigned long long)n);
+    std::printf("\n");
+    walls.push_back(cpu_time ? cpu / threads : s);
     rmss.push_back(rms);
     got.push_back(std::move(v));
   }
@@ -225,10 +333,11 @@ int main(int argc, char** argv) {
   }
   const double wall = Median(walls), rms = Median(rmss);
   std::printf(
-      "median: %.2f s wall (target %.0f s, ratio %.2f), relative RMS %.4f (target %.3f, "
+      "median: %.2f s %s (target %.0f s, ratio %.2f), relative RMS %.4f (target %.3f, "
       "ratio %.2f)\n",
-      wall, max_seconds, wall / max_seconds, rms, max_rms, rms / max_rms);
-  const bool pass = wall <= max_seconds && rms <= max_rms;
+      wall, cpu_time ? "CPU / threads" : "wall", max_seconds, wall / max_seconds, rms, max_rms,
+      rms / max_rms);
+  const bool pass = wall <= max_seconds && rms <= max_rms && farm_same;
   std::printf("%s\n", pass ? "PASS" : "FAIL");
   return pass ? 0 : 1;
 }
