@@ -118,7 +118,9 @@ set_tests_properties(DesignReadingsBench.Short PROPERTIES LABELS integration TIM
 # Full BRDF to a target (issue 31): `gonio run paint-rough-3 --theta 0,5,...,85 --target-error
 # 0.05` on two cores against a 10^6-ray reference at theta 30 (traced once, kept in the build tree):
 # wall time and relative RMS over 45 directions, with their ratios to 15 s and 0.06.
-#   cmake --build BUILD --target target_error_bench gonio && BUILD/bin/target_error_bench [--runs 3]
+# --farm 1 also runs it on a coordinator with two workers (the same bytes or exit 1).
+#   cmake --build BUILD --target target_error_bench && BUILD/bin/target_error_bench [--runs 3]
+#     [--farm 1] [--time cpu]
 add_executable(target_error_bench target_error_bench.cpp)
 target_link_libraries(target_error_bench PRIVATE gonio::storage gonio::proto gonio::warnings)
 target_compile_definitions(target_error_bench PRIVATE GONIO_BINARY_DIR="${PROJECT_BINARY_DIR}")
