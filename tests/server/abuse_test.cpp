@@ -590,13 +590,19 @@ TEST_F(AbuseTest, SlowClientsDoNotStallTheDashboardOrMetrics) {
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
   }
   ExpectServing();
-  // The slow connections were closed (after the 3 s header deadline, or to make room).
+  // The slow connections were closed (after the 3 s header deadline, or to make room). One still
+  // waiting in the listen backlog when the others were served starts its deadline late (a
+  // fresh clone's suite once found 299 of 300 closed at this point), so each may take up to two
+  // more deadlines from here; one never closed still fails.
   int closed = 0;
+  const auto closing = std::chrono::steady_clock::now() + std::chrono::seconds(6);
   for (size_t i = 0; i < 300; ++i) {  // the dashboard's (its header deadline is 3 s here)
     const int fd = slow[i];
     char b[256];
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        closing - std::chrono::steady_clock::now());
     pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, 0) > 0) {
+    if (::poll(&p, 1, int(std::max<int64_t>(0, left.count()))) > 0) {
       const ssize_t n = ::recv(fd, b, sizeof b, MSG_DONTWAIT);
       closed += n <= 0 || std::string(b, size_t(std::max<ssize_t>(n, 0))).find("HTTP/1.1") == 0;
     }
