@@ -122,6 +122,7 @@ set_tests_properties(DesignReadingsBench.Short PROPERTIES LABELS integration TIM
 #   cmake --build BUILD --target target_error_bench && BUILD/bin/target_error_bench [--runs 3]
 #     [--farm 1] [--time cpu]
 add_executable(target_error_bench target_error_bench.cpp)
-target_link_libraries(target_error_bench PRIVATE gonio::storage gonio::proto gonio::warnings)
+target_link_libraries(target_error_bench PRIVATE gonio::storage gonio::proto gonio_test_common
+                      gonio::warnings)
 target_compile_definitions(target_error_bench PRIVATE GONIO_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(target_error_bench gonio gonio-coordinator gonio-worker)

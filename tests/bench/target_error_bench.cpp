@@ -22,7 +22,6 @@
 //   target_error_bench [--target 0.05] [--rays N (a plain run instead)] [--runs K]
 //     [--thetas 0,5,...,85] [--threads 2] [--reference DB] [--reference-rays 1e6]
 //     [--max-seconds 15] [--max-rms 0.06] [--extra "FLAGS"] [--time wall|cpu] [--farm 0|1]
-#include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -33,13 +32,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <numeric>
-#include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
 
+#include "cli_process.h"
 #include "gonio/storage/database.h"
 #include "gonio/storage/query.h"
 #include "gonio/storage/vec3.h"
@@ -75,67 +72,29 @@ double Timed(const std::string& command, double* cpu = nullptr) {
   return s;
 }
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// `command` through /bin/sh in the background (exec'd: the pid is the program's), its stdout
-// and stderr into `log`.
-pid_t Spawn(const std::string& command, const std::string& log) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const std::string c = "exec " + command + " > " + log + " 2>&1";
-    ::execl("/bin/sh", "sh", "-c", c.c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  return pid;
-}
-
-void Stop(pid_t pid) {
-  if (pid <= 0) return;
-  ::kill(pid, SIGTERM);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-}
-
-// The same plan on a gonio-coordinator with two one-thread gonio-workers on 127.0.0.1: submit,
-// watch, download into `out`. Its wall seconds (submit to download), < 0 on a failure.
+// The same plan on a gonio-coordinator with two one-thread gonio-workers on 127.0.0.1 (started
+// and stopped by tests/common's helpers): submit, watch, download into `out`. Its wall seconds
+// (submit to download), < 0 on a failure.
 double OnFarm(const std::string& bin, const std::string& plan_flags, const std::string& dir,
               const std::string& out) {
   const std::string data = dir + "/farm-data";
   std::filesystem::remove_all(data);
-  const pid_t coordinator = Spawn(
-      bin + "/gonio-coordinator --listen 127.0.0.1:0 --data-dir " + data, dir + "/farm-c.log");
-  std::string address;
-  for (int i = 0; i < 300 && address.empty(); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    const std::string log = Slurp(dir + "/farm-c.log");
-    const size_t at = log.find("listening on ");
-    if (at == std::string::npos) continue;
-    const size_t end = log.find('\n', at);
-    if (end != std::string::npos) address = log.substr(at + 13, end - at - 13);
-  }
-  if (address.empty()) {
-    std::fprintf(stderr, "the coordinator did not listen: %s\n",
-                 Slurp(dir + "/farm-c.log").c_str());
-    Stop(coordinator);
+  testing::Coordinator c;
+  try {
+    c = testing::StartCoordinator(data, dir);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "the coordinator did not start: %s\n", e.what());
     return -1;
   }
-  std::vector<pid_t> workers;
-  for (int w = 0; w < 2; ++w) {
-    workers.push_back(Spawn(bin + "/gonio-worker --coordinator " + address +
-                                " --threads 1 --name w" + std::to_string(w),
-                            dir + "/farm-w" + std::to_string(w) + ".log"));
-  }
+  const test_common::TempDir logs("gonio-farm");
+  const auto workers = testing::StartWorkers(c, 2, logs);
+  const std::string& address = c.address;
   const std::string job_file = dir + "/farm-job.txt";
   const auto start = std::chrono::steady_clock::now();
   double s = -1;
   if (Timed(bin + "/gonio submit paint-rough-3 " + plan_flags + " --coordinator " + address +
             " > " + job_file) >= 0) {
-    std::string job = Slurp(job_file);
+    std::string job = test_common::ReadFile(job_file);
     const size_t at = job.find("j-");
     job = at == std::string::npos ? "" : job.substr(at, job.find_first_of(" \n", at) - at);
     if (!job.empty() &&
@@ -145,8 +104,6 @@ double OnFarm(const std::string& bin, const std::string& plan_flags, const std::
       s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     }
   }
-  for (pid_t w : workers) Stop(w);
-  Stop(coordinator);
   std::filesystem::remove_all(data);
   return s;
 }
@@ -287,7 +244,7 @@ int main(int argc, char** argv) {
     if (ok && farm && k == 0) {
       const std::string farm_out = out + ".farm";
       const double fs = OnFarm(std::string(GONIO_BINARY_DIR) + "/bin", plan_flags, dir, farm_out);
-      farm_same = fs >= 0 && Slurp(farm_out) == Slurp(out);
+      farm_same = fs >= 0 && test_common::ReadFile(farm_out) == test_common::ReadFile(out);
       std::printf("the same plan on a coordinator with two one-thread workers: %.2f s wall, %s\n",
                   fs, farm_same ? "the same bytes" : "DIFFERENT BYTES (or failed)");
       std::filesystem::remove(farm_out);
