@@ -23,8 +23,8 @@ packages=(
   libopenexr-dev
   # the coordinator's /metrics page (issue 13): HTTP server (prometheus-cpp is not in Debian 12).
   libcpp-httplib-dev
-  # exports and fits (issue 11): Ceres and NLopt solvers.
-  libceres-dev libnlopt-cxx-dev
+  # exports and fits (issue 11): Ceres and NLopt solvers; Eigen for the design's surface fits.
+  libceres-dev libnlopt-cxx-dev libeigen3-dev
   # the Python module (issue 12), built and tested with Debian's python3.
   pybind11-dev python3-dev python3-numpy python3-matplotlib python3-protobuf python3-pytest
   # its chi-square test of sample against pdf (scipy.stats.chi2).

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <nlopt.hpp>
 
+#include "Eigen/QR"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "gonio/storage/brdf.h"
@@ -298,33 +299,21 @@ absl::StatusOr<Quadratic> FitQuadratic(const std::vector<Variable>& box,
                                                    " variables needs more than ", terms,
                                                    " points; ", x.size(), " given"));
   }
-  // The normal equations A^T A c = A^T y, by Gaussian elimination with partial pivoting (at
-  // most 10 terms for 3 variables; the grid's points scaled to [-1, 1] keep them well posed).
-  std::vector<std::vector<double>> m(terms, std::vector<double>(terms + 1, 0.0));
+  // Least squares by Eigen's column-pivoting Householder QR (in the build with Ceres, which
+  // client/fit uses); a rank below the terms' count is a grid that does not determine them.
+  Eigen::MatrixXd a(Eigen::Index(x.size()), Eigen::Index(terms));
+  Eigen::VectorXd rhs(Eigen::Index(x.size()));
   for (size_t i = 0; i < x.size(); ++i) {
-    const std::vector<double> b = QuadraticBasis(box, x[i]);
-    for (size_t j = 0; j < terms; ++j) {
-      for (size_t k = 0; k < terms; ++k) m[j][k] += b[j] * b[k];
-      m[j][terms] += b[j] * y[i];
-    }
+    const std::vector<double> basis = QuadraticBasis(box, x[i]);
+    for (size_t j = 0; j < terms; ++j) a(Eigen::Index(i), Eigen::Index(j)) = basis[j];
+    rhs(Eigen::Index(i)) = y[i];
   }
-  for (size_t c = 0; c < terms; ++c) {
-    size_t pivot = c;
-    for (size_t r = c + 1; r < terms; ++r) {
-      if (std::abs(m[r][c]) > std::abs(m[pivot][c])) pivot = r;
-    }
-    if (!(std::abs(m[pivot][c]) > 1e-12 * double(x.size()))) {
-      return absl::InvalidArgumentError("the points do not determine a quadratic");
-    }
-    std::swap(m[c], m[pivot]);
-    for (size_t r = 0; r < terms; ++r) {
-      if (r == c) continue;
-      const double f = m[r][c] / m[c][c];
-      for (size_t k = c; k <= terms; ++k) m[r][k] -= f * m[c][k];
-    }
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
+  if (qr.rank() < Eigen::Index(terms)) {
+    return absl::InvalidArgumentError("the points do not determine a quadratic");
   }
-  Quadratic q{box, std::vector<double>(terms)};
-  for (size_t c = 0; c < terms; ++c) q.coefficients[c] = m[c][terms] / m[c][c];
+  const Eigen::VectorXd c = qr.solve(rhs);
+  Quadratic q{box, std::vector<double>(c.data(), c.data() + c.size())};
   return q;
 }
 
